@@ -1,0 +1,604 @@
+//! The command-line front end: arguments parsed into validated configs, errors printed once
+//! with context, exit codes 0 (ok) / 1 (conditions fail) / 2 (bad input) / 3 (a trajectory
+//! did not complete).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, anyhow, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::core::analysis::{self, Slice};
+use crate::core::measure::NormKind;
+use crate::core::scenario::Scenario;
+use crate::core::sim::{self, Method, SimOptions, TerminationKind, Trajectory};
+use crate::core::system::{Loop, System};
+
+/// contraction-lab: see where a system contracts, and design a switching controller that makes it
+/// contract everywhere (di Bernardo & Fiore).
+#[derive(Debug, Parser)]
+#[command(name = "contraction-lab", version, about)]
+pub struct Cli {
+    /// What to do (no subcommand: open the playground window).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Output format for reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Machine-readable JSON.
+    Json,
+    /// Human-readable text.
+    Text,
+    /// Comma-separated values (simulate only).
+    Csv,
+}
+
+/// Norm override.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NormArg {
+    /// μ1
+    #[value(name = "1")]
+    One,
+    /// μ2
+    #[value(name = "2")]
+    Two,
+    /// μ∞
+    #[value(name = "inf")]
+    Inf,
+}
+
+impl From<NormArg> for NormKind {
+    fn from(n: NormArg) -> Self {
+        match n {
+            NormArg::One => NormKind::One,
+            NormArg::Two => NormKind::Two,
+            NormArg::Inf => NormKind::Inf,
+        }
+    }
+}
+
+/// Which loop's Jacobian a map shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LoopArg {
+    /// ∂f/∂x
+    Open,
+    /// ∂F⁺/∂x
+    Plus,
+    /// ∂F⁻/∂x
+    Minus,
+}
+
+/// Simulation method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModeArg {
+    /// Event-driven Filippov solution.
+    Filippov,
+    /// Regularised system with boundary layer |H| < eps.
+    Regularized,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Check the three conditions of Theorem 3 over C_d.
+    Check {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Norm override (keeps the scenario's weights).
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Desired rate c̄ override.
+        #[arg(long = "c-bar", allow_negative_numbers = true)]
+        c_bar: Option<f64>,
+        /// Grid points per axis.
+        #[arg(long, default_value_t = 201)]
+        grid: usize,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// μ, H, region and Jacobians at one point.
+    Measure {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// The point, comma-separated.
+        #[arg(long, allow_hyphen_values = true)]
+        at: String,
+        /// Norm override.
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
+    /// A μ map over the region box as little-endian f64 values.
+    Map {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Grid size NX,NY.
+        #[arg(long, default_value = "256,256")]
+        grid: String,
+        /// Norm override.
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Which Jacobian.
+        #[arg(long = "loop", value_enum, default_value_t = LoopArg::Open)]
+        loop_: LoopArg,
+        /// Where to write the values (default: nowhere, summary only).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the symbolic Jacobians.
+    Jacobian {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+    },
+    /// Simulate trajectories (Filippov or regularised).
+    Simulate {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Initial state of x (comma-separated).
+        #[arg(long, allow_hyphen_values = true)]
+        x0: Option<String>,
+        /// Initial state of y.
+        #[arg(long, allow_hyphen_values = true)]
+        y0: Option<String>,
+        /// Final time (s).
+        #[arg(long = "t-end")]
+        t_end: Option<f64>,
+        /// Output spacing (s).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Relative tolerance.
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Absolute tolerance.
+        #[arg(long)]
+        atol: Option<f64>,
+        /// Simulate the open loop (u = 0) instead.
+        #[arg(long = "open-loop")]
+        open_loop: bool,
+        /// Filippov or regularised.
+        #[arg(long, value_enum, default_value_t = ModeArg::Filippov)]
+        mode: ModeArg,
+        /// Boundary-layer half width for the regularised mode.
+        #[arg(long, default_value_t = 1e-3)]
+        eps: f64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
+    /// Render the views to PNG headless (wgpu offscreen).
+    Render {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Views: heatmap,phase,decay,conditions or all.
+        #[arg(long, default_value = "all")]
+        views: String,
+        /// Width in logical points.
+        #[arg(long, default_value_t = 900)]
+        width: u32,
+        /// Height in logical points.
+        #[arg(long, default_value_t = 640)]
+        height: u32,
+        /// Pixels per point.
+        #[arg(long, default_value_t = 1.0)]
+        scale: f32,
+        /// Initial state of x for the decay/phase views.
+        #[arg(long, allow_hyphen_values = true)]
+        x0: Option<String>,
+        /// Initial state of y.
+        #[arg(long, allow_hyphen_values = true)]
+        y0: Option<String>,
+        /// Final time (s).
+        #[arg(long = "t-end")]
+        t_end: Option<f64>,
+    },
+    /// Render every scenario in a folder (default assets/scenarios) into figures/.
+    Figures {
+        /// Folder of scenario files.
+        #[arg(long, default_value = "assets/scenarios")]
+        scenarios: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "figures")]
+        out: PathBuf,
+    },
+}
+
+/// An error with the exit code it maps to.
+#[derive(Debug)]
+pub struct CliError {
+    /// Exit code.
+    pub code: u8,
+    /// The error with its context chain.
+    pub error: anyhow::Error,
+}
+
+fn bad_input(e: anyhow::Error) -> CliError {
+    CliError { code: 2, error: e }
+}
+
+/// Runs a parsed command. `Ok(code)` is the process exit code.
+pub fn run(cmd: Command) -> Result<u8, CliError> {
+    match cmd {
+        Command::Check { scenario, norm, c_bar, grid, format } => {
+            let sys = load_system(&scenario, norm, c_bar).map_err(bad_input)?;
+            if !(2..=4001).contains(&grid) {
+                return Err(bad_input(anyhow!("--grid must be between 2 and 4001, got {grid}")));
+            }
+            let report = analysis::check_conditions(&sys, grid);
+            match format {
+                Format::Json | Format::Csv => print_json(&report),
+                Format::Text => print_check_text(&sys, &report),
+            }
+            Ok(if report.holds { 0 } else { 1 })
+        }
+        Command::Measure { scenario, at, norm, format } => {
+            let sys = load_system(&scenario, norm, None).map_err(bad_input)?;
+            let x = parse_vector(&at, sys.n, "--at").map_err(bad_input)?;
+            let r = analysis::measure_at(&sys, &x);
+            match format {
+                Format::Text => {
+                    println!("point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?})", r.point, r.norm, r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region);
+                }
+                _ => print_json(&r),
+            }
+            Ok(0)
+        }
+        Command::Map { scenario, grid, norm, loop_, out } => {
+            let sys = load_system(&scenario, norm, None).map_err(bad_input)?;
+            let (nx, ny) = parse_grid(&grid).map_err(bad_input)?;
+            let l = match loop_ {
+                LoopArg::Open => Loop::Open,
+                LoopArg::Plus => Loop::Plus,
+                LoopArg::Minus => Loop::Minus,
+            };
+            let mut slice = Slice::from_system(&sys);
+            // The region box's first two states, per the contract.
+            if sys.n >= 2 {
+                slice.ax = 0;
+                slice.ay = 1;
+                slice.x = sys.scenario.range(0);
+                slice.y = sys.scenario.range(1);
+            }
+            let started = web_time::Instant::now();
+            let g = analysis::mu_map(&sys, l, &slice, nx, ny);
+            let elapsed = started.elapsed().as_secs_f64();
+            let fraction = if l == Loop::Open && sys.auto_switching() {
+                g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
+            } else {
+                analysis::fractions(&analysis::h_map(&sys, &slice, nx, ny)).s_plus
+            };
+            if let Some(path) = out {
+                let mut bytes = Vec::with_capacity(g.values.len() * 8);
+                for v in &g.values {
+                    bytes.extend_from_slice(&v.to_le_bytes());
+                }
+                std::fs::write(&path, bytes)
+                    .with_context(|| format!("writing {}", path.display()))
+                    .map_err(bad_input)?;
+            }
+            let (min, max) = g.finite_range().unwrap_or((f64::NAN, f64::NAN));
+            let undefined = g.values.iter().filter(|v| !v.is_finite()).count();
+            print_json(&serde_json::json!({
+                "nx": nx, "ny": ny, "min": finite_or_null(min), "max": finite_or_null(max),
+                "fraction_s_plus": fraction, "undefined": undefined, "elapsed_secs": elapsed,
+            }));
+            Ok(0)
+        }
+        Command::Jacobian { scenario } => {
+            let sys = load_system(&scenario, None, None).map_err(bad_input)?;
+            print_jacobians(&sys);
+            Ok(0)
+        }
+        Command::Simulate { scenario, x0, y0, t_end, dt, rtol, atol, open_loop, mode, eps, format } => {
+            let sys = load_system(&scenario, None, None).map_err(bad_input)?;
+            let cfg = SimConfig::new(&sys, x0, y0, t_end, dt, rtol, atol, open_loop, mode, eps).map_err(bad_input)?;
+            simulate_cmd(&sys, &cfg, format)
+        }
+        Command::Render { scenario, out, views, width, height, scale, x0, y0, t_end } => {
+            let sc = load_scenario(&scenario).map_err(bad_input)?;
+            let views = crate::render::parse_views(&views).map_err(bad_input)?;
+            let n = sc.n();
+            let x0 = x0.map(|s| parse_vector(&s, n, "--x0")).transpose().map_err(bad_input)?;
+            let y0 = y0.map(|s| parse_vector(&s, n, "--y0")).transpose().map_err(bad_input)?;
+            if !(width >= 64 && height >= 64 && width <= 8192 && height <= 8192 && scale > 0.0 && scale <= 8.0) {
+                return Err(bad_input(anyhow!("--width/--height must be in 64..=8192 and --scale in (0, 8]")));
+            }
+            let opts = crate::render::RenderOptions { views, width, height, scale, x0, y0, t_end };
+            let manifest = crate::render::render_scenario(&sc, &out, &opts).map_err(|e| CliError { code: 2, error: e })?;
+            print_json(&manifest);
+            Ok(0)
+        }
+        Command::Figures { scenarios, out } => {
+            let started = web_time::Instant::now();
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(&scenarios)
+                .with_context(|| format!("reading {}", scenarios.display()))
+                .map_err(bad_input)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            entries.sort();
+            let mut renderer = crate::render::Headless::new().map_err(|e| CliError { code: 2, error: e })?;
+            for path in &entries {
+                let sc = load_scenario(path).map_err(bad_input)?;
+                let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+                let dir = out.join(stem);
+                let opts = crate::render::RenderOptions::default();
+                crate::render::render_with(&mut renderer, &sc, &dir, &opts).map_err(|e| CliError { code: 2, error: e })?;
+                eprintln!("rendered {} -> {}", path.display(), dir.display());
+            }
+            eprintln!("figures: {} scenarios in {:.2} s", entries.len(), started.elapsed().as_secs_f64());
+            Ok(0)
+        }
+    }
+}
+
+fn finite_or_null(v: f64) -> serde_json::Value {
+    if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }
+}
+
+/// Reads and validates a scenario file.
+pub fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Scenario::from_toml(&text).with_context(|| format!("in {}", path.display()))
+}
+
+/// Reads a scenario and compiles it, applying overrides.
+pub fn load_system(path: &Path, norm: Option<NormArg>, c_bar: Option<f64>) -> anyhow::Result<System> {
+    let sc = load_scenario(path)?;
+    let mut sys = System::new(&sc).with_context(|| format!("in {}", path.display()))?;
+    if let Some(k) = norm {
+        sys.norm = sc.norm_of_kind(k.into()).with_context(|| format!("in {}", path.display()))?;
+    }
+    if let Some(c) = c_bar {
+        if !c.is_finite() {
+            bail!("--c-bar must be finite");
+        }
+        sys.c_bar = c;
+    }
+    Ok(sys)
+}
+
+/// Parses "a,b,c" into exactly n numbers.
+pub fn parse_vector(s: &str, n: usize, what: &str) -> anyhow::Result<Vec<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            let p = p.trim();
+            p.parse::<f64>().map_err(|_| anyhow!("{what}: `{p}` is not a number"))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    if v.len() != n {
+        bail!("{what} needs {n} comma-separated values (one per state), got {}", v.len());
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        bail!("{what}: {bad} is not finite");
+    }
+    Ok(v)
+}
+
+fn parse_grid(s: &str) -> anyhow::Result<(usize, usize)> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let parse = |p: &str| -> anyhow::Result<usize> {
+        p.trim().parse::<usize>().map_err(|_| anyhow!("--grid: `{p}` is not a whole number"))
+    };
+    let (nx, ny) = match parts.as_slice() {
+        [a] => (parse(a)?, parse(a)?),
+        [a, b] => (parse(a)?, parse(b)?),
+        _ => bail!("--grid takes NX,NY"),
+    };
+    if nx < 2 || ny < 2 || nx * ny > 64_000_000 {
+        bail!("--grid {nx},{ny}: each side must be ≥ 2 and NX·NY ≤ 64e6");
+    }
+    Ok((nx, ny))
+}
+
+fn print_json<T: serde::Serialize>(v: &T) {
+    let text = serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{text}");
+}
+
+fn print_check_text(sys: &System, r: &analysis::ConditionsReport) {
+    println!("{} — μ_{} with c̄ = {}, grid {} per axis, {} Σ points", sys.scenario.name, r.norm, r.c_bar, r.grid, r.sigma_points);
+    let names = ["μ(∂F⁺/∂x) ≤ −c̄ on S̄⁺", "μ(∂F⁻/∂x) ≤ −c̄ on S̄⁻", "μ(g(u⁺−u⁻)∇H) = 0 on Σ"];
+    for (c, name) in r.conditions.iter().zip(names) {
+        let worst = c.worst.map_or("—".to_string(), |w| format!("{w:.6}"));
+        let at = c.at.as_ref().map_or(String::new(), |a| format!(" at {a:?}"));
+        let undef = if c.undefined > 0 { format!(", {} undefined points (first at {:?})", c.undefined, c.undefined_at) } else { String::new() };
+        println!("  [{}] condition {}: {name}: worst {worst}{at} over {} points{undef}", if c.holds { "ok" } else { "FAIL" }, c.id, c.points);
+    }
+    match r.rate {
+        Some(c) => println!("  rate c = min(c1, c2) = {c:.6}"),
+        None => println!("  rate: no points checked"),
+    }
+    println!("  {}", if r.holds { "all conditions hold" } else { "some condition fails" });
+}
+
+fn print_jacobians(sys: &System) {
+    let states = &sys.scenario.states;
+    let show = |title: &str, m: Vec<Vec<String>>| {
+        println!("{title}");
+        for (i, row) in m.iter().enumerate() {
+            println!("  d/d({}) of row {}: [{}]", states.join(", "), i + 1, row.join(", "));
+        }
+    };
+    show("∂f/∂x:", sys.jacobian_text(Loop::Open));
+    println!("F⁺ = f + g·u⁺ = [{}]  with u⁺ = [{}]", sys.field_text(true).join(", "), sys.input_text(true).join(", "));
+    show("∂F⁺/∂x:", sys.jacobian_text(Loop::Plus));
+    println!("F⁻ = f + g·u⁻ = [{}]  with u⁻ = [{}]", sys.field_text(false).join(", "), sys.input_text(false).join(", "));
+    show("∂F⁻/∂x:", sys.jacobian_text(Loop::Minus));
+}
+
+/// A validated simulate request.
+pub struct SimConfig {
+    /// Initial states to simulate (one or two; or the scenario's pairs).
+    pub runs: Vec<(Vec<f64>, Option<Vec<f64>>, f64)>,
+    /// Options (t_end is set per run).
+    pub opts: SimOptions,
+    /// Whether --x0 was given (CSV allowed).
+    pub single: bool,
+}
+
+impl SimConfig {
+    /// Validates the simulate arguments against the scenario.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        sys: &System,
+        x0: Option<String>,
+        y0: Option<String>,
+        t_end: Option<f64>,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        open_loop: bool,
+        mode: ModeArg,
+        eps: f64,
+    ) -> anyhow::Result<Self> {
+        let sc = &sys.scenario;
+        let n = sys.n;
+        let positive = |v: Option<f64>, what: &str| -> anyhow::Result<()> {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                bail!("{what} must be positive and finite, got {v}");
+            }
+            Ok(())
+        };
+        positive(t_end, "--t-end")?;
+        positive(dt, "--dt")?;
+        positive(rtol, "--rtol")?;
+        positive(atol, "--atol")?;
+        if !(eps.is_finite() && eps > 0.0) {
+            bail!("--eps must be positive, got {eps}");
+        }
+        let method = if open_loop {
+            Method::OpenLoop
+        } else {
+            match mode {
+                ModeArg::Filippov => Method::Filippov,
+                ModeArg::Regularized => Method::Regularized { eps },
+            }
+        };
+        let runs = match x0 {
+            Some(x) => {
+                let x = parse_vector(&x, n, "--x0")?;
+                let y = y0.map(|y| parse_vector(&y, n, "--y0")).transpose()?;
+                vec![(x, y, t_end.unwrap_or_else(|| sc.pairs.first().map_or(5.0, |p| p.t_end)))]
+            }
+            None => {
+                if y0.is_some() {
+                    bail!("--y0 needs --x0");
+                }
+                if sc.pairs.is_empty() {
+                    bail!("the scenario has no [[pairs]]; give --x0 (and --y0)");
+                }
+                sc.pairs.iter().map(|p| (p.x0.clone(), Some(p.y0.clone()), t_end.unwrap_or(p.t_end))).collect()
+            }
+        };
+        let dt_v = dt.unwrap_or(sc.simulation.dt);
+        for (_, _, t) in &runs {
+            if t / dt_v > 5.0e6 {
+                bail!("t_end / dt = {} samples is too many (at most 5e6)", t / dt_v);
+            }
+        }
+        Ok(Self {
+            single: runs.len() == 1,
+            runs,
+            opts: SimOptions {
+                dt: dt_v,
+                rtol: rtol.unwrap_or(sc.simulation.rtol),
+                atol: atol.unwrap_or(sc.simulation.atol),
+                method,
+                ..SimOptions::default()
+            },
+        })
+    }
+}
+
+fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, CliError> {
+    let mut all_ok = true;
+    let mut trajectories: Vec<Trajectory> = Vec::new();
+    let mut pairs = Vec::new();
+    for (x0, y0, t_end) in &cfg.runs {
+        let opts = SimOptions { t_end: *t_end, ..cfg.opts.clone() };
+        let a = sim::simulate(sys, x0, &opts);
+        all_ok &= a.termination.kind == TerminationKind::Completed;
+        let b = y0.as_ref().map(|y| sim::simulate(sys, y, &opts));
+        if let Some(b) = &b {
+            all_ok &= b.termination.kind == TerminationKind::Completed;
+        }
+        let effort_cont = if sys.has_continuous_law() {
+            let o = SimOptions { method: Method::Continuous, ..opts.clone() };
+            Some(sim::simulate(sys, x0, &o).effort)
+        } else {
+            None
+        };
+        pairs.push((trajectories.len(), b.is_some(), effort_cont));
+        trajectories.push(a);
+        if let Some(b) = b {
+            trajectories.push(b);
+        }
+    }
+    if format == Format::Csv {
+        if !cfg.single || cfg.runs[0].1.is_some() {
+            return Err(bad_input(anyhow!("--format csv needs --x0 only (one trajectory)")));
+        }
+        let t = &trajectories[0];
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "t,{}", sys.scenario.states.join(","));
+        for (ti, s) in t.t.iter().zip(&t.states) {
+            let row: Vec<String> = s.iter().map(|v| format!("{v:.17e}")).collect();
+            let _ = writeln!(out, "{ti},{}", row.join(","));
+        }
+        if t.termination.kind != TerminationKind::Completed {
+            eprintln!("contraction-lab: trajectory ended early: {}", t.termination.message);
+        }
+        return Ok(if all_ok { 0 } else { 3 });
+    }
+    let mut json_traj: Vec<serde_json::Value> = Vec::new();
+    let mut json_pairs: Vec<serde_json::Value> = Vec::new();
+    for (start, has_pair, effort_cont) in &pairs {
+        let mut a = serde_json::to_value(&trajectories[*start]).unwrap_or_default();
+        if let Some(e) = effort_cont {
+            a["effort_continuous"] = serde_json::json!(e);
+        }
+        json_traj.push(a);
+        if *has_pair {
+            json_traj.push(serde_json::to_value(&trajectories[start + 1]).unwrap_or_default());
+            let (d, b) = sim::distance_and_bound(&trajectories[*start], &trajectories[start + 1], &sys.norm, sys.c_bar);
+            json_pairs.push(serde_json::json!({"distance": d, "bound": b}));
+        }
+    }
+    let mut doc = serde_json::json!({ "trajectories": json_traj });
+    if let Some(first) = json_pairs.first() {
+        doc["distance"] = first["distance"].clone();
+        doc["bound"] = first["bound"].clone();
+    }
+    if json_pairs.len() > 1 {
+        doc["pairs"] = serde_json::Value::Array(json_pairs);
+    }
+    print_json(&doc);
+    Ok(if all_ok { 0 } else { 3 })
+}
+
+/// Entry point used by `main`: parses, runs, prints errors once, maps exit codes.
+pub fn main_with_args(cli: Cli) -> ExitCode {
+    let Some(cmd) = cli.command else {
+        return ExitCode::SUCCESS;
+    };
+    match run(cmd) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("contraction-lab: error: {:#}", e.error);
+            ExitCode::from(e.code)
+        }
+    }
+}

@@ -1,0 +1,290 @@
+//! A register bytecode compiled from the DAG, evaluated over batches of points.
+//!
+//! Every instruction runs over a whole batch (structure of arrays), so the interpreter's
+//! dispatch cost is paid once per batch and the arithmetic loops vectorise. Registers are
+//! reused after their last use to keep the working set in L1.
+
+use super::graph::{Bin, Graph, Node, NodeId, Un, eval_bin, eval_un};
+
+/// Points per batch.
+pub const BATCH: usize = 64;
+
+#[derive(Debug, Clone, Copy)]
+enum Op {
+    Un(Un),
+    Bin(Bin),
+    PowI(i32),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Instr {
+    op: Op,
+    dst: u32,
+    a: u32,
+    b: u32,
+}
+
+/// A compiled set of expressions over `n_vars` inputs.
+#[derive(Debug, Clone)]
+pub struct Program {
+    n_vars: usize,
+    n_regs: usize,
+    consts: Vec<(u32, f64)>,
+    instrs: Vec<Instr>,
+    outputs: Vec<u32>,
+}
+
+/// Per-thread working memory for [`Program::eval_batch`].
+#[derive(Debug, Clone)]
+pub struct Scratch {
+    regs: Vec<f64>,
+    point: Vec<f64>,
+}
+
+impl Program {
+    /// Compiles the given output nodes. Inputs are variables `0..n_vars`.
+    pub fn compile(graph: &Graph, outputs: &[NodeId], n_vars: usize) -> Self {
+        let n = graph.len();
+        let mut reachable = vec![false; n];
+        let mut stack: Vec<NodeId> = outputs.to_vec();
+        while let Some(id) = stack.pop() {
+            if reachable[id as usize] {
+                continue;
+            }
+            reachable[id as usize] = true;
+            match graph.node(id) {
+                Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
+                Node::Bin(_, a, b) => {
+                    stack.push(a);
+                    stack.push(b);
+                }
+                _ => {}
+            }
+        }
+        // Last use of each node (children always have smaller ids than parents).
+        let mut last_use = vec![0usize; n];
+        for id in 0..n {
+            if !reachable[id] {
+                continue;
+            }
+            match graph.node(id as NodeId) {
+                Node::Un(_, a) | Node::PowI(a, _) => last_use[a as usize] = id,
+                Node::Bin(_, a, b) => {
+                    last_use[a as usize] = id;
+                    last_use[b as usize] = id;
+                }
+                _ => {}
+            }
+        }
+        let mut is_output = vec![false; n];
+        for &o in outputs {
+            is_output[o as usize] = true;
+        }
+        // Registers 0..n_vars are the inputs; constants and outputs are pinned.
+        let mut reg_of = vec![u32::MAX; n];
+        let mut n_regs = n_vars;
+        let mut free: Vec<u32> = Vec::new();
+        let mut consts = Vec::new();
+        let mut instrs = Vec::new();
+        for id in 0..n {
+            if !reachable[id] {
+                continue;
+            }
+            match graph.node(id as NodeId) {
+                Node::Var(i) => {
+                    reg_of[id] = i;
+                    continue;
+                }
+                Node::Const(v) => {
+                    reg_of[id] = n_regs as u32;
+                    n_regs += 1;
+                    consts.push((reg_of[id], v));
+                    continue;
+                }
+                _ => {}
+            }
+            let (op, a, b) = match graph.node(id as NodeId) {
+                Node::Un(u, a) => (Op::Un(u), reg_of[a as usize], 0),
+                Node::PowI(a, k) => (Op::PowI(k), reg_of[a as usize], 0),
+                Node::Bin(bop, a, b) => (Op::Bin(bop), reg_of[a as usize], reg_of[b as usize]),
+                _ => unreachable!(),
+            };
+            // Free operands whose last use is this node (never inputs, constants, outputs).
+            let dst = free.pop().unwrap_or_else(|| {
+                n_regs += 1;
+                (n_regs - 1) as u32
+            });
+            // dst must differ from operands for the batch loops: operands are still live
+            // here, so they are not in `free` yet.
+            reg_of[id] = dst;
+            instrs.push(Instr { op, dst, a, b });
+            let children: [Option<NodeId>; 2] = match graph.node(id as NodeId) {
+                Node::Un(_, a) | Node::PowI(a, _) => [Some(a), None],
+                Node::Bin(_, a, b) => [Some(a), if a != b { Some(b) } else { None }],
+                _ => [None, None],
+            };
+            for c in children.into_iter().flatten() {
+                let cu = c as usize;
+                if last_use[cu] == id
+                    && !is_output[cu]
+                    && !matches!(graph.node(c), Node::Var(_) | Node::Const(_))
+                {
+                    free.push(reg_of[cu]);
+                }
+            }
+        }
+        let outputs = outputs.iter().map(|&o| reg_of[o as usize]).collect();
+        Self {
+            n_vars,
+            n_regs,
+            consts,
+            instrs,
+            outputs,
+        }
+    }
+
+    /// Number of inputs.
+    pub fn n_vars(&self) -> usize {
+        self.n_vars
+    }
+
+    /// Number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// Number of instructions (for diagnostics).
+    pub fn len(&self) -> usize {
+        self.instrs.len()
+    }
+
+    /// Whether the program has no instructions.
+    pub fn is_empty(&self) -> bool {
+        self.instrs.is_empty()
+    }
+
+    /// Fresh working memory with constants loaded.
+    pub fn scratch(&self) -> Scratch {
+        let mut regs = vec![0.0; self.n_regs * BATCH];
+        let mut point = vec![0.0; self.n_regs];
+        for &(r, v) in &self.consts {
+            regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
+            point[r as usize] = v;
+        }
+        Scratch { regs, point }
+    }
+
+    /// Evaluates at one point: `out[k]` = output k.
+    pub fn eval_point(&self, scratch: &mut Scratch, x: &[f64], out: &mut [f64]) {
+        let r = &mut scratch.point;
+        r[..self.n_vars].copy_from_slice(&x[..self.n_vars]);
+        for ins in &self.instrs {
+            let a = r[ins.a as usize];
+            r[ins.dst as usize] = match ins.op {
+                Op::Un(u) => eval_un(u, a),
+                Op::PowI(k) => powi(a, k),
+                Op::Bin(b) => eval_bin(b, a, r[ins.b as usize]),
+            };
+        }
+        for (o, &reg) in out.iter_mut().zip(&self.outputs) {
+            *o = r[reg as usize];
+        }
+    }
+
+    /// Loads input `var` for a batch of `len ≤ BATCH` points.
+    pub fn set_input(&self, scratch: &mut Scratch, var: usize, values: &[f64]) {
+        let len = values.len().min(BATCH);
+        scratch.regs[var * BATCH..var * BATCH + len].copy_from_slice(&values[..len]);
+    }
+
+    /// Sets input `var` to one value for the whole batch.
+    pub fn fill_input(&self, scratch: &mut Scratch, var: usize, value: f64) {
+        scratch.regs[var * BATCH..(var + 1) * BATCH].fill(value);
+    }
+
+    /// Runs the program over the first `len ≤ BATCH` points of the loaded inputs.
+    pub fn run_batch(&self, scratch: &mut Scratch, len: usize) {
+        let len = len.min(BATCH);
+        let base = scratch.regs.as_mut_ptr();
+        for ins in &self.instrs {
+            // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
+            // are < n_regs (checked at compile), and `dst` is never an operand of its own
+            // instruction (operands are live while the destination is allocated).
+            let (d, a, b) = unsafe {
+                (
+                    std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                    std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                    std::slice::from_raw_parts(base.add(ins.b as usize * BATCH), len),
+                )
+            };
+            match ins.op {
+                Op::Bin(Bin::Add) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a + b),
+                Op::Bin(Bin::Sub) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a - b),
+                Op::Bin(Bin::Mul) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a * b),
+                Op::Bin(Bin::Div) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a / b),
+                Op::Bin(op) => d
+                    .iter_mut()
+                    .zip(a.iter().zip(b))
+                    .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
+                Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
+                Op::Un(Un::Sin) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.sin()),
+                Op::Un(Un::Cos) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.cos()),
+                Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
+                Op::Un(Un::Exp) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.exp()),
+                Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
+                Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
+                Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),
+            }
+        }
+    }
+
+    /// Output `k` of the last batch run.
+    pub fn output<'s>(&self, scratch: &'s Scratch, k: usize) -> &'s [f64] {
+        let r = self.outputs[k] as usize;
+        &scratch.regs[r * BATCH..(r + 1) * BATCH]
+    }
+}
+
+#[inline]
+fn powi(a: f64, k: i32) -> f64 {
+    match k {
+        2 => a * a,
+        3 => a * a * a,
+        _ => a.powi(k),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::graph::Scope;
+    use super::*;
+
+    #[test]
+    fn batch_matches_point_and_reference() {
+        let scope = Scope {
+            states: vec!["x1".into(), "x2".into()],
+            params: vec![],
+        };
+        let mut g = Graph::new();
+        let srcs = ["x2^2 - 6*x2 + sin(x1)*x2", "max(x1, x2) - abs(x1)", "x1", "3", "atan2(x2, x1)/(1+x1^2)"];
+        let ids: Vec<NodeId> = srcs.iter().map(|s| g.parse(s, &scope).unwrap()).collect();
+        let p = Program::compile(&g, &ids, 2);
+        let mut s = p.scratch();
+        let xs: Vec<f64> = (0..50).map(|i| -2.0 + 0.1 * i as f64).collect();
+        let ys: Vec<f64> = (0..50).map(|i| 1.0 - 0.07 * i as f64).collect();
+        p.set_input(&mut s, 0, &xs);
+        p.set_input(&mut s, 1, &ys);
+        p.run_batch(&mut s, 50);
+        let mut out = vec![0.0; ids.len()];
+        let mut s2 = p.scratch();
+        for i in 0..50 {
+            let pt = [xs[i], ys[i]];
+            p.eval_point(&mut s2, &pt, &mut out);
+            for (k, &id) in ids.iter().enumerate() {
+                let r = g.eval(id, &pt);
+                assert!((p.output(&s, k)[i] - r).abs() < 1e-14 * r.abs().max(1.0));
+                assert!((out[k] - r).abs() < 1e-14 * r.abs().max(1.0));
+            }
+        }
+    }
+}

@@ -1,0 +1,13 @@
+//! The pure math core: no egui, eframe or wgpu here (checked by `tests/layering.rs`).
+//!
+//! Layers, bottom up: [`expr`] (parse, differentiate, compile) → [`measure`] (matrix
+//! measures) → [`scenario`] (TOML) → [`system`] (compiled F±, Jacobians, H) → [`analysis`]
+//! (maps, Σ, conditions) and [`sim`] (Filippov integration).
+
+pub mod analysis;
+pub mod expr;
+pub mod measure;
+pub mod reference;
+pub mod scenario;
+pub mod sim;
+pub mod system;

@@ -1,0 +1,463 @@
+//! Scenario files (TOML): one format for the GUI, the CLI and the tests.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::measure::{MeasureError, Norm, NormKind};
+
+/// Errors loading or validating a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// TOML syntax or an unknown/mistyped field (the message names field and line).
+    #[error("scenario file: {0}")]
+    Toml(String),
+    /// A structural problem (dimensions, names, ranges).
+    #[error("{0}")]
+    Invalid(String),
+    /// An expression that does not parse or names something unknown.
+    #[error("in {field}: {message}\n  {source_text}\n  {caret}")]
+    Expr {
+        /// Which field, e.g. `f[2]` or `g[1][0]`.
+        field: String,
+        /// The error message.
+        message: String,
+        /// The expression text.
+        source_text: String,
+        /// A caret line under the offending span.
+        caret: String,
+        /// The byte span.
+        span: std::ops::Range<usize>,
+    },
+    /// A bad weight or metric.
+    #[error("[measure]: {0}")]
+    Measure(#[from] MeasureError),
+}
+
+/// `[measure]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasureSpec {
+    /// "1", "2" or "inf".
+    #[serde(default = "default_norm")]
+    pub norm: String,
+    /// Diagonal weights W for weighted norms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<Vec<f64>>,
+    /// P for the weighted 2-norm sqrt(xᵀPx).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metric: Option<Vec<Vec<f64>>>,
+    /// The desired contraction rate c̄.
+    #[serde(default = "default_c_bar")]
+    pub c_bar: f64,
+}
+
+fn default_norm() -> String {
+    "1".into()
+}
+fn default_c_bar() -> f64 {
+    1.0
+}
+
+impl Default for MeasureSpec {
+    fn default() -> Self {
+        Self {
+            norm: default_norm(),
+            weights: None,
+            metric: None,
+            c_bar: default_c_bar(),
+        }
+    }
+}
+
+/// One `[[pairs]]` entry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairSpec {
+    /// Initial state of x.
+    pub x0: Vec<f64>,
+    /// Initial state of y.
+    pub y0: Vec<f64>,
+    /// Final time in seconds.
+    #[serde(default = "default_t_end")]
+    pub t_end: f64,
+}
+
+fn default_t_end() -> f64 {
+    5.0
+}
+
+/// `[view]`: which two states are plotted and where the others are fixed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ViewSpec {
+    /// Names of the horizontal and vertical states (default: the first two).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axes: Option<[String; 2]>,
+    /// Values of the states that are not plotted.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub fixed: BTreeMap<String, f64>,
+}
+
+/// `[simulation]`: integrator settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    /// Relative tolerance.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Absolute tolerance.
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+    /// Output sample spacing in seconds.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+}
+
+fn default_rtol() -> f64 {
+    1e-9
+}
+fn default_atol() -> f64 {
+    1e-12
+}
+fn default_dt() -> f64 {
+    0.01
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self {
+            rtol: default_rtol(),
+            atol: default_atol(),
+            dt: default_dt(),
+        }
+    }
+}
+
+/// A scenario as written in TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Display name.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// What the scenario teaches.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// State names.
+    pub states: Vec<String>,
+    /// Input names (default: one input "u").
+    #[serde(default = "default_inputs")]
+    pub inputs: Vec<String>,
+    /// Drift f(x), one expression per state.
+    pub f: Vec<String>,
+    /// Input matrix g(x), n rows × m columns (default zeros).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<Vec<Vec<String>>>,
+    /// u⁺(x), m entries (default zeros).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_plus: Option<Vec<String>>,
+    /// u⁻(x), m entries (default zeros).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_minus: Option<Vec<String>>,
+    /// A continuous law û(x) to compare control effort against (optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_continuous: Option<Vec<String>>,
+    /// "auto" (H = μ(∂f/∂x) + c̄) or an expression for H.
+    #[serde(default = "default_switching")]
+    pub switching: String,
+    /// Named parameters.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub params: BTreeMap<String, f64>,
+    /// Norm and rate.
+    #[serde(default)]
+    pub measure: MeasureSpec,
+    /// The desired set C_d (a box) and default view window, per state.
+    #[serde(default)]
+    pub region: BTreeMap<String, [f64; 2]>,
+    /// Which states are plotted.
+    #[serde(default)]
+    pub view: ViewSpec,
+    /// Integrator settings.
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    /// Trajectory pairs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pairs: Vec<PairSpec>,
+}
+
+fn default_name() -> String {
+    "untitled".into()
+}
+fn default_inputs() -> Vec<String> {
+    vec!["u".into()]
+}
+fn default_switching() -> String {
+    "auto".into()
+}
+
+/// Names that cannot be used for states or parameters.
+const RESERVED: &[&str] = &["pi", "e"];
+
+impl Scenario {
+    /// Parses TOML. Unknown fields are errors that name the field and the line.
+    pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Toml(e.to_string()))?;
+        s.validate_shape()?;
+        Ok(s)
+    }
+
+    /// Serialises to TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# could not serialise: {e}\n"))
+    }
+
+    /// Number of states.
+    pub fn n(&self) -> usize {
+        self.states.len()
+    }
+
+    /// Number of inputs.
+    pub fn m(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// Checks dimensions, names and ranges (expressions are checked by compiling).
+    pub fn validate_shape(&self) -> Result<(), ScenarioError> {
+        let n = self.n();
+        let m = self.m();
+        let bad = |s: String| Err(ScenarioError::Invalid(s));
+        if n == 0 {
+            return bad("`states` is empty: name at least one state".into());
+        }
+        if m == 0 {
+            return bad("`inputs` is empty: name at least one input (default is [\"u\"])".into());
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for name in self.states.iter().chain(self.params.keys()) {
+            if !is_identifier(name) {
+                return bad(format!("`{name}` is not a valid name (letters, digits, _; not starting with a digit)"));
+            }
+            if RESERVED.contains(&name.as_str()) || super::expr::FUNCTIONS.iter().any(|(f, _)| f == name) {
+                return bad(format!("`{name}` is reserved (a constant or function name)"));
+            }
+            if !seen.insert(name.clone()) {
+                return bad(format!("`{name}` is declared twice (states and parameters share one namespace)"));
+            }
+        }
+        if self.f.len() != n {
+            return bad(format!("`f` has {} entries but there are {n} states", self.f.len()));
+        }
+        if let Some(g) = &self.g {
+            if g.len() != n {
+                return bad(format!("`g` has {} rows but must be n×m = {n}×{m}", g.len()));
+            }
+            for (i, row) in g.iter().enumerate() {
+                if row.len() != m {
+                    return bad(format!(
+                        "`g` row {} has {} columns but must be n×m = {n}×{m}",
+                        i + 1,
+                        row.len()
+                    ));
+                }
+            }
+        }
+        for (field, v) in [("u_plus", &self.u_plus), ("u_minus", &self.u_minus), ("u_continuous", &self.u_continuous)] {
+            if let Some(v) = v
+                && v.len() != m
+            {
+                return bad(format!("`{field}` has {} entries but there are {m} inputs", v.len()));
+            }
+        }
+        for (k, &v) in &self.params {
+            if !v.is_finite() {
+                return bad(format!("parameter `{k}` = {v} is not finite"));
+            }
+        }
+        for (k, r) in &self.region {
+            if !self.states.contains(k) {
+                return bad(format!("[region] names `{k}`, which is not a state; the states are {}", self.states.join(", ")));
+            }
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                return bad(format!("[region] {k} = [{}, {}] is empty: need lo < hi", r[0], r[1]));
+            }
+        }
+        if !self.measure.c_bar.is_finite() {
+            return bad("[measure] c_bar must be finite".into());
+        }
+        if NormKind::parse(&self.measure.norm).is_none() {
+            return bad(format!("[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"", self.measure.norm));
+        }
+        if let Some(axes) = &self.view.axes {
+            for a in axes {
+                if !self.states.contains(a) {
+                    return bad(format!("[view] axes names `{a}`, which is not a state"));
+                }
+            }
+            if axes[0] == axes[1] {
+                return bad("[view] axes must be two different states".into());
+            }
+        }
+        for k in self.view.fixed.keys() {
+            if !self.states.contains(k) {
+                return bad(format!("[view] fixed names `{k}`, which is not a state"));
+            }
+        }
+        for (i, p) in self.pairs.iter().enumerate() {
+            if p.x0.len() != n || p.y0.len() != n {
+                return bad(format!("[[pairs]] #{}: x0 and y0 need {n} entries", i + 1));
+            }
+            if !(p.t_end.is_finite() && p.t_end > 0.0) {
+                return bad(format!("[[pairs]] #{}: t_end must be positive", i + 1));
+            }
+        }
+        let sim = &self.simulation;
+        if !(sim.rtol > 0.0 && sim.atol > 0.0 && sim.dt > 0.0) {
+            return bad("[simulation] rtol, atol and dt must be positive".into());
+        }
+        self.norm()?;
+        Ok(())
+    }
+
+    /// The norm described by `[measure]`.
+    pub fn norm(&self) -> Result<Norm, ScenarioError> {
+        let kind = NormKind::parse(&self.measure.norm).ok_or_else(|| {
+            ScenarioError::Invalid(format!("[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"", self.measure.norm))
+        })?;
+        self.norm_of_kind(kind)
+    }
+
+    /// The scenario's weights/metric applied to another p (for `--norm` overrides).
+    pub fn norm_of_kind(&self, kind: NormKind) -> Result<Norm, ScenarioError> {
+        let n = self.n();
+        match (&self.measure.weights, &self.measure.metric) {
+            (Some(_), Some(_)) => Err(MeasureError::Conflict("give either `weights` or `metric`, not both".into()).into()),
+            (Some(w), None) => {
+                if w.len() != n {
+                    return Err(MeasureError::Shape {
+                        what: "weights",
+                        expected: format!("{n} entries"),
+                        got: format!("{}", w.len()),
+                    }
+                    .into());
+                }
+                Ok(Norm::diagonal(kind, w)?)
+            }
+            (None, Some(p)) => {
+                if p.len() != n {
+                    return Err(MeasureError::Shape {
+                        what: "metric P",
+                        expected: format!("{n}×{n}"),
+                        got: format!("{} rows", p.len()),
+                    }
+                    .into());
+                }
+                if kind != NormKind::Two {
+                    return Err(MeasureError::Conflict(format!(
+                        "a metric P defines a weighted 2-norm; norm = \"{}\" cannot use it",
+                        kind.as_str()
+                    ))
+                    .into());
+                }
+                Ok(Norm::metric(p)?)
+            }
+            (None, None) => Ok(Norm::plain(kind, n)),
+        }
+    }
+
+    /// The two plotted state indices.
+    pub fn view_axes(&self) -> (usize, usize) {
+        match &self.view.axes {
+            Some([a, b]) => (
+                self.states.iter().position(|s| s == a).unwrap_or(0),
+                self.states.iter().position(|s| s == b).unwrap_or(1.min(self.n() - 1)),
+            ),
+            None => (0, 1.min(self.n().saturating_sub(1))),
+        }
+    }
+
+    /// The range of state `i` in the region box (default [-5, 5]).
+    pub fn range(&self, i: usize) -> [f64; 2] {
+        self.region.get(&self.states[i]).copied().unwrap_or([-5.0, 5.0])
+    }
+
+    /// Whether state `i` is bounded in C_d.
+    pub fn has_range(&self, i: usize) -> bool {
+        self.region.contains_key(&self.states[i])
+    }
+
+    /// The value a non-plotted state is fixed at (default: midpoint of its range, or 0).
+    pub fn fixed_value(&self, i: usize) -> f64 {
+        let name = &self.states[i];
+        if let Some(v) = self.view.fixed.get(name) {
+            return *v;
+        }
+        match self.region.get(name) {
+            Some(r) => 0.5 * (r[0] + r[1]),
+            None => 0.0,
+        }
+    }
+}
+
+fn is_identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const EX1: &str = r#"
+name = "Example 1"
+states = ["x1", "x2"]
+f = ["-4*x1", "x2^2 - 6*x2"]
+g = [["1"], ["2"]]
+u_plus = ["-10*x2"]
+[measure]
+norm = "1"
+c_bar = 2.0
+[region]
+x1 = [-10.0, 10.0]
+x2 = [-10.0, 7.0]
+"#;
+
+    #[test]
+    fn loads_the_issue_example() {
+        let s = Scenario::from_toml(EX1).unwrap();
+        assert_eq!(s.inputs, vec!["u".to_string()]);
+        assert_eq!(s.switching, "auto");
+        assert_eq!(s.range(1), [-10.0, 7.0]);
+    }
+
+    #[test]
+    fn unknown_field_is_named_with_line() {
+        let text = EX1.replace("c_bar = 2.0", "c_bar = 2.0\nnorn = \"2\"");
+        let e = Scenario::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("norn"), "{e}");
+        assert!(e.contains("line 10"), "{e}");
+    }
+
+    #[test]
+    fn g_shape_mismatch() {
+        let text = EX1.replace(r#"g = [["1"], ["2"]]"#, r#"g = [["1", "0"], ["2"]]"#);
+        let e = Scenario::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("n×m = 2×1"), "{e}");
+    }
+
+    #[test]
+    fn empty_region_and_bad_metric() {
+        let text = EX1.replace("x2 = [-10.0, 7.0]", "x2 = [7.0, 7.0]");
+        assert!(Scenario::from_toml(&text).unwrap_err().to_string().contains("empty"));
+        let text = EX1.replace("c_bar = 2.0", "c_bar = 2.0\nmetric = [[1.0, 2.0], [2.0, 1.0]]").replace("norm = \"1\"", "norm = \"2\"");
+        assert!(Scenario::from_toml(&text).unwrap_err().to_string().contains("positive definite"));
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let s = Scenario::from_toml(EX1).unwrap();
+        let back = Scenario::from_toml(&s.to_toml()).unwrap();
+        assert_eq!(s, back);
+    }
+}

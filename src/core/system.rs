@@ -1,0 +1,467 @@
+//! A scenario compiled into evaluable pieces: F± = f + g u±, their Jacobians, the switching
+//! function H and its gradient.
+
+use super::expr::{Graph, NodeId, Program, Scope, Scratch};
+use super::measure::{Branch, Norm};
+use super::scenario::{Scenario, ScenarioError};
+
+/// Which vector field a Jacobian or measure refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Loop {
+    /// The open loop f.
+    Open,
+    /// The closed loop with u⁺: F⁺ = f + g u⁺.
+    Plus,
+    /// The closed loop with u⁻: F⁻ = f + g u⁻.
+    Minus,
+}
+
+impl Loop {
+    /// Parses "open", "plus", "minus".
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "open" => Some(Self::Open),
+            "plus" => Some(Self::Plus),
+            "minus" => Some(Self::Minus),
+            _ => None,
+        }
+    }
+}
+
+/// How H is defined.
+#[derive(Debug, Clone)]
+enum Switching {
+    /// H = μ(∂f/∂x) + c̄; ∇H along the active branch, from ∂²f.
+    Auto,
+    /// H typed by the user, with its symbolic gradient.
+    Expr { h: NodeId, grad: Vec<NodeId> },
+}
+
+/// A compiled scenario.
+#[derive(Debug, Clone)]
+pub struct System {
+    /// The source scenario.
+    pub scenario: Scenario,
+    /// Number of states.
+    pub n: usize,
+    /// Number of inputs.
+    pub m: usize,
+    /// The norm in use (may differ from the scenario's when overridden).
+    pub norm: Norm,
+    /// The desired rate c̄.
+    pub c_bar: f64,
+    graph: Graph,
+    jac: [Vec<NodeId>; 3],
+    f_plus: Vec<NodeId>,
+    f_minus: Vec<NodeId>,
+    u_plus: Vec<NodeId>,
+    u_minus: Vec<NodeId>,
+    switching: Switching,
+    prog_jac: [Program; 3],
+    prog_plus: Program,
+    prog_minus: Program,
+    prog_cont: Option<Program>,
+    prog_open: Program,
+    prog_h: Program,
+}
+
+fn loop_index(l: Loop) -> usize {
+    match l {
+        Loop::Open => 0,
+        Loop::Plus => 1,
+        Loop::Minus => 2,
+    }
+}
+
+impl System {
+    /// Compiles a scenario. Expression errors name the field and the span.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        scenario.validate_shape()?;
+        let n = scenario.n();
+        let m = scenario.m();
+        let scope = Scope {
+            states: scenario.states.clone(),
+            params: scenario.params.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        };
+        let mut graph = Graph::new();
+        let parse = |graph: &mut Graph, field: String, src: &str| -> Result<NodeId, ScenarioError> {
+            graph.parse(src, &scope).map_err(|e| {
+                let start = e.span.start.min(src.len());
+                let prefix = src[..start].chars().count();
+                let width = src[start..e.span.end.clamp(start, src.len())].chars().count().max(1);
+                ScenarioError::Expr {
+                    field,
+                    message: e.message.clone(),
+                    source_text: src.to_string(),
+                    caret: format!("{}{}", " ".repeat(prefix), "^".repeat(width)),
+                    span: e.span,
+                }
+            })
+        };
+        let f: Vec<NodeId> = scenario
+            .f
+            .iter()
+            .enumerate()
+            .map(|(i, s)| parse(&mut graph, format!("f[{}]", i + 1), s))
+            .collect::<Result<_, _>>()?;
+        let zero = graph.constant(0.0);
+        let g: Vec<Vec<NodeId>> = match &scenario.g {
+            Some(rows) => rows
+                .iter()
+                .enumerate()
+                .map(|(i, row)| {
+                    row.iter()
+                        .enumerate()
+                        .map(|(j, s)| parse(&mut graph, format!("g[{}][{}]", i + 1, j + 1), s))
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<_, _>>()?,
+            None => vec![vec![zero; m]; n],
+        };
+        let inputs = |graph: &mut Graph, field: &str, v: &Option<Vec<String>>| -> Result<Vec<NodeId>, ScenarioError> {
+            match v {
+                Some(v) => v
+                    .iter()
+                    .enumerate()
+                    .map(|(k, s)| parse(graph, format!("{field}[{}]", k + 1), s))
+                    .collect(),
+                None => Ok(vec![zero; m]),
+            }
+        };
+        let u_plus = inputs(&mut graph, "u_plus", &scenario.u_plus)?;
+        let u_minus = inputs(&mut graph, "u_minus", &scenario.u_minus)?;
+        let u_cont = match &scenario.u_continuous {
+            Some(_) => Some(inputs(&mut graph, "u_continuous", &scenario.u_continuous)?),
+            None => None,
+        };
+        let switching = if scenario.switching.trim() == "auto" {
+            Switching::Auto
+        } else {
+            let h = parse(&mut graph, "switching".into(), &scenario.switching)?;
+            let grad = (0..n).map(|k| graph.diff(h, k as u32)).collect();
+            Switching::Expr { h, grad }
+        };
+        let closed = |graph: &mut Graph, u: &[NodeId]| -> Vec<NodeId> {
+            (0..n)
+                .map(|i| {
+                    let mut acc = f[i];
+                    for (k, &uk) in u.iter().enumerate() {
+                        let t = graph.mul(g[i][k], uk);
+                        acc = graph.add(acc, t);
+                    }
+                    acc
+                })
+                .collect()
+        };
+        let f_plus = closed(&mut graph, &u_plus);
+        let f_minus = closed(&mut graph, &u_minus);
+        let f_cont = u_cont.as_ref().map(|u| closed(&mut graph, u));
+        let jacobian = |graph: &mut Graph, field: &[NodeId]| -> Vec<NodeId> {
+            let mut j = Vec::with_capacity(n * n);
+            for &fi in field {
+                for k in 0..n {
+                    j.push(graph.diff(fi, k as u32));
+                }
+            }
+            j
+        };
+        let jac_open = jacobian(&mut graph, &f);
+        let jac_plus = jacobian(&mut graph, &f_plus);
+        let jac_minus = jacobian(&mut graph, &f_minus);
+        let h_outputs: Vec<NodeId> = match &switching {
+            Switching::Auto => {
+                // J (n²) then ∂J/∂x_k for k = 0..n (n³), for ∇H along the active branch.
+                let mut out = jac_open.clone();
+                for k in 0..n {
+                    for &e in &jac_open {
+                        out.push(graph.diff(e, k as u32));
+                    }
+                }
+                out
+            }
+            Switching::Expr { h, grad } => {
+                let mut out = vec![*h];
+                out.extend(grad);
+                out
+            }
+        };
+        let rhs_outputs = |field: &[NodeId], u: &[NodeId]| -> Vec<NodeId> { field.iter().chain(u).copied().collect() };
+        let prog_jac = [
+            Program::compile(&graph, &jac_open, n),
+            Program::compile(&graph, &jac_plus, n),
+            Program::compile(&graph, &jac_minus, n),
+        ];
+        let prog_plus = Program::compile(&graph, &rhs_outputs(&f_plus, &u_plus), n);
+        let prog_minus = Program::compile(&graph, &rhs_outputs(&f_minus, &u_minus), n);
+        let prog_cont = match (&f_cont, &u_cont) {
+            (Some(fc), Some(uc)) => Some(Program::compile(&graph, &rhs_outputs(fc, uc), n)),
+            _ => None,
+        };
+        let prog_open = Program::compile(&graph, &rhs_outputs(&f, &vec![zero; m]), n);
+        let prog_h = Program::compile(&graph, &h_outputs, n);
+        Ok(Self {
+            norm: scenario.norm()?,
+            c_bar: scenario.measure.c_bar,
+            scenario: scenario.clone(),
+            n,
+            m,
+            graph,
+            jac: [jac_open, jac_plus, jac_minus],
+            f_plus,
+            f_minus,
+            u_plus,
+            u_minus,
+            switching,
+            prog_jac,
+            prog_plus,
+            prog_minus,
+            prog_cont,
+            prog_open,
+            prog_h,
+        })
+    }
+
+    /// The compiled Jacobian program of a loop (n² outputs, row-major).
+    pub fn jacobian_program(&self, l: Loop) -> &Program {
+        &self.prog_jac[loop_index(l)]
+    }
+
+    /// Whether H is the paper's automatic choice μ(∂f/∂x) + c̄.
+    pub fn auto_switching(&self) -> bool {
+        matches!(self.switching, Switching::Auto)
+    }
+
+    /// Whether a continuous comparison law û is given.
+    pub fn has_continuous_law(&self) -> bool {
+        self.prog_cont.is_some()
+    }
+
+    /// The symbolic Jacobian of a loop, printed, row by row.
+    pub fn jacobian_text(&self, l: Loop) -> Vec<Vec<String>> {
+        let names = &self.scenario.states;
+        self.jac[loop_index(l)]
+            .chunks(self.n)
+            .map(|row| row.iter().map(|&e| self.graph.display(e, names)).collect())
+            .collect()
+    }
+
+    /// F± printed.
+    pub fn field_text(&self, plus: bool) -> Vec<String> {
+        let names = &self.scenario.states;
+        let v = if plus { &self.f_plus } else { &self.f_minus };
+        v.iter().map(|&e| self.graph.display(e, names)).collect()
+    }
+
+    /// u± printed.
+    pub fn input_text(&self, plus: bool) -> Vec<String> {
+        let names = &self.scenario.states;
+        let v = if plus { &self.u_plus } else { &self.u_minus };
+        v.iter().map(|&e| self.graph.display(e, names)).collect()
+    }
+
+    /// A scratch-holding evaluator for repeated single-point calls.
+    pub fn evaluator(&self) -> Evaluator<'_> {
+        Evaluator {
+            sys: self,
+            s_jac: [self.prog_jac[0].scratch(), self.prog_jac[1].scratch(), self.prog_jac[2].scratch()],
+            s_plus: self.prog_plus.scratch(),
+            s_minus: self.prog_minus.scratch(),
+            s_cont: self.prog_cont.as_ref().map(Program::scratch),
+            s_open: self.prog_open.scratch(),
+            s_h: self.prog_h.scratch(),
+            buf: vec![0.0; self.n + self.m],
+            hbuf: vec![0.0; self.prog_h.n_outputs()],
+        }
+    }
+}
+
+/// The value of H at a point with what it was computed from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwitchingValue {
+    /// H(x).
+    pub h: f64,
+    /// The active branch of the measure (auto H only).
+    pub branch: Option<Branch>,
+}
+
+/// Single-point evaluation with cached scratch memory (not thread-safe; make one per thread).
+pub struct Evaluator<'a> {
+    sys: &'a System,
+    s_jac: [Scratch; 3],
+    s_plus: Scratch,
+    s_minus: Scratch,
+    s_cont: Option<Scratch>,
+    s_open: Scratch,
+    s_h: Scratch,
+    buf: Vec<f64>,
+    hbuf: Vec<f64>,
+}
+
+/// Which vector field to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// F⁺ (u = u⁺).
+    Plus,
+    /// F⁻ (u = u⁻).
+    Minus,
+    /// f + g û with the continuous comparison law (falls back to u⁻ when absent).
+    Continuous,
+    /// The open loop f (u = 0).
+    Open,
+}
+
+impl Evaluator<'_> {
+    /// The system.
+    pub fn system(&self) -> &System {
+        self.sys
+    }
+
+    /// Evaluates a vector field: writes ẋ into `dx` and u into `u`.
+    pub fn field(&mut self, which: Field, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
+        let n = self.sys.n;
+        let m = self.sys.m;
+        let (p, s) = match which {
+            Field::Plus => (&self.sys.prog_plus, &mut self.s_plus),
+            Field::Minus => (&self.sys.prog_minus, &mut self.s_minus),
+            Field::Continuous => match (&self.sys.prog_cont, &mut self.s_cont) {
+                (Some(p), Some(s)) => (p, s),
+                _ => (&self.sys.prog_minus, &mut self.s_minus),
+            },
+            Field::Open => (&self.sys.prog_open, &mut self.s_open),
+        };
+        p.eval_point(s, x, &mut self.buf);
+        dx[..n].copy_from_slice(&self.buf[..n]);
+        u[..m].copy_from_slice(&self.buf[n..n + m]);
+    }
+
+    /// The Jacobian of a loop at x (row-major n×n).
+    pub fn jacobian(&mut self, l: Loop, x: &[f64], out: &mut [f64]) {
+        let i = loop_index(l);
+        self.sys.prog_jac[i].eval_point(&mut self.s_jac[i], x, out);
+    }
+
+    /// μ of the Jacobian of a loop at x.
+    pub fn mu(&mut self, l: Loop, x: &[f64]) -> f64 {
+        let n = self.sys.n;
+        let mut j = vec![0.0; n * n];
+        self.jacobian(l, x, &mut j);
+        self.sys.norm.mu(&j, n)
+    }
+
+    /// H(x).
+    pub fn h(&mut self, x: &[f64]) -> SwitchingValue {
+        let n = self.sys.n;
+        match &self.sys.switching {
+            Switching::Auto => {
+                let mut j = vec![0.0; n * n];
+                self.jacobian(Loop::Open, x, &mut j);
+                let (mu, br) = self.sys.norm.mu_branch(&j, n);
+                SwitchingValue {
+                    h: mu + self.sys.c_bar,
+                    branch: Some(br),
+                }
+            }
+            Switching::Expr { .. } => {
+                self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+                SwitchingValue {
+                    h: self.hbuf[0],
+                    branch: None,
+                }
+            }
+        }
+    }
+
+    /// H(x) only, the fast path used by event location.
+    pub fn h_value(&mut self, x: &[f64]) -> f64 {
+        let n = self.sys.n;
+        match &self.sys.switching {
+            Switching::Auto => {
+                let mut j = [0.0f64; 64];
+                if n * n <= 64 {
+                    self.sys.prog_jac[0].eval_point(&mut self.s_jac[0], x, &mut j[..n * n]);
+                    self.sys.norm.mu(&j[..n * n], n) + self.sys.c_bar
+                } else {
+                    self.h(x).h
+                }
+            }
+            Switching::Expr { .. } => {
+                self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+                self.hbuf[0]
+            }
+        }
+    }
+
+    /// ∇H(x), along the active branch for the automatic H; also says whether the branch is
+    /// ambiguous there (H not differentiable, gradient one-sided).
+    pub fn grad_h(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
+        let n = self.sys.n;
+        self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+        match &self.sys.switching {
+            Switching::Auto => {
+                let j = &self.hbuf[..n * n];
+                let (_, br) = self.sys.norm.mu_branch(j, n);
+                for (k, gk) in grad.iter_mut().enumerate().take(n) {
+                    let dj = &self.hbuf[n * n * (k + 1)..n * n * (k + 2)];
+                    *gk = self.sys.norm.mu_derivative(j, dj, n, br);
+                }
+                br.ambiguous
+            }
+            Switching::Expr { .. } => {
+                grad[..n].copy_from_slice(&self.hbuf[1..=n]);
+                false
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn ex1() -> Scenario {
+        Scenario::from_toml(
+            r#"
+states = ["x1", "x2"]
+f = ["-4*x1", "x2^2 - 6*x2"]
+g = [["1"], ["2"]]
+u_plus = ["-10*x2"]
+[measure]
+c_bar = 2.0
+"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn closed_loop_jacobian_follows_the_papers_formula() {
+        let sys = System::new(&ex1()).unwrap();
+        assert_eq!(sys.jacobian_text(Loop::Plus), vec![vec!["-4", "-10"], vec!["0", "2*x2 - 26"]]);
+        assert_eq!(sys.jacobian_text(Loop::Open), vec![vec!["-4", "0"], vec!["0", "2*x2 - 6"]]);
+    }
+
+    #[test]
+    fn auto_switching_gradient_on_sigma() {
+        let sys = System::new(&ex1()).unwrap();
+        let mut ev = sys.evaluator();
+        let x = [0.3, 2.0];
+        assert_relative_eq!(ev.h_value(&x), 0.0, epsilon = 1e-14);
+        let mut g = [0.0; 2];
+        let amb = ev.grad_h(&x, &mut g);
+        assert!(!amb);
+        assert_relative_eq!(g[0], 0.0);
+        assert_relative_eq!(g[1], 2.0);
+    }
+
+    #[test]
+    fn open_field_removes_nonzero_u_minus() {
+        let mut s = ex1();
+        s.u_minus = Some(vec!["x1 + 1".into()]);
+        let sys = System::new(&s).unwrap();
+        let mut ev = sys.evaluator();
+        let (mut dx, mut u) = ([0.0; 2], [0.0; 1]);
+        ev.field(Field::Open, &[1.0, 3.0], &mut dx, &mut u);
+        assert_relative_eq!(dx[0], -4.0, epsilon = 1e-14);
+        assert_relative_eq!(dx[1], 9.0 - 18.0, epsilon = 1e-14);
+    }
+}

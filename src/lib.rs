@@ -1,0 +1,10 @@
+//! contraction-lab: a design playground for nonlinear control by contraction theory.
+//!
+//! See `ARCHITECTURE.md` for the layering. [`core`] is the pure math; [`ui`] the egui views
+//! shared by the desktop app, the browser build and the headless renderer ([`render`]);
+//! [`cli`] the command-line front end.
+
+pub mod cli;
+pub mod core;
+pub mod render;
+pub mod ui;

@@ -1,0 +1,403 @@
+//! Headless rendering: the same egui views as the app, drawn through egui-wgpu into an
+//! offscreen texture and written as PNG, with no window and no display server. Runs on any
+//! wgpu adapter, including lavapipe (Debian `mesa-vulkan-drivers`) on a CPU-only machine.
+
+use std::path::Path;
+
+use anyhow::{Context, anyhow, bail};
+use serde::Serialize;
+
+use crate::core::analysis::lerp;
+use crate::core::scenario::Scenario;
+use crate::ui::{Playground, Synchronous, Tab};
+
+/// A view that can be rendered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum View {
+    /// μ heatmap with S⁺/S⁻/Σ/C_d.
+    Heatmap,
+    /// Phase portrait with the pair.
+    Phase,
+    /// |x − y| against the bound.
+    Decay,
+    /// The conditions panel.
+    Conditions,
+}
+
+impl View {
+    /// All views, in file order.
+    pub const ALL: [View; 4] = [View::Heatmap, View::Phase, View::Decay, View::Conditions];
+
+    /// File stem.
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Heatmap => "heatmap",
+            View::Phase => "phase",
+            View::Decay => "decay",
+            View::Conditions => "conditions",
+        }
+    }
+
+    fn tab(self) -> Tab {
+        match self {
+            View::Heatmap => Tab::Heatmap,
+            View::Phase => Tab::Phase,
+            View::Decay => Tab::Decay,
+            View::Conditions => Tab::Conditions,
+        }
+    }
+
+    fn title(self) -> &'static str {
+        match self {
+            View::Heatmap => "matrix measure of the Jacobian with S⁺, S⁻, Σ and C_d",
+            View::Phase => "phase portrait with the trajectory pair",
+            View::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
+            View::Conditions => "the conditions of Theorem 3 on C_d",
+        }
+    }
+}
+
+/// Parses `heatmap,phase,decay,conditions` or `all`.
+pub fn parse_views(s: &str) -> anyhow::Result<Vec<View>> {
+    if s.trim() == "all" {
+        return Ok(View::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for p in s.split(',') {
+        let v = View::ALL
+            .into_iter()
+            .find(|v| v.name() == p.trim())
+            .ok_or_else(|| anyhow!("unknown view `{}`; the views are heatmap, phase, decay, conditions (or all)", p.trim()))?;
+        if !out.contains(&v) {
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+/// What to render.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    /// Views to render.
+    pub views: Vec<View>,
+    /// Width in points.
+    pub width: u32,
+    /// Height in points.
+    pub height: u32,
+    /// Pixels per point.
+    pub scale: f32,
+    /// Pair start x0 (default: the scenario's first pair).
+    pub x0: Option<Vec<f64>>,
+    /// Pair start y0.
+    pub y0: Option<Vec<f64>>,
+    /// Pair final time.
+    pub t_end: Option<f64>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self { views: View::ALL.to_vec(), width: 900, height: 640, scale: 1.0, x0: None, y0: None, t_end: None }
+    }
+}
+
+/// The manifest written next to the figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct Manifest {
+    /// Scenario name.
+    pub scenario: String,
+    /// Norm.
+    pub norm: String,
+    /// c̄.
+    pub c_bar: f64,
+    /// The conditions report.
+    pub conditions: crate::core::analysis::ConditionsReport,
+    /// Files written, relative to the output folder.
+    pub files: Vec<String>,
+    /// wgpu backend.
+    pub backend: String,
+    /// Adapter name.
+    pub adapter: String,
+    /// Image size in pixels.
+    pub size_px: [u32; 2],
+}
+
+/// An offscreen wgpu device with an egui renderer.
+pub struct Headless {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    renderer: egui_wgpu::Renderer,
+    /// Adapter name.
+    pub adapter_name: String,
+    /// Backend name.
+    pub backend: String,
+}
+
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+impl Headless {
+    /// Finds an adapter (any backend, software ones included) and sets up the renderer.
+    pub fn new() -> anyhow::Result<Self> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .or_else(|_| {
+            pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                force_fallback_adapter: true,
+                ..Default::default()
+            }))
+        })
+        .map_err(|e| {
+            anyhow!(
+                "no GPU adapter could be found for headless rendering ({e}). On Debian/Ubuntu, \
+                 `apt-get install mesa-vulkan-drivers` provides a software Vulkan adapter (lavapipe)"
+            )
+        })?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("contraction-lab headless"),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .context("creating the wgpu device")?;
+        let renderer = egui_wgpu::Renderer::new(&device, FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
+        Ok(Self { device, queue, renderer, adapter_name: info.name, backend: format!("{:?}", info.backend) })
+    }
+
+    /// Runs `ui` for a few passes at `size_pts` and returns RGBA8 pixels (sRGB) with their size.
+    pub fn render(&mut self, size_pts: [u32; 2], ppp: f32, mut ui: impl FnMut(&mut egui::Ui)) -> anyhow::Result<(Vec<u8>, [u32; 2])> {
+        let ctx = egui::Context::default();
+        ctx.set_theme(egui::Theme::Light);
+        ctx.set_pixels_per_point(ppp);
+        let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size_pts[0] as f32, size_pts[1] as f32));
+        let mut output = None;
+        // A few passes so that fonts, layout and plot bounds settle.
+        for pass in 0..4 {
+            let input = egui::RawInput {
+                screen_rect: Some(screen),
+                time: Some(pass as f64 * 0.1),
+                ..Default::default()
+            };
+            let out = ctx.run_ui(input, &mut ui);
+            for (id, deltas) in &out.textures_delta.set {
+                for delta in deltas {
+                    self.renderer.update_texture(&self.device, &self.queue, *id, delta);
+                }
+            }
+            for id in &out.textures_delta.free {
+                self.renderer.free_texture(id);
+            }
+            output = Some(out);
+        }
+        let out = output.ok_or_else(|| anyhow!("no egui output"))?;
+        let prims = ctx.tessellate(out.shapes, ppp);
+        let w = (size_pts[0] as f32 * ppp).round() as u32;
+        let h = (size_pts[1] as f32 * ppp).round() as u32;
+        let max = self.device.limits().max_texture_dimension_2d;
+        if w > max || h > max {
+            bail!("{w}×{h} px exceeds this adapter's texture limit of {max}");
+        }
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("figure"),
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let screen_desc = egui_wgpu::ScreenDescriptor { size_in_pixels: [w, h], pixels_per_point: ppp };
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("figure") });
+        let extra = self.renderer.update_buffers(&self.device, &self.queue, &mut encoder, &prims, &screen_desc);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::WHITE), store: wgpu::StoreOp::Store },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            self.renderer.render(&mut pass, &prims, &screen_desc);
+        }
+        let padded = (w * 4).div_ceil(256) * 256;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: (padded * h) as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        self.queue.submit(extra.into_iter().chain(std::iter::once(encoder.finish())));
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("waiting for the GPU: {e}"))?;
+        rx.recv().map_err(|_| anyhow!("readback was cancelled"))?.map_err(|e| anyhow!("mapping the readback buffer: {e}"))?;
+        let data = slice.get_mapped_range().map_err(|e| anyhow!("reading the readback buffer: {e:?}"))?;
+        let mut rgba = Vec::with_capacity((w * h * 4) as usize);
+        for row in 0..h as usize {
+            let start = row * padded as usize;
+            rgba.extend_from_slice(&data[start..start + (w * 4) as usize]);
+        }
+        drop(data);
+        buffer.unmap();
+        // Free what this context uploaded.
+        for id in ctx.tex_manager().read().allocated().map(|(id, _)| *id).collect::<Vec<_>>() {
+            self.renderer.free_texture(&id);
+        }
+        Ok((rgba, [w, h]))
+    }
+}
+
+/// Encodes RGBA8 pixels as PNG.
+pub fn encode_png(rgba: &[u8], size: [u32; 2]) -> anyhow::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, size[0], size[1]);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header()?;
+        w.write_image_data(rgba)?;
+    }
+    Ok(out)
+}
+
+/// Renders a scenario's views into `out` with a fresh adapter.
+pub fn render_scenario(sc: &Scenario, out: &Path, opts: &RenderOptions) -> anyhow::Result<Manifest> {
+    let mut h = Headless::new()?;
+    render_with(&mut h, sc, out, opts)
+}
+
+/// Renders with an existing adapter (the `figures` command reuses one for all scenarios).
+pub fn render_with(h: &mut Headless, sc: &Scenario, out: &Path, opts: &RenderOptions) -> anyhow::Result<Manifest> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut pg = Playground::with_scenario(sc);
+    if pg.model.system.is_none() {
+        bail!("the scenario does not compile: {:?}", pg.editor.error);
+    }
+    if let Some(t) = opts.t_end {
+        pg.pair_t_end = t;
+    }
+    let first = sc.pairs.first();
+    let x0 = opts.x0.clone().or_else(|| first.map(|p| p.x0.clone()));
+    let y0 = opts.y0.clone().or_else(|| first.map(|p| p.y0.clone()));
+    if let (Some(x0), Some(y0)) = (&x0, &y0) {
+        pg.launch_pair(x0, y0);
+    }
+    let platform = Synchronous;
+    pg.poll(&platform);
+    let mut files = Vec::new();
+    let name = sc.name.clone();
+    for &view in &opts.views {
+        let (rgba, size) = h.render([opts.width, opts.height], opts.scale, |ui| {
+            pg.poll(&platform);
+            egui::CentralPanel::default().show(ui, |ui| {
+                ui.heading(format!("{name} — {}", view.title()));
+                pg.view_ui(ui, view.tab());
+            });
+        })?;
+        let file = format!("{}.png", view.name());
+        std::fs::write(out.join(&file), encode_png(&rgba, size)?).with_context(|| format!("writing {file}"))?;
+        files.push(file);
+        let csv = format!("{}.csv", view.name());
+        std::fs::write(out.join(&csv), view_data_csv(&pg, view)).with_context(|| format!("writing {csv}"))?;
+        files.push(csv);
+    }
+    let sys = pg.model.system.clone().ok_or_else(|| anyhow!("no system"))?;
+    let an = pg.model.analysis.clone().ok_or_else(|| anyhow!("no analysis"))?;
+    let manifest = Manifest {
+        scenario: sc.name.clone(),
+        norm: sys.norm.kind.as_str().into(),
+        c_bar: sys.c_bar,
+        conditions: an.conditions.clone(),
+        files: {
+            let mut f = files.clone();
+            f.push("manifest.json".into());
+            f
+        },
+        backend: h.backend.clone(),
+        adapter: h.adapter_name.clone(),
+        size_px: [(opts.width as f32 * opts.scale).round() as u32, (opts.height as f32 * opts.scale).round() as u32],
+    };
+    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?).context("writing manifest.json")?;
+    Ok(manifest)
+}
+
+/// The data behind a view, as CSV.
+pub fn view_data_csv(pg: &Playground, view: View) -> String {
+    let mut s = String::new();
+    let Some(an) = &pg.model.analysis else { return s };
+    let names = pg.model.system.as_ref().map(|s| s.scenario.states.clone()).unwrap_or_default();
+    match view {
+        View::Heatmap => {
+            let g = &an.mu_open;
+            s.push_str(&format!("{},{},mu_open,mu_plus,mu_minus,H\n", names[an.slice.ax], names[an.slice.ay]));
+            for iy in 0..g.ny {
+                for ix in 0..g.nx {
+                    let k = iy * g.nx + ix;
+                    s.push_str(&format!(
+                        "{},{},{},{},{},{}\n",
+                        lerp(an.slice.x, ix, g.nx),
+                        lerp(an.slice.y, iy, g.ny),
+                        g.values[k],
+                        an.mu_plus.values[k],
+                        an.mu_minus.values[k],
+                        an.h.values[k]
+                    ));
+                }
+            }
+        }
+        View::Phase => {
+            if let Some(p) = &pg.model.pair {
+                let hdr: Vec<String> = names.iter().map(|n| format!("x_{n}")).chain(names.iter().map(|n| format!("y_{n}"))).collect();
+                s.push_str(&format!("t,{}\n", hdr.join(",")));
+                for i in 0..p.x.t.len().min(p.y.t.len()) {
+                    let row: Vec<String> = p.x.states[i].iter().chain(&p.y.states[i]).map(|v| v.to_string()).collect();
+                    s.push_str(&format!("{},{}\n", p.x.t[i], row.join(",")));
+                }
+            }
+        }
+        View::Decay => {
+            if let Some(p) = &pg.model.pair {
+                let (d, b) = &p.closed;
+                s.push_str("t,distance_switched,bound,distance_open_loop\n");
+                let d0 = d.value.first().copied().unwrap_or(0.0);
+                for i in 0..d.t.len() {
+                    let open = p.open.as_ref().and_then(|(_, _, o)| o.value.get(i)).map_or(String::new(), |v| v.to_string());
+                    s.push_str(&format!("{},{},{},{}\n", d.t[i], d.value[i], b.k * d0 * (-b.c * d.t[i]).exp(), open));
+                }
+            }
+        }
+        View::Conditions => {
+            s.push_str("id,holds,worst,limit,points,undefined,at\n");
+            for c in &an.conditions.conditions {
+                let at = c.at.as_ref().map_or(String::new(), |a| a.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
+                s.push_str(&format!("{},{},{},{},{},{},{}\n", c.id, c.holds, c.worst.map_or(String::new(), |w| w.to_string()), c.limit, c.points, c.undefined, at));
+            }
+        }
+    }
+    s
+}

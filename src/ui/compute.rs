@@ -1,0 +1,288 @@
+//! Background analysis for the views: μ maps, H, Σ, nullclines, equilibria and the
+//! conditions, computed in steps so that it can run on a worker thread (native) or a few
+//! rows per frame (web) with the same code.
+
+use std::sync::Arc;
+
+use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
+use crate::core::system::{Field, Loop, System};
+
+/// Everything the views draw that is expensive to compute.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// Request counter this answers.
+    pub generation: u64,
+    /// Window and slice.
+    pub slice: Slice,
+    /// μ(∂f/∂x).
+    pub mu_open: Grid,
+    /// μ(∂F⁺/∂x).
+    pub mu_plus: Grid,
+    /// μ(∂F⁻/∂x).
+    pub mu_minus: Grid,
+    /// H over the window.
+    pub h: Grid,
+    /// Σ polylines.
+    pub sigma: Vec<Vec<[f64; 2]>>,
+    /// Σ vertices classified: 0 crossing, 1 attractive sliding, 2 repulsive sliding.
+    pub sigma_kind: Vec<Vec<u8>>,
+    /// Zero sets of the two plotted closed-loop field components.
+    pub nullclines: [Vec<Vec<[f64; 2]>>; 2],
+    /// Equilibria of the closed loop in the slice, with Jacobian eigenvalues (re, im).
+    pub equilibria: Vec<([f64; 2], Vec<(f64, f64)>)>,
+    /// The three conditions over C_d.
+    pub conditions: ConditionsReport,
+    /// Fraction of the window in S⁺.
+    pub fraction_s_plus: f64,
+    /// Compute time of the maps (s).
+    pub map_secs: f64,
+}
+
+/// A step-wise analysis job.
+pub struct AnalysisJob {
+    sys: Arc<System>,
+    generation: u64,
+    slice: Slice,
+    nx: usize,
+    ny: usize,
+    conditions_grid: usize,
+    row: usize,
+    open: Vec<f64>,
+    plus: Vec<f64>,
+    minus: Vec<f64>,
+    map_secs: f64,
+}
+
+impl AnalysisJob {
+    /// A job for a system over a slice at nx×ny.
+    pub fn new(sys: Arc<System>, generation: u64, slice: Slice, nx: usize, ny: usize, conditions_grid: usize) -> Self {
+        let len = nx * ny;
+        Self {
+            sys,
+            generation,
+            slice,
+            nx,
+            ny,
+            conditions_grid,
+            row: 0,
+            open: vec![0.0; len],
+            plus: vec![0.0; len],
+            minus: vec![0.0; len],
+            map_secs: 0.0,
+        }
+    }
+
+    /// Which request this job answers.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Fraction done in [0, 1].
+    pub fn progress(&self) -> f32 {
+        self.row as f32 / (self.ny as f32 + 1.0)
+    }
+
+    /// Does work until `budget_secs` has passed; returns the result when finished.
+    pub fn step(&mut self, budget_secs: f64) -> Option<Analysis> {
+        let start = web_time::Instant::now();
+        let sys = self.sys.as_ref();
+        let (nx, ny) = (self.nx, self.ny);
+        if self.row < ny {
+            // Whole-map calls use all cores; row batches keep the web responsive.
+            let rows_per_call = if budget_secs.is_infinite() { ny } else { 4 };
+            let mut s_open = sys.jacobian_program(Loop::Open).scratch();
+            let mut s_plus = sys.jacobian_program(Loop::Plus).scratch();
+            let mut s_minus = sys.jacobian_program(Loop::Minus).scratch();
+            while self.row < ny {
+                if budget_secs.is_infinite() {
+                    let t0 = web_time::Instant::now();
+                    self.open = analysis::mu_map(sys, Loop::Open, &self.slice, nx, ny).values;
+                    self.plus = analysis::mu_map(sys, Loop::Plus, &self.slice, nx, ny).values;
+                    self.minus = analysis::mu_map(sys, Loop::Minus, &self.slice, nx, ny).values;
+                    self.map_secs += t0.elapsed().as_secs_f64();
+                    self.row = ny;
+                    break;
+                }
+                let t0 = web_time::Instant::now();
+                for _ in 0..rows_per_call {
+                    if self.row >= ny {
+                        break;
+                    }
+                    let r = self.row;
+                    let span = r * nx..(r + 1) * nx;
+                    analysis::mu_row(sys, Loop::Open, &self.slice, nx, ny, r, &mut s_open, &mut self.open[span.clone()]);
+                    analysis::mu_row(sys, Loop::Plus, &self.slice, nx, ny, r, &mut s_plus, &mut self.plus[span.clone()]);
+                    analysis::mu_row(sys, Loop::Minus, &self.slice, nx, ny, r, &mut s_minus, &mut self.minus[span]);
+                    self.row += 1;
+                }
+                self.map_secs += t0.elapsed().as_secs_f64();
+                if start.elapsed().as_secs_f64() > budget_secs {
+                    return None;
+                }
+            }
+            if !budget_secs.is_infinite() && start.elapsed().as_secs_f64() > budget_secs {
+                return None;
+            }
+        }
+        Some(self.finish())
+    }
+
+    fn finish(&mut self) -> Analysis {
+        let sys = self.sys.as_ref();
+        let (nx, ny) = (self.nx, self.ny);
+        let grid = |values: Vec<f64>| Grid { nx, ny, values, slice: self.slice.clone() };
+        let mu_open = grid(std::mem::take(&mut self.open));
+        let mu_plus = grid(std::mem::take(&mut self.plus));
+        let mu_minus = grid(std::mem::take(&mut self.minus));
+        let h = h_grid(sys, &mu_open);
+        let sigma = analysis::sigma_polylines(&h);
+        let sigma_kind = classify_sigma(sys, &self.slice, &sigma);
+        let fraction_s_plus = analysis::fractions(&h).s_plus;
+        let nullclines = nullclines(sys, &self.slice, &h);
+        let equilibria = equilibria(sys, &self.slice);
+        let conditions = analysis::check_conditions(sys, self.conditions_grid);
+        Analysis {
+            generation: self.generation,
+            slice: self.slice.clone(),
+            mu_open,
+            mu_plus,
+            mu_minus,
+            h,
+            sigma,
+            sigma_kind,
+            nullclines,
+            equilibria,
+            conditions,
+            fraction_s_plus,
+            map_secs: self.map_secs,
+        }
+    }
+}
+
+/// H on the grid of `mu_open` (μ + c̄ when automatic, the typed H otherwise).
+pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
+    if sys.auto_switching() {
+        let mut g = mu_open.clone();
+        for v in &mut g.values {
+            *v += sys.c_bar;
+        }
+        g
+    } else {
+        analysis::h_map(sys, &mu_open.slice, mu_open.nx, mu_open.ny)
+    }
+}
+
+/// Classifies Σ vertices by σ± = ∇H·F±.
+pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<u8>> {
+    let mut ev = sys.evaluator();
+    let n = sys.n;
+    let (mut fp, mut fm, mut u, mut g) = (vec![0.0; n], vec![0.0; n], vec![0.0; sys.m], vec![0.0; n]);
+    sigma
+        .iter()
+        .map(|line| {
+            line.iter()
+                .map(|p| {
+                    let mut x = slice.base.clone();
+                    x[slice.ax] = p[0];
+                    x[slice.ay] = p[1];
+                    ev.field(Field::Plus, &x, &mut fp, &mut u);
+                    ev.field(Field::Minus, &x, &mut fm, &mut u);
+                    ev.grad_h(&x, &mut g);
+                    let sp: f64 = g.iter().zip(&fp).map(|(a, b)| a * b).sum();
+                    let sm: f64 = g.iter().zip(&fm).map(|(a, b)| a * b).sum();
+                    if sp * sm > 0.0 {
+                        0
+                    } else if sp <= 0.0 && sm >= 0.0 {
+                        1
+                    } else {
+                        2
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The closed-loop field at x (F⁺ where H > 0, F⁻ elsewhere).
+pub fn closed_field(ev: &mut crate::core::system::Evaluator<'_>, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
+    let h = ev.h_value(x);
+    ev.field(if h > 0.0 { Field::Plus } else { Field::Minus }, x, dx, u);
+}
+
+fn nullclines(sys: &System, slice: &Slice, h: &Grid) -> [Vec<Vec<[f64; 2]>>; 2] {
+    let (nx, ny) = (h.nx.min(160), h.ny.min(160));
+    let mut ev = sys.evaluator();
+    let n = sys.n;
+    let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
+    let mut comp = [vec![0.0; nx * ny], vec![0.0; nx * ny]];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let x = slice.state_at(ix, iy, nx, ny);
+            closed_field(&mut ev, &x, &mut dx, &mut u);
+            comp[0][iy * nx + ix] = dx[slice.ax];
+            comp[1][iy * nx + ix] = dx[slice.ay];
+        }
+    }
+    let [c0, c1] = comp;
+    let g = |values| Grid { nx, ny, values, slice: slice.clone() };
+    [analysis::sigma_polylines(&g(c0)), analysis::sigma_polylines(&g(c1))]
+}
+
+/// Equilibria of the closed loop in the plotted plane, by Newton from a grid of seeds.
+fn equilibria(sys: &System, slice: &Slice) -> Vec<([f64; 2], Vec<(f64, f64)>)> {
+    let n = sys.n;
+    let mut ev = sys.evaluator();
+    let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
+    let mut j = vec![0.0; n * n];
+    let mut found: Vec<([f64; 2], Vec<(f64, f64)>)> = Vec::new();
+    let (ax, ay) = (slice.ax, slice.ay);
+    let span = ((slice.x[1] - slice.x[0]).powi(2) + (slice.y[1] - slice.y[0]).powi(2)).sqrt();
+    for sy in 0..8 {
+        for sx in 0..8 {
+            let mut x = slice.state_at(sx, sy, 8, 8);
+            let mut ok = false;
+            for _ in 0..40 {
+                closed_field(&mut ev, &x, &mut dx, &mut u);
+                let h = ev.h_value(&x);
+                ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
+                let (a, b, c, d) = (j[ax * n + ax], j[ax * n + ay], j[ay * n + ax], j[ay * n + ay]);
+                let det = a * d - b * c;
+                if !det.is_finite() || det.abs() < 1e-14 {
+                    break;
+                }
+                let (f0, f1) = (dx[ax], dx[ay]);
+                let s0 = (d * f0 - b * f1) / det;
+                let s1 = (-c * f0 + a * f1) / det;
+                x[ax] -= s0;
+                x[ay] -= s1;
+                if !(x[ax].is_finite() && x[ay].is_finite()) {
+                    break;
+                }
+                if s0.hypot(s1) < 1e-12 * span.max(1.0) {
+                    closed_field(&mut ev, &x, &mut dx, &mut u);
+                    ok = dx[ax].hypot(dx[ay]) < 1e-8;
+                    break;
+                }
+            }
+            let inside = x[ax] >= slice.x[0] && x[ax] <= slice.x[1] && x[ay] >= slice.y[0] && x[ay] <= slice.y[1];
+            if ok && inside && !found.iter().any(|(p, _)| (p[0] - x[ax]).hypot(p[1] - x[ay]) < 1e-6 * span.max(1.0)) {
+                let h = ev.h_value(&x);
+                ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
+                let (a, b, c, d) = (j[ax * n + ax], j[ax * n + ay], j[ay * n + ax], j[ay * n + ay]);
+                let tr = a + d;
+                let det = a * d - b * c;
+                let disc = tr * tr / 4.0 - det;
+                let eig = if disc >= 0.0 {
+                    vec![(tr / 2.0 + disc.sqrt(), 0.0), (tr / 2.0 - disc.sqrt(), 0.0)]
+                } else {
+                    vec![(tr / 2.0, (-disc).sqrt()), (tr / 2.0, -(-disc).sqrt())]
+                };
+                found.push(([x[ax], x[ay]], eig));
+            }
+            if found.len() >= 12 {
+                return found;
+            }
+        }
+    }
+    found
+}

@@ -1,0 +1,502 @@
+//! The system editor (side panel): states, f, g, u±, H, parameters, norm, c̄ and C_d.
+//! Errors show inline under the field with the offending span highlighted, while the views
+//! keep the last good system.
+
+use std::collections::BTreeMap;
+
+use crate::core::analysis::Slice;
+use crate::core::measure::NormKind;
+use crate::core::scenario::{MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec};
+use crate::core::system::{Loop, System};
+
+/// An error attached to one field of the editor ("f[2]", "g[1][1]", "switching", …).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    /// Field name; empty for errors about the whole scenario.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+    /// Byte span in the field's text.
+    pub span: Option<std::ops::Range<usize>>,
+}
+
+/// What an edit changed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Change {
+    /// Nothing.
+    None,
+    /// Only c̄ (re-threshold, no recompile).
+    CBar(f64),
+    /// Anything else (recompile).
+    System,
+}
+
+/// Weighting of the norm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum Weighting {
+    /// Plain p-norm.
+    None,
+    /// Diagonal W.
+    Diagonal,
+    /// Metric P (2-norm).
+    Metric,
+}
+
+/// One parameter with its slider range.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+pub struct Param {
+    /// Name.
+    pub name: String,
+    /// Value.
+    pub value: f64,
+    /// Slider range.
+    pub range: [f64; 2],
+}
+
+/// Editor state (persisted).
+#[derive(Debug, Clone, serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct SystemEditor {
+    /// Scenario name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// State names, comma-separated.
+    pub states: String,
+    /// Input names, comma-separated.
+    pub inputs: String,
+    /// f entries.
+    pub f: Vec<String>,
+    /// g entries, n×m.
+    pub g: Vec<Vec<String>>,
+    /// u⁺ entries.
+    pub u_plus: Vec<String>,
+    /// u⁻ entries.
+    pub u_minus: Vec<String>,
+    /// û entries for the effort comparison (empty = u⁺ everywhere).
+    pub u_continuous: Vec<String>,
+    /// Use H = μ(∂f/∂x) + c̄.
+    pub auto_switching: bool,
+    /// Typed H.
+    pub switching: String,
+    /// Parameters.
+    pub params: Vec<Param>,
+    /// Norm.
+    pub norm: NormKind,
+    /// Weighting.
+    pub weighting: Weighting,
+    /// Diagonal weights, comma-separated.
+    pub weights: String,
+    /// Metric P, rows separated by `;`.
+    pub metric: String,
+    /// c̄.
+    pub c_bar: f64,
+    /// C_d box per state (None: unbounded, shown with the default window).
+    pub region: Vec<Option<[f64; 2]>>,
+    /// Plotted axes.
+    pub axes: [usize; 2],
+    /// Values of the states that are not plotted.
+    pub fixed: Vec<f64>,
+    /// Integrator settings (from the file).
+    pub simulation: SimulationSpec,
+    /// Pairs (from the file).
+    pub pairs: Vec<PairSpec>,
+    /// The current error, if the last edit did not compile.
+    #[serde(skip)]
+    pub error: Option<FieldError>,
+    /// Show the Jacobians.
+    pub show_jacobians: bool,
+}
+
+impl Default for SystemEditor {
+    fn default() -> Self {
+        Self::from_scenario(&crate::core::reference::shipped("example1"))
+    }
+}
+
+fn split_names(s: &str) -> Vec<String> {
+    s.split(',').map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect()
+}
+
+fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, ScenarioError> {
+    s.split(',')
+        .map(|p| p.trim())
+        .filter(|p| !p.is_empty())
+        .map(|p| p.parse::<f64>().map_err(|_| ScenarioError::Invalid(format!("{what}: `{p}` is not a number"))))
+        .collect()
+}
+
+impl SystemEditor {
+    /// Fills the editor from a scenario.
+    pub fn from_scenario(sc: &Scenario) -> Self {
+        let n = sc.n();
+        let m = sc.m();
+        let (ax, ay) = sc.view_axes();
+        let (weighting, weights, metric) = match (&sc.measure.weights, &sc.measure.metric) {
+            (Some(w), _) => (Weighting::Diagonal, join(w), String::new()),
+            (None, Some(p)) => (Weighting::Metric, String::new(), p.iter().map(|r| join(r)).collect::<Vec<_>>().join("; ")),
+            _ => (Weighting::None, vec!["1"; n].join(", "), String::new()),
+        };
+        Self {
+            name: sc.name.clone(),
+            description: sc.description.clone(),
+            states: sc.states.join(", "),
+            inputs: sc.inputs.join(", "),
+            f: sc.f.clone(),
+            g: sc.g.clone().unwrap_or_else(|| vec![vec!["0".into(); m]; n]),
+            u_plus: sc.u_plus.clone().unwrap_or_else(|| vec!["0".into(); m]),
+            u_minus: sc.u_minus.clone().unwrap_or_else(|| vec!["0".into(); m]),
+            u_continuous: sc.u_continuous.clone().unwrap_or_default(),
+            auto_switching: sc.switching.trim() == "auto",
+            switching: if sc.switching.trim() == "auto" { String::new() } else { sc.switching.clone() },
+            params: sc
+                .params
+                .iter()
+                .map(|(k, &v)| Param {
+                    name: k.clone(),
+                    value: v,
+                    range: if v == 0.0 { [-1.0, 1.0] } else { [v.min(0.0) - v.abs(), v.max(0.0) + 2.0 * v.abs()] },
+                })
+                .collect(),
+            norm: crate::core::measure::NormKind::parse(&sc.measure.norm).unwrap_or(NormKind::One),
+            weighting,
+            weights,
+            metric,
+            c_bar: sc.measure.c_bar,
+            region: (0..n).map(|i| sc.region.get(&sc.states[i]).copied()).collect(),
+            axes: [ax, ay],
+            fixed: (0..n).map(|i| sc.fixed_value(i)).collect(),
+            simulation: sc.simulation.clone(),
+            pairs: sc.pairs.clone(),
+            error: None,
+            show_jacobians: true,
+        }
+    }
+
+    /// Builds the scenario the editor describes (validated).
+    pub fn to_scenario(&self) -> Result<Scenario, ScenarioError> {
+        let states = split_names(&self.states);
+        let inputs = split_names(&self.inputs);
+        let n = states.len();
+        let (measure_weights, measure_metric) = match self.weighting {
+            Weighting::None => (None, None),
+            Weighting::Diagonal => (Some(parse_numbers(&self.weights, "weights")?), None),
+            Weighting::Metric => {
+                let rows: Result<Vec<Vec<f64>>, _> = self.metric.split(';').map(|r| parse_numbers(r, "metric P")).collect();
+                (None, Some(rows?))
+            }
+        };
+        let mut region = BTreeMap::new();
+        for (i, s) in states.iter().enumerate() {
+            if let Some(Some(r)) = self.region.get(i) {
+                region.insert(s.clone(), *r);
+            }
+        }
+        let axes = if n >= 2 && self.axes[0] < n && self.axes[1] < n && self.axes[0] != self.axes[1] {
+            Some([states[self.axes[0]].clone(), states[self.axes[1]].clone()])
+        } else {
+            None
+        };
+        let mut fixed = BTreeMap::new();
+        for (i, s) in states.iter().enumerate() {
+            if n > 2 && i != self.axes[0] && i != self.axes[1] {
+                fixed.insert(s.clone(), self.fixed.get(i).copied().unwrap_or(0.0));
+            }
+        }
+        let sc = Scenario {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            states,
+            inputs,
+            f: self.f.clone(),
+            g: Some(self.g.clone()),
+            u_plus: Some(self.u_plus.clone()),
+            u_minus: Some(self.u_minus.clone()),
+            u_continuous: if self.u_continuous.iter().all(|s| s.trim().is_empty()) { None } else { Some(self.u_continuous.clone()) },
+            switching: if self.auto_switching { "auto".into() } else { self.switching.clone() },
+            params: self.params.iter().map(|p| (p.name.clone(), p.value)).collect(),
+            measure: MeasureSpec {
+                norm: self.norm.as_str().into(),
+                weights: measure_weights,
+                metric: measure_metric,
+                c_bar: self.c_bar,
+            },
+            region,
+            view: ViewSpec { axes, fixed },
+            simulation: self.simulation.clone(),
+            pairs: self.pairs.iter().filter(|p| p.x0.len() == n && p.y0.len() == n).cloned().collect(),
+        };
+        sc.validate_shape()?;
+        Ok(sc)
+    }
+
+    /// Keeps a requested slice valid for a (possibly new) system.
+    pub fn adjust_slice(&self, mut s: Slice, sys: &System) -> Slice {
+        let fresh = Slice::from_system(sys);
+        s.ax = fresh.ax;
+        s.ay = fresh.ay;
+        s.base = fresh.base;
+        s
+    }
+
+    fn resize(&mut self) {
+        let n = split_names(&self.states).len().max(1);
+        let m = split_names(&self.inputs).len().max(1);
+        self.f.resize(n, "0".into());
+        self.g.resize(n, vec!["0".into(); m]);
+        for row in &mut self.g {
+            row.resize(m, "0".into());
+        }
+        self.u_plus.resize(m, "0".into());
+        self.u_minus.resize(m, "0".into());
+        if !self.u_continuous.is_empty() {
+            self.u_continuous.resize(m, String::new());
+        }
+        self.region.resize(n, Some([-5.0, 5.0]));
+        self.fixed.resize(n, 0.0);
+        for a in &mut self.axes {
+            if *a >= n {
+                *a = 0;
+            }
+        }
+        if n >= 2 && self.axes[0] == self.axes[1] {
+            self.axes = [0, 1];
+        }
+    }
+
+    fn field_error_ui(&self, ui: &mut egui::Ui, field: &str, text: &str) {
+        let Some(e) = &self.error else { return };
+        if e.field != field {
+            return;
+        }
+        error_with_span_ui(ui, text, e);
+    }
+
+    fn expr_ui(&self, ui: &mut egui::Ui, label: &str, field: &str, text: &mut String) -> bool {
+        let has_error = self.error.as_ref().is_some_and(|e| e.field == field);
+        let changed = ui
+            .horizontal(|ui| {
+                let l = ui.label(label);
+                let mut edit = egui::TextEdit::singleline(text).desired_width(f32::INFINITY).font(egui::TextStyle::Monospace);
+                if has_error {
+                    edit = edit.background_color(ui.visuals().error_fg_color.gamma_multiply(0.15));
+                }
+                ui.add(edit).labelled_by(l.id).changed()
+            })
+            .inner;
+        self.field_error_ui(ui, field, text);
+        changed
+    }
+
+    /// Draws the editor; returns what changed.
+    pub fn ui(&mut self, ui: &mut egui::Ui, system: Option<&System>) -> Change {
+        let mut change = Change::None;
+        let mut sys_changed = false;
+        ui.heading("System");
+        ui.label(egui::RichText::new(&self.name).strong());
+        if !self.description.is_empty() {
+            ui.label(egui::RichText::new(&self.description).small());
+        }
+        if let Some(e) = &self.error
+            && e.field.is_empty()
+        {
+            ui.colored_label(ui.visuals().error_fg_color, &e.message);
+        }
+        ui.horizontal(|ui| {
+            let l = ui.label("states");
+            sys_changed |= ui.text_edit_singleline(&mut self.states).labelled_by(l.id).changed();
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("inputs");
+            sys_changed |= ui.text_edit_singleline(&mut self.inputs).labelled_by(l.id).changed();
+        });
+        if sys_changed {
+            self.resize();
+        }
+        let states = split_names(&self.states);
+        let inputs = split_names(&self.inputs);
+        ui.separator();
+        ui.label("ẋ = f(x) + g(x)·u");
+        for i in 0..self.f.len() {
+            let name = states.get(i).cloned().unwrap_or_else(|| format!("x{}", i + 1));
+            let mut t = std::mem::take(&mut self.f[i]);
+            sys_changed |= self.expr_ui(ui, &format!("f[{name}]"), &format!("f[{}]", i + 1), &mut t);
+            self.f[i] = t;
+        }
+        for i in 0..self.g.len() {
+            for j in 0..self.g[i].len() {
+                let mut t = std::mem::take(&mut self.g[i][j]);
+                sys_changed |= self.expr_ui(ui, &format!("g[{}][{}]", i + 1, j + 1), &format!("g[{}][{}]", i + 1, j + 1), &mut t);
+                self.g[i][j] = t;
+            }
+        }
+        ui.separator();
+        for k in 0..self.u_plus.len() {
+            let name = inputs.get(k).cloned().unwrap_or_else(|| "u".into());
+            let mut t = std::mem::take(&mut self.u_plus[k]);
+            sys_changed |= self.expr_ui(ui, &format!("{name}⁺"), &format!("u_plus[{}]", k + 1), &mut t);
+            self.u_plus[k] = t;
+            let mut t = std::mem::take(&mut self.u_minus[k]);
+            sys_changed |= self.expr_ui(ui, &format!("{name}⁻"), &format!("u_minus[{}]", k + 1), &mut t);
+            self.u_minus[k] = t;
+        }
+        ui.horizontal(|ui| {
+            sys_changed |= ui.checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c̄ (auto)").changed();
+        });
+        if !self.auto_switching {
+            let mut t = std::mem::take(&mut self.switching);
+            sys_changed |= self.expr_ui(ui, "H", "switching", &mut t);
+            self.switching = t;
+        }
+        if !self.params.is_empty() {
+            ui.separator();
+            ui.label("Parameters");
+            for p in &mut self.params {
+                ui.horizontal(|ui| {
+                    ui.label(&p.name);
+                    sys_changed |= ui.add(egui::Slider::new(&mut p.value, p.range[0]..=p.range[1]).clamping(egui::SliderClamping::Never)).changed();
+                });
+            }
+        }
+        ui.separator();
+        ui.label("Norm and rate");
+        ui.horizontal(|ui| {
+            let before = (self.norm, self.weighting);
+            egui::ComboBox::from_label("norm")
+                .selected_text(match self.norm {
+                    NormKind::One => "μ1",
+                    NormKind::Two => "μ2",
+                    NormKind::Inf => "μ∞",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.norm, NormKind::One, "μ1");
+                    ui.selectable_value(&mut self.norm, NormKind::Two, "μ2");
+                    ui.selectable_value(&mut self.norm, NormKind::Inf, "μ∞");
+                });
+            egui::ComboBox::from_label("weights")
+                .selected_text(match self.weighting {
+                    Weighting::None => "none",
+                    Weighting::Diagonal => "diagonal W",
+                    Weighting::Metric => "metric P",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.weighting, Weighting::None, "none");
+                    ui.selectable_value(&mut self.weighting, Weighting::Diagonal, "diagonal W");
+                    ui.selectable_value(&mut self.weighting, Weighting::Metric, "metric P");
+                });
+            if self.weighting == Weighting::Metric && self.norm != NormKind::Two {
+                self.norm = NormKind::Two;
+            }
+            sys_changed |= before != (self.norm, self.weighting);
+        });
+        match self.weighting {
+            Weighting::Diagonal => {
+                ui.horizontal(|ui| {
+                    ui.label("W = diag(");
+                    sys_changed |= ui.text_edit_singleline(&mut self.weights).changed();
+                    ui.label(")");
+                });
+            }
+            Weighting::Metric => {
+                ui.horizontal(|ui| {
+                    ui.label("P rows (a, b; c, d)");
+                    sys_changed |= ui.text_edit_singleline(&mut self.metric).changed();
+                });
+            }
+            Weighting::None => {}
+        }
+        let mut c = self.c_bar;
+        let resp = ui.add(egui::Slider::new(&mut c, 0.0..=10.0).text("c̄ (desired rate)").clamping(egui::SliderClamping::Never));
+        if resp.changed() {
+            change = Change::CBar(c);
+        }
+        ui.separator();
+        ui.label("C_d box and view");
+        for (i, name) in states.iter().enumerate() {
+            ui.horizontal(|ui| {
+                let mut bounded = self.region.get(i).copied().flatten().is_some();
+                if ui.checkbox(&mut bounded, name.as_str()).changed() {
+                    self.region[i] = if bounded { Some([-5.0, 5.0]) } else { None };
+                    sys_changed = true;
+                }
+                if let Some(Some(r)) = self.region.get_mut(i) {
+                    sys_changed |= ui.add(egui::DragValue::new(&mut r[0]).speed(0.1).prefix("from ")).changed();
+                    sys_changed |= ui.add(egui::DragValue::new(&mut r[1]).speed(0.1).prefix("to ")).changed();
+                }
+            });
+        }
+        if states.len() > 2 {
+            ui.horizontal(|ui| {
+                for (k, label) in ["horizontal", "vertical"].iter().enumerate() {
+                    let before = self.axes[k];
+                    egui::ComboBox::from_label(*label)
+                        .selected_text(states.get(self.axes[k]).cloned().unwrap_or_default())
+                        .show_ui(ui, |ui| {
+                            for (i, s) in states.iter().enumerate() {
+                                ui.selectable_value(&mut self.axes[k], i, s);
+                            }
+                        });
+                    sys_changed |= before != self.axes[k];
+                }
+            });
+            for (i, s) in states.iter().enumerate() {
+                if i != self.axes[0] && i != self.axes[1] {
+                    let r = self.region.get(i).copied().flatten().unwrap_or([-5.0, 5.0]);
+                    sys_changed |= ui.add(egui::Slider::new(&mut self.fixed[i], r[0]..=r[1]).text(format!("{s} (fixed)"))).changed();
+                }
+            }
+        }
+        if let Some(sys) = system {
+            ui.separator();
+            ui.checkbox(&mut self.show_jacobians, "show Jacobians");
+            if self.show_jacobians {
+                jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
+                jacobian_ui(ui, "∂F⁺/∂x", &sys.jacobian_text(Loop::Plus));
+                jacobian_ui(ui, "∂F⁻/∂x", &sys.jacobian_text(Loop::Minus));
+            }
+        }
+        if sys_changed { Change::System } else { change }
+    }
+}
+
+fn join(v: &[f64]) -> String {
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
+    ui.label(egui::RichText::new(title).strong());
+    egui::Grid::new(title).striped(true).show(ui, |ui| {
+        for row in m {
+            for e in row {
+                ui.monospace(e);
+            }
+            ui.end_row();
+        }
+    });
+}
+
+/// Shows an error message with the offending span of `text` highlighted.
+pub fn error_with_span_ui(ui: &mut egui::Ui, text: &str, e: &FieldError) {
+    let err = ui.visuals().error_fg_color;
+    ui.colored_label(err, &e.message);
+    if let Some(span) = &e.span {
+        let start = span.start.min(text.len());
+        let end = span.end.clamp(start, text.len());
+        if text.is_char_boundary(start) && text.is_char_boundary(end) {
+            let mut job = egui::text::LayoutJob::default();
+            let mono = egui::FontId::monospace(12.0);
+            let normal = egui::TextFormat { font_id: mono.clone(), color: ui.visuals().text_color(), ..Default::default() };
+            let marked = egui::TextFormat {
+                font_id: mono,
+                color: egui::Color32::WHITE,
+                background: err,
+                underline: egui::Stroke::new(1.5, err),
+                ..Default::default()
+            };
+            job.append(&text[..start], 0.0, normal.clone());
+            job.append(if start == end { " " } else { &text[start..end] }, 0.0, marked);
+            job.append(&text[end..], 0.0, normal);
+            ui.label(job);
+        }
+    }
+}

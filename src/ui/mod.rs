@@ -1,0 +1,571 @@
+//! The egui views, shared by the desktop app, the browser build and the headless renderer.
+//! One panel per file; each has `fn ui(&mut self, ui, …)`. The pure math lives in
+//! [`crate::core`]; this layer may use egui and egui_plot, never wgpu directly.
+
+pub mod app;
+pub mod colormap;
+pub mod compute;
+pub mod conditions;
+pub mod decay;
+pub mod editor;
+pub mod heatmap;
+pub mod phase;
+
+use std::sync::Arc;
+use std::sync::mpsc;
+
+use crate::core::analysis::Slice;
+use crate::core::scenario::{Scenario, ScenarioError};
+use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
+use crate::core::system::System;
+use compute::{Analysis, AnalysisJob};
+
+/// What the host platform provides (threads natively, URL and storage on the web).
+pub trait Platform {
+    /// Runs a job on another thread; returns false where threads are unavailable (web), in
+    /// which case the playground advances jobs a few rows per frame.
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool;
+    /// Publishes a shareable link for the scenario (web: the URL hash). Returns the link.
+    fn share(&self, _scenario_toml: &str) -> Option<String> {
+        None
+    }
+    /// Saves a scenario file (native: to a path; web: a download).
+    fn save_scenario(&self, _name: &str, _toml: &str) -> Result<String, String> {
+        Err("saving is not available here".into())
+    }
+    /// Saves a PNG (native: to a file; web: a download).
+    fn save_png(&self, _name: &str, _png: &[u8]) -> Result<String, String> {
+        Err("PNG export is not available here".into())
+    }
+}
+
+/// A platform without threads or files (headless renderer, tests).
+pub struct NoPlatform;
+
+impl Platform for NoPlatform {
+    fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+        false
+    }
+}
+
+/// A platform that runs jobs synchronously to completion (headless rendering, tests).
+pub struct Synchronous;
+
+impl Platform for Synchronous {
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+        job();
+        true
+    }
+}
+
+/// A simulated pair, closed loop and open loop.
+#[derive(Debug, Clone)]
+pub struct PairResult {
+    /// x(t) with the switched control.
+    pub x: Trajectory,
+    /// y(t) with the switched control.
+    pub y: Trajectory,
+    /// |x − y| and the bound, switched control.
+    pub closed: (Distance, Bound),
+    /// Open loop pair, when it completed at least partly.
+    pub open: Option<(Trajectory, Trajectory, Distance)>,
+    /// ∫|u|² of x with the switched law.
+    pub effort_switched: f64,
+    /// ∫|u|² of x with the continuous law (û from the scenario, or u⁺ everywhere).
+    pub effort_continuous: f64,
+}
+
+/// Simulates the pair the views show.
+pub fn simulate_pair(sys: &System, x0: &[f64], y0: &[f64], t_end: f64) -> PairResult {
+    let sc = &sys.scenario;
+    let opts = SimOptions {
+        t_end,
+        dt: (t_end / 400.0).min(sc.simulation.dt.max(t_end / 4000.0)),
+        rtol: sc.simulation.rtol.max(1e-10),
+        atol: sc.simulation.atol,
+        max_steps: 50_000,
+        ..SimOptions::default()
+    };
+    let x = sim::simulate(sys, x0, &opts);
+    let y = sim::simulate(sys, y0, &opts);
+    let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
+    let open_opts = SimOptions { method: Method::OpenLoop, ..opts.clone() };
+    let xo = sim::simulate(sys, x0, &open_opts);
+    let yo = sim::simulate(sys, y0, &open_opts);
+    let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar);
+    let cont = sim::simulate(sys, x0, &SimOptions { method: Method::Continuous, ..opts });
+    PairResult {
+        effort_switched: x.effort,
+        effort_continuous: cont.effort,
+        x,
+        y,
+        closed,
+        open: Some((xo, yo, dist_open)),
+    }
+}
+
+/// The playground: editor, views and the background work behind them.
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct Playground {
+    /// The system editor panel.
+    pub editor: editor::SystemEditor,
+    /// The μ heatmap.
+    pub heatmap: heatmap::HeatmapView,
+    /// The phase portrait.
+    pub phase: phase::PhaseView,
+    /// The decay plot.
+    pub decay: decay::DecayView,
+    /// The conditions panel.
+    pub conditions: conditions::ConditionsView,
+    /// Offset of y0 from the clicked x0.
+    pub pair_offset: [f64; 2],
+    /// Final time of launched pairs (s).
+    pub pair_t_end: f64,
+    /// Which central view is shown in the single-view layout.
+    pub tab: Tab,
+    /// The live state (rebuilt on load).
+    #[serde(skip)]
+    pub model: Model,
+}
+
+/// Central views.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum Tab {
+    /// μ heatmap
+    Heatmap,
+    /// Phase portrait
+    Phase,
+    /// Decay plot
+    Decay,
+    /// Conditions
+    Conditions,
+}
+
+/// Live, non-persistent state: the last good system, its analysis and running jobs.
+#[derive(Default)]
+pub struct Model {
+    /// The last system that compiled.
+    pub system: Option<Arc<System>>,
+    /// The latest finished analysis.
+    pub analysis: Option<Arc<Analysis>>,
+    /// Launched pair.
+    pub pair: Option<PairResult>,
+    /// Status line for the user.
+    pub status: String,
+    generation: u64,
+    requested: Option<(Slice, usize, usize)>,
+    local_job: Option<AnalysisJob>,
+    receiver: Option<mpsc::Receiver<Analysis>>,
+    running: bool,
+    pending: bool,
+    /// Set by views when the map must be recomputed for a new window or resolution.
+    pub want_window: Option<(Slice, usize, usize)>,
+}
+
+impl Default for Playground {
+    fn default() -> Self {
+        let sc = crate::core::reference::shipped("example1");
+        Self::with_scenario(&sc)
+    }
+}
+
+impl Playground {
+    /// A playground showing a scenario.
+    pub fn with_scenario(sc: &Scenario) -> Self {
+        let mut p = Self {
+            editor: editor::SystemEditor::from_scenario(sc),
+            heatmap: heatmap::HeatmapView::default(),
+            phase: phase::PhaseView::default(),
+            decay: decay::DecayView::default(),
+            conditions: conditions::ConditionsView::default(),
+            pair_offset: [1.0, 1.0],
+            pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
+            tab: Tab::Heatmap,
+            model: Model::default(),
+        };
+        p.rebuild();
+        if let Some(pair) = sc.pairs.first() {
+            p.launch_pair(&pair.x0.clone(), &pair.y0.clone());
+        }
+        p
+    }
+
+    /// Re-reads the editor: on success the new system replaces the old one and analysis is
+    /// requested; on failure the error stays on the field and the old views stay.
+    pub fn rebuild(&mut self) {
+        match self.editor.to_scenario().and_then(|sc| System::new(&sc).map(|s| (sc, s))) {
+            Ok((_, sys)) => {
+                self.editor.error = None;
+                let sys = Arc::new(sys);
+                let slice = self
+                    .model
+                    .requested
+                    .as_ref()
+                    .filter(|(s, _, _)| s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n)
+                    .map(|(s, nx, ny)| (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny))
+                    .unwrap_or_else(|| (Slice::from_system(&sys), 256, 256));
+                self.model.system = Some(sys);
+                self.request(slice.0, slice.1, slice.2);
+            }
+            Err(e) => {
+                self.model.status = "the last edit has an error; the views show the last good system".into();
+                self.editor.error = Some(editor::FieldError::from(e));
+            }
+        }
+    }
+
+    fn request(&mut self, slice: Slice, nx: usize, ny: usize) {
+        self.model.generation += 1;
+        self.model.requested = Some((slice, nx, ny));
+        self.model.pending = true;
+    }
+
+    /// Applies a new c̄ without recompiling: re-thresholds the cached maps at once and
+    /// re-checks the conditions in the background.
+    pub fn set_c_bar(&mut self, c_bar: f64) {
+        self.editor.c_bar = c_bar;
+        if let Some(sys) = &self.model.system {
+            let mut s = (**sys).clone();
+            s.c_bar = c_bar;
+            s.scenario.measure.c_bar = c_bar;
+            let s = Arc::new(s);
+            if let Some(a) = &self.model.analysis {
+                let mut a2 = (**a).clone();
+                a2.h = compute::h_grid(&s, &a2.mu_open);
+                a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
+                a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
+                a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
+                self.model.analysis = Some(Arc::new(a2));
+            }
+            self.model.system = Some(s);
+            if let Some((slice, nx, ny)) = self.model.requested.clone() {
+                self.request(slice, nx, ny);
+            }
+        }
+    }
+
+    /// Launches a trajectory pair from x0 and y0.
+    pub fn launch_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        if let Some(sys) = &self.model.system {
+            let r = simulate_pair(sys, x0, y0, self.pair_t_end.max(1e-3));
+            self.model.status = format!(
+                "pair launched from {:?}: {}",
+                x0.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
+                r.x.termination.message
+            );
+            self.model.pair = Some(r);
+        }
+    }
+
+    /// Starts or advances background work; call once per frame.
+    pub fn poll(&mut self, platform: &dyn Platform) {
+        if let Some(w) = self.model.want_window.take() {
+            let same = self.model.requested.as_ref().is_some_and(|(s, nx, ny)| {
+                *nx == w.1 && *ny == w.2 && s.ax == w.0.ax && s.ay == w.0.ay && s.base == w.0.base && close(s.x, w.0.x) && close(s.y, w.0.y)
+            });
+            if !same {
+                self.request(w.0, w.1, w.2);
+            }
+        }
+        if let Some(rx) = &self.model.receiver {
+            match rx.try_recv() {
+                Ok(a) => {
+                    self.model.running = false;
+                    self.model.receiver = None;
+                    // An older answer is still better than none; a newer request stays pending.
+                    self.model.analysis = Some(Arc::new(a));
+                }
+                Err(mpsc::TryRecvError::Empty) => {}
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    self.model.running = false;
+                    self.model.receiver = None;
+                }
+            }
+        }
+        if let Some(job) = &mut self.model.local_job {
+            if let Some(a) = job.step(0.008) {
+                self.model.analysis = Some(Arc::new(a));
+                self.model.local_job = None;
+                self.model.running = false;
+            }
+        }
+        if self.model.pending && !self.model.running {
+            let (Some(sys), Some((slice, nx, ny))) = (self.model.system.clone(), self.model.requested.clone()) else {
+                return;
+            };
+            self.model.pending = false;
+            self.model.running = true;
+            let grid = if sys.n > 2 { 41 } else { 161 };
+            let mut job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
+            let (tx, rx) = mpsc::channel();
+            self.model.receiver = Some(rx);
+            let spawned = platform.spawn(Box::new(move || {
+                let _ = tx.send(job.step(f64::INFINITY).expect("an unbounded step finishes"));
+            }));
+            if !spawned {
+                self.model.receiver = None;
+                let (sys, slice) = (self.model.system.clone(), self.model.requested.clone());
+                if let (Some(sys), Some((slice, nx, ny))) = (sys, slice) {
+                    job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
+                    self.model.local_job = Some(job);
+                }
+            } else if let Some(rx) = &self.model.receiver
+                && let Ok(a) = rx.try_recv()
+            {
+                self.model.analysis = Some(Arc::new(a));
+                self.model.running = false;
+                self.model.receiver = None;
+            }
+        }
+    }
+
+    /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
+    pub fn busy(&self) -> bool {
+        self.model.running || self.model.pending
+    }
+
+    /// Progress of the in-frame job (web), if any.
+    pub fn progress(&self) -> Option<f32> {
+        self.model.local_job.as_ref().map(AnalysisJob::progress)
+    }
+
+    /// Draws the whole playground: editor on the left, views in the centre.
+    pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        self.poll(platform);
+        self.shortcuts_ui(ui, platform);
+        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
+        egui::Panel::bottom("status").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                if self.busy() {
+                    ui.spinner();
+                    match self.progress() {
+                        Some(p) => ui.label(format!("computing… {:.0}%", 100.0 * p)),
+                        None => ui.label("computing…"),
+                    };
+                }
+                if let Some(a) = &self.model.analysis {
+                    ui.label(format!(
+                        "{}×{} map in {:.1} ms · S⁺ covers {:.1}% of the window",
+                        a.mu_open.nx,
+                        a.mu_open.ny,
+                        a.map_secs * 1e3,
+                        100.0 * a.fraction_s_plus
+                    ));
+                }
+                ui.separator();
+                ui.label(&self.model.status);
+            });
+        });
+        egui::Panel::left("editor").resizable(true).default_size(340.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                let change = self.editor.ui(ui, self.model.system.as_deref());
+                match change {
+                    editor::Change::None => {}
+                    editor::Change::CBar(c) => self.set_c_bar(c),
+                    editor::Change::System => self.rebuild(),
+                }
+            });
+        });
+        egui::Panel::right("conditions").resizable(true).default_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                if let Some(jump) = self.conditions.ui(ui, &self.model) {
+                    self.heatmap.jump_to(jump);
+                    self.tab = Tab::Heatmap;
+                }
+            });
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.tab, Tab::Heatmap, "μ heatmap");
+                ui.selectable_value(&mut self.tab, Tab::Phase, "Phase portrait");
+                ui.selectable_value(&mut self.tab, Tab::Decay, "Decay |x−y|");
+            });
+            ui.separator();
+            self.view_ui(ui, self.tab);
+        });
+        if self.busy() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// Draws one view filling the available space (used by the tabs and the headless renderer).
+    pub fn view_ui(&mut self, ui: &mut egui::Ui, tab: Tab) {
+        match tab {
+            Tab::Heatmap => self.heatmap.ui(ui, &mut self.model),
+            Tab::Phase => {
+                if let Some(click) = self.phase.ui(ui, &mut self.model) {
+                    let y0: Vec<f64> = click
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            let (ax, ay) = self.model.analysis.as_ref().map_or((0, 1), |a| (a.slice.ax, a.slice.ay));
+                            if i == ax {
+                                v + self.pair_offset[0]
+                            } else if i == ay {
+                                v + self.pair_offset[1]
+                            } else {
+                                *v
+                            }
+                        })
+                        .collect();
+                    self.launch_pair(&click, &y0);
+                }
+            }
+            Tab::Decay => self.decay.ui(ui, &self.model),
+            Tab::Conditions => {
+                let _ = self.conditions.ui(ui, &self.model);
+            }
+        }
+    }
+
+    fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        ui.horizontal(|ui| {
+            ui.menu_button("Presets", |ui| {
+                for (stem, text) in crate::core::reference::SHIPPED {
+                    if let Ok(sc) = Scenario::from_toml(text)
+                        && ui.button(format!("{} ({stem})", sc.name)).clicked()
+                    {
+                        self.load(&sc);
+                        ui.close();
+                    }
+                }
+            });
+            if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
+                self.save(platform);
+            }
+            if ui.button("Share link").clicked() {
+                self.share(platform);
+            }
+            ui.label("pair offset y₀ − x₀:");
+            ui.add(egui::DragValue::new(&mut self.pair_offset[0]).speed(0.05).prefix("Δx: "));
+            ui.add(egui::DragValue::new(&mut self.pair_offset[1]).speed(0.05).prefix("Δy: "));
+            ui.add(egui::DragValue::new(&mut self.pair_t_end).speed(0.1).range(0.01..=1000.0).prefix("t_end: ").suffix(" s"));
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                egui::widgets::global_theme_preference_buttons(ui);
+                ui.label(egui::RichText::new("contraction-lab").strong());
+            });
+        });
+    }
+
+    fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        let (save, k1, k2, k3) = ui.input_mut(|i| {
+            (
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
+            )
+        });
+        if save {
+            self.save(platform);
+        }
+        if k1 {
+            self.tab = Tab::Heatmap;
+        }
+        if k2 {
+            self.tab = Tab::Phase;
+        }
+        if k3 {
+            self.tab = Tab::Decay;
+        }
+    }
+
+    /// Loads a scenario into the editor and the views.
+    pub fn load(&mut self, sc: &Scenario) {
+        self.editor = editor::SystemEditor::from_scenario(sc);
+        self.model.requested = None;
+        self.model.pair = None;
+        self.heatmap = heatmap::HeatmapView::default();
+        self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
+        self.rebuild();
+        if let Some(p) = sc.pairs.first() {
+            self.launch_pair(&p.x0.clone(), &p.y0.clone());
+        }
+    }
+
+    fn save(&mut self, platform: &dyn Platform) {
+        match self.editor.to_scenario() {
+            Ok(sc) => {
+                let name = format!("{}.toml", sanitize(&sc.name));
+                self.model.status = match platform.save_scenario(&name, &sc.to_toml()) {
+                    Ok(where_) => format!("saved {where_}"),
+                    Err(e) => e,
+                };
+            }
+            Err(e) => self.model.status = format!("cannot save: {e}"),
+        }
+    }
+
+    fn share(&mut self, platform: &dyn Platform) {
+        if let Ok(sc) = self.editor.to_scenario() {
+            self.model.status = match platform.share(&sc.to_toml()) {
+                Some(link) => format!("link: {link}"),
+                None => "sharing links exist in the web build".into(),
+            };
+        }
+    }
+}
+
+fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+    let w = (a[1] - a[0]).abs().max(1e-300);
+    (a[0] - b[0]).abs() < 1e-3 * w && (a[1] - b[1]).abs() < 1e-3 * w
+}
+
+fn sanitize(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect();
+    let s = s.trim_matches('_').to_string();
+    if s.is_empty() { "scenario".into() } else { s }
+}
+
+/// Encodes a scenario for a URL fragment (percent-encoding of the TOML text).
+pub fn encode_scenario(toml: &str) -> String {
+    let mut out = String::with_capacity(toml.len() * 2);
+    for b in toml.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+/// Decodes [`encode_scenario`]; None when malformed.
+pub fn decode_scenario(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(if bytes[i] == b'+' { b' ' } else { bytes[i] });
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// A scenario error tied to an editor field.
+impl From<ScenarioError> for editor::FieldError {
+    fn from(e: ScenarioError) -> Self {
+        match e {
+            ScenarioError::Expr { field, message, span, .. } => editor::FieldError { field, message, span: Some(span) },
+            other => editor::FieldError { field: String::new(), message: other.to_string(), span: None },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenario_url_encoding_round_trips() {
+        let text = crate::core::reference::SHIPPED[0].1;
+        assert_eq!(decode_scenario(&encode_scenario(text)).as_deref(), Some(text));
+    }
+}

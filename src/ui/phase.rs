@@ -1,0 +1,178 @@
+//! The phase portrait: the vector field (open or closed loop), nullclines, equilibria with
+//! their eigenvalues, Σ classified (crossing / attractive sliding / repulsive sliding), and
+//! the launched trajectory pair with sliding segments and events marked. Click to launch.
+
+use egui::Color32;
+use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
+
+use super::Model;
+use super::compute::closed_field;
+use crate::core::sim::{EventKind, Mode, Trajectory};
+use crate::core::system::Field;
+
+/// Colours of the Σ classes.
+pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
+/// Attractive sliding.
+pub const SLIDING: Color32 = Color32::from_rgb(0, 150, 60);
+/// Repulsive sliding.
+pub const REPULSIVE: Color32 = Color32::from_rgb(210, 30, 30);
+
+/// Phase-portrait settings.
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct PhaseView {
+    /// Show the closed-loop field (else open loop).
+    pub closed_loop: bool,
+    /// Draw nullclines.
+    pub nullclines: bool,
+    #[serde(skip)]
+    bounds_set: bool,
+}
+
+impl Default for PhaseView {
+    fn default() -> Self {
+        Self { closed_loop: true, nullclines: true, bounds_set: false }
+    }
+}
+
+fn trajectory_lines(pui: &mut egui_plot::PlotUi<'_>, t: &Trajectory, ax: usize, ay: usize, name: &str, color: Color32) {
+    let pts: Vec<[f64; 2]> = t.states.iter().map(|s| [s[ax], s[ay]]).collect();
+    pui.line(Line::new(name, pts.clone()).color(color).width(2.0));
+    // Sliding segments, thicker.
+    let mut run: Vec<[f64; 2]> = Vec::new();
+    
+    for (p, m) in pts.iter().zip(&t.modes) {
+        if *m == Mode::Sliding {
+            run.push(*p);
+        } else if !run.is_empty() {
+            pui.line(Line::new("sliding on Σ", std::mem::take(&mut run)).color(Color32::from_rgb(255, 140, 0)).width(5.0));
+
+        }
+    }
+    if !run.is_empty() {
+        pui.line(Line::new("sliding on Σ", run).color(Color32::from_rgb(255, 140, 0)).width(5.0));
+    }
+    if let Some(first) = pts.first() {
+        pui.points(Points::new(format!("{name}₀"), vec![*first]).radius(5.0).color(color).shape(MarkerShape::Circle).filled(true));
+    }
+    let crossings: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind == EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
+    let slides: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind != EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
+    if !crossings.is_empty() {
+        pui.points(Points::new("crossing events", crossings).radius(4.0).shape(MarkerShape::Cross).color(Color32::BLACK));
+    }
+    if !slides.is_empty() {
+        pui.points(Points::new("sliding start/end", slides).radius(4.0).shape(MarkerShape::Square).color(Color32::from_rgb(255, 140, 0)));
+    }
+}
+
+impl PhaseView {
+    /// Draws the portrait; returns the clicked state (full vector) to launch a pair from.
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) -> Option<Vec<f64>> {
+        let (Some(sys), Some(an)) = (model.system.clone(), model.analysis.clone()) else {
+            ui.spinner();
+            return None;
+        };
+        let names = &sys.scenario.states;
+        let slice = an.slice.clone();
+        let (ax, ay) = (slice.ax, slice.ay);
+        ui.horizontal(|ui| {
+            ui.strong(if self.closed_loop { "closed-loop field (F⁺ on S⁺, F⁻ on S⁻)" } else { "open-loop field f" });
+            ui.separator();
+            ui.checkbox(&mut self.closed_loop, "closed loop");
+            ui.checkbox(&mut self.nullclines, "nullclines");
+            ui.label("click to launch a pair");
+        });
+        // Field arrows on a 21×21 grid of the analysis window.
+        let k = 21;
+        let mut ev = sys.evaluator();
+        let (mut dx, mut u) = (vec![0.0; sys.n], vec![0.0; sys.m]);
+        let (cw, chh) = ((slice.x[1] - slice.x[0]) / k as f64, (slice.y[1] - slice.y[0]) / k as f64);
+        let mut origins = Vec::with_capacity(k * k);
+        let mut tips = Vec::with_capacity(k * k);
+        for iy in 0..k {
+            for ix in 0..k {
+                let mut x = slice.base.clone();
+                x[ax] = slice.x[0] + (ix as f64 + 0.5) * cw;
+                x[ay] = slice.y[0] + (iy as f64 + 0.5) * chh;
+                if self.closed_loop {
+                    closed_field(&mut ev, &x, &mut dx, &mut u);
+                } else {
+                    ev.field(Field::Open, &x, &mut dx, &mut u);
+                }
+                let (vx, vy) = (dx[ax] / cw, dx[ay] / chh);
+                let len = vx.hypot(vy);
+                if !len.is_finite() || len == 0.0 {
+                    continue;
+                }
+                let s = 0.8 / len;
+                origins.push([x[ax] - 0.5 * vx * s * cw, x[ay] - 0.5 * vy * s * chh]);
+                tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
+            }
+        }
+        let reset = !self.bounds_set;
+        self.bounds_set = true;
+        let show_null = self.nullclines;
+        let pair = model.pair.clone();
+        let resp = Plot::new("phase")
+            .x_axis_label(names[ax].clone())
+            .y_axis_label(names[ay].clone())
+            .legend(Legend::default().position(egui_plot::Corner::RightTop))
+            .allow_boxed_zoom(false)
+            .show(ui, |pui| {
+                if reset {
+                    pui.set_plot_bounds(PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]]));
+                }
+                pui.arrows(Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)));
+                if show_null {
+                    for (c, lines) in an.nullclines.iter().enumerate() {
+                        let name = format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
+                        let color = if c == 0 { Color32::from_rgb(90, 90, 200) } else { Color32::from_rgb(160, 90, 160) };
+                        for l in lines {
+                            pui.line(Line::new(name.clone(), l.clone()).color(color).style(LineStyle::dashed_dense()).width(1.2));
+                        }
+                    }
+                }
+                // Σ by class.
+                for (line, kinds) in an.sigma.iter().zip(&an.sigma_kind) {
+                    let mut start = 0;
+                    for i in 1..=line.len() {
+                        if i == line.len() || kinds[i] != kinds[start] {
+                            let seg: Vec<[f64; 2]> = line[start..(i + 1).min(line.len())].to_vec();
+                            let (name, color) = match kinds[start] {
+                                0 => ("Σ crossing", CROSSING),
+                                1 => ("Σ attractive sliding", SLIDING),
+                                _ => ("Σ repulsive sliding", REPULSIVE),
+                            };
+                            pui.line(Line::new(name, seg).color(color).width(3.0));
+                            start = i;
+                        }
+                    }
+                }
+                if !an.equilibria.is_empty() {
+                    let pts: Vec<[f64; 2]> = an.equilibria.iter().map(|(p, _)| *p).collect();
+                    pui.points(Points::new("equilibria", pts).radius(6.0).shape(MarkerShape::Asterisk).color(Color32::BLACK));
+                    for (p, eig) in &an.equilibria {
+                        let txt = eig.iter().map(|(re, im)| if *im == 0.0 { format!("{re:.2}") } else { format!("{re:.2}{:+.2}i", im) }).collect::<Vec<_>>().join(", ");
+                        pui.text(egui_plot::Text::new("eigenvalues", egui_plot::PlotPoint::new(p[0], p[1]), format!("  λ = {txt}")).anchor(egui::Align2::LEFT_BOTTOM));
+                    }
+                }
+                if let Some(pr) = &pair {
+                    trajectory_lines(pui, &pr.x, ax, ay, "x(t)", Color32::from_rgb(20, 90, 200));
+                    trajectory_lines(pui, &pr.y, ax, ay, "y(t)", Color32::from_rgb(200, 60, 20));
+                }
+                pui.pointer_coordinate()
+            });
+        if let Some(pr) = &model.pair {
+            ui.label(format!("x: {} · y: {}", pr.x.termination.message, pr.y.termination.message));
+        }
+        if resp.response.clicked()
+            && let Some(p) = resp.inner
+        {
+            let mut x = slice.base.clone();
+            x[ax] = p.x;
+            x[ay] = p.y;
+            return Some(x);
+        }
+        None
+    }
+}
