@@ -15,7 +15,7 @@ use crate::ui::{Playground, Synchronous, Tab};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum View {
-    /// μ heatmap with S⁺/S⁻/Σ/C_d.
+    /// μ heatmap with S+/S-/Σ/C_d.
     Heatmap,
     /// Phase portrait with the pair.
     Phase,
@@ -50,7 +50,7 @@ impl View {
 
     fn title(self) -> &'static str {
         match self {
-            View::Heatmap => "matrix measure of the Jacobian with S⁺, S⁻, Σ and C_d",
+            View::Heatmap => "matrix measure of the Jacobian with S+, S-, Σ and C_d",
             View::Phase => "phase portrait with the trajectory pair",
             View::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
             View::Conditions => "the conditions of Theorem 3 on C_d",
@@ -108,7 +108,7 @@ pub struct Manifest {
     pub scenario: String,
     /// Norm.
     pub norm: String,
-    /// c̄.
+    /// c_bar.
     pub c_bar: f64,
     /// The conditions report.
     pub conditions: crate::core::analysis::ConditionsReport,
@@ -182,14 +182,15 @@ impl Headless {
                 time: Some(pass as f64 * 0.1),
                 ..Default::default()
             };
-            let out = ctx.run_ui(input, &mut ui);
-            for (id, deltas) in &out.textures_delta.set {
-                for delta in deltas {
-                    self.renderer.update_texture(&self.device, &self.queue, *id, delta);
+            let mut out = ctx.run_ui(input, &mut ui);
+            // Apply (and so consume) every texture change before the next pass.
+            for (id, deltas) in out.textures_delta.set.drain() {
+                for delta in &deltas {
+                    self.renderer.update_texture(&self.device, &self.queue, id, delta);
                 }
             }
-            for id in &out.textures_delta.free {
-                self.renderer.free_texture(id);
+            for id in out.textures_delta.free.drain() {
+                self.renderer.free_texture(&id);
             }
             output = Some(out);
         }

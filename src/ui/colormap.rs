@@ -1,12 +1,12 @@
-//! The diverging colour map for μ + c̄: blue where the measure is below −c̄ (contracting at
-//! the desired rate), white at −c̄, red above; magenta for undefined points.
+//! The diverging colour map for μ + c_bar: blue where the measure is below −c_bar (contracting at
+//! the desired rate), white at −c_bar, red above; magenta for undefined points.
 
 use egui::Color32;
 
 /// Colour of undefined (NaN/inf) points.
 pub const UNDEFINED: Color32 = Color32::from_rgb(255, 0, 255);
 
-/// Colour for a value v = μ + c̄ with symmetric scale s > 0.
+/// Colour for a value v = μ + c_bar with symmetric scale s > 0.
 pub fn diverging(v: f64, s: f64) -> Color32 {
     if !v.is_finite() {
         return UNDEFINED;

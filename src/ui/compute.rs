@@ -16,9 +16,9 @@ pub struct Analysis {
     pub slice: Slice,
     /// μ(∂f/∂x).
     pub mu_open: Grid,
-    /// μ(∂F⁺/∂x).
+    /// μ(∂F+/∂x).
     pub mu_plus: Grid,
-    /// μ(∂F⁻/∂x).
+    /// μ(∂F-/∂x).
     pub mu_minus: Grid,
     /// H over the window.
     pub h: Grid,
@@ -32,7 +32,7 @@ pub struct Analysis {
     pub equilibria: Vec<([f64; 2], Vec<(f64, f64)>)>,
     /// The three conditions over C_d.
     pub conditions: ConditionsReport,
-    /// Fraction of the window in S⁺.
+    /// Fraction of the window in S+.
     pub fraction_s_plus: f64,
     /// Compute time of the maps (s).
     pub map_secs: f64,
@@ -159,7 +159,7 @@ impl AnalysisJob {
     }
 }
 
-/// H on the grid of `mu_open` (μ + c̄ when automatic, the typed H otherwise).
+/// H on the grid of `mu_open` (μ + c_bar when automatic, the typed H otherwise).
 pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
     if sys.auto_switching() {
         let mut g = mu_open.clone();
@@ -172,7 +172,7 @@ pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
     }
 }
 
-/// Classifies Σ vertices by σ± = ∇H·F±.
+/// Classifies Σ vertices by σ± = grad H·F±.
 pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<u8>> {
     let mut ev = sys.evaluator();
     let n = sys.n;
@@ -203,7 +203,7 @@ pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> V
         .collect()
 }
 
-/// The closed-loop field at x (F⁺ where H > 0, F⁻ elsewhere).
+/// The closed-loop field at x (F+ where H > 0, F- elsewhere).
 pub fn closed_field(ev: &mut crate::core::system::Evaluator<'_>, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
     let h = ev.h_value(x);
     ev.field(if h > 0.0 { Field::Plus } else { Field::Minus }, x, dx, u);

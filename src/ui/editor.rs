@@ -1,4 +1,4 @@
-//! The system editor (side panel): states, f, g, u±, H, parameters, norm, c̄ and C_d.
+//! The system editor (side panel): states, f, g, u±, H, parameters, norm, c_bar and C_d.
 //! Errors show inline under the field with the offending span highlighted, while the views
 //! keep the last good system.
 
@@ -25,7 +25,7 @@ pub struct FieldError {
 pub enum Change {
     /// Nothing.
     None,
-    /// Only c̄ (re-threshold, no recompile).
+    /// Only c_bar (re-threshold, no recompile).
     CBar(f64),
     /// Anything else (recompile).
     System,
@@ -69,13 +69,13 @@ pub struct SystemEditor {
     pub f: Vec<String>,
     /// g entries, n×m.
     pub g: Vec<Vec<String>>,
-    /// u⁺ entries.
+    /// u+ entries.
     pub u_plus: Vec<String>,
-    /// u⁻ entries.
+    /// u- entries.
     pub u_minus: Vec<String>,
-    /// û entries for the effort comparison (empty = u⁺ everywhere).
+    /// û entries for the effort comparison (empty = u+ everywhere).
     pub u_continuous: Vec<String>,
-    /// Use H = μ(∂f/∂x) + c̄.
+    /// Use H = μ(∂f/∂x) + c_bar.
     pub auto_switching: bool,
     /// Typed H.
     pub switching: String,
@@ -89,7 +89,7 @@ pub struct SystemEditor {
     pub weights: String,
     /// Metric P, rows separated by `;`.
     pub metric: String,
-    /// c̄.
+    /// c_bar.
     pub c_bar: f64,
     /// C_d box per state (None: unbounded, shown with the default window).
     pub region: Vec<Option<[f64; 2]>>,
@@ -316,7 +316,7 @@ impl SystemEditor {
         let states = split_names(&self.states);
         let inputs = split_names(&self.inputs);
         ui.separator();
-        ui.label("ẋ = f(x) + g(x)·u");
+        ui.label("dx/dt = f(x) + g(x)·u");
         for i in 0..self.f.len() {
             let name = states.get(i).cloned().unwrap_or_else(|| format!("x{}", i + 1));
             let mut t = std::mem::take(&mut self.f[i]);
@@ -334,14 +334,14 @@ impl SystemEditor {
         for k in 0..self.u_plus.len() {
             let name = inputs.get(k).cloned().unwrap_or_else(|| "u".into());
             let mut t = std::mem::take(&mut self.u_plus[k]);
-            sys_changed |= self.expr_ui(ui, &format!("{name}⁺"), &format!("u_plus[{}]", k + 1), &mut t);
+            sys_changed |= self.expr_ui(ui, &format!("{name}+"), &format!("u_plus[{}]", k + 1), &mut t);
             self.u_plus[k] = t;
             let mut t = std::mem::take(&mut self.u_minus[k]);
-            sys_changed |= self.expr_ui(ui, &format!("{name}⁻"), &format!("u_minus[{}]", k + 1), &mut t);
+            sys_changed |= self.expr_ui(ui, &format!("{name}-"), &format!("u_minus[{}]", k + 1), &mut t);
             self.u_minus[k] = t;
         }
         ui.horizontal(|ui| {
-            sys_changed |= ui.checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c̄ (auto)").changed();
+            sys_changed |= ui.checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c_bar (auto)").changed();
         });
         if !self.auto_switching {
             let mut t = std::mem::take(&mut self.switching);
@@ -406,7 +406,7 @@ impl SystemEditor {
             Weighting::None => {}
         }
         let mut c = self.c_bar;
-        let resp = ui.add(egui::Slider::new(&mut c, 0.0..=10.0).text("c̄ (desired rate)").clamping(egui::SliderClamping::Never));
+        let resp = ui.add(egui::Slider::new(&mut c, 0.0..=10.0).text("c_bar (desired rate)").clamping(egui::SliderClamping::Never));
         if resp.changed() {
             change = Change::CBar(c);
         }
@@ -451,8 +451,8 @@ impl SystemEditor {
             ui.checkbox(&mut self.show_jacobians, "show Jacobians");
             if self.show_jacobians {
                 jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
-                jacobian_ui(ui, "∂F⁺/∂x", &sys.jacobian_text(Loop::Plus));
-                jacobian_ui(ui, "∂F⁻/∂x", &sys.jacobian_text(Loop::Minus));
+                jacobian_ui(ui, "∂F+/∂x", &sys.jacobian_text(Loop::Plus));
+                jacobian_ui(ui, "∂F-/∂x", &sys.jacobian_text(Loop::Minus));
             }
         }
         if sys_changed { Change::System } else { change }

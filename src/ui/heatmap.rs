@@ -1,5 +1,5 @@
-//! The μ heatmap: μ(∂f/∂x) + c̄ (or the closed loop μ(∂F±/∂x) + c̄) over the window, S⁺ red,
-//! S⁻ blue, Σ as a curve, C_d outlined, undefined points magenta, a colour bar with −c̄ marked.
+//! The μ heatmap: μ(∂f/∂x) + c_bar (or the closed loop μ(∂F±/∂x) + c_bar) over the window, S+ red,
+//! S- blue, Σ as a curve, C_d outlined, undefined points magenta, a colour bar with −c_bar marked.
 
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint, Points};
 
@@ -11,7 +11,7 @@ use crate::core::analysis::{PointReport, Slice, measure_at};
 #[derive(serde::Deserialize, serde::Serialize)]
 #[serde(default)]
 pub struct HeatmapView {
-    /// Show μ of the closed loop (F⁺ on S⁺, F⁻ on S⁻) instead of the open loop.
+    /// Show μ of the closed loop (F+ on S+, F- on S-) instead of the open loop.
     pub closed_loop: bool,
     /// Draw Σ.
     pub show_sigma: bool,
@@ -69,9 +69,9 @@ impl HeatmapView {
         });
         ui.horizontal(|ui| {
             ui.strong(if self.closed_loop {
-                format!("{mu_name}(∂F±/∂x) + c̄, closed loop")
+                format!("{mu_name}(∂F±/∂x) + c_bar, closed loop")
             } else {
-                format!("{mu_name}(∂f/∂x) + c̄, open loop")
+                format!("{mu_name}(∂f/∂x) + c_bar, open loop")
             });
             ui.separator();
             ui.checkbox(&mut self.closed_loop, "closed loop");
@@ -81,7 +81,7 @@ impl HeatmapView {
                 self.bounds_set = false;
             }
         });
-        // (Re)colour the texture when the data, the loop or c̄ changed: no recompute of μ.
+        // (Re)colour the texture when the data, the loop or c_bar changed: no recompute of μ.
         let key = (std::sync::Arc::as_ptr(&an) as usize, self.closed_loop, sys.c_bar.to_bits());
         if self.texture.as_ref().is_none_or(|(_, k)| *k != key) {
             let c = sys.c_bar;
@@ -150,10 +150,10 @@ impl HeatmapView {
                 }
                 let centre = PlotPoint::new(0.5 * (slice.x[0] + slice.x[1]), 0.5 * (slice.y[0] + slice.y[1]));
                 let size = egui::vec2((slice.x[1] - slice.x[0]) as f32, (slice.y[1] - slice.y[0]) as f32);
-                pui.image(PlotImage::new("μ + c̄", tex_id, centre, size));
+                pui.image(PlotImage::new("μ + c_bar", tex_id, centre, size));
                 if show_sigma {
                     for line in &sigma {
-                        pui.line(Line::new("Σ (μ = −c̄)", line.clone()).color(egui::Color32::BLACK).width(2.5));
+                        pui.line(Line::new("Σ (μ = −c_bar)", line.clone()).color(egui::Color32::BLACK).width(2.5));
                     }
                 }
                 if show_cd {
@@ -198,9 +198,9 @@ impl HeatmapView {
                     (Some(_), _) => ", λmax branch".to_string(),
                     _ => String::new(),
                 };
-                let amb = if r.branch_ambiguous { " (branches tie: ∇H one-sided)" } else { "" };
+                let amb = if r.branch_ambiguous { " (branches tie: grad H one-sided)" } else { "" };
                 format!(
-                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F⁺) = {:.4}, μ(F⁻) = {:.4}, H = {:.4} → {:?}{branch}{amb}",
+                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {:?}{branch}{amb}",
                     names[ax], r.point[ax], names[ay], r.point[ay], r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region
                 )
             }
@@ -210,7 +210,7 @@ impl HeatmapView {
     }
 }
 
-/// A vertical colour bar for v = μ + c̄ ∈ [−s, s] with the −c̄ level (v = 0) marked.
+/// A vertical colour bar for v = μ + c_bar ∈ [−s, s] with the −c_bar level (v = 0) marked.
 fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: f32) {
     let (rect, _) = ui.allocate_exact_size(egui::vec2(width, height), egui::Sense::hover());
     let painter = ui.painter_at(rect);
@@ -231,9 +231,9 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: 
     painter.text(egui::pos2(bar.max.x + 3.0, bar.max.y), egui::Align2::LEFT_CENTER, label(-scale), font.clone(), text_color);
     let mid = bar.center().y;
     painter.line_segment([egui::pos2(bar.min.x - 3.0, mid), egui::pos2(bar.max.x + 3.0, mid)], egui::Stroke::new(2.0, egui::Color32::BLACK));
-    painter.text(egui::pos2(bar.max.x + 3.0, mid), egui::Align2::LEFT_CENTER, format!("−c̄ = {:.2}", -c_bar), font.clone(), text_color);
-    painter.text(egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0), egui::Align2::LEFT_CENTER, "μ  (S⁺ red)", font.clone(), text_color);
-    painter.text(egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0), egui::Align2::LEFT_CENTER, "S⁻ blue", font.clone(), text_color);
+    painter.text(egui::pos2(bar.max.x + 3.0, mid), egui::Align2::LEFT_CENTER, format!("−c_bar = {:.2}", -c_bar), font.clone(), text_color);
+    painter.text(egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0), egui::Align2::LEFT_CENTER, "μ  (S+ red)", font.clone(), text_color);
+    painter.text(egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0), egui::Align2::LEFT_CENTER, "S- blue", font.clone(), text_color);
     painter.rect_filled(egui::Rect::from_min_size(egui::pos2(rect.min.x + 4.0, bar.max.y + 22.0), egui::vec2(10.0, 10.0)), 0.0, UNDEFINED);
     painter.text(egui::pos2(rect.min.x + 17.0, bar.max.y + 27.0), egui::Align2::LEFT_CENTER, "undefined", font, text_color);
 }

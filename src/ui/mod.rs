@@ -71,7 +71,7 @@ pub struct PairResult {
     pub open: Option<(Trajectory, Trajectory, Distance)>,
     /// ∫|u|² of x with the switched law.
     pub effort_switched: f64,
-    /// ∫|u|² of x with the continuous law (û from the scenario, or u⁺ everywhere).
+    /// ∫|u|² of x with the continuous law (û from the scenario, or u+ everywhere).
     pub effort_continuous: f64,
 }
 
@@ -221,7 +221,7 @@ impl Playground {
         self.model.pending = true;
     }
 
-    /// Applies a new c̄ without recompiling: re-thresholds the cached maps at once and
+    /// Applies a new c_bar without recompiling: re-thresholds the cached maps at once and
     /// re-checks the conditions in the background.
     pub fn set_c_bar(&mut self, c_bar: f64) {
         self.editor.c_bar = c_bar;
@@ -346,7 +346,7 @@ impl Playground {
                 }
                 if let Some(a) = &self.model.analysis {
                     ui.label(format!(
-                        "{}×{} map in {:.1} ms · S⁺ covers {:.1}% of the window",
+                        "{}×{} map in {:.1} ms · S+ covers {:.1}% of the window",
                         a.mu_open.nx,
                         a.mu_open.ny,
                         a.map_secs * 1e3,

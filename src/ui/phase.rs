@@ -53,7 +53,7 @@ fn trajectory_lines(pui: &mut egui_plot::PlotUi<'_>, t: &Trajectory, ax: usize, 
         pui.line(Line::new("sliding on Σ", run).color(Color32::from_rgb(255, 140, 0)).width(5.0));
     }
     if let Some(first) = pts.first() {
-        pui.points(Points::new(format!("{name}₀"), vec![*first]).radius(5.0).color(color).shape(MarkerShape::Circle).filled(true));
+        pui.points(Points::new("", vec![*first]).radius(5.0).color(color).shape(MarkerShape::Circle).filled(true));
     }
     let crossings: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind == EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
     let slides: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind != EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
@@ -76,7 +76,7 @@ impl PhaseView {
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
         ui.horizontal(|ui| {
-            ui.strong(if self.closed_loop { "closed-loop field (F⁺ on S⁺, F⁻ on S⁻)" } else { "open-loop field f" });
+            ui.strong(if self.closed_loop { "closed-loop field (F+ on S+, F- on S-)" } else { "open-loop field f" });
             ui.separator();
             ui.checkbox(&mut self.closed_loop, "closed loop");
             ui.checkbox(&mut self.nullclines, "nullclines");
@@ -153,7 +153,7 @@ impl PhaseView {
                     pui.points(Points::new("equilibria", pts).radius(6.0).shape(MarkerShape::Asterisk).color(Color32::BLACK));
                     for (p, eig) in &an.equilibria {
                         let txt = eig.iter().map(|(re, im)| if *im == 0.0 { format!("{re:.2}") } else { format!("{re:.2}{:+.2}i", im) }).collect::<Vec<_>>().join(", ");
-                        pui.text(egui_plot::Text::new("eigenvalues", egui_plot::PlotPoint::new(p[0], p[1]), format!("  λ = {txt}")).anchor(egui::Align2::LEFT_BOTTOM));
+                        pui.text(egui_plot::Text::new("", egui_plot::PlotPoint::new(p[0], p[1]), format!("  λ = {txt}")).anchor(egui::Align2::LEFT_BOTTOM));
                     }
                 }
                 if let Some(pr) = &pair {

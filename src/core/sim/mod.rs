@@ -351,7 +351,9 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
     let n_samples = if dt > 0.0 { (t_end / dt).floor() as usize } else { 0 };
     let sample_time = |k: usize| -> f64 { if k > n_samples { t_end } else { (k as f64 * dt).min(t_end) } };
     let mut next_sample = 0usize;
-    let last_sample = if (n_samples as f64 * dt - t_end).abs() <= 1e-12 * t_end.max(1.0) { n_samples } else { n_samples + 1 };
+    // Samples k = 0..=n_samples at k·dt, plus t_end itself when it is not on the grid.
+    let n_samples = if n_samples > 0 && (n_samples as f64 * dt - t_end).abs() <= 1e-12 * t_end.max(1.0) { n_samples - 1 } else { n_samples };
+    let last_sample = n_samples + 2;
 
     let mut x = x0.to_vec();
     let mut t = 0.0;

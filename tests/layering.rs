@@ -1,0 +1,59 @@
+//! The pure math core must not depend on the UI or GPU stacks; the UI views must not touch
+//! wgpu directly. This test reads the sources and fails on a forbidden import.
+
+use std::path::Path;
+
+fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|e| e == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+fn offenders(dir: &str, forbidden: &[&str]) -> Vec<String> {
+    let mut files = Vec::new();
+    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join(dir), &mut files);
+    assert!(!files.is_empty(), "no sources under {dir}");
+    let mut bad = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            for name in forbidden {
+                if code.contains(&format!("{name}::")) || code.contains(&format!("use {name}")) {
+                    bad.push(format!("{}:{}: {}", f.display(), i + 1, line.trim()));
+                }
+            }
+        }
+    }
+    bad
+}
+
+#[test]
+fn core_imports_no_ui_or_gpu_crate() {
+    let bad = offenders("src/core", &["egui", "eframe", "egui_plot", "egui_wgpu", "wgpu", "clap", "anyhow", "crate::ui", "crate::render", "crate::cli"]);
+    assert!(bad.is_empty(), "the math core must stay pure:\n{}", bad.join("\n"));
+}
+
+#[test]
+fn views_do_not_touch_wgpu_or_the_cli() {
+    let bad = offenders("src/ui", &["wgpu", "egui_wgpu", "crate::cli", "crate::render"]);
+    assert!(bad.is_empty(), "views go through egui only:\n{}", bad.join("\n"));
+}
+
+#[test]
+fn only_main_knows_the_target() {
+    let mut files = Vec::new();
+    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    for f in files {
+        if f.ends_with("main.rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(!text.contains("target_arch"), "{} mentions target_arch; only main.rs may", f.display());
+    }
+}
