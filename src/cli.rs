@@ -227,10 +227,18 @@ fn bad_input(e: anyhow::Error) -> CliError {
 /// Runs a parsed command. `Ok(code)` is the process exit code.
 pub fn run(cmd: Command) -> Result<u8, CliError> {
     match cmd {
-        Command::Check { scenario, norm, c_bar, grid, format } => {
+        Command::Check {
+            scenario,
+            norm,
+            c_bar,
+            grid,
+            format,
+        } => {
             let sys = load_system(&scenario, norm, c_bar).map_err(bad_input)?;
             if !(2..=4001).contains(&grid) {
-                return Err(bad_input(anyhow!("--grid must be between 2 and 4001, got {grid}")));
+                return Err(bad_input(anyhow!(
+                    "--grid must be between 2 and 4001, got {grid}"
+                )));
             }
             let report = analysis::check_conditions(&sys, grid);
             match format {
@@ -239,19 +247,33 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             }
             Ok(if report.holds { 0 } else { 1 })
         }
-        Command::Measure { scenario, at, norm, format } => {
+        Command::Measure {
+            scenario,
+            at,
+            norm,
+            format,
+        } => {
             let sys = load_system(&scenario, norm, None).map_err(bad_input)?;
             let x = parse_vector(&at, sys.n, "--at").map_err(bad_input)?;
             let r = analysis::measure_at(&sys, &x);
             match format {
                 Format::Text => {
-                    println!("point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?})", r.point, r.norm, r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region);
+                    println!(
+                        "point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?})",
+                        r.point, r.norm, r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region
+                    );
                 }
                 _ => print_json(&r),
             }
             Ok(0)
         }
-        Command::Map { scenario, grid, norm, loop_, out } => {
+        Command::Map {
+            scenario,
+            grid,
+            norm,
+            loop_,
+            out,
+        } => {
             let sys = load_system(&scenario, norm, None).map_err(bad_input)?;
             let (nx, ny) = parse_grid(&grid).map_err(bad_input)?;
             let l = match loop_ {
@@ -271,7 +293,8 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             let g = analysis::mu_map(&sys, l, &slice, nx, ny);
             let elapsed = started.elapsed().as_secs_f64();
             let fraction = if l == Loop::Open && sys.auto_switching() {
-                g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
+                g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64
+                    / g.values.len() as f64
             } else {
                 analysis::fractions(&analysis::h_map(&sys, &slice, nx, ny)).s_plus
             };
@@ -297,22 +320,68 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             print_jacobians(&sys);
             Ok(0)
         }
-        Command::Simulate { scenario, x0, y0, t_end, dt, rtol, atol, open_loop, mode, eps, format } => {
+        Command::Simulate {
+            scenario,
+            x0,
+            y0,
+            t_end,
+            dt,
+            rtol,
+            atol,
+            open_loop,
+            mode,
+            eps,
+            format,
+        } => {
             let sys = load_system(&scenario, None, None).map_err(bad_input)?;
-            let cfg = SimConfig::new(&sys, x0, y0, t_end, dt, rtol, atol, open_loop, mode, eps).map_err(bad_input)?;
+            let cfg = SimConfig::new(&sys, x0, y0, t_end, dt, rtol, atol, open_loop, mode, eps)
+                .map_err(bad_input)?;
             simulate_cmd(&sys, &cfg, format)
         }
-        Command::Render { scenario, out, views, width, height, scale, x0, y0, t_end } => {
+        Command::Render {
+            scenario,
+            out,
+            views,
+            width,
+            height,
+            scale,
+            x0,
+            y0,
+            t_end,
+        } => {
             let sc = load_scenario(&scenario).map_err(bad_input)?;
             let views = crate::render::parse_views(&views).map_err(bad_input)?;
             let n = sc.n();
-            let x0 = x0.map(|s| parse_vector(&s, n, "--x0")).transpose().map_err(bad_input)?;
-            let y0 = y0.map(|s| parse_vector(&s, n, "--y0")).transpose().map_err(bad_input)?;
-            if !(width >= 64 && height >= 64 && width <= 8192 && height <= 8192 && scale > 0.0 && scale <= 8.0) {
-                return Err(bad_input(anyhow!("--width/--height must be in 64..=8192 and --scale in (0, 8]")));
+            let x0 = x0
+                .map(|s| parse_vector(&s, n, "--x0"))
+                .transpose()
+                .map_err(bad_input)?;
+            let y0 = y0
+                .map(|s| parse_vector(&s, n, "--y0"))
+                .transpose()
+                .map_err(bad_input)?;
+            if !(width >= 64
+                && height >= 64
+                && width <= 8192
+                && height <= 8192
+                && scale > 0.0
+                && scale <= 8.0)
+            {
+                return Err(bad_input(anyhow!(
+                    "--width/--height must be in 64..=8192 and --scale in (0, 8]"
+                )));
             }
-            let opts = crate::render::RenderOptions { views, width, height, scale, x0, y0, t_end };
-            let manifest = crate::render::render_scenario(&sc, &out, &opts).map_err(|e| CliError { code: 2, error: e })?;
+            let opts = crate::render::RenderOptions {
+                views,
+                width,
+                height,
+                scale,
+                x0,
+                y0,
+                t_end,
+            };
+            let manifest = crate::render::render_scenario(&sc, &out, &opts)
+                .map_err(|e| CliError { code: 2, error: e })?;
             print_json(&manifest);
             Ok(0)
         }
@@ -325,37 +394,57 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 .filter(|p| p.extension().is_some_and(|x| x == "toml"))
                 .collect();
             entries.sort();
-            let mut renderer = crate::render::Headless::new().map_err(|e| CliError { code: 2, error: e })?;
+            let mut renderer =
+                crate::render::Headless::new().map_err(|e| CliError { code: 2, error: e })?;
             for path in &entries {
                 let sc = load_scenario(path).map_err(bad_input)?;
-                let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+                let stem = path
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("scenario");
                 let dir = out.join(stem);
                 let opts = crate::render::RenderOptions::default();
-                crate::render::render_with(&mut renderer, &sc, &dir, &opts).map_err(|e| CliError { code: 2, error: e })?;
+                crate::render::render_with(&mut renderer, &sc, &dir, &opts)
+                    .map_err(|e| CliError { code: 2, error: e })?;
                 eprintln!("rendered {} -> {}", path.display(), dir.display());
             }
-            eprintln!("figures: {} scenarios in {:.2} s", entries.len(), started.elapsed().as_secs_f64());
+            eprintln!(
+                "figures: {} scenarios in {:.2} s",
+                entries.len(),
+                started.elapsed().as_secs_f64()
+            );
             Ok(0)
         }
     }
 }
 
 fn finite_or_null(v: f64) -> serde_json::Value {
-    if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }
+    if v.is_finite() {
+        serde_json::json!(v)
+    } else {
+        serde_json::Value::Null
+    }
 }
 
 /// Reads and validates a scenario file.
 pub fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     Scenario::from_toml(&text).with_context(|| format!("in {}", path.display()))
 }
 
 /// Reads a scenario and compiles it, applying overrides.
-pub fn load_system(path: &Path, norm: Option<NormArg>, c_bar: Option<f64>) -> anyhow::Result<System> {
+pub fn load_system(
+    path: &Path,
+    norm: Option<NormArg>,
+    c_bar: Option<f64>,
+) -> anyhow::Result<System> {
     let sc = load_scenario(path)?;
     let mut sys = System::new(&sc).with_context(|| format!("in {}", path.display()))?;
     if let Some(k) = norm {
-        sys.norm = sc.norm_of_kind(k.into()).with_context(|| format!("in {}", path.display()))?;
+        sys.norm = sc
+            .norm_of_kind(k.into())
+            .with_context(|| format!("in {}", path.display()))?;
     }
     if let Some(c) = c_bar {
         if !c.is_finite() {
@@ -372,11 +461,15 @@ pub fn parse_vector(s: &str, n: usize, what: &str) -> anyhow::Result<Vec<f64>> {
         .split(',')
         .map(|p| {
             let p = p.trim();
-            p.parse::<f64>().map_err(|_| anyhow!("{what}: `{p}` is not a number"))
+            p.parse::<f64>()
+                .map_err(|_| anyhow!("{what}: `{p}` is not a number"))
         })
         .collect::<anyhow::Result<_>>()?;
     if v.len() != n {
-        bail!("{what} needs {n} comma-separated values (one per state), got {}", v.len());
+        bail!(
+            "{what} needs {n} comma-separated values (one per state), got {}",
+            v.len()
+        );
     }
     if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
         bail!("{what}: {bad} is not finite");
@@ -387,7 +480,9 @@ pub fn parse_vector(s: &str, n: usize, what: &str) -> anyhow::Result<Vec<f64>> {
 fn parse_grid(s: &str) -> anyhow::Result<(usize, usize)> {
     let parts: Vec<&str> = s.split(',').collect();
     let parse = |p: &str| -> anyhow::Result<usize> {
-        p.trim().parse::<usize>().map_err(|_| anyhow!("--grid: `{p}` is not a whole number"))
+        p.trim()
+            .parse::<usize>()
+            .map_err(|_| anyhow!("--grid: `{p}` is not a whole number"))
     };
     let (nx, ny) = match parts.as_slice() {
         [a] => (parse(a)?, parse(a)?),
@@ -401,25 +496,54 @@ fn parse_grid(s: &str) -> anyhow::Result<(usize, usize)> {
 }
 
 fn print_json<T: serde::Serialize>(v: &T) {
-    let text = serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    let text =
+        serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "{text}");
 }
 
 fn print_check_text(sys: &System, r: &analysis::ConditionsReport) {
-    println!("{} — μ_{} with c̄ = {}, grid {} per axis, {} Σ points", sys.scenario.name, r.norm, r.c_bar, r.grid, r.sigma_points);
-    let names = ["μ(∂F⁺/∂x) ≤ −c̄ on S̄⁺", "μ(∂F⁻/∂x) ≤ −c̄ on S̄⁻", "μ(g(u⁺−u⁻)∇H) = 0 on Σ"];
+    println!(
+        "{} — μ_{} with c̄ = {}, grid {} per axis, {} Σ points",
+        sys.scenario.name, r.norm, r.c_bar, r.grid, r.sigma_points
+    );
+    let names = [
+        "μ(∂F⁺/∂x) ≤ −c̄ on S̄⁺",
+        "μ(∂F⁻/∂x) ≤ −c̄ on S̄⁻",
+        "μ(g(u⁺−u⁻)∇H) = 0 on Σ",
+    ];
     for (c, name) in r.conditions.iter().zip(names) {
         let worst = c.worst.map_or("—".to_string(), |w| format!("{w:.6}"));
-        let at = c.at.as_ref().map_or(String::new(), |a| format!(" at {a:?}"));
-        let undef = if c.undefined > 0 { format!(", {} undefined points (first at {:?})", c.undefined, c.undefined_at) } else { String::new() };
-        println!("  [{}] condition {}: {name}: worst {worst}{at} over {} points{undef}", if c.holds { "ok" } else { "FAIL" }, c.id, c.points);
+        let at =
+            c.at.as_ref()
+                .map_or(String::new(), |a| format!(" at {a:?}"));
+        let undef = if c.undefined > 0 {
+            format!(
+                ", {} undefined points (first at {:?})",
+                c.undefined, c.undefined_at
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "  [{}] condition {}: {name}: worst {worst}{at} over {} points{undef}",
+            if c.holds { "ok" } else { "FAIL" },
+            c.id,
+            c.points
+        );
     }
     match r.rate {
         Some(c) => println!("  rate c = min(c1, c2) = {c:.6}"),
         None => println!("  rate: no points checked"),
     }
-    println!("  {}", if r.holds { "all conditions hold" } else { "some condition fails" });
+    println!(
+        "  {}",
+        if r.holds {
+            "all conditions hold"
+        } else {
+            "some condition fails"
+        }
+    );
 }
 
 fn print_jacobians(sys: &System) {
@@ -427,13 +551,26 @@ fn print_jacobians(sys: &System) {
     let show = |title: &str, m: Vec<Vec<String>>| {
         println!("{title}");
         for (i, row) in m.iter().enumerate() {
-            println!("  d/d({}) of row {}: [{}]", states.join(", "), i + 1, row.join(", "));
+            println!(
+                "  d/d({}) of row {}: [{}]",
+                states.join(", "),
+                i + 1,
+                row.join(", ")
+            );
         }
     };
     show("∂f/∂x:", sys.jacobian_text(Loop::Open));
-    println!("F⁺ = f + g·u⁺ = [{}]  with u⁺ = [{}]", sys.field_text(true).join(", "), sys.input_text(true).join(", "));
+    println!(
+        "F⁺ = f + g·u⁺ = [{}]  with u⁺ = [{}]",
+        sys.field_text(true).join(", "),
+        sys.input_text(true).join(", ")
+    );
     show("∂F⁺/∂x:", sys.jacobian_text(Loop::Plus));
-    println!("F⁻ = f + g·u⁻ = [{}]  with u⁻ = [{}]", sys.field_text(false).join(", "), sys.input_text(false).join(", "));
+    println!(
+        "F⁻ = f + g·u⁻ = [{}]  with u⁻ = [{}]",
+        sys.field_text(false).join(", "),
+        sys.input_text(false).join(", ")
+    );
     show("∂F⁻/∂x:", sys.jacobian_text(Loop::Minus));
 }
 
@@ -491,7 +628,11 @@ impl SimConfig {
             Some(x) => {
                 let x = parse_vector(&x, n, "--x0")?;
                 let y = y0.map(|y| parse_vector(&y, n, "--y0")).transpose()?;
-                vec![(x, y, t_end.unwrap_or_else(|| sc.pairs.first().map_or(5.0, |p| p.t_end)))]
+                vec![(
+                    x,
+                    y,
+                    t_end.unwrap_or_else(|| sc.pairs.first().map_or(5.0, |p| p.t_end)),
+                )]
             }
             None => {
                 if y0.is_some() {
@@ -500,13 +641,19 @@ impl SimConfig {
                 if sc.pairs.is_empty() {
                     bail!("the scenario has no [[pairs]]; give --x0 (and --y0)");
                 }
-                sc.pairs.iter().map(|p| (p.x0.clone(), Some(p.y0.clone()), t_end.unwrap_or(p.t_end))).collect()
+                sc.pairs
+                    .iter()
+                    .map(|p| (p.x0.clone(), Some(p.y0.clone()), t_end.unwrap_or(p.t_end)))
+                    .collect()
             }
         };
         let dt_v = dt.unwrap_or(sc.simulation.dt);
         for (_, _, t) in &runs {
             if t / dt_v > 5.0e6 {
-                bail!("t_end / dt = {} samples is too many (at most 5e6)", t / dt_v);
+                bail!(
+                    "t_end / dt = {} samples is too many (at most 5e6)",
+                    t / dt_v
+                );
             }
         }
         Ok(Self {
@@ -528,7 +675,10 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
     let mut trajectories: Vec<Trajectory> = Vec::new();
     let mut pairs = Vec::new();
     for (x0, y0, t_end) in &cfg.runs {
-        let opts = SimOptions { t_end: *t_end, ..cfg.opts.clone() };
+        let opts = SimOptions {
+            t_end: *t_end,
+            ..cfg.opts.clone()
+        };
         let a = sim::simulate(sys, x0, &opts);
         all_ok &= a.termination.kind == TerminationKind::Completed;
         let b = y0.as_ref().map(|y| sim::simulate(sys, y, &opts));
@@ -536,7 +686,10 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
             all_ok &= b.termination.kind == TerminationKind::Completed;
         }
         let effort_cont = if sys.has_continuous_law() {
-            let o = SimOptions { method: Method::Continuous, ..opts.clone() };
+            let o = SimOptions {
+                method: Method::Continuous,
+                ..opts.clone()
+            };
             Some(sim::simulate(sys, x0, &o).effort)
         } else {
             None
@@ -549,7 +702,9 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
     }
     if format == Format::Csv {
         if !cfg.single || cfg.runs[0].1.is_some() {
-            return Err(bad_input(anyhow!("--format csv needs --x0 only (one trajectory)")));
+            return Err(bad_input(anyhow!(
+                "--format csv needs --x0 only (one trajectory)"
+            )));
         }
         let t = &trajectories[0];
         let mut out = std::io::stdout().lock();
@@ -559,7 +714,10 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
             let _ = writeln!(out, "{ti},{}", row.join(","));
         }
         if t.termination.kind != TerminationKind::Completed {
-            eprintln!("contraction-lab: trajectory ended early: {}", t.termination.message);
+            eprintln!(
+                "contraction-lab: trajectory ended early: {}",
+                t.termination.message
+            );
         }
         return Ok(if all_ok { 0 } else { 3 });
     }
@@ -573,7 +731,12 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
         json_traj.push(a);
         if *has_pair {
             json_traj.push(serde_json::to_value(&trajectories[start + 1]).unwrap_or_default());
-            let (d, b) = sim::distance_and_bound(&trajectories[*start], &trajectories[start + 1], &sys.norm, sys.c_bar);
+            let (d, b) = sim::distance_and_bound(
+                &trajectories[*start],
+                &trajectories[start + 1],
+                &sys.norm,
+                sys.c_bar,
+            );
             json_pairs.push(serde_json::json!({"distance": d, "bound": b}));
         }
     }

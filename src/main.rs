@@ -10,14 +10,22 @@ fn main() -> std::process::ExitCode {
     }
     env_logger::init();
     let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 860.0]).with_title("contraction-lab"),
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1400.0, 860.0])
+            .with_title("contraction-lab"),
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
     let result = eframe::run_native(
         "contraction-lab",
         options,
-        Box::new(|cc| Ok(Box::new(contraction_lab::ui::app::App::new(cc, Box::new(native::NativePlatform), None)))),
+        Box::new(|cc| {
+            Ok(Box::new(contraction_lab::ui::app::App::new(
+                cc,
+                Box::new(native::NativePlatform),
+                None,
+            )))
+        }),
     );
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -37,15 +45,22 @@ mod native {
 
     impl Platform for NativePlatform {
         fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
-            std::thread::Builder::new().name("analysis".into()).spawn(job).is_ok()
+            std::thread::Builder::new()
+                .name("analysis".into())
+                .spawn(job)
+                .is_ok()
         }
 
         fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
-            std::fs::write(name, toml).map(|()| name.to_string()).map_err(|e| format!("could not write {name}: {e}"))
+            std::fs::write(name, toml)
+                .map(|()| name.to_string())
+                .map_err(|e| format!("could not write {name}: {e}"))
         }
 
         fn save_png(&self, name: &str, png: &[u8]) -> Result<String, String> {
-            std::fs::write(name, png).map(|()| name.to_string()).map_err(|e| format!("could not write {name}: {e}"))
+            std::fs::write(name, png)
+                .map(|()| name.to_string())
+                .map_err(|e| format!("could not write {name}: {e}"))
         }
     }
 }
@@ -55,8 +70,13 @@ fn main() {
     use eframe::wasm_bindgen::JsCast as _;
     eframe::WebLogger::init(log::LevelFilter::Warn).ok();
     wasm_bindgen_futures::spawn_local(async {
-        let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
-        let Some(canvas) = document.get_element_by_id("the_canvas_id").and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok()) else {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+            return;
+        };
+        let Some(canvas) = document
+            .get_element_by_id("the_canvas_id")
+            .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+        else {
             log::error!("no canvas with id the_canvas_id");
             return;
         };
@@ -65,13 +85,20 @@ fn main() {
             .start(
                 canvas,
                 eframe::WebOptions::default(),
-                Box::new(move |cc| Ok(Box::new(contraction_lab::ui::app::App::new(cc, Box::new(web::WebPlatform), initial)))),
+                Box::new(move |cc| {
+                    Ok(Box::new(contraction_lab::ui::app::App::new(
+                        cc,
+                        Box::new(web::WebPlatform),
+                        initial,
+                    )))
+                }),
             )
             .await;
         if let Some(loading) = document.get_element_by_id("loading") {
             match start {
                 Ok(()) => loading.remove(),
-                Err(e) => loading.set_inner_html(&format!("<p>contraction-lab could not start: {e:?}</p>")),
+                Err(e) => loading
+                    .set_inner_html(&format!("<p>contraction-lab could not start: {e:?}</p>")),
             }
         }
     });
@@ -101,7 +128,9 @@ mod web {
     }
 
     fn download(name: &str, mime: &str, data_url_body: &str) -> Result<String, String> {
-        let document = web_sys::window().and_then(|w| w.document()).ok_or("no document")?;
+        let document = web_sys::window()
+            .and_then(|w| w.document())
+            .ok_or("no document")?;
         let a = document
             .create_element("a")
             .map_err(|_| "cannot create a link")?
@@ -120,7 +149,9 @@ mod web {
 
         fn share(&self, scenario_toml: &str) -> Option<String> {
             let location = web_sys::window()?.location();
-            location.set_hash(&format!("scenario={}", encode_scenario(scenario_toml))).ok()?;
+            location
+                .set_hash(&format!("scenario={}", encode_scenario(scenario_toml)))
+                .ok()?;
             location.href().ok()
         }
 

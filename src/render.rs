@@ -68,7 +68,12 @@ pub fn parse_views(s: &str) -> anyhow::Result<Vec<View>> {
         let v = View::ALL
             .into_iter()
             .find(|v| v.name() == p.trim())
-            .ok_or_else(|| anyhow!("unknown view `{}`; the views are heatmap, phase, decay, conditions (or all)", p.trim()))?;
+            .ok_or_else(|| {
+                anyhow!(
+                    "unknown view `{}`; the views are heatmap, phase, decay, conditions (or all)",
+                    p.trim()
+                )
+            })?;
         if !out.contains(&v) {
             out.push(v);
         }
@@ -97,7 +102,15 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        Self { views: View::ALL.to_vec(), width: 900, height: 640, scale: 1.0, x0: None, y0: None, t_end: None }
+        Self {
+            views: View::ALL.to_vec(),
+            width: 900,
+            height: 640,
+            scale: 1.0,
+            x0: None,
+            y0: None,
+            t_end: None,
+        }
     }
 }
 
@@ -138,7 +151,8 @@ const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 impl Headless {
     /// Finds an adapter (any backend, software ones included) and sets up the renderer.
     pub fn new() -> anyhow::Result<Self> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             force_fallback_adapter: false,
@@ -164,16 +178,31 @@ impl Headless {
             ..Default::default()
         }))
         .context("creating the wgpu device")?;
-        let renderer = egui_wgpu::Renderer::new(&device, FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
-        Ok(Self { device, queue, renderer, adapter_name: info.name, backend: format!("{:?}", info.backend) })
+        let renderer =
+            egui_wgpu::Renderer::new(&device, FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
+        Ok(Self {
+            device,
+            queue,
+            renderer,
+            adapter_name: info.name,
+            backend: format!("{:?}", info.backend),
+        })
     }
 
     /// Runs `ui` for a few passes at `size_pts` and returns RGBA8 pixels (sRGB) with their size.
-    pub fn render(&mut self, size_pts: [u32; 2], ppp: f32, mut ui: impl FnMut(&mut egui::Ui)) -> anyhow::Result<(Vec<u8>, [u32; 2])> {
+    pub fn render(
+        &mut self,
+        size_pts: [u32; 2],
+        ppp: f32,
+        mut ui: impl FnMut(&mut egui::Ui),
+    ) -> anyhow::Result<(Vec<u8>, [u32; 2])> {
         let ctx = egui::Context::default();
         ctx.set_theme(egui::Theme::Light);
         ctx.set_pixels_per_point(ppp);
-        let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size_pts[0] as f32, size_pts[1] as f32));
+        let screen = egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(size_pts[0] as f32, size_pts[1] as f32),
+        );
         let mut output = None;
         // A few passes so that fonts, layout and plot bounds settle.
         for pass in 0..4 {
@@ -186,7 +215,8 @@ impl Headless {
             // Apply (and so consume) every texture change before the next pass.
             for (id, deltas) in out.textures_delta.set.drain() {
                 for delta in &deltas {
-                    self.renderer.update_texture(&self.device, &self.queue, id, delta);
+                    self.renderer
+                        .update_texture(&self.device, &self.queue, id, delta);
                 }
             }
             for id in out.textures_delta.free.drain() {
@@ -204,7 +234,11 @@ impl Headless {
         }
         let texture = self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("figure"),
-            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -213,9 +247,22 @@ impl Headless {
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let screen_desc = egui_wgpu::ScreenDescriptor { size_in_pixels: [w, h], pixels_per_point: ppp };
-        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("figure") });
-        let extra = self.renderer.update_buffers(&self.device, &self.queue, &mut encoder, &prims, &screen_desc);
+        let screen_desc = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [w, h],
+            pixels_per_point: ppp,
+        };
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("figure"),
+            });
+        let extra = self.renderer.update_buffers(
+            &self.device,
+            &self.queue,
+            &mut encoder,
+            &prims,
+            &screen_desc,
+        );
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -224,7 +271,10 @@ impl Headless {
                         view: &view,
                         depth_slice: None,
                         resolve_target: None,
-                        ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::WHITE), store: wgpu::StoreOp::Store },
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                            store: wgpu::StoreOp::Store,
+                        },
                     })],
                     depth_stencil_attachment: None,
                     timestamp_writes: None,
@@ -242,22 +292,42 @@ impl Headless {
             mapped_at_creation: false,
         });
         encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
             wgpu::TexelCopyBufferInfo {
                 buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) },
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: Some(h),
+                },
             },
-            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
         );
-        self.queue.submit(extra.into_iter().chain(std::iter::once(encoder.finish())));
+        self.queue
+            .submit(extra.into_iter().chain(std::iter::once(encoder.finish())));
         let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("waiting for the GPU: {e}"))?;
-        rx.recv().map_err(|_| anyhow!("readback was cancelled"))?.map_err(|e| anyhow!("mapping the readback buffer: {e}"))?;
-        let data = slice.get_mapped_range().map_err(|e| anyhow!("reading the readback buffer: {e:?}"))?;
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| anyhow!("waiting for the GPU: {e}"))?;
+        rx.recv()
+            .map_err(|_| anyhow!("readback was cancelled"))?
+            .map_err(|e| anyhow!("mapping the readback buffer: {e}"))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| anyhow!("reading the readback buffer: {e:?}"))?;
         let mut rgba = Vec::with_capacity((w * h * 4) as usize);
         for row in 0..h as usize {
             let start = row * padded as usize;
@@ -266,7 +336,13 @@ impl Headless {
         drop(data);
         buffer.unmap();
         // Free what this context uploaded.
-        for id in ctx.tex_manager().read().allocated().map(|(id, _)| *id).collect::<Vec<_>>() {
+        for id in ctx
+            .tex_manager()
+            .read()
+            .allocated()
+            .map(|(id, _)| *id)
+            .collect::<Vec<_>>()
+        {
             self.renderer.free_texture(&id);
         }
         Ok((rgba, [w, h]))
@@ -287,13 +363,22 @@ pub fn encode_png(rgba: &[u8], size: [u32; 2]) -> anyhow::Result<Vec<u8>> {
 }
 
 /// Renders a scenario's views into `out` with a fresh adapter.
-pub fn render_scenario(sc: &Scenario, out: &Path, opts: &RenderOptions) -> anyhow::Result<Manifest> {
+pub fn render_scenario(
+    sc: &Scenario,
+    out: &Path,
+    opts: &RenderOptions,
+) -> anyhow::Result<Manifest> {
     let mut h = Headless::new()?;
     render_with(&mut h, sc, out, opts)
 }
 
 /// Renders with an existing adapter (the `figures` command reuses one for all scenarios).
-pub fn render_with(h: &mut Headless, sc: &Scenario, out: &Path, opts: &RenderOptions) -> anyhow::Result<Manifest> {
+pub fn render_with(
+    h: &mut Headless,
+    sc: &Scenario,
+    out: &Path,
+    opts: &RenderOptions,
+) -> anyhow::Result<Manifest> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut pg = Playground::with_scenario(sc);
     if pg.model.system.is_none() {
@@ -316,19 +401,29 @@ pub fn render_with(h: &mut Headless, sc: &Scenario, out: &Path, opts: &RenderOpt
         let (rgba, size) = h.render([opts.width, opts.height], opts.scale, |ui| {
             pg.poll(&platform);
             egui::CentralPanel::default().show(ui, |ui| {
-                ui.heading(format!("{name} — {}", view.title()));
+                ui.heading(crate::ui::plain(&format!("{name} — {}", view.title())));
                 pg.view_ui(ui, view.tab());
             });
         })?;
         let file = format!("{}.png", view.name());
-        std::fs::write(out.join(&file), encode_png(&rgba, size)?).with_context(|| format!("writing {file}"))?;
+        std::fs::write(out.join(&file), encode_png(&rgba, size)?)
+            .with_context(|| format!("writing {file}"))?;
         files.push(file);
         let csv = format!("{}.csv", view.name());
-        std::fs::write(out.join(&csv), view_data_csv(&pg, view)).with_context(|| format!("writing {csv}"))?;
+        std::fs::write(out.join(&csv), view_data_csv(&pg, view))
+            .with_context(|| format!("writing {csv}"))?;
         files.push(csv);
     }
-    let sys = pg.model.system.clone().ok_or_else(|| anyhow!("no system"))?;
-    let an = pg.model.analysis.clone().ok_or_else(|| anyhow!("no analysis"))?;
+    let sys = pg
+        .model
+        .system
+        .clone()
+        .ok_or_else(|| anyhow!("no system"))?;
+    let an = pg
+        .model
+        .analysis
+        .clone()
+        .ok_or_else(|| anyhow!("no analysis"))?;
     let manifest = Manifest {
         scenario: sc.name.clone(),
         norm: sys.norm.kind.as_str().into(),
@@ -341,21 +436,38 @@ pub fn render_with(h: &mut Headless, sc: &Scenario, out: &Path, opts: &RenderOpt
         },
         backend: h.backend.clone(),
         adapter: h.adapter_name.clone(),
-        size_px: [(opts.width as f32 * opts.scale).round() as u32, (opts.height as f32 * opts.scale).round() as u32],
+        size_px: [
+            (opts.width as f32 * opts.scale).round() as u32,
+            (opts.height as f32 * opts.scale).round() as u32,
+        ],
     };
-    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?).context("writing manifest.json")?;
+    std::fs::write(
+        out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)?,
+    )
+    .context("writing manifest.json")?;
     Ok(manifest)
 }
 
 /// The data behind a view, as CSV.
 pub fn view_data_csv(pg: &Playground, view: View) -> String {
     let mut s = String::new();
-    let Some(an) = &pg.model.analysis else { return s };
-    let names = pg.model.system.as_ref().map(|s| s.scenario.states.clone()).unwrap_or_default();
+    let Some(an) = &pg.model.analysis else {
+        return s;
+    };
+    let names = pg
+        .model
+        .system
+        .as_ref()
+        .map(|s| s.scenario.states.clone())
+        .unwrap_or_default();
     match view {
         View::Heatmap => {
             let g = &an.mu_open;
-            s.push_str(&format!("{},{},mu_open,mu_plus,mu_minus,H\n", names[an.slice.ax], names[an.slice.ay]));
+            s.push_str(&format!(
+                "{},{},mu_open,mu_plus,mu_minus,H\n",
+                names[an.slice.ax], names[an.slice.ay]
+            ));
             for iy in 0..g.ny {
                 for ix in 0..g.nx {
                     let k = iy * g.nx + ix;
@@ -373,10 +485,18 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
         }
         View::Phase => {
             if let Some(p) = &pg.model.pair {
-                let hdr: Vec<String> = names.iter().map(|n| format!("x_{n}")).chain(names.iter().map(|n| format!("y_{n}"))).collect();
+                let hdr: Vec<String> = names
+                    .iter()
+                    .map(|n| format!("x_{n}"))
+                    .chain(names.iter().map(|n| format!("y_{n}")))
+                    .collect();
                 s.push_str(&format!("t,{}\n", hdr.join(",")));
                 for i in 0..p.x.t.len().min(p.y.t.len()) {
-                    let row: Vec<String> = p.x.states[i].iter().chain(&p.y.states[i]).map(|v| v.to_string()).collect();
+                    let row: Vec<String> = p.x.states[i]
+                        .iter()
+                        .chain(&p.y.states[i])
+                        .map(|v| v.to_string())
+                        .collect();
                     s.push_str(&format!("{},{}\n", p.x.t[i], row.join(",")));
                 }
             }
@@ -387,16 +507,40 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
                 s.push_str("t,distance_switched,bound,distance_open_loop\n");
                 let d0 = d.value.first().copied().unwrap_or(0.0);
                 for i in 0..d.t.len() {
-                    let open = p.open.as_ref().and_then(|(_, _, o)| o.value.get(i)).map_or(String::new(), |v| v.to_string());
-                    s.push_str(&format!("{},{},{},{}\n", d.t[i], d.value[i], b.k * d0 * (-b.c * d.t[i]).exp(), open));
+                    let open = p
+                        .open
+                        .as_ref()
+                        .and_then(|(_, _, o)| o.value.get(i))
+                        .map_or(String::new(), |v| v.to_string());
+                    s.push_str(&format!(
+                        "{},{},{},{}\n",
+                        d.t[i],
+                        d.value[i],
+                        b.k * d0 * (-b.c * d.t[i]).exp(),
+                        open
+                    ));
                 }
             }
         }
         View::Conditions => {
             s.push_str("id,holds,worst,limit,points,undefined,at\n");
             for c in &an.conditions.conditions {
-                let at = c.at.as_ref().map_or(String::new(), |a| a.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
-                s.push_str(&format!("{},{},{},{},{},{},{}\n", c.id, c.holds, c.worst.map_or(String::new(), |w| w.to_string()), c.limit, c.points, c.undefined, at));
+                let at = c.at.as_ref().map_or(String::new(), |a| {
+                    a.iter()
+                        .map(|v| v.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                });
+                s.push_str(&format!(
+                    "{},{},{},{},{},{},{}\n",
+                    c.id,
+                    c.holds,
+                    c.worst.map_or(String::new(), |w| w.to_string()),
+                    c.limit,
+                    c.points,
+                    c.undefined,
+                    at
+                ));
             }
         }
     }

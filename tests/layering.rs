@@ -35,25 +35,57 @@ fn offenders(dir: &str, forbidden: &[&str]) -> Vec<String> {
 
 #[test]
 fn core_imports_no_ui_or_gpu_crate() {
-    let bad = offenders("src/core", &["egui", "eframe", "egui_plot", "egui_wgpu", "wgpu", "clap", "anyhow", "crate::ui", "crate::render", "crate::cli"]);
-    assert!(bad.is_empty(), "the math core must stay pure:\n{}", bad.join("\n"));
+    let bad = offenders(
+        "src/core",
+        &[
+            "egui",
+            "eframe",
+            "egui_plot",
+            "egui_wgpu",
+            "wgpu",
+            "clap",
+            "anyhow",
+            "crate::ui",
+            "crate::render",
+            "crate::cli",
+        ],
+    );
+    assert!(
+        bad.is_empty(),
+        "the math core must stay pure:\n{}",
+        bad.join("\n")
+    );
 }
 
 #[test]
 fn views_do_not_touch_wgpu_or_the_cli() {
-    let bad = offenders("src/ui", &["wgpu", "egui_wgpu", "crate::cli", "crate::render"]);
-    assert!(bad.is_empty(), "views go through egui only:\n{}", bad.join("\n"));
+    let bad = offenders(
+        "src/ui",
+        &["wgpu", "egui_wgpu", "crate::cli", "crate::render"],
+    );
+    assert!(
+        bad.is_empty(),
+        "views go through egui only:\n{}",
+        bad.join("\n")
+    );
 }
 
 #[test]
 fn only_main_knows_the_target() {
     let mut files = Vec::new();
-    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    rust_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+        &mut files,
+    );
     for f in files {
         if f.ends_with("main.rs") {
             continue;
         }
         let text = std::fs::read_to_string(&f).unwrap();
-        assert!(!text.contains("target_arch"), "{} mentions target_arch; only main.rs may", f.display());
+        assert!(
+            !text.contains("target_arch"),
+            "{} mentions target_arch; only main.rs may",
+            f.display()
+        );
     }
 }

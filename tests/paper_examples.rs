@@ -21,8 +21,16 @@ fn example1_sigma_is_the_line_x2_equals_2() {
     }
     // It spans the whole x1 range of the window.
     let xs: Vec<f64> = lines.iter().flatten().map(|p| p[0]).collect();
-    assert_abs_diff_eq!(xs.iter().copied().fold(f64::INFINITY, f64::min), -10.0, epsilon = 1e-9);
-    assert_abs_diff_eq!(xs.iter().copied().fold(f64::NEG_INFINITY, f64::max), 10.0, epsilon = 1e-9);
+    assert_abs_diff_eq!(
+        xs.iter().copied().fold(f64::INFINITY, f64::min),
+        -10.0,
+        epsilon = 1e-9
+    );
+    assert_abs_diff_eq!(
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        10.0,
+        epsilon = 1e-9
+    );
 }
 
 #[test]
@@ -90,7 +98,11 @@ fn open_loop_contracts_only_below_x2_equals_2() {
     for iy in 0..18 {
         let x2 = analysis::lerp(slice.y, iy, 18);
         for ix in 0..21 {
-            assert_abs_diff_eq!(g.values[iy * 21 + ix], f64::max(-4.0, 2.0 * x2 - 6.0), epsilon = 1e-12);
+            assert_abs_diff_eq!(
+                g.values[iy * 21 + ix],
+                f64::max(-4.0, 2.0 * x2 - 6.0),
+                epsilon = 1e-12
+            );
         }
     }
 }

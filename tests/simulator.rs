@@ -6,12 +6,29 @@ use contraction_lab::core::sim::{self, EventKind, Method, SimOptions, Terminatio
 use contraction_lab::core::system::System;
 
 fn tight(t_end: f64) -> SimOptions {
-    SimOptions { t_end, dt: 0.5, rtol: 1e-12, atol: 1e-18, ..SimOptions::default() }
+    SimOptions {
+        t_end,
+        dt: 0.5,
+        rtol: 1e-12,
+        atol: 1e-18,
+        ..SimOptions::default()
+    }
 }
 
-fn assert_matches(sys: &System, exact: &ExactSolution, opts: &SimOptions, event_tol: f64, state_rel: f64) {
+fn assert_matches(
+    sys: &System,
+    exact: &ExactSolution,
+    opts: &SimOptions,
+    event_tol: f64,
+    state_rel: f64,
+) {
     let traj = sim::simulate(sys, &exact.x0, opts);
-    assert_eq!(traj.termination.kind, TerminationKind::Completed, "{:?}", traj.termination);
+    assert_eq!(
+        traj.termination.kind,
+        TerminationKind::Completed,
+        "{:?}",
+        traj.termination
+    );
     assert_eq!(traj.events.len(), exact.events.len(), "{:?}", traj.events);
     for (got, want) in traj.events.iter().zip(&exact.events) {
         let kind = serde_json::to_value(got.kind).unwrap();
@@ -26,7 +43,10 @@ fn assert_matches(sys: &System, exact: &ExactSolution, opts: &SimOptions, event_
     assert_abs_diff_eq!(*traj.t.last().unwrap(), exact.t_end, epsilon = 1e-12);
     for (a, b) in last.iter().zip(&want) {
         let err = (a - b).abs() / b.abs().max(1e-300);
-        assert!(err < state_rel, "state {a} vs exact {b}: relative error {err:e}");
+        assert!(
+            err < state_rel,
+            "state {a} vs exact {b}: relative error {err:e}"
+        );
     }
 }
 
@@ -67,7 +87,10 @@ fn sliding_with_entry_and_tangential_exit() {
 fn sliding_on_a_curved_manifold_stays_on_it() {
     let (sc, exact) = reference::sliding_circle(2.0, 1.5, 0.7, 6.0);
     let sys = System::new(&sc).unwrap();
-    let opts = SimOptions { dt: 0.05, ..tight(6.0) };
+    let opts = SimOptions {
+        dt: 0.05,
+        ..tight(6.0)
+    };
     assert_matches(&sys, &exact, &opts, 1e-8, 1e-8);
     let traj = sim::simulate(&sys, &exact.x0, &opts);
     let te = exact.events[0].t;
@@ -85,9 +108,19 @@ fn regularized_solution_converges_to_filippov_as_eps_shrinks() {
     let want = (exact.state)(2.0);
     let mut errors = Vec::new();
     for eps in [1e-1, 1e-2, 1e-3] {
-        let opts = SimOptions { method: Method::Regularized { eps }, rtol: 1e-10, atol: 1e-12, ..tight(2.0) };
+        let opts = SimOptions {
+            method: Method::Regularized { eps },
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..tight(2.0)
+        };
         let t = sim::simulate(&sys, &exact.x0, &opts);
-        assert_eq!(t.termination.kind, TerminationKind::Completed, "{:?}", t.termination);
+        assert_eq!(
+            t.termination.kind,
+            TerminationKind::Completed,
+            "{:?}",
+            t.termination
+        );
         let s = t.states.last().unwrap();
         errors.push((s[0] - want[0]).abs() + (s[1] - want[1]).abs());
     }
@@ -98,7 +131,14 @@ fn regularized_solution_converges_to_filippov_as_eps_shrinks() {
 #[test]
 fn blowup_is_reported_with_its_time() {
     let sys = System::new(&reference::blowup()).unwrap();
-    let t = sim::simulate(&sys, &[1.0], &SimOptions { t_end: 2.0, ..SimOptions::default() });
+    let t = sim::simulate(
+        &sys,
+        &[1.0],
+        &SimOptions {
+            t_end: 2.0,
+            ..SimOptions::default()
+        },
+    );
     assert_eq!(t.termination.kind, TerminationKind::Blowup);
     assert_abs_diff_eq!(t.termination.t, 1.0, epsilon = 1e-6);
 }
@@ -135,7 +175,14 @@ switching = "x1"
     )
     .unwrap();
     let sys = System::new(&sc).unwrap();
-    let t = sim::simulate(&sys, &[1e-3, 0.0], &SimOptions { t_end: 10.0, ..SimOptions::default() });
+    let t = sim::simulate(
+        &sys,
+        &[1e-3, 0.0],
+        &SimOptions {
+            t_end: 10.0,
+            ..SimOptions::default()
+        },
+    );
     assert_ne!(t.termination.kind, TerminationKind::Completed);
     assert!(!t.termination.message.is_empty());
 }
@@ -144,7 +191,13 @@ switching = "x1"
 fn figure2_pair_stays_under_the_bound_and_a_pair_outside_cd_violates_it() {
     let sc = reference::shipped("example1");
     let sys = System::new(&sc).unwrap();
-    let opts = SimOptions { t_end: 3.0, dt: 0.001, rtol: 1e-10, atol: 1e-12, ..SimOptions::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        dt: 0.001,
+        rtol: 1e-10,
+        atol: 1e-12,
+        ..SimOptions::default()
+    };
     let x = sim::simulate(&sys, &[1.0, 4.0], &opts);
     let y = sim::simulate(&sys, &[2.0, 5.0], &opts);
     let (d, b) = sim::distance_and_bound(&x, &y, &sys.norm, 2.0);
@@ -160,10 +213,25 @@ fn figure2_pair_stays_under_the_bound_and_a_pair_outside_cd_violates_it() {
 #[test]
 fn effort_of_the_switched_law_is_below_the_continuous_one() {
     let sys = System::new(&reference::shipped("example1")).unwrap();
-    let opts = SimOptions { t_end: 3.0, ..SimOptions::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        ..SimOptions::default()
+    };
     let sw = sim::simulate(&sys, &[1.0, 4.0], &opts);
-    let co = sim::simulate(&sys, &[1.0, 4.0], &SimOptions { method: Method::Continuous, ..opts });
-    assert!(sw.effort > 0.0 && sw.effort < co.effort, "{} vs {}", sw.effort, co.effort);
+    let co = sim::simulate(
+        &sys,
+        &[1.0, 4.0],
+        &SimOptions {
+            method: Method::Continuous,
+            ..opts
+        },
+    );
+    assert!(
+        sw.effort > 0.0 && sw.effort < co.effort,
+        "{} vs {}",
+        sw.effort,
+        co.effort
+    );
     // Before the crossing u = −10·x2, after it u = 0: ∫ 100 x2² dt over [0, tc] by quadrature.
     let (_, exact) = reference::example1_crossing([1.0, 4.0], 3.0);
     let tc = exact.events[0].t;

@@ -83,13 +83,10 @@ impl Grid {
 /// μ of the Jacobian of a loop over the slice, on an nx×ny grid, using all cores.
 pub fn mu_map(sys: &System, l: Loop, slice: &Slice, nx: usize, ny: usize) -> Grid {
     let mut values = vec![0.0; nx * ny];
-    values
-        .par_chunks_mut(nx.max(1))
-        .enumerate()
-        .for_each_init(
-            || sys.jacobian_program(l).scratch(),
-            |scratch, (iy, row)| mu_row(sys, l, slice, nx, ny, iy, scratch, row),
-        );
+    values.par_chunks_mut(nx.max(1)).enumerate().for_each_init(
+        || sys.jacobian_program(l).scratch(),
+        |scratch, (iy, row)| mu_row(sys, l, slice, nx, ny, iy, scratch, row),
+    );
     Grid {
         nx,
         ny,
@@ -162,7 +159,11 @@ pub fn mu_row(
                 for (e, ae) in a.iter_mut().enumerate() {
                     *ae = prog.output(scratch, e)[i];
                 }
-                *o = if sys.norm.is_weighted() { sys.norm.mu(&a, n) } else { mu_plain(sys.norm.kind, &a, n) };
+                *o = if sys.norm.is_weighted() {
+                    sys.norm.mu(&a, n)
+                } else {
+                    mu_plain(sys.norm.kind, &a, n)
+                };
             }
         }
         start += len;
@@ -171,7 +172,11 @@ pub fn mu_row(
 
 #[inline]
 fn max_nan(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
 }
 
 /// Region of a point.
@@ -255,13 +260,20 @@ pub fn sigma_polylines(h: &Grid) -> Vec<Vec<[f64; 2]>> {
             return None;
         }
         let t = if a == b { 0.5 } else { a / (a - b) };
-        points.entry(key).or_insert([p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1])]);
+        points
+            .entry(key)
+            .or_insert([p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1])]);
         Some(key)
     };
     for iy in 0..ny - 1 {
         for ix in 0..nx - 1 {
             let (a, b, c, d) = (v(ix, iy), v(ix + 1, iy), v(ix + 1, iy + 1), v(ix, iy + 1));
-            let (x0, x1, y0, y1) = (px(ix as f64), px(ix as f64 + 1.0), py(iy as f64), py(iy as f64 + 1.0));
+            let (x0, x1, y0, y1) = (
+                px(ix as f64),
+                px(ix as f64 + 1.0),
+                py(iy as f64),
+                py(iy as f64 + 1.0),
+            );
             let mut hits = Vec::with_capacity(4);
             if let Some(k) = edge(hkey(ix, iy), a, b, [x0, y0], [x1, y0]) {
                 hits.push(k);
@@ -295,7 +307,10 @@ pub fn sigma_polylines(h: &Grid) -> Vec<Vec<[f64; 2]>> {
     chain(segments, &points)
 }
 
-fn chain(segments: Vec<(u64, u64)>, points: &std::collections::HashMap<u64, [f64; 2]>) -> Vec<Vec<[f64; 2]>> {
+fn chain(
+    segments: Vec<(u64, u64)>,
+    points: &std::collections::HashMap<u64, [f64; 2]>,
+) -> Vec<Vec<[f64; 2]>> {
     use std::collections::HashMap;
     let mut adj: HashMap<u64, Vec<usize>> = HashMap::new();
     for (i, &(a, b)) in segments.iter().enumerate() {
@@ -450,7 +465,9 @@ fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
         .collect();
     let d = sampled.len().max(1);
     let max_total = 4.0e6f64;
-    let per = grid.min(max_total.powf(1.0 / d as f64).floor() as usize).max(2);
+    let per = grid
+        .min(max_total.powf(1.0 / d as f64).floor() as usize)
+        .max(2);
     (0..sys.n)
         .map(|i| {
             if sampled.contains(&i) {
@@ -500,12 +517,20 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                 let region = classify(h, scale);
                 if matches!(region, Region::SPlus | Region::Sigma | Region::Undefined) {
                     ev.jacobian(Loop::Plus, &x, &mut j);
-                    let v = if region == Region::Undefined { f64::NAN } else { sys.norm.mu(&j, n) };
+                    let v = if region == Region::Undefined {
+                        f64::NAN
+                    } else {
+                        sys.norm.mu(&j, n)
+                    };
                     a1.push(v, &x);
                 }
                 if matches!(region, Region::SMinus | Region::Sigma | Region::Undefined) {
                     ev.jacobian(Loop::Minus, &x, &mut j);
-                    let v = if region == Region::Undefined { f64::NAN } else { sys.norm.mu(&j, n) };
+                    let v = if region == Region::Undefined {
+                        f64::NAN
+                    } else {
+                        sys.norm.mu(&j, n)
+                    };
                     a2.push(v, &x);
                 }
                 if region == Region::Sigma {
@@ -570,7 +595,11 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                 let mu3 = sys.norm.mu(&outer, n);
                 let scale = sys.norm.induced_norm(&outer, n).max(1e-300);
                 // Relative to the size of the jump matrix, so that the test is scale-free.
-                let rel = if mu3.is_finite() { mu3.abs() / scale.max(1.0) } else { f64::NAN };
+                let rel = if mu3.is_finite() {
+                    mu3.abs() / scale.max(1.0)
+                } else {
+                    f64::NAN
+                };
                 b3.push(rel, x);
             }
             (b1, b2, b3, ambiguous)
@@ -608,7 +637,13 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
 }
 
 /// Finds a point on Σ between x (H = hx) and y (H = hy) of opposite signs.
-pub fn bisect_sigma(ev: &mut super::system::Evaluator<'_>, x: &[f64], y: &[f64], hx: f64, hy: f64) -> Option<Vec<f64>> {
+pub fn bisect_sigma(
+    ev: &mut super::system::Evaluator<'_>,
+    x: &[f64],
+    y: &[f64],
+    hx: f64,
+    hy: f64,
+) -> Option<Vec<f64>> {
     let (mut a, mut b) = (0.0f64, 1.0f64);
     let (mut fa, mut fb) = (hx, hy);
     let mut p = x.to_vec();
@@ -619,7 +654,11 @@ pub fn bisect_sigma(ev: &mut super::system::Evaluator<'_>, x: &[f64], y: &[f64],
     };
     for _ in 0..80 {
         // Illinois-style regula falsi with a bisection fallback.
-        let mut t = if fa != fb { a - fa * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+        let mut t = if fa != fb {
+            a - fa * (b - a) / (fb - fa)
+        } else {
+            0.5 * (a + b)
+        };
         if !(t > a && t < b) {
             t = 0.5 * (a + b);
         }
@@ -713,12 +752,15 @@ pub fn h_map(sys: &System, slice: &Slice, nx: usize, ny: usize) -> Grid {
         return g;
     }
     let mut values = vec![0.0; nx * ny];
-    values.par_chunks_mut(nx.max(1)).enumerate().for_each(|(iy, row)| {
-        let mut ev = sys.evaluator();
-        for (ix, v) in row.iter_mut().enumerate() {
-            *v = ev.h_value(&slice.state_at(ix, iy, nx, ny));
-        }
-    });
+    values
+        .par_chunks_mut(nx.max(1))
+        .enumerate()
+        .for_each(|(iy, row)| {
+            let mut ev = sys.evaluator();
+            for (ix, v) in row.iter_mut().enumerate() {
+                *v = ev.h_value(&slice.state_at(ix, iy, nx, ny));
+            }
+        });
     Grid {
         nx,
         ny,

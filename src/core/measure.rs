@@ -59,7 +59,9 @@ pub enum MeasureError {
         got: String,
     },
     /// A weight that is zero, negative or not finite.
-    #[error("weight {index} is {value}; weights must be positive and finite (W must be invertible)")]
+    #[error(
+        "weight {index} is {value}; weights must be positive and finite (W must be invertible)"
+    )]
     SingularWeights {
         /// Zero-based index.
         index: usize,
@@ -140,12 +142,17 @@ impl Norm {
             return Err(MeasureError::Shape {
                 what: "metric P",
                 expected: format!("a square {n}×{n} matrix"),
-                got: format!("rows of lengths {:?}", p.iter().map(Vec::len).collect::<Vec<_>>()),
+                got: format!(
+                    "rows of lengths {:?}",
+                    p.iter().map(Vec::len).collect::<Vec<_>>()
+                ),
             });
         }
         let m = DMatrix::from_fn(n, n, |i, j| p[i][j]);
         if m.iter().any(|v| !v.is_finite()) {
-            return Err(MeasureError::NotPositiveDefinite("it has non-finite entries".into()));
+            return Err(MeasureError::NotPositiveDefinite(
+                "it has non-finite entries".into(),
+            ));
         }
         let asym = (&m - m.transpose()).abs().max();
         if asym > 1e-12 * m.abs().max().max(1.0) {
@@ -160,9 +167,9 @@ impl Norm {
                 "its smallest eigenvalue is {min_eig:.3e}"
             )));
         }
-        let chol = m
-            .cholesky()
-            .ok_or_else(|| MeasureError::NotPositiveDefinite("Cholesky factorisation failed".into()))?;
+        let chol = m.cholesky().ok_or_else(|| {
+            MeasureError::NotPositiveDefinite("Cholesky factorisation failed".into())
+        })?;
         let l = chol.l();
         let w = l.transpose();
         let w_inv = w
@@ -189,9 +196,14 @@ impl Norm {
             });
         }
         let m = DMatrix::from_fn(n, n, |i, j| w[i][j]);
-        let inv = m.clone().try_inverse().filter(|inv| inv.iter().all(|v| v.is_finite()));
+        let inv = m
+            .clone()
+            .try_inverse()
+            .filter(|inv| inv.iter().all(|v| v.is_finite()));
         let Some(inv) = inv else {
-            return Err(MeasureError::Conflict("W is singular (not invertible)".into()));
+            return Err(MeasureError::Conflict(
+                "W is singular (not invertible)".into(),
+            ));
         };
         let cond = m.norm() * inv.norm();
         if !cond.is_finite() || cond > 1e12 {
@@ -315,7 +327,9 @@ impl Norm {
         let n = x.len();
         let y: Vec<f64> = match &self.w {
             None => x.to_vec(),
-            Some(w) => (0..n).map(|i| (0..n).map(|j| w[i * n + j] * x[j]).sum()).collect(),
+            Some(w) => (0..n)
+                .map(|i| (0..n).map(|j| w[i * n + j] * x[j]).sum())
+                .collect(),
         };
         match self.kind {
             NormKind::One => y.iter().map(|v| v.abs()).sum(),
@@ -453,7 +467,8 @@ fn sym3_max_eig(a: &[f64]) -> f64 {
     let p = (p2 / 6.0).sqrt();
     let (b11, b22, b33) = ((a11 - q) / p, (a22 - q) / p, (a33 - q) / p);
     let (b12, b13, b23) = (a12 / p, a13 / p, a23 / p);
-    let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13);
+    let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13)
+        + b13 * (b12 * b23 - b22 * b13);
     let r = (det / 2.0).clamp(-1.0, 1.0);
     let phi = r.acos() / 3.0;
     q + 2.0 * p * phi.cos()
@@ -461,7 +476,11 @@ fn sym3_max_eig(a: &[f64]) -> f64 {
 
 #[inline]
 fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
 }
 
 fn mu_branch_plain(kind: NormKind, m: &[f64], n: usize) -> (f64, Branch) {
@@ -472,7 +491,11 @@ fn mu_branch_plain(kind: NormKind, m: &[f64], n: usize) -> (f64, Branch) {
                     let mut s = m[k * n + k];
                     for l in 0..n {
                         if l != k {
-                            s += if kind == NormKind::One { m[l * n + k].abs() } else { m[k * n + l].abs() };
+                            s += if kind == NormKind::One {
+                                m[l * n + k].abs()
+                            } else {
+                                m[k * n + l].abs()
+                            };
                         }
                     }
                     s
@@ -486,19 +509,40 @@ fn mu_branch_plain(kind: NormKind, m: &[f64], n: usize) -> (f64, Branch) {
             }
             let top = vals[best];
             let tol = 1e-9 * top.abs().max(1.0);
-            let ambiguous = vals.iter().enumerate().any(|(k, &v)| k != best && (top - v).abs() <= tol);
-            (top, Branch { index: best, ambiguous })
+            let ambiguous = vals
+                .iter()
+                .enumerate()
+                .any(|(k, &v)| k != best && (top - v).abs() <= tol);
+            (
+                top,
+                Branch {
+                    index: best,
+                    ambiguous,
+                },
+            )
         }
         NormKind::Two => {
             let s = DMatrix::from_fn(n, n, |i, j| 0.5 * (m[i * n + j] + m[j * n + i]));
             if s.iter().any(|v| !v.is_finite()) {
-                return (f64::NAN, Branch { index: 0, ambiguous: true });
+                return (
+                    f64::NAN,
+                    Branch {
+                        index: 0,
+                        ambiguous: true,
+                    },
+                );
             }
             let mut e: Vec<f64> = SymmetricEigen::new(s).eigenvalues.iter().copied().collect();
             e.sort_by(|a, b| b.total_cmp(a));
             let top = e[0];
             let ambiguous = n > 1 && (e[0] - e[1]).abs() <= 1e-9 * top.abs().max(1.0);
-            (top, Branch { index: 0, ambiguous })
+            (
+                top,
+                Branch {
+                    index: 0,
+                    ambiguous,
+                },
+            )
         }
     }
 }

@@ -5,13 +5,34 @@ use super::scenario::Scenario;
 
 /// The scenario files shipped in `assets/scenarios/`, by file stem.
 pub const SHIPPED: &[(&str, &str)] = &[
-    ("example1", include_str!("../../assets/scenarios/example1.toml")),
-    ("example2", include_str!("../../assets/scenarios/example2.toml")),
-    ("damped_pendulum", include_str!("../../assets/scenarios/damped_pendulum.toml")),
-    ("van_der_pol", include_str!("../../assets/scenarios/van_der_pol.toml")),
-    ("sliding_mode", include_str!("../../assets/scenarios/sliding_mode.toml")),
-    ("three_state", include_str!("../../assets/scenarios/three_state.toml")),
-    ("weighted_norm", include_str!("../../assets/scenarios/weighted_norm.toml")),
+    (
+        "example1",
+        include_str!("../../assets/scenarios/example1.toml"),
+    ),
+    (
+        "example2",
+        include_str!("../../assets/scenarios/example2.toml"),
+    ),
+    (
+        "damped_pendulum",
+        include_str!("../../assets/scenarios/damped_pendulum.toml"),
+    ),
+    (
+        "van_der_pol",
+        include_str!("../../assets/scenarios/van_der_pol.toml"),
+    ),
+    (
+        "sliding_mode",
+        include_str!("../../assets/scenarios/sliding_mode.toml"),
+    ),
+    (
+        "three_state",
+        include_str!("../../assets/scenarios/three_state.toml"),
+    ),
+    (
+        "weighted_norm",
+        include_str!("../../assets/scenarios/weighted_norm.toml"),
+    ),
 ];
 
 /// A shipped scenario by stem (panics only on a typo in this crate's own table).
@@ -21,7 +42,8 @@ pub fn shipped(stem: &str) -> Scenario {
         .find(|(s, _)| *s == stem)
         .map(|(_, t)| *t)
         .unwrap_or_else(|| panic!("no shipped scenario `{stem}`"));
-    Scenario::from_toml(text).unwrap_or_else(|e| panic!("shipped scenario `{stem}` is invalid: {e}"))
+    Scenario::from_toml(text)
+        .unwrap_or_else(|e| panic!("shipped scenario `{stem}` is invalid: {e}"))
 }
 
 /// An exact event of a reference trajectory.
@@ -56,8 +78,18 @@ fn bernoulli(s: f64, a: f64, x0: f64, dt: f64) -> f64 {
 
 /// ∫_0^T e^{4s} q(s) ds by composite 8-point Gauss–Legendre (q smooth).
 fn gauss_integral(q: &dyn Fn(f64) -> f64, t_end: f64, panels: usize) -> f64 {
-    const X: [f64; 4] = [0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363];
-    const W: [f64; 4] = [0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763];
+    const X: [f64; 4] = [
+        0.1834346424956498,
+        0.5255324099163290,
+        0.7966664774136267,
+        0.9602898564975363,
+    ];
+    const W: [f64; 4] = [
+        0.3626837833783620,
+        0.3137066458778873,
+        0.2223810344533745,
+        0.1012285362903763,
+    ];
     let h = t_end / panels as f64;
     let mut s = 0.0;
     for p in 0..panels {
@@ -75,7 +107,13 @@ fn gauss_integral(q: &dyn Fn(f64) -> f64, t_end: f64, panels: usize) -> f64 {
 /// Example 1/2 of the paper from x0 with x2₀ > 2: one crossing of Σ = {x2 = 2}.
 /// `a_plus` and `s_plus` give x2' = s·x2² − a·x2 in S⁺ (Example 1: s = 1, a = 26;
 /// Example 2: s = −1, a = 6); `u_plus` is u⁺ as a function of x2.
-fn paper_crossing(x0: [f64; 2], t_end: f64, s_plus: f64, a_plus: f64, u_plus: fn(f64) -> f64) -> ExactSolution {
+fn paper_crossing(
+    x0: [f64; 2],
+    t_end: f64,
+    s_plus: f64,
+    a_plus: f64,
+    u_plus: fn(f64) -> f64,
+) -> ExactSolution {
     let x20 = x0[1];
     // Crossing time: x2(tc) = 2.
     let w2 = 0.5;
@@ -91,7 +129,10 @@ fn paper_crossing(x0: [f64; 2], t_end: f64, s_plus: f64, a_plus: f64, u_plus: fn
         if t <= tc {
             vec![x1_plus(t), x2_plus(t)]
         } else {
-            vec![x1c * (-4.0 * (t - tc)).exp(), bernoulli(1.0, 6.0, 2.0, t - tc)]
+            vec![
+                x1c * (-4.0 * (t - tc)).exp(),
+                bernoulli(1.0, 6.0, 2.0, t - tc),
+            ]
         }
     };
     ExactSolution {
@@ -108,12 +149,18 @@ fn paper_crossing(x0: [f64; 2], t_end: f64, s_plus: f64, a_plus: f64, u_plus: fn
 
 /// Example 1 from x0 (x2₀ ∈ (2, 26)): crossing at t = ln(12/(26/x2₀ − 1))/26.
 pub fn example1_crossing(x0: [f64; 2], t_end: f64) -> (Scenario, ExactSolution) {
-    (shipped("example1"), paper_crossing(x0, t_end, 1.0, 26.0, |x2| -10.0 * x2))
+    (
+        shipped("example1"),
+        paper_crossing(x0, t_end, 1.0, 26.0, |x2| -10.0 * x2),
+    )
 }
 
 /// Example 2 from x0 (x2₀ > 2): crossing at t = ln(4/(1 + 6/x2₀))/6.
 pub fn example2_crossing(x0: [f64; 2], t_end: f64) -> (Scenario, ExactSolution) {
-    (shipped("example2"), paper_crossing(x0, t_end, -1.0, 6.0, |x2| -x2 * x2))
+    (
+        shipped("example2"),
+        paper_crossing(x0, t_end, -1.0, 6.0, |x2| -x2 * x2),
+    )
 }
 
 /// Sliding with entry and exit by tangency. H = x2, F⁺ = (1, x1 − 1), F⁻ = (1, 1).
@@ -151,8 +198,16 @@ x2 = [-1.0, 1.0]
             x0: vec![0.0, x20],
             t_end,
             events: vec![
-                ExactEvent { t: te, kind: "sliding_start", state: vec![te, 0.0] },
-                ExactEvent { t: 1.0, kind: "sliding_end", state: vec![1.0, 0.0] },
+                ExactEvent {
+                    t: te,
+                    kind: "sliding_start",
+                    state: vec![te, 0.0],
+                },
+                ExactEvent {
+                    t: 1.0,
+                    kind: "sliding_end",
+                    state: vec![1.0, 0.0],
+                },
             ],
             state: Box::new(state),
         },
@@ -193,7 +248,11 @@ x2 = [-2.0, 2.0]
         ExactSolution {
             x0: vec![r0, 0.0],
             t_end,
-            events: vec![ExactEvent { t: te, kind: "sliding_start", state: entry }],
+            events: vec![ExactEvent {
+                t: te,
+                kind: "sliding_start",
+                state: entry,
+            }],
             state: Box::new(state),
         },
     )

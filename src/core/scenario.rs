@@ -236,21 +236,35 @@ impl Scenario {
         let mut seen = std::collections::BTreeSet::new();
         for name in self.states.iter().chain(self.params.keys()) {
             if !is_identifier(name) {
-                return bad(format!("`{name}` is not a valid name (letters, digits, _; not starting with a digit)"));
+                return bad(format!(
+                    "`{name}` is not a valid name (letters, digits, _; not starting with a digit)"
+                ));
             }
-            if RESERVED.contains(&name.as_str()) || super::expr::FUNCTIONS.iter().any(|(f, _)| f == name) {
-                return bad(format!("`{name}` is reserved (a constant or function name)"));
+            if RESERVED.contains(&name.as_str())
+                || super::expr::FUNCTIONS.iter().any(|(f, _)| f == name)
+            {
+                return bad(format!(
+                    "`{name}` is reserved (a constant or function name)"
+                ));
             }
             if !seen.insert(name.clone()) {
-                return bad(format!("`{name}` is declared twice (states and parameters share one namespace)"));
+                return bad(format!(
+                    "`{name}` is declared twice (states and parameters share one namespace)"
+                ));
             }
         }
         if self.f.len() != n {
-            return bad(format!("`f` has {} entries but there are {n} states", self.f.len()));
+            return bad(format!(
+                "`f` has {} entries but there are {n} states",
+                self.f.len()
+            ));
         }
         if let Some(g) = &self.g {
             if g.len() != n {
-                return bad(format!("`g` has {} rows but must be n×m = {n}×{m}", g.len()));
+                return bad(format!(
+                    "`g` has {} rows but must be n×m = {n}×{m}",
+                    g.len()
+                ));
             }
             for (i, row) in g.iter().enumerate() {
                 if row.len() != m {
@@ -262,11 +276,18 @@ impl Scenario {
                 }
             }
         }
-        for (field, v) in [("u_plus", &self.u_plus), ("u_minus", &self.u_minus), ("u_continuous", &self.u_continuous)] {
+        for (field, v) in [
+            ("u_plus", &self.u_plus),
+            ("u_minus", &self.u_minus),
+            ("u_continuous", &self.u_continuous),
+        ] {
             if let Some(v) = v
                 && v.len() != m
             {
-                return bad(format!("`{field}` has {} entries but there are {m} inputs", v.len()));
+                return bad(format!(
+                    "`{field}` has {} entries but there are {m} inputs",
+                    v.len()
+                ));
             }
         }
         for (k, &v) in &self.params {
@@ -276,17 +297,26 @@ impl Scenario {
         }
         for (k, r) in &self.region {
             if !self.states.contains(k) {
-                return bad(format!("[region] names `{k}`, which is not a state; the states are {}", self.states.join(", ")));
+                return bad(format!(
+                    "[region] names `{k}`, which is not a state; the states are {}",
+                    self.states.join(", ")
+                ));
             }
             if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
-                return bad(format!("[region] {k} = [{}, {}] is empty: need lo < hi", r[0], r[1]));
+                return bad(format!(
+                    "[region] {k} = [{}, {}] is empty: need lo < hi",
+                    r[0], r[1]
+                ));
             }
         }
         if !self.measure.c_bar.is_finite() {
             return bad("[measure] c_bar must be finite".into());
         }
         if NormKind::parse(&self.measure.norm).is_none() {
-            return bad(format!("[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"", self.measure.norm));
+            return bad(format!(
+                "[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"",
+                self.measure.norm
+            ));
         }
         if let Some(axes) = &self.view.axes {
             for a in axes {
@@ -322,7 +352,10 @@ impl Scenario {
     /// The norm described by `[measure]`.
     pub fn norm(&self) -> Result<Norm, ScenarioError> {
         let kind = NormKind::parse(&self.measure.norm).ok_or_else(|| {
-            ScenarioError::Invalid(format!("[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"", self.measure.norm))
+            ScenarioError::Invalid(format!(
+                "[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"",
+                self.measure.norm
+            ))
         })?;
         self.norm_of_kind(kind)
     }
@@ -331,7 +364,10 @@ impl Scenario {
     pub fn norm_of_kind(&self, kind: NormKind) -> Result<Norm, ScenarioError> {
         let n = self.n();
         match (&self.measure.weights, &self.measure.metric) {
-            (Some(_), Some(_)) => Err(MeasureError::Conflict("give either `weights` or `metric`, not both".into()).into()),
+            (Some(_), Some(_)) => Err(MeasureError::Conflict(
+                "give either `weights` or `metric`, not both".into(),
+            )
+            .into()),
             (Some(w), None) => {
                 if w.len() != n {
                     return Err(MeasureError::Shape {
@@ -370,7 +406,10 @@ impl Scenario {
         match &self.view.axes {
             Some([a, b]) => (
                 self.states.iter().position(|s| s == a).unwrap_or(0),
-                self.states.iter().position(|s| s == b).unwrap_or(1.min(self.n() - 1)),
+                self.states
+                    .iter()
+                    .position(|s| s == b)
+                    .unwrap_or(1.min(self.n() - 1)),
             ),
             None => (0, 1.min(self.n().saturating_sub(1))),
         }
@@ -378,7 +417,10 @@ impl Scenario {
 
     /// The range of state `i` in the region box (default [-5, 5]).
     pub fn range(&self, i: usize) -> [f64; 2] {
-        self.region.get(&self.states[i]).copied().unwrap_or([-5.0, 5.0])
+        self.region
+            .get(&self.states[i])
+            .copied()
+            .unwrap_or([-5.0, 5.0])
     }
 
     /// Whether state `i` is bounded in C_d.
@@ -449,9 +491,24 @@ x2 = [-10.0, 7.0]
     #[test]
     fn empty_region_and_bad_metric() {
         let text = EX1.replace("x2 = [-10.0, 7.0]", "x2 = [7.0, 7.0]");
-        assert!(Scenario::from_toml(&text).unwrap_err().to_string().contains("empty"));
-        let text = EX1.replace("c_bar = 2.0", "c_bar = 2.0\nmetric = [[1.0, 2.0], [2.0, 1.0]]").replace("norm = \"1\"", "norm = \"2\"");
-        assert!(Scenario::from_toml(&text).unwrap_err().to_string().contains("positive definite"));
+        assert!(
+            Scenario::from_toml(&text)
+                .unwrap_err()
+                .to_string()
+                .contains("empty")
+        );
+        let text = EX1
+            .replace(
+                "c_bar = 2.0",
+                "c_bar = 2.0\nmetric = [[1.0, 2.0], [2.0, 1.0]]",
+            )
+            .replace("norm = \"1\"", "norm = \"2\"");
+        assert!(
+            Scenario::from_toml(&text)
+                .unwrap_err()
+                .to_string()
+                .contains("positive definite")
+        );
     }
 
     #[test]

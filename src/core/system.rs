@@ -81,23 +81,31 @@ impl System {
         let m = scenario.m();
         let scope = Scope {
             states: scenario.states.clone(),
-            params: scenario.params.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            params: scenario
+                .params
+                .iter()
+                .map(|(k, v)| (k.clone(), *v))
+                .collect(),
         };
         let mut graph = Graph::new();
-        let parse = |graph: &mut Graph, field: String, src: &str| -> Result<NodeId, ScenarioError> {
-            graph.parse(src, &scope).map_err(|e| {
-                let start = e.span.start.min(src.len());
-                let prefix = src[..start].chars().count();
-                let width = src[start..e.span.end.clamp(start, src.len())].chars().count().max(1);
-                ScenarioError::Expr {
-                    field,
-                    message: e.message.clone(),
-                    source_text: src.to_string(),
-                    caret: format!("{}{}", " ".repeat(prefix), "^".repeat(width)),
-                    span: e.span,
-                }
-            })
-        };
+        let parse =
+            |graph: &mut Graph, field: String, src: &str| -> Result<NodeId, ScenarioError> {
+                graph.parse(src, &scope).map_err(|e| {
+                    let start = e.span.start.min(src.len());
+                    let prefix = src[..start].chars().count();
+                    let width = src[start..e.span.end.clamp(start, src.len())]
+                        .chars()
+                        .count()
+                        .max(1);
+                    ScenarioError::Expr {
+                        field,
+                        message: e.message.clone(),
+                        source_text: src.to_string(),
+                        caret: format!("{}{}", " ".repeat(prefix), "^".repeat(width)),
+                        span: e.span,
+                    }
+                })
+            };
         let f: Vec<NodeId> = scenario
             .f
             .iter()
@@ -118,7 +126,10 @@ impl System {
                 .collect::<Result<_, _>>()?,
             None => vec![vec![zero; m]; n],
         };
-        let inputs = |graph: &mut Graph, field: &str, v: &Option<Vec<String>>| -> Result<Vec<NodeId>, ScenarioError> {
+        let inputs = |graph: &mut Graph,
+                      field: &str,
+                      v: &Option<Vec<String>>|
+         -> Result<Vec<NodeId>, ScenarioError> {
             match v {
                 Some(v) => v
                     .iter()
@@ -185,7 +196,9 @@ impl System {
                 out
             }
         };
-        let rhs_outputs = |field: &[NodeId], u: &[NodeId]| -> Vec<NodeId> { field.iter().chain(u).copied().collect() };
+        let rhs_outputs = |field: &[NodeId], u: &[NodeId]| -> Vec<NodeId> {
+            field.iter().chain(u).copied().collect()
+        };
         let prog_jac = [
             Program::compile(&graph, &jac_open, n),
             Program::compile(&graph, &jac_plus, n),
@@ -263,7 +276,11 @@ impl System {
     pub fn evaluator(&self) -> Evaluator<'_> {
         Evaluator {
             sys: self,
-            s_jac: [self.prog_jac[0].scratch(), self.prog_jac[1].scratch(), self.prog_jac[2].scratch()],
+            s_jac: [
+                self.prog_jac[0].scratch(),
+                self.prog_jac[1].scratch(),
+                self.prog_jac[2].scratch(),
+            ],
             s_plus: self.prog_plus.scratch(),
             s_minus: self.prog_minus.scratch(),
             s_cont: self.prog_cont.as_ref().map(Program::scratch),
@@ -436,8 +453,14 @@ c_bar = 2.0
     #[test]
     fn closed_loop_jacobian_follows_the_papers_formula() {
         let sys = System::new(&ex1()).unwrap();
-        assert_eq!(sys.jacobian_text(Loop::Plus), vec![vec!["-4", "-10"], vec!["0", "2*x2 - 26"]]);
-        assert_eq!(sys.jacobian_text(Loop::Open), vec![vec!["-4", "0"], vec!["0", "2*x2 - 6"]]);
+        assert_eq!(
+            sys.jacobian_text(Loop::Plus),
+            vec![vec!["-4", "-10"], vec!["0", "2*x2 - 26"]]
+        );
+        assert_eq!(
+            sys.jacobian_text(Loop::Open),
+            vec![vec!["-4", "0"], vec!["0", "2*x2 - 6"]]
+        );
     }
 
     #[test]

@@ -15,7 +15,11 @@ pub const STORAGE_KEY: &str = "contraction-lab";
 impl App {
     /// Restores the last session if there is one; `initial` (e.g. a scenario from a shared
     /// URL) takes precedence.
-    pub fn new(cc: &eframe::CreationContext<'_>, platform: Box<dyn Platform>, initial: Option<crate::core::scenario::Scenario>) -> Self {
+    pub fn new(
+        cc: &eframe::CreationContext<'_>,
+        platform: Box<dyn Platform>,
+        initial: Option<crate::core::scenario::Scenario>,
+    ) -> Self {
         let mut playground = match &initial {
             Some(sc) => Playground::with_scenario(sc),
             None => cc
@@ -29,7 +33,10 @@ impl App {
                 playground = Playground::default();
             }
         }
-        Self { playground, platform }
+        Self {
+            playground,
+            platform,
+        }
     }
 }
 

@@ -15,9 +15,17 @@ pub fn diverging(v: f64, s: f64) -> Color32 {
     // Endpoints: deep blue (33, 102, 172) and deep red (178, 24, 43), white in between.
     let (r, g, b) = if t < 0.0 {
         let a = -t;
-        (lerp(247.0, 33.0, a), lerp(247.0, 102.0, a), lerp(247.0, 172.0, a))
+        (
+            lerp(247.0, 33.0, a),
+            lerp(247.0, 102.0, a),
+            lerp(247.0, 172.0, a),
+        )
     } else {
-        (lerp(247.0, 178.0, t), lerp(247.0, 24.0, t), lerp(247.0, 43.0, t))
+        (
+            lerp(247.0, 178.0, t),
+            lerp(247.0, 24.0, t),
+            lerp(247.0, 43.0, t),
+        )
     };
     Color32::from_rgb(r as u8, g as u8, b as u8)
 }
@@ -28,7 +36,11 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
 
 /// A symmetric scale for a set of values: the 98th percentile of |v| (robust to outliers).
 pub fn scale_for(values: &[f64]) -> f64 {
-    let mut a: Vec<f64> = values.iter().filter(|v| v.is_finite()).map(|v| v.abs()).collect();
+    let mut a: Vec<f64> = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|v| v.abs())
+        .collect();
     if a.is_empty() {
         return 1.0;
     }

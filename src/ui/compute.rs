@@ -55,7 +55,14 @@ pub struct AnalysisJob {
 
 impl AnalysisJob {
     /// A job for a system over a slice at nx×ny.
-    pub fn new(sys: Arc<System>, generation: u64, slice: Slice, nx: usize, ny: usize, conditions_grid: usize) -> Self {
+    pub fn new(
+        sys: Arc<System>,
+        generation: u64,
+        slice: Slice,
+        nx: usize,
+        ny: usize,
+        conditions_grid: usize,
+    ) -> Self {
         let len = nx * ny;
         Self {
             sys,
@@ -110,9 +117,36 @@ impl AnalysisJob {
                     }
                     let r = self.row;
                     let span = r * nx..(r + 1) * nx;
-                    analysis::mu_row(sys, Loop::Open, &self.slice, nx, ny, r, &mut s_open, &mut self.open[span.clone()]);
-                    analysis::mu_row(sys, Loop::Plus, &self.slice, nx, ny, r, &mut s_plus, &mut self.plus[span.clone()]);
-                    analysis::mu_row(sys, Loop::Minus, &self.slice, nx, ny, r, &mut s_minus, &mut self.minus[span]);
+                    analysis::mu_row(
+                        sys,
+                        Loop::Open,
+                        &self.slice,
+                        nx,
+                        ny,
+                        r,
+                        &mut s_open,
+                        &mut self.open[span.clone()],
+                    );
+                    analysis::mu_row(
+                        sys,
+                        Loop::Plus,
+                        &self.slice,
+                        nx,
+                        ny,
+                        r,
+                        &mut s_plus,
+                        &mut self.plus[span.clone()],
+                    );
+                    analysis::mu_row(
+                        sys,
+                        Loop::Minus,
+                        &self.slice,
+                        nx,
+                        ny,
+                        r,
+                        &mut s_minus,
+                        &mut self.minus[span],
+                    );
                     self.row += 1;
                 }
                 self.map_secs += t0.elapsed().as_secs_f64();
@@ -130,7 +164,12 @@ impl AnalysisJob {
     fn finish(&mut self) -> Analysis {
         let sys = self.sys.as_ref();
         let (nx, ny) = (self.nx, self.ny);
-        let grid = |values: Vec<f64>| Grid { nx, ny, values, slice: self.slice.clone() };
+        let grid = |values: Vec<f64>| Grid {
+            nx,
+            ny,
+            values,
+            slice: self.slice.clone(),
+        };
         let mu_open = grid(std::mem::take(&mut self.open));
         let mu_plus = grid(std::mem::take(&mut self.plus));
         let mu_minus = grid(std::mem::take(&mut self.minus));
@@ -176,7 +215,8 @@ pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
 pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<u8>> {
     let mut ev = sys.evaluator();
     let n = sys.n;
-    let (mut fp, mut fm, mut u, mut g) = (vec![0.0; n], vec![0.0; n], vec![0.0; sys.m], vec![0.0; n]);
+    let (mut fp, mut fm, mut u, mut g) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; sys.m], vec![0.0; n]);
     sigma
         .iter()
         .map(|line| {
@@ -204,7 +244,12 @@ pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> V
 }
 
 /// The closed-loop field at x (F+ where H > 0, F- elsewhere).
-pub fn closed_field(ev: &mut crate::core::system::Evaluator<'_>, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
+pub fn closed_field(
+    ev: &mut crate::core::system::Evaluator<'_>,
+    x: &[f64],
+    dx: &mut [f64],
+    u: &mut [f64],
+) {
     let h = ev.h_value(x);
     ev.field(if h > 0.0 { Field::Plus } else { Field::Minus }, x, dx, u);
 }
@@ -224,8 +269,16 @@ fn nullclines(sys: &System, slice: &Slice, h: &Grid) -> [Vec<Vec<[f64; 2]>>; 2] 
         }
     }
     let [c0, c1] = comp;
-    let g = |values| Grid { nx, ny, values, slice: slice.clone() };
-    [analysis::sigma_polylines(&g(c0)), analysis::sigma_polylines(&g(c1))]
+    let g = |values| Grid {
+        nx,
+        ny,
+        values,
+        slice: slice.clone(),
+    };
+    [
+        analysis::sigma_polylines(&g(c0)),
+        analysis::sigma_polylines(&g(c1)),
+    ]
 }
 
 /// Equilibria of the closed loop in the plotted plane, by Newton from a grid of seeds.
@@ -245,7 +298,12 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<([f64; 2], Vec<(f64, f64)>)> {
                 closed_field(&mut ev, &x, &mut dx, &mut u);
                 let h = ev.h_value(&x);
                 ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
-                let (a, b, c, d) = (j[ax * n + ax], j[ax * n + ay], j[ay * n + ax], j[ay * n + ay]);
+                let (a, b, c, d) = (
+                    j[ax * n + ax],
+                    j[ax * n + ay],
+                    j[ay * n + ax],
+                    j[ay * n + ay],
+                );
                 let det = a * d - b * c;
                 if !det.is_finite() || det.abs() < 1e-14 {
                     break;
@@ -264,11 +322,24 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<([f64; 2], Vec<(f64, f64)>)> {
                     break;
                 }
             }
-            let inside = x[ax] >= slice.x[0] && x[ax] <= slice.x[1] && x[ay] >= slice.y[0] && x[ay] <= slice.y[1];
-            if ok && inside && !found.iter().any(|(p, _)| (p[0] - x[ax]).hypot(p[1] - x[ay]) < 1e-6 * span.max(1.0)) {
+            let inside = x[ax] >= slice.x[0]
+                && x[ax] <= slice.x[1]
+                && x[ay] >= slice.y[0]
+                && x[ay] <= slice.y[1];
+            if ok
+                && inside
+                && !found
+                    .iter()
+                    .any(|(p, _)| (p[0] - x[ax]).hypot(p[1] - x[ay]) < 1e-6 * span.max(1.0))
+            {
                 let h = ev.h_value(&x);
                 ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
-                let (a, b, c, d) = (j[ax * n + ax], j[ax * n + ay], j[ay * n + ax], j[ay * n + ay]);
+                let (a, b, c, d) = (
+                    j[ax * n + ax],
+                    j[ax * n + ay],
+                    j[ay * n + ax],
+                    j[ay * n + ay],
+                );
                 let tr = a + d;
                 let det = a * d - b * c;
                 let disc = tr * tr / 4.0 - det;

@@ -9,7 +9,11 @@ use super::Model;
 #[serde(default)]
 pub struct ConditionsView {}
 
-const TITLES: [&str; 3] = ["μ(∂F+/∂x) ≤ −c_bar on S+ and Σ", "μ(∂F-/∂x) ≤ −c_bar on S- and Σ", "μ(g(u+−u-)(grad H)^T) = 0 on Σ"];
+const TITLES: [&str; 3] = [
+    "μ(∂F+/∂x) ≤ −c_bar on S+ and Σ",
+    "μ(∂F-/∂x) ≤ −c_bar on S- and Σ",
+    "μ(g(u+−u-)(grad H)^T) = 0 on Σ",
+];
 
 impl ConditionsView {
     /// Draws the panel; returns a worst point to jump to when the user asks.
@@ -23,33 +27,60 @@ impl ConditionsView {
         let mut jump = None;
         let ok = egui::Color32::from_rgb(0, 140, 60);
         let bad = ui.visuals().error_fg_color;
-        let verdict = if r.holds { ("all three conditions hold", ok) } else { ("a condition fails", bad) };
+        let verdict = if r.holds {
+            ("all three conditions hold", ok)
+        } else {
+            ("a condition fails", bad)
+        };
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
-        ui.label(format!("μ{} · c_bar = {} · grid {} per axis · {} Σ points", r.norm, r.c_bar, r.grid, r.sigma_points));
+        ui.label(format!(
+            "μ{} · c_bar = {} · grid {} per axis · {} Σ points",
+            r.norm, r.c_bar, r.grid, r.sigma_points
+        ));
         for (c, title) in r.conditions.iter().zip(TITLES) {
             ui.separator();
             ui.horizontal(|ui| {
                 let (mark, color) = if c.holds { ("PASS", ok) } else { ("FAIL", bad) };
-                ui.colored_label(color, egui::RichText::new(format!("{mark} condition {}", c.id)).strong());
+                ui.colored_label(
+                    color,
+                    egui::RichText::new(format!("{mark} condition {}", c.id)).strong(),
+                );
             });
             ui.label(title);
             match c.worst {
                 Some(w) => {
-                    let lim = if c.id == 3 { "0 (relative to ||·||)".to_string() } else { format!("{:.4}", c.limit) };
-                    ui.label(format!("worst {w:.5} (limit {lim}) over {} points", c.points));
+                    let lim = if c.id == 3 {
+                        "0 (relative to ||·||)".to_string()
+                    } else {
+                        format!("{:.4}", c.limit)
+                    };
+                    ui.label(format!(
+                        "worst {w:.5} (limit {lim}) over {} points",
+                        c.points
+                    ));
                 }
                 None => {
                     ui.label("no point of C_d in this set");
                 }
             }
             if let Some(at) = &c.at {
-                let txt = at.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", ");
+                let txt = at
+                    .iter()
+                    .map(|v| format!("{v:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
                 if ui.button(format!("worst at ({txt}) -> show")).clicked() {
                     jump = Some(at.clone());
                 }
             }
             if c.undefined > 0 {
-                ui.colored_label(bad, format!("{} undefined points (NaN/inf), first at {:?}", c.undefined, c.undefined_at));
+                ui.colored_label(
+                    bad,
+                    format!(
+                        "{} undefined points (NaN/inf), first at {:?}",
+                        c.undefined, c.undefined_at
+                    ),
+                );
             }
         }
         ui.separator();
@@ -58,16 +89,30 @@ impl ConditionsView {
             None => ui.label("rate: no points"),
         };
         if r.ambiguous_branch_points > 0 {
-            ui.label(format!("{} Σ points where the measure has two active branches (grad H one-sided)", r.ambiguous_branch_points));
+            ui.label(format!(
+                "{} Σ points where the measure has two active branches (grad H one-sided)",
+                r.ambiguous_branch_points
+            ));
         }
         if let Some(p) = &model.pair {
             ui.separator();
             ui.strong("Control effort ∫|u|² dt of x(t)");
-            let cont_name = if model.system.as_ref().is_some_and(|s| s.has_continuous_law()) { "continuous û" } else { "u+ everywhere" };
+            let cont_name = if model
+                .system
+                .as_ref()
+                .is_some_and(|s| s.has_continuous_law())
+            {
+                "continuous û"
+            } else {
+                "u+ everywhere"
+            };
             ui.label(format!("switched: {:.4}", p.effort_switched));
             ui.label(format!("{cont_name}: {:.4}", p.effort_continuous));
             if p.effort_continuous > 0.0 {
-                ui.label(format!("switched / continuous = {:.3}", p.effort_switched / p.effort_continuous));
+                ui.label(format!(
+                    "switched / continuous = {:.3}",
+                    p.effort_switched / p.effort_continuous
+                ));
             }
         }
         jump

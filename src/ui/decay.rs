@@ -15,7 +15,11 @@ pub struct DecayView {
 }
 
 fn log_points(t: &[f64], v: &[f64]) -> Vec<[f64; 2]> {
-    t.iter().zip(v).filter(|(_, v)| **v > 0.0 && v.is_finite()).map(|(t, v)| [*t, v.log10()]).collect()
+    t.iter()
+        .zip(v)
+        .filter(|(_, v)| **v > 0.0 && v.is_finite())
+        .map(|(t, v)| [*t, v.log10()])
+        .collect()
 }
 
 impl DecayView {
@@ -26,7 +30,14 @@ impl DecayView {
             return;
         };
         let (dist, bound) = &pair.closed;
-        let norm = format!("|·|{}", match dist.norm.as_str() { "1" => "₁", "2" => "₂", _ => "∞" });
+        let norm = format!(
+            "|·|{}",
+            match dist.norm.as_str() {
+                "1" => "₁",
+                "2" => "₂",
+                _ => "∞",
+            }
+        );
         ui.horizontal(|ui| {
             ui.strong(format!("{norm} distance of the pair, log scale"));
             ui.separator();
@@ -37,15 +48,29 @@ impl DecayView {
             Some(t) => format!("bound violated first at t = {t:.4} s"),
             None => "bound holds at every sample".into(),
         };
-        ui.label(format!("bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}", bound.k, bound.c));
+        ui.label(format!(
+            "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
+            bound.k, bound.c
+        ));
         let d0 = dist.value.first().copied().unwrap_or(1.0);
         let bound_pts: Vec<[f64; 2]> = dist
             .t
             .iter()
-            .map(|t| [*t, (bound.k * d0 * (-bound.c * t).exp()).max(1e-300).log10()])
+            .map(|t| {
+                [
+                    *t,
+                    (bound.k * d0 * (-bound.c * t).exp()).max(1e-300).log10(),
+                ]
+            })
             .collect();
         let closed = log_points(&dist.t, &dist.value);
-        let open = if self.hide_open_loop { None } else { pair.open.as_ref().map(|(_, _, d)| log_points(&d.t, &d.value)) };
+        let open = if self.hide_open_loop {
+            None
+        } else {
+            pair.open
+                .as_ref()
+                .map(|(_, _, d)| log_points(&d.t, &d.value))
+        };
         let violated = bound.violated_at;
         let _ = sys;
         Plot::new("decay")
@@ -54,13 +79,31 @@ impl DecayView {
             .y_axis_formatter(|m, _| format!("1e{:.0}", m.value))
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
-                pui.line(Line::new("switched control", closed).color(Color32::from_rgb(20, 90, 200)).width(2.5));
+                pui.line(
+                    Line::new("switched control", closed)
+                        .color(Color32::from_rgb(20, 90, 200))
+                        .width(2.5),
+                );
                 if let Some(o) = open {
-                    pui.line(Line::new("open loop", o).color(Color32::from_rgb(120, 120, 120)).style(LineStyle::dotted_dense()).width(2.0));
+                    pui.line(
+                        Line::new("open loop", o)
+                            .color(Color32::from_rgb(120, 120, 120))
+                            .style(LineStyle::dotted_dense())
+                            .width(2.0),
+                    );
                 }
-                pui.line(Line::new("K e^(−ct)|x₀−y₀|", bound_pts).color(Color32::from_rgb(200, 30, 30)).style(LineStyle::dashed_loose()).width(1.8));
+                pui.line(
+                    Line::new("K e^(−ct)|x₀−y₀|", bound_pts)
+                        .color(Color32::from_rgb(200, 30, 30))
+                        .style(LineStyle::dashed_loose())
+                        .width(1.8),
+                );
                 if let Some(t) = violated {
-                    pui.vline(VLine::new("first violation", t).color(Color32::from_rgb(230, 120, 0)).width(2.0));
+                    pui.vline(
+                        VLine::new("first violation", t)
+                            .color(Color32::from_rgb(230, 120, 0))
+                            .width(2.0),
+                    );
                 }
             });
     }

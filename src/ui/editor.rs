@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 
 use crate::core::analysis::Slice;
 use crate::core::measure::NormKind;
-use crate::core::scenario::{MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec};
+use crate::core::scenario::{
+    MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec,
+};
 use crate::core::system::{Loop, System};
 
 /// An error attached to one field of the editor ("f[2]", "g[1][1]", "switching", …).
@@ -115,14 +117,20 @@ impl Default for SystemEditor {
 }
 
 fn split_names(s: &str) -> Vec<String> {
-    s.split(',').map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect()
+    s.split(',')
+        .map(|p| p.trim().to_string())
+        .filter(|p| !p.is_empty())
+        .collect()
 }
 
 fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, ScenarioError> {
     s.split(',')
         .map(|p| p.trim())
         .filter(|p| !p.is_empty())
-        .map(|p| p.parse::<f64>().map_err(|_| ScenarioError::Invalid(format!("{what}: `{p}` is not a number"))))
+        .map(|p| {
+            p.parse::<f64>()
+                .map_err(|_| ScenarioError::Invalid(format!("{what}: `{p}` is not a number")))
+        })
         .collect()
 }
 
@@ -134,7 +142,11 @@ impl SystemEditor {
         let (ax, ay) = sc.view_axes();
         let (weighting, weights, metric) = match (&sc.measure.weights, &sc.measure.metric) {
             (Some(w), _) => (Weighting::Diagonal, join(w), String::new()),
-            (None, Some(p)) => (Weighting::Metric, String::new(), p.iter().map(|r| join(r)).collect::<Vec<_>>().join("; ")),
+            (None, Some(p)) => (
+                Weighting::Metric,
+                String::new(),
+                p.iter().map(|r| join(r)).collect::<Vec<_>>().join("; "),
+            ),
             _ => (Weighting::None, vec!["1"; n].join(", "), String::new()),
         };
         Self {
@@ -148,14 +160,22 @@ impl SystemEditor {
             u_minus: sc.u_minus.clone().unwrap_or_else(|| vec!["0".into(); m]),
             u_continuous: sc.u_continuous.clone().unwrap_or_default(),
             auto_switching: sc.switching.trim() == "auto",
-            switching: if sc.switching.trim() == "auto" { String::new() } else { sc.switching.clone() },
+            switching: if sc.switching.trim() == "auto" {
+                String::new()
+            } else {
+                sc.switching.clone()
+            },
             params: sc
                 .params
                 .iter()
                 .map(|(k, &v)| Param {
                     name: k.clone(),
                     value: v,
-                    range: if v == 0.0 { [-1.0, 1.0] } else { [v.min(0.0) - v.abs(), v.max(0.0) + 2.0 * v.abs()] },
+                    range: if v == 0.0 {
+                        [-1.0, 1.0]
+                    } else {
+                        [v.min(0.0) - v.abs(), v.max(0.0) + 2.0 * v.abs()]
+                    },
                 })
                 .collect(),
             norm: crate::core::measure::NormKind::parse(&sc.measure.norm).unwrap_or(NormKind::One),
@@ -163,7 +183,9 @@ impl SystemEditor {
             weights,
             metric,
             c_bar: sc.measure.c_bar,
-            region: (0..n).map(|i| sc.region.get(&sc.states[i]).copied()).collect(),
+            region: (0..n)
+                .map(|i| sc.region.get(&sc.states[i]).copied())
+                .collect(),
             axes: [ax, ay],
             fixed: (0..n).map(|i| sc.fixed_value(i)).collect(),
             simulation: sc.simulation.clone(),
@@ -182,7 +204,11 @@ impl SystemEditor {
             Weighting::None => (None, None),
             Weighting::Diagonal => (Some(parse_numbers(&self.weights, "weights")?), None),
             Weighting::Metric => {
-                let rows: Result<Vec<Vec<f64>>, _> = self.metric.split(';').map(|r| parse_numbers(r, "metric P")).collect();
+                let rows: Result<Vec<Vec<f64>>, _> = self
+                    .metric
+                    .split(';')
+                    .map(|r| parse_numbers(r, "metric P"))
+                    .collect();
                 (None, Some(rows?))
             }
         };
@@ -192,7 +218,8 @@ impl SystemEditor {
                 region.insert(s.clone(), *r);
             }
         }
-        let axes = if n >= 2 && self.axes[0] < n && self.axes[1] < n && self.axes[0] != self.axes[1] {
+        let axes = if n >= 2 && self.axes[0] < n && self.axes[1] < n && self.axes[0] != self.axes[1]
+        {
             Some([states[self.axes[0]].clone(), states[self.axes[1]].clone()])
         } else {
             None
@@ -212,9 +239,21 @@ impl SystemEditor {
             g: Some(self.g.clone()),
             u_plus: Some(self.u_plus.clone()),
             u_minus: Some(self.u_minus.clone()),
-            u_continuous: if self.u_continuous.iter().all(|s| s.trim().is_empty()) { None } else { Some(self.u_continuous.clone()) },
-            switching: if self.auto_switching { "auto".into() } else { self.switching.clone() },
-            params: self.params.iter().map(|p| (p.name.clone(), p.value)).collect(),
+            u_continuous: if self.u_continuous.iter().all(|s| s.trim().is_empty()) {
+                None
+            } else {
+                Some(self.u_continuous.clone())
+            },
+            switching: if self.auto_switching {
+                "auto".into()
+            } else {
+                self.switching.clone()
+            },
+            params: self
+                .params
+                .iter()
+                .map(|p| (p.name.clone(), p.value))
+                .collect(),
             measure: MeasureSpec {
                 norm: self.norm.as_str().into(),
                 weights: measure_weights,
@@ -224,7 +263,12 @@ impl SystemEditor {
             region,
             view: ViewSpec { axes, fixed },
             simulation: self.simulation.clone(),
-            pairs: self.pairs.iter().filter(|p| p.x0.len() == n && p.y0.len() == n).cloned().collect(),
+            pairs: self
+                .pairs
+                .iter()
+                .filter(|p| p.x0.len() == n && p.y0.len() == n)
+                .cloned()
+                .collect(),
         };
         sc.validate_shape()?;
         Ok(sc)
@@ -277,7 +321,9 @@ impl SystemEditor {
         let changed = ui
             .horizontal(|ui| {
                 let l = ui.label(label);
-                let mut edit = egui::TextEdit::singleline(text).desired_width(f32::INFINITY).font(egui::TextStyle::Monospace);
+                let mut edit = egui::TextEdit::singleline(text)
+                    .desired_width(f32::INFINITY)
+                    .font(egui::TextStyle::Monospace);
                 if has_error {
                     edit = edit.background_color(ui.visuals().error_fg_color.gamma_multiply(0.15));
                 }
@@ -293,22 +339,28 @@ impl SystemEditor {
         let mut change = Change::None;
         let mut sys_changed = false;
         ui.heading("System");
-        ui.label(egui::RichText::new(&self.name).strong());
+        ui.label(egui::RichText::new(super::plain(&self.name)).strong());
         if !self.description.is_empty() {
-            ui.label(egui::RichText::new(&self.description).small());
+            ui.label(egui::RichText::new(super::plain(&self.description)).small());
         }
         if let Some(e) = &self.error
             && e.field.is_empty()
         {
-            ui.colored_label(ui.visuals().error_fg_color, &e.message);
+            ui.colored_label(ui.visuals().error_fg_color, super::plain(&e.message));
         }
         ui.horizontal(|ui| {
             let l = ui.label("states");
-            sys_changed |= ui.text_edit_singleline(&mut self.states).labelled_by(l.id).changed();
+            sys_changed |= ui
+                .text_edit_singleline(&mut self.states)
+                .labelled_by(l.id)
+                .changed();
         });
         ui.horizontal(|ui| {
             let l = ui.label("inputs");
-            sys_changed |= ui.text_edit_singleline(&mut self.inputs).labelled_by(l.id).changed();
+            sys_changed |= ui
+                .text_edit_singleline(&mut self.inputs)
+                .labelled_by(l.id)
+                .changed();
         });
         if sys_changed {
             self.resize();
@@ -318,15 +370,24 @@ impl SystemEditor {
         ui.separator();
         ui.label("dx/dt = f(x) + g(x)·u");
         for i in 0..self.f.len() {
-            let name = states.get(i).cloned().unwrap_or_else(|| format!("x{}", i + 1));
+            let name = states
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("x{}", i + 1));
             let mut t = std::mem::take(&mut self.f[i]);
-            sys_changed |= self.expr_ui(ui, &format!("f[{name}]"), &format!("f[{}]", i + 1), &mut t);
+            sys_changed |=
+                self.expr_ui(ui, &format!("f[{name}]"), &format!("f[{}]", i + 1), &mut t);
             self.f[i] = t;
         }
         for i in 0..self.g.len() {
             for j in 0..self.g[i].len() {
                 let mut t = std::mem::take(&mut self.g[i][j]);
-                sys_changed |= self.expr_ui(ui, &format!("g[{}][{}]", i + 1, j + 1), &format!("g[{}][{}]", i + 1, j + 1), &mut t);
+                sys_changed |= self.expr_ui(
+                    ui,
+                    &format!("g[{}][{}]", i + 1, j + 1),
+                    &format!("g[{}][{}]", i + 1, j + 1),
+                    &mut t,
+                );
                 self.g[i][j] = t;
             }
         }
@@ -334,14 +395,26 @@ impl SystemEditor {
         for k in 0..self.u_plus.len() {
             let name = inputs.get(k).cloned().unwrap_or_else(|| "u".into());
             let mut t = std::mem::take(&mut self.u_plus[k]);
-            sys_changed |= self.expr_ui(ui, &format!("{name}+"), &format!("u_plus[{}]", k + 1), &mut t);
+            sys_changed |= self.expr_ui(
+                ui,
+                &format!("{name}+"),
+                &format!("u_plus[{}]", k + 1),
+                &mut t,
+            );
             self.u_plus[k] = t;
             let mut t = std::mem::take(&mut self.u_minus[k]);
-            sys_changed |= self.expr_ui(ui, &format!("{name}-"), &format!("u_minus[{}]", k + 1), &mut t);
+            sys_changed |= self.expr_ui(
+                ui,
+                &format!("{name}-"),
+                &format!("u_minus[{}]", k + 1),
+                &mut t,
+            );
             self.u_minus[k] = t;
         }
         ui.horizontal(|ui| {
-            sys_changed |= ui.checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c_bar (auto)").changed();
+            sys_changed |= ui
+                .checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c_bar (auto)")
+                .changed();
         });
         if !self.auto_switching {
             let mut t = std::mem::take(&mut self.switching);
@@ -354,7 +427,12 @@ impl SystemEditor {
             for p in &mut self.params {
                 ui.horizontal(|ui| {
                     ui.label(&p.name);
-                    sys_changed |= ui.add(egui::Slider::new(&mut p.value, p.range[0]..=p.range[1]).clamping(egui::SliderClamping::Never)).changed();
+                    sys_changed |= ui
+                        .add(
+                            egui::Slider::new(&mut p.value, p.range[0]..=p.range[1])
+                                .clamping(egui::SliderClamping::Never),
+                        )
+                        .changed();
                 });
             }
         }
@@ -406,7 +484,11 @@ impl SystemEditor {
             Weighting::None => {}
         }
         let mut c = self.c_bar;
-        let resp = ui.add(egui::Slider::new(&mut c, 0.0..=10.0).text("c_bar (desired rate)").clamping(egui::SliderClamping::Never));
+        let resp = ui.add(
+            egui::Slider::new(&mut c, 0.0..=10.0)
+                .text("c_bar (desired rate)")
+                .clamping(egui::SliderClamping::Never),
+        );
         if resp.changed() {
             change = Change::CBar(c);
         }
@@ -420,8 +502,12 @@ impl SystemEditor {
                     sys_changed = true;
                 }
                 if let Some(Some(r)) = self.region.get_mut(i) {
-                    sys_changed |= ui.add(egui::DragValue::new(&mut r[0]).speed(0.1).prefix("from ")).changed();
-                    sys_changed |= ui.add(egui::DragValue::new(&mut r[1]).speed(0.1).prefix("to ")).changed();
+                    sys_changed |= ui
+                        .add(egui::DragValue::new(&mut r[0]).speed(0.1).prefix("from "))
+                        .changed();
+                    sys_changed |= ui
+                        .add(egui::DragValue::new(&mut r[1]).speed(0.1).prefix("to "))
+                        .changed();
                 }
             });
         }
@@ -442,7 +528,12 @@ impl SystemEditor {
             for (i, s) in states.iter().enumerate() {
                 if i != self.axes[0] && i != self.axes[1] {
                     let r = self.region.get(i).copied().flatten().unwrap_or([-5.0, 5.0]);
-                    sys_changed |= ui.add(egui::Slider::new(&mut self.fixed[i], r[0]..=r[1]).text(format!("{s} (fixed)"))).changed();
+                    sys_changed |= ui
+                        .add(
+                            egui::Slider::new(&mut self.fixed[i], r[0]..=r[1])
+                                .text(format!("{s} (fixed)")),
+                        )
+                        .changed();
                 }
             }
         }
@@ -460,7 +551,10 @@ impl SystemEditor {
 }
 
 fn join(v: &[f64]) -> String {
-    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
@@ -478,14 +572,18 @@ fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
 /// Shows an error message with the offending span of `text` highlighted.
 pub fn error_with_span_ui(ui: &mut egui::Ui, text: &str, e: &FieldError) {
     let err = ui.visuals().error_fg_color;
-    ui.colored_label(err, &e.message);
+    ui.colored_label(err, super::plain(&e.message));
     if let Some(span) = &e.span {
         let start = span.start.min(text.len());
         let end = span.end.clamp(start, text.len());
         if text.is_char_boundary(start) && text.is_char_boundary(end) {
             let mut job = egui::text::LayoutJob::default();
             let mono = egui::FontId::monospace(12.0);
-            let normal = egui::TextFormat { font_id: mono.clone(), color: ui.visuals().text_color(), ..Default::default() };
+            let normal = egui::TextFormat {
+                font_id: mono.clone(),
+                color: ui.visuals().text_color(),
+                ..Default::default()
+            };
             let marked = egui::TextFormat {
                 font_id: mono,
                 color: egui::Color32::WHITE,
@@ -494,7 +592,11 @@ pub fn error_with_span_ui(ui: &mut egui::Ui, text: &str, e: &FieldError) {
                 ..Default::default()
             };
             job.append(&text[..start], 0.0, normal.clone());
-            job.append(if start == end { " " } else { &text[start..end] }, 0.0, marked);
+            job.append(
+                if start == end { " " } else { &text[start..end] },
+                0.0,
+                marked,
+            );
             job.append(&text[end..], 0.0, normal);
             ui.label(job);
         }

@@ -62,11 +62,14 @@ impl HeatmapView {
         };
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
-        let mu_name = format!("μ{}", match sys.norm.kind.as_str() {
-            "1" => "₁",
-            "2" => "₂",
-            _ => "∞",
-        });
+        let mu_name = format!(
+            "μ{}",
+            match sys.norm.kind.as_str() {
+                "1" => "₁",
+                "2" => "₂",
+                _ => "∞",
+            }
+        );
         ui.horizontal(|ui| {
             ui.strong(if self.closed_loop {
                 format!("{mu_name}(∂F±/∂x) + c_bar, closed loop")
@@ -82,14 +85,26 @@ impl HeatmapView {
             }
         });
         // (Re)colour the texture when the data, the loop or c_bar changed: no recompute of μ.
-        let key = (std::sync::Arc::as_ptr(&an) as usize, self.closed_loop, sys.c_bar.to_bits());
+        let key = (
+            std::sync::Arc::as_ptr(&an) as usize,
+            self.closed_loop,
+            sys.c_bar.to_bits(),
+        );
         if self.texture.as_ref().is_none_or(|(_, k)| *k != key) {
             let c = sys.c_bar;
             let vals: Vec<f64> = if self.closed_loop {
                 an.h.values
                     .iter()
                     .zip(an.mu_plus.values.iter().zip(&an.mu_minus.values))
-                    .map(|(h, (p, m))| if !h.is_finite() { f64::NAN } else if *h > 0.0 { p + c } else { m + c })
+                    .map(|(h, (p, m))| {
+                        if !h.is_finite() {
+                            f64::NAN
+                        } else if *h > 0.0 {
+                            p + c
+                        } else {
+                            m + c
+                        }
+                    })
                     .collect()
             } else {
                 an.mu_open.values.iter().map(|v| v + c).collect()
@@ -109,10 +124,18 @@ impl HeatmapView {
                     t.set(img, egui::TextureOptions::NEAREST);
                     *k = key;
                 }
-                None => self.texture = Some((ui.ctx().load_texture("mu-heatmap", img, egui::TextureOptions::NEAREST), key)),
+                None => {
+                    self.texture = Some((
+                        ui.ctx()
+                            .load_texture("mu-heatmap", img, egui::TextureOptions::NEAREST),
+                        key,
+                    ))
+                }
             }
         }
-        let Some((tex, _)) = &self.texture else { return };
+        let Some((tex, _)) = &self.texture else {
+            return;
+        };
         let tex_id = tex.id();
         let slice = an.slice.clone();
         let cd = sys.scenario.clone();
@@ -146,30 +169,69 @@ impl HeatmapView {
                 if let Some(j) = &jump {
                     let b = pui.plot_bounds();
                     let (w, h) = (b.width(), b.height());
-                    pui.set_plot_bounds(PlotBounds::from_min_max([j[ax] - w / 2.0, j[ay] - h / 2.0], [j[ax] + w / 2.0, j[ay] + h / 2.0]));
+                    pui.set_plot_bounds(PlotBounds::from_min_max(
+                        [j[ax] - w / 2.0, j[ay] - h / 2.0],
+                        [j[ax] + w / 2.0, j[ay] + h / 2.0],
+                    ));
                 }
-                let centre = PlotPoint::new(0.5 * (slice.x[0] + slice.x[1]), 0.5 * (slice.y[0] + slice.y[1]));
-                let size = egui::vec2((slice.x[1] - slice.x[0]) as f32, (slice.y[1] - slice.y[0]) as f32);
+                let centre = PlotPoint::new(
+                    0.5 * (slice.x[0] + slice.x[1]),
+                    0.5 * (slice.y[0] + slice.y[1]),
+                );
+                let size = egui::vec2(
+                    (slice.x[1] - slice.x[0]) as f32,
+                    (slice.y[1] - slice.y[0]) as f32,
+                );
                 pui.image(PlotImage::new("μ + c_bar", tex_id, centre, size));
                 if show_sigma {
                     for line in &sigma {
-                        pui.line(Line::new("Σ (μ = −c_bar)", line.clone()).color(egui::Color32::BLACK).width(2.5));
+                        pui.line(
+                            Line::new("Σ (μ = −c_bar)", line.clone())
+                                .color(egui::Color32::BLACK)
+                                .width(2.5),
+                        );
                     }
                 }
                 if show_cd {
                     let (rx, ry) = (cd.range(ax), cd.range(ay));
-                    let rect = vec![[rx[0], ry[0]], [rx[1], ry[0]], [rx[1], ry[1]], [rx[0], ry[1]], [rx[0], ry[0]]];
-                    pui.line(Line::new("C_d", rect).color(egui::Color32::from_rgb(0, 130, 60)).width(2.0).style(LineStyle::dashed_loose()));
+                    let rect = vec![
+                        [rx[0], ry[0]],
+                        [rx[1], ry[0]],
+                        [rx[1], ry[1]],
+                        [rx[0], ry[1]],
+                        [rx[0], ry[0]],
+                    ];
+                    pui.line(
+                        Line::new("C_d", rect)
+                            .color(egui::Color32::from_rgb(0, 130, 60))
+                            .width(2.0)
+                            .style(LineStyle::dashed_loose()),
+                    );
                 }
                 if let Some(m) = marker {
-                    pui.points(Points::new("worst point", vec![m]).radius(6.0).shape(egui_plot::MarkerShape::Diamond).color(egui::Color32::from_rgb(255, 200, 0)));
+                    pui.points(
+                        Points::new("worst point", vec![m])
+                            .radius(6.0)
+                            .shape(egui_plot::MarkerShape::Diamond)
+                            .color(egui::Color32::from_rgb(255, 200, 0)),
+                    );
                 }
                 pui.pointer_coordinate()
             });
             hovered = resp.inner;
             let b = resp.transform.bounds();
-            bounds_px = Some(([b.min()[0], b.max()[0]], [b.min()[1], b.max()[1]], resp.response.rect.size() * ui.ctx().pixels_per_point()));
-            colour_bar_ui(ui, self.scale, sys.c_bar, bar_w, (avail.y - hover_h).max(100.0));
+            bounds_px = Some((
+                [b.min()[0], b.max()[0]],
+                [b.min()[1], b.max()[1]],
+                resp.response.rect.size() * ui.ctx().pixels_per_point(),
+            ));
+            colour_bar_ui(
+                ui,
+                self.scale,
+                sys.c_bar,
+                bar_w,
+                (avail.y - hover_h).max(100.0),
+            );
         });
         // Ask for a recompute at screen resolution when the window changed (pan/zoom).
         if let Some((bx, by, px)) = bounds_px
@@ -178,7 +240,11 @@ impl HeatmapView {
         {
             let nx = ((px.x as usize).clamp(64, 512) / 16) * 16;
             let ny = ((px.y as usize).clamp(64, 512) / 16) * 16;
-            let want = Slice { x: bx, y: by, ..slice.clone() };
+            let want = Slice {
+                x: bx,
+                y: by,
+                ..slice.clone()
+            };
             model.want_window = Some((want, nx, ny));
         }
         match hovered {
@@ -198,10 +264,22 @@ impl HeatmapView {
                     (Some(_), _) => ", λmax branch".to_string(),
                     _ => String::new(),
                 };
-                let amb = if r.branch_ambiguous { " (branches tie: grad H one-sided)" } else { "" };
+                let amb = if r.branch_ambiguous {
+                    " (branches tie: grad H one-sided)"
+                } else {
+                    ""
+                };
                 format!(
                     "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {:?}{branch}{amb}",
-                    names[ax], r.point[ax], names[ay], r.point[ay], r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region
+                    names[ax],
+                    r.point[ax],
+                    names[ay],
+                    r.point[ay],
+                    r.mu_open_loop,
+                    r.mu_plus,
+                    r.mu_minus,
+                    r.h,
+                    r.region
                 )
             }
             None => "hover the map for μ, H, the region and the active branch".into(),
@@ -214,26 +292,86 @@ impl HeatmapView {
 fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: f32) {
     let (rect, _) = ui.allocate_exact_size(egui::vec2(width, height), egui::Sense::hover());
     let painter = ui.painter_at(rect);
-    let bar = egui::Rect::from_min_max(rect.min + egui::vec2(4.0, 20.0), egui::pos2(rect.min.x + 20.0, rect.max.y - 36.0));
+    let bar = egui::Rect::from_min_max(
+        rect.min + egui::vec2(4.0, 20.0),
+        egui::pos2(rect.min.x + 20.0, rect.max.y - 36.0),
+    );
     let steps = 64;
     for k in 0..steps {
         let t0 = k as f32 / steps as f32;
         let t1 = (k + 1) as f32 / steps as f32;
         let v = scale * (1.0 - 2.0 * (t0 as f64 + 0.5 / steps as f64));
-        let r = egui::Rect::from_min_max(egui::pos2(bar.min.x, bar.min.y + t0 * bar.height()), egui::pos2(bar.max.x, bar.min.y + t1 * bar.height()));
+        let r = egui::Rect::from_min_max(
+            egui::pos2(bar.min.x, bar.min.y + t0 * bar.height()),
+            egui::pos2(bar.max.x, bar.min.y + t1 * bar.height()),
+        );
         painter.rect_filled(r, 0.0, diverging(v, scale));
     }
     let text_color = ui.visuals().text_color();
-    painter.rect_stroke(bar, 0.0, egui::Stroke::new(1.0, text_color), egui::StrokeKind::Outside);
+    painter.rect_stroke(
+        bar,
+        0.0,
+        egui::Stroke::new(1.0, text_color),
+        egui::StrokeKind::Outside,
+    );
     let font = egui::FontId::proportional(11.0);
     let label = |v: f64| format!("{:.3}", v - c_bar);
-    painter.text(egui::pos2(bar.max.x + 3.0, bar.min.y), egui::Align2::LEFT_CENTER, label(scale), font.clone(), text_color);
-    painter.text(egui::pos2(bar.max.x + 3.0, bar.max.y), egui::Align2::LEFT_CENTER, label(-scale), font.clone(), text_color);
+    painter.text(
+        egui::pos2(bar.max.x + 3.0, bar.min.y),
+        egui::Align2::LEFT_CENTER,
+        label(scale),
+        font.clone(),
+        text_color,
+    );
+    painter.text(
+        egui::pos2(bar.max.x + 3.0, bar.max.y),
+        egui::Align2::LEFT_CENTER,
+        label(-scale),
+        font.clone(),
+        text_color,
+    );
     let mid = bar.center().y;
-    painter.line_segment([egui::pos2(bar.min.x - 3.0, mid), egui::pos2(bar.max.x + 3.0, mid)], egui::Stroke::new(2.0, egui::Color32::BLACK));
-    painter.text(egui::pos2(bar.max.x + 3.0, mid), egui::Align2::LEFT_CENTER, format!("−c_bar = {:.2}", -c_bar), font.clone(), text_color);
-    painter.text(egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0), egui::Align2::LEFT_CENTER, "μ  (S+ red)", font.clone(), text_color);
-    painter.text(egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0), egui::Align2::LEFT_CENTER, "S- blue", font.clone(), text_color);
-    painter.rect_filled(egui::Rect::from_min_size(egui::pos2(rect.min.x + 4.0, bar.max.y + 22.0), egui::vec2(10.0, 10.0)), 0.0, UNDEFINED);
-    painter.text(egui::pos2(rect.min.x + 17.0, bar.max.y + 27.0), egui::Align2::LEFT_CENTER, "undefined", font, text_color);
+    painter.line_segment(
+        [
+            egui::pos2(bar.min.x - 3.0, mid),
+            egui::pos2(bar.max.x + 3.0, mid),
+        ],
+        egui::Stroke::new(2.0, egui::Color32::BLACK),
+    );
+    painter.text(
+        egui::pos2(bar.max.x + 3.0, mid),
+        egui::Align2::LEFT_CENTER,
+        format!("−c_bar = {:.2}", -c_bar),
+        font.clone(),
+        text_color,
+    );
+    painter.text(
+        egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0),
+        egui::Align2::LEFT_CENTER,
+        "μ  (S+ red)",
+        font.clone(),
+        text_color,
+    );
+    painter.text(
+        egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0),
+        egui::Align2::LEFT_CENTER,
+        "S- blue",
+        font.clone(),
+        text_color,
+    );
+    painter.rect_filled(
+        egui::Rect::from_min_size(
+            egui::pos2(rect.min.x + 4.0, bar.max.y + 22.0),
+            egui::vec2(10.0, 10.0),
+        ),
+        0.0,
+        UNDEFINED,
+    );
+    painter.text(
+        egui::pos2(rect.min.x + 17.0, bar.max.y + 27.0),
+        egui::Align2::LEFT_CENTER,
+        "undefined",
+        font,
+        text_color,
+    );
 }

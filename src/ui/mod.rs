@@ -89,11 +89,21 @@ pub fn simulate_pair(sys: &System, x0: &[f64], y0: &[f64], t_end: f64) -> PairRe
     let x = sim::simulate(sys, x0, &opts);
     let y = sim::simulate(sys, y0, &opts);
     let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
-    let open_opts = SimOptions { method: Method::OpenLoop, ..opts.clone() };
+    let open_opts = SimOptions {
+        method: Method::OpenLoop,
+        ..opts.clone()
+    };
     let xo = sim::simulate(sys, x0, &open_opts);
     let yo = sim::simulate(sys, y0, &open_opts);
     let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar);
-    let cont = sim::simulate(sys, x0, &SimOptions { method: Method::Continuous, ..opts });
+    let cont = sim::simulate(
+        sys,
+        x0,
+        &SimOptions {
+            method: Method::Continuous,
+            ..opts
+        },
+    );
     PairResult {
         effort_switched: x.effort,
         effort_continuous: cont.effort,
@@ -194,7 +204,11 @@ impl Playground {
     /// Re-reads the editor: on success the new system replaces the old one and analysis is
     /// requested; on failure the error stays on the field and the old views stay.
     pub fn rebuild(&mut self) {
-        match self.editor.to_scenario().and_then(|sc| System::new(&sc).map(|s| (sc, s))) {
+        match self
+            .editor
+            .to_scenario()
+            .and_then(|sc| System::new(&sc).map(|s| (sc, s)))
+        {
             Ok((_, sys)) => {
                 self.editor.error = None;
                 let sys = Arc::new(sys);
@@ -209,7 +223,8 @@ impl Playground {
                 self.request(slice.0, slice.1, slice.2);
             }
             Err(e) => {
-                self.model.status = "the last edit has an error; the views show the last good system".into();
+                self.model.status =
+                    "the last edit has an error; the views show the last good system".into();
                 self.editor.error = Some(editor::FieldError::from(e));
             }
         }
@@ -251,7 +266,9 @@ impl Playground {
             let r = simulate_pair(sys, x0, y0, self.pair_t_end.max(1e-3));
             self.model.status = format!(
                 "pair launched from {:?}: {}",
-                x0.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
+                x0.iter()
+                    .map(|v| (v * 1000.0).round() / 1000.0)
+                    .collect::<Vec<_>>(),
                 r.x.termination.message
             );
             self.model.pair = Some(r);
@@ -262,7 +279,13 @@ impl Playground {
     pub fn poll(&mut self, platform: &dyn Platform) {
         if let Some(w) = self.model.want_window.take() {
             let same = self.model.requested.as_ref().is_some_and(|(s, nx, ny)| {
-                *nx == w.1 && *ny == w.2 && s.ax == w.0.ax && s.ay == w.0.ay && s.base == w.0.base && close(s.x, w.0.x) && close(s.y, w.0.y)
+                *nx == w.1
+                    && *ny == w.2
+                    && s.ax == w.0.ax
+                    && s.ay == w.0.ay
+                    && s.base == w.0.base
+                    && close(s.x, w.0.x)
+                    && close(s.y, w.0.y)
             });
             if !same {
                 self.request(w.0, w.1, w.2);
@@ -291,7 +314,9 @@ impl Playground {
             }
         }
         if self.model.pending && !self.model.running {
-            let (Some(sys), Some((slice, nx, ny))) = (self.model.system.clone(), self.model.requested.clone()) else {
+            let (Some(sys), Some((slice, nx, ny))) =
+                (self.model.system.clone(), self.model.requested.clone())
+            else {
                 return;
             };
             self.model.pending = false;
@@ -354,27 +379,33 @@ impl Playground {
                     ));
                 }
                 ui.separator();
-                ui.label(&self.model.status);
+                ui.label(plain(&self.model.status));
             });
         });
-        egui::Panel::left("editor").resizable(true).default_size(340.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                let change = self.editor.ui(ui, self.model.system.as_deref());
-                match change {
-                    editor::Change::None => {}
-                    editor::Change::CBar(c) => self.set_c_bar(c),
-                    editor::Change::System => self.rebuild(),
-                }
+        egui::Panel::left("editor")
+            .resizable(true)
+            .default_size(340.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    let change = self.editor.ui(ui, self.model.system.as_deref());
+                    match change {
+                        editor::Change::None => {}
+                        editor::Change::CBar(c) => self.set_c_bar(c),
+                        editor::Change::System => self.rebuild(),
+                    }
+                });
             });
-        });
-        egui::Panel::right("conditions").resizable(true).default_size(300.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                if let Some(jump) = self.conditions.ui(ui, &self.model) {
-                    self.heatmap.jump_to(jump);
-                    self.tab = Tab::Heatmap;
-                }
+        egui::Panel::right("conditions")
+            .resizable(true)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    if let Some(jump) = self.conditions.ui(ui, &self.model) {
+                        self.heatmap.jump_to(jump);
+                        self.tab = Tab::Heatmap;
+                    }
+                });
             });
-        });
         egui::CentralPanel::default().show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.tab, Tab::Heatmap, "μ heatmap");
@@ -399,7 +430,11 @@ impl Playground {
                         .iter()
                         .enumerate()
                         .map(|(i, v)| {
-                            let (ax, ay) = self.model.analysis.as_ref().map_or((0, 1), |a| (a.slice.ax, a.slice.ay));
+                            let (ax, ay) = self
+                                .model
+                                .analysis
+                                .as_ref()
+                                .map_or((0, 1), |a| (a.slice.ax, a.slice.ay));
                             if i == ax {
                                 v + self.pair_offset[0]
                             } else if i == ay {
@@ -438,11 +473,25 @@ impl Playground {
                 self.share(platform);
             }
             ui.label("pair offset y₀ − x₀:");
-            ui.add(egui::DragValue::new(&mut self.pair_offset[0]).speed(0.05).prefix("Δx: "));
-            ui.add(egui::DragValue::new(&mut self.pair_offset[1]).speed(0.05).prefix("Δy: "));
-            ui.add(egui::DragValue::new(&mut self.pair_t_end).speed(0.1).range(0.01..=1000.0).prefix("t_end: ").suffix(" s"));
+            ui.add(
+                egui::DragValue::new(&mut self.pair_offset[0])
+                    .speed(0.05)
+                    .prefix("Δx: "),
+            );
+            ui.add(
+                egui::DragValue::new(&mut self.pair_offset[1])
+                    .speed(0.05)
+                    .prefix("Δy: "),
+            );
+            ui.add(
+                egui::DragValue::new(&mut self.pair_t_end)
+                    .speed(0.1)
+                    .range(0.01..=1000.0)
+                    .prefix("t_end: ")
+                    .suffix(" s"),
+            );
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                egui::widgets::global_theme_preference_buttons(ui);
+                theme_ui(ui);
                 ui.label(egui::RichText::new("contraction-lab").strong());
             });
         });
@@ -507,13 +556,56 @@ impl Playground {
     }
 }
 
+/// Replaces characters the default egui font cannot draw (superscript ±, combining marks,
+/// some arrows) with plain equivalents, for text that comes from the core or from files.
+pub fn plain(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '⁺' => out.push('+'),
+            '⁻' => out.push('-'),
+            '\u{0304}' | '\u{0305}' => out.push_str("_bar"),
+            '→' => out.push_str("->"),
+            '∇' => out.push_str("grad "),
+            'ᵀ' => out.push_str("^T"),
+            '✔' | '✓' => out.push_str("ok"),
+            '✘' | '✗' => out.push('x'),
+            c if (c as u32) >= 0x1F000 => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// Theme switch (System follows the OS), with labels the default font can draw.
+fn theme_ui(ui: &mut egui::Ui) {
+    let mut pref = ui.ctx().options(|o| o.theme_preference);
+    let before = pref;
+    ui.selectable_value(&mut pref, egui::ThemePreference::Dark, "Dark");
+    ui.selectable_value(&mut pref, egui::ThemePreference::Light, "Light");
+    ui.selectable_value(&mut pref, egui::ThemePreference::System, "System");
+    ui.label("theme:");
+    if pref != before {
+        ui.ctx().set_theme(pref);
+    }
+}
+
 fn close(a: [f64; 2], b: [f64; 2]) -> bool {
     let w = (a[1] - a[0]).abs().max(1e-300);
     (a[0] - b[0]).abs() < 1e-3 * w && (a[1] - b[1]).abs() < 1e-3 * w
 }
 
 fn sanitize(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect();
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
     let s = s.trim_matches('_').to_string();
     if s.is_empty() { "scenario".into() } else { s }
 }
@@ -553,8 +645,21 @@ pub fn decode_scenario(s: &str) -> Option<String> {
 impl From<ScenarioError> for editor::FieldError {
     fn from(e: ScenarioError) -> Self {
         match e {
-            ScenarioError::Expr { field, message, span, .. } => editor::FieldError { field, message, span: Some(span) },
-            other => editor::FieldError { field: String::new(), message: other.to_string(), span: None },
+            ScenarioError::Expr {
+                field,
+                message,
+                span,
+                ..
+            } => editor::FieldError {
+                field,
+                message,
+                span: Some(span),
+            },
+            other => editor::FieldError {
+                field: String::new(),
+                message: other.to_string(),
+                span: None,
+            },
         }
     }
 }
@@ -566,6 +671,9 @@ mod tests {
     #[test]
     fn scenario_url_encoding_round_trips() {
         let text = crate::core::reference::SHIPPED[0].1;
-        assert_eq!(decode_scenario(&encode_scenario(text)).as_deref(), Some(text));
+        assert_eq!(
+            decode_scenario(&encode_scenario(text)).as_deref(),
+            Some(text)
+        );
     }
 }

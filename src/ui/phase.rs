@@ -31,37 +31,81 @@ pub struct PhaseView {
 
 impl Default for PhaseView {
     fn default() -> Self {
-        Self { closed_loop: true, nullclines: true, bounds_set: false }
+        Self {
+            closed_loop: true,
+            nullclines: true,
+            bounds_set: false,
+        }
     }
 }
 
-fn trajectory_lines(pui: &mut egui_plot::PlotUi<'_>, t: &Trajectory, ax: usize, ay: usize, name: &str, color: Color32) {
+fn trajectory_lines(
+    pui: &mut egui_plot::PlotUi<'_>,
+    t: &Trajectory,
+    ax: usize,
+    ay: usize,
+    name: &str,
+    color: Color32,
+) {
     let pts: Vec<[f64; 2]> = t.states.iter().map(|s| [s[ax], s[ay]]).collect();
     pui.line(Line::new(name, pts.clone()).color(color).width(2.0));
     // Sliding segments, thicker.
     let mut run: Vec<[f64; 2]> = Vec::new();
-    
+
     for (p, m) in pts.iter().zip(&t.modes) {
         if *m == Mode::Sliding {
             run.push(*p);
         } else if !run.is_empty() {
-            pui.line(Line::new("sliding on Σ", std::mem::take(&mut run)).color(Color32::from_rgb(255, 140, 0)).width(5.0));
-
+            pui.line(
+                Line::new("sliding on Σ", std::mem::take(&mut run))
+                    .color(Color32::from_rgb(255, 140, 0))
+                    .width(5.0),
+            );
         }
     }
     if !run.is_empty() {
-        pui.line(Line::new("sliding on Σ", run).color(Color32::from_rgb(255, 140, 0)).width(5.0));
+        pui.line(
+            Line::new("sliding on Σ", run)
+                .color(Color32::from_rgb(255, 140, 0))
+                .width(5.0),
+        );
     }
     if let Some(first) = pts.first() {
-        pui.points(Points::new("", vec![*first]).radius(5.0).color(color).shape(MarkerShape::Circle).filled(true));
+        pui.points(
+            Points::new("", vec![*first])
+                .radius(5.0)
+                .color(color)
+                .shape(MarkerShape::Circle)
+                .filled(true),
+        );
     }
-    let crossings: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind == EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
-    let slides: Vec<[f64; 2]> = t.events.iter().filter(|e| e.kind != EventKind::Crossing).map(|e| [e.state[ax], e.state[ay]]).collect();
+    let crossings: Vec<[f64; 2]> = t
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Crossing)
+        .map(|e| [e.state[ax], e.state[ay]])
+        .collect();
+    let slides: Vec<[f64; 2]> = t
+        .events
+        .iter()
+        .filter(|e| e.kind != EventKind::Crossing)
+        .map(|e| [e.state[ax], e.state[ay]])
+        .collect();
     if !crossings.is_empty() {
-        pui.points(Points::new("crossing events", crossings).radius(4.0).shape(MarkerShape::Cross).color(Color32::BLACK));
+        pui.points(
+            Points::new("crossing events", crossings)
+                .radius(4.0)
+                .shape(MarkerShape::Cross)
+                .color(Color32::BLACK),
+        );
     }
     if !slides.is_empty() {
-        pui.points(Points::new("sliding start/end", slides).radius(4.0).shape(MarkerShape::Square).color(Color32::from_rgb(255, 140, 0)));
+        pui.points(
+            Points::new("sliding start/end", slides)
+                .radius(4.0)
+                .shape(MarkerShape::Square)
+                .color(Color32::from_rgb(255, 140, 0)),
+        );
     }
 }
 
@@ -76,7 +120,11 @@ impl PhaseView {
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
         ui.horizontal(|ui| {
-            ui.strong(if self.closed_loop { "closed-loop field (F+ on S+, F- on S-)" } else { "open-loop field f" });
+            ui.strong(if self.closed_loop {
+                "closed-loop field (F+ on S+, F- on S-)"
+            } else {
+                "open-loop field f"
+            });
             ui.separator();
             ui.checkbox(&mut self.closed_loop, "closed loop");
             ui.checkbox(&mut self.nullclines, "nullclines");
@@ -86,7 +134,10 @@ impl PhaseView {
         let k = 21;
         let mut ev = sys.evaluator();
         let (mut dx, mut u) = (vec![0.0; sys.n], vec![0.0; sys.m]);
-        let (cw, chh) = ((slice.x[1] - slice.x[0]) / k as f64, (slice.y[1] - slice.y[0]) / k as f64);
+        let (cw, chh) = (
+            (slice.x[1] - slice.x[0]) / k as f64,
+            (slice.y[1] - slice.y[0]) / k as f64,
+        );
         let mut origins = Vec::with_capacity(k * k);
         let mut tips = Vec::with_capacity(k * k);
         for iy in 0..k {
@@ -120,15 +171,30 @@ impl PhaseView {
             .allow_boxed_zoom(false)
             .show(ui, |pui| {
                 if reset {
-                    pui.set_plot_bounds(PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]]));
+                    pui.set_plot_bounds(PlotBounds::from_min_max(
+                        [slice.x[0], slice.y[0]],
+                        [slice.x[1], slice.y[1]],
+                    ));
                 }
-                pui.arrows(Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)));
+                pui.arrows(
+                    Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)),
+                );
                 if show_null {
                     for (c, lines) in an.nullclines.iter().enumerate() {
-                        let name = format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
-                        let color = if c == 0 { Color32::from_rgb(90, 90, 200) } else { Color32::from_rgb(160, 90, 160) };
+                        let name =
+                            format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
+                        let color = if c == 0 {
+                            Color32::from_rgb(90, 90, 200)
+                        } else {
+                            Color32::from_rgb(160, 90, 160)
+                        };
                         for l in lines {
-                            pui.line(Line::new(name.clone(), l.clone()).color(color).style(LineStyle::dashed_dense()).width(1.2));
+                            pui.line(
+                                Line::new(name.clone(), l.clone())
+                                    .color(color)
+                                    .style(LineStyle::dashed_dense())
+                                    .width(1.2),
+                            );
                         }
                     }
                 }
@@ -150,10 +216,32 @@ impl PhaseView {
                 }
                 if !an.equilibria.is_empty() {
                     let pts: Vec<[f64; 2]> = an.equilibria.iter().map(|(p, _)| *p).collect();
-                    pui.points(Points::new("equilibria", pts).radius(6.0).shape(MarkerShape::Asterisk).color(Color32::BLACK));
+                    pui.points(
+                        Points::new("equilibria", pts)
+                            .radius(6.0)
+                            .shape(MarkerShape::Asterisk)
+                            .color(Color32::BLACK),
+                    );
                     for (p, eig) in &an.equilibria {
-                        let txt = eig.iter().map(|(re, im)| if *im == 0.0 { format!("{re:.2}") } else { format!("{re:.2}{:+.2}i", im) }).collect::<Vec<_>>().join(", ");
-                        pui.text(egui_plot::Text::new("", egui_plot::PlotPoint::new(p[0], p[1]), format!("  λ = {txt}")).anchor(egui::Align2::LEFT_BOTTOM));
+                        let txt = eig
+                            .iter()
+                            .map(|(re, im)| {
+                                if *im == 0.0 {
+                                    format!("{re:.2}")
+                                } else {
+                                    format!("{re:.2}{:+.2}i", im)
+                                }
+                            })
+                            .collect::<Vec<_>>()
+                            .join(", ");
+                        pui.text(
+                            egui_plot::Text::new(
+                                "",
+                                egui_plot::PlotPoint::new(p[0], p[1]),
+                                format!("  λ = {txt}"),
+                            )
+                            .anchor(egui::Align2::LEFT_BOTTOM),
+                        );
                     }
                 }
                 if let Some(pr) = &pair {
@@ -163,7 +251,10 @@ impl PhaseView {
                 pui.pointer_coordinate()
             });
         if let Some(pr) = &model.pair {
-            ui.label(format!("x: {} · y: {}", pr.x.termination.message, pr.y.termination.message));
+            ui.label(super::plain(&format!(
+                "x: {} · y: {}",
+                pr.x.termination.message, pr.y.termination.message
+            )));
         }
         if resp.response.clicked()
             && let Some(p) = resp.inner

@@ -218,10 +218,22 @@ impl Program {
                 )
             };
             match ins.op {
-                Op::Bin(Bin::Add) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a + b),
-                Op::Bin(Bin::Sub) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a - b),
-                Op::Bin(Bin::Mul) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a * b),
-                Op::Bin(Bin::Div) => d.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (a, b))| *d = a / b),
+                Op::Bin(Bin::Add) => d
+                    .iter_mut()
+                    .zip(a.iter().zip(b))
+                    .for_each(|(d, (a, b))| *d = a + b),
+                Op::Bin(Bin::Sub) => d
+                    .iter_mut()
+                    .zip(a.iter().zip(b))
+                    .for_each(|(d, (a, b))| *d = a - b),
+                Op::Bin(Bin::Mul) => d
+                    .iter_mut()
+                    .zip(a.iter().zip(b))
+                    .for_each(|(d, (a, b))| *d = a * b),
+                Op::Bin(Bin::Div) => d
+                    .iter_mut()
+                    .zip(a.iter().zip(b))
+                    .for_each(|(d, (a, b))| *d = a / b),
                 Op::Bin(op) => d
                     .iter_mut()
                     .zip(a.iter().zip(b))
@@ -266,7 +278,13 @@ mod tests {
             params: vec![],
         };
         let mut g = Graph::new();
-        let srcs = ["x2^2 - 6*x2 + sin(x1)*x2", "max(x1, x2) - abs(x1)", "x1", "3", "atan2(x2, x1)/(1+x1^2)"];
+        let srcs = [
+            "x2^2 - 6*x2 + sin(x1)*x2",
+            "max(x1, x2) - abs(x1)",
+            "x1",
+            "3",
+            "atan2(x2, x1)/(1+x1^2)",
+        ];
         let ids: Vec<NodeId> = srcs.iter().map(|s| g.parse(s, &scope).unwrap()).collect();
         let p = Program::compile(&g, &ids, 2);
         let mut s = p.scratch();

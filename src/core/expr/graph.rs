@@ -274,7 +274,11 @@ impl Graph {
                     }
                     return self.intern(Node::Bin(Bin::Add, a, b));
                 }
-                let (x, y) = if ca.is_none() && cb.is_none() && a > b { (b, a) } else { (a, b) };
+                let (x, y) = if ca.is_none() && cb.is_none() && a > b {
+                    (b, a)
+                } else {
+                    (a, b)
+                };
                 self.intern(Node::Bin(Bin::Add, x, y))
             }
             Bin::Sub => {
@@ -335,7 +339,11 @@ impl Graph {
                     let c = self.constant(c1 * c2);
                     return self.mul(c, r);
                 }
-                let (x, y) = if ca.is_none() && a > b { (b, a) } else { (a, b) };
+                let (x, y) = if ca.is_none() && a > b {
+                    (b, a)
+                } else {
+                    (a, b)
+                };
                 self.intern(Node::Bin(Bin::Mul, x, y))
             }
             Bin::Div => {
@@ -832,7 +840,10 @@ mod tests {
         let mut g = Graph::new();
         let e = g.parse("x1 + x3", &scope2()).unwrap_err();
         assert_eq!(e.span, 5..7);
-        assert!(e.message.contains("unknown name `x3`; the states are x1, x2"));
+        assert!(
+            e.message
+                .contains("unknown name `x3`; the states are x1, x2")
+        );
     }
 
     #[test]
@@ -864,7 +875,14 @@ mod tests {
     #[test]
     fn display_round_trips_through_parser() {
         let names = scope2().states;
-        for src in ["-(x1 - x2)^2", "x1/(x2*x1)", "2^x1^x2", "-x1^2", "x1 - (x2 - x1)", "(-2)^x1"] {
+        for src in [
+            "-(x1 - x2)^2",
+            "x1/(x2*x1)",
+            "2^x1^x2",
+            "-x1^2",
+            "x1 - (x2 - x1)",
+            "(-2)^x1",
+        ] {
             let mut g = Graph::new();
             let e = g.parse(src, &scope2()).unwrap();
             let printed = g.display(e, &names);
@@ -872,7 +890,10 @@ mod tests {
             let e2 = g2.parse(&printed, &scope2()).unwrap();
             for x in [[0.3, 0.7], [1.5, -0.2]] {
                 let (a, b) = (g.eval(e, &x), g2.eval(e2, &x));
-                assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0) || (a.is_nan() && b.is_nan()), "{src} -> {printed}");
+                assert!(
+                    (a - b).abs() <= 1e-12 * a.abs().max(1.0) || (a.is_nan() && b.is_nan()),
+                    "{src} -> {printed}"
+                );
             }
         }
     }

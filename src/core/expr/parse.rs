@@ -207,10 +207,7 @@ impl Parser {
     fn enter(&mut self) -> Result<(), ParseError> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
-            return Err(ParseError::new(
-                self.span(),
-                "expression nested too deeply",
-            ));
+            return Err(ParseError::new(self.span(), "expression nested too deeply"));
         }
         Ok(())
     }
@@ -344,7 +341,10 @@ impl Parser {
                 inner
             }
             Tok::End => {
-                return Err(ParseError::new(span, "expected a value, found end of input"));
+                return Err(ParseError::new(
+                    span,
+                    "expected a value, found end of input",
+                ));
             }
             other => {
                 return Err(ParseError::new(
@@ -398,13 +398,17 @@ mod tests {
     #[test]
     fn unary_minus_binds_looser_than_power() {
         let a = parse("-x^2").unwrap();
-        assert!(matches!(a, Ast::Neg(ref inner) if matches!(**inner, Ast::Binary(BinaryOp::Pow, _, _))));
+        assert!(
+            matches!(a, Ast::Neg(ref inner) if matches!(**inner, Ast::Binary(BinaryOp::Pow, _, _)))
+        );
     }
 
     #[test]
     fn power_is_right_associative() {
         let a = parse("2^3^2").unwrap();
-        let Ast::Binary(BinaryOp::Pow, l, r) = a else { panic!() };
+        let Ast::Binary(BinaryOp::Pow, l, r) = a else {
+            panic!()
+        };
         assert_eq!(*l, Ast::Num(2.0));
         assert!(matches!(*r, Ast::Binary(BinaryOp::Pow, _, _)));
     }

@@ -348,11 +348,26 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
     };
     let t_end = opts.t_end;
     let dt = opts.dt;
-    let n_samples = if dt > 0.0 { (t_end / dt).floor() as usize } else { 0 };
-    let sample_time = |k: usize| -> f64 { if k > n_samples { t_end } else { (k as f64 * dt).min(t_end) } };
+    let n_samples = if dt > 0.0 {
+        (t_end / dt).floor() as usize
+    } else {
+        0
+    };
+    let sample_time = |k: usize| -> f64 {
+        if k > n_samples {
+            t_end
+        } else {
+            (k as f64 * dt).min(t_end)
+        }
+    };
     let mut next_sample = 0usize;
     // Samples k = 0..=n_samples at k·dt, plus t_end itself when it is not on the grid.
-    let n_samples = if n_samples > 0 && (n_samples as f64 * dt - t_end).abs() <= 1e-12 * t_end.max(1.0) { n_samples - 1 } else { n_samples };
+    let n_samples =
+        if n_samples > 0 && (n_samples as f64 * dt - t_end).abs() <= 1e-12 * t_end.max(1.0) {
+            n_samples - 1
+        } else {
+            n_samples
+        };
     let last_sample = n_samples + 2;
 
     let mut x = x0.to_vec();
@@ -361,7 +376,12 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         traj.termination = Termination { kind, t, message };
     };
     if x.iter().any(|v| !v.is_finite()) {
-        terminate(&mut traj, TerminationKind::Blowup, 0.0, "initial state is not finite".into());
+        terminate(
+            &mut traj,
+            TerminationKind::Blowup,
+            0.0,
+            "initial state is not finite".into(),
+        );
         return traj;
     }
 
@@ -370,7 +390,12 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         Method::Filippov => {
             let h = fields.ev.h_value(&x);
             if !h.is_finite() {
-                terminate(&mut traj, TerminationKind::Blowup, 0.0, format!("H is undefined at the initial state ({h})"));
+                terminate(
+                    &mut traj,
+                    TerminationKind::Blowup,
+                    0.0,
+                    format!("H is undefined at the initial state ({h})"),
+                );
                 return traj;
             }
             if h.abs() <= 1e-12 {
@@ -378,7 +403,11 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                 match mode_on_sigma(sp, sm, sp.abs().max(sm.abs())) {
                     Some(md) => {
                         if md == Mode::Sliding {
-                            traj.events.push(Event { t: 0.0, kind: EventKind::SlidingStart, state: x.clone() });
+                            traj.events.push(Event {
+                                t: 0.0,
+                                kind: EventKind::SlidingStart,
+                                state: x.clone(),
+                            });
                         }
                         md
                     }
@@ -387,7 +416,9 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                             &mut traj,
                             TerminationKind::Escaping,
                             0.0,
-                            format!("the initial state lies on repulsive sliding (σ⁺ = {sp:.3e} > 0 > σ⁻ = {sm:.3e}): solutions are not unique"),
+                            format!(
+                                "the initial state lies on repulsive sliding (σ⁺ = {sp:.3e} > 0 > σ⁻ = {sm:.3e}): solutions are not unique"
+                            ),
                         );
                         push_sample(&mut traj, 0.0, &x, &vec![0.0; m], Mode::Sliding);
                         return traj;
@@ -430,12 +461,22 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         }
         attempts += 1;
         if attempts > opts.max_steps {
-            terminate(&mut traj, TerminationKind::StepLimit, t, format!("step budget of {} exhausted at t = {t:.6}", opts.max_steps));
+            terminate(
+                &mut traj,
+                TerminationKind::StepLimit,
+                t,
+                format!("step budget of {} exhausted at t = {t:.6}", opts.max_steps),
+            );
             break;
         }
         let h_step = h.min(t_end - t).min(h_max);
         if h_step < 1e-14 * t.abs().max(1.0) && t_end - t > 1e-14 * t.abs().max(1.0) {
-            terminate(&mut traj, TerminationKind::StepLimit, t, format!("step size underflow (h = {h_step:.3e}) at t = {t:.9}"));
+            terminate(
+                &mut traj,
+                TerminationKind::StepLimit,
+                t,
+                format!("step size underflow (h = {h_step:.3e}) at t = {t:.9}"),
+            );
             break;
         }
         let att = {
@@ -460,11 +501,18 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             event_values(&mut fields, mode, &ytmp, &mut ev_mid);
             event_values(&mut fields, mode, &rk.y_new, &mut ev_end);
             for k in 0..nev {
-                let (m_wrong, e_wrong) = (wrong_side(mode, k, ev_mid[k]), wrong_side(mode, k, ev_end[k]));
+                let (m_wrong, e_wrong) = (
+                    wrong_side(mode, k, ev_mid[k]),
+                    wrong_side(mode, k, ev_end[k]),
+                );
                 if !(m_wrong || e_wrong) {
                     continue;
                 }
-                let (lo, hi) = if m_wrong { (t, t + 0.5 * h_step) } else { (t + 0.5 * h_step, t1) };
+                let (lo, hi) = if m_wrong {
+                    (t, t + 0.5 * h_step)
+                } else {
+                    (t + 0.5 * h_step, t1)
+                };
                 let te = locate(&mut fields, &rk.dense, mode, k, lo, hi, &mut ytmp);
                 if event.is_none_or(|(tb, _)| te < tb) {
                     event = Some((te, k));
@@ -487,7 +535,9 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         }
 
         // Samples in (t, t_stop] (and exactly at t_stop if it is a sample time).
-        while next_sample < last_sample && sample_time(next_sample) <= t_stop + 1e-13 * t_stop.abs().max(1.0) {
+        while next_sample < last_sample
+            && sample_time(next_sample) <= t_stop + 1e-13 * t_stop.abs().max(1.0)
+        {
             let ts = sample_time(next_sample).min(t_stop);
             rk.dense.eval(ts, &mut ytmp);
             fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
@@ -521,7 +571,10 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                         &mut traj,
                         TerminationKind::Chattering,
                         te,
-                        format!("chattering: {n_events} events, the last {} within {window:.1e} s, at t = {te:.9}", recent_events.len()),
+                        format!(
+                            "chattering: {n_events} events, the last {} within {window:.1e} s, at t = {te:.9}",
+                            recent_events.len()
+                        ),
                     );
                     break 'outer;
                 }
@@ -541,12 +594,20 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                         };
                         match md {
                             Some(Mode::Sliding) => {
-                                traj.events.push(Event { t: te, kind: EventKind::SlidingStart, state: x.clone() });
+                                traj.events.push(Event {
+                                    t: te,
+                                    kind: EventKind::SlidingStart,
+                                    state: x.clone(),
+                                });
                                 Mode::Sliding
                             }
                             Some(md) => {
                                 if md != mode {
-                                    traj.events.push(Event { t: te, kind: EventKind::Crossing, state: x.clone() });
+                                    traj.events.push(Event {
+                                        t: te,
+                                        kind: EventKind::Crossing,
+                                        state: x.clone(),
+                                    });
                                 }
                                 md
                             }
@@ -555,14 +616,20 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                                     &mut traj,
                                     TerminationKind::Escaping,
                                     te,
-                                    format!("reached repulsive sliding on Σ at t = {te:.9} (σ⁺ = {sp:.3e}, σ⁻ = {sm:.3e}): solutions are not unique"),
+                                    format!(
+                                        "reached repulsive sliding on Σ at t = {te:.9} (σ⁺ = {sp:.3e}, σ⁻ = {sm:.3e}): solutions are not unique"
+                                    ),
                                 );
                                 break 'outer;
                             }
                         }
                     }
                     (Mode::Sliding, kk) => {
-                        traj.events.push(Event { t: te, kind: EventKind::SlidingEnd, state: x.clone() });
+                        traj.events.push(Event {
+                            t: te,
+                            kind: EventKind::SlidingEnd,
+                            state: x.clone(),
+                        });
                         if kk == 0 { Mode::Plus } else { Mode::Minus }
                     }
                     (Mode::Smooth, _) => Mode::Smooth,
@@ -574,7 +641,15 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         }
         if x.iter().any(|v| !v.is_finite()) || x.iter().any(|v| v.abs() > opts.blowup) {
             let norm = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            terminate(&mut traj, TerminationKind::Blowup, t, format!("blow-up: |x|∞ = {norm:.3e} exceeded {:.1e} at t = {t:.9}", opts.blowup));
+            terminate(
+                &mut traj,
+                TerminationKind::Blowup,
+                t,
+                format!(
+                    "blow-up: |x|∞ = {norm:.3e} exceeded {:.1e} at t = {t:.9}",
+                    opts.blowup
+                ),
+            );
             break;
         }
         fields.rhs(mode, method, &x, &mut dx_buf, &mut u_start);
@@ -597,7 +672,15 @@ fn push_sample(traj: &mut Trajectory, t: f64, x: &[f64], u: &[f64], mode: Mode) 
 
 /// Finds the first time in [lo, hi] where event function k crosses to the wrong side,
 /// by Illinois regula falsi on the dense output. `lo` is on the correct side.
-fn locate(fields: &mut Fields<'_>, dense: &rk::Dense, mode: Mode, k: usize, lo: f64, hi: f64, buf: &mut [f64]) -> f64 {
+fn locate(
+    fields: &mut Fields<'_>,
+    dense: &rk::Dense,
+    mode: Mode,
+    k: usize,
+    lo: f64,
+    hi: f64,
+    buf: &mut [f64],
+) -> f64 {
     let mut vals = [0.0f64; 2];
     let mut g = |t: f64, fields: &mut Fields<'_>, buf: &mut [f64]| -> f64 {
         dense.eval(t, buf);
@@ -610,14 +693,22 @@ fn locate(fields: &mut Fields<'_>, dense: &rk::Dense, mode: Mode, k: usize, lo: 
     // If the start value is already on the wrong side (e.g. a segment that began on Σ),
     // treat it as just on the correct side.
     if wrong_side(mode, k, fa) || fa == 0.0 {
-        fa = if wrong_side(mode, k, -1.0) { 1e-300 } else { -1e-300 };
+        fa = if wrong_side(mode, k, -1.0) {
+            1e-300
+        } else {
+            -1e-300
+        };
     }
     let mut side = 0i8;
     for _ in 0..200 {
         if (b - a).abs() <= 4.0 * f64::EPSILON * b.abs().max(1.0) {
             break;
         }
-        let mut c = if fb != fa { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+        let mut c = if fb != fa {
+            b - fb * (b - a) / (fb - fa)
+        } else {
+            0.5 * (a + b)
+        };
         if !(c > a && c < b) || !c.is_finite() {
             c = 0.5 * (a + b);
         }
@@ -667,7 +758,12 @@ pub struct Bound {
 }
 
 /// Compares two trajectories on their common samples.
-pub fn distance_and_bound(a: &Trajectory, b: &Trajectory, norm: &Norm, c: f64) -> (Distance, Bound) {
+pub fn distance_and_bound(
+    a: &Trajectory,
+    b: &Trajectory,
+    norm: &Norm,
+    c: f64,
+) -> (Distance, Bound) {
     let len = a.t.len().min(b.t.len());
     let mut t = Vec::with_capacity(len);
     let mut value = Vec::with_capacity(len);
@@ -690,7 +786,12 @@ pub fn distance_and_bound(a: &Trajectory, b: &Trajectory, norm: &Norm, c: f64) -
     }
     // Least-squares slope of log distance (where above round-off).
     let floor = 1e-12 * d0.max(1e-300);
-    let pts: Vec<(f64, f64)> = t.iter().zip(&value).filter(|(_, v)| **v > floor && v.is_finite()).map(|(t, v)| (*t, v.ln())).collect();
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(&value)
+        .filter(|(_, v)| **v > floor && v.is_finite())
+        .map(|(t, v)| (*t, v.ln()))
+        .collect();
     let fitted_rate = if pts.len() >= 3 {
         let nn = pts.len() as f64;
         let mt = pts.iter().map(|p| p.0).sum::<f64>() / nn;

@@ -58,10 +58,16 @@ impl Dense {
 
     /// Writes y(t) into `out` (t within the step).
     pub fn eval(&self, t: f64, out: &mut [f64]) {
-        let th = if self.h == 0.0 { 0.0 } else { (t - self.t0) / self.h };
+        let th = if self.h == 0.0 {
+            0.0
+        } else {
+            (t - self.t0) / self.h
+        };
         let th1 = 1.0 - th;
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.r[0][i] + th * (self.r[1][i] + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])));
+            *o = self.r[0][i]
+                + th * (self.r[1][i]
+                    + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])));
         }
     }
 
@@ -140,8 +146,16 @@ impl Dopri5 {
         self.fsal_valid = true;
         let sc = |i: usize| atol + rtol * y[i].abs();
         let d0 = (0..n).map(|i| (y[i] / sc(i)).powi(2)).sum::<f64>().sqrt() / (n as f64).sqrt();
-        let d1 = (0..n).map(|i| (self.k[0][i] / sc(i)).powi(2)).sum::<f64>().sqrt() / (n as f64).sqrt();
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        let d1 = (0..n)
+            .map(|i| (self.k[0][i] / sc(i)).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / (n as f64).sqrt();
+        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
         h0 = h0.min(h_max);
         for i in 0..n {
             self.ytmp[i] = y[i] + h0 * self.k[0][i];
@@ -197,17 +211,20 @@ impl Dopri5 {
         }
         f(yt, k5);
         for i in 0..n {
-            yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            yt[i] =
+                y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         f(yt, k6);
         for i in 0..n {
-            self.y_new[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            self.y_new[i] =
+                y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
         f(&self.y_new, k7);
         self.rhs_evals += 6;
         let mut err2 = 0.0;
         for i in 0..n {
-            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = atol + rtol * y[i].abs().max(self.y_new[i].abs());
             err2 += (e / sc).powi(2);
         }
@@ -222,7 +239,10 @@ impl Dopri5 {
         } else {
             0.2
         };
-        Attempt { err, h_next: h * fac }
+        Attempt {
+            err,
+            h_next: h * fac,
+        }
     }
 
     /// Accepts the attempted step: builds the dense output and makes k7 the next k1.
@@ -240,7 +260,13 @@ impl Dopri5 {
             d.r[1][i] = dy;
             d.r[2][i] = bspl;
             d.r[3][i] = dy - h * k[6][i] - bspl;
-            d.r[4][i] = h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
+            d.r[4][i] = h
+                * (D1 * k[0][i]
+                    + D3 * k[2][i]
+                    + D4 * k[3][i]
+                    + D5 * k[4][i]
+                    + D6 * k[5][i]
+                    + D7 * k[6][i]);
         }
         let (first, rest) = self.k.split_at_mut(1);
         first[0].copy_from_slice(&rest[5]);

@@ -1,0 +1,215 @@
+//! The CLI contract: names, JSON shapes and exit codes other tools rely on.
+
+use std::process::Command;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_contraction-lab"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = bin().args(args).output().expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+const EX1: &str = "assets/scenarios/example1.toml";
+const EX2: &str = "assets/scenarios/example2.toml";
+
+fn temp_scenario(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("contraction-lab-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn check_example1_json_holds_with_exit_0() {
+    let (code, out, _) = run(&["check", EX1, "--format", "json", "--grid", "101"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["holds"], true);
+    assert!((v["rate"].as_f64().unwrap() - 2.0).abs() < 1e-9);
+    let conds = v["conditions"].as_array().unwrap();
+    assert_eq!(conds.len(), 3);
+    for (i, c) in conds.iter().enumerate() {
+        assert_eq!(c["id"], i + 1);
+        assert_eq!(c["holds"], true);
+        assert!(c["worst"].is_number());
+        assert!(c["at"].is_array());
+    }
+}
+
+#[test]
+fn check_fails_with_exit_1_under_mu_inf() {
+    let (code, out, _) = run(&[
+        "check", EX1, "--norm", "inf", "--format", "json", "--grid", "61",
+    ]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["holds"], false);
+    assert_eq!(v["conditions"][2]["holds"], false);
+}
+
+#[test]
+fn check_example2_holds() {
+    let (code, _, _) = run(&["check", EX2, "--grid", "101"]);
+    assert_eq!(code, 0);
+}
+
+#[test]
+fn measure_reports_the_point() {
+    let (code, out, _) = run(&["measure", EX1, "--at", "1,3"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["norm"], "1");
+    assert!((v["mu_open_loop"].as_f64().unwrap() - 0.0).abs() < 1e-12);
+    assert!((v["mu_plus"].as_f64().unwrap() + 4.0).abs() < 1e-12);
+    assert!((v["H"].as_f64().unwrap() - 2.0).abs() < 1e-12);
+    assert_eq!(v["region"], "S+");
+    assert_eq!(v["jacobian_plus"][1][1].as_f64().unwrap(), -20.0);
+    assert_eq!(v["jacobian_open_loop"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn map_writes_row_major_little_endian_values() {
+    let out_file = std::env::temp_dir().join(format!("cl-map-{}.bin", std::process::id()));
+    let (code, out, err) = run(&[
+        "map",
+        EX1,
+        "--grid",
+        "11,6",
+        "--out",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["nx"], 11);
+    assert_eq!(v["ny"], 6);
+    assert!(v["elapsed_secs"].as_f64().unwrap() >= 0.0);
+    let bytes = std::fs::read(&out_file).unwrap();
+    assert_eq!(bytes.len(), 11 * 6 * 8);
+    let vals: Vec<f64> = bytes
+        .chunks(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    for iy in 0..6 {
+        let x2 = -10.0 + iy as f64 * 17.0 / 5.0;
+        for ix in 0..11 {
+            assert!((vals[iy * 11 + ix] - f64::max(-4.0, 2.0 * x2 - 6.0)).abs() < 1e-12);
+        }
+    }
+    // S⁺ = {x2 > 2}: rows with x2 ∈ {3.6, 7} of 6.
+    assert!((v["fraction_s_plus"].as_f64().unwrap() - 2.0 / 6.0).abs() < 1e-12);
+}
+
+#[test]
+fn simulate_json_shape_and_paper_pair() {
+    let (code, out, err) = run(&["simulate", EX1, "--dt", "0.1"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let trajs = v["trajectories"].as_array().unwrap();
+    assert_eq!(trajs.len(), 2);
+    let t0 = &trajs[0];
+    assert_eq!(t0["initial"][1], 4.0);
+    assert_eq!(t0["t"].as_array().unwrap().len(), 31);
+    assert_eq!(t0["termination"]["kind"], "completed");
+    assert_eq!(t0["events"][0]["kind"], "crossing");
+    assert!((t0["events"][0]["t"].as_f64().unwrap() - 0.030006098).abs() < 1e-8);
+    assert!(t0["stats"]["steps"].as_u64().unwrap() > 0);
+    assert!(t0["effort"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["distance"]["norm"], "1");
+    assert_eq!(v["bound"]["K"], 1.0);
+    assert!(v["bound"]["violated_at"].is_null());
+}
+
+#[test]
+fn simulate_csv_with_x0_only() {
+    let (code, out, _) = run(&[
+        "simulate", EX1, "--x0", "1,4", "--t-end", "1", "--dt", "0.5", "--format", "csv",
+    ]);
+    assert_eq!(code, 0);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "t,x1,x2");
+    assert_eq!(lines.len(), 4);
+}
+
+#[test]
+fn simulate_blowup_exits_3_with_reason() {
+    let p = temp_scenario("blowup.toml", "states = [\"x\"]\nf = [\"x^2\"]\n");
+    let (code, out, _) = run(&["simulate", p.to_str().unwrap(), "--x0", "1", "--t-end", "2"]);
+    assert_eq!(code, 3);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["trajectories"][0]["termination"]["kind"], "blowup");
+}
+
+#[test]
+fn bad_input_exits_2_with_a_located_message_and_no_panic() {
+    let cases = [
+        (
+            "bad_expr.toml",
+            "states = [\"x1\", \"x2\"]\nf = [\"-4*x1\", \"x2^2 - 6*x3\"]\n",
+            "unknown name `x3`",
+        ),
+        (
+            "bad_paren.toml",
+            "states = [\"x1\"]\nf = [\"sin((x1)\"]\n",
+            "expected `)`",
+        ),
+        (
+            "bad_g.toml",
+            "states = [\"x1\", \"x2\"]\nf = [\"x1\", \"x2\"]\ng = [[\"1\"]]\n",
+            "n×m",
+        ),
+        (
+            "bad_u.toml",
+            "states = [\"x1\"]\nf = [\"x1\"]\nu_plus = [\"1\", \"2\"]\n",
+            "u_plus",
+        ),
+        (
+            "bad_field.toml",
+            "states = [\"x1\"]\nf = [\"x1\"]\ncolour = 3\n",
+            "colour",
+        ),
+        (
+            "bad_metric.toml",
+            "states = [\"x1\", \"x2\"]\nf = [\"x1\", \"x2\"]\n[measure]\nnorm = \"2\"\nmetric = [[1.0, 2.0], [2.0, 1.0]]\n",
+            "positive definite",
+        ),
+        (
+            "bad_w.toml",
+            "states = [\"x1\", \"x2\"]\nf = [\"x1\", \"x2\"]\n[measure]\nweights = [1.0, 0.0]\n",
+            "invertible",
+        ),
+        (
+            "bad_region.toml",
+            "states = [\"x1\"]\nf = [\"x1\"]\n[region]\nx1 = [1.0, -1.0]\n",
+            "empty",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let p = temp_scenario(name, text);
+        let (code, _, err) = run(&["check", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
+    }
+    let (code, _, err) = run(&["measure", EX1, "--at", "1"]);
+    assert_eq!(code, 2, "{err}");
+    let (code, _, _) = run(&["check", "does/not/exist.toml"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn jacobian_prints_symbolic_matrices() {
+    let (code, out, _) = run(&["jacobian", EX1]);
+    assert_eq!(code, 0);
+    assert!(out.contains("2*x2 - 26"), "{out}");
+    assert!(out.contains("2*x2 - 6"), "{out}");
+}

@@ -1,0 +1,126 @@
+//! The headless renderer: real wgpu offscreen rendering (lavapipe in CI) of Example 1's
+//! views, checked as images: sizes, non-blank, non-uniform, deterministic, and the manifest.
+
+use std::path::Path;
+
+use contraction_lab::core::reference::shipped;
+use contraction_lab::render::{self, RenderOptions, View};
+
+fn decode(path: &Path) -> (Vec<u8>, u32, u32) {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    (buf, info.width, info.height)
+}
+
+/// Standard deviation of luminance and the number of distinct colours.
+fn stats(rgba: &[u8]) -> (f64, usize) {
+    let lum: Vec<f64> = rgba
+        .chunks(4)
+        .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+        .collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let sd = (lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64).sqrt();
+    let mut colours: Vec<u32> = rgba
+        .chunks(4)
+        .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
+        .collect();
+    colours.sort_unstable();
+    colours.dedup();
+    (sd, colours.len())
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("cl-render-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn example1_renders_every_view_with_data_and_manifest() {
+    let out = tmp("all");
+    let sc = shipped("example1");
+    let opts = RenderOptions {
+        width: 640,
+        height: 420,
+        scale: 1.5,
+        ..RenderOptions::default()
+    };
+    let m = render::render_scenario(&sc, &out, &opts).expect("an adapter (lavapipe in CI) renders");
+    assert_eq!(m.scenario, sc.name);
+    assert_eq!(m.norm, "1");
+    assert!((m.c_bar - 2.0).abs() < 1e-12);
+    assert!(m.conditions.holds);
+    assert!(!m.adapter.is_empty());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["scenario"], sc.name.as_str());
+    for v in View::ALL {
+        let png = out.join(format!("{}.png", v.name()));
+        let (rgba, w, h) = decode(&png);
+        assert_eq!((w, h), (960, 630), "{}", v.name());
+        let (sd, colours) = stats(&rgba);
+        assert!(sd > 10.0, "{} looks blank (luminance sd {sd})", v.name());
+        assert!(
+            colours > 50,
+            "{} looks uniform ({colours} colours)",
+            v.name()
+        );
+        assert!(out.join(format!("{}.csv", v.name())).exists());
+        assert!(
+            manifest["files"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|f| f == &format!("{}.png", v.name()))
+        );
+    }
+    // The heatmap data is the μ map: first row (x2 = −10) is −4 in every column.
+    let csv = std::fs::read_to_string(out.join("heatmap.csv")).unwrap();
+    let row: Vec<f64> = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (row[1] + 10.0).abs() < 1e-9 && (row[2] + 4.0).abs() < 1e-12,
+        "{row:?}"
+    );
+}
+
+#[test]
+fn rendering_is_deterministic() {
+    let sc = shipped("example1");
+    let opts = RenderOptions {
+        views: vec![View::Heatmap, View::Decay],
+        width: 500,
+        height: 360,
+        ..RenderOptions::default()
+    };
+    let (a, b) = (tmp("det-a"), tmp("det-b"));
+    render::render_scenario(&sc, &a, &opts).unwrap();
+    render::render_scenario(&sc, &b, &opts).unwrap();
+    for v in ["heatmap", "decay"] {
+        let (pa, _, _) = decode(&a.join(format!("{v}.png")));
+        let (pb, _, _) = decode(&b.join(format!("{v}.png")));
+        let differing = pa
+            .chunks(4)
+            .zip(pb.chunks(4))
+            .filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > 2))
+            .count();
+        assert!(
+            differing <= 10,
+            "{v}: {differing} pixels differ between two renders"
+        );
+    }
+}
+
+#[test]
+fn unknown_view_is_an_error() {
+    assert!(render::parse_views("heatmap,bogus").is_err());
+    assert_eq!(render::parse_views("all").unwrap().len(), 4);
+}

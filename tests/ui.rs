@@ -1,0 +1,132 @@
+//! UI tests through egui_kittest: the conditions panel, the norm switch, an inline parse
+//! error that leaves the views alone, a click that launches a pair, and snapshots of each view
+//! rendered by egui-wgpu (lavapipe in CI).
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+
+use contraction_lab::ui::{Playground, Synchronous, Tab};
+
+fn harness() -> Harness<'static, Playground> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+            Playground::default(),
+        );
+    h.run_steps(4);
+    h
+}
+
+#[test]
+fn example1_conditions_panel_says_all_hold_with_mu1() {
+    let h = harness();
+    h.get_by_label("all three conditions hold");
+    h.get_by_label_contains("rate c = min");
+}
+
+#[test]
+fn switching_the_norm_to_infinity_breaks_condition_3() {
+    let mut h = harness();
+    h.get_by_label("norm").click();
+    h.run_steps(2);
+    h.get_by_label("μ∞").click();
+    h.run_steps(4);
+    assert_eq!(
+        h.state().editor.norm,
+        contraction_lab::core::measure::NormKind::Inf
+    );
+    h.get_by_label("a condition fails");
+    let report = &h.state().model.analysis.as_ref().unwrap().conditions;
+    assert!(!report.conditions[2].holds);
+}
+
+#[test]
+fn a_broken_expression_shows_inline_and_keeps_the_heatmap() {
+    let mut h = harness();
+    let before = h.state().model.analysis.clone().unwrap();
+    let field = h.get_by_label("f[x2]");
+    field.focus();
+    field.type_text(" + x3");
+    h.run_steps(3);
+    h.get_by_label_contains("unknown name `x3`");
+    let pg = h.state();
+    assert!(pg.editor.error.is_some());
+    // The previous good system and its map stay on screen.
+    assert_eq!(
+        pg.model.system.as_ref().unwrap().scenario.f[1],
+        "x2^2 - 6*x2"
+    );
+    assert_eq!(
+        pg.model.analysis.as_ref().unwrap().mu_open.values,
+        before.mu_open.values
+    );
+}
+
+#[test]
+fn clicking_the_phase_portrait_launches_a_pair() {
+    let mut h = harness();
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(3);
+    let before = h.state().model.pair.as_ref().map(|p| p.x.initial.clone());
+    let pos = egui::pos2(620.0, 520.0);
+    h.hover_at(pos);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    let after = h.state().model.pair.as_ref().map(|p| p.x.initial.clone());
+    assert!(after.is_some());
+    assert_ne!(
+        before, after,
+        "a click launches a new pair from the clicked point"
+    );
+}
+
+fn view_snapshot(tab: Tab, name: &str) {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(820.0, 560.0))
+        .wgpu()
+        .build_ui_state(
+            move |ui, pg: &mut Playground| {
+                pg.poll(&Synchronous);
+                egui::CentralPanel::default().show(ui, |ui| pg.view_ui(ui, tab));
+            },
+            Playground::default(),
+        );
+    h.run_steps(5);
+    // lavapipe and GPUs differ slightly in rasterisation; allow a small tolerance.
+    h.snapshot_options(
+        name,
+        &SnapshotOptions::new()
+            .threshold(2.0)
+            .failed_pixel_count_threshold(4000),
+    );
+}
+
+#[test]
+fn snapshot_heatmap() {
+    view_snapshot(Tab::Heatmap, "heatmap");
+}
+
+#[test]
+fn snapshot_phase() {
+    view_snapshot(Tab::Phase, "phase");
+}
+
+#[test]
+fn snapshot_decay() {
+    view_snapshot(Tab::Decay, "decay");
+}
+
+#[test]
+fn snapshot_conditions() {
+    view_snapshot(Tab::Conditions, "conditions");
+}
