@@ -155,6 +155,12 @@ mod web {
             location.href().ok()
         }
 
+        fn show_title(&self, title: &str) {
+            if let Some(d) = web_sys::window().and_then(|w| w.document()) {
+                d.set_title(title);
+            }
+        }
+
         fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
             download(name, "text/plain;charset=utf-8", &encode_scenario(toml))
         }

@@ -148,7 +148,7 @@ impl HeatmapView {
         let marker = self.marker;
         let sigma = an.sigma.clone();
         let (show_sigma, show_cd) = (self.show_sigma, self.show_cd);
-        let bar_w = 70.0;
+        let bar_w = 96.0;
         let avail = ui.available_size();
         let hover_h = 22.0;
         let mut hovered = None;

@@ -29,6 +29,8 @@ pub trait Platform {
     fn share(&self, _scenario_toml: &str) -> Option<String> {
         None
     }
+    /// Shows the scenario's name where the platform can (web: the page title).
+    fn show_title(&self, _title: &str) {}
     /// Saves a scenario file (native: to a path; web: a download).
     fn save_scenario(&self, _name: &str, _toml: &str) -> Result<String, String> {
         Err("saving is not available here".into())
@@ -163,6 +165,8 @@ pub struct Model {
     pub pair: Option<PairResult>,
     /// Status line for the user.
     pub status: String,
+    /// The scenario name last shown as the title.
+    pub title: String,
     generation: u64,
     requested: Option<(Slice, usize, usize)>,
     local_job: Option<AnalysisJob>,
@@ -358,6 +362,12 @@ impl Playground {
     /// Draws the whole playground: editor on the left, views in the centre.
     pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         self.poll(platform);
+        if let Some(sys) = &self.model.system
+            && self.model.title != sys.scenario.name
+        {
+            self.model.title = sys.scenario.name.clone();
+            platform.show_title(&format!("{} — contraction-lab", self.model.title));
+        }
         self.shortcuts_ui(ui, platform);
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
         egui::Panel::bottom("status").show(ui, |ui| {

@@ -1,0 +1,175 @@
+//! Benchmarks the issues ask for (run with `cargo bench --bench perf`; release build):
+//! - the 1024² μ1 and μ2 maps of f = (−4x1, x2² − 6x2 + sin(x1)x2) against a hand-written
+//!   closure doing the same per point, single-threaded (per core) and on all cores;
+//! - the Example 1 pair (x0 = (1,4), y0 = (2,5)) to t = 3 at rtol 1e-9, and to t = 10;
+//! - a 512² map after an edit (the playground's whole analysis job).
+//!
+//! Prints a table; the README's performance section records the figures.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use contraction_lab::core::analysis::{Slice, mu_map, mu_row};
+use contraction_lab::core::measure::NormKind;
+use contraction_lab::core::scenario::Scenario;
+use contraction_lab::core::sim::{SimOptions, simulate};
+use contraction_lab::core::system::{Loop, System};
+
+const N: usize = 1024;
+
+fn bench_system(norm: &str) -> System {
+    let text = format!(
+        r#"
+states = ["x1", "x2"]
+f = ["-4*x1", "x2^2 - 6*x2 + sin(x1)*x2"]
+[measure]
+norm = "{norm}"
+c_bar = 2.0
+[region]
+x1 = [-10.0, 10.0]
+x2 = [-10.0, 7.0]
+"#
+    );
+    System::new(&Scenario::from_toml(&text).unwrap()).unwrap()
+}
+
+/// Best of `reps` runs, in seconds.
+fn best<F: FnMut()>(reps: usize, mut f: F) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = Instant::now();
+        f();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
+}
+
+fn hand_written(kind: NormKind, slice: &Slice, out: &mut [f64]) {
+    for iy in 0..N {
+        let x2 = slice.y[0] + iy as f64 * (slice.y[1] - slice.y[0]) / (N - 1) as f64;
+        let row = &mut out[iy * N..(iy + 1) * N];
+        for (ix, o) in row.iter_mut().enumerate() {
+            let x1 = slice.x[0] + ix as f64 * (slice.x[1] - slice.x[0]) / (N - 1) as f64;
+            let (j11, j12, j21, j22) = (-4.0, 0.0, x1.cos() * x2, 2.0 * x2 - 6.0 + x1.sin());
+            *o = match kind {
+                NormKind::One => f64::max(j11 + f64::abs(j21), j22 + f64::abs(j12)),
+                NormKind::Inf => f64::max(j11 + f64::abs(j12), j22 + f64::abs(j21)),
+                NormKind::Two => {
+                    let m = 0.5 * (j11 + j22);
+                    let d = 0.5 * (j11 - j22);
+                    let o = 0.5 * (j12 + j21);
+                    m + (d * d + o * o).sqrt()
+                }
+            };
+        }
+    }
+}
+
+fn main() {
+    // Ignore the arguments cargo bench passes (e.g. --bench).
+    println!(
+        "contraction-lab benchmarks (release build, {} threads for the parallel rows)",
+        rayon::current_num_threads()
+    );
+    println!();
+    println!("| task | ours | hand-written closure | ratio |");
+    println!("|---|---|---|---|");
+    for (name, kind) in [("μ1", NormKind::One), ("μ2", NormKind::Two)] {
+        let sys = bench_system(kind.as_str());
+        let slice = Slice::from_system(&sys);
+        let mut out = vec![0.0; N * N];
+        let t_hand = best(5, || hand_written(kind, &slice, black_box(&mut out)));
+        let check = out.clone();
+        let prog = sys.jacobian_program(Loop::Open);
+        let mut scratch = prog.scratch();
+        let t_ours = best(5, || {
+            for iy in 0..N {
+                mu_row(
+                    &sys,
+                    Loop::Open,
+                    &slice,
+                    N,
+                    N,
+                    iy,
+                    &mut scratch,
+                    black_box(&mut out[iy * N..(iy + 1) * N]),
+                );
+            }
+        });
+        let max_diff = out
+            .iter()
+            .zip(&check)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(max_diff < 1e-12, "maps differ by {max_diff}");
+        let per_point = |t: f64| t / (N * N) as f64 * 1e9;
+        println!(
+            "| 1024² {name} map, 1 core | {:.2} ns/point | {:.2} ns/point | {:.2}× |",
+            per_point(t_ours),
+            per_point(t_hand),
+            t_ours / t_hand
+        );
+        let t_par = best(5, || {
+            black_box(mu_map(&sys, Loop::Open, &slice, N, N));
+        });
+        println!(
+            "| 1024² {name} map, all cores | {:.2} ns/point ({:.1} ms) | | |",
+            per_point(t_par),
+            t_par * 1e3
+        );
+    }
+    println!();
+
+    let ex1 = System::new(
+        &Scenario::from_toml(include_str!("../assets/scenarios/example1.toml")).unwrap(),
+    )
+    .unwrap();
+    for (t_end, rtol) in [(3.0, 1e-9), (10.0, 1e-9), (3.0, 1e-12)] {
+        let opts = SimOptions {
+            t_end,
+            dt: 0.01,
+            rtol,
+            atol: 1e-12,
+            ..SimOptions::default()
+        };
+        let mut steps = 0;
+        let t = best(50, || {
+            let a = simulate(&ex1, &[1.0, 4.0], &opts);
+            let b = simulate(&ex1, &[2.0, 5.0], &opts);
+            steps = a.stats.steps + b.stats.steps;
+            black_box((a, b));
+        });
+        println!(
+            "| Example 1 pair to t = {t_end} at rtol {rtol:e} (Filippov, with events) | {:.1} µs ({steps} steps) | | |",
+            t * 1e6
+        );
+    }
+    println!();
+
+    let sys = bench_system("1");
+    let slice = Slice::from_system(&sys);
+    let t = best(5, || {
+        let mut job = contraction_lab::ui::compute::AnalysisJob::new(
+            std::sync::Arc::new(sys.clone()),
+            0,
+            slice.clone(),
+            512,
+            512,
+            161,
+        );
+        black_box(job.step(f64::INFINITY));
+    });
+    println!(
+        "| 512² analysis after an edit (3 μ maps, H, Σ, nullclines, equilibria, conditions on 161²) | {:.1} ms | | |",
+        t * 1e3
+    );
+    let t = best(5, || {
+        for l in [Loop::Open, Loop::Plus, Loop::Minus] {
+            black_box(mu_map(&sys, l, &slice, 512, 512));
+        }
+    });
+    println!(
+        "| 512² maps alone (open, plus, minus) | {:.1} ms | | |",
+        t * 1e3
+    );
+}

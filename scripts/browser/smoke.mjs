@@ -1,0 +1,110 @@
+// Browser smoke test: serves dist/ on 127.0.0.1, loads it in headless Chromium, checks that
+// the canvas is drawn (pixel statistics), that an interaction changes what is drawn, and that
+// a shared link (#scenario=…) opens that scenario instead of the default.
+//
+// usage: node smoke.mjs DIST_DIR OUT_DIR
+// (Playwright gives each launch a fresh temporary profile, so no --user-data-dir is passed.)
+import { spawn } from "node:child_process";
+import { readFileSync, writeFileSync, mkdirSync } from "node:fs";
+import { join, resolve } from "node:path";
+import { chromium } from "playwright-core";
+
+const dist = resolve(process.argv[2] ?? "../../dist");
+const out = resolve(process.argv[3] ?? "../../artifacts");
+mkdirSync(out, { recursive: true });
+const port = 20000 + Math.floor(Math.random() * 20000);
+const base = `http://127.0.0.1:${port}/`;
+
+function fail(msg) {
+  console.error(`browser smoke test FAILED: ${msg}`);
+  process.exitCode = 1;
+  throw new Error(msg);
+}
+
+const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1", "--directory", dist], { stdio: "ignore" });
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+async function stats(page, png) {
+  // Decode the screenshot in the page (no extra npm packages) and compute statistics.
+  return await page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = "data:image/png;base64," + b64;
+    await img.decode();
+    const c = document.createElement("canvas");
+    c.width = img.width; c.height = img.height;
+    const ctx = c.getContext("2d");
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    let sum = 0, sum2 = 0; const colours = new Set();
+    for (let i = 0; i < d.length; i += 4) {
+      const l = 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
+      sum += l; sum2 += l * l;
+      if (colours.size < 100000) colours.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    }
+    const n = d.length / 4, mean = sum / n;
+    return { sd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)), colours: colours.size, data: Array.from(d.filter((_, i) => i % 16 === 0)) };
+  }, png.toString("base64"));
+}
+
+function differingFraction(a, b) {
+  let diff = 0;
+  for (let i = 0; i + 3 < Math.min(a.length, b.length); i += 4) {
+    if (Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]) > 30) diff++;
+  }
+  return diff / (a.length / 4);
+}
+
+let browser;
+try {
+  for (let i = 0; i < 50; i++) {
+    try { await fetch(base); break; } catch { await sleep(100); }
+  }
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+      "--disable-component-update", "--disable-sync"],
+  });
+  const page = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+  const logs = [];
+  page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
+  page.on("pageerror", (e) => logs.push(`pageerror: ${e}`));
+  await page.goto(base, { waitUntil: "load" });
+  await page.waitForFunction(() => document.getElementById("loading") === null, null, { timeout: 90000 })
+    .catch(() => fail("the app did not start: " + logs.join("\n")));
+  await page.waitForFunction(() => document.title.includes("Example 1"), null, { timeout: 60000 })
+    .catch(() => fail(`the default scenario did not show (title: ${logs.join("\n")})`));
+  await sleep(4000);
+  const shotA = await page.screenshot();
+  writeFileSync(join(out, "browser-default.png"), shotA);
+  const a = await stats(page, shotA);
+  console.log(`default view: luminance sd ${a.sd.toFixed(1)}, ${a.colours} colours`);
+  if (a.sd < 10 || a.colours < 50) fail(`the canvas looks blank (sd ${a.sd}, ${a.colours} colours)`);
+
+  // Interaction: focus the canvas and switch to the phase portrait (Alt+2).
+  await page.mouse.click(700, 845);
+  await page.keyboard.press("Alt+Digit2");
+  await sleep(2500);
+  const shotB = await page.screenshot();
+  writeFileSync(join(out, "browser-phase.png"), shotB);
+  const b = await stats(page, shotB);
+  const changed = differingFraction(a.data, b.data);
+  console.log(`after Alt+2: ${(100 * changed).toFixed(1)}% of sampled pixels changed`);
+  if (changed < 0.02) fail("the interaction did not change what is drawn");
+
+  // A shared link opens its scenario.
+  const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");
+  const page2 = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+  await page2.goto(base + "#scenario=" + encodeURIComponent(toml), { waitUntil: "load" });
+  await page2.waitForFunction(() => document.title.includes("Van der Pol"), null, { timeout: 90000 })
+    .catch(() => fail("the shared link did not open its scenario"));
+  await sleep(3000);
+  const shotC = await page2.screenshot();
+  writeFileSync(join(out, "browser-shared-link.png"), shotC);
+  const c = await stats(page2, shotC);
+  if (c.sd < 10) fail("the shared-link view looks blank");
+  console.log(`shared link: title "${await page2.title()}", luminance sd ${c.sd.toFixed(1)}`);
+  console.log("browser smoke test passed");
+} finally {
+  if (browser) await browser.close();
+  server.kill();
+}
