@@ -120,30 +120,60 @@ fn main() {
     }
     println!();
 
-    let ex1 = System::new(
-        &Scenario::from_toml(include_str!("../assets/scenarios/example1.toml")).unwrap(),
-    )
-    .unwrap();
-    for (t_end, rtol) in [(3.0, 1e-9), (10.0, 1e-9), (3.0, 1e-12)] {
+    // The Example 1 pair as scipy's solve_ivp is timed (scripts/bench_scipy.py): final state
+    // only, events on. Error: max relative error at t = 3 against the closed form.
+    let (sc, ex_x) = contraction_lab::core::reference::example1_crossing([1.0, 4.0], 3.0);
+    let (_, ex_y) = contraction_lab::core::reference::example1_crossing([2.0, 5.0], 3.0);
+    let ex1 = System::new(&sc).unwrap();
+    let exact = [(ex_x.state)(3.0), (ex_y.state)(3.0)];
+    println!(
+        "| Example 1 pair, Filippov with events, to t = 3 | time per pair | steps | max rel. error at t = 3 |"
+    );
+    println!("|---|---|---|---|");
+    for (rtol, atol) in [(1e-9, 1e-6), (1e-9, 1e-12), (1e-7, 1e-12), (1e-12, 1e-18)] {
         let opts = SimOptions {
-            t_end,
-            dt: 0.01,
+            t_end: 3.0,
+            dt: 3.0,
             rtol,
-            atol: 1e-12,
+            atol,
             ..SimOptions::default()
         };
         let mut steps = 0;
-        let t = best(50, || {
+        let mut err: f64 = 0.0;
+        let t = best(200, || {
             let a = simulate(&ex1, &[1.0, 4.0], &opts);
             let b = simulate(&ex1, &[2.0, 5.0], &opts);
             steps = a.stats.steps + b.stats.steps;
+            err = 0.0;
+            for (traj, want) in [(&a, &exact[0]), (&b, &exact[1])] {
+                for (g, w) in traj.states.last().unwrap().iter().zip(want) {
+                    err = err.max((g - w).abs() / w.abs());
+                }
+            }
             black_box((a, b));
         });
         println!(
-            "| Example 1 pair to t = {t_end} at rtol {rtol:e} (Filippov, with events) | {:.1} µs ({steps} steps) | | |",
+            "| rtol {rtol:e}, atol {atol:e} | {:.1} µs | {steps} | {err:.2e} |",
             t * 1e6
         );
     }
+    let opts = SimOptions {
+        t_end: 10.0,
+        dt: 0.01,
+        rtol: 1e-9,
+        atol: 1e-12,
+        ..SimOptions::default()
+    };
+    let t = best(50, || {
+        black_box((
+            simulate(&ex1, &[1.0, 4.0], &opts),
+            simulate(&ex1, &[2.0, 5.0], &opts),
+        ));
+    });
+    println!(
+        "| playground click: pair to t = 10, 1001 samples each, rtol 1e-9 | {:.1} µs | | |",
+        t * 1e6
+    );
     println!();
 
     let sys = bench_system("1");

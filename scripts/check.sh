@@ -20,7 +20,7 @@ step "cargo clippy --all-targets -- -D warnings"
 cargo clippy --all-targets --quiet -- -D warnings
 
 step "cargo test"
-cargo test --all-targets
+cargo test
 
 step "wasm32 build"
 bash scripts/build-web.sh | tee artifacts/wasm-size.txt

@@ -4,6 +4,9 @@
 //! shared by the desktop app, the browser build and the headless renderer ([`render`]);
 //! [`cli`] the command-line front end.
 
+// Numerical kernels index several arrays in lockstep; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod core;
 pub mod render;

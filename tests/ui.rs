@@ -107,7 +107,7 @@ fn view_snapshot(tab: Tab, name: &str) {
         name,
         &SnapshotOptions::new()
             .threshold(2.0)
-            .failed_pixel_count_threshold(4000),
+            .max_failed_pixels(4000),
     );
 }
 

@@ -196,6 +196,18 @@ pub enum Region {
     Undefined,
 }
 
+impl Region {
+    /// "S+", "S-", "Sigma" or "undefined".
+    pub fn label(self) -> &'static str {
+        match self {
+            Region::SPlus => "S+",
+            Region::SMinus => "S-",
+            Region::Sigma => "Sigma",
+            Region::Undefined => "undefined",
+        }
+    }
+}
+
 /// Classifies a value of H (with a relative tolerance for Σ).
 pub fn classify(h: f64, scale: f64) -> Region {
     if !h.is_finite() {
@@ -547,10 +559,13 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                     let mut y = x.clone();
                     y[i] = axes[i][ix[i] + 1];
                     let hy = ev.h_value(&y);
-                    if hy.is_finite() && h != 0.0 && hy != 0.0 && (h > 0.0) != (hy > 0.0) {
-                        if let Some(p) = bisect_sigma(&mut ev, &x, &y, h, hy) {
-                            sigma.push(p);
-                        }
+                    if hy.is_finite()
+                        && h != 0.0
+                        && hy != 0.0
+                        && (h > 0.0) != (hy > 0.0)
+                        && let Some(p) = bisect_sigma(&mut ev, &x, &y, h, hy)
+                    {
+                        sigma.push(p);
                     }
                 }
             }

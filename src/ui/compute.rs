@@ -7,6 +7,9 @@ use std::sync::Arc;
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
 use crate::core::system::{Field, Loop, System};
 
+/// An equilibrium in the plotted plane with the eigenvalues (re, im) of its Jacobian.
+pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
+
 /// Everything the views draw that is expensive to compute.
 #[derive(Debug, Clone)]
 pub struct Analysis {
@@ -29,7 +32,7 @@ pub struct Analysis {
     /// Zero sets of the two plotted closed-loop field components.
     pub nullclines: [Vec<Vec<[f64; 2]>>; 2],
     /// Equilibria of the closed loop in the slice, with Jacobian eigenvalues (re, im).
-    pub equilibria: Vec<([f64; 2], Vec<(f64, f64)>)>,
+    pub equilibria: Vec<Equilibrium>,
     /// The three conditions over C_d.
     pub conditions: ConditionsReport,
     /// Fraction of the window in S+.
@@ -282,12 +285,12 @@ fn nullclines(sys: &System, slice: &Slice, h: &Grid) -> [Vec<Vec<[f64; 2]>>; 2] 
 }
 
 /// Equilibria of the closed loop in the plotted plane, by Newton from a grid of seeds.
-fn equilibria(sys: &System, slice: &Slice) -> Vec<([f64; 2], Vec<(f64, f64)>)> {
+fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
     let n = sys.n;
     let mut ev = sys.evaluator();
     let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
     let mut j = vec![0.0; n * n];
-    let mut found: Vec<([f64; 2], Vec<(f64, f64)>)> = Vec::new();
+    let mut found: Vec<Equilibrium> = Vec::new();
     let (ax, ay) = (slice.ax, slice.ay);
     let span = ((slice.x[1] - slice.x[0]).powi(2) + (slice.y[1] - slice.y[0]).powi(2)).sqrt();
     for sy in 0..8 {

@@ -270,7 +270,7 @@ impl HeatmapView {
                     ""
                 };
                 format!(
-                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {:?}{branch}{amb}",
+                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {}{branch}{amb}",
                     names[ax],
                     r.point[ax],
                     names[ay],
@@ -279,7 +279,7 @@ impl HeatmapView {
                     r.mu_plus,
                     r.mu_minus,
                     r.h,
-                    r.region
+                    r.region.label()
                 )
             }
             None => "hover the map for μ, H, the region and the active branch".into(),
@@ -341,7 +341,7 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: 
     painter.text(
         egui::pos2(bar.max.x + 3.0, mid),
         egui::Align2::LEFT_CENTER,
-        format!("−c_bar = {:.2}", -c_bar),
+        format!("−c_bar\n= {:.2}", -c_bar),
         font.clone(),
         text_color,
     );

@@ -310,12 +310,12 @@ impl Playground {
                 }
             }
         }
-        if let Some(job) = &mut self.model.local_job {
-            if let Some(a) = job.step(0.008) {
-                self.model.analysis = Some(Arc::new(a));
-                self.model.local_job = None;
-                self.model.running = false;
-            }
+        if let Some(job) = &mut self.model.local_job
+            && let Some(a) = job.step(0.008)
+        {
+            self.model.analysis = Some(Arc::new(a));
+            self.model.local_job = None;
+            self.model.running = false;
         }
         if self.model.pending && !self.model.running {
             let (Some(sys), Some((slice, nx, ny))) =

@@ -14,6 +14,8 @@ enum Op {
     Un(Un),
     Bin(Bin),
     PowI(i32),
+    /// sin(a) into `dst` and cos(a) into `b` (one fused call where both are needed).
+    SinCos,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -81,6 +83,15 @@ impl Program {
             is_output[o as usize] = true;
         }
         // Registers 0..n_vars are the inputs; constants and outputs are pinned.
+        // sin(a) and cos(a) of the same argument are computed by one fused instruction.
+        let mut cos_of: std::collections::HashMap<NodeId, usize> = std::collections::HashMap::new();
+        for id in 0..n {
+            if reachable[id]
+                && let Node::Un(Un::Cos, a) = graph.node(id as NodeId)
+            {
+                cos_of.insert(a, id);
+            }
+        }
         let mut reg_of = vec![u32::MAX; n];
         let mut n_regs = n_vars;
         let mut free: Vec<u32> = Vec::new();
@@ -102,6 +113,42 @@ impl Program {
                     continue;
                 }
                 _ => {}
+            }
+            if reg_of[id] != u32::MAX {
+                // Already produced by a fused sin/cos; only release its operand if due.
+                if let Node::Un(_, c) = graph.node(id as NodeId) {
+                    let cu = c as usize;
+                    if last_use[cu] == id
+                        && !is_output[cu]
+                        && !matches!(graph.node(c), Node::Var(_) | Node::Const(_))
+                    {
+                        free.push(reg_of[cu]);
+                    }
+                }
+                continue;
+            }
+            if let Node::Un(Un::Sin, a) = graph.node(id as NodeId)
+                && let Some(&cid) = cos_of.get(&a)
+                && cid > id
+            {
+                let mut alloc = |free: &mut Vec<u32>| {
+                    free.pop().unwrap_or_else(|| {
+                        n_regs += 1;
+                        (n_regs - 1) as u32
+                    })
+                };
+                let dst = alloc(&mut free);
+                let dst2 = alloc(&mut free);
+                reg_of[id] = dst;
+                reg_of[cid] = dst2;
+                instrs.push(Instr {
+                    op: Op::SinCos,
+                    dst,
+                    a: reg_of[a as usize],
+                    b: dst2,
+                });
+                // The argument stays live until the cos node, which comes later.
+                continue;
             }
             let (op, a, b) = match graph.node(id as NodeId) {
                 Node::Un(u, a) => (Op::Un(u), reg_of[a as usize], 0),
@@ -184,6 +231,11 @@ impl Program {
                 Op::Un(u) => eval_un(u, a),
                 Op::PowI(k) => powi(a, k),
                 Op::Bin(b) => eval_bin(b, a, r[ins.b as usize]),
+                Op::SinCos => {
+                    let (sn, cs) = a.sin_cos();
+                    r[ins.b as usize] = cs;
+                    sn
+                }
             };
         }
         for (o, &reg) in out.iter_mut().zip(&self.outputs) {
@@ -207,6 +259,23 @@ impl Program {
         let len = len.min(BATCH);
         let base = scratch.regs.as_mut_ptr();
         for ins in &self.instrs {
+            if let Op::SinCos = ins.op {
+                // SAFETY: dst, b (the cos destination) and a are three distinct registers,
+                // each a disjoint BATCH-long window of `regs`.
+                let (d, c, a) = unsafe {
+                    (
+                        std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                        std::slice::from_raw_parts_mut(base.add(ins.b as usize * BATCH), len),
+                        std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                    )
+                };
+                for ((d, c), a) in d.iter_mut().zip(c.iter_mut()).zip(a) {
+                    let (sn, cs) = a.sin_cos();
+                    *d = sn;
+                    *c = cs;
+                }
+                continue;
+            }
             // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
             // are < n_regs (checked at compile), and `dst` is never an operand of its own
             // instruction (operands are live while the destination is allocated).
@@ -218,6 +287,7 @@ impl Program {
                 )
             };
             match ins.op {
+                Op::SinCos => {}
                 Op::Bin(Bin::Add) => d
                     .iter_mut()
                     .zip(a.iter().zip(b))

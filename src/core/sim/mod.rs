@@ -452,6 +452,9 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
     let mut u_start: Vec<f64> = u_buf.clone();
     let mut recent_events: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
     let mut ev_end = [0.0f64; 2];
+    let mut ev_start = [0.0f64; 2];
+    let mut ev_start_valid = false;
+    let mut u_end = vec![0.0; m];
     let mut ev_mid = [0.0f64; 2];
     let mut attempts = 0usize;
 
@@ -488,30 +491,45 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             h = att.h_next;
             continue;
         }
+        // The last stage evaluated the field at y_new: its input is u at the step's end.
+        u_end.copy_from_slice(&u_buf);
         rk.accept(t, &x, h_step);
         traj.stats.steps += 1;
         let t1 = t + h_step;
 
-        // Event detection on the dense output at the midpoint and the end (the start is
-        // on the correct side by construction, also right after an event).
+        // Event detection on the dense output. The start is on the correct side by
+        // construction (also right after an event); the end is always checked, and the
+        // midpoint too when the step moves an event function by more than half its distance
+        // to zero, which is where a double crossing inside one step can hide.
         let nev = n_event_fns(mode);
         let mut event: Option<(f64, usize)> = None;
         if nev > 0 {
-            rk.dense.eval(t + 0.5 * h_step, &mut ytmp);
-            event_values(&mut fields, mode, &ytmp, &mut ev_mid);
+            if !ev_start_valid {
+                event_values(&mut fields, mode, &x, &mut ev_start);
+            }
             event_values(&mut fields, mode, &rk.y_new, &mut ev_end);
+            let mut mid_done = false;
             for k in 0..nev {
-                let (m_wrong, e_wrong) = (
-                    wrong_side(mode, k, ev_mid[k]),
-                    wrong_side(mode, k, ev_end[k]),
-                );
+                let e_wrong = wrong_side(mode, k, ev_end[k]);
+                let near =
+                    ev_start[k].abs().min(ev_end[k].abs()) < 2.0 * (ev_end[k] - ev_start[k]).abs();
+                let m_wrong = if !e_wrong && near {
+                    if !mid_done {
+                        rk.dense.eval(t + 0.5 * h_step, &mut ytmp);
+                        event_values(&mut fields, mode, &ytmp, &mut ev_mid);
+                        mid_done = true;
+                    }
+                    wrong_side(mode, k, ev_mid[k])
+                } else {
+                    false
+                };
                 if !(m_wrong || e_wrong) {
                     continue;
                 }
                 let (lo, hi) = if m_wrong {
                     (t, t + 0.5 * h_step)
                 } else {
-                    (t + 0.5 * h_step, t1)
+                    (t, t1)
                 };
                 let te = locate(&mut fields, &rk.dense, mode, k, lo, hi, &mut ytmp);
                 if event.is_none_or(|(tb, _)| te < tb) {
@@ -528,9 +546,11 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
             let um2: f64 = u_buf.iter().map(|v| v * v).sum();
             let us2: f64 = u_start.iter().map(|v| v * v).sum();
-            rk.dense.eval(t_stop, &mut ytmp);
-            fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
-            let ue2: f64 = u_buf.iter().map(|v| v * v).sum();
+            if event.is_some() {
+                rk.dense.eval(t_stop, &mut ytmp);
+                fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_end);
+            }
+            let ue2: f64 = u_end.iter().map(|v| v * v).sum();
             traj.effort += (t_stop - t) / 6.0 * (us2 + 4.0 * um2 + ue2);
         }
 
@@ -583,15 +603,9 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                         fields.project(&mut x);
                         let (sp, sm) = fields.sigmas(&x);
                         let scale = sp.abs().max(sm.abs());
-                        let md = match mode_on_sigma(sp, sm, scale) {
-                            // Arrived from one side with both fields pointing the same way: cross.
-                            Some(Mode::Plus) if mode == Mode::Minus => Some(Mode::Plus),
-                            Some(Mode::Minus) if mode == Mode::Plus => Some(Mode::Minus),
-                            Some(Mode::Sliding) => Some(Mode::Sliding),
-                            // Grazing contact: continue on the same side.
-                            Some(same) => Some(same),
-                            None => None,
-                        };
+                        // Crossing when both fields point the same way, sliding when both point
+                        // at Σ, staying put on a grazing contact, escaping on repulsive sliding.
+                        let md = mode_on_sigma(sp, sm, scale);
                         match md {
                             Some(Mode::Sliding) => {
                                 traj.events.push(Event {
@@ -652,7 +666,15 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             );
             break;
         }
-        fields.rhs(mode, method, &x, &mut dx_buf, &mut u_start);
+        if event.is_none() && mode != Mode::Sliding {
+            // x = y_new: the event values and input at the new start are already known.
+            std::mem::swap(&mut u_start, &mut u_end);
+            std::mem::swap(&mut ev_start, &mut ev_end);
+            ev_start_valid = true;
+        } else {
+            fields.rhs(mode, method, &x, &mut dx_buf, &mut u_start);
+            ev_start_valid = false;
+        }
     }
     if traj.termination.kind == TerminationKind::Completed {
         traj.termination.t = t;
@@ -709,7 +731,7 @@ fn locate(
         } else {
             0.5 * (a + b)
         };
-        if !(c > a && c < b) || !c.is_finite() {
+        if !(c > a && c < b && c.is_finite()) {
             c = 0.5 * (a + b);
         }
         let fc = g(c, fields, buf);
