@@ -350,6 +350,7 @@ mod tests {
         let mut g = Graph::new();
         let srcs = [
             "x2^2 - 6*x2 + sin(x1)*x2",
+            "sin(x2)*cos(x2) - cos(x1) + sin(x1)",
             "max(x1, x2) - abs(x1)",
             "x1",
             "3",
