@@ -59,6 +59,17 @@ fn example1_crossing_time_and_final_state() {
 }
 
 #[test]
+fn example1_with_the_dopri5_pair_too() {
+    let (sc, exact) = reference::example1_crossing([1.0, 4.0], 3.0);
+    let sys = System::new(&sc).unwrap();
+    let opts = SimOptions {
+        integrator: sim::Integrator::Dopri5,
+        ..tight(3.0)
+    };
+    assert_matches(&sys, &exact, &opts, 1e-10, 1e-9);
+}
+
+#[test]
 fn example1_other_initial_conditions() {
     for x0 in [[2.0, 5.0], [-3.0, 6.5], [0.5, 2.5]] {
         let (sc, exact) = reference::example1_crossing(x0, 3.0);

@@ -7,13 +7,15 @@
 //! ends where σ⁺ or σ⁻ reaches 0. The regularised system f_ε of Sotomayor–Teixeira is a
 //! second mode.
 
+pub mod dop853;
 pub mod rk;
 
 use serde::Serialize;
 
 use super::measure::Norm;
 use super::system::{Evaluator, Field, System};
-use rk::Dopri5;
+pub use rk::Integrator;
+use rk::Stepper;
 
 /// How the closed loop is integrated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -50,6 +52,8 @@ pub struct SimOptions {
     pub blowup: f64,
     /// Maximum number of events in total before declaring chattering.
     pub max_events: usize,
+    /// The Runge–Kutta pair.
+    pub integrator: Integrator,
 }
 
 impl Default for SimOptions {
@@ -63,6 +67,7 @@ impl Default for SimOptions {
             max_steps: 200_000,
             blowup: 1e10,
             max_events: 2_000,
+            integrator: Integrator::Dop853,
         }
     }
 }
@@ -330,7 +335,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
     let n = sys.n;
     let m = sys.m;
     let mut fields = Fields::new(sys);
-    let mut rk = Dopri5::new(n);
+    let mut rk = Stepper::new(opts.integrator, n);
     let mut traj = Trajectory {
         initial: x0.to_vec(),
         t: Vec::new(),
@@ -449,12 +454,10 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         push_sample(&mut traj, 0.0, &x, &u_buf, mode);
         next_sample = 1;
     }
-    let mut u_start: Vec<f64> = u_buf.clone();
     let mut recent_events: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
     let mut ev_end = [0.0f64; 2];
     let mut ev_start = [0.0f64; 2];
     let mut ev_start_valid = false;
-    let mut u_end = vec![0.0; m];
     let mut ev_mid = [0.0f64; 2];
     let mut attempts = 0usize;
 
@@ -491,9 +494,11 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             h = att.h_next;
             continue;
         }
-        // The last stage evaluated the field at y_new: its input is u at the step's end.
-        u_end.copy_from_slice(&u_buf);
-        rk.accept(t, &x, h_step);
+        {
+            let mut f = |y: &[f64], dy: &mut [f64]| fields.rhs(mode, method, y, dy, &mut u_buf);
+            rk.accept(&mut f, t, &x, h_step);
+        }
+
         traj.stats.steps += 1;
         let t1 = t + h_step;
 
@@ -507,7 +512,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             if !ev_start_valid {
                 event_values(&mut fields, mode, &x, &mut ev_start);
             }
-            event_values(&mut fields, mode, &rk.y_new, &mut ev_end);
+            event_values(&mut fields, mode, rk.y_new(), &mut ev_end);
             let mut mid_done = false;
             for k in 0..nev {
                 let e_wrong = wrong_side(mode, k, ev_end[k]);
@@ -515,7 +520,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                     ev_start[k].abs().min(ev_end[k].abs()) < 2.0 * (ev_end[k] - ev_start[k]).abs();
                 let m_wrong = if !e_wrong && near {
                     if !mid_done {
-                        rk.dense.eval(t + 0.5 * h_step, &mut ytmp);
+                        rk.dense().eval(t + 0.5 * h_step, &mut ytmp);
                         event_values(&mut fields, mode, &ytmp, &mut ev_mid);
                         mid_done = true;
                     }
@@ -531,7 +536,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                 } else {
                     (t, t1)
                 };
-                let te = locate(&mut fields, &rk.dense, mode, k, lo, hi, &mut ytmp);
+                let te = locate(&mut fields, rk.dense(), mode, k, lo, hi, &mut ytmp);
                 if event.is_none_or(|(tb, _)| te < tb) {
                     event = Some((te, k));
                 }
@@ -539,19 +544,21 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         }
         let t_stop = event.map_or(t1, |(te, _)| te);
 
-        // Effort by Simpson's rule over [t, t_stop] on the dense output.
+        // Effort ∫|u|² dt over [t, t_stop] by 3-point Gauss–Legendre on the dense output
+        // (exact for polynomials of degree 5; the dense output is of order 4 or 7).
         {
-            let tm = 0.5 * (t + t_stop);
-            rk.dense.eval(tm, &mut ytmp);
-            fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
-            let um2: f64 = u_buf.iter().map(|v| v * v).sum();
-            let us2: f64 = u_start.iter().map(|v| v * v).sum();
-            if event.is_some() {
-                rk.dense.eval(t_stop, &mut ytmp);
-                fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_end);
+            const NODES: [(f64, f64); 3] = [
+                (0.5 - 0.387_298_334_620_741_7, 5.0 / 18.0),
+                (0.5, 8.0 / 18.0),
+                (0.5 + 0.387_298_334_620_741_7, 5.0 / 18.0),
+            ];
+            let mut acc = 0.0;
+            for (theta, w) in NODES {
+                rk.dense().eval(t + theta * (t_stop - t), &mut ytmp);
+                fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
+                acc += w * u_buf.iter().map(|v| v * v).sum::<f64>();
             }
-            let ue2: f64 = u_end.iter().map(|v| v * v).sum();
-            traj.effort += (t_stop - t) / 6.0 * (us2 + 4.0 * um2 + ue2);
+            traj.effort += (t_stop - t) * acc;
         }
 
         // Samples in (t, t_stop] (and exactly at t_stop if it is a sample time).
@@ -559,7 +566,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             && sample_time(next_sample) <= t_stop + 1e-13 * t_stop.abs().max(1.0)
         {
             let ts = sample_time(next_sample).min(t_stop);
-            rk.dense.eval(ts, &mut ytmp);
+            rk.dense().eval(ts, &mut ytmp);
             fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
             push_sample(&mut traj, sample_time(next_sample), &ytmp, &u_buf, mode);
             next_sample += 1;
@@ -568,7 +575,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         match event {
             None => {
                 t = t1;
-                x.copy_from_slice(&rk.y_new);
+                x.copy_from_slice(rk.y_new());
                 if mode == Mode::Sliding {
                     fields.project(&mut x);
                     rk.reset();
@@ -576,7 +583,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
                 h = att.h_next;
             }
             Some((te, k)) => {
-                rk.dense.eval(te, &mut x);
+                rk.dense().eval(te, &mut x);
                 t = te;
                 rk.reset();
                 // Chattering guard.
@@ -667,12 +674,10 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             break;
         }
         if event.is_none() && mode != Mode::Sliding {
-            // x = y_new: the event values and input at the new start are already known.
-            std::mem::swap(&mut u_start, &mut u_end);
+            // x = y_new: the event values at the new start are already known.
             std::mem::swap(&mut ev_start, &mut ev_end);
             ev_start_valid = true;
         } else {
-            fields.rhs(mode, method, &x, &mut dx_buf, &mut u_start);
             ev_start_valid = false;
         }
     }
@@ -680,7 +685,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
         traj.termination.t = t;
         traj.termination.message = format!("completed at t = {t}");
     }
-    traj.stats.rhs_evals = rk.rhs_evals;
+    traj.stats.rhs_evals = rk.rhs_evals();
     traj.stats.elapsed_secs = started.elapsed().as_secs_f64();
     traj
 }

@@ -37,22 +37,23 @@ mod c {
     pub const D7: f64 = 69997945.0 / 29380423.0;
 }
 
-/// Dense output of one accepted step: y(t0 + θh) for θ ∈ [0, 1].
+/// Dense output of one accepted step: y(t0 + θh) for θ ∈ [0, 1]. Holds Hairer's
+/// coefficients: 5 vectors for DOPRI5 (order 4), 8 for DOP853 (order 7).
 #[derive(Debug, Clone)]
 pub struct Dense {
     /// Start of the step.
     pub t0: f64,
     /// Step size.
     pub h: f64,
-    r: [Vec<f64>; 5],
+    pub(crate) r: Vec<Vec<f64>>,
 }
 
 impl Dense {
-    fn new(n: usize) -> Self {
+    pub(crate) fn new(n: usize, order: usize) -> Self {
         Self {
             t0: 0.0,
             h: 0.0,
-            r: std::array::from_fn(|_| vec![0.0; n]),
+            r: vec![vec![0.0; n]; order],
         }
     }
 
@@ -64,10 +65,16 @@ impl Dense {
             (t - self.t0) / self.h
         };
         let th1 = 1.0 - th;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = self.r[0][i]
-                + th * (self.r[1][i]
-                    + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])));
+        let r = &self.r;
+        if r.len() == 8 {
+            for (i, o) in out.iter_mut().enumerate() {
+                let conpar = r[4][i] + th * (r[5][i] + th1 * (r[6][i] + th * r[7][i]));
+                *o = r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * conpar)));
+            }
+        } else {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])));
+            }
         }
     }
 
@@ -110,7 +117,7 @@ impl Dopri5 {
             k: std::array::from_fn(|_| vec![0.0; n]),
             ytmp: vec![0.0; n],
             y_new: vec![0.0; n],
-            dense: Dense::new(n),
+            dense: Dense::new(n, 5),
             fsal_valid: false,
             rhs_evals: 0,
         }
@@ -246,7 +253,7 @@ impl Dopri5 {
     }
 
     /// Accepts the attempted step: builds the dense output and makes k7 the next k1.
-    pub fn accept(&mut self, t: f64, y: &[f64], h: f64) {
+    pub fn accept<F: FnMut(&[f64], &mut [f64])>(&mut self, _f: &mut F, t: f64, y: &[f64], h: f64) {
         use c::*;
         let n = self.n;
         let d = &mut self.dense;
@@ -273,6 +280,105 @@ impl Dopri5 {
     }
 }
 
+/// Which embedded Runge–Kutta pair integrates the smooth pieces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Dormand–Prince 5(4), 4th-order dense output.
+    Dopri5,
+    /// Dormand–Prince 8(5,3), 7th-order dense output.
+    Dop853,
+}
+
+/// One of the steppers, behind one interface.
+#[derive(Debug, Clone)]
+pub enum Stepper {
+    /// DOPRI5.
+    Dopri5(Box<Dopri5>),
+    /// DOP853.
+    Dop853(Box<super::dop853::Dop853>),
+}
+
+impl Stepper {
+    /// A stepper of the given kind for an n-dimensional system.
+    pub fn new(kind: Integrator, n: usize) -> Self {
+        match kind {
+            Integrator::Dopri5 => Stepper::Dopri5(Box::new(Dopri5::new(n))),
+            Integrator::Dop853 => Stepper::Dop853(Box::new(super::dop853::Dop853::new(n))),
+        }
+    }
+
+    /// See [`Dopri5::initial_step`].
+    pub fn initial_step<F: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        f: &mut F,
+        y: &[f64],
+        rtol: f64,
+        atol: f64,
+        h_max: f64,
+    ) -> f64 {
+        match self {
+            Stepper::Dopri5(s) => s.initial_step(f, y, rtol, atol, h_max),
+            Stepper::Dop853(s) => s.initial_step(f, y, rtol, atol, h_max),
+        }
+    }
+
+    /// See [`Dopri5::try_step`].
+    pub fn try_step<F: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        f: &mut F,
+        y: &[f64],
+        h: f64,
+        rtol: f64,
+        atol: f64,
+    ) -> Attempt {
+        match self {
+            Stepper::Dopri5(s) => s.try_step(f, y, h, rtol, atol),
+            Stepper::Dop853(s) => s.try_step(f, y, h, rtol, atol),
+        }
+    }
+
+    /// See [`Dopri5::accept`].
+    pub fn accept<F: FnMut(&[f64], &mut [f64])>(&mut self, f: &mut F, t: f64, y: &[f64], h: f64) {
+        match self {
+            Stepper::Dopri5(s) => s.accept(f, t, y, h),
+            Stepper::Dop853(s) => s.accept(f, t, y, h),
+        }
+    }
+
+    /// Forgets the cached derivative.
+    pub fn reset(&mut self) {
+        match self {
+            Stepper::Dopri5(s) => s.reset(),
+            Stepper::Dop853(s) => s.reset(),
+        }
+    }
+
+    /// The proposed new state of the last attempt.
+    pub fn y_new(&self) -> &[f64] {
+        match self {
+            Stepper::Dopri5(s) => &s.y_new,
+            Stepper::Dop853(s) => &s.y_new,
+        }
+    }
+
+    /// Dense output of the last accepted step.
+    pub fn dense(&self) -> &Dense {
+        match self {
+            Stepper::Dopri5(s) => &s.dense,
+            Stepper::Dop853(s) => &s.dense,
+        }
+    }
+
+    /// Right-hand-side evaluations so far.
+    pub fn rhs_evals(&self) -> usize {
+        match self {
+            Stepper::Dopri5(s) => s.rhs_evals,
+            Stepper::Dop853(s) => s.rhs_evals,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,7 +397,7 @@ mod tests {
             h = h.min(2.0 - t);
             let a = rk.try_step(&mut f, &y, h, rtol, atol);
             if a.err <= 1.0 {
-                rk.accept(t, &y, h);
+                rk.accept(&mut f, t, &y, h);
                 let mut out = [0.0];
                 rk.dense.eval(t + 0.37 * h, &mut out);
                 max_dense_err = max_dense_err.max((out[0] - (-(t + 0.37 * h)).exp()).abs());
