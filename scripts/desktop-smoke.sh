@@ -1,27 +1,37 @@
 #!/usr/bin/env bash
 # Desktop smoke test: starts the real app (eframe + wgpu) under Xvfb, screenshots the
-# screen and fails when it is blank or uniform.
+# screen and fails when it is blank or uniform; then presses Ctrl+E (export the current view
+# as PNG) and checks that the app wrote a non-empty image.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=${1:-target/debug/contraction-lab}
-out=${2:-artifacts}
+bin=$(realpath "${1:-target/debug/contraction-lab}")
+out=$(realpath -m "${2:-artifacts}")
 mkdir -p "$out"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 chmod 700 "$XDG_RUNTIME_DIR"
 home=$(mktemp -d)  # fresh persistence, so the default scenario shows
+work=$(mktemp -d)  # the app's working directory, where exports land
 shot="$out/desktop.png"
 rm -f "$shot"
-HOME=$home xvfb-run -a -s "-screen 0 1400x900x24" bash -c "
+(cd "$work" && HOME=$home xvfb-run -a -s "-screen 0 1400x900x24" bash -c "
   '$bin' > '$out/desktop.log' 2>&1 &
   pid=\$!
   for i in \$(seq 1 40); do sleep 1; kill -0 \$pid 2>/dev/null || break; [ \$i -ge ${SMOKE_WAIT:-12} ] && break; done
   import -window root '$shot'
+  w=\$(xdotool search --name contraction-lab | head -1)
+  xdotool windowfocus --sync \$w
+  xdotool key --window \$w ctrl+e
+  sleep 3
   kill \$pid 2>/dev/null || true
-"
+")
 [ -s "$shot" ] || { echo "desktop smoke test FAILED: no screenshot"; cat "$out/desktop.log"; exit 1; }
 sd=$(convert "$shot" -colorspace Gray -format "%[fx:standard_deviation]" info:)
 colours=$(identify -format "%k" "$shot")
 echo "desktop window: luminance sd $sd, $colours colours ($shot)"
 awk -v sd="$sd" -v k="$colours" 'BEGIN { exit !(sd > 0.04 && k > 50) }' || {
   echo "desktop smoke test FAILED: the screenshot is blank or uniform"; cat "$out/desktop.log"; exit 1; }
+exported="$work/contraction-lab-heatmap.png"
+[ -s "$exported" ] || { echo "desktop smoke test FAILED: Ctrl+E did not export the view"; cat "$out/desktop.log"; exit 1; }
+cp "$exported" "$out/desktop-export-heatmap.png"
+echo "Ctrl+E exported $(identify -format '%wx%h' "$exported") px of the heatmap view"
 echo "desktop smoke test passed"

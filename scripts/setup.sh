@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 pkgs=(mesa-vulkan-drivers libvulkan1 libegl1 libgl1 xvfb xauth imagemagick chromium
-      libxkbcommon-x11-0 libx11-xcb1 libxcursor1 libxrandr2 libxi6)
+      libxkbcommon-x11-0 libx11-xcb1 libxcursor1 libxrandr2 libxi6 xdotool)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

@@ -164,5 +164,77 @@ mod web {
         fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
             download(name, "text/plain;charset=utf-8", &encode_scenario(toml))
         }
+
+        fn save_png(&self, name: &str, png: &[u8]) -> Result<String, String> {
+            download(name, "image/png;base64", &base64(png))
+        }
+
+        fn pick_scenario(&self) -> bool {
+            use eframe::wasm_bindgen::closure::Closure;
+            let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+                return false;
+            };
+            let Ok(input) = document
+                .create_element("input")
+                .map(|e| e.unchecked_into::<web_sys::HtmlInputElement>())
+            else {
+                return false;
+            };
+            input.set_type("file");
+            input.set_accept(".toml,text/plain");
+            let reader = input.clone();
+            let on_change = Closure::once_into_js(move || {
+                let Some(file) = reader.files().and_then(|list| list.get(0)) else {
+                    return;
+                };
+                let name = file.name();
+                wasm_bindgen_futures::spawn_local(async move {
+                    if let Ok(text) = wasm_bindgen_futures::JsFuture::from(file.text()).await
+                        && let Some(text) = text.as_string()
+                    {
+                        PICKED.with(|p| *p.borrow_mut() = Some((name, text)));
+                    }
+                });
+            });
+            input.set_onchange(Some(on_change.unchecked_ref()));
+            input.click();
+            true
+        }
+
+        fn take_picked(&self) -> Option<(String, String)> {
+            PICKED.with(|p| p.borrow_mut().take())
+        }
+    }
+
+    thread_local! {
+        /// A file the user picked, once read (the browser reads it asynchronously).
+        static PICKED: std::cell::RefCell<Option<(String, String)>> = const { std::cell::RefCell::new(None) };
+    }
+
+    /// Standard base64 (for data URLs).
+    fn base64(bytes: &[u8]) -> String {
+        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+        for chunk in bytes.chunks(3) {
+            let b = [
+                chunk[0],
+                *chunk.get(1).unwrap_or(&0),
+                *chunk.get(2).unwrap_or(&0),
+            ];
+            let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+            out.push(T[(n >> 18) as usize & 63] as char);
+            out.push(T[(n >> 12) as usize & 63] as char);
+            out.push(if chunk.len() > 1 {
+                T[(n >> 6) as usize & 63] as char
+            } else {
+                '='
+            });
+            out.push(if chunk.len() > 2 {
+                T[n as usize & 63] as char
+            } else {
+                '='
+            });
+        }
+        out
     }
 }

@@ -205,7 +205,7 @@ impl Headless {
         );
         let mut output = None;
         // A few passes so that fonts, layout and plot bounds settle.
-        for pass in 0..4 {
+        for pass in 0..3 {
             let input = egui::RawInput {
                 screen_rect: Some(screen),
                 time: Some(pass as f64 * 0.1),
@@ -351,15 +351,7 @@ impl Headless {
 
 /// Encodes RGBA8 pixels as PNG.
 pub fn encode_png(rgba: &[u8], size: [u32; 2]) -> anyhow::Result<Vec<u8>> {
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, size[0], size[1]);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc.write_header()?;
-        w.write_image_data(rgba)?;
-    }
-    Ok(out)
+    crate::ui::export::encode_png(rgba, size).map_err(|e| anyhow!("encoding PNG: {e}"))
 }
 
 /// Renders a scenario's views into `out` with a fresh adapter.
@@ -397,6 +389,15 @@ pub fn render_with(
     pg.poll(&platform);
     let mut files = Vec::new();
     let name = sc.name.clone();
+    let timing = std::env::var_os("CONTRACTION_LAB_TIMING").is_some();
+    let mut clock = web_time::Instant::now();
+    let mut lap = |what: &str| {
+        if timing {
+            eprintln!("  {what}: {:.0} ms", clock.elapsed().as_secs_f64() * 1e3);
+        }
+        clock = web_time::Instant::now();
+    };
+    lap("setup (compile, analysis, pair)");
     for &view in &opts.views {
         let (rgba, size) = h.render([opts.width, opts.height], opts.scale, |ui| {
             pg.poll(&platform);
@@ -409,10 +410,12 @@ pub fn render_with(
         std::fs::write(out.join(&file), encode_png(&rgba, size)?)
             .with_context(|| format!("writing {file}"))?;
         files.push(file);
+        lap(&format!("{} png", view.name()));
         let csv = format!("{}.csv", view.name());
         std::fs::write(out.join(&csv), view_data_csv(&pg, view))
             .with_context(|| format!("writing {csv}"))?;
         files.push(csv);
+        lap(&format!("{} csv", view.name()));
     }
     let sys = pg
         .model
@@ -464,22 +467,41 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
     match view {
         View::Heatmap => {
             let g = &an.mu_open;
+            s.reserve(g.values.len() * 64);
             s.push_str(&format!(
                 "{},{},mu_open,mu_plus,mu_minus,H\n",
                 names[an.slice.ax], names[an.slice.ay]
             ));
+            let mut buf = ryu::Buffer::new();
+            let mut num = |s: &mut String, v: f64| {
+                if v.is_finite() {
+                    s.push_str(buf.format_finite(v));
+                } else {
+                    s.push_str(if v.is_nan() {
+                        "NaN"
+                    } else if v > 0.0 {
+                        "inf"
+                    } else {
+                        "-inf"
+                    });
+                }
+            };
             for iy in 0..g.ny {
+                let y = lerp(an.slice.y, iy, g.ny);
                 for ix in 0..g.nx {
                     let k = iy * g.nx + ix;
-                    s.push_str(&format!(
-                        "{},{},{},{},{},{}\n",
-                        lerp(an.slice.x, ix, g.nx),
-                        lerp(an.slice.y, iy, g.ny),
+                    num(&mut s, lerp(an.slice.x, ix, g.nx));
+                    for v in [
+                        y,
                         g.values[k],
                         an.mu_plus.values[k],
                         an.mu_minus.values[k],
-                        an.h.values[k]
-                    ));
+                        an.h.values[k],
+                    ] {
+                        s.push(',');
+                        num(&mut s, v);
+                    }
+                    s.push('\n');
                 }
             }
         }

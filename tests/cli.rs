@@ -213,3 +213,46 @@ fn jacobian_prints_symbolic_matrices() {
     assert!(out.contains("2*x2 - 26"), "{out}");
     assert!(out.contains("2*x2 - 6"), "{out}");
 }
+
+#[test]
+fn render_writes_pngs_of_the_requested_size_and_a_manifest() {
+    let out = std::env::temp_dir().join(format!("cl-cli-render-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let (code, stdout, err) = run(&[
+        "render",
+        EX1,
+        "--out",
+        out.to_str().unwrap(),
+        "--views",
+        "heatmap,decay",
+        "--width",
+        "400",
+        "--height",
+        "300",
+        "--scale",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let manifest: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(manifest["scenario"], "Example 1 — di Bernardo & Fiore");
+    assert_eq!(manifest["size_px"][0], 800);
+    for v in ["heatmap", "decay"] {
+        let bytes = std::fs::read(out.join(format!("{v}.png"))).unwrap();
+        // PNG header: width and height are big-endian u32 at bytes 16..24.
+        assert_eq!(&bytes[1..4], b"PNG");
+        assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 800);
+        assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 600);
+        assert!(out.join(format!("{v}.csv")).exists());
+    }
+    assert!(!out.join("phase.png").exists());
+    let (code, _, err) = run(&[
+        "render",
+        EX1,
+        "--out",
+        out.to_str().unwrap(),
+        "--views",
+        "bogus",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown view"), "{err}");
+}

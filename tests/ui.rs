@@ -130,3 +130,28 @@ fn snapshot_decay() {
 fn snapshot_conditions() {
     view_snapshot(Tab::Conditions, "conditions");
 }
+
+#[test]
+fn opening_a_scenario_replaces_the_views_and_a_bad_file_keeps_them() {
+    let mut h = harness();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/van_der_pol.toml"
+    ))
+    .unwrap();
+    h.state_mut().open_text("van_der_pol.toml", &text);
+    h.run_steps(4);
+    assert_eq!(
+        h.state().model.system.as_ref().unwrap().scenario.name,
+        "Van der Pol oscillator"
+    );
+    h.get_by_label_contains("opened van_der_pol.toml");
+    h.state_mut()
+        .open_text("broken.toml", "states = [\"x\"]\nf = [\"x +\"]\n");
+    h.run_steps(2);
+    assert_eq!(
+        h.state().model.system.as_ref().unwrap().scenario.name,
+        "Van der Pol oscillator"
+    );
+    h.get_by_label_contains("could not open broken.toml");
+}

@@ -8,6 +8,7 @@ pub mod compute;
 pub mod conditions;
 pub mod decay;
 pub mod editor;
+pub mod export;
 pub mod heatmap;
 pub mod phase;
 
@@ -38,6 +39,19 @@ pub trait Platform {
     /// Saves a PNG (native: to a file; web: a download).
     fn save_png(&self, _name: &str, _png: &[u8]) -> Result<String, String> {
         Err("PNG export is not available here".into())
+    }
+    /// Starts picking a scenario file to open (web: an upload); false where the platform has
+    /// no picker, in which case the playground offers a path field.
+    fn pick_scenario(&self) -> bool {
+        false
+    }
+    /// A picked file (name, text), once it has been read.
+    fn take_picked(&self) -> Option<(String, String)> {
+        None
+    }
+    /// Reads a scenario file by path (native).
+    fn read_scenario(&self, _path: &str) -> Result<String, String> {
+        Err("opening files by path is not available here".into())
     }
 }
 
@@ -136,6 +150,8 @@ pub struct Playground {
     pub pair_t_end: f64,
     /// Which central view is shown in the single-view layout.
     pub tab: Tab,
+    /// Path typed in the Open field (native).
+    pub open_path: String,
     /// The live state (rebuilt on load).
     #[serde(skip)]
     pub model: Model,
@@ -175,6 +191,10 @@ pub struct Model {
     pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
+    /// Where the central view was drawn last frame (for PNG export).
+    view_rect: Option<egui::Rect>,
+    /// A screenshot requested for export arrives here.
+    screenshot: Option<mpsc::Receiver<Arc<egui::ColorImage>>>,
 }
 
 impl Default for Playground {
@@ -196,6 +216,7 @@ impl Playground {
             pair_offset: [1.0, 1.0],
             pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
             tab: Tab::Heatmap,
+            open_path: String::new(),
             model: Model::default(),
         };
         p.rebuild();
@@ -222,7 +243,7 @@ impl Playground {
                     .as_ref()
                     .filter(|(s, _, _)| s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n)
                     .map(|(s, nx, ny)| (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny))
-                    .unwrap_or_else(|| (Slice::from_system(&sys), 256, 256));
+                    .unwrap_or_else(|| (Slice::from_system(&sys), 512, 512));
                 self.model.system = Some(sys);
                 self.request(slice.0, slice.1, slice.2);
             }
@@ -325,7 +346,9 @@ impl Playground {
             };
             self.model.pending = false;
             self.model.running = true;
-            let grid = if sys.n > 2 { 41 } else { 161 };
+            // At most ~2e5 grid points, so that the check stays interactive (also on the web,
+            // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
+            let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
             let mut job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
             let (tx, rx) = mpsc::channel();
             self.model.receiver = Some(rx);
@@ -362,6 +385,25 @@ impl Playground {
     /// Draws the whole playground: editor on the left, views in the centre.
     pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         self.poll(platform);
+        if let Some((name, text)) = platform.take_picked() {
+            self.open_text(&name, &text);
+        }
+        if let Some(rx) = &self.model.screenshot
+            && let Ok(image) = rx.try_recv()
+        {
+            self.model.screenshot = None;
+            let name = format!("contraction-lab-{}.png", self.tab_name());
+            let rect = self.model.view_rect.unwrap_or(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                ui.ctx().content_rect().size(),
+            ));
+            self.model.status = match export::crop_to_png(&image, rect, ui.ctx().pixels_per_point())
+                .and_then(|png| platform.save_png(&name, &png))
+            {
+                Ok(where_) => format!("exported {where_}"),
+                Err(e) => format!("PNG export failed: {e}"),
+            };
+        }
         if let Some(sys) = &self.model.system
             && self.model.title != sys.scenario.name
         {
@@ -423,7 +465,9 @@ impl Playground {
                 ui.selectable_value(&mut self.tab, Tab::Decay, "Decay |x−y|");
             });
             ui.separator();
+            let top = ui.cursor().min;
             self.view_ui(ui, self.tab);
+            self.model.view_rect = Some(egui::Rect::from_min_max(top, ui.min_rect().max));
         });
         if self.busy() {
             ui.ctx().request_repaint();
@@ -476,8 +520,39 @@ impl Playground {
                     }
                 }
             });
+            if ui.button("Open…").clicked() && !platform.pick_scenario() {
+                self.model.status = "type a path in the field and press Open".into();
+            }
+            if ui
+                .add(
+                    egui::TextEdit::singleline(&mut self.open_path)
+                        .desired_width(140.0)
+                        .hint_text("scenario.toml"),
+                )
+                .lost_focus()
+                && ui.input(|i| i.key_pressed(egui::Key::Enter))
+                || ui
+                    .small_button("Open")
+                    .on_hover_text("open the scenario file at this path")
+                    .clicked()
+            {
+                match platform.read_scenario(&self.open_path) {
+                    Ok(text) => {
+                        let name = self.open_path.clone();
+                        self.open_text(&name, &text);
+                    }
+                    Err(e) => self.model.status = e,
+                }
+            }
             if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
                 self.save(platform);
+            }
+            if ui
+                .button("Export PNG")
+                .on_hover_text("the current view, as an image (Ctrl+E)")
+                .clicked()
+            {
+                self.request_export(ui.ctx());
             }
             if ui.button("Share link").clicked() {
                 self.share(platform);
@@ -508,9 +583,10 @@ impl Playground {
     }
 
     fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        let (save, k1, k2, k3) = ui.input_mut(|i| {
+        let (save, export, k1, k2, k3) = ui.input_mut(|i| {
             (
                 i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::E),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
@@ -518,6 +594,9 @@ impl Playground {
         });
         if save {
             self.save(platform);
+        }
+        if export {
+            self.request_export(ui.ctx());
         }
         if k1 {
             self.tab = Tab::Heatmap;
@@ -540,6 +619,37 @@ impl Playground {
         self.rebuild();
         if let Some(p) = sc.pairs.first() {
             self.launch_pair(&p.x0.clone(), &p.y0.clone());
+        }
+    }
+
+    /// Asks the integration for a screenshot; the view's part of it is saved when it arrives.
+    fn request_export(&mut self, ctx: &egui::Context) {
+        let (tx, rx) = mpsc::channel();
+        self.model.screenshot = Some(rx);
+        let repaint = ctx.clone();
+        ctx.request_screenshot(move |image| {
+            let _ = tx.send(image);
+            repaint.request_repaint();
+        });
+    }
+
+    /// Opens scenario text (from a file or an upload); errors go to the status line.
+    pub fn open_text(&mut self, name: &str, text: &str) {
+        match Scenario::from_toml(text).and_then(|sc| System::new(&sc).map(|_| sc)) {
+            Ok(sc) => {
+                self.load(&sc);
+                self.model.status = format!("opened {name}");
+            }
+            Err(e) => self.model.status = format!("could not open {name}: {e}"),
+        }
+    }
+
+    fn tab_name(&self) -> &'static str {
+        match self.tab {
+            Tab::Heatmap => "heatmap",
+            Tab::Phase => "phase",
+            Tab::Decay => "decay",
+            Tab::Conditions => "conditions",
         }
     }
 
