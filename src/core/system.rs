@@ -62,6 +62,8 @@ pub struct System {
     prog_minus: Program,
     prog_cont: Option<Program>,
     prog_open: Program,
+    /// u⁺, u⁻ and û alone (the control effort needs only the input).
+    prog_inputs: [Program; 3],
     prog_h: Program,
 }
 
@@ -211,6 +213,11 @@ impl System {
             _ => None,
         };
         let prog_open = Program::compile(&graph, &rhs_outputs(&f, &vec![zero; m]), n);
+        let prog_inputs = [
+            Program::compile(&graph, &u_plus, n),
+            Program::compile(&graph, &u_minus, n),
+            Program::compile(&graph, u_cont.as_deref().unwrap_or(&u_plus), n),
+        ];
         let prog_h = Program::compile(&graph, &h_outputs, n);
         Ok(Self {
             norm: scenario.norm()?,
@@ -230,6 +237,7 @@ impl System {
             prog_minus,
             prog_cont,
             prog_open,
+            prog_inputs,
             prog_h,
         })
     }
@@ -285,6 +293,11 @@ impl System {
             s_minus: self.prog_minus.scratch(),
             s_cont: self.prog_cont.as_ref().map(Program::scratch),
             s_open: self.prog_open.scratch(),
+            s_inputs: [
+                self.prog_inputs[0].scratch(),
+                self.prog_inputs[1].scratch(),
+                self.prog_inputs[2].scratch(),
+            ],
             s_h: self.prog_h.scratch(),
             buf: vec![0.0; self.n + self.m],
             hbuf: vec![0.0; self.prog_h.n_outputs()],
@@ -309,6 +322,7 @@ pub struct Evaluator<'a> {
     s_minus: Scratch,
     s_cont: Option<Scratch>,
     s_open: Scratch,
+    s_inputs: [Scratch; 3],
     s_h: Scratch,
     buf: Vec<f64>,
     hbuf: Vec<f64>,
@@ -321,7 +335,7 @@ pub enum Field {
     Plus,
     /// F⁻ (u = u⁻).
     Minus,
-    /// f + g û with the continuous comparison law (falls back to u⁻ when absent).
+    /// f + g û with the continuous comparison law (u⁺ everywhere when absent).
     Continuous,
     /// The open loop f (u = 0).
     Open,
@@ -340,15 +354,31 @@ impl Evaluator<'_> {
         let (p, s) = match which {
             Field::Plus => (&self.sys.prog_plus, &mut self.s_plus),
             Field::Minus => (&self.sys.prog_minus, &mut self.s_minus),
+            // Without a û in the scenario, the comparison law is u⁺ applied everywhere (the
+            // paper's Discussion).
             Field::Continuous => match (&self.sys.prog_cont, &mut self.s_cont) {
                 (Some(p), Some(s)) => (p, s),
-                _ => (&self.sys.prog_minus, &mut self.s_minus),
+                _ => (&self.sys.prog_plus, &mut self.s_plus),
             },
             Field::Open => (&self.sys.prog_open, &mut self.s_open),
         };
         p.eval_point(s, x, &mut self.buf);
         dx[..n].copy_from_slice(&self.buf[..n]);
         u[..m].copy_from_slice(&self.buf[n..n + m]);
+    }
+
+    /// The input u of a vector field at x, without the field (cheaper than [`Self::field`]).
+    pub fn input(&mut self, which: Field, x: &[f64], u: &mut [f64]) {
+        let k = match which {
+            Field::Plus => 0,
+            Field::Minus => 1,
+            Field::Continuous => 2,
+            Field::Open => {
+                u.fill(0.0);
+                return;
+            }
+        };
+        self.sys.prog_inputs[k].eval_point(&mut self.s_inputs[k], x, u);
     }
 
     /// The Jacobian of a loop at x (row-major n×n).

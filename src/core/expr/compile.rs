@@ -210,15 +210,26 @@ impl Program {
         self.instrs.is_empty()
     }
 
-    /// Fresh working memory with constants loaded.
+    /// Fresh working memory with constants loaded. The batch registers are allocated on
+    /// first batch use, so that single-point evaluators stay cheap to create.
     pub fn scratch(&self) -> Scratch {
-        let mut regs = vec![0.0; self.n_regs * BATCH];
         let mut point = vec![0.0; self.n_regs];
         for &(r, v) in &self.consts {
-            regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
             point[r as usize] = v;
         }
-        Scratch { regs, point }
+        Scratch {
+            regs: Vec::new(),
+            point,
+        }
+    }
+
+    fn ensure_batch(&self, scratch: &mut Scratch) {
+        if scratch.regs.len() != self.n_regs * BATCH {
+            scratch.regs = vec![0.0; self.n_regs * BATCH];
+            for &(r, v) in &self.consts {
+                scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
+            }
+        }
     }
 
     /// Evaluates at one point: `out[k]` = output k.
@@ -245,17 +256,20 @@ impl Program {
 
     /// Loads input `var` for a batch of `len ≤ BATCH` points.
     pub fn set_input(&self, scratch: &mut Scratch, var: usize, values: &[f64]) {
+        self.ensure_batch(scratch);
         let len = values.len().min(BATCH);
         scratch.regs[var * BATCH..var * BATCH + len].copy_from_slice(&values[..len]);
     }
 
     /// Sets input `var` to one value for the whole batch.
     pub fn fill_input(&self, scratch: &mut Scratch, var: usize, value: f64) {
+        self.ensure_batch(scratch);
         scratch.regs[var * BATCH..(var + 1) * BATCH].fill(value);
     }
 
     /// Runs the program over the first `len ≤ BATCH` points of the loaded inputs.
     pub fn run_batch(&self, scratch: &mut Scratch, len: usize) {
+        self.ensure_batch(scratch);
         let len = len.min(BATCH);
         let base = scratch.regs.as_mut_ptr();
         for ins in &self.instrs {

@@ -16,13 +16,15 @@ const DENSE_STAGES: usize = 16;
 #[derive(Debug, Clone)]
 pub struct Dop853 {
     n: usize,
-    c: [f64; DENSE_STAGES],
-    a: [[f64; DENSE_STAGES]; DENSE_STAGES],
     b: [f64; STAGES],
     bh: [f64; STAGES],
     er: [f64; STAGES],
-    d: [[f64; DENSE_STAGES]; 4],
-    k: Vec<Vec<f64>>,
+    /// Non-zero a[s][j] per stage s, as (j, a).
+    a_nz: Vec<Vec<(usize, f64)>>,
+    /// Non-zero dense-output weights per row, as (j, d).
+    d_nz: [Vec<(usize, f64)>; 4],
+    /// Stage derivatives, stage-major: k[s·n + i].
+    k: Vec<f64>,
     ytmp: Vec<f64>,
     /// Proposed new state after `try_step`.
     pub y_new: Vec<f64>,
@@ -40,17 +42,25 @@ impl Dop853 {
         let bi =
             t.bi.expect("the DOP853 tableau has dense-output coefficients");
         let d = [bi[4], bi[5], bi[6], bi[7]];
+        let nz = |row: &[f64]| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(j, v)| (j, *v))
+                .collect::<Vec<_>>()
+        };
+        let a_nz = (0..DENSE_STAGES).map(|s| nz(&t.a[s][..s])).collect();
+        let d_nz = [nz(&d[0]), nz(&d[1]), nz(&d[2]), nz(&d[3])];
         Self {
             n,
-            c: t.c,
-            a: t.a,
             b: t.b,
             bh: t.bh.expect("the DOP853 tableau has the 3rd-order weights"),
             er: t
                 .er
                 .expect("the DOP853 tableau has the 5th-order error weights"),
-            d,
-            k: vec![vec![0.0; n]; DENSE_STAGES],
+            a_nz,
+            d_nz,
+            k: vec![0.0; n * DENSE_STAGES],
             ytmp: vec![0.0; n],
             y_new: vec![0.0; n],
             dense: Dense::new(n, 8),
@@ -74,12 +84,12 @@ impl Dop853 {
         h_max: f64,
     ) -> f64 {
         let n = self.n;
-        f(y, &mut self.k[0]);
+        f(y, &mut self.k[..n]);
         self.rhs_evals += 1;
         self.fsal_valid = true;
         let sc = |i: usize| atol + rtol * y[i].abs();
         let d0 = ((0..n).map(|i| (y[i] / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let d1 = ((0..n).map(|i| (self.k[0][i] / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let d1 = ((0..n).map(|i| (self.k[i] / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt();
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
@@ -87,12 +97,12 @@ impl Dop853 {
         }
         .min(h_max);
         for i in 0..n {
-            self.ytmp[i] = y[i] + h0 * self.k[0][i];
+            self.ytmp[i] = y[i] + h0 * self.k[i];
         }
-        f(&self.ytmp, &mut self.k[1]);
+        f(&self.ytmp, &mut self.k[n..2 * n]);
         self.rhs_evals += 1;
         let d2 = ((0..n)
-            .map(|i| ((self.k[1][i] - self.k[0][i]) / sc(i)).powi(2))
+            .map(|i| ((self.k[n + i] - self.k[i]) / sc(i)).powi(2))
             .sum::<f64>()
             / n as f64)
             .sqrt()
@@ -116,21 +126,13 @@ impl Dop853 {
     ) -> Attempt {
         let n = self.n;
         if !self.fsal_valid {
-            f(y, &mut self.k[0]);
+            f(y, &mut self.k[..n]);
             self.rhs_evals += 1;
             self.fsal_valid = true;
         }
         for s in 1..STAGES {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += self.a[s][j] * self.k[j][i];
-                }
-                self.ytmp[i] = y[i] + h * acc;
-            }
-            let (head, tail) = self.k.split_at_mut(s);
-            let _ = head;
-            f(&self.ytmp, &mut tail[0]);
+            self.stage_state(y, h, s);
+            f(&self.ytmp, &mut self.k[s * n..(s + 1) * n]);
         }
         self.rhs_evals += STAGES - 1;
         let (mut err, mut err2) = (0.0, 0.0);
@@ -139,7 +141,7 @@ impl Dop853 {
             let mut e5 = 0.0;
             let mut e3 = 0.0;
             for j in 0..STAGES {
-                let kj = self.k[j][i];
+                let kj = self.k[j * n + i];
                 incr += self.b[j] * kj;
                 e5 += self.er[j] * kj;
                 e3 += self.bh[j] * kj;
@@ -170,26 +172,26 @@ impl Dop853 {
         }
     }
 
+    /// ytmp = y + h Σ_j a[s][j] k_j over the non-zero coefficients.
+    fn stage_state(&mut self, y: &[f64], h: f64, s: usize) {
+        let n = self.n;
+        for i in 0..n {
+            let mut acc = 0.0;
+            for &(j, a) in &self.a_nz[s] {
+                acc += a * self.k[j * n + i];
+            }
+            self.ytmp[i] = y[i] + h * acc;
+        }
+    }
+
     /// Accepts the attempted step: f at the new point (FSAL), the three extra stages and the
     /// 7th-order dense output.
     pub fn accept<F: FnMut(&[f64], &mut [f64])>(&mut self, f: &mut F, t: f64, y: &[f64], h: f64) {
         let n = self.n;
-        {
-            let (head, tail) = self.k.split_at_mut(STAGES);
-            let _ = head;
-            f(&self.y_new, &mut tail[0]);
-        }
+        f(&self.y_new, &mut self.k[STAGES * n..(STAGES + 1) * n]);
         for s in STAGES + 1..DENSE_STAGES {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += self.a[s][j] * self.k[j][i];
-                }
-                self.ytmp[i] = y[i] + h * acc;
-            }
-            let (head, tail) = self.k.split_at_mut(s);
-            let _ = head;
-            f(&self.ytmp, &mut tail[0]);
+            self.stage_state(y, h, s);
+            f(&self.ytmp, &mut self.k[s * n..(s + 1) * n]);
         }
         self.rhs_evals += 1 + DENSE_STAGES - STAGES - 1;
         let dn = &mut self.dense;
@@ -197,28 +199,26 @@ impl Dop853 {
         dn.h = h;
         for i in 0..n {
             let ydiff = self.y_new[i] - y[i];
-            let bspl = h * self.k[0][i] - ydiff;
+            let bspl = h * self.k[i] - ydiff;
             dn.r[0][i] = y[i];
             dn.r[1][i] = ydiff;
             dn.r[2][i] = bspl;
-            dn.r[3][i] = ydiff - h * self.k[STAGES][i] - bspl;
-            for (row, d) in self.d.iter().enumerate() {
+            dn.r[3][i] = ydiff - h * self.k[STAGES * n + i] - bspl;
+            for (row, d) in self.d_nz.iter().enumerate() {
                 let mut acc = 0.0;
-                for j in 0..DENSE_STAGES {
-                    acc += d[j] * self.k[j][i];
+                for &(j, dj) in d {
+                    acc += dj * self.k[j * n + i];
                 }
                 dn.r[4 + row][i] = h * acc;
             }
         }
         // FSAL: f at the new point is the next step's first stage.
-        let (first, rest) = self.k.split_at_mut(1);
-        first[0].copy_from_slice(&rest[STAGES - 1]);
-        let _ = self.c;
+        self.k.copy_within(STAGES * n..(STAGES + 1) * n, 0);
     }
 
     /// The derivative at the end of the last accepted step.
     pub fn k_end(&self) -> &[f64] {
-        &self.k[0]
+        &self.k[..self.n]
     }
 }
 

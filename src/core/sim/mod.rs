@@ -254,6 +254,19 @@ impl<'a> Fields<'a> {
         }
     }
 
+    /// The input u of a mode at x (the field only where u depends on it).
+    fn input(&mut self, mode: Mode, method: Method, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
+        match (mode, method) {
+            (Mode::Plus, _) => self.ev.input(Field::Plus, x, u),
+            (Mode::Minus, _) | (Mode::Smooth, Method::Filippov) => {
+                self.ev.input(Field::Minus, x, u)
+            }
+            (Mode::Smooth, Method::OpenLoop) => self.ev.input(Field::Open, x, u),
+            (Mode::Smooth, Method::Continuous) => self.ev.input(Field::Continuous, x, u),
+            _ => self.rhs(mode, method, x, dx, u),
+        }
+    }
+
     /// Projects x onto Σ along ∇H (a few Newton steps).
     fn project(&mut self, x: &mut [f64]) {
         for _ in 0..3 {
@@ -555,7 +568,7 @@ pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
             let mut acc = 0.0;
             for (theta, w) in NODES {
                 rk.dense().eval(t + theta * (t_stop - t), &mut ytmp);
-                fields.rhs(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
+                fields.input(mode, method, &ytmp, &mut dx_buf, &mut u_buf);
                 acc += w * u_buf.iter().map(|v| v * v).sum::<f64>();
             }
             traj.effort += (t_stop - t) * acc;
