@@ -3,7 +3,7 @@
 # wasm-bindgen-cli at the version in Cargo.lock (scripts/setup.sh installs both).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-profile=${PROFILE:-release}
+profile=${PROFILE:-wasm-release}
 cargo build --profile "$profile" --target wasm32-unknown-unknown --bin contraction-lab
 dir=$profile; [ "$profile" = dev ] && dir=debug
 rm -rf dist && mkdir -p dist
