@@ -84,35 +84,19 @@ impl Dop853 {
         h_max: f64,
     ) -> f64 {
         let n = self.n;
-        f(y, &mut self.k[..n]);
-        self.rhs_evals += 1;
+        let (k0, rest) = self.k.split_at_mut(n);
+        let h = super::rk::initial_step(
+            f,
+            y,
+            k0,
+            &mut rest[..n],
+            &mut self.ytmp,
+            (rtol, atol, h_max),
+            8.0,
+        );
+        self.rhs_evals += 2;
         self.fsal_valid = true;
-        let sc = |i: usize| atol + rtol * y[i].abs();
-        let d0 = ((0..n).map(|i| (y[i] / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let d1 = ((0..n).map(|i| (self.k[i] / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        }
-        .min(h_max);
-        for i in 0..n {
-            self.ytmp[i] = y[i] + h0 * self.k[i];
-        }
-        f(&self.ytmp, &mut self.k[n..2 * n]);
-        self.rhs_evals += 1;
-        let d2 = ((0..n)
-            .map(|i| ((self.k[n + i] - self.k[i]) / sc(i)).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt()
-            / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 8.0)
-        };
-        (100.0 * h0).min(h1).min(h_max)
+        h
     }
 
     /// Attempts a step of size h from y. On acceptance (err ≤ 1) call [`Self::accept`].

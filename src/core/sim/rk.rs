@@ -100,6 +100,44 @@ pub struct Dopri5 {
     pub rhs_evals: usize,
 }
 
+/// Hairer's starting step size for a method of order `order` (HNW I, §II.4): evaluates
+/// f(y) into `k0` (which the caller keeps as its first stage) and one Euler probe into `k1`.
+pub(crate) fn initial_step<F: FnMut(&[f64], &mut [f64])>(
+    f: &mut F,
+    y: &[f64],
+    k0: &mut [f64],
+    k1: &mut [f64],
+    ytmp: &mut [f64],
+    (rtol, atol, h_max): (f64, f64, f64),
+    order: f64,
+) -> f64 {
+    let n = y.len();
+    f(y, k0);
+    let sc = |i: usize| atol + rtol * y[i].abs();
+    let rms = |v: &dyn Fn(usize) -> f64| {
+        ((0..n).map(|i| (v(i) / sc(i)).powi(2)).sum::<f64>() / n as f64).sqrt()
+    };
+    let d0 = rms(&|i| y[i]);
+    let d1 = rms(&|i| k0[i]);
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(h_max);
+    for i in 0..n {
+        ytmp[i] = y[i] + h0 * k0[i];
+    }
+    f(ytmp, k1);
+    let d2 = rms(&|i| k1[i] - k0[i]) / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(1.0 / order)
+    };
+    (100.0 * h0).min(h1).min(h_max)
+}
+
 /// Outcome of one attempted step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Attempt {
@@ -147,40 +185,11 @@ impl Dopri5 {
         atol: f64,
         h_max: f64,
     ) -> f64 {
-        let n = self.n;
-        f(y, &mut self.k[0]);
-        self.rhs_evals += 1;
+        let [k0, k1, ..] = &mut self.k;
+        let h = initial_step(f, y, k0, k1, &mut self.ytmp, (rtol, atol, h_max), 5.0);
+        self.rhs_evals += 2;
         self.fsal_valid = true;
-        let sc = |i: usize| atol + rtol * y[i].abs();
-        let d0 = (0..n).map(|i| (y[i] / sc(i)).powi(2)).sum::<f64>().sqrt() / (n as f64).sqrt();
-        let d1 = (0..n)
-            .map(|i| (self.k[0][i] / sc(i)).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            / (n as f64).sqrt();
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        h0 = h0.min(h_max);
-        for i in 0..n {
-            self.ytmp[i] = y[i] + h0 * self.k[0][i];
-        }
-        f(&self.ytmp, &mut self.k[1]);
-        self.rhs_evals += 1;
-        let d2 = (0..n)
-            .map(|i| ((self.k[1][i] - self.k[0][i]) / sc(i)).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            / (n as f64).sqrt()
-            / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(0.2)
-        };
-        (100.0 * h0).min(h1).min(h_max)
+        h
     }
 
     /// Attempts a step of size h from (t, y). On acceptance (err ≤ 1) call [`Self::accept`].
