@@ -256,3 +256,19 @@ fn render_writes_pngs_of_the_requested_size_and_a_manifest() {
     assert_eq!(code, 2);
     assert!(err.contains("unknown view"), "{err}");
 }
+
+#[test]
+fn render_without_an_adapter_exits_2_and_names_the_package() {
+    let out = std::env::temp_dir().join(format!("cl-cli-noadapter-{}", std::process::id()));
+    let o = bin()
+        .args(["render", EX1, "--out", out.to_str().unwrap(), "--views", "heatmap"])
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", "/nonexistent-icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent-icd.json")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("mesa-vulkan-drivers"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
