@@ -40,8 +40,11 @@ fn main() -> std::process::ExitCode {
 mod native {
     use contraction_lab::ui::Platform;
 
-    /// Threads for background work, files in the working directory.
+    /// Threads for background work, native file dialogs (XDG portal), files by path.
     pub struct NativePlatform;
+
+    /// A scenario file picked in the native dialog, once read.
+    static PICKED: std::sync::Mutex<Option<(String, String)>> = std::sync::Mutex::new(None);
 
     impl Platform for NativePlatform {
         fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
@@ -61,6 +64,50 @@ mod native {
             std::fs::write(name, png)
                 .map(|()| name.to_string())
                 .map_err(|e| format!("could not write {name}: {e}"))
+        }
+
+        fn read_scenario(&self, path: &str) -> Result<String, String> {
+            std::fs::read_to_string(path.trim()).map_err(|e| format!("could not read {path}: {e}"))
+        }
+
+        fn pick_scenario(&self) -> bool {
+            // The portal dialog blocks, so it runs off the UI thread; the playground picks the
+            // file up with `take_picked` on a later frame.
+            std::thread::spawn(|| {
+                let Some(path) = rfd::FileDialog::new()
+                    .set_title("Open scenario")
+                    .add_filter("scenario", &["toml"])
+                    .pick_file()
+                else {
+                    return;
+                };
+                let name = path.display().to_string();
+                let text = std::fs::read_to_string(&path)
+                    .unwrap_or_else(|e| format!("# could not read the file: {e}"));
+                if let Ok(mut slot) = PICKED.lock() {
+                    *slot = Some((name, text));
+                }
+            });
+            true
+        }
+
+        fn take_picked(&self) -> Option<(String, String)> {
+            PICKED.lock().ok().and_then(|mut slot| slot.take())
+        }
+
+        fn save_scenario_as(&self, name: &str, toml: &str) -> Result<String, String> {
+            let (name, toml) = (name.to_string(), toml.to_string());
+            std::thread::spawn(move || {
+                if let Some(path) = rfd::FileDialog::new()
+                    .set_title("Save scenario")
+                    .set_file_name(&name)
+                    .save_file()
+                    && let Err(e) = std::fs::write(&path, toml)
+                {
+                    log::error!("could not write {}: {e}", path.display());
+                }
+            });
+            Ok("(choose where in the dialog)".into())
         }
     }
 }

@@ -261,7 +261,14 @@ fn render_writes_pngs_of_the_requested_size_and_a_manifest() {
 fn render_without_an_adapter_exits_2_and_names_the_package() {
     let out = std::env::temp_dir().join(format!("cl-cli-noadapter-{}", std::process::id()));
     let o = bin()
-        .args(["render", EX1, "--out", out.to_str().unwrap(), "--views", "heatmap"])
+        .args([
+            "render",
+            EX1,
+            "--out",
+            out.to_str().unwrap(),
+            "--views",
+            "heatmap",
+        ])
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", "/nonexistent-icd.json")
         .env("VK_DRIVER_FILES", "/nonexistent-icd.json")

@@ -49,6 +49,11 @@ pub trait Platform {
     fn take_picked(&self) -> Option<(String, String)> {
         None
     }
+    /// Saves a scenario through a file dialog where there is one (default: like
+    /// [`Self::save_scenario`]).
+    fn save_scenario_as(&self, name: &str, toml: &str) -> Result<String, String> {
+        self.save_scenario(name, toml)
+    }
     /// Reads a scenario file by path (native).
     fn read_scenario(&self, _path: &str) -> Result<String, String> {
         Err("opening files by path is not available here".into())
@@ -545,7 +550,10 @@ impl Playground {
                 }
             }
             if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
-                self.save(platform);
+                self.save(platform, false);
+            }
+            if ui.button("Save as…").clicked() {
+                self.save(platform, true);
             }
             if ui
                 .button("Export PNG")
@@ -593,7 +601,7 @@ impl Playground {
             )
         });
         if save {
-            self.save(platform);
+            self.save(platform, false);
         }
         if export {
             self.request_export(ui.ctx());
@@ -653,11 +661,16 @@ impl Playground {
         }
     }
 
-    fn save(&mut self, platform: &dyn Platform) {
+    fn save(&mut self, platform: &dyn Platform, choose: bool) {
         match self.editor.to_scenario() {
             Ok(sc) => {
                 let name = format!("{}.toml", sanitize(&sc.name));
-                self.model.status = match platform.save_scenario(&name, &sc.to_toml()) {
+                let result = if choose {
+                    platform.save_scenario_as(&name, &sc.to_toml())
+                } else {
+                    platform.save_scenario(&name, &sc.to_toml())
+                };
+                self.model.status = match result {
                     Ok(where_) => format!("saved {where_}"),
                     Err(e) => e,
                 };
