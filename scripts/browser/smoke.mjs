@@ -91,6 +91,17 @@ try {
   console.log(`after Alt+2: ${(100 * changed).toFixed(1)}% of sampled pixels changed`);
   if (changed < 0.02) fail("the interaction did not change what is drawn");
 
+  // Export PNG (Ctrl+E) arrives as a download of the current view.
+  const download = page.waitForEvent("download", { timeout: 20000 }).catch(() => null);
+  await page.keyboard.press("Control+KeyE");
+  const dl = await download;
+  if (!dl) fail("Ctrl+E did not download a PNG of the view");
+  const exported = join(out, "browser-export-" + dl.suggestedFilename());
+  await dl.saveAs(exported);
+  const png = readFileSync(exported);
+  if (png.length < 1000 || png.toString("latin1", 1, 4) !== "PNG") fail("the exported file is not a PNG");
+  console.log(`Ctrl+E downloaded ${dl.suggestedFilename()} (${png.readUInt32BE(16)}×${png.readUInt32BE(20)} px)`);
+
   // A shared link opens its scenario.
   const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");
   const page2 = await browser.newPage({ viewport: { width: 1400, height: 860 } });
