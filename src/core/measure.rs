@@ -220,11 +220,6 @@ impl Norm {
         })
     }
 
-    /// Dimension n (0 for the plain norm, which works for any n).
-    pub fn dim(&self) -> usize {
-        self.n
-    }
-
     /// Whether the norm carries a weight.
     pub fn is_weighted(&self) -> bool {
         self.w.is_some()

@@ -620,11 +620,6 @@ impl Graph {
         v
     }
 
-    /// Whether the expression depends on any variable.
-    pub fn is_constant(&self, id: NodeId) -> bool {
-        self.as_const(id).is_some()
-    }
-
     /// Prints an expression readably, with the given variable names.
     pub fn display(&self, id: NodeId, names: &[String]) -> String {
         let mut s = String::new();

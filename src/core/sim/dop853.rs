@@ -199,11 +199,6 @@ impl Dop853 {
         // FSAL: f at the new point is the next step's first stage.
         self.k.copy_within(STAGES * n..(STAGES + 1) * n, 0);
     }
-
-    /// The derivative at the end of the last accepted step.
-    pub fn k_end(&self) -> &[f64] {
-        &self.k[..self.n]
-    }
 }
 
 #[cfg(test)]

@@ -77,11 +77,6 @@ impl Dense {
             }
         }
     }
-
-    /// End of the step.
-    pub fn t1(&self) -> f64 {
-        self.t0 + self.h
-    }
 }
 
 /// Work buffers and FSAL state of the stepper.
@@ -164,16 +159,6 @@ impl Dopri5 {
     /// Forgets the cached derivative (after an event changes the vector field or the state).
     pub fn reset(&mut self) {
         self.fsal_valid = false;
-    }
-
-    /// The derivative at the start of the current step (valid after a step).
-    pub fn k1(&self) -> &[f64] {
-        &self.k[0]
-    }
-
-    /// The derivative at the end of the last step (FSAL).
-    pub fn k7(&self) -> &[f64] {
-        &self.k[6]
     }
 
     /// Hairer's initial step-size heuristic.
