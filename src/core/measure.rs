@@ -276,45 +276,53 @@ impl Norm {
         mu_branch_plain(self.kind, &m, n)
     }
 
-    /// The one-sided derivative of μ at A in the direction dA, along `branch`
-    /// (for μ2, along the top eigenvector of the transformed symmetric part).
-    pub fn mu_derivative(&self, a: &[f64], da: &[f64], n: usize, branch: Branch) -> f64 {
+    /// The gradient of μ(A(x)) given the partial derivatives ∂A/∂x_k (row-major n×n blocks,
+    /// one per k, in `da`), along the active branch: for μ1/μ∞ the column/row attaining the max
+    /// (its off-diagonal absolute values differentiated through their signs), for μ2 the top
+    /// eigenvector v of the transformed symmetric part (∂λ = vᵀ ∂M v). A is transformed, the
+    /// branch found and the eigenvector computed once for all k. Returns the branch, whose
+    /// `ambiguous` flag says the gradient is one-sided.
+    pub fn mu_gradient(&self, a: &[f64], da: &[f64], n: usize, grad: &mut [f64]) -> Branch {
         let mut m = vec![0.0; n * n];
-        let mut dm = vec![0.0; n * n];
         self.transform(a, n, &mut m);
-        self.transform(da, n, &mut dm);
-        match self.kind {
-            NormKind::One => {
-                let j = branch.index;
-                let mut s = dm[j * n + j];
-                for i in 0..n {
-                    if i != j {
-                        s += super::expr::sign(m[i * n + j]) * dm[i * n + j];
+        let (_, branch) = mu_branch_plain(self.kind, &m, n);
+        let v = if self.kind == NormKind::Two {
+            top_eigenvector_sym(&m, n)
+        } else {
+            Vec::new()
+        };
+        let mut dm = vec![0.0; n * n];
+        for (gk, dak) in grad.iter_mut().zip(da.chunks_exact(n * n)) {
+            self.transform(dak, n, &mut dm);
+            *gk = match self.kind {
+                NormKind::One | NormKind::Inf => {
+                    let b = branch.index;
+                    let mut s = dm[b * n + b];
+                    for l in 0..n {
+                        if l != b {
+                            // μ1 sums column b, μ∞ row b.
+                            let e = if self.kind == NormKind::One {
+                                l * n + b
+                            } else {
+                                b * n + l
+                            };
+                            s += super::expr::sign(m[e]) * dm[e];
+                        }
                     }
+                    s
                 }
-                s
-            }
-            NormKind::Inf => {
-                let i = branch.index;
-                let mut s = dm[i * n + i];
-                for j in 0..n {
-                    if i != j {
-                        s += super::expr::sign(m[i * n + j]) * dm[i * n + j];
+                NormKind::Two => {
+                    let mut s = 0.0;
+                    for i in 0..n {
+                        for j in 0..n {
+                            s += v[i] * dm[i * n + j] * v[j];
+                        }
                     }
+                    s
                 }
-                s
-            }
-            NormKind::Two => {
-                let v = top_eigenvector_sym(&m, n);
-                let mut s = 0.0;
-                for i in 0..n {
-                    for j in 0..n {
-                        s += v[i] * dm[i * n + j] * v[j];
-                    }
-                }
-                s
-            }
+            };
         }
+        branch
     }
 
     /// |x| in this norm.
@@ -589,6 +597,39 @@ mod tests {
         let ev = g.complex_eigenvalues();
         let reference = ev.iter().map(|c| c.re).fold(f64::NEG_INFINITY, f64::max);
         assert_relative_eq!(norm.mu(&a, 2), reference, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn gradient_along_the_active_branch_matches_central_differences() {
+        // A(x) = A0 + x1 A1 + x2 A2 at a point where every measure has a unique branch.
+        let a0 = [-1.0, 2.0, 0.5, -3.0];
+        let da = [0.3, -1.0, 0.7, 0.2, -0.4, 0.6, 1.1, -0.9];
+        let at = |x: [f64; 2]| -> Vec<f64> {
+            (0..4)
+                .map(|e| a0[e] + x[0] * da[e] + x[1] * da[4 + e])
+                .collect()
+        };
+        let x = [0.37, -0.21];
+        let norms = [
+            Norm::plain(NormKind::One, 2),
+            Norm::plain(NormKind::Inf, 2),
+            Norm::plain(NormKind::Two, 2),
+            Norm::diagonal(NormKind::One, &[1.0, 3.0]).unwrap(),
+            Norm::metric(&[vec![2.0, 0.5], vec![0.5, 1.0]]).unwrap(),
+        ];
+        for norm in norms {
+            let mut g = [0.0; 2];
+            let br = norm.mu_gradient(&at(x), &da, 2, &mut g);
+            assert!(!br.ambiguous);
+            for k in 0..2 {
+                let h = 1e-6;
+                let (mut up, mut dn) = (x, x);
+                up[k] += h;
+                dn[k] -= h;
+                let fd = (norm.mu(&at(up), 2) - norm.mu(&at(dn), 2)) / (2.0 * h);
+                assert_relative_eq!(g[k], fd, epsilon = 1e-6);
+            }
+        }
     }
 
     #[test]

@@ -445,13 +445,11 @@ impl Evaluator<'_> {
         self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
         match &self.sys.switching {
             Switching::Auto => {
-                let j = &self.hbuf[..n * n];
-                let (_, br) = self.sys.norm.mu_branch(j, n);
-                for (k, gk) in grad.iter_mut().enumerate().take(n) {
-                    let dj = &self.hbuf[n * n * (k + 1)..n * n * (k + 2)];
-                    *gk = self.sys.norm.mu_derivative(j, dj, n, br);
-                }
-                br.ambiguous
+                let (j, dj) = self.hbuf.split_at(n * n);
+                self.sys
+                    .norm
+                    .mu_gradient(j, dj, n, &mut grad[..n])
+                    .ambiguous
             }
             Switching::Expr { .. } => {
                 grad[..n].copy_from_slice(&self.hbuf[1..=n]);
