@@ -321,21 +321,7 @@ impl Playground {
                 self.request(w.0, w.1, w.2);
             }
         }
-        if let Some(rx) = &self.model.receiver {
-            match rx.try_recv() {
-                Ok(a) => {
-                    self.model.running = false;
-                    self.model.receiver = None;
-                    // An older answer is still better than none; a newer request stays pending.
-                    self.model.analysis = Some(Arc::new(a));
-                }
-                Err(mpsc::TryRecvError::Empty) => {}
-                Err(mpsc::TryRecvError::Disconnected) => {
-                    self.model.running = false;
-                    self.model.receiver = None;
-                }
-            }
-        }
+        self.receive();
         if let Some(job) = &mut self.model.local_job
             && let Some(a) = job.step(0.008)
         {
@@ -354,23 +340,44 @@ impl Playground {
             // At most ~2e5 grid points, so that the check stays interactive (also on the web,
             // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
             let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
-            let mut job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
+            let job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
+            // The job goes through a slot, so that a platform without threads (web) hands it
+            // back to be advanced a few rows per frame instead.
+            let slot = Arc::new(std::sync::Mutex::new(Some(job)));
             let (tx, rx) = mpsc::channel();
             self.model.receiver = Some(rx);
+            let worker_slot = Arc::clone(&slot);
             let spawned = platform.spawn(Box::new(move || {
-                let _ = tx.send(job.step(f64::INFINITY).expect("an unbounded step finishes"));
-            }));
-            if !spawned {
-                self.model.receiver = None;
-                let (sys, slice) = (self.model.system.clone(), self.model.requested.clone());
-                if let (Some(sys), Some((slice, nx, ny))) = (sys, slice) {
-                    job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
-                    self.model.local_job = Some(job);
+                let job = worker_slot.lock().ok().and_then(|mut s| s.take());
+                if let Some(mut job) = job {
+                    let _ = tx.send(job.step(f64::INFINITY).expect("an unbounded step finishes"));
                 }
-            } else if let Some(rx) = &self.model.receiver
-                && let Ok(a) = rx.try_recv()
-            {
+            }));
+            if spawned {
+                // A synchronous platform (headless rendering) has already answered.
+                self.receive();
+            } else {
+                self.model.receiver = None;
+                self.model.local_job = slot.lock().ok().and_then(|mut s| s.take());
+                self.model.running = self.model.local_job.is_some();
+            }
+        }
+    }
+
+    /// Takes a finished analysis from the worker, if one has arrived.
+    fn receive(&mut self) {
+        let Some(rx) = &self.model.receiver else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(a) => {
+                self.model.running = false;
+                self.model.receiver = None;
+                // An older answer is still better than none; a newer request stays pending.
                 self.model.analysis = Some(Arc::new(a));
+            }
+            Err(mpsc::TryRecvError::Empty) => {}
+            Err(mpsc::TryRecvError::Disconnected) => {
                 self.model.running = false;
                 self.model.receiver = None;
             }
@@ -800,6 +807,20 @@ impl From<ScenarioError> for editor::FieldError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn without_threads_the_analysis_advances_over_frames() {
+        let mut pg = Playground::default();
+        assert!(pg.model.analysis.is_none());
+        let mut frames = 0;
+        while pg.model.analysis.is_none() && frames < 10_000 {
+            pg.poll(&NoPlatform);
+            frames += 1;
+        }
+        assert!(frames > 1, "the job was split over frames");
+        assert!(pg.model.analysis.as_ref().is_some_and(|a| a.conditions.holds));
+        assert!(!pg.busy());
+    }
 
     #[test]
     fn scenario_url_encoding_round_trips() {
