@@ -818,7 +818,12 @@ mod tests {
             frames += 1;
         }
         assert!(frames > 1, "the job was split over frames");
-        assert!(pg.model.analysis.as_ref().is_some_and(|a| a.conditions.holds));
+        assert!(
+            pg.model
+                .analysis
+                .as_ref()
+                .is_some_and(|a| a.conditions.holds)
+        );
         assert!(!pg.busy());
     }
 
