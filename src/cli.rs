@@ -14,6 +14,7 @@ use crate::core::measure::NormKind;
 use crate::core::scenario::Scenario;
 use crate::core::sim::{self, Method, SimOptions, TerminationKind, Trajectory};
 use crate::core::system::{Loop, System};
+use crate::core::{certify, synthesis};
 
 /// contraction-lab: see where a system contracts, and design a switching controller that makes it
 /// contract everywhere (di Bernardo & Fiore).
@@ -78,6 +79,26 @@ pub enum ModeArg {
     Filippov,
     /// Regularised system with boundary layer |H| < eps.
     Regularized,
+}
+
+/// Output format of `synthesize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SynthFormat {
+    /// Human-readable text.
+    Text,
+    /// The whole result as JSON.
+    Json,
+    /// The `u_plus = [...]` line to paste into a scenario.
+    Toml,
+}
+
+/// Effort objective of `synthesize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ObjectiveArg {
+    /// Smallest max |u⁺| over S̄⁺ ∩ C_d.
+    MaxAbs,
+    /// Smallest Σ|θ|.
+    SumAbs,
 }
 
 /// Subcommands.
@@ -199,6 +220,69 @@ pub enum Command {
         /// Final time (s).
         #[arg(long = "t-end")]
         t_end: Option<f64>,
+    },
+    /// Design u⁺ = Σ θ_k φ_k by linear programming (μ1/μ∞), check it on a finer grid and
+    /// certify it; exit 0 when the law holds on the grid, 1 when no law was found.
+    Synthesize {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// `monomials:D` or comma-separated functions of the states, e.g. `x2, x2^2`.
+        #[arg(long, default_value = "monomials:2")]
+        basis: String,
+        /// Effort to minimise.
+        #[arg(long, value_enum, default_value_t = ObjectiveArg::MaxAbs)]
+        objective: ObjectiveArg,
+        /// Points per axis of the first LP grid.
+        #[arg(long, default_value_t = 41)]
+        grid: usize,
+        /// Points per axis of the check grid.
+        #[arg(long = "verify-grid", default_value_t = 201)]
+        verify_grid: usize,
+        /// Norm override (1 or inf).
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Desired rate c̄ override.
+        #[arg(long = "c-bar", allow_negative_numbers = true)]
+        c_bar: Option<f64>,
+        /// Skip the interval certificate.
+        #[arg(long = "no-certify")]
+        no_certify: bool,
+        /// Write the law into the scenario file's u_plus.
+        #[arg(long)]
+        write: bool,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = SynthFormat::Text)]
+        format: SynthFormat,
+    },
+    /// Prove the three conditions on all of C_d by interval branch-and-bound; exit 0
+    /// certified, 1 counterexample, 3 undecided.
+    Certify {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Certify the rate c̄ − δ (and condition 3 to δ).
+        #[arg(long, default_value_t = 1e-6)]
+        delta: f64,
+        /// Maximum bisection depth.
+        #[arg(long, default_value_t = 48)]
+        depth: u32,
+        /// Time budget in seconds.
+        #[arg(long = "time-limit", default_value_t = 10.0)]
+        time_limit: f64,
+        /// Norm override.
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Desired rate c̄ override.
+        #[arg(long = "c-bar", allow_negative_numbers = true)]
+        c_bar: Option<f64>,
+        /// Include every leaf box in the JSON.
+        #[arg(long = "with-boxes")]
+        with_boxes: bool,
+        /// Keep going after a counterexample (maps every failing region within the budget).
+        #[arg(long)]
+        exhaustive: bool,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
     },
     /// Render every scenario in a folder (default assets/scenarios) into figures/.
     Figures {
@@ -385,6 +469,127 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             print_json(&manifest);
             Ok(0)
         }
+        Command::Synthesize {
+            scenario,
+            basis,
+            objective,
+            grid,
+            verify_grid,
+            norm,
+            c_bar,
+            no_certify,
+            write,
+            format,
+        } => {
+            let mut sc = load_scenario(&scenario).map_err(bad_input)?;
+            if let Some(k) = norm {
+                sc.measure.norm = NormKind::from(k).as_str().to_string();
+            }
+            if let Some(c) = c_bar {
+                if !c.is_finite() {
+                    return Err(bad_input(anyhow!("--c-bar must be finite")));
+                }
+                sc.measure.c_bar = c;
+            }
+            let basis =
+                synthesis::Basis::parse(&basis).map_err(|e| bad_input(anyhow!("--basis: {e}")))?;
+            if !(2..=2001).contains(&grid) || !(2..=4001).contains(&verify_grid) {
+                return Err(bad_input(anyhow!(
+                    "--grid must be in 2..=2001 and --verify-grid in 2..=4001"
+                )));
+            }
+            let opts = synthesis::SynthesisOptions {
+                basis,
+                objective: match objective {
+                    ObjectiveArg::MaxAbs => synthesis::Objective::MaxAbs,
+                    ObjectiveArg::SumAbs => synthesis::Objective::SumAbs,
+                },
+                grid,
+                verify_grid,
+                certify: (!no_certify).then(|| certify::CertifyOptions {
+                    time_limit_secs: 5.0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            };
+            let result = match synthesis::synthesize(&sc, &opts) {
+                Ok(r) => r,
+                Err(
+                    e @ (synthesis::SynthesisError::Infeasible { .. }
+                    | synthesis::SynthesisError::Solver(_)),
+                ) => {
+                    return Err(CliError {
+                        code: 1,
+                        error: anyhow!(e).context(format!("synthesizing {}", scenario.display())),
+                    });
+                }
+                Err(e) => {
+                    return Err(bad_input(
+                        anyhow!(e).context(format!("in {}", scenario.display())),
+                    ));
+                }
+            };
+            match format {
+                SynthFormat::Json => print_json(&SynthesisJson::from(&result)),
+                SynthFormat::Toml => {
+                    let line = toml::to_string(&UPlusToml {
+                        u_plus: result.u_plus.clone(),
+                    })
+                    .unwrap_or_default();
+                    print!("{line}");
+                }
+                SynthFormat::Text => print_synthesis_text(&result),
+            }
+            if write {
+                let updated = synthesis::with_u_plus(&sc, &result.u_plus);
+                std::fs::write(&scenario, updated.to_toml())
+                    .with_context(|| format!("writing {}", scenario.display()))
+                    .map_err(bad_input)?;
+                eprintln!(
+                    "wrote u_plus = {:?} to {}",
+                    result.u_plus,
+                    scenario.display()
+                );
+            }
+            Ok(if result.check.holds { 0 } else { 1 })
+        }
+        Command::Certify {
+            scenario,
+            delta,
+            depth,
+            time_limit,
+            norm,
+            c_bar,
+            with_boxes,
+            exhaustive,
+            format,
+        } => {
+            let sys = load_system(&scenario, norm, c_bar).map_err(bad_input)?;
+            if !(time_limit.is_finite() && time_limit > 0.0) {
+                return Err(bad_input(anyhow!(
+                    "--time-limit must be a positive number of seconds"
+                )));
+            }
+            let opts = certify::CertifyOptions {
+                delta,
+                max_depth: depth,
+                time_limit_secs: time_limit,
+                stop_at_counterexample: !exhaustive,
+                ..Default::default()
+            };
+            let cert = certify::certify(&sys, &opts)
+                .with_context(|| format!("certifying {}", scenario.display()))
+                .map_err(bad_input)?;
+            match format {
+                Format::Text => print_certificate_text(&sys, &cert),
+                _ => print_json(&certificate_json(&sys, &cert, delta, with_boxes)),
+            }
+            Ok(match cert.verdict {
+                certify::Verdict::Certified => 0,
+                certify::Verdict::Counterexample => 1,
+                certify::Verdict::Undecided => 3,
+            })
+        }
         Command::Figures { scenarios, out } => {
             let started = web_time::Instant::now();
             let mut entries: Vec<PathBuf> = std::fs::read_dir(&scenarios)
@@ -415,6 +620,166 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             );
             Ok(0)
         }
+    }
+}
+
+#[derive(serde::Serialize)]
+struct UPlusToml {
+    u_plus: Vec<String>,
+}
+
+/// What `synthesize --format json` prints: the law, the check, the certificate summary.
+#[derive(serde::Serialize)]
+struct SynthesisJson<'a> {
+    u_plus: &'a [String],
+    basis: &'a [String],
+    theta: &'a [Vec<f64>],
+    objective: &'static str,
+    effort: f64,
+    rounds: usize,
+    constraint_points: usize,
+    sigma_points: usize,
+    holds_on_grid: bool,
+    check: &'a analysis::ConditionsReport,
+    certificate: Option<serde_json::Value>,
+    warnings: &'a [String],
+}
+
+impl<'a> From<&'a synthesis::Synthesis> for SynthesisJson<'a> {
+    fn from(s: &'a synthesis::Synthesis) -> Self {
+        Self {
+            u_plus: &s.u_plus,
+            basis: &s.basis,
+            theta: &s.theta,
+            objective: s.objective.as_str(),
+            effort: s.effort,
+            rounds: s.rounds,
+            constraint_points: s.constraint_points,
+            sigma_points: s.sigma_points,
+            holds_on_grid: s.check.holds,
+            check: &s.check,
+            certificate: s.certificate.as_ref().map(|c| {
+                serde_json::json!({
+                    "verdict": c.verdict.as_str(),
+                    "counterexample": c.counterexample.as_ref().map(|x| x.x.clone()),
+                    "boxes": {"certified": c.certified, "undecided": c.undecided},
+                    "rate": c.rate,
+                    "elapsed_secs": c.elapsed_secs,
+                })
+            }),
+            warnings: &s.warnings,
+        }
+    }
+}
+
+fn print_synthesis_text(s: &synthesis::Synthesis) {
+    for (j, u) in s.u_plus.iter().enumerate() {
+        println!("u_plus[{}] = {u}", j + 1);
+    }
+    println!(
+        "effort ({}): {:.6}; {} constraint points ({} on Σ), {} round(s)",
+        s.objective.as_str(),
+        s.effort,
+        s.constraint_points,
+        s.sigma_points,
+        s.rounds
+    );
+    println!(
+        "check on a {}-point grid: {}",
+        s.check.grid,
+        if s.check.holds {
+            "all three conditions hold"
+        } else {
+            "FAILS"
+        }
+    );
+    if let Some(c) = &s.certificate {
+        println!(
+            "certificate at rate {}: {} ({} certified, {} undecided boxes, {:.3} s)",
+            c.rate,
+            c.verdict.as_str(),
+            c.certified,
+            c.undecided,
+            c.elapsed_secs
+        );
+    }
+    for w in &s.warnings {
+        println!("warning: {w}");
+    }
+}
+
+fn certificate_json(
+    sys: &System,
+    c: &certify::Certificate,
+    delta: f64,
+    with_boxes: bool,
+) -> serde_json::Value {
+    let mut v = serde_json::json!({
+        "verdict": c.verdict.as_str(),
+        "counterexample": c.counterexample.as_ref().map(|x| x.x.clone()),
+        "counterexample_condition": c.counterexample.as_ref().map(|x| x.condition),
+        "counterexample_mu_lower": c.counterexample.as_ref().map(|x| x.mu_lower),
+        "boxes": {
+            "certified": c.certified,
+            "undecided": c.undecided,
+            "counterexample": c.counterexample_boxes,
+        },
+        "elapsed_secs": c.elapsed_secs,
+        "rate": c.rate,
+        "c_bar": sys.c_bar,
+        "delta": delta,
+        "norm": sys.norm.kind.as_str(),
+        "evaluated": c.evaluated,
+        "max_depth_reached": c.max_depth_reached,
+        "certified_fraction": c.certified_fraction,
+        "budget_exhausted": c.budget_exhausted,
+        "region": sys.scenario.region_box(),
+        "notes": c.notes,
+    });
+    if with_boxes {
+        v["leaves"] = serde_json::to_value(&c.boxes).unwrap_or_default();
+    }
+    v
+}
+
+fn print_certificate_text(sys: &System, c: &certify::Certificate) {
+    let region: Vec<String> = sys
+        .scenario
+        .region_box()
+        .iter()
+        .zip(&sys.scenario.states)
+        .map(|(r, s)| format!("{s} ∈ [{}, {}]", r[0], r[1]))
+        .collect();
+    println!(
+        "{} on {} at rate {} (c̄ = {}, μ{})",
+        c.verdict.as_str(),
+        region.join(" × "),
+        c.rate,
+        sys.c_bar,
+        sys.norm.kind.as_str()
+    );
+    if let Some(x) = &c.counterexample {
+        println!(
+            "counterexample: condition {} fails at {:?}: μ ≥ {:.6} > {:.6}",
+            x.condition, x.x, x.mu_lower, x.limit
+        );
+    }
+    println!(
+        "boxes: {} certified, {} undecided, {} with a counterexample; {} evaluated, depth {}, {:.3} s{}",
+        c.certified,
+        c.undecided,
+        c.counterexample_boxes,
+        c.evaluated,
+        c.max_depth_reached,
+        c.elapsed_secs,
+        if c.budget_exhausted {
+            " (budget spent)"
+        } else {
+            ""
+        }
+    );
+    for n in &c.notes {
+        println!("note: {n}");
     }
 }
 

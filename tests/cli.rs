@@ -279,3 +279,90 @@ fn render_without_an_adapter_exits_2_and_names_the_package() {
     assert!(err.contains("mesa-vulkan-drivers"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn certify_example1_json_is_certified_with_exit_0() {
+    let (code, out, err) = run(&["certify", EX1, "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["verdict"], "certified");
+    assert!(v["counterexample"].is_null());
+    assert!(v["boxes"]["certified"].as_u64().unwrap() > 0);
+    assert_eq!(v["boxes"]["undecided"], 0);
+    assert!(v["elapsed_secs"].as_f64().unwrap() >= 0.0);
+    assert!((v["rate"].as_f64().unwrap() - (2.0 - 1e-6)).abs() < 1e-12);
+}
+
+#[test]
+fn certify_gain_five_finds_a_counterexample_with_exit_1() {
+    let text = std::fs::read_to_string(EX1)
+        .unwrap()
+        .replace("u_plus = [\"-10*x2\"]", "u_plus = [\"-5*x2\"]");
+    let p = temp_scenario("ex1_gain5.toml", &text);
+    let (code, out, _) = run(&["certify", p.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["verdict"], "counterexample");
+    let x = v["counterexample"].as_array().unwrap();
+    assert_eq!(x.len(), 2);
+    assert!(x[1].as_f64().unwrap() > 4.5);
+}
+
+#[test]
+fn certify_undecided_at_zero_delta_exits_3() {
+    let (code, out, _) = run(&[
+        "certify", EX1, "--delta", "0", "--depth", "12", "--format", "json",
+    ]);
+    assert_eq!(code, 3);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["verdict"], "undecided");
+    assert!(v["boxes"]["undecided"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn synthesize_example1_on_x2_prints_the_papers_gain() {
+    let (code, out, err) = run(&["synthesize", EX1, "--basis", "x2", "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["u_plus"][0], "-10*x2");
+    assert!((v["theta"][0][0].as_f64().unwrap() + 10.0).abs() < 1e-9);
+    assert_eq!(v["holds_on_grid"], true);
+    assert_eq!(v["certificate"]["verdict"], "certified");
+    let (code, out, _) = run(&["synthesize", EX1, "--basis", "x2", "--format", "toml"]);
+    assert_eq!(code, 0);
+    assert_eq!(out.trim(), "u_plus = [\"-10*x2\"]");
+}
+
+#[test]
+fn synthesize_write_updates_the_scenario_and_the_result_certifies() {
+    let text = std::fs::read_to_string(EX2)
+        .unwrap()
+        .replace("u_plus = [\"-x2^2\"]", "u_plus = [\"0\"]");
+    let p = temp_scenario("ex2_design.toml", &text);
+    let ps = p.to_str().unwrap();
+    let (code, _, err) = run(&["certify", ps]);
+    assert_eq!(code, 1, "u⁺ = 0 must fail: {err}");
+    let (code, _, err) = run(&[
+        "synthesize",
+        ps,
+        "--objective",
+        "sum-abs",
+        "--write",
+        "--no-certify",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let written = std::fs::read_to_string(&p).unwrap();
+    assert!(written.contains("u_plus = [\"-0.96*x2^2\"]"), "{written}");
+    let (code, _, err) = run(&["certify", ps]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn synthesize_rejects_the_two_norm_and_bad_bases_with_exit_2() {
+    let (code, _, err) = run(&["synthesize", EX1, "--norm", "2"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("1 or ∞ norm"), "{err}");
+    let (code, _, err) = run(&["synthesize", EX1, "--basis", "x2, x3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("x3"), "{err}");
+}

@@ -220,6 +220,19 @@ impl Norm {
         })
     }
 
+    /// W and W⁻¹ (row-major), or None for the unweighted norm.
+    pub fn weight(&self) -> Option<(&[f64], &[f64])> {
+        match (&self.w, &self.w_inv) {
+            (Some(w), Some(wi)) => Some((w, wi)),
+            _ => None,
+        }
+    }
+
+    /// The diagonal of W when W is diagonal.
+    pub fn diagonal_weights(&self) -> Option<&[f64]> {
+        self.diag.as_deref()
+    }
+
     /// Whether the norm carries a weight.
     pub fn is_weighted(&self) -> bool {
         self.w.is_some()

@@ -5,9 +5,12 @@
 //! (maps, Σ, conditions) and [`sim`] (Filippov integration).
 
 pub mod analysis;
+pub mod certify;
 pub mod expr;
+pub mod interval;
 pub mod measure;
 pub mod reference;
 pub mod scenario;
 pub mod sim;
+pub mod synthesis;
 pub mod system;

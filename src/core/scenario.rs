@@ -423,6 +423,23 @@ impl Scenario {
             .unwrap_or([-5.0, 5.0])
     }
 
+    /// The box C_d as one `[lo, hi]` per state: the region ranges and the plotted axes are
+    /// sampled, the other states sit at their fixed value (a degenerate `[v, v]`), the same
+    /// choice the grid check of the conditions makes.
+    pub fn region_box(&self) -> Vec<[f64; 2]> {
+        let (ax, ay) = self.view_axes();
+        (0..self.n())
+            .map(|i| {
+                if self.has_range(i) || i == ax || i == ay {
+                    self.range(i)
+                } else {
+                    let v = self.fixed_value(i);
+                    [v, v]
+                }
+            })
+            .collect()
+    }
+
     /// Whether state `i` is bounded in C_d.
     pub fn has_range(&self, i: usize) -> bool {
         self.region.contains_key(&self.states[i])

@@ -51,6 +51,9 @@ pub struct System {
     /// The desired rate c̄.
     pub c_bar: f64,
     graph: Graph,
+    scope: Scope,
+    f_open: Vec<NodeId>,
+    g: Vec<Vec<NodeId>>,
     jac: [Vec<NodeId>; 3],
     f_plus: Vec<NodeId>,
     f_minus: Vec<NodeId>,
@@ -226,6 +229,9 @@ impl System {
             n,
             m,
             graph,
+            scope,
+            f_open: f,
+            g,
             jac: [jac_open, jac_plus, jac_minus],
             f_plus,
             f_minus,
@@ -280,6 +286,26 @@ impl System {
         v.iter().map(|&e| self.graph.display(e, names)).collect()
     }
 
+    /// The symbolic pieces, for code that builds new expressions from them (certificates,
+    /// synthesis): clone [`Symbolic::graph`] and add nodes to the clone.
+    pub fn symbolic(&self) -> Symbolic<'_> {
+        Symbolic {
+            graph: &self.graph,
+            scope: &self.scope,
+            f: &self.f_open,
+            g: &self.g,
+            u_plus: &self.u_plus,
+            u_minus: &self.u_minus,
+            jac_open: &self.jac[0],
+            jac_plus: &self.jac[1],
+            jac_minus: &self.jac[2],
+            switching: match &self.switching {
+                Switching::Auto => None,
+                Switching::Expr { h, grad } => Some((*h, grad.as_slice())),
+            },
+        }
+    }
+
     /// A scratch-holding evaluator for repeated single-point calls.
     pub fn evaluator(&self) -> Evaluator<'_> {
         Evaluator {
@@ -303,6 +329,31 @@ impl System {
             hbuf: vec![0.0; self.prog_h.n_outputs()],
         }
     }
+}
+
+/// Borrowed symbolic view of a [`System`]: its graph and the node ids of each piece.
+#[derive(Debug, Clone, Copy)]
+pub struct Symbolic<'a> {
+    /// The expression graph every id below points into.
+    pub graph: &'a Graph,
+    /// States and parameters, to parse more expressions in the same scope.
+    pub scope: &'a Scope,
+    /// The drift f (n).
+    pub f: &'a [NodeId],
+    /// g, n rows of m.
+    pub g: &'a [Vec<NodeId>],
+    /// u⁺ (m).
+    pub u_plus: &'a [NodeId],
+    /// u⁻ (m).
+    pub u_minus: &'a [NodeId],
+    /// ∂f/∂x, row-major n².
+    pub jac_open: &'a [NodeId],
+    /// ∂F⁺/∂x, row-major n².
+    pub jac_plus: &'a [NodeId],
+    /// ∂F⁻/∂x, row-major n².
+    pub jac_minus: &'a [NodeId],
+    /// A typed H and its gradient; None for the automatic H = μ(∂f/∂x) + c̄.
+    pub switching: Option<(NodeId, &'a [NodeId])>,
 }
 
 /// The value of H at a point with what it was computed from.

@@ -1,0 +1,999 @@
+//! Synthesis of u⁺ = Σ_k θ_k φ_k by linear programming (the paper's closing line: "a convex
+//! optimization problem to compute numerically ... control gains").
+//!
+//! With F⁺ = f + g u⁺, the Jacobian ∂F⁺/∂x = ∂f/∂x + Σ_jk θ_jk ∂(g_{:,j} φ_k)/∂x is affine in
+//! θ. For μ1 and μ∞ with a fixed weight W, μ(A) = max over columns (rows) of
+//! `a_cc + Σ_{r≠c} |a_rc|` of W A W⁻¹, so μ(∂F⁺/∂x) ≤ −c̄ at a point is a set of linear
+//! inequalities with one auxiliary variable per θ-dependent off-diagonal entry
+//! (t ≥ ±a_rc). Condition 3 at a point of Σ, μ(g (u⁺ − u⁻) ∇Hᵀ) = 0, is μ(M(θ)) ≤ 0 for
+//! n ≥ 2 (a rank-one matrix has μ ≥ 0 since μ ≥ max Re λ and one eigenvalue is 0) and the
+//! equality M(θ) = 0 for n = 1. The objective is the control effort: the largest |u⁺| over
+//! the sampled S̄⁺ ∩ C_d, or Σ|θ|.
+//!
+//! The LP is solved on a coarse grid of S̄⁺ ∩ C_d plus the Σ points on its edges, the law is
+//! checked on a finer grid, violated points are added, and the LP is solved again; once the
+//! grid holds, the interval certificate ([`super::certify`]) may add a proved
+//! counterexample the same way. Condition 2 does not depend on u⁺: it is reported, not
+//! designed.
+
+use std::collections::HashSet;
+
+use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, variable};
+
+use super::analysis::{self, ConditionsReport, bisect_sigma, lerp};
+use super::certify::{self, Certificate, CertifyOptions};
+use super::expr::{Graph, NodeId, Program};
+use super::measure::NormKind;
+use super::scenario::{Scenario, ScenarioError};
+use super::system::System;
+
+/// The functions u⁺ is a combination of.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Basis {
+    /// All monomials of the sampled states up to this total degree, the constant included.
+    Monomials(u32),
+    /// Typed functions φ_k of the states.
+    Functions(Vec<String>),
+}
+
+impl Basis {
+    /// Parses `monomials:D` (or `poly:D`) or a comma-separated list of expressions (commas
+    /// inside parentheses belong to the expression).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        for prefix in ["monomials", "poly"] {
+            if let Some(rest) = t.strip_prefix(prefix) {
+                let rest = rest.trim();
+                if rest.is_empty() {
+                    return Ok(Self::Monomials(1));
+                }
+                if let Some(d) = rest.strip_prefix(':') {
+                    return match d.trim().parse::<u32>() {
+                        Ok(d) if d <= 8 => Ok(Self::Monomials(d)),
+                        Ok(d) => Err(format!("monomial degree {d} is too high (at most 8)")),
+                        Err(_) => Err(format!("`{}` is not a degree", d.trim())),
+                    };
+                }
+            }
+        }
+        let mut terms = Vec::new();
+        let mut depth = 0i32;
+        let mut cur = String::new();
+        for ch in t.chars() {
+            match ch {
+                '(' => depth += 1,
+                ')' => depth -= 1,
+                _ => {}
+            }
+            if (ch == ',' || ch == ';') && depth == 0 {
+                terms.push(std::mem::take(&mut cur));
+            } else {
+                cur.push(ch);
+            }
+        }
+        terms.push(cur);
+        let terms: Vec<String> = terms.into_iter().map(|s| s.trim().to_string()).collect();
+        if terms.iter().any(String::is_empty) {
+            return Err(
+                "the basis has an empty term (two commas in a row, or a trailing comma)".into(),
+            );
+        }
+        Ok(Self::Functions(terms))
+    }
+
+    /// The basis functions as expression text.
+    pub fn terms(&self, states: &[String], sampled: &[usize]) -> Vec<String> {
+        match self {
+            Self::Functions(v) => v.clone(),
+            Self::Monomials(d) => {
+                let mut out = Vec::new();
+                let k = sampled.len();
+                let mut exps = vec![0u32; k];
+                for total in 0..=*d {
+                    monomials_of_degree(total, 0, &mut exps, &mut |e| {
+                        let parts: Vec<String> = e
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, p)| **p > 0)
+                            .map(|(i, &p)| {
+                                let name = &states[sampled[i]];
+                                if p == 1 {
+                                    name.clone()
+                                } else {
+                                    format!("{name}^{p}")
+                                }
+                            })
+                            .collect();
+                        out.push(if parts.is_empty() {
+                            "1".to_string()
+                        } else {
+                            parts.join("*")
+                        });
+                    });
+                }
+                out
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Basis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Monomials(d) => write!(f, "monomials:{d}"),
+            Self::Functions(v) => write!(f, "{}", v.join(", ")),
+        }
+    }
+}
+
+fn monomials_of_degree(left: u32, i: usize, exps: &mut Vec<u32>, emit: &mut dyn FnMut(&[u32])) {
+    if i + 1 >= exps.len() {
+        if let Some(last) = exps.len().checked_sub(1) {
+            exps[last] = left;
+            emit(exps);
+            exps[last] = 0;
+        } else if left == 0 {
+            emit(exps);
+        }
+        return;
+    }
+    for p in (0..=left).rev() {
+        exps[i] = p;
+        monomials_of_degree(left - p, i + 1, exps, emit);
+    }
+    exps[i] = 0;
+}
+
+/// What the synthesis minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// The largest |u⁺_j(x)| over the sampled S̄⁺ ∩ C_d.
+    MaxAbs,
+    /// Σ |θ|.
+    SumAbs,
+}
+
+impl Objective {
+    /// Parses "max-abs" / "sum-abs".
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.trim() {
+            "max-abs" | "max" | "peak" => Some(Self::MaxAbs),
+            "sum-abs" | "l1" | "sum" => Some(Self::SumAbs),
+            _ => None,
+        }
+    }
+
+    /// "max-abs" or "sum-abs".
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::MaxAbs => "max-abs",
+            Self::SumAbs => "sum-abs",
+        }
+    }
+}
+
+/// Settings of a synthesis run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct SynthesisOptions {
+    /// The basis of u⁺.
+    pub basis: Basis,
+    /// The effort to minimise.
+    pub objective: Objective,
+    /// Points per sampled axis of the first LP.
+    pub grid: usize,
+    /// Points per sampled axis of the check after each solve.
+    pub verify_grid: usize,
+    /// Solve–check–add rounds at most.
+    pub max_rounds: usize,
+    /// |θ| ≤ this (keeps the LP bounded).
+    pub coefficient_bound: f64,
+    /// Design for μ ≤ −c̄ − margin.
+    pub margin: f64,
+    /// Run the interval certificate on the result (and refine on its counterexample).
+    pub certify: Option<CertifyOptions>,
+}
+
+impl Default for SynthesisOptions {
+    fn default() -> Self {
+        Self {
+            basis: Basis::Monomials(2),
+            objective: Objective::MaxAbs,
+            grid: 41,
+            verify_grid: 201,
+            max_rounds: 8,
+            coefficient_bound: 1e6,
+            margin: 0.0,
+            certify: Some(CertifyOptions {
+                time_limit_secs: 5.0,
+                ..Default::default()
+            }),
+        }
+    }
+}
+
+/// Why no law came out.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthesisError {
+    /// The scenario does not compile.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A basis term does not parse.
+    #[error("basis term `{term}`: {message}")]
+    Basis {
+        /// The term.
+        term: String,
+        /// The parse error.
+        message: String,
+    },
+    /// μ2 (or a metric) needs a semidefinite program, not an LP.
+    #[error(
+        "synthesis by LP needs the 1 or ∞ norm (with fixed weights); the 2-norm or a metric P makes condition 1 a matrix inequality — switch the norm, or design P with the desktop build's SDP"
+    )]
+    Norm,
+    /// No system input can act (g = 0 or no inputs).
+    #[error("the system has no inputs (m = 0): there is no u⁺ to design")]
+    NoInputs,
+    /// The LP has no solution.
+    #[error(
+        "no u⁺ in the span of {basis} satisfies conditions 1 and 3 on the grid (the LP is infeasible{hint})"
+    )]
+    Infeasible {
+        /// The basis tried.
+        basis: String,
+        /// A suggestion.
+        hint: String,
+    },
+    /// The solver failed otherwise.
+    #[error("the LP solver failed: {0}")]
+    Solver(String),
+}
+
+/// The law found, with its checks.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Synthesis {
+    /// u⁺, one expression per input.
+    pub u_plus: Vec<String>,
+    /// The basis functions.
+    pub basis: Vec<String>,
+    /// θ[j][k]: coefficient of φ_k in input j.
+    pub theta: Vec<Vec<f64>>,
+    /// The objective minimised.
+    pub objective: Objective,
+    /// Its value at the solution (on the sampled points for max-abs).
+    pub effort: f64,
+    /// Solve rounds used.
+    pub rounds: usize,
+    /// Distinct constraint points in the last LP (S̄⁺ grid points and Σ points).
+    pub constraint_points: usize,
+    /// Σ points among them.
+    pub sigma_points: usize,
+    /// The three conditions of the result on the verification grid.
+    pub check: ConditionsReport,
+    /// The interval certificate of the result, when asked for.
+    pub certificate: Option<Certificate>,
+    /// Things the user should know (condition 2 failing, a round budget spent).
+    pub warnings: Vec<String>,
+}
+
+/// An affine function of θ: c · θ + k.
+#[derive(Debug, Clone)]
+struct Lin {
+    c: Vec<f64>,
+    k: f64,
+}
+
+impl Lin {
+    fn depends(&self) -> bool {
+        self.c.iter().any(|v| *v != 0.0)
+    }
+    fn value(&self, theta: &[f64]) -> f64 {
+        self.k + self.c.iter().zip(theta).map(|(a, b)| a * b).sum::<f64>()
+    }
+}
+
+/// One constraint set: μ(A(θ)) ≤ limit (or A(θ) = 0 when `equality`, n = 1).
+#[derive(Debug, Clone)]
+struct MatrixConstraint {
+    /// Entries of W A(θ) W⁻¹, row-major.
+    a: Vec<Lin>,
+    limit: f64,
+    equality: bool,
+}
+
+struct Design<'a> {
+    sys: &'a System,
+    n: usize,
+    m: usize,
+    k: usize,
+    program: Program,
+    basis: Vec<String>,
+}
+
+/// What one point contributes.
+struct PointRows {
+    x: Vec<f64>,
+    /// Condition 1 (and, at Σ, condition 3).
+    constraints: Vec<MatrixConstraint>,
+    /// u⁺_j(θ) there, for the max-abs effort.
+    inputs: Vec<Lin>,
+    sigma: bool,
+}
+
+impl<'a> Design<'a> {
+    fn new(sys: &'a System, opts: &SynthesisOptions) -> Result<Self, SynthesisError> {
+        if sys.norm.kind == NormKind::Two {
+            return Err(SynthesisError::Norm);
+        }
+        let n = sys.n;
+        let m = sys.m;
+        if m == 0 {
+            return Err(SynthesisError::NoInputs);
+        }
+        let sc = &sys.scenario;
+        let region = sc.region_box();
+        let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
+        let basis = opts.basis.terms(&sc.states, &sampled);
+        let sym = sys.symbolic();
+        let mut graph: Graph = sym.graph.clone();
+        let phis: Vec<NodeId> = basis
+            .iter()
+            .map(|t| {
+                graph
+                    .parse(t, sym.scope)
+                    .map_err(|e| SynthesisError::Basis {
+                        term: t.clone(),
+                        message: e.message.clone(),
+                    })
+            })
+            .collect::<Result<_, _>>()?;
+        let k = phis.len();
+        let mut outputs: Vec<NodeId> = sym.jac_open.to_vec();
+        for j in 0..m {
+            for &phi in &phis {
+                for r in 0..n {
+                    let col = graph.mul(sym.g[r][j], phi);
+                    for c in 0..n {
+                        outputs.push(graph.diff(col, c as u32));
+                    }
+                }
+            }
+        }
+        outputs.extend(&phis);
+        for row in sym.g {
+            outputs.extend(row);
+        }
+        outputs.extend(sym.u_minus);
+        let program = Program::compile(&graph, &outputs, n);
+        Ok(Self {
+            sys,
+            n,
+            m,
+            k,
+            program,
+            basis,
+        })
+    }
+
+    fn p(&self) -> usize {
+        self.m * self.k
+    }
+
+    /// W A W⁻¹ applied to each coefficient matrix of an affine matrix.
+    fn transformed(&self, a0: &[f64], ak: &[Vec<f64>]) -> Vec<Lin> {
+        let n = self.n;
+        let norm = &self.sys.norm;
+        let mut t0 = vec![0.0; n * n];
+        norm.transform(a0, n, &mut t0);
+        let mut tk = vec![vec![0.0; n * n]; ak.len()];
+        for (src, dst) in ak.iter().zip(&mut tk) {
+            norm.transform(src, n, dst);
+        }
+        (0..n * n)
+            .map(|e| Lin {
+                c: tk.iter().map(|m| clean(m[e])).collect(),
+                k: t0[e],
+            })
+            .collect()
+    }
+
+    fn rows_at(
+        &self,
+        x: &[f64],
+        scratch: &mut super::expr::Scratch,
+        buf: &mut [f64],
+        sigma_grad: Option<&[f64]>,
+    ) -> PointRows {
+        let (n, m, k) = (self.n, self.m, self.k);
+        let p = self.p();
+        self.program.eval_point(scratch, x, buf);
+        let nn = n * n;
+        let a0 = &buf[..nn];
+        let ak: Vec<Vec<f64>> = (0..p)
+            .map(|q| buf[nn + q * nn..nn + (q + 1) * nn].to_vec())
+            .collect();
+        let off = nn + p * nn;
+        let phi = &buf[off..off + k];
+        let g = &buf[off + k..off + k + n * m];
+        let um = &buf[off + k + n * m..off + k + n * m + m];
+        let limit = -self.sys.c_bar;
+        let mut constraints = vec![MatrixConstraint {
+            a: self.transformed(a0, &ak),
+            limit,
+            equality: false,
+        }];
+        let inputs = (0..m)
+            .map(|j| {
+                let mut c = vec![0.0; p];
+                c[j * k..(j + 1) * k].copy_from_slice(phi);
+                Lin { c, k: 0.0 }
+            })
+            .collect();
+        if let Some(grad) = sigma_grad {
+            // M(θ) = g (u⁺(θ) − u⁻) ∇Hᵀ.
+            let mut m0 = vec![0.0; nn];
+            let mut mk = vec![vec![0.0; nn]; p];
+            for r in 0..n {
+                for c in 0..n {
+                    let mut konst = 0.0;
+                    for j in 0..m {
+                        konst -= g[r * m + j] * um[j];
+                        for (q, &ph) in phi.iter().enumerate() {
+                            mk[j * k + q][r * n + c] = g[r * m + j] * ph * grad[c];
+                        }
+                    }
+                    m0[r * n + c] = konst * grad[c];
+                }
+            }
+            constraints.push(MatrixConstraint {
+                a: self.transformed(&m0, &mk),
+                limit: 0.0,
+                equality: n == 1,
+            });
+        }
+        PointRows {
+            x: x.to_vec(),
+            constraints,
+            inputs,
+            sigma: sigma_grad.is_some(),
+        }
+    }
+
+    /// μ(A(θ)) from the affine entries.
+    fn mu_of(&self, a: &[Lin], theta: &[f64]) -> f64 {
+        let n = self.n;
+        let vals: Vec<f64> = a.iter().map(|l| l.value(theta)).collect();
+        // The entries are already transformed by W: the plain measure of the same kind.
+        super::measure::mu_plain(self.sys.norm.kind, &vals, n)
+    }
+}
+
+/// Rounds coefficient noise from symbolic simplification to exact zeros.
+fn clean(v: f64) -> f64 {
+    if v.abs() < 1e-300 { 0.0 } else { v }
+}
+
+/// Grid points of C_d with their H values (S̄⁺ points and Σ points on the edges).
+struct Samples {
+    plus: Vec<Vec<f64>>,
+    sigma: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+fn sample(sys: &System, per_axis: usize) -> Samples {
+    let n = sys.n;
+    let region = sys.scenario.region_box();
+    let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
+    let d = sampled.len().max(1);
+    let per = per_axis
+        .min((2.0e5f64).powf(1.0 / d as f64).floor() as usize)
+        .max(2);
+    let dims: Vec<usize> = (0..n)
+        .map(|i| if sampled.contains(&i) { per } else { 1 })
+        .collect();
+    let total: usize = dims.iter().product();
+    let at = |ix: &[usize]| -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                if dims[i] == 1 {
+                    region[i][0]
+                } else {
+                    lerp(region[i], ix[i], dims[i])
+                }
+            })
+            .collect()
+    };
+    let mut ev = sys.evaluator();
+    let tol = 1e-12;
+    let mut plus = Vec::new();
+    let mut sigma = Vec::new();
+    let mut grad = vec![0.0; n];
+    for idx in 0..total {
+        let mut rest = idx;
+        let ix: Vec<usize> = dims
+            .iter()
+            .map(|&d| {
+                let v = rest % d;
+                rest /= d;
+                v
+            })
+            .collect();
+        let x = at(&ix);
+        let h = ev.h_value(&x);
+        if !h.is_finite() {
+            continue;
+        }
+        if h >= -tol {
+            plus.push(x.clone());
+        }
+        for i in 0..n {
+            if ix[i] + 1 >= dims[i] {
+                continue;
+            }
+            let mut jx = ix.clone();
+            jx[i] += 1;
+            let y = at(&jx);
+            let hy = ev.h_value(&y);
+            if hy.is_finite()
+                && h != 0.0
+                && hy != 0.0
+                && (h > 0.0) != (hy > 0.0)
+                && let Some(s) = bisect_sigma(&mut ev, &x, &y, h, hy)
+            {
+                ev.grad_h(&s, &mut grad);
+                if grad.iter().all(|v| v.is_finite()) {
+                    sigma.push((s, grad.clone()));
+                }
+            }
+        }
+    }
+    Samples { plus, sigma }
+}
+
+fn bits_key(r: &PointRows) -> Vec<u64> {
+    let mut key = Vec::new();
+    for c in &r.constraints {
+        key.push(c.limit.to_bits());
+        key.push(c.equality as u64);
+        for l in &c.a {
+            key.push(l.k.to_bits());
+            key.extend(l.c.iter().map(|v| v.to_bits()));
+        }
+    }
+    for l in &r.inputs {
+        key.extend(l.c.iter().map(|v| v.to_bits()));
+    }
+    key
+}
+
+/// Adds μ(A(θ)) ≤ limit (μ1/μ∞ over the already transformed entries) to the LP.
+fn add_matrix_constraint(
+    vars: &mut ProblemVariables,
+    cons: &mut Vec<good_lp::Constraint>,
+    theta: &[Variable],
+    mc: &MatrixConstraint,
+    n: usize,
+    columns: bool,
+) {
+    let lin_expr = |l: &Lin| -> Expression {
+        let mut e = Expression::from(l.k);
+        for (q, &c) in l.c.iter().enumerate() {
+            if c != 0.0 {
+                e.add_mul(c, theta[q]);
+            }
+        }
+        e
+    };
+    if mc.equality {
+        for l in &mc.a {
+            if l.depends() {
+                cons.push(lin_expr(l).eq(0.0));
+            }
+        }
+        return;
+    }
+    for b in 0..n {
+        let mut e = lin_expr(&mc.a[b * n + b]);
+        let mut any = mc.a[b * n + b].depends();
+        for o in (0..n).filter(|&o| o != b) {
+            let entry = if columns {
+                &mc.a[o * n + b]
+            } else {
+                &mc.a[b * n + o]
+            };
+            if entry.depends() {
+                let t = vars.add(variable().min(0.0));
+                let le = lin_expr(entry);
+                cons.push((le.clone() - t).leq(0.0));
+                cons.push((-le - t).leq(0.0));
+                e += t;
+                any = true;
+            } else {
+                e += entry.k.abs();
+            }
+        }
+        if any {
+            cons.push(e.leq(mc.limit));
+        } else if lin_expr(&mc.a[b * n + b]).eval_with(&NoVars) > mc.limit {
+            // A branch θ cannot move and that fails: keep it so the LP reports infeasible.
+            cons.push(e.leq(mc.limit));
+        }
+    }
+}
+
+struct NoVars;
+impl Solution for NoVars {
+    fn status(&self) -> good_lp::SolutionStatus {
+        good_lp::SolutionStatus::Optimal
+    }
+    fn value(&self, _: Variable) -> f64 {
+        0.0
+    }
+}
+
+fn solve_lp(
+    design: &Design<'_>,
+    rows: &[PointRows],
+    opts: &SynthesisOptions,
+) -> Result<(Vec<f64>, f64), SynthesisError> {
+    let p = design.p();
+    let n = design.n;
+    let columns = design.sys.norm.kind == NormKind::One;
+    let mut vars = ProblemVariables::new();
+    let b = opts.coefficient_bound;
+    let theta: Vec<Variable> = (0..p)
+        .map(|_| vars.add(variable().min(-b).max(b)))
+        .collect();
+    let mut cons = Vec::new();
+    for r in rows {
+        for mc in &r.constraints {
+            add_matrix_constraint(&mut vars, &mut cons, &theta, mc, n, columns);
+        }
+    }
+    let objective: Expression = match opts.objective {
+        Objective::SumAbs => {
+            let mut obj = Expression::from(0.0);
+            for &t in &theta {
+                let s = vars.add(variable().min(0.0));
+                cons.push((Expression::from(t) - s).leq(0.0));
+                cons.push((-Expression::from(t) - s).leq(0.0));
+                obj += s;
+            }
+            obj
+        }
+        Objective::MaxAbs => {
+            let peak = vars.add(variable().min(0.0));
+            let mut seen: HashSet<Vec<u64>> = HashSet::new();
+            for r in rows.iter().filter(|r| !r.sigma) {
+                for l in &r.inputs {
+                    if !seen.insert(l.c.iter().map(|v| v.to_bits()).collect()) {
+                        continue;
+                    }
+                    let mut e = Expression::from(0.0);
+                    for (q, &c) in l.c.iter().enumerate() {
+                        if c != 0.0 {
+                            e.add_mul(c, theta[q]);
+                        }
+                    }
+                    cons.push((e.clone() - peak).leq(0.0));
+                    cons.push((-e - peak).leq(0.0));
+                }
+            }
+            // A small Σ|θ| term picks the sparsest of equally small peaks.
+            let mut obj = Expression::from(peak);
+            for &t in &theta {
+                let s = vars.add(variable().min(0.0));
+                cons.push((Expression::from(t) - s).leq(0.0));
+                cons.push((-Expression::from(t) - s).leq(0.0));
+                obj.add_mul(1e-9, s);
+            }
+            obj
+        }
+    };
+    let mut model = vars.minimise(objective.clone()).using(good_lp::microlp);
+    for c in cons {
+        model.add_constraint(c);
+    }
+    match model.solve() {
+        Ok(sol) => {
+            let th: Vec<f64> = theta.iter().map(|&t| sol.value(t)).collect();
+            Ok((th, objective.eval_with(&sol)))
+        }
+        Err(good_lp::ResolutionError::Infeasible) => Err(SynthesisError::Infeasible {
+            basis: String::new(),
+            hint: String::new(),
+        }),
+        Err(good_lp::ResolutionError::Unbounded) => Err(SynthesisError::Solver(
+            "unbounded (this should not happen with bounded coefficients)".into(),
+        )),
+        Err(e) => Err(SynthesisError::Solver(e.to_string())),
+    }
+}
+
+/// θ rounded to `digits` significant decimal digits of the largest |θ| (a common quantum,
+/// so solver noise on the small coefficients becomes 0).
+fn round_significant(theta: &[f64], digits: i32) -> Vec<f64> {
+    let scale = theta.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return theta.to_vec();
+    }
+    let e = scale.log10().floor() as i32;
+    let q = 10f64.powi(digits - 1 - e);
+    theta
+        .iter()
+        .map(|&v| {
+            let r = (v * q).round() / q;
+            // + 0.0 turns −0 into 0.
+            if r.is_finite() { r + 0.0 } else { v }
+        })
+        .collect()
+}
+
+/// u⁺_j = Σ_k θ_jk φ_k as readable expressions.
+fn law_text(sys: &System, basis: &[String], theta: &[f64], m: usize) -> Vec<String> {
+    let k = basis.len();
+    let sym = sys.symbolic();
+    let mut g = sym.graph.clone();
+    (0..m)
+        .map(|j| {
+            let mut acc = g.constant(0.0);
+            // Highest terms first, so monomials read as polynomials usually do.
+            for (q, term) in basis.iter().enumerate().rev() {
+                let c = theta[j * k + q];
+                if c == 0.0 {
+                    continue;
+                }
+                let Ok(phi) = g.parse(term, sym.scope) else {
+                    continue;
+                };
+                let t = if c == 1.0 {
+                    phi
+                } else if c == -1.0 {
+                    g.neg(phi)
+                } else {
+                    let cc = g.constant(c);
+                    g.mul(cc, phi)
+                };
+                acc = g.add(acc, t);
+            }
+            g.display(acc, &sys.scenario.states)
+        })
+        .collect()
+}
+
+/// The scenario with u⁺ replaced.
+pub fn with_u_plus(sc: &Scenario, u_plus: &[String]) -> Scenario {
+    let mut s = sc.clone();
+    s.u_plus = Some(u_plus.to_vec());
+    s
+}
+
+/// Designs u⁺ for the scenario: LP on a grid, refined on a finer grid and by the interval
+/// certificate.
+pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, SynthesisError> {
+    let sys = System::new(sc)?;
+    let design = Design::new(&sys, opts)?;
+    let m = design.m;
+    let p = design.p();
+    let mut scratch = design.program.scratch();
+    let mut buf = vec![0.0; design.program.n_outputs()];
+    let mut warnings = Vec::new();
+
+    let mut rows: Vec<PointRows> = Vec::new();
+    let mut seen: HashSet<Vec<u64>> = HashSet::new();
+    let mut push_rows = |rows: &mut Vec<PointRows>, r: PointRows| -> bool {
+        if seen.insert(bits_key(&r)) {
+            rows.push(r);
+            true
+        } else {
+            false
+        }
+    };
+    let coarse = sample(&sys, opts.grid);
+    for x in &coarse.plus {
+        let r = design.rows_at(x, &mut scratch, &mut buf, None);
+        push_rows(&mut rows, r);
+    }
+    for (x, grad) in &coarse.sigma {
+        let r = design.rows_at(x, &mut scratch, &mut buf, Some(grad));
+        push_rows(&mut rows, r);
+    }
+    // The check grid's rows, computed once (θ only enters through the affine entries).
+    let fine = sample(&sys, opts.verify_grid);
+    let mut fine_rows: Vec<PointRows> = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
+    for x in &fine.plus {
+        fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, None));
+    }
+    for (x, g) in &fine.sigma {
+        fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, Some(g)));
+    }
+    let tol = 1e-9 * sys.c_bar.abs().max(1.0);
+
+    let mut theta = vec![0.0; p];
+    let mut effort = 0.0;
+    let mut rounds = 0;
+    let mut certificate = None;
+    let infeasible = |e: SynthesisError| match e {
+        SynthesisError::Infeasible { .. } => SynthesisError::Infeasible {
+            basis: opts.basis.to_string(),
+            hint: if matches!(opts.basis, Basis::Monomials(d) if d < 3) {
+                "; try a richer basis, e.g. monomials:3, or a smaller C_d".into()
+            } else {
+                "; try another basis or a smaller C_d".into()
+            },
+        },
+        other => other,
+    };
+    loop {
+        rounds += 1;
+        if rows.is_empty() {
+            // No point of S̄⁺ in C_d: u⁺ is never used.
+            warnings.push("S̄⁺ ∩ C_d has no sampled point: u⁺ = 0 is enough".into());
+            theta = vec![0.0; p];
+            break;
+        }
+        let (th, eff) = solve_lp(&design, &rows, opts).map_err(infeasible)?;
+        let worst = |t: &[f64]| -> Vec<(f64, usize)> {
+            let mut v: Vec<(f64, usize)> = fine_rows
+                .iter()
+                .enumerate()
+                .filter_map(|(i, r)| {
+                    let excess = r
+                        .constraints
+                        .iter()
+                        .map(|c| {
+                            if c.equality {
+                                c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
+                            } else {
+                                design.mu_of(&c.a, t) - c.limit
+                            }
+                        })
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    (excess > tol).then_some((excess, i))
+                })
+                .collect();
+            v.sort_by(|a, b| b.0.total_cmp(&a.0));
+            v
+        };
+        // The effort of a θ on the LP's own points, to compare roundings with the optimum.
+        let effort_of = |t: &[f64]| -> f64 {
+            match opts.objective {
+                Objective::SumAbs => t.iter().map(|v| v.abs()).sum(),
+                Objective::MaxAbs => rows
+                    .iter()
+                    .filter(|r| !r.sigma)
+                    .flat_map(|r| r.inputs.iter().map(|l| l.value(t).abs()))
+                    .fold(0.0, f64::max),
+            }
+        };
+        let optimum = effort_of(&th);
+        // The shortest decimal rounding of θ that still passes the check grid at (nearly)
+        // the optimal effort.
+        let (th, bad) = (1..=15)
+            .map(|d| round_significant(&th, d))
+            .find_map(|t| {
+                if effort_of(&t) > optimum * (1.0 + 1e-6) + 1e-12 {
+                    return None;
+                }
+                let b = worst(&t);
+                b.is_empty().then_some((t, b))
+            })
+            .unwrap_or_else(|| {
+                let b = worst(&th);
+                (th.iter().map(|v| v + 0.0).collect(), b)
+            });
+        theta = th;
+        effort = eff;
+        if !bad.is_empty() {
+            if rounds >= opts.max_rounds {
+                warnings.push(format!(
+                    "{} check-grid points still violate the conditions after {rounds} rounds",
+                    bad.len()
+                ));
+                break;
+            }
+            let mut added = 0;
+            for &(_, i) in bad.iter().take(256) {
+                let r = &fine_rows[i];
+                let grad = fine
+                    .sigma
+                    .iter()
+                    .find(|(x, _)| *x == r.x)
+                    .map(|(_, g)| g.as_slice());
+                let again = design.rows_at(&r.x, &mut scratch, &mut buf, grad);
+                if push_rows(&mut rows, again) {
+                    added += 1;
+                }
+            }
+            if added == 0 {
+                warnings.push(
+                    "the check grid's violations are already in the LP (solver tolerance)".into(),
+                );
+                break;
+            }
+            continue;
+        }
+        // The grid holds: certify, and refine on a proved counterexample.
+        let Some(copts) = &opts.certify else { break };
+        let text = law_text(&sys, &design.basis, &theta, m);
+        let cand = System::new(&with_u_plus(sc, &text))?;
+        match certify::certify(&cand, copts) {
+            Ok(cert) => {
+                let cx = cert.counterexample.clone();
+                certificate = Some(cert);
+                match cx {
+                    Some(cx) if cx.condition == 1 && rounds < opts.max_rounds => {
+                        let r = design.rows_at(&cx.x, &mut scratch, &mut buf, None);
+                        if !push_rows(&mut rows, r) {
+                            break;
+                        }
+                        certificate = None;
+                    }
+                    _ => break,
+                }
+            }
+            Err(e) => {
+                warnings.push(format!("not certified: {e}"));
+                break;
+            }
+        }
+    }
+    let u_plus = law_text(&sys, &design.basis, &theta, m);
+    let final_sys = System::new(&with_u_plus(sc, &u_plus))?;
+    let check = analysis::check_conditions(&final_sys, opts.verify_grid);
+    if let Some(c2) = check.conditions.get(1)
+        && !c2.holds
+    {
+        warnings.push(format!(
+            "condition 2 fails (worst μ(∂F⁻/∂x) = {:.4} at {:?}): u⁺ cannot fix S̄⁻; change u⁻, c̄ or C_d",
+            c2.worst.unwrap_or(f64::NAN),
+            c2.at.clone().unwrap_or_default()
+        ));
+    }
+    if certificate.is_none()
+        && !rows.is_empty()
+        && let Some(copts) = &opts.certify
+        && let Ok(cert) = certify::certify(&final_sys, copts)
+    {
+        certificate = Some(cert);
+    }
+    Ok(Synthesis {
+        u_plus,
+        basis: design.basis.clone(),
+        theta: (0..m)
+            .map(|j| theta[j * design.k..(j + 1) * design.k].to_vec())
+            .collect(),
+        objective: opts.objective,
+        effort,
+        rounds,
+        constraint_points: rows.len(),
+        sigma_points: rows.iter().filter(|r| r.sigma).count(),
+        check,
+        certificate,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_parses_monomials_and_functions() {
+        assert_eq!(Basis::parse("monomials:3"), Ok(Basis::Monomials(3)));
+        assert_eq!(
+            Basis::parse("x2, atan2(x1, x2) ,x1^2"),
+            Ok(Basis::Functions(vec![
+                "x2".into(),
+                "atan2(x1, x2)".into(),
+                "x1^2".into()
+            ]))
+        );
+        assert!(Basis::parse("x1,,x2").is_err());
+        let names = vec!["x1".to_string(), "x2".to_string()];
+        assert_eq!(
+            Basis::Monomials(2).terms(&names, &[0, 1]),
+            vec!["1", "x1", "x2", "x1^2", "x1*x2", "x2^2"]
+        );
+    }
+}

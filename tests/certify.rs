@@ -1,0 +1,102 @@
+//! Interval branch-and-bound certificates: the paper's Example 1 design is proved on the
+//! whole box, a weaker gain is refuted at a proved point.
+
+use contraction_lab::core::certify::{CertifyOptions, Verdict, certify};
+use contraction_lab::core::reference::shipped;
+use contraction_lab::core::system::System;
+
+fn ex1_with(u_plus: &str) -> System {
+    let mut s = shipped("example1");
+    s.u_plus = Some(vec![u_plus.into()]);
+    System::new(&s).unwrap()
+}
+
+#[test]
+fn example1_switched_design_is_certified_at_rate_c_bar_minus_delta() {
+    let sys = ex1_with("-10*x2");
+    let cert = certify(&sys, &CertifyOptions::default()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert_eq!(cert.undecided, 0);
+    assert!(cert.counterexample.is_none());
+    approx::assert_relative_eq!(cert.rate, 2.0 - 1e-6, epsilon = 1e-15);
+    approx::assert_relative_eq!(cert.certified_fraction, 1.0, epsilon = 1e-12);
+}
+
+#[test]
+fn example1_at_exactly_c_bar_cannot_be_proved_in_floating_point() {
+    // The design has zero margin at x2 = 7: with δ = 0 outward rounding leaves the
+    // boundary boxes undecided (never a false certificate, never a false counterexample).
+    let sys = ex1_with("-10*x2");
+    let opts = CertifyOptions {
+        delta: 0.0,
+        max_depth: 20,
+        ..Default::default()
+    };
+    let cert = certify(&sys, &opts).unwrap();
+    assert_eq!(cert.verdict, Verdict::Undecided);
+    assert!(cert.undecided > 0);
+}
+
+#[test]
+fn example1_with_gain_five_has_a_proved_counterexample() {
+    let sys = ex1_with("-5*x2");
+    let cert = certify(&sys, &CertifyOptions::default()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Counterexample);
+    let cx = cert.counterexample.unwrap();
+    assert_eq!(cx.condition, 1);
+    // μ1(∂F⁺/∂x) = max(−4, 2 x2 − 11) > −2 exactly for x2 > 4.5 (and x2 ≤ 7 in C_d).
+    assert!(cx.x[1] > 4.5 && cx.x[1] <= 7.0, "{:?}", cx.x);
+    approx::assert_relative_eq!(cx.mu_lower, 2.0 * cx.x[1] - 11.0, epsilon = 1e-9);
+    assert!(cx.mu_lower > cx.limit);
+}
+
+#[test]
+fn example2_global_design_is_certified_on_its_box() {
+    let sys = System::new(&shipped("example2")).unwrap();
+    let cert = certify(&sys, &CertifyOptions::default()).unwrap();
+    assert_eq!(
+        cert.verdict,
+        Verdict::Certified,
+        "{:?}",
+        cert.counterexample
+    );
+}
+
+#[test]
+fn condition_three_failure_is_never_certified() {
+    // u⁺ = 40 − 10·x2 satisfies condition 1 (μ1 = max(−4, 2·x2 − 16) ≤ −2 on x2 ≤ 7) but
+    // not condition 3: on Σ (x2 = 2) u⁺ = 20 and μ1(g u⁺ ∇Hᵀ) = 4u⁺ + 2|u⁺| = 120 > 0.
+    let sys = ex1_with("40 - 10*x2");
+    let opts = CertifyOptions {
+        max_depth: 24,
+        time_limit_secs: 5.0,
+        ..Default::default()
+    };
+    let cert = certify(&sys, &opts).unwrap();
+    assert_eq!(cert.verdict, Verdict::Undecided);
+    // The undecided boxes are the ones along Σ.
+    for b in cert
+        .boxes
+        .iter()
+        .filter(|b| b.verdict == Verdict::Undecided)
+    {
+        assert!(b.lo[1] <= 2.0 && b.hi[1] >= 2.0, "{b:?}");
+    }
+}
+
+#[test]
+fn certificate_counts_add_up() {
+    let sys = ex1_with("-10*x2");
+    let cert = certify(&sys, &CertifyOptions::default()).unwrap();
+    eprintln!(
+        "leaves {} evaluated {} depth {} {:.4}s",
+        cert.boxes.len(),
+        cert.evaluated,
+        cert.max_depth_reached,
+        cert.elapsed_secs
+    );
+    assert_eq!(
+        cert.boxes.len(),
+        cert.certified + cert.undecided + cert.counterexample_boxes
+    );
+}

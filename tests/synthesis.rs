@@ -1,0 +1,83 @@
+//! LP synthesis of u⁺: the paper's two designs come out by themselves.
+
+use approx::assert_relative_eq;
+use contraction_lab::core::certify::Verdict;
+use contraction_lab::core::reference::shipped;
+use contraction_lab::core::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+
+fn opts(basis: &str, objective: Objective) -> SynthesisOptions {
+    SynthesisOptions {
+        basis: Basis::parse(basis).unwrap(),
+        objective,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn example1_gain_on_x2_is_minus_ten_at_minimal_effort() {
+    // Column 2 of μ1(∂F⁺/∂x) is 2·x2 − 6 + 2θ + |θ| ≤ −2 on 2 ≤ x2 ≤ 7, i.e. θ ≤ −10; the
+    // smallest |θ| (either effort) is θ = −10.
+    for objective in [Objective::MaxAbs, Objective::SumAbs] {
+        let s = synthesize(&shipped("example1"), &opts("x2", objective)).unwrap();
+        eprintln!(
+            "{objective:?}: {:?} rounds {} pts {}",
+            s.u_plus, s.rounds, s.constraint_points
+        );
+        assert_relative_eq!(s.theta[0][0], -10.0, epsilon = 1e-9);
+        assert_eq!(s.u_plus, vec!["-10*x2"]);
+        assert!(s.check.holds, "{:?}", s.check);
+        assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+    }
+}
+
+#[test]
+fn example2_sparsest_law_is_the_papers_quadratic() {
+    // On the box |x2| ≤ R the condition is (1 + θ) x2 ≤ 2 on 2 ≤ x2 ≤ R for u⁺ = θ x2²:
+    // θ* = −1 + 2/R (R = 50: −0.96), → −1 (the paper's u⁺ = −x2²) as R → ∞. With all
+    // monomials up to degree 2 and the Σ|θ| effort the LP picks x2² alone.
+    let s = synthesize(
+        &shipped("example2"),
+        &opts("monomials:2", Objective::SumAbs),
+    )
+    .unwrap();
+    eprintln!(
+        "{:?} {:?} rounds {} pts {}",
+        s.u_plus, s.theta, s.rounds, s.constraint_points
+    );
+    let basis = &s.basis;
+    for (k, t) in s.theta[0].iter().enumerate() {
+        if basis[k] == "x2^2" {
+            assert_relative_eq!(*t, -1.0 + 2.0 / 50.0, epsilon = 1e-7);
+        } else {
+            assert!(t.abs() < 1e-9, "{} has {t}", basis[k]);
+        }
+    }
+    assert!(s.check.holds, "{:?}", s.check);
+    assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+}
+
+#[test]
+fn example2_peak_effort_law_vanishes_on_sigma() {
+    // Minimising max |u⁺| over 2 ≤ x2 ≤ 50: u⁺(2) ≤ 0 (condition 3) and ∂u⁺/∂x2 ≤ 4 − 2·x2
+    // (condition 1) force u⁺(50) ≤ −48², attained only by u⁺ = −(x2 − 2)².
+    let s = synthesize(
+        &shipped("example2"),
+        &opts("monomials:2", Objective::MaxAbs),
+    )
+    .unwrap();
+    eprintln!(
+        "{:?} {:?} rounds {} pts {}",
+        s.u_plus, s.theta, s.rounds, s.constraint_points
+    );
+    let want = |t: &str| match t {
+        "1" => -4.0,
+        "x2" => 4.0,
+        "x2^2" => -1.0,
+        _ => 0.0,
+    };
+    for (k, t) in s.theta[0].iter().enumerate() {
+        assert_relative_eq!(*t, want(&s.basis[k]), epsilon = 1e-6, max_relative = 1e-6);
+    }
+    assert_relative_eq!(s.effort, 48.0 * 48.0, max_relative = 1e-6);
+    assert!(s.check.holds);
+}
