@@ -155,3 +155,56 @@ fn opening_a_scenario_replaces_the_views_and_a_bad_file_keeps_them() {
     );
     h.get_by_label_contains("could not open broken.toml");
 }
+
+#[test]
+fn synthesize_button_fills_u_plus_and_certifies_it() {
+    let mut h = harness();
+    h.state_mut().editor.u_plus = vec!["0".into()];
+    h.state_mut().rebuild();
+    h.run_steps(4);
+    h.get_by_label("a condition fails");
+    h.state_mut().design.basis = "x2".into();
+    h.get_by_label("Synthesize").click();
+    let mut steps = 0;
+    while steps < 200 && (h.state().model.design.certificate.is_none() || h.state().busy()) {
+        h.run_steps(1);
+        steps += 1;
+    }
+    let pg = h.state();
+    assert_eq!(pg.editor.u_plus, vec!["-10*x2".to_string()]);
+    let cert = pg
+        .model
+        .design
+        .certificate
+        .as_ref()
+        .expect("certified after synthesis");
+    assert_eq!(
+        cert.verdict,
+        contraction_lab::core::certify::Verdict::Certified
+    );
+    h.get_by_label_contains("CERTIFIED at rate");
+    h.get_by_label("all three conditions hold");
+    h.get_by_label("certificate");
+}
+
+#[test]
+fn certify_button_draws_a_counterexample_for_a_weak_gain() {
+    let mut h = harness();
+    h.state_mut().editor.u_plus = vec!["-5*x2".into()];
+    h.state_mut().rebuild();
+    h.run_steps(3);
+    h.get_by_label("Certify").click();
+    let mut steps = 0;
+    while steps < 400 && h.state().model.design.certificate.is_none() {
+        h.run_steps(1);
+        steps += 1;
+    }
+    let cert = h.state().model.design.certificate.clone().unwrap();
+    assert_eq!(
+        cert.verdict,
+        contraction_lab::core::certify::Verdict::Counterexample
+    );
+    // Mapped exhaustively in the playground: the failing band 4.5 < x2 ≤ 7 is red.
+    assert!(cert.counterexample_boxes > 1);
+    h.get_by_label_contains("COUNTEREXAMPLE");
+}

@@ -334,6 +334,8 @@ pub struct Quantities {
 struct Judgement {
     /// Largest excess over a needed limit (≤ 0 when the box is certified).
     excess: f64,
+    /// Condition 1 or 2 provably fails on the whole box.
+    fails_everywhere: bool,
 }
 
 fn max_of(v: &[Interval]) -> Interval {
@@ -491,12 +493,16 @@ impl Quantities {
         let h = max_of(hb);
         let limit = -self.rate;
         let mut excess = f64::NEG_INFINITY;
+        let plus = max_of(&out[l.plus.clone()]);
+        let minus = max_of(&out[l.minus.clone()]);
         if h.hi >= 0.0 {
-            excess = excess.max(max_of(&out[l.plus.clone()]).hi - limit);
+            excess = excess.max(plus.hi - limit);
         }
         if h.lo <= 0.0 && !self.cond2_by_construction {
-            excess = excess.max(max_of(&out[l.minus.clone()]).hi - limit);
+            excess = excess.max(minus.hi - limit);
         }
+        let fails_everywhere = (h.lo > 0.0 && plus.lo > limit)
+            || (!self.cond2_by_construction && h.hi < 0.0 && minus.lo > limit);
         if h.lo <= 0.0 && h.hi >= 0.0 {
             for (k, r) in l.cond3.iter().enumerate() {
                 let hk = hb[k];
@@ -514,7 +520,10 @@ impl Quantities {
         if excess.is_nan() {
             excess = f64::INFINITY;
         }
-        Judgement { excess }
+        Judgement {
+            excess,
+            fails_everywhere,
+        }
     }
 
     /// A proved violation of condition 1 or 2 at the point `x`, if there is one.
@@ -554,7 +563,7 @@ impl Quantities {
 struct Pending {
     bx: Vec<Interval>,
     depth: u32,
-    excess: f64,
+    judgement: Option<Judgement>,
 }
 
 /// A resumable branch-and-bound: call [`Certifier::step`] until it says it is done (the
@@ -616,7 +625,7 @@ impl Certifier {
             queue: std::collections::VecDeque::from([Pending {
                 bx,
                 depth: 0,
-                excess: f64::INFINITY,
+                judgement: None,
             }]),
             leaves: Vec::new(),
             counterexample: None,
@@ -664,32 +673,47 @@ impl Certifier {
             let Some(mut p) = self.queue.pop_front() else {
                 return true;
             };
-            if p.excess.is_infinite() && p.depth == 0 {
-                p.excess = self.q.judge(&p.bx, &mut self.regs, &mut self.out).excess;
-                self.evaluated += 1;
-            }
-            if p.excess <= 0.0 {
+            let j = match p.judgement {
+                Some(j) => j,
+                None => {
+                    self.evaluated += 1;
+                    self.q.judge(&p.bx, &mut self.regs, &mut self.out)
+                }
+            };
+            p.judgement = Some(j);
+            if j.excess <= 0.0 {
                 self.leaf(&p, Verdict::Certified);
                 continue;
             }
             let centre: Vec<f64> = p.bx.iter().map(|i| i.mid()).collect();
-            if let Some(cx) = self.q.violation_at(&centre, &mut self.regs, &mut self.out) {
-                if self.counterexample.is_none() {
-                    self.counterexample = Some(cx);
-                }
+            let violation = self.q.violation_at(&centre, &mut self.regs, &mut self.out);
+            let violated = violation.is_some();
+            if let Some(cx) = violation
+                && self.counterexample.is_none()
+            {
+                self.counterexample = Some(cx);
+            }
+            if violated && self.opts.stop_at_counterexample {
                 self.leaf(&p, Verdict::Counterexample);
-                if self.opts.stop_at_counterexample {
-                    // Whatever is left is not looked at: it counts as undecided.
-                    return true;
-                }
+                // Whatever is left is not looked at: it counts as undecided.
+                return true;
+            }
+            if j.fails_everywhere {
+                // Proved to fail on all of it: no point in splitting.
+                self.leaf(&p, Verdict::Counterexample);
                 continue;
             }
             if p.depth >= self.opts.max_depth || self.axes.is_empty() {
-                self.leaf(&p, Verdict::Undecided);
+                let v = if violated {
+                    Verdict::Counterexample
+                } else {
+                    Verdict::Undecided
+                };
+                self.leaf(&p, v);
                 continue;
             }
             // Try each axis; keep the split whose worse half is best.
-            let mut best: Option<(f64, Pending, Pending)> = None;
+            let mut best: Option<((f64, f64, f64), Pending, Pending)> = None;
             for &i in &self.axes {
                 let iv = p.bx[i];
                 let mid = iv.mid();
@@ -700,24 +724,42 @@ impl Certifier {
                 let mut b = p.bx.clone();
                 a[i] = Interval::new(iv.lo, mid);
                 b[i] = Interval::new(mid, iv.hi);
-                let ea = self.q.judge(&a, &mut self.regs, &mut self.out).excess;
-                let eb = self.q.judge(&b, &mut self.regs, &mut self.out).excess;
+                let ja = self.q.judge(&a, &mut self.regs, &mut self.out);
+                let jb = self.q.judge(&b, &mut self.regs, &mut self.out);
+                // A child that is settled (certified, or failing everywhere) scores best;
+                // otherwise its excess says how far it is from being certified.
+                let score = |j: &Judgement| {
+                    if j.excess <= 0.0 || j.fails_everywhere {
+                        f64::NEG_INFINITY
+                    } else {
+                        j.excess
+                    }
+                };
+                let (ea, eb) = (score(&ja), score(&jb));
                 self.evaluated += 2;
-                // Prefer the lower worst excess; break ties towards the widest side.
+                // Lexicographic: the lower worse half, then the lower better half (a split
+                // that settles one side wins a tie), then the widest side.
                 let rel = (iv.hi - iv.lo) / self.scale[i];
-                let key = ea.max(eb) - 1e-12 * rel;
-                if best.as_ref().is_none_or(|(k, _, _)| key < *k) {
+                let key = (ea.max(eb), ea.min(eb), -rel);
+                let better = |k: &(f64, f64, f64)| {
+                    key.0
+                        .total_cmp(&k.0)
+                        .then(key.1.total_cmp(&k.1))
+                        .then(key.2.total_cmp(&k.2))
+                        .is_lt()
+                };
+                if best.as_ref().is_none_or(|(k, _, _)| better(k)) {
                     best = Some((
                         key,
                         Pending {
                             bx: a,
                             depth: p.depth + 1,
-                            excess: ea,
+                            judgement: Some(ja),
                         },
                         Pending {
                             bx: b,
                             depth: p.depth + 1,
-                            excess: eb,
+                            judgement: Some(jb),
                         },
                     ));
                 }
@@ -731,6 +773,20 @@ impl Certifier {
             }
         }
         self.queue.is_empty()
+    }
+
+    /// Processes boxes for about `secs` seconds of wall time (the playground's frame slice);
+    /// returns true when the run is over.
+    pub fn step_for(&mut self, secs: f64) -> bool {
+        let t0 = Instant::now();
+        loop {
+            if self.step(64) {
+                return true;
+            }
+            if t0.elapsed().as_secs_f64() >= secs {
+                return false;
+            }
+        }
     }
 
     /// Boxes evaluated so far.

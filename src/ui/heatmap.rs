@@ -17,6 +17,10 @@ pub struct HeatmapView {
     pub show_sigma: bool,
     /// Outline C_d.
     pub show_cd: bool,
+    /// Draw the certificate's boxes.
+    pub show_boxes: bool,
+    #[serde(skip)]
+    boxes_texture: Option<(egui::TextureHandle, u64)>,
     #[serde(skip)]
     texture: Option<(egui::TextureHandle, (usize, bool, u64))>,
     #[serde(skip)]
@@ -37,6 +41,8 @@ impl Default for HeatmapView {
             closed_loop: false,
             show_sigma: true,
             show_cd: true,
+            show_boxes: true,
+            boxes_texture: None,
             texture: None,
             scale: 1.0,
             jump: None,
@@ -80,6 +86,10 @@ impl HeatmapView {
             ui.checkbox(&mut self.closed_loop, "closed loop");
             ui.checkbox(&mut self.show_sigma, "Σ");
             ui.checkbox(&mut self.show_cd, "C_d");
+            if model.design.certificate.is_some() {
+                ui.checkbox(&mut self.show_boxes, "certificate")
+                    .on_hover_text("green: certified, amber: undecided, red: counterexample");
+            }
             if ui.button("reset view").clicked() {
                 self.bounds_set = false;
             }
@@ -133,6 +143,43 @@ impl HeatmapView {
                 }
             }
         }
+        // The certificate's leaves, rasterised once per certificate over C_d's window.
+        let overlay = match (&model.design.certificate, self.show_boxes) {
+            (Some(cert), true) => {
+                let gen_ = model.design.generation;
+                if self.boxes_texture.as_ref().is_none_or(|(_, g)| *g != gen_) {
+                    let region = sys.scenario.region_box();
+                    let img = boxes_image(cert, &region, ax, ay, 512);
+                    self.boxes_texture = Some((
+                        ui.ctx()
+                            .load_texture("certificate", img, egui::TextureOptions::NEAREST),
+                        gen_,
+                    ));
+                }
+                let region = sys.scenario.region_box();
+                let outlines: Vec<Vec<[f64; 2]>> = if cert.boxes.len() <= 400 {
+                    cert.boxes
+                        .iter()
+                        .map(|b| {
+                            let (x0, x1, y0, y1) = (b.lo[ax], b.hi[ax], b.lo[ay], b.hi[ay]);
+                            vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]
+                        })
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                self.boxes_texture.as_ref().map(|(t, _)| {
+                    (
+                        t.id(),
+                        region[ax],
+                        region[ay],
+                        outlines,
+                        cert.counterexample.as_ref().map(|c| [c.x[ax], c.x[ay]]),
+                    )
+                })
+            }
+            _ => None,
+        };
         let Some((tex, _)) = &self.texture else {
             return;
         };
@@ -183,6 +230,26 @@ impl HeatmapView {
                     (slice.y[1] - slice.y[0]) as f32,
                 );
                 pui.image(PlotImage::new("μ + c_bar", tex_id, centre, size));
+                if let Some((id, rx, ry, outlines, cx)) = &overlay {
+                    let c = PlotPoint::new(0.5 * (rx[0] + rx[1]), 0.5 * (ry[0] + ry[1]));
+                    let sz = egui::vec2((rx[1] - rx[0]) as f32, (ry[1] - ry[0]) as f32);
+                    pui.image(PlotImage::new("certificate boxes", *id, c, sz));
+                    for o in outlines {
+                        pui.line(
+                            Line::new("certificate boxes", o.clone())
+                                .color(egui::Color32::from_rgba_unmultiplied(20, 20, 20, 160))
+                                .width(1.0),
+                        );
+                    }
+                    if let Some(p) = cx {
+                        pui.points(
+                            Points::new("counterexample", vec![*p])
+                                .radius(7.0)
+                                .shape(egui_plot::MarkerShape::Cross)
+                                .color(egui::Color32::from_rgb(200, 0, 0)),
+                        );
+                    }
+                }
                 if show_sigma {
                     for line in &sigma {
                         pui.line(
@@ -286,6 +353,55 @@ impl HeatmapView {
         };
         ui.label(egui::RichText::new(text).monospace().small());
     }
+}
+
+/// The certificate's leaves projected on the (ax, ay) plane of C_d as a translucent image:
+/// each pixel takes the worst verdict of the boxes over it (counterexample, then undecided,
+/// then certified), so for n > 2 it is the worst over the hidden states.
+pub fn boxes_image(
+    cert: &crate::core::certify::Certificate,
+    region: &[[f64; 2]],
+    ax: usize,
+    ay: usize,
+    size: usize,
+) -> egui::ColorImage {
+    use crate::core::certify::Verdict;
+    let (rx, ry) = (region[ax], region[ay]);
+    let (w, h) = ((rx[1] - rx[0]).max(1e-300), (ry[1] - ry[0]).max(1e-300));
+    let mut rank = vec![0u8; size * size];
+    for b in &cert.boxes {
+        let r = match b.verdict {
+            Verdict::Certified => 1,
+            Verdict::Undecided => 2,
+            Verdict::Counterexample => 3,
+        };
+        let px =
+            |v: f64, lo: f64, span: f64| ((v - lo) / span * size as f64).clamp(0.0, size as f64);
+        let (i0, i1) = (px(b.lo[ax], rx[0], w), px(b.hi[ax], rx[0], w));
+        let (j0, j1) = (px(b.lo[ay], ry[0], h), px(b.hi[ay], ry[0], h));
+        let (i0, mut i1) = (i0.floor() as usize, i1.ceil() as usize);
+        let (j0, mut j1) = (j0.floor() as usize, j1.ceil() as usize);
+        i1 = i1.max(i0 + 1).min(size);
+        j1 = j1.max(j0 + 1).min(size);
+        for j in j0.min(size - 1)..j1 {
+            // Image rows go top to bottom.
+            let row = size - 1 - j;
+            for i in i0.min(size - 1)..i1 {
+                let p = &mut rank[row * size + i];
+                *p = (*p).max(r);
+            }
+        }
+    }
+    let pixels = rank
+        .into_iter()
+        .map(|r| match r {
+            1 => egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70),
+            2 => egui::Color32::from_rgba_unmultiplied(255, 170, 0, 170),
+            3 => egui::Color32::from_rgba_unmultiplied(220, 0, 0, 170),
+            _ => egui::Color32::TRANSPARENT,
+        })
+        .collect();
+    egui::ColorImage::new([size, size], pixels)
 }
 
 /// A vertical colour bar for v = μ + c_bar ∈ [−s, s] with the −c_bar level (v = 0) marked.

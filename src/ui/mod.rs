@@ -7,6 +7,7 @@ pub mod colormap;
 pub mod compute;
 pub mod conditions;
 pub mod decay;
+pub mod design;
 pub mod editor;
 pub mod export;
 pub mod heatmap;
@@ -149,6 +150,8 @@ pub struct Playground {
     pub decay: decay::DecayView,
     /// The conditions panel.
     pub conditions: conditions::ConditionsView,
+    /// The design assistant panel.
+    pub design: design::DesignView,
     /// Offset of y0 from the clicked x0.
     pub pair_offset: [f64; 2],
     /// Final time of launched pairs (s).
@@ -196,6 +199,8 @@ pub struct Model {
     pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
+    /// Synthesis and certification in progress and their results.
+    pub design: design::DesignState,
     /// Where the central view was drawn last frame (for PNG export).
     view_rect: Option<egui::Rect>,
     /// A screenshot requested for export arrives here.
@@ -218,6 +223,7 @@ impl Playground {
             phase: phase::PhaseView::default(),
             decay: decay::DecayView::default(),
             conditions: conditions::ConditionsView::default(),
+            design: design::DesignView::default(),
             pair_offset: [1.0, 1.0],
             pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
             tab: Tab::Heatmap,
@@ -241,6 +247,7 @@ impl Playground {
         {
             Ok((_, sys)) => {
                 self.editor.error = None;
+                self.model.design.invalidate();
                 let sys = Arc::new(sys);
                 let slice = self
                     .model
@@ -322,6 +329,7 @@ impl Playground {
             }
         }
         self.receive();
+        self.poll_design();
         if let Some(job) = &mut self.model.local_job
             && let Some(a) = job.step(0.008)
         {
@@ -364,6 +372,131 @@ impl Playground {
         }
     }
 
+    /// Advances the design assistant: a certification slice, a finished synthesis.
+    fn poll_design(&mut self) {
+        if let Some(c) = &mut self.model.design.certifier
+            && c.step_for(0.008)
+        {
+            self.finish_certificate();
+        }
+        let done = self
+            .model
+            .design
+            .synthesis_rx
+            .as_ref()
+            .and_then(|rx| match rx.try_recv() {
+                Ok(r) => Some(Some(r)),
+                Err(mpsc::TryRecvError::Empty) => None,
+                Err(mpsc::TryRecvError::Disconnected) => Some(None),
+            });
+        if let Some(r) = done {
+            self.model.design.synthesis_rx = None;
+            if let Some(r) = r {
+                self.synthesis_done(r);
+            }
+        }
+    }
+
+    fn finish_certificate(&mut self) {
+        if let Some(c) = self.model.design.certifier.take() {
+            let cert = c.finish();
+            self.model.status = format!(
+                "certificate: {} ({} certified, {} undecided boxes)",
+                cert.verdict.as_str(),
+                cert.certified,
+                cert.undecided
+            );
+            self.model.design.certificate = Some(Arc::new(cert));
+            self.model.design.generation += 1;
+        }
+    }
+
+    /// Runs what the design panel asked for.
+    pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
+        use crate::core::synthesis::{Basis, SynthesisOptions, synthesize};
+        match action {
+            design::DesignAction::Stop => self.finish_certificate(),
+            design::DesignAction::Certify => self.start_certificate(),
+            design::DesignAction::Synthesize => {
+                let sc = match self.editor.to_scenario() {
+                    Ok(sc) => sc,
+                    Err(e) => {
+                        self.model.design.synthesis =
+                            Some(Err(format!("fix the system first: {e}")));
+                        return;
+                    }
+                };
+                let basis = match Basis::parse(&self.design.basis) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        self.model.design.synthesis = Some(Err(format!("basis: {e}")));
+                        return;
+                    }
+                };
+                let opts = SynthesisOptions {
+                    basis,
+                    objective: self.design.objective,
+                    // The playground certifies afterwards, a slice per frame.
+                    certify: None,
+                    ..Default::default()
+                };
+                let run = move || synthesize(&sc, &opts).map_err(|e| e.to_string());
+                // Through a slot, so that a platform without threads runs it here instead.
+                let slot = Arc::new(std::sync::Mutex::new(Some(run)));
+                let (tx, rx) = mpsc::channel();
+                let worker = Arc::clone(&slot);
+                let spawned = platform.spawn(Box::new(move || {
+                    if let Some(run) = worker.lock().ok().and_then(|mut s| s.take()) {
+                        let _ = tx.send(run());
+                    }
+                }));
+                if spawned {
+                    // A synchronous platform has already answered; a thread answers later.
+                    self.model.design.synthesis_rx = Some(rx);
+                    self.poll_design();
+                } else if let Some(run) = slot.lock().ok().and_then(|mut s| s.take()) {
+                    // No threads (web): the LP runs in this frame.
+                    self.synthesis_done(run());
+                }
+            }
+        }
+    }
+
+    fn synthesis_done(&mut self, r: Result<crate::core::synthesis::Synthesis, String>) {
+        match &r {
+            Ok(s) => {
+                self.editor.u_plus = s.u_plus.clone();
+                self.rebuild();
+                self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
+                self.start_certificate();
+            }
+            Err(e) => self.model.status = format!("synthesis failed: {e}"),
+        }
+        self.model.design.synthesis = Some(r);
+    }
+
+    fn start_certificate(&mut self) {
+        use crate::core::certify::{Certifier, CertifyOptions};
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let opts = CertifyOptions {
+            delta: self.design.delta,
+            max_depth: self.design.max_depth,
+            time_limit_secs: self.design.time_limit_secs,
+            stop_at_counterexample: false,
+            ..Default::default()
+        };
+        match Certifier::new(&sys, opts) {
+            Ok(c) => {
+                self.model.design.certifier = Some(c);
+                self.model.design.certificate = None;
+                self.model.design.generation += 1;
+            }
+            Err(e) => self.model.status = format!("cannot certify: {e}"),
+        }
+    }
+
     /// Takes a finished analysis from the worker, if one has arrived.
     fn receive(&mut self) {
         let Some(rx) = &self.model.receiver else {
@@ -386,7 +519,7 @@ impl Playground {
 
     /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
     pub fn busy(&self) -> bool {
-        self.model.running || self.model.pending
+        self.model.running || self.model.pending || self.model.design.busy()
     }
 
     /// Progress of the in-frame job (web), if any.
@@ -466,6 +599,11 @@ impl Playground {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     if let Some(jump) = self.conditions.ui(ui, &self.model) {
                         self.heatmap.jump_to(jump);
+                        self.tab = Tab::Heatmap;
+                    }
+                    ui.separator();
+                    if let Some(action) = self.design.ui(ui, &self.model) {
+                        self.design_action(action, platform);
                         self.tab = Tab::Heatmap;
                     }
                 });

@@ -1,0 +1,214 @@
+//! The design assistant panel: synthesize u⁺ by LP from a basis, and certify the three
+//! conditions on all of C_d by interval branch-and-bound (the boxes are drawn on the heatmap).
+
+use std::sync::Arc;
+
+use crate::core::certify::{Certificate, Certifier, Verdict};
+use crate::core::synthesis::{Objective, Synthesis};
+
+use super::{Model, plain};
+
+/// Design-panel settings (persisted).
+#[derive(Debug, Clone, serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct DesignView {
+    /// `monomials:D` or comma-separated basis functions.
+    pub basis: String,
+    /// Effort objective.
+    pub objective: Objective,
+    /// Certified rate is c̄ − δ.
+    pub delta: f64,
+    /// Branch-and-bound depth budget.
+    pub max_depth: u32,
+    /// Branch-and-bound time budget (s).
+    pub time_limit_secs: f64,
+}
+
+impl Default for DesignView {
+    fn default() -> Self {
+        Self {
+            basis: "monomials:2".into(),
+            objective: Objective::MaxAbs,
+            delta: 1e-6,
+            max_depth: 40,
+            time_limit_secs: 10.0,
+        }
+    }
+}
+
+/// What the user asked the panel for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DesignAction {
+    /// Run the LP synthesis and put the law into u⁺.
+    Synthesize,
+    /// Certify the current system.
+    Certify,
+    /// Stop a running certification.
+    Stop,
+}
+
+/// Live design state (not persisted).
+#[derive(Default)]
+pub struct DesignState {
+    /// A running certification, advanced a slice per frame.
+    pub certifier: Option<Certifier>,
+    /// The last finished certificate.
+    pub certificate: Option<Arc<Certificate>>,
+    /// Bumped whenever `certificate` changes (the heatmap re-rasterises its overlay).
+    pub generation: u64,
+    /// The last synthesis, or why it failed.
+    pub synthesis: Option<Result<Synthesis, String>>,
+    /// A synthesis running on a worker thread.
+    pub synthesis_rx: Option<std::sync::mpsc::Receiver<Result<Synthesis, String>>>,
+}
+
+impl DesignState {
+    /// Whether something is running.
+    pub fn busy(&self) -> bool {
+        self.certifier.is_some() || self.synthesis_rx.is_some()
+    }
+
+    /// Drops results that belong to another system.
+    pub fn invalidate(&mut self) {
+        self.certifier = None;
+        if self.certificate.take().is_some() {
+            self.generation += 1;
+        }
+    }
+}
+
+impl DesignView {
+    /// Draws the panel; returns what the user asked for.
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<DesignAction> {
+        let mut action = None;
+        let state = &model.design;
+        ui.heading("Design assistant");
+        ui.label("u+ = sum of theta_k phi_k, by LP (norms 1 and inf)");
+        ui.horizontal(|ui| {
+            let l = ui.label("basis");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.basis)
+                    .desired_width(150.0)
+                    .hint_text("monomials:2 or x2, x2^2"),
+            )
+            .labelled_by(l.id)
+            .on_hover_text("monomials:D, or functions of the states separated by commas");
+        });
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("effort")
+                .selected_text(match self.objective {
+                    Objective::MaxAbs => "max |u+| on S+",
+                    Objective::SumAbs => "sum |theta|",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.objective, Objective::MaxAbs, "max |u+| on S+");
+                    ui.selectable_value(&mut self.objective, Objective::SumAbs, "sum |theta|");
+                });
+        });
+        ui.add_enabled_ui(state.synthesis_rx.is_none(), |ui| {
+            if ui
+                .button("Synthesize")
+                .on_hover_text("solve the LP, fill u+ and certify the result")
+                .clicked()
+            {
+                action = Some(DesignAction::Synthesize);
+            }
+        });
+        if state.synthesis_rx.is_some() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("solving the LP…");
+            });
+        }
+        match &state.synthesis {
+            Some(Ok(s)) => {
+                for (j, u) in s.u_plus.iter().enumerate() {
+                    ui.label(egui::RichText::new(format!("u+[{}] = {u}", j + 1)).monospace());
+                }
+                ui.label(format!(
+                    "effort {:.4} ({}) · {} points ({} on Sigma) · {} round(s)",
+                    s.effort,
+                    s.objective.as_str(),
+                    s.constraint_points,
+                    s.sigma_points,
+                    s.rounds
+                ));
+                for w in &s.warnings {
+                    ui.colored_label(ui.visuals().warn_fg_color, plain(w));
+                }
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().error_fg_color, plain(e));
+            }
+            None => {}
+        }
+        ui.separator();
+        ui.strong("Certificate on C_d");
+        ui.horizontal(|ui| {
+            let l = ui.label("delta");
+            ui.add(
+                egui::DragValue::new(&mut self.delta)
+                    .speed(1e-7)
+                    .range(0.0..=1.0)
+                    .custom_formatter(|v, _| format!("{v:.1e}")),
+            )
+            .labelled_by(l.id)
+            .on_hover_text("the rate proved is c_bar - delta");
+            let l = ui.label("depth");
+            ui.add(egui::DragValue::new(&mut self.max_depth).range(1..=64))
+                .labelled_by(l.id);
+        });
+        ui.horizontal(|ui| {
+            if state.certifier.is_some() {
+                if ui.button("Stop").clicked() {
+                    action = Some(DesignAction::Stop);
+                }
+                ui.spinner();
+                if let Some(c) = &state.certifier {
+                    ui.label(format!("{} boxes…", c.evaluated()));
+                }
+            } else if ui
+                .button("Certify")
+                .on_hover_text("interval branch-and-bound over C_d")
+                .clicked()
+            {
+                action = Some(DesignAction::Certify);
+            }
+        });
+        if let Some(c) = &state.certificate {
+            let ok = egui::Color32::from_rgb(0, 140, 60);
+            let (text, colour) = match c.verdict {
+                Verdict::Certified => ("CERTIFIED", ok),
+                Verdict::Counterexample => ("COUNTEREXAMPLE", ui.visuals().error_fg_color),
+                Verdict::Undecided => ("UNDECIDED", ui.visuals().warn_fg_color),
+            };
+            ui.colored_label(
+                colour,
+                egui::RichText::new(format!("{text} at rate {}", c.rate)).strong(),
+            );
+            ui.label(format!(
+                "{} certified, {} undecided, {} counterexample boxes · {:.0}% of C_d · {:.2} s",
+                c.certified,
+                c.undecided,
+                c.counterexample_boxes,
+                100.0 * c.certified_fraction,
+                c.elapsed_secs
+            ));
+            if let Some(x) = &c.counterexample {
+                ui.label(format!(
+                    "condition {} fails at {:?}: mu >= {:.5} > {:.5}",
+                    x.condition,
+                    x.x.iter()
+                        .map(|v| (v * 1e4).round() / 1e4)
+                        .collect::<Vec<_>>(),
+                    x.mu_lower,
+                    x.limit
+                ));
+            }
+            for n in &c.notes {
+                ui.small(plain(n));
+            }
+        }
+        action
+    }
+}
