@@ -199,7 +199,7 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Views: heatmap,phase,decay,conditions or all.
+        /// Views: heatmap,phase,decay,conditions,certificate or all.
         #[arg(long, default_value = "all")]
         views: String,
         /// Width in logical points.
@@ -463,6 +463,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 x0,
                 y0,
                 t_end,
+                ..Default::default()
             };
             let manifest = crate::render::render_scenario(&sc, &out, &opts)
                 .map_err(|e| CliError { code: 2, error: e })?;

@@ -23,11 +23,19 @@ pub enum View {
     Decay,
     /// The conditions panel.
     Conditions,
+    /// The heatmap with the interval certificate's boxes over C_d.
+    Certificate,
 }
 
 impl View {
     /// All views, in file order.
-    pub const ALL: [View; 4] = [View::Heatmap, View::Phase, View::Decay, View::Conditions];
+    pub const ALL: [View; 5] = [
+        View::Heatmap,
+        View::Phase,
+        View::Decay,
+        View::Conditions,
+        View::Certificate,
+    ];
 
     /// File stem.
     pub fn name(self) -> &'static str {
@@ -36,6 +44,7 @@ impl View {
             View::Phase => "phase",
             View::Decay => "decay",
             View::Conditions => "conditions",
+            View::Certificate => "certificate",
         }
     }
 
@@ -45,6 +54,7 @@ impl View {
             View::Phase => Tab::Phase,
             View::Decay => Tab::Decay,
             View::Conditions => Tab::Conditions,
+            View::Certificate => Tab::Heatmap,
         }
     }
 
@@ -54,6 +64,9 @@ impl View {
             View::Phase => "phase portrait with the trajectory pair",
             View::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
             View::Conditions => "the conditions of Theorem 3 on C_d",
+            View::Certificate => {
+                "interval certificate on C_d: green certified, amber undecided, purple failing"
+            }
         }
     }
 }
@@ -70,7 +83,7 @@ pub fn parse_views(s: &str) -> anyhow::Result<Vec<View>> {
             .find(|v| v.name() == p.trim())
             .ok_or_else(|| {
                 anyhow!(
-                    "unknown view `{}`; the views are heatmap, phase, decay, conditions (or all)",
+                    "unknown view `{}`; the views are heatmap, phase, decay, conditions, certificate (or all)",
                     p.trim()
                 )
             })?;
@@ -98,6 +111,8 @@ pub struct RenderOptions {
     pub y0: Option<Vec<f64>>,
     /// Pair final time.
     pub t_end: Option<f64>,
+    /// Time budget of the certificate view's branch-and-bound (s).
+    pub certify_secs: f64,
 }
 
 impl Default for RenderOptions {
@@ -110,6 +125,7 @@ impl Default for RenderOptions {
             x0: None,
             y0: None,
             t_end: None,
+            certify_secs: 2.0,
         }
     }
 }
@@ -133,6 +149,8 @@ pub struct Manifest {
     pub adapter: String,
     /// Image size in pixels.
     pub size_px: [u32; 2],
+    /// The interval certificate, when the certificate view was rendered.
+    pub certificate: Option<serde_json::Value>,
 }
 
 /// An offscreen wgpu device with an egui renderer.
@@ -398,7 +416,21 @@ pub fn render_with(
         clock = web_time::Instant::now();
     };
     lap("setup (compile, analysis, pair)");
-    for &view in &opts.views {
+    // The certificate view comes last, so the plain heatmap is drawn without boxes.
+    let mut views = opts.views.clone();
+    views.sort_by_key(|v| *v == View::Certificate);
+    for &view in &views {
+        if view == View::Certificate && pg.model.design.certificate.is_none() {
+            pg.design.time_limit_secs = opts.certify_secs;
+            pg.design_action(crate::ui::design::DesignAction::Certify, &platform);
+            while pg.model.design.certifier.is_some() {
+                pg.poll(&platform);
+            }
+            lap("certificate");
+        }
+        // Every figure is drawn in a fresh egui context: textures cached by the views
+        // belong to the previous one.
+        pg.forget_textures();
         let (rgba, size) = h.render([opts.width, opts.height], opts.scale, |ui| {
             pg.poll(&platform);
             egui::CentralPanel::default().show(ui, |ui| {
@@ -443,6 +475,17 @@ pub fn render_with(
             (opts.width as f32 * opts.scale).round() as u32,
             (opts.height as f32 * opts.scale).round() as u32,
         ],
+        certificate: pg.model.design.certificate.as_ref().map(|c| {
+            serde_json::json!({
+                "verdict": c.verdict.as_str(),
+                "counterexample": c.counterexample.as_ref().map(|x| x.x.clone()),
+                "boxes": {"certified": c.certified, "undecided": c.undecided,
+                          "counterexample": c.counterexample_boxes},
+                "rate": c.rate,
+                "certified_fraction": c.certified_fraction,
+                "elapsed_secs": c.elapsed_secs,
+            })
+        }),
     };
     std::fs::write(
         out.join("manifest.json"),
@@ -502,6 +545,17 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
                         num(&mut s, v);
                     }
                     s.push('\n');
+                }
+            }
+        }
+        View::Certificate => {
+            if let Some(c) = &pg.model.design.certificate {
+                let lo: Vec<String> = names.iter().map(|n| format!("{n}_lo")).collect();
+                let hi: Vec<String> = names.iter().map(|n| format!("{n}_hi")).collect();
+                s.push_str(&format!("{},{},verdict,depth\n", lo.join(","), hi.join(",")));
+                for b in &c.boxes {
+                    let v: Vec<String> = b.lo.iter().chain(&b.hi).map(|v| v.to_string()).collect();
+                    s.push_str(&format!("{},{},{}\n", v.join(","), b.verdict.as_str(), b.depth));
                 }
             }
         }

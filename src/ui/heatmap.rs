@@ -54,6 +54,12 @@ impl Default for HeatmapView {
 }
 
 impl HeatmapView {
+    /// Drops cached textures (the headless renderer draws each figure in a new context).
+    pub fn forget_textures(&mut self) {
+        self.texture = None;
+        self.boxes_texture = None;
+    }
+
     /// Centres the view on a state (from the conditions panel) and marks it.
     pub fn jump_to(&mut self, x: Vec<f64>) {
         self.jump = Some(x);
@@ -88,7 +94,7 @@ impl HeatmapView {
             ui.checkbox(&mut self.show_cd, "C_d");
             if model.design.certificate.is_some() {
                 ui.checkbox(&mut self.show_boxes, "certificate")
-                    .on_hover_text("green: certified, amber: undecided, red: counterexample");
+                    .on_hover_text("green: certified, amber: undecided, purple: a condition fails");
             }
             if ui.button("reset view").clicked() {
                 self.bounds_set = false;
@@ -246,7 +252,7 @@ impl HeatmapView {
                             Points::new("counterexample", vec![*p])
                                 .radius(7.0)
                                 .shape(egui_plot::MarkerShape::Cross)
-                                .color(egui::Color32::from_rgb(200, 0, 0)),
+                                .color(egui::Color32::from_rgb(110, 30, 190)),
                         );
                     }
                 }
@@ -395,9 +401,9 @@ pub fn boxes_image(
     let pixels = rank
         .into_iter()
         .map(|r| match r {
-            1 => egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70),
-            2 => egui::Color32::from_rgba_unmultiplied(255, 170, 0, 170),
-            3 => egui::Color32::from_rgba_unmultiplied(220, 0, 0, 170),
+            1 => egui::Color32::from_rgba_unmultiplied(0, 170, 70, 90),
+            2 => egui::Color32::from_rgba_unmultiplied(255, 180, 0, 200),
+            3 => egui::Color32::from_rgba_unmultiplied(110, 30, 190, 200),
             _ => egui::Color32::TRANSPARENT,
         })
         .collect();

@@ -517,6 +517,11 @@ impl Playground {
         }
     }
 
+    /// Drops the views' cached textures, for a new egui context.
+    pub fn forget_textures(&mut self) {
+        self.heatmap.forget_textures();
+    }
+
     /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
     pub fn busy(&self) -> bool {
         self.model.running || self.model.pending || self.model.design.busy()
