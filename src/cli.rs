@@ -14,7 +14,7 @@ use crate::core::measure::NormKind;
 use crate::core::scenario::Scenario;
 use crate::core::sim::{self, Method, SimOptions, TerminationKind, Trajectory};
 use crate::core::system::{Loop, System};
-use crate::core::{certify, synthesis};
+use crate::core::{certify, invariance, synthesis};
 
 /// contraction-lab: see where a system contracts, and design a switching controller that makes it
 /// contract everywhere (di Bernardo & Fiore).
@@ -280,6 +280,28 @@ pub enum Command {
         /// Keep going after a counterexample (maps every failing region within the budget).
         #[arg(long)]
         exhaustive: bool,
+        /// Instead of C_d, find the largest certified box centred here (comma-separated),
+        /// scaled from C_d's half sides, and check that it is forward invariant.
+        #[arg(long, allow_hyphen_values = true)]
+        around: Option<String>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Search diagonal weights W for μ1/μ∞ that enlarge the open loop's contraction region
+    /// in C_d; prints the area gained (`--write` puts the weights into the scenario).
+    Weights {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Norm override (1 or inf).
+        #[arg(long)]
+        norm: Option<NormArg>,
+        /// Points per axis.
+        #[arg(long, default_value_t = 101)]
+        grid: usize,
+        /// Write `[measure] weights` into the scenario file.
+        #[arg(long)]
+        write: bool,
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
@@ -563,6 +585,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             c_bar,
             with_boxes,
             exhaustive,
+            around,
             format,
         } => {
             let sys = load_system(&scenario, norm, c_bar).map_err(bad_input)?;
@@ -578,18 +601,89 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 stop_at_counterexample: !exhaustive,
                 ..Default::default()
             };
+            if let Some(p) = around {
+                let p = parse_vector(&p, sys.n, "--around").map_err(bad_input)?;
+                let found = invariance::largest_box(std::sync::Arc::new(sys), &p, 4.0, opts)
+                    .context("growing a certified box")
+                    .map_err(bad_input)?;
+                let inv = found.invariance.as_ref();
+                match format {
+                    Format::Text => {
+                        if found.region.is_empty() {
+                            println!("no box around {p:?} could be certified");
+                        } else {
+                            println!(
+                                "largest certified box around {p:?}: {:?} (scale {:.4} of C_d's half sides, {} tries, {:.2} s)",
+                                found.region, found.scale, found.tries, found.elapsed_secs
+                            );
+                        }
+                        if let Some(inv) = inv {
+                            print_invariance_text(inv);
+                        }
+                    }
+                    _ => print_json(&found),
+                }
+                return Ok(if found.region.is_empty() { 1 } else { 0 });
+            }
             let cert = certify::certify(&sys, &opts)
                 .with_context(|| format!("certifying {}", scenario.display()))
                 .map_err(bad_input)?;
+            let region = sys.scenario.region_box();
+            let inv =
+                invariance::check_invariance(&sys, &region, depth.min(30), time_limit.min(5.0))
+                    .map_err(|e| bad_input(anyhow!(e)))?;
             match format {
-                Format::Text => print_certificate_text(&sys, &cert),
-                _ => print_json(&certificate_json(&sys, &cert, delta, with_boxes)),
+                Format::Text => {
+                    print_certificate_text(&sys, &cert);
+                    print_invariance_text(&inv);
+                }
+                _ => {
+                    let mut v = certificate_json(&sys, &cert, delta, with_boxes);
+                    v["forward_invariant"] = serde_json::to_value(&inv).unwrap_or_default();
+                    print_json(&v);
+                }
             }
             Ok(match cert.verdict {
                 certify::Verdict::Certified => 0,
                 certify::Verdict::Counterexample => 1,
                 certify::Verdict::Undecided => 3,
             })
+        }
+        Command::Weights {
+            scenario,
+            norm,
+            grid,
+            write,
+            format,
+        } => {
+            let sys = load_system(&scenario, norm, None).map_err(bad_input)?;
+            if !(2..=2001).contains(&grid) {
+                return Err(bad_input(anyhow!("--grid must be in 2..=2001")));
+            }
+            let r = crate::core::weights::search_weights(&sys, grid)
+                .map_err(|e| bad_input(anyhow!(e)))?;
+            match format {
+                Format::Text => println!(
+                    "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} ({} points, {} evaluations)",
+                    r.weights,
+                    r.fraction_before,
+                    r.fraction_after,
+                    r.area_gained,
+                    r.points,
+                    r.evaluations
+                ),
+                _ => print_json(&r),
+            }
+            if write {
+                let mut sc = sys.scenario.clone();
+                sc.measure.norm = sys.norm.kind.as_str().into();
+                sc.measure.weights = Some(r.weights.clone());
+                sc.measure.metric = None;
+                std::fs::write(&scenario, sc.to_toml())
+                    .with_context(|| format!("writing {}", scenario.display()))
+                    .map_err(bad_input)?;
+            }
+            Ok(0)
         }
         Command::Figures { scenarios, out } => {
             let started = web_time::Instant::now();
@@ -741,6 +835,22 @@ fn certificate_json(
         v["leaves"] = serde_json::to_value(&c.boxes).unwrap_or_default();
     }
     v
+}
+
+fn print_invariance_text(inv: &invariance::Invariance) {
+    match (&inv.verdict, &inv.outward) {
+        (certify::Verdict::Certified, _) => {
+            println!("forward invariant: the field points inward on every face")
+        }
+        (_, Some(o)) => println!(
+            "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}])",
+            o.side, o.state, o.x, o.f_i[0], o.f_i[1]
+        ),
+        _ => println!("forward invariance undecided within the budget"),
+    }
+    if !inv.fixed_states.is_empty() {
+        println!("(on the slice: {} held fixed)", inv.fixed_states.join(", "));
+    }
 }
 
 fn print_certificate_text(sys: &System, c: &certify::Certificate) {

@@ -552,10 +552,19 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
             if let Some(c) = &pg.model.design.certificate {
                 let lo: Vec<String> = names.iter().map(|n| format!("{n}_lo")).collect();
                 let hi: Vec<String> = names.iter().map(|n| format!("{n}_hi")).collect();
-                s.push_str(&format!("{},{},verdict,depth\n", lo.join(","), hi.join(",")));
+                s.push_str(&format!(
+                    "{},{},verdict,depth\n",
+                    lo.join(","),
+                    hi.join(",")
+                ));
                 for b in &c.boxes {
                     let v: Vec<String> = b.lo.iter().chain(&b.hi).map(|v| v.to_string()).collect();
-                    s.push_str(&format!("{},{},{}\n", v.join(","), b.verdict.as_str(), b.depth));
+                    s.push_str(&format!(
+                        "{},{},{}\n",
+                        v.join(","),
+                        b.verdict.as_str(),
+                        b.depth
+                    ));
                 }
             }
         }

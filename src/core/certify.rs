@@ -300,6 +300,81 @@ fn contains_jump(graph: &Graph, root: NodeId) -> bool {
     false
 }
 
+/// Interval enclosures of a set of expressions over boxes: the natural extension
+/// intersected with the mean-value form q(B) ⊆ q(c) + Σ ∂q/∂x_i(B) (B_i − c_i), which
+/// removes most of the dependency effect on small boxes.
+#[derive(Debug, Clone)]
+pub struct Enclosure {
+    /// Outputs, then ∂output/∂x_i for every output.
+    program: IntervalProgram,
+    /// Outputs only (for the centre and for points).
+    centre: IntervalProgram,
+    n_outputs: usize,
+    /// Whether the mean-value form is valid for each output (Lipschitz: no sign/step).
+    lipschitz: Vec<bool>,
+    n: usize,
+}
+
+impl Enclosure {
+    /// Compiles the outputs and their gradients (added to `graph`).
+    pub fn new(graph: &mut Graph, outputs: &[NodeId], n: usize) -> Self {
+        // The form needs a Lipschitz output (Lebourg's theorem with the interval of the
+        // a.e. derivative covering Clarke's gradient); sign and step are not, so outputs
+        // containing them keep the natural extension only.
+        let lipschitz = outputs.iter().map(|&o| !contains_jump(graph, o)).collect();
+        let centre = IntervalProgram::new(graph, outputs);
+        let mut all = outputs.to_vec();
+        for &o in outputs {
+            for i in 0..n {
+                all.push(graph.diff(o, i as u32));
+            }
+        }
+        Self {
+            program: IntervalProgram::new(graph, &all),
+            centre,
+            n_outputs: outputs.len(),
+            lipschitz,
+            n,
+        }
+    }
+
+    /// Length of the `out` buffer [`Self::enclose`] needs (outputs first, then gradients).
+    pub fn out_len(&self) -> usize {
+        self.program.n_outputs()
+    }
+
+    /// Encloses every output over the box: the natural interval extension intersected with
+    /// the mean-value form around the centre.
+    pub fn enclose(&self, bx: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) {
+        self.program.eval(bx, regs, out);
+        let n = self.n;
+        let c: Vec<f64> = bx.iter().map(|i| i.mid()).collect();
+        let cb: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
+        let offsets: Vec<Interval> = bx.iter().zip(&cb).map(|(b, c)| *b - *c).collect();
+        let mut at_c = vec![Interval::ENTIRE; self.n_outputs];
+        let mut regs_c = Vec::new();
+        self.centre.eval(&cb, &mut regs_c, &mut at_c);
+        for k in (0..self.n_outputs).filter(|&k| self.lipschitz[k]) {
+            let mut mv = at_c[k];
+            for i in 0..n {
+                if offsets[i].lo == 0.0 && offsets[i].hi == 0.0 {
+                    continue;
+                }
+                mv = mv + out[self.n_outputs + k * n + i] * offsets[i];
+            }
+            if let Some(both) = out[k].intersect(mv) {
+                out[k] = both;
+            }
+        }
+    }
+
+    /// Encloses the outputs at a point (rounding only).
+    pub fn at_point(&self, x: &[f64], regs: &mut Vec<Interval>, out: &mut [Interval]) {
+        let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
+        self.centre.eval(&bx, regs, out);
+    }
+}
+
 /// Output ranges of the one interval program that serves every box.
 #[derive(Debug, Clone)]
 struct Layout {
@@ -313,13 +388,7 @@ struct Layout {
 /// The quantities a box is judged on, compiled once.
 #[derive(Debug, Clone)]
 pub struct Quantities {
-    /// Outputs, then ∂output/∂x_i for every output (mean-value form).
-    program: IntervalProgram,
-    /// Outputs only, evaluated at the box centre.
-    centre: IntervalProgram,
-    n_outputs: usize,
-    /// Whether the mean-value form is valid for each output.
-    lipschitz: Vec<bool>,
+    enc: Enclosure,
     layout: Layout,
     n: usize,
     /// c = c̄ − δ.
@@ -423,25 +492,9 @@ impl Quantities {
             );
         }
         notes.push("constants are the f64 values the parser read".into());
-        // Mean-value form against the dependency effect: q(B) ⊆ q(c) + Σ ∂q/∂x_i(B) (B_i − c_i).
-        // The form needs a Lipschitz output (Lebourg's theorem with the interval of the
-        // a.e. derivative covering Clarke's gradient); sign and step are not, so outputs
-        // containing them keep the natural extension only.
-        let n_outputs = outputs.len();
-        let lipschitz: Vec<bool> = outputs.iter().map(|&o| !contains_jump(&graph, o)).collect();
-        let centre = IntervalProgram::new(&graph, &outputs);
-        let mut all = outputs.clone();
-        for &o in &outputs {
-            for i in 0..n {
-                all.push(graph.diff(o, i as u32));
-            }
-        }
-        let program = IntervalProgram::new(&graph, &all);
+        let enc = Enclosure::new(&mut graph, &outputs, n);
         Ok(Self {
-            program,
-            centre,
-            n_outputs,
-            lipschitz,
+            enc,
             layout: Layout {
                 h,
                 plus,
@@ -461,33 +514,8 @@ impl Quantities {
         self.cond2_by_construction
     }
 
-    /// Encloses every output over the box: the natural interval extension intersected with
-    /// the mean-value form around the centre.
-    fn enclose(&self, bx: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) {
-        self.program.eval(bx, regs, out);
-        let n = self.n;
-        let c: Vec<f64> = bx.iter().map(|i| i.mid()).collect();
-        let cb: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
-        let offsets: Vec<Interval> = bx.iter().zip(&cb).map(|(b, c)| *b - *c).collect();
-        let mut at_c = vec![Interval::ENTIRE; self.n_outputs];
-        let mut regs_c = Vec::new();
-        self.centre.eval(&cb, &mut regs_c, &mut at_c);
-        for k in (0..self.n_outputs).filter(|&k| self.lipschitz[k]) {
-            let mut mv = at_c[k];
-            for i in 0..n {
-                if offsets[i].lo == 0.0 && offsets[i].hi == 0.0 {
-                    continue;
-                }
-                mv = mv + out[self.n_outputs + k * n + i] * offsets[i];
-            }
-            if let Some(both) = out[k].intersect(mv) {
-                out[k] = both;
-            }
-        }
-    }
-
     fn judge(&self, bx: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) -> Judgement {
-        self.enclose(bx, regs, out);
+        self.enc.enclose(bx, regs, out);
         let l = &self.layout;
         let hb = &out[l.h.clone()];
         let h = max_of(hb);
@@ -533,8 +561,7 @@ impl Quantities {
         regs: &mut Vec<Interval>,
         out: &mut [Interval],
     ) -> Option<Counterexample> {
-        let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
-        self.centre.eval(&bx, regs, out);
+        self.enc.at_point(x, regs, out);
         let l = &self.layout;
         let h = max_of(&out[l.h.clone()]);
         let limit = -self.rate;
@@ -618,7 +645,7 @@ impl Certifier {
             .map(|i| (region[i][1] - region[i][0]).max(f64::MIN_POSITIVE))
             .collect();
         let bx: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
-        let n_out = q.program.n_outputs();
+        let n_out = q.enc.out_len();
         Ok(Self {
             q,
             opts,

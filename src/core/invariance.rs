@@ -1,0 +1,361 @@
+//! Forward invariance of a box and the largest certified box around a point.
+//!
+//! Theorem 3 needs C_d to be forward invariant. For a box this is Nagumo's condition on
+//! each face: on the face x_i = hi_i the active field has F_i ≤ 0, on x_i = lo_i it has
+//! F_i ≥ 0. The active field is F⁺ where H > 0 and F⁻ where H < 0; where a face meets Σ
+//! both must point inward (then so does every Filippov convex combination). Each face is
+//! checked by the same interval branch-and-bound as the conditions ([`super::certify`]),
+//! with proved outward points as counterexamples.
+
+use web_time::Instant;
+
+use super::certify::{Certifier, CertifyError, CertifyOptions, Enclosure, Verdict};
+use super::expr::NodeId;
+use super::interval::Interval;
+use super::system::System;
+
+/// A point on a face where the field provably points out of the box.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Outward {
+    /// The point.
+    pub x: Vec<f64>,
+    /// The state whose face it is on.
+    pub state: String,
+    /// "lower" or "upper".
+    pub side: &'static str,
+    /// F_i there (an enclosure; its sign is the wrong one).
+    pub f_i: [f64; 2],
+}
+
+/// Outcome of the invariance check.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Invariance {
+    /// Certified (every face points inward), counterexample (an outward point), undecided.
+    pub verdict: Verdict,
+    /// The first outward point found.
+    pub outward: Option<Outward>,
+    /// Face boxes evaluated.
+    pub evaluated: usize,
+    /// States without a range (held fixed) have no faces: the check is on the slice.
+    pub fixed_states: Vec<String>,
+}
+
+/// Checks that the field points into the box `region` on all of its faces.
+pub fn check_invariance(
+    sys: &System,
+    region: &[[f64; 2]],
+    max_depth: u32,
+    time_limit_secs: f64,
+) -> Result<Invariance, CertifyError> {
+    let n = sys.n;
+    let sym = sys.symbolic();
+    let mut graph = sym.graph.clone();
+    let mut outputs: Vec<NodeId> = match sym.switching {
+        None => {
+            let (mut b, exact) =
+                super::certify::mu_branches(&mut graph, &sys.norm, sym.jac_open, n);
+            if !exact {
+                return Err(CertifyError::AutoH2(n));
+            }
+            let cb = graph.constant(sys.c_bar);
+            for e in &mut b {
+                *e = graph.add(*e, cb);
+            }
+            b
+        }
+        Some((h, _)) => vec![h],
+    };
+    let nh = outputs.len();
+    // F± = f + g u±, componentwise.
+    for u in [sym.u_plus, sym.u_minus] {
+        for r in 0..n {
+            let mut acc = sym.f[r];
+            for (k, &uk) in u.iter().enumerate() {
+                let t = graph.mul(sym.g[r][k], uk);
+                acc = graph.add(acc, t);
+            }
+            outputs.push(acc);
+        }
+    }
+    let enc = Enclosure::new(&mut graph, &outputs, n);
+    let mut out = vec![Interval::ENTIRE; enc.out_len()];
+    let mut regs = Vec::new();
+    let started = Instant::now();
+    let mut evaluated = 0;
+    let mut undecided = false;
+    let fixed_states = (0..n)
+        .filter(|&i| region[i][1] <= region[i][0])
+        .map(|i| sys.scenario.states[i].clone())
+        .collect();
+    for i in (0..n).filter(|&i| region[i][1] > region[i][0]) {
+        for (side, value, sign) in [("lower", region[i][0], 1.0), ("upper", region[i][1], -1.0)] {
+            let mut face: Vec<Interval> =
+                region.iter().map(|r| Interval::new(r[0], r[1])).collect();
+            face[i] = Interval::point(value);
+            let mut queue = std::collections::VecDeque::from([(face, 0u32)]);
+            while let Some((bx, depth)) = queue.pop_front() {
+                if started.elapsed().as_secs_f64() > time_limit_secs {
+                    undecided = true;
+                    break;
+                }
+                evaluated += 1;
+                enc.enclose(&bx, &mut regs, &mut out);
+                let h = out[..nh]
+                    .iter()
+                    .copied()
+                    .reduce(Interval::max)
+                    .unwrap_or(Interval::ENTIRE);
+                let fp = out[nh + i];
+                let fm = out[nh + n + i];
+                // sign · F_i ≥ 0 is inward.
+                let inward = |f: Interval| if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
+                let ok = (h.hi < 0.0 || inward(fp)) && (h.lo > 0.0 || inward(fm));
+                if ok {
+                    continue;
+                }
+                // A proved outward point at the centre?
+                let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
+                enc.at_point(&c, &mut regs, &mut out);
+                let hc = out[..nh]
+                    .iter()
+                    .copied()
+                    .reduce(Interval::max)
+                    .unwrap_or(Interval::ENTIRE);
+                let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
+                let (fpc, fmc) = (out[nh + i], out[nh + n + i]);
+                let bad = if hc.lo > 0.0 && outward(fpc) {
+                    Some(fpc)
+                } else if hc.hi < 0.0 && outward(fmc) {
+                    Some(fmc)
+                } else {
+                    None
+                };
+                if let Some(f) = bad {
+                    return Ok(Invariance {
+                        verdict: Verdict::Counterexample,
+                        outward: Some(Outward {
+                            x: c,
+                            state: sys.scenario.states[i].clone(),
+                            side,
+                            f_i: [f.lo, f.hi],
+                        }),
+                        evaluated,
+                        fixed_states,
+                    });
+                }
+                if depth >= max_depth {
+                    undecided = true;
+                    continue;
+                }
+                // Split the widest free side of the face.
+                let k = (0..n)
+                    .filter(|&k| k != i && bx[k].hi > bx[k].lo)
+                    .max_by(|&a, &b| {
+                        let wa = bx[a].width() / (region[a][1] - region[a][0]);
+                        let wb = bx[b].width() / (region[b][1] - region[b][0]);
+                        wa.total_cmp(&wb)
+                    });
+                let Some(k) = k else {
+                    undecided = true;
+                    continue;
+                };
+                let mid = bx[k].mid();
+                let (mut a, mut b) = (bx.clone(), bx);
+                a[k] = Interval::new(a[k].lo, mid);
+                b[k] = Interval::new(mid, b[k].hi);
+                queue.push_back((a, depth + 1));
+                queue.push_back((b, depth + 1));
+            }
+        }
+    }
+    Ok(Invariance {
+        verdict: if undecided {
+            Verdict::Undecided
+        } else {
+            Verdict::Certified
+        },
+        outward: None,
+        evaluated,
+        fixed_states,
+    })
+}
+
+/// The largest box p ± r·s (s = half the sides of C_d) on which the conditions are
+/// certified, by bisection on r, with the invariance of the box found.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LargestBox {
+    /// The box, one `[lo, hi]` per state (empty when not even a tiny box certifies).
+    pub region: Vec<[f64; 2]>,
+    /// r relative to C_d's half sides.
+    pub scale: f64,
+    /// Whether the field points into it.
+    pub invariance: Option<Invariance>,
+    /// Certification runs used.
+    pub tries: usize,
+    /// Wall-clock time.
+    pub elapsed_secs: f64,
+}
+
+/// A resumable search for the largest certified box around a point (the playground steps
+/// it a frame slice at a time).
+pub struct BoxGrower {
+    sys: std::sync::Arc<System>,
+    centre: Vec<f64>,
+    half: Vec<f64>,
+    opts: CertifyOptions,
+    /// Certified scale, failed scale.
+    lo: f64,
+    hi: f64,
+    current: Option<(f64, Certifier)>,
+    tries: usize,
+    max_tries: usize,
+    started: Instant,
+}
+
+impl BoxGrower {
+    /// Starts at the point `centre`; scales are searched in (0, r_max].
+    pub fn new(
+        sys: std::sync::Arc<System>,
+        centre: &[f64],
+        r_max: f64,
+        opts: CertifyOptions,
+    ) -> Result<Self, CertifyError> {
+        let region = sys.scenario.region_box();
+        let half: Vec<f64> = region.iter().map(|r| 0.5 * (r[1] - r[0])).collect();
+        let mut g = Self {
+            sys,
+            centre: centre.to_vec(),
+            half,
+            opts: CertifyOptions {
+                stop_at_counterexample: true,
+                ..opts
+            },
+            lo: 0.0,
+            hi: r_max,
+            current: None,
+            tries: 0,
+            max_tries: 14,
+            started: Instant::now(),
+        };
+        g.start(r_max)?;
+        Ok(g)
+    }
+
+    fn region_at(&self, r: f64) -> Vec<[f64; 2]> {
+        self.centre
+            .iter()
+            .zip(&self.half)
+            .map(|(&c, &h)| [c - r * h, c + r * h])
+            .collect()
+    }
+
+    fn start(&mut self, r: f64) -> Result<(), CertifyError> {
+        let region = self.region_at(r);
+        let c = Certifier::over_box(&self.sys, &region, self.opts.clone())?;
+        self.current = Some((r, c));
+        self.tries += 1;
+        Ok(())
+    }
+
+    /// Works for about `secs`; returns the result when the search is over.
+    pub fn step_for(&mut self, secs: f64) -> Option<LargestBox> {
+        let t0 = Instant::now();
+        while t0.elapsed().as_secs_f64() < secs {
+            let (r, c) = self.current.as_mut()?;
+            let r = *r;
+            if !c.step(64) {
+                continue;
+            }
+            let (_, c) = self.current.take()?;
+            let cert = c.finish();
+            if cert.verdict == Verdict::Certified {
+                self.lo = r;
+            } else {
+                self.hi = r;
+            }
+            let done = self.tries >= self.max_tries || (self.hi - self.lo) <= 1e-3 * self.hi;
+            if done || (self.lo == r && r >= self.hi) {
+                return Some(self.result());
+            }
+            let next = if self.lo == 0.0 && self.tries < 4 {
+                // Shrink fast until something certifies.
+                self.hi / 8.0
+            } else {
+                0.5 * (self.lo + self.hi)
+            };
+            if self.start(next).is_err() {
+                return Some(self.result());
+            }
+        }
+        None
+    }
+
+    fn result(&self) -> LargestBox {
+        let region = if self.lo > 0.0 {
+            self.region_at(self.lo)
+        } else {
+            Vec::new()
+        };
+        let invariance = (!region.is_empty())
+            .then(|| check_invariance(&self.sys, &region, 24, 2.0).ok())
+            .flatten();
+        LargestBox {
+            region,
+            scale: self.lo,
+            invariance,
+            tries: self.tries,
+            elapsed_secs: self.started.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// Runs [`BoxGrower`] to the end.
+pub fn largest_box(
+    sys: std::sync::Arc<System>,
+    centre: &[f64],
+    r_max: f64,
+    opts: CertifyOptions,
+) -> Result<LargestBox, CertifyError> {
+    let mut g = BoxGrower::new(sys, centre, r_max, opts)?;
+    loop {
+        if let Some(r) = g.step_for(1.0) {
+            return Ok(r);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::reference::shipped;
+
+    #[test]
+    fn example1_box_is_not_invariant_on_the_left_face() {
+        // On x1 = −10 the closed loop has ẋ1 = 40 + u⁺ = 40 − 10·x2 < 0 for x2 > 4.
+        let sys = System::new(&shipped("example1")).unwrap();
+        let inv = check_invariance(&sys, &sys.scenario.region_box(), 24, 5.0).unwrap();
+        assert_eq!(inv.verdict, Verdict::Counterexample);
+        let o = inv.outward.unwrap();
+        assert_eq!((o.state.as_str(), o.side), ("x1", "lower"));
+        assert!(o.x[1] > 4.0);
+    }
+
+    #[test]
+    fn a_contracting_linear_field_keeps_a_centred_box() {
+        let sc = crate::core::scenario::Scenario::from_toml(
+            r#"
+states = ["x1", "x2"]
+f = ["-x1 + 0.5*x2", "-2*x2"]
+[measure]
+c_bar = 0.25
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+        )
+        .unwrap();
+        let sys = System::new(&sc).unwrap();
+        let inv = check_invariance(&sys, &sc.region_box(), 24, 5.0).unwrap();
+        assert_eq!(inv.verdict, Verdict::Certified);
+    }
+}
