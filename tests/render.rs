@@ -90,6 +90,11 @@ fn example1_renders_every_view_with_data_and_manifest() {
         (row[1] + 10.0).abs() < 1e-9 && (row[2] + 4.0).abs() < 1e-12,
         "{row:?}"
     );
+    // The certificate view proved the paper's design on all of C_d.
+    assert_eq!(manifest["certificate"]["verdict"], "certified");
+    let leaves = std::fs::read_to_string(out.join("certificate.csv")).unwrap();
+    assert!(leaves.starts_with("x1_lo,x2_lo,x1_hi,x2_hi,verdict,depth"));
+    assert!(leaves.lines().skip(1).all(|l| l.contains(",certified,")));
 }
 
 #[test]
@@ -122,5 +127,5 @@ fn rendering_is_deterministic() {
 #[test]
 fn unknown_view_is_an_error() {
     assert!(render::parse_views("heatmap,bogus").is_err());
-    assert_eq!(render::parse_views("all").unwrap().len(), 4);
+    assert_eq!(render::parse_views("all").unwrap().len(), 5);
 }
