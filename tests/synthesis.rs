@@ -81,3 +81,40 @@ fn example2_peak_effort_law_vanishes_on_sigma() {
     assert_relative_eq!(s.effort, 48.0 * 48.0, max_relative = 1e-6);
     assert!(s.check.holds);
 }
+
+#[test]
+fn two_norm_synthesis_by_second_order_cone_matches_the_closed_form() {
+    // f = (−2·x1, x2²), g = (0, 1), μ2, c̄ = 1: H = max(−2, 2·x2) + 1, Σ at x2 = −½.
+    // With u⁺ = a + θ·x2, ∂F⁺/∂x = diag(−2, 2·x2 + θ): condition 1 on −½ ≤ x2 ≤ 3 is
+    // θ ≤ −7; condition 3 (μ2 of diag(0, 2u⁺) ≤ 0) is u⁺(−½) ≤ 0. The smallest peak
+    // |u⁺| puts u⁺(−½) = 0: u⁺ = −7·x2 − 3.5, peak 24.5.
+    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+f = ["-2*x1", "x2^2"]
+g = [["0"], ["1"]]
+[measure]
+norm = "2"
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 3.0]
+"#,
+    )
+    .unwrap();
+    let s = synthesize(&sc, &opts("1, x2", Objective::MaxAbs)).unwrap();
+    eprintln!("{:?} {:?}", s.u_plus, s.theta);
+    assert_relative_eq!(s.theta[0][0], -3.5, epsilon = 1e-6);
+    assert_relative_eq!(s.theta[0][1], -7.0, epsilon = 1e-6);
+    assert_relative_eq!(s.effort, 24.5, max_relative = 1e-6);
+    assert!(s.check.holds, "{:?}", s.check);
+}
+
+#[test]
+fn two_norm_with_three_states_says_it_needs_an_sdp() {
+    let sc = shipped("three_state");
+    let mut sc2 = sc.clone();
+    sc2.measure.norm = "2".into();
+    let e = synthesize(&sc2, &opts("monomials:1", Objective::MaxAbs)).unwrap_err();
+    assert!(e.to_string().contains("SDP"), "{e}");
+}
