@@ -2,7 +2,9 @@
 //! - the 1024² μ1 and μ2 maps of f = (−4x1, x2² − 6x2 + sin(x1)x2) against a hand-written
 //!   closure doing the same per point, single-threaded (per core) and on all cores;
 //! - the Example 1 pair (x0 = (1,4), y0 = (2,5)) to t = 3 at rtol 1e-9, and to t = 10;
-//! - a 512² map after an edit (the playground's whole analysis job).
+//! - a 512² map after an edit (the playground's whole analysis job);
+//! - the design assistant: certificates of Example 1 (proved, and refuted for u⁺ = −5·x2)
+//!   and Example 2, LP syntheses of the paper's two designs, an SOCP synthesis (μ2).
 //!
 //! Prints a table; the README's performance section records the figures.
 
@@ -202,4 +204,81 @@ fn main() {
         "| 512² maps alone (open, plus, minus) | {:.1} ms | | |",
         t * 1e3
     );
+
+    design_benchmarks();
+}
+
+fn design_benchmarks() {
+    use contraction_lab::core::certify::{CertifyOptions, certify};
+    use contraction_lab::core::reference::shipped;
+    use contraction_lab::core::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+    println!();
+    println!("| design assistant | time | result |");
+    println!("|---|---|---|");
+    let ex1 = shipped("example1");
+    let mut weak = ex1.clone();
+    weak.u_plus = Some(vec!["-5*x2".into()]);
+    for (name, sc) in [
+        ("certify Example 1 (u+ = -10 x2) on C_d", ex1.clone()),
+        ("certify u+ = -5 x2 (first counterexample)", weak),
+        ("certify Example 2 on [-50, 50]²", shipped("example2")),
+    ] {
+        let sys = System::new(&sc).unwrap();
+        let mut cert = None;
+        let t = best(5, || {
+            cert = Some(certify(&sys, &CertifyOptions::default()).unwrap())
+        });
+        let c = cert.unwrap();
+        println!(
+            "| {name} | {:.3} ms | {} ({} boxes evaluated) |",
+            t * 1e3,
+            c.verdict.as_str(),
+            c.evaluated
+        );
+    }
+    let cases = [
+        (
+            "synthesize Example 1, basis {x2}",
+            ex1.clone(),
+            "x2",
+            Objective::MaxAbs,
+        ),
+        (
+            "synthesize Example 1, monomials:2",
+            ex1,
+            "monomials:2",
+            Objective::MaxAbs,
+        ),
+        (
+            "synthesize Example 2, monomials:2, sum |theta|",
+            shipped("example2"),
+            "monomials:2",
+            Objective::SumAbs,
+        ),
+        (
+            "synthesize damped pendulum (mu2, metric P, SOCP), {theta, omega, sin theta}",
+            shipped("damped_pendulum"),
+            "theta, omega, sin(theta)",
+            Objective::MaxAbs,
+        ),
+    ];
+    for (name, sc, basis, objective) in cases {
+        let opts = SynthesisOptions {
+            basis: Basis::parse(basis).unwrap(),
+            objective,
+            certify: None,
+            ..Default::default()
+        };
+        let mut out = None;
+        let t = best(3, || out = Some(synthesize(&sc, &opts)));
+        let r = match out.unwrap() {
+            Ok(s) => format!(
+                "u+ = {} ({} LP points)",
+                s.u_plus.join(", "),
+                s.constraint_points
+            ),
+            Err(e) => format!("error: {e}"),
+        };
+        println!("| {name} | {:.1} ms | {r} |", t * 1e3);
+    }
 }

@@ -208,6 +208,15 @@ mod web {
             }
         }
 
+        fn report(&self, key: &str, value: &str) {
+            if let Some(body) = web_sys::window()
+                .and_then(|w| w.document())
+                .and_then(|d| d.body())
+            {
+                let _ = body.set_attribute(&format!("data-{key}"), value);
+            }
+        }
+
         fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
             download(name, "text/plain;charset=utf-8", &encode_scenario(toml))
         }

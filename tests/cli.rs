@@ -358,10 +358,21 @@ fn synthesize_write_updates_the_scenario_and_the_result_certifies() {
 }
 
 #[test]
-fn synthesize_rejects_the_two_norm_and_bad_bases_with_exit_2() {
-    let (code, _, err) = run(&["synthesize", EX1, "--norm", "2"]);
+fn synthesize_two_norm_limits_and_bad_bases() {
+    // μ2 in n = 3 is an SDP this build does not solve: bad input, said plainly.
+    let (code, _, err) = run(&[
+        "synthesize",
+        "assets/scenarios/three_state.toml",
+        "--norm",
+        "2",
+    ]);
     assert_eq!(code, 2);
-    assert!(err.contains("1 or ∞ norm"), "{err}");
+    assert!(err.contains("SDP"), "{err}");
+    // μ2 in n = 2 is a cone program; for Example 1 condition 3 (μ2 of g u⁺ ∇Hᵀ is
+    // |u⁺|(√5 − 2) > 0 unless u⁺ = 0 on Σ) and condition 1 conflict: infeasible, exit 1.
+    let (code, _, err) = run(&["synthesize", EX1, "--norm", "2", "--basis", "x2"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("infeasible"), "{err}");
     let (code, _, err) = run(&["synthesize", EX1, "--basis", "x2, x3"]);
     assert_eq!(code, 2);
     assert!(err.contains("x3"), "{err}");

@@ -208,3 +208,29 @@ fn certify_button_draws_a_counterexample_for_a_weak_gain() {
     assert!(cert.counterexample_boxes > 1);
     h.get_by_label_contains("COUNTEREXAMPLE");
 }
+
+#[test]
+fn grow_box_and_weight_search_report_in_the_design_panel() {
+    let mut h = harness();
+    h.state_mut().design.around = "0, 0".into();
+    h.get_by_label("Grow box").click();
+    let mut steps = 0;
+    while steps < 400 && h.state().model.design.largest.is_none() {
+        h.run_steps(1);
+        steps += 1;
+    }
+    let found = h.state().model.design.largest.clone().unwrap().unwrap();
+    // Around the origin the certified box reaches x2 = 7 (the design's edge) on the scale
+    // of C_d's half sides: 7 / 8.5.
+    assert!(
+        (found.region[1][1] - 7.0).abs() < 0.02,
+        "{:?}",
+        found.region
+    );
+    h.get_by_label_contains("certified on [");
+    h.get_by_label_contains("not forward invariant");
+    h.get_by_label("Search weights").click();
+    h.run_steps(2);
+    assert!(matches!(h.state().model.design.weights, Some(Ok(_))));
+    h.get_by_label_contains("area gained");
+}

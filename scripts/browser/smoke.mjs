@@ -114,6 +114,39 @@ try {
   const c = await stats(page2, shotC);
   if (c.sd < 10) fail("the shared-link view looks blank");
   console.log(`shared link: title "${await page2.title()}", luminance sd ${c.sd.toFixed(1)}`);
+
+  // The design assistant runs in wasm: synthesize u+ for Example 1 from u+ = 0 (Alt+S),
+  // which certifies the result; then certify the weak gain u+ = -5*x2 (Alt+C), which has
+  // a counterexample. Outcomes are published as data-* attributes on <body>.
+  const ex1 = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
+  const design = async (uPlus, key, name) => {
+    const p = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+    const plogs = [];
+    p.on("pageerror", (e) => plogs.push(`pageerror: ${e}`));
+    const text = ex1.replace('u_plus = ["-10*x2"]', `u_plus = ["${uPlus}"]`);
+    await p.goto(base + "#scenario=" + encodeURIComponent(text), { waitUntil: "load" });
+    await p.waitForFunction(() => document.title.includes("Example 1"), null, { timeout: 90000 })
+      .catch(() => fail(`${name}: the scenario did not open`));
+    await sleep(2000);
+    await p.mouse.click(700, 845);
+    await p.keyboard.press(key);
+    await p.waitForFunction(() => ["certified", "counterexample", "undecided"].includes(document.body.dataset.certificate),
+      null, { timeout: 90000 })
+      .catch(async () => fail(`${name}: no certificate (synthesis: ${await p.evaluate(() => document.body.dataset.synthesis)}) ${plogs.join("\n")}`));
+    await sleep(1500);
+    const shot = await p.screenshot();
+    writeFileSync(join(out, `browser-${name}.png`), shot);
+    const r = await p.evaluate(() => ({ ...document.body.dataset }));
+    await p.close();
+    return r;
+  };
+  const synth = await design("0", "Alt+KeyS", "synthesize");
+  console.log(`Alt+S: u+ = ${synth.synthesis}, certificate ${synth.certificate}`);
+  if (!synth.synthesis || synth.synthesis.startsWith("error")) fail(`synthesis failed in the browser: ${synth.synthesis}`);
+  if (synth.certificate !== "certified") fail(`the synthesized law was not certified in the browser: ${synth.certificate}`);
+  const weak = await design("-5*x2", "Alt+KeyC", "certify-weak-gain");
+  console.log(`Alt+C on u+ = -5*x2: ${weak.certificate}`);
+  if (weak.certificate !== "counterexample") fail(`u+ = -5*x2 should have a counterexample, got ${weak.certificate}`);
   console.log("browser smoke test passed");
 } finally {
   if (browser) await browser.close();

@@ -720,6 +720,9 @@ fn solve_lp(
     }
 }
 
+/// Sparse coefficients (variable, value) and a constant: one affine row of a cone.
+type AffineRow = (Vec<(usize, f64)>, f64);
+
 /// The μ2 (or metric) case, n ≤ 2, as a second-order cone program for clarabel.
 ///
 /// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0; for S = [[a, b], [b, d]] that
@@ -783,14 +786,14 @@ fn solve_socp(
         (c, a.1 + sb * bb.1)
     };
     let mut zero_rows = 0usize;
-    let mut zero: Vec<((Vec<(usize, f64)>, f64), ())> = Vec::new();
+    let mut zero: Vec<AffineRow> = Vec::new();
     for r in rows {
         for mc in &r.constraints {
             let e = |i: usize, j: usize| &mc.a[i * n + j];
             if mc.equality || n == 1 {
                 let (c, k) = lin(e(0, 0), 1.0);
                 if mc.equality {
-                    zero.push(((c, k), ()));
+                    zero.push((c, k));
                     zero_rows += 1;
                 } else {
                     // −(a − ℓ) ≥ 0.
@@ -876,7 +879,7 @@ fn solve_socp(
             }
         }
     }
-    for ((c, k), ()) in &zero {
+    for (c, k) in &zero {
         push(c, *k, &mut ti, &mut tj, &mut tv, &mut b);
     }
     if zero_rows > 0 {

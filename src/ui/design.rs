@@ -4,7 +4,9 @@
 use std::sync::Arc;
 
 use crate::core::certify::{Certificate, Certifier, Verdict};
+use crate::core::invariance::{BoxGrower, LargestBox};
 use crate::core::synthesis::{Objective, Synthesis};
+use crate::core::weights::WeightSearch;
 
 use super::{Model, plain};
 
@@ -22,6 +24,8 @@ pub struct DesignView {
     pub max_depth: u32,
     /// Branch-and-bound time budget (s).
     pub time_limit_secs: f64,
+    /// Centre of the largest-box search, comma-separated.
+    pub around: String,
 }
 
 impl Default for DesignView {
@@ -32,6 +36,7 @@ impl Default for DesignView {
             delta: 1e-6,
             max_depth: 40,
             time_limit_secs: 10.0,
+            around: String::new(),
         }
     }
 }
@@ -45,6 +50,12 @@ pub enum DesignAction {
     Certify,
     /// Stop a running certification.
     Stop,
+    /// Search diagonal weights (μ1/μ∞).
+    Weights,
+    /// Put the weights found into the norm.
+    ApplyWeights,
+    /// Grow the largest certified box around the typed point.
+    GrowBox,
 }
 
 /// Live design state (not persisted).
@@ -60,17 +71,25 @@ pub struct DesignState {
     pub synthesis: Option<Result<Synthesis, String>>,
     /// A synthesis running on a worker thread.
     pub synthesis_rx: Option<std::sync::mpsc::Receiver<Result<Synthesis, String>>>,
+    /// The last weight search.
+    pub weights: Option<Result<WeightSearch, String>>,
+    /// A running largest-box search.
+    pub grower: Option<BoxGrower>,
+    /// The last largest box, or why there is none.
+    pub largest: Option<Result<LargestBox, String>>,
 }
 
 impl DesignState {
     /// Whether something is running.
     pub fn busy(&self) -> bool {
-        self.certifier.is_some() || self.synthesis_rx.is_some()
+        self.certifier.is_some() || self.synthesis_rx.is_some() || self.grower.is_some()
     }
 
     /// Drops results that belong to another system.
     pub fn invalidate(&mut self) {
         self.certifier = None;
+        self.grower = None;
+        self.largest = None;
         if self.certificate.take().is_some() {
             self.generation += 1;
         }
@@ -176,6 +195,113 @@ impl DesignView {
             }
         });
         if let Some(c) = &state.certificate {
+            certificate_ui(ui, c);
+        }
+        ui.separator();
+        ui.strong("Largest certified box, invariance");
+        ui.horizontal(|ui| {
+            let l = ui.label("around");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.around)
+                    .desired_width(110.0)
+                    .hint_text("x1, x2, ..."),
+            )
+            .labelled_by(l.id);
+            if state.grower.is_some() {
+                ui.spinner();
+            } else if ui
+                .button("Grow box")
+                .on_hover_text("largest box around the point where the conditions are certified")
+                .clicked()
+            {
+                action = Some(DesignAction::GrowBox);
+            }
+        });
+        match &state.largest {
+            Some(Ok(b)) if b.region.is_empty() => {
+                ui.colored_label(
+                    ui.visuals().warn_fg_color,
+                    "no box around the point certifies",
+                );
+            }
+            Some(Ok(b)) => {
+                let sides: Vec<String> = b
+                    .region
+                    .iter()
+                    .map(|r| format!("[{:.4}, {:.4}]", r[0], r[1]))
+                    .collect();
+                ui.label(format!("certified on {}", sides.join(" x ")));
+                match b
+                    .invariance
+                    .as_ref()
+                    .map(|i| (i.verdict, i.outward.as_ref()))
+                {
+                    Some((Verdict::Certified, _)) => {
+                        ui.label("forward invariant: the field points inward on every face");
+                    }
+                    Some((_, Some(o))) => {
+                        ui.colored_label(
+                            ui.visuals().warn_fg_color,
+                            format!(
+                                "not forward invariant: points out on the {} face of {} at {:?}",
+                                o.side,
+                                o.state,
+                                o.x.iter()
+                                    .map(|v| (v * 1e3).round() / 1e3)
+                                    .collect::<Vec<_>>()
+                            ),
+                        );
+                    }
+                    _ => {
+                        ui.label("forward invariance undecided");
+                    }
+                }
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().error_fg_color, plain(e));
+            }
+            None => {}
+        }
+        ui.separator();
+        ui.strong("Norm weights (1 and inf norms)");
+        ui.horizontal(|ui| {
+            if ui
+                .button("Search weights")
+                .on_hover_text("diagonal W that enlarges the open loop's contraction region in C_d")
+                .clicked()
+            {
+                action = Some(DesignAction::Weights);
+            }
+            if matches!(state.weights, Some(Ok(_))) && ui.button("Apply").clicked() {
+                action = Some(DesignAction::ApplyWeights);
+            }
+        });
+        match &state.weights {
+            Some(Ok(w)) => {
+                ui.label(format!(
+                    "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {:.4}",
+                    w.weights
+                        .iter()
+                        .map(|v| format!("{v:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    100.0 * w.fraction_before,
+                    100.0 * w.fraction_after,
+                    w.area_gained
+                ));
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().error_fg_color, plain(e));
+            }
+            None => {}
+        }
+        action
+    }
+}
+
+fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
+    {
+        {
             let ok = egui::Color32::from_rgb(0, 140, 60);
             let (text, colour) = match c.verdict {
                 Verdict::Certified => ("CERTIFIED", ok),
@@ -209,6 +335,5 @@ impl DesignView {
                 ui.small(plain(n));
             }
         }
-        action
     }
 }

@@ -186,6 +186,19 @@ impl HeatmapView {
             }
             _ => None,
         };
+        let largest: Option<Vec<[f64; 2]>> = match &model.design.largest {
+            Some(Ok(b)) if b.region.len() == sys.n => {
+                let (x, y) = (b.region[ax], b.region[ay]);
+                Some(vec![
+                    [x[0], y[0]],
+                    [x[1], y[0]],
+                    [x[1], y[1]],
+                    [x[0], y[1]],
+                    [x[0], y[0]],
+                ])
+            }
+            _ => None,
+        };
         let Some((tex, _)) = &self.texture else {
             return;
         };
@@ -236,6 +249,14 @@ impl HeatmapView {
                     (slice.y[1] - slice.y[0]) as f32,
                 );
                 pui.image(PlotImage::new("μ + c_bar", tex_id, centre, size));
+                if let Some(rect) = &largest {
+                    pui.line(
+                        Line::new("largest certified box", rect.clone())
+                            .color(egui::Color32::from_rgb(20, 60, 200))
+                            .width(2.5)
+                            .style(LineStyle::dashed_dense()),
+                    );
+                }
                 if let Some((id, rx, ry, outlines, cx)) = &overlay {
                     let c = PlotPoint::new(0.5 * (rx[0] + rx[1]), 0.5 * (ry[0] + ry[1]));
                     let sz = egui::vec2((rx[1] - rx[0]) as f32, (ry[1] - ry[0]) as f32);

@@ -33,6 +33,9 @@ pub trait Platform {
     }
     /// Shows the scenario's name where the platform can (web: the page title).
     fn show_title(&self, _title: &str) {}
+    /// Publishes an outcome for automation and assistive tools (web: a `data-KEY`
+    /// attribute on the page body, e.g. `data-certificate="certified"`).
+    fn report(&self, _key: &str, _value: &str) {}
     /// Saves a scenario file (native: to a path; web: a download).
     fn save_scenario(&self, _name: &str, _toml: &str) -> Result<String, String> {
         Err("saving is not available here".into())
@@ -329,7 +332,7 @@ impl Playground {
             }
         }
         self.receive();
-        self.poll_design();
+        self.poll_design(platform);
         if let Some(job) = &mut self.model.local_job
             && let Some(a) = job.step(0.008)
         {
@@ -373,11 +376,21 @@ impl Playground {
     }
 
     /// Advances the design assistant: a certification slice, a finished synthesis.
-    fn poll_design(&mut self) {
+    fn poll_design(&mut self, platform: &dyn Platform) {
+        if let Some(g) = &mut self.model.design.grower
+            && let Some(found) = g.step_for(0.008)
+        {
+            self.model.design.grower = None;
+            platform.report(
+                "largest-box",
+                &serde_json::to_string(&found.region).unwrap_or_default(),
+            );
+            self.model.design.largest = Some(Ok(found));
+        }
         if let Some(c) = &mut self.model.design.certifier
             && c.step_for(0.008)
         {
-            self.finish_certificate();
+            self.finish_certificate(platform);
         }
         let done = self
             .model
@@ -392,14 +405,15 @@ impl Playground {
         if let Some(r) = done {
             self.model.design.synthesis_rx = None;
             if let Some(r) = r {
-                self.synthesis_done(r);
+                self.synthesis_done(r, platform);
             }
         }
     }
 
-    fn finish_certificate(&mut self) {
+    fn finish_certificate(&mut self, platform: &dyn Platform) {
         if let Some(c) = self.model.design.certifier.take() {
             let cert = c.finish();
+            platform.report("certificate", cert.verdict.as_str());
             self.model.status = format!(
                 "certificate: {} ({} certified, {} undecided boxes)",
                 cert.verdict.as_str(),
@@ -415,8 +429,70 @@ impl Playground {
     pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
         use crate::core::synthesis::{Basis, SynthesisOptions, synthesize};
         match action {
-            design::DesignAction::Stop => self.finish_certificate(),
-            design::DesignAction::Certify => self.start_certificate(),
+            design::DesignAction::Stop => self.finish_certificate(platform),
+            design::DesignAction::Weights => {
+                self.model.design.weights = self.model.system.as_ref().map(|sys| {
+                    crate::core::weights::search_weights(sys, 61).map_err(|e| e.to_string())
+                });
+            }
+            design::DesignAction::ApplyWeights => {
+                if let Some(Ok(w)) = &self.model.design.weights {
+                    self.editor.weighting = editor::Weighting::Diagonal;
+                    self.editor.weights = w
+                        .weights
+                        .iter()
+                        .map(|v| format!("{:.6}", v))
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    self.rebuild();
+                }
+            }
+            design::DesignAction::GrowBox => {
+                let Some(sys) = self.model.system.clone() else {
+                    return;
+                };
+                let centre = if self.design.around.trim().is_empty() {
+                    sys.scenario
+                        .region_box()
+                        .iter()
+                        .map(|r| 0.5 * (r[0] + r[1]))
+                        .collect()
+                } else {
+                    let parsed: Result<Vec<f64>, _> = self
+                        .design
+                        .around
+                        .split(',')
+                        .map(|p| p.trim().parse::<f64>())
+                        .collect();
+                    match parsed {
+                        Ok(v) if v.len() == sys.n && v.iter().all(|x| x.is_finite()) => v,
+                        _ => {
+                            self.model.design.largest = Some(Err(format!(
+                                "type {} comma-separated numbers (one per state)",
+                                sys.n
+                            )));
+                            return;
+                        }
+                    }
+                };
+                let opts = crate::core::certify::CertifyOptions {
+                    delta: self.design.delta,
+                    max_depth: self.design.max_depth.min(30),
+                    time_limit_secs: 1.0,
+                    ..Default::default()
+                };
+                match crate::core::invariance::BoxGrower::new(sys, &centre, 4.0, opts) {
+                    Ok(g) => {
+                        self.model.design.grower = Some(g);
+                        self.model.design.largest = None;
+                    }
+                    Err(e) => self.model.design.largest = Some(Err(e.to_string())),
+                }
+            }
+            design::DesignAction::Certify => {
+                platform.report("certificate", "running");
+                self.start_certificate();
+            }
             design::DesignAction::Synthesize => {
                 let sc = match self.editor.to_scenario() {
                     Ok(sc) => sc,
@@ -453,20 +529,36 @@ impl Playground {
                 if spawned {
                     // A synchronous platform has already answered; a thread answers later.
                     self.model.design.synthesis_rx = Some(rx);
-                    self.poll_design();
+                    self.poll_design(platform);
                 } else if let Some(run) = slot.lock().ok().and_then(|mut s| s.take()) {
                     // No threads (web): the LP runs in this frame.
-                    self.synthesis_done(run());
+                    self.synthesis_done(run(), platform);
                 }
             }
         }
     }
 
-    fn synthesis_done(&mut self, r: Result<crate::core::synthesis::Synthesis, String>) {
+    fn synthesis_done(
+        &mut self,
+        r: Result<crate::core::synthesis::Synthesis, String>,
+        platform: &dyn Platform,
+    ) {
+        match &r {
+            Ok(s) => {
+                platform.report("synthesis", &s.u_plus.join("; "));
+                platform.report("certificate", "running");
+            }
+            Err(e) => platform.report("synthesis", &format!("error: {e}")),
+        }
         match &r {
             Ok(s) => {
                 self.editor.u_plus = s.u_plus.clone();
                 self.rebuild();
+                // The pair on screen is re-run with the new law (decay, effort).
+                if let Some(p) = &self.model.pair {
+                    let (x0, y0) = (p.x.initial.clone(), p.y.initial.clone());
+                    self.launch_pair(&x0, &y0);
+                }
                 self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
                 self.start_certificate();
             }
@@ -741,15 +833,23 @@ impl Playground {
     }
 
     fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        let (save, export, k1, k2, k3) = ui.input_mut(|i| {
+        let (save, export, k1, k2, k3, synth, cert) = ui.input_mut(|i| {
             (
                 i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
                 i.consume_key(egui::Modifiers::COMMAND, egui::Key::E),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::S),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::C),
             )
         });
+        if synth && self.model.design.synthesis_rx.is_none() {
+            self.design_action(design::DesignAction::Synthesize, platform);
+        }
+        if cert && self.model.design.certifier.is_none() {
+            self.design_action(design::DesignAction::Certify, platform);
+        }
         if save {
             self.save(platform, false);
         }
