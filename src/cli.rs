@@ -232,8 +232,8 @@ pub enum Command {
         /// Effort to minimise.
         #[arg(long, value_enum, default_value_t = ObjectiveArg::MaxAbs)]
         objective: ObjectiveArg,
-        /// Points per axis of the first LP grid.
-        #[arg(long, default_value_t = 41)]
+        /// Points per axis of the first LP grid (refined where the check grid fails).
+        #[arg(long, default_value_t = 21)]
         grid: usize,
         /// Points per axis of the check grid.
         #[arg(long = "verify-grid", default_value_t = 201)]
@@ -300,6 +300,21 @@ pub enum Command {
         #[arg(long, default_value_t = 101)]
         grid: usize,
         /// Write `[measure] weights` into the scenario file.
+        #[arg(long)]
+        write: bool,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Search a metric P (n = 2) for the 2-norm |x|_P with the scenario's u±, maximising the
+    /// rate (second-order cones); `--write` puts P into `[measure] metric`.
+    Metric {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Points per axis.
+        #[arg(long, default_value_t = 41)]
+        grid: usize,
+        /// Write the metric into the scenario file.
         #[arg(long)]
         write: bool,
         /// Output format.
@@ -684,6 +699,50 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                     .map_err(bad_input)?;
             }
             Ok(0)
+        }
+        Command::Metric {
+            scenario,
+            grid,
+            write,
+            format,
+        } => {
+            let sc = load_scenario(&scenario).map_err(bad_input)?;
+            let r = match crate::core::metric::search_metric(&sc, grid) {
+                Ok(r) => r,
+                Err(e @ crate::core::metric::MetricError::Infeasible(_)) => {
+                    return Err(CliError {
+                        code: 1,
+                        error: anyhow!(e),
+                    });
+                }
+                Err(e) => return Err(bad_input(anyhow!(e))),
+            };
+            match format {
+                Format::Text => println!(
+                    "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s)); check with this metric: {}",
+                    r.p,
+                    r.rate,
+                    r.condition,
+                    r.points,
+                    r.rounds,
+                    if r.check.holds {
+                        "all three conditions hold"
+                    } else {
+                        "FAILS"
+                    }
+                ),
+                _ => print_json(&r),
+            }
+            if write {
+                let mut sc = sc.clone();
+                sc.measure.norm = "2".into();
+                sc.measure.weights = None;
+                sc.measure.metric = Some(r.p.iter().map(|row| row.to_vec()).collect());
+                std::fs::write(&scenario, sc.to_toml())
+                    .with_context(|| format!("writing {}", scenario.display()))
+                    .map_err(bad_input)?;
+            }
+            Ok(if r.check.holds { 0 } else { 1 })
         }
         Command::Figures { scenarios, out } => {
             let started = web_time::Instant::now();

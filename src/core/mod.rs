@@ -10,6 +10,7 @@ pub mod expr;
 pub mod interval;
 pub mod invariance;
 pub mod measure;
+pub mod metric;
 pub mod reference;
 pub mod scenario;
 pub mod sim;

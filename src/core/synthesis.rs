@@ -200,7 +200,7 @@ impl Default for SynthesisOptions {
         Self {
             basis: Basis::Monomials(2),
             objective: Objective::MaxAbs,
-            grid: 41,
+            grid: 21,
             verify_grid: 201,
             max_rounds: 8,
             coefficient_bound: 1e6,

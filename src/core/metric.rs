@@ -1,0 +1,358 @@
+//! A metric P ≻ 0 for the 2-norm |x|_P = sqrt(xᵀ P x) in n = 2, by second-order cones.
+//!
+//! With u± fixed, the conditions in the metric P are linear matrix inequalities in P:
+//! P A⁺ + A⁺ᵀ P + 2c P ⪯ 0 at the sampled points of S̄⁺ (A⁺ = ∂F⁺/∂x), the same with A⁻
+//! on S̄⁻, and P M + Mᵀ P ⪯ 0 on Σ (M = g (u⁺ − u⁻) ∇Hᵀ: μ_P(M) ≤ 0). For 2×2 matrices
+//! each LMI S ⪯ 0 is the cone −tr S ≥ ‖(s11 − s22, 2 s12)‖, and I ⪯ P ⪯ κ I bounds the
+//! condition number. The largest c is found by bisection on feasibility; among feasible P
+//! the one with the smallest κ is returned.
+//!
+//! The regions S± and ∇H come from the scenario's H. When H is the automatic μ(∂f/∂x) + c̄,
+//! it depends on the norm itself, so the regions are re-sampled with the new P and the
+//! program solved again (a few rounds); the final check with the metric found says whether
+//! the conditions hold for the H it induces.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+    SupportedConeT,
+};
+
+use super::analysis::{ConditionsReport, bisect_sigma, check_conditions, lerp};
+use super::measure::Norm;
+use super::scenario::Scenario;
+use super::system::{Field, Loop, System};
+
+/// What the metric search found.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MetricSearch {
+    /// P, row-major 2×2.
+    pub p: [[f64; 2]; 2],
+    /// The rate proved on the samples.
+    pub rate: f64,
+    /// κ with I ⪯ P ⪯ κ I.
+    pub condition: f64,
+    /// Sampled points (S̄⁺, S̄⁻, Σ).
+    pub points: [usize; 3],
+    /// Rounds (regions re-sampled with the new metric).
+    pub rounds: usize,
+    /// The three conditions with the metric found (and the H it induces).
+    pub check: ConditionsReport,
+}
+
+/// Errors of the metric search.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MetricError {
+    /// Only n = 2 (n = 1 has no metric to choose).
+    #[error(
+        "the metric search is for n = 2 (a 2×2 LMI is a second-order cone); n = {0} needs an SDP"
+    )]
+    Dimension(usize),
+    /// No P works even for c = c_min.
+    #[error("no metric P makes the conditions hold on the samples, even at rate {0}")]
+    Infeasible(f64),
+    /// Conditions 1 and 2 alone are feasible, condition 3 is not.
+    #[error(
+        "no metric P satisfies condition 3 on Σ: μ_P(g(u⁺−u⁻)∇Hᵀ) = 0 for a rank-one jump needs P·g(u⁺−u⁻) parallel to −∇H at every point of Σ (conditions 1 and 2 alone are feasible)"
+    )]
+    Sigma,
+    /// The scenario does not compile.
+    #[error("{0}")]
+    Scenario(String),
+}
+
+struct Samples {
+    plus: Vec<[f64; 4]>,
+    minus: Vec<[f64; 4]>,
+    sigma: Vec<[f64; 4]>,
+}
+
+fn sample(sys: &System, per: usize) -> Samples {
+    let region = sys.scenario.region_box();
+    let mut ev = sys.evaluator();
+    let (mut plus, mut minus, mut sigma) = (Vec::new(), Vec::new(), Vec::new());
+    let mut j = [0.0; 4];
+    let at = |i: usize, k: usize| -> Vec<f64> {
+        let mut x = vec![lerp(region[0], i, per), lerp(region[1], k, per)];
+        for (d, r) in x.iter_mut().zip(&region) {
+            if r[1] <= r[0] {
+                *d = r[0];
+            }
+        }
+        x
+    };
+    let (mut fp, mut fm, mut u) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; sys.m]);
+    let mut grad = vec![0.0; 2];
+    let mut sigma_at =
+        |ev: &mut super::system::Evaluator<'_>, x: &[f64], out: &mut Vec<[f64; 4]>| {
+            ev.field(Field::Plus, x, &mut fp, &mut u);
+            ev.field(Field::Minus, x, &mut fm, &mut u);
+            ev.grad_h(x, &mut grad);
+            let m = [
+                (fp[0] - fm[0]) * grad[0],
+                (fp[0] - fm[0]) * grad[1],
+                (fp[1] - fm[1]) * grad[0],
+                (fp[1] - fm[1]) * grad[1],
+            ];
+            if m.iter().all(|v| v.is_finite()) {
+                out.push(m);
+            }
+        };
+    for i in 0..per {
+        for k in 0..per {
+            let x = at(i, k);
+            let h = ev.h_value(&x);
+            if !h.is_finite() {
+                continue;
+            }
+            if h >= 0.0 {
+                ev.jacobian(Loop::Plus, &x, &mut j);
+                plus.push(j);
+            }
+            if h <= 0.0 {
+                ev.jacobian(Loop::Minus, &x, &mut j);
+                minus.push(j);
+            }
+            for (di, dk) in [(1, 0), (0, 1)] {
+                if i + di >= per || k + dk >= per {
+                    continue;
+                }
+                let y = at(i + di, k + dk);
+                let hy = ev.h_value(&y);
+                if hy.is_finite()
+                    && h != 0.0
+                    && hy != 0.0
+                    && (h > 0.0) != (hy > 0.0)
+                    && let Some(s) = bisect_sigma(&mut ev, &x, &y, h, hy)
+                {
+                    ev.jacobian(Loop::Plus, &s, &mut j);
+                    plus.push(j);
+                    ev.jacobian(Loop::Minus, &s, &mut j);
+                    minus.push(j);
+                    sigma_at(&mut ev, &s, &mut sigma);
+                }
+            }
+        }
+    }
+    Samples { plus, minus, sigma }
+}
+
+/// Variables: p11, p12, p22, κ. Returns P and κ when feasible at rate c.
+fn feasible(s: &Samples, c: f64) -> Option<([f64; 3], f64)> {
+    let (mut ti, mut tj, mut tv, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
+    let mut row = 0usize;
+    // One SOC row block for S(P) ⪯ 0 where S's entries are linear in (p11, p12, p22):
+    // s = [−tr S, s11 − s22, 2 s12] with s = −A x ⇒ A rows are −(coefficients).
+    let mut lmi = |s11: [f64; 3], s12: [f64; 3], s22: [f64; 3], k: [f64; 3]| {
+        let rows = [
+            [
+                -(s11[0] + s22[0]),
+                -(s11[1] + s22[1]),
+                -(s11[2] + s22[2]),
+                -(k[0] + k[2]),
+            ],
+            [
+                s11[0] - s22[0],
+                s11[1] - s22[1],
+                s11[2] - s22[2],
+                k[0] - k[2],
+            ],
+            [2.0 * s12[0], 2.0 * s12[1], 2.0 * s12[2], 2.0 * k[1]],
+        ];
+        for r in rows {
+            for (jj, &v) in r[..3].iter().enumerate() {
+                if v != 0.0 {
+                    ti.push(row);
+                    tj.push(jj);
+                    tv.push(-v);
+                }
+            }
+            b.push(r[3]);
+            row += 1;
+        }
+        cones.push(SecondOrderConeT(3));
+    };
+    // P A + Aᵀ P + 2c P with P = [[p11, p12], [p12, p22]], entries as coefficients of
+    // (p11, p12, p22).
+    let sym_pa = |a: &[f64; 4], c2: f64| -> ([f64; 3], [f64; 3], [f64; 3]) {
+        let (a11, a12, a21, a22) = (a[0], a[1], a[2], a[3]);
+        // (PA)_11 = p11 a11 + p12 a21; (PA)_12 = p11 a12 + p12 a22;
+        // (PA)_21 = p12 a11 + p22 a21; (PA)_22 = p12 a12 + p22 a22.
+        let s11 = [2.0 * a11 + c2, 2.0 * a21, 0.0];
+        let s22 = [0.0, 2.0 * a12, 2.0 * a22 + c2];
+        let s12 = [a12, a11 + a22 + c2, a21];
+        (s11, s12, s22)
+    };
+    for a in s.plus.iter().chain(&s.minus) {
+        let (s11, s12, s22) = sym_pa(a, 2.0 * c);
+        lmi(s11, s12, s22, [0.0; 3]);
+    }
+    for m in &s.sigma {
+        let (s11, s12, s22) = sym_pa(m, 0.0);
+        lmi(s11, s12, s22, [0.0; 3]);
+    }
+    // I − P ⪯ 0 (P ⪰ I): S = I − P.
+    lmi(
+        [-1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [1.0, 0.0, 1.0],
+    );
+    // P − κ I ⪯ 0 with κ the 4th variable: its own block (κ enters the trace and diagonal).
+    {
+        // s = [−(p11 + p22 − 2κ), (p11 − p22), 2 p12] ∈ SOC.
+        let rows: [[f64; 4]; 3] = [
+            [-1.0, 0.0, -1.0, 2.0],
+            [1.0, 0.0, -1.0, 0.0],
+            [0.0, 2.0, 0.0, 0.0],
+        ];
+        for r in rows {
+            for (jj, &v) in r.iter().enumerate() {
+                if v != 0.0 {
+                    ti.push(row);
+                    tj.push(jj);
+                    tv.push(-v);
+                }
+            }
+            b.push(0.0);
+            row += 1;
+        }
+        cones.push(SecondOrderConeT(3));
+    }
+    // κ ≤ 1e6.
+    ti.push(row);
+    tj.push(3);
+    tv.push(1.0);
+    b.push(1e6);
+    row += 1;
+    cones.push(NonnegativeConeT(1));
+    let a = CscMatrix::new_from_triplets(row, 4, ti, tj, tv);
+    let p = CscMatrix::<f64>::zeros((4, 4));
+    let q = [0.0, 0.0, 0.0, 1.0];
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            let x = &solver.solution.x;
+            Some(([x[0], x[1], x[2]], x[3]))
+        }
+        _ => None,
+    }
+}
+
+/// Searches P for the scenario (n = 2) with its u±, maximising the rate on a `grid`²
+/// sampling of C_d.
+pub fn search_metric(sc: &Scenario, grid: usize) -> Result<MetricSearch, MetricError> {
+    if sc.n() != 2 {
+        return Err(MetricError::Dimension(sc.n()));
+    }
+    let mut sc = sc.clone();
+    sc.measure.norm = "2".into();
+    sc.measure.weights = None;
+    let c_bar = sc.measure.c_bar;
+    let mut rounds = 0;
+    let mut best = None;
+    for _ in 0..3 {
+        rounds += 1;
+        let sys = System::new(&sc).map_err(|e| MetricError::Scenario(e.to_string()))?;
+        let s = sample(&sys, grid.clamp(5, 201));
+        // Bisection on c in [c_lo, c_hi].
+        // P = I is feasible (without Σ) at rate −max μ2: start below that.
+        let worst = s
+            .plus
+            .iter()
+            .chain(&s.minus)
+            .map(|a| super::measure::mu2(a, 2))
+            .fold(0.0f64, f64::max);
+        let (mut lo, mut hi) = (
+            (-10.0 * c_bar.abs().max(1.0)).min(-worst - 1.0),
+            10.0 * c_bar.abs().max(1.0),
+        );
+        let mut found = feasible(&s, lo).map(|p| (lo, p));
+        if found.is_none() {
+            let without_sigma = Samples {
+                plus: s.plus.clone(),
+                minus: s.minus.clone(),
+                sigma: Vec::new(),
+            };
+            if feasible(&without_sigma, lo).is_some() {
+                return Err(MetricError::Sigma);
+            }
+            return Err(MetricError::Infeasible(lo));
+        }
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            match feasible(&s, mid) {
+                Some(p) => {
+                    lo = mid;
+                    found = Some((mid, p));
+                }
+                None => hi = mid,
+            }
+            if hi - lo < 1e-6 * c_bar.abs().max(1.0) {
+                break;
+            }
+        }
+        let (mut rate, (mut p, mut kappa)) = found.expect("checked above");
+        // Right at the supremum the best P is ill-conditioned; 1% below it is not.
+        let backoff = rate - 0.01 * rate.abs().max(0.1);
+        if let Some((p2, k2)) = feasible(&s, backoff) {
+            (rate, p, kappa) = (backoff, p2, k2);
+        }
+        let pm = vec![vec![p[0], p[1]], vec![p[1], p[2]]];
+        if Norm::metric(&pm).is_err() {
+            return Err(MetricError::Infeasible(rate));
+        }
+        let prev = sc.measure.metric.clone();
+        sc.measure.metric = Some(pm.clone());
+        best = Some((rate, p, kappa, [s.plus.len(), s.minus.len(), s.sigma.len()]));
+        // With a typed H the regions do not depend on P: one round is the answer.
+        if sc.switching.trim() != "auto" || prev.as_ref() == Some(&pm) {
+            break;
+        }
+    }
+    let (rate, p, kappa, points) = best.expect("at least one round");
+    let sys = System::new(&sc).map_err(|e| MetricError::Scenario(e.to_string()))?;
+    Ok(MetricSearch {
+        p: [[p[0], p[1]], [p[1], p[2]]],
+        rate,
+        condition: kappa,
+        points,
+        rounds,
+        check: check_conditions(&sys, grid.clamp(5, 201)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metric_for_a_non_normal_linear_system_reaches_its_spectral_abscissa() {
+        // A = [[-1, 10], [0, -2]]: μ2(A) ≈ 3.6 > 0 although the eigenvalues are −1, −2. With
+        // a suitable P every rate c < 1 (the spectral abscissa bound) is reachable.
+        let sc = Scenario::from_toml(
+            r#"
+states = ["x1", "x2"]
+f = ["-x1 + 10*x2", "-2*x2"]
+switching = "-1"
+[measure]
+norm = "2"
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+        )
+        .unwrap();
+        let r = search_metric(&sc, 5).unwrap();
+        assert!(r.rate > 0.98 && r.rate <= 1.0 + 1e-6, "{r:?}");
+        assert!(r.condition < 1e4, "{r:?}");
+        assert!(r.check.holds);
+    }
+}
