@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Desktop smoke test: starts the real app (eframe + wgpu) under Xvfb, screenshots the
 # screen and fails when it is blank or uniform; then presses Ctrl+E (export the current view
-# as PNG) and checks that the app wrote a non-empty image.
+# as PNG) and checks that the app wrote a non-empty image, and Alt+C (certify) redraws it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=$(realpath "${1:-target/debug/contraction-lab}")
@@ -22,6 +22,9 @@ rm -f "$shot"
   xdotool windowfocus --sync \$w
   xdotool key --window \$w ctrl+e
   sleep 3
+  xdotool key --window \$w alt+c
+  sleep 4
+  import -window root '$out/desktop-certified.png'
   kill \$pid 2>/dev/null || true
 ")
 [ -s "$shot" ] || { echo "desktop smoke test FAILED: no screenshot"; cat "$out/desktop.log"; exit 1; }
@@ -34,4 +37,9 @@ exported="$work/contraction-lab-heatmap.png"
 [ -s "$exported" ] || { echo "desktop smoke test FAILED: Ctrl+E did not export the view"; cat "$out/desktop.log"; exit 1; }
 cp "$exported" "$out/desktop-export-heatmap.png"
 echo "Ctrl+E exported $(identify -format '%wx%h' "$exported") px of the heatmap view"
+# Alt+C certifies the conditions on C_d: the boxes and the verdict change the window.
+changed=$(compare -metric AE -fuzz 10% "$shot" "$out/desktop-certified.png" null: 2>&1 || true)
+echo "Alt+C (certify): ${changed%% *} pixels changed"
+awk -v c="${changed%% *}" 'BEGIN { exit !(c > 2000) }' || {
+  echo "desktop smoke test FAILED: Alt+C did not change the window"; exit 1; }
 echo "desktop smoke test passed"
