@@ -558,13 +558,7 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                     }
                     let mut y = x.clone();
                     y[i] = axes[i][ix[i] + 1];
-                    let hy = ev.h_value(&y);
-                    if hy.is_finite()
-                        && h != 0.0
-                        && hy != 0.0
-                        && (h > 0.0) != (hy > 0.0)
-                        && let Some(p) = bisect_sigma(&mut ev, &x, &y, h, hy)
-                    {
+                    if let Some(p) = sigma_on_edge(&mut ev, &x, &y, h) {
                         sigma.push(p);
                     }
                 }
@@ -648,6 +642,22 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
         grid: dims.iter().copied().max().unwrap_or(0),
         sigma_points,
         ambiguous_branch_points: ambiguous,
+    }
+}
+
+/// The point of Σ on the segment from x (where H = hx) to y, when H changes sign strictly
+/// between them (exact zeros at the ends are the caller's: they are Σ points themselves).
+pub fn sigma_on_edge(
+    ev: &mut super::system::Evaluator<'_>,
+    x: &[f64],
+    y: &[f64],
+    hx: f64,
+) -> Option<Vec<f64>> {
+    let hy = ev.h_value(y);
+    if hx.is_finite() && hy.is_finite() && hx != 0.0 && hy != 0.0 && (hx > 0.0) != (hy > 0.0) {
+        bisect_sigma(ev, x, y, hx, hy)
+    } else {
+        None
     }
 }
 

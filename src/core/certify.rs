@@ -407,7 +407,8 @@ struct Judgement {
     fails_everywhere: bool,
 }
 
-fn max_of(v: &[Interval]) -> Interval {
+/// The max of several enclosures (of a measure's branches).
+pub fn max_of(v: &[Interval]) -> Interval {
     v.iter()
         .copied()
         .reduce(Interval::max)

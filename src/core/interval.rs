@@ -404,20 +404,25 @@ impl std::ops::Mul for Interval {
         if self.is_zero() || o.is_zero() {
             return Self::point(0.0);
         }
-        let p = [
+        // 0 · ∞ is NaN: hull_outward then gives the whole line.
+        hull_outward([
             self.lo * o.lo,
             self.lo * o.hi,
             self.hi * o.lo,
             self.hi * o.hi,
-        ];
-        if p.iter().any(|v| v.is_nan()) {
-            // 0 · ∞: the product is bounded by the finite factors only if nothing is infinite.
-            return Self::ENTIRE;
-        }
-        let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Self::new(down(lo), up(hi))
+        ])
     }
+}
+
+/// The hull of four rounded endpoint results, pushed out by an ulp (the whole line when
+/// one is NaN).
+fn hull_outward(p: [f64; 4]) -> Interval {
+    if p.iter().any(|v| v.is_nan()) {
+        return Interval::ENTIRE;
+    }
+    let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Interval::new(down(lo), up(hi))
 }
 
 impl std::ops::Div for Interval {
@@ -427,18 +432,12 @@ impl std::ops::Div for Interval {
         if o.lo <= 0.0 && o.hi >= 0.0 {
             return Self::ENTIRE;
         }
-        let p = [
+        hull_outward([
             self.lo / o.lo,
             self.lo / o.hi,
             self.hi / o.lo,
             self.hi / o.hi,
-        ];
-        if p.iter().any(|v| v.is_nan()) {
-            return Self::ENTIRE;
-        }
-        let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Self::new(down(lo), up(hi))
+        ])
     }
 }
 

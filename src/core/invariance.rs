@@ -9,7 +9,7 @@
 
 use web_time::Instant;
 
-use super::certify::{Certifier, CertifyError, CertifyOptions, Enclosure, Verdict};
+use super::certify::{Certifier, CertifyError, CertifyOptions, Enclosure, Verdict, max_of};
 use super::expr::NodeId;
 use super::interval::Interval;
 use super::system::System;
@@ -100,11 +100,7 @@ pub fn check_invariance(
                 }
                 evaluated += 1;
                 enc.enclose(&bx, &mut regs, &mut out);
-                let h = out[..nh]
-                    .iter()
-                    .copied()
-                    .reduce(Interval::max)
-                    .unwrap_or(Interval::ENTIRE);
+                let h = max_of(&out[..nh]);
                 let fp = out[nh + i];
                 let fm = out[nh + n + i];
                 // sign · F_i ≥ 0 is inward.
@@ -116,11 +112,7 @@ pub fn check_invariance(
                 // A proved outward point at the centre?
                 let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
                 enc.at_point(&c, &mut regs, &mut out);
-                let hc = out[..nh]
-                    .iter()
-                    .copied()
-                    .reduce(Interval::max)
-                    .unwrap_or(Interval::ENTIRE);
+                let hc = max_of(&out[..nh]);
                 let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
                 let (fpc, fmc) = (out[nh + i], out[nh + n + i]);
                 let bad = if hc.lo > 0.0 && outward(fpc) {

@@ -18,7 +18,7 @@ use clarabel::solver::{
     SupportedConeT,
 };
 
-use super::analysis::{ConditionsReport, bisect_sigma, check_conditions, lerp};
+use super::analysis::{ConditionsReport, check_conditions, lerp, sigma_on_edge};
 use super::measure::Norm;
 use super::scenario::Scenario;
 use super::system::{Field, Loop, System};
@@ -118,13 +118,7 @@ fn sample(sys: &System, per: usize) -> Samples {
                     continue;
                 }
                 let y = at(i + di, k + dk);
-                let hy = ev.h_value(&y);
-                if hy.is_finite()
-                    && h != 0.0
-                    && hy != 0.0
-                    && (h > 0.0) != (hy > 0.0)
-                    && let Some(s) = bisect_sigma(&mut ev, &x, &y, h, hy)
-                {
+                if let Some(s) = sigma_on_edge(&mut ev, &x, &y, h) {
                     ev.jacobian(Loop::Plus, &s, &mut j);
                     plus.push(j);
                     ev.jacobian(Loop::Minus, &s, &mut j);

@@ -20,7 +20,7 @@ use std::collections::HashSet;
 
 use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, variable};
 
-use super::analysis::{self, ConditionsReport, bisect_sigma, lerp};
+use super::analysis::{self, ConditionsReport, lerp, sigma_on_edge};
 use super::certify::{self, Certificate, CertifyOptions};
 use super::expr::{Graph, NodeId, Program};
 use super::measure::NormKind;
@@ -540,13 +540,7 @@ fn sample(sys: &System, per_axis: usize) -> Samples {
             let mut jx = ix.clone();
             jx[i] += 1;
             let y = at(&jx);
-            let hy = ev.h_value(&y);
-            if hy.is_finite()
-                && h != 0.0
-                && hy != 0.0
-                && (h > 0.0) != (hy > 0.0)
-                && let Some(s) = bisect_sigma(&mut ev, &x, &y, h, hy)
-            {
+            if let Some(s) = sigma_on_edge(&mut ev, &x, &y, h) {
                 ev.grad_h(&s, &mut grad);
                 if grad.iter().all(|v| v.is_finite()) {
                     sigma.push((s, grad.clone()));

@@ -280,6 +280,8 @@ impl Playground {
     /// re-checks the conditions in the background.
     pub fn set_c_bar(&mut self, c_bar: f64) {
         self.editor.c_bar = c_bar;
+        // A certificate is for one rate (and H moves with c̄).
+        self.model.design.invalidate();
         if let Some(sys) = &self.model.system {
             let mut s = (**sys).clone();
             s.c_bar = c_bar;
