@@ -63,7 +63,7 @@ fn example2_global_design_is_certified_on_its_box() {
 }
 
 #[test]
-fn condition_three_failure_is_never_certified() {
+fn condition_three_failure_is_found_on_sigma() {
     // u⁺ = 40 − 10·x2 satisfies condition 1 (μ1 = max(−4, 2·x2 − 16) ≤ −2 on x2 ≤ 7) but
     // not condition 3: on Σ (x2 = 2) u⁺ = 20 and μ1(g u⁺ ∇Hᵀ) = 4u⁺ + 2|u⁺| = 120 > 0.
     let sys = ex1_with("40 - 10*x2");
@@ -73,14 +73,25 @@ fn condition_three_failure_is_never_certified() {
         ..Default::default()
     };
     let cert = certify(&sys, &opts).unwrap();
-    assert_eq!(cert.verdict, Verdict::Undecided);
-    // The undecided boxes are the ones along Σ.
+    assert_eq!(cert.verdict, Verdict::Counterexample);
+    let cx = cert.counterexample.unwrap();
+    assert_eq!(cx.condition, 3);
+    // On Σ (x2 = 2): u⁺ = 20 and μ1 = 4u⁺ + 2|u⁺| = 120.
+    assert!((cx.x[1] - 2.0).abs() < 1e-9, "{:?}", cx.x);
+    assert!(cx.h_residual.unwrap() < 1e-9);
+    approx::assert_relative_eq!(cx.mu_lower, 120.0, max_relative = 1e-6);
+    // Mapped exhaustively, nothing along Σ is certified.
+    let opts = CertifyOptions {
+        stop_at_counterexample: false,
+        ..opts
+    };
+    let cert = certify(&sys, &opts).unwrap();
     for b in cert
         .boxes
         .iter()
-        .filter(|b| b.verdict == Verdict::Undecided)
+        .filter(|b| b.verdict == Verdict::Certified)
     {
-        assert!(b.lo[1] <= 2.0 && b.hi[1] >= 2.0, "{b:?}");
+        assert!(!(b.lo[1] <= 2.0 && b.hi[1] >= 2.0), "{b:?}");
     }
 }
 

@@ -10,8 +10,9 @@
 //! matrix is ≥ 0, so ≤ 0 is the paper's "= 0"). Here c = c̄ − δ. A box that fails is split
 //! along the axis that lowers the worst excess most (each axis is tried); its centre is
 //! tested first, with point intervals, so a *counterexample* is a point where the violation
-//! is proved, not just observed in floating point. Boxes left at the depth or time budget
-//! are *undecided*.
+//! is proved, not just observed in floating point (for condition 3, at a point bisection
+//! puts on Σ to within rounding; its |H| is reported). Boxes left at the depth or time
+//! budget are *undecided*.
 //!
 //! When H is the automatic μ(∂f/∂x) + c̄ and ∂F⁻/∂x is ∂f/∂x (u⁻ does not depend on x
 //! through g u⁻, e.g. u⁻ = 0), condition 2 holds by the definition of S⁻ and is not
@@ -99,12 +100,15 @@ pub struct LeafBox {
 pub struct Counterexample {
     /// The state.
     pub x: Vec<f64>,
-    /// Which condition (1 or 2).
+    /// Which condition (1, 2 or 3).
     pub condition: u8,
-    /// A proved lower bound of μ there.
+    /// A proved lower bound of μ there (for condition 3, of μ(g(u⁺ − u⁻)∇Hᵀ)).
     pub mu_lower: f64,
-    /// The limit −c it exceeds.
+    /// The limit it exceeds: −c for conditions 1 and 2, δ for condition 3.
     pub limit: f64,
+    /// For condition 3: |H| at the point, which bisection put on Σ up to this (the other
+    /// conditions are proved exactly at `x`).
+    pub h_residual: Option<f64>,
 }
 
 /// The outcome of a certification run.
@@ -573,6 +577,7 @@ impl Quantities {
                 condition: 1,
                 mu_lower: plus.lo,
                 limit,
+                h_residual: None,
             });
         }
         let minus = max_of(&out[l.minus.clone()]);
@@ -582,7 +587,70 @@ impl Quantities {
                 condition: 2,
                 mu_lower: minus.lo,
                 limit,
+                h_residual: None,
             });
+        }
+        None
+    }
+
+    /// H at a point (the midpoint of its enclosure).
+    fn h_at(&self, x: &[f64], regs: &mut Vec<Interval>, out: &mut [Interval]) -> f64 {
+        self.enc.at_point(x, regs, out);
+        max_of(&out[self.layout.h.clone()]).mid()
+    }
+
+    /// A condition-3 violation on Σ inside the box: along each axis through the centre,
+    /// where H changes sign, bisect to Σ and evaluate μ(g(u⁺ − u⁻)∇H_kᵀ) for the active
+    /// branch k there with point intervals.
+    fn sigma_violation(
+        &self,
+        bx: &[Interval],
+        regs: &mut Vec<Interval>,
+        out: &mut [Interval],
+    ) -> Option<Counterexample> {
+        let c: Vec<f64> = bx.iter().map(|i| i.mid()).collect();
+        for i in 0..self.n {
+            if bx[i].hi <= bx[i].lo {
+                continue;
+            }
+            let (mut a, mut b) = (c.clone(), c.clone());
+            a[i] = bx[i].lo;
+            b[i] = bx[i].hi;
+            let (mut ha, hb) = (self.h_at(&a, regs, out), self.h_at(&b, regs, out));
+            if !(ha.is_finite() && hb.is_finite()) || (ha > 0.0) == (hb > 0.0) {
+                continue;
+            }
+            let mut x = a.clone();
+            let mut hx = ha;
+            for _ in 0..200 {
+                x[i] = 0.5 * (a[i] + b[i]);
+                hx = self.h_at(&x, regs, out);
+                if hx == 0.0 || b[i] - a[i] <= f64::EPSILON * x[i].abs().max(1e-300) {
+                    break;
+                }
+                if (hx > 0.0) == (ha > 0.0) {
+                    a[i] = x[i];
+                    ha = hx;
+                } else {
+                    b[i] = x[i];
+                }
+            }
+            self.enc.at_point(&x, regs, out);
+            let l = &self.layout;
+            let hb_all = &out[l.h.clone()];
+            // The active branch: the largest H branch at the point.
+            let k =
+                (0..hb_all.len()).max_by(|&p, &q| hb_all[p].mid().total_cmp(&hb_all[q].mid()))?;
+            let v = max_of(&out[l.cond3[k].clone()]);
+            if v.lo > self.delta {
+                return Some(Counterexample {
+                    x,
+                    condition: 3,
+                    mu_lower: v.lo,
+                    limit: self.delta,
+                    h_residual: Some(hx.abs()),
+                });
+            }
         }
         None
     }
@@ -714,7 +782,10 @@ impl Certifier {
                 continue;
             }
             let centre: Vec<f64> = p.bx.iter().map(|i| i.mid()).collect();
-            let violation = self.q.violation_at(&centre, &mut self.regs, &mut self.out);
+            let violation = self
+                .q
+                .violation_at(&centre, &mut self.regs, &mut self.out)
+                .or_else(|| self.q.sigma_violation(&p.bx, &mut self.regs, &mut self.out));
             let violated = violation.is_some();
             if let Some(cx) = violation
                 && self.counterexample.is_none()

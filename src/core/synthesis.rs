@@ -1119,8 +1119,15 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
                 let cx = cert.counterexample.clone();
                 certificate = Some(cert);
                 match cx {
-                    Some(cx) if cx.condition == 1 && rounds < opts.max_rounds => {
-                        let r = design.rows_at(&cx.x, &mut scratch, &mut buf, None);
+                    Some(cx) if cx.condition != 2 && rounds < opts.max_rounds => {
+                        // Condition 1: the point joins S̄⁺'s rows; condition 3: Σ's, with
+                        // ∇H there (H does not depend on u⁺).
+                        let grad = (cx.condition == 3).then(|| {
+                            let mut g = vec![0.0; sys.n];
+                            sys.evaluator().grad_h(&cx.x, &mut g);
+                            g
+                        });
+                        let r = design.rows_at(&cx.x, &mut scratch, &mut buf, grad.as_deref());
                         if !push_rows(&mut rows, r) {
                             break;
                         }
