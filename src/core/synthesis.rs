@@ -486,7 +486,7 @@ fn sample(sys: &System, per_axis: usize) -> Samples {
     let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
     let d = sampled.len().max(1);
     let per = per_axis
-        .min((2.0e5f64).powf(1.0 / d as f64).floor() as usize)
+        .min((6.0e4f64).powf(1.0 / d as f64).floor() as usize)
         .max(2);
     let dims: Vec<usize> = (0..n)
         .map(|i| if sampled.contains(&i) { per } else { 1 })
