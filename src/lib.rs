@@ -6,6 +6,7 @@
 
 // Numerical kernels index several arrays in lockstep; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
+#![warn(missing_docs)]
 
 pub mod cli;
 pub mod core;

@@ -118,3 +118,29 @@ fn two_norm_with_three_states_says_it_needs_an_sdp() {
     let e = synthesize(&sc2, &opts("monomials:1", Objective::MaxAbs)).unwrap_err();
     assert!(e.to_string().contains("SDP"), "{e}");
 }
+
+#[test]
+fn refinement_finds_the_binding_point_between_grid_points() {
+    // ∂F⁺₂/∂x2 = 1 − (x2 − c)² + θ peaks at x2 = c = 1.2345, on neither grid: the first LP
+    // (17 points per axis) gives θ ≤ −2 − 1 + (1.125 − c)²; the check grid and then the
+    // certificate's counterexample push it to θ* = −2, which the certificate proves.
+    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+f = ["-4*x1", "x2 - (x2 - 1.2345)^3/3"]
+g = [["0"], ["1"]]
+switching = "1"
+[measure]
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-3.0, 3.0]
+"#,
+    )
+    .unwrap();
+    let s = synthesize(&sc, &opts("x2", Objective::SumAbs)).unwrap();
+    eprintln!("{:?} rounds {}", s.theta, s.rounds);
+    assert!(s.rounds >= 2, "refined: {} rounds", s.rounds);
+    assert_relative_eq!(s.theta[0][0], -2.0, epsilon = 1e-6);
+    assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+}

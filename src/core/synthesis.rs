@@ -213,6 +213,9 @@ impl Default for SynthesisOptions {
     }
 }
 
+/// The most coefficients θ a synthesis takes (keeps the LP interactive).
+pub const MAX_COEFFICIENTS: usize = 120;
+
 /// Why no law came out.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthesisError {
@@ -232,6 +235,11 @@ pub enum SynthesisError {
         "for the 2-norm (or a metric P) condition 1 is a matrix inequality: for n = 2 it is a second-order cone and is solved here, for n = {0} it is an SDP, which needs a BLAS-backed solver (clarabel's sdp feature) that this build does not carry; use the 1 or ∞ norm"
     )]
     Norm(usize),
+    /// Too many coefficients for an interactive LP.
+    #[error(
+        "the basis gives {0} coefficients (inputs × functions); at most {MAX_COEFFICIENTS} — use a lower degree or fewer functions"
+    )]
+    TooLarge(usize),
     /// No system input can act (g = 0 or no inputs).
     #[error("the system has no inputs (m = 0): there is no u⁺ to design")]
     NoInputs,
@@ -335,6 +343,9 @@ impl<'a> Design<'a> {
         let region = sc.region_box();
         let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
         let basis = opts.basis.terms(&sc.states, &sampled);
+        if basis.len() * m > MAX_COEFFICIENTS {
+            return Err(SynthesisError::TooLarge(basis.len() * m));
+        }
         let sym = sys.symbolic();
         let mut graph: Graph = sym.graph.clone();
         let phis: Vec<NodeId> = basis
@@ -480,13 +491,13 @@ struct Samples {
     sigma: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
-fn sample(sys: &System, per_axis: usize) -> Samples {
+fn sample(sys: &System, per_axis: usize, max_points: f64) -> Samples {
     let n = sys.n;
     let region = sys.scenario.region_box();
     let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
     let d = sampled.len().max(1);
     let per = per_axis
-        .min((6.0e4f64).powf(1.0 / d as f64).floor() as usize)
+        .min(max_points.powf(1.0 / d as f64).floor() as usize)
         .max(2);
     let dims: Vec<usize> = (0..n)
         .map(|i| if sampled.contains(&i) { per } else { 1 })
@@ -986,7 +997,9 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             false
         }
     };
-    let coarse = sample(&sys, opts.grid);
+    // The first LP stays small (the simplex is the cost): at most ~300 grid points, 17² in
+    // 2-D, 6³ in 3-D; refinement adds what the check grid finds, 256 points a round.
+    let coarse = sample(&sys, opts.grid, 300.0);
     for x in &coarse.plus {
         let r = design.rows_at(x, &mut scratch, &mut buf, None);
         push_rows(&mut rows, r);
@@ -996,7 +1009,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
         push_rows(&mut rows, r);
     }
     // The check grid's rows, computed once (θ only enters through the affine entries).
-    let fine = sample(&sys, opts.verify_grid);
+    let fine = sample(&sys, opts.verify_grid, 6.0e4);
     let mut fine_rows: Vec<PointRows> = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
     for x in &fine.plus {
         fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, None));
@@ -1030,8 +1043,8 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             break;
         }
         let (th, eff) = solve_lp(&design, &rows, opts).map_err(infeasible)?;
-        let worst = |t: &[f64]| -> Vec<(f64, usize)> {
-            let mut v: Vec<(f64, usize)> = fine_rows
+        let violations = |set: &[PointRows], t: &[f64]| -> Vec<(f64, usize)> {
+            let mut v: Vec<(f64, usize)> = set
                 .iter()
                 .enumerate()
                 .filter_map(|(i, r)| {
@@ -1052,6 +1065,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             v.sort_by(|a, b| b.0.total_cmp(&a.0));
             v
         };
+        let worst = |t: &[f64]| violations(&fine_rows, t);
         // The effort of a θ on the LP's own points, to compare roundings with the optimum.
         let effort_of = |t: &[f64]| -> f64 {
             match opts.objective {
@@ -1070,6 +1084,10 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             .map(|d| round_significant(&th, d))
             .find_map(|t| {
                 if effort_of(&t) > optimum * (1.0 + 1e-6) + 1e-12 {
+                    return None;
+                }
+                // Not worse than the LP on its own points (certificate points among them).
+                if !violations(&rows, &t).is_empty() {
                     return None;
                 }
                 let b = worst(&t);
@@ -1144,7 +1162,19 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
     }
     let u_plus = law_text(&sys, &design.basis, &theta, m);
     let final_sys = System::new(&with_u_plus(sc, &u_plus))?;
-    let check = analysis::check_conditions(&final_sys, opts.verify_grid);
+    // The same budget as the check grid (check_conditions alone would go to 4e6 points).
+    let d = final_sys
+        .scenario
+        .region_box()
+        .iter()
+        .filter(|r| r[1] > r[0])
+        .count()
+        .max(1);
+    let per = opts
+        .verify_grid
+        .min(6.0e4f64.powf(1.0 / d as f64).floor() as usize)
+        .max(2);
+    let check = analysis::check_conditions(&final_sys, per);
     if let Some(c2) = check.conditions.get(1)
         && !c2.holds
     {
