@@ -230,6 +230,26 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
     }
 }
 
+/// H as expressions, H = max over them: the branches of μ(∂f/∂x) + c̄ for the automatic H
+/// (exact measures only), or the typed H alone. `graph` is a clone of the system's.
+pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
+    let sym = sys.symbolic();
+    match sym.switching {
+        None => {
+            let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, sys.n);
+            if !exact {
+                return Err(CertifyError::AutoH2(sys.n));
+            }
+            let cb = graph.constant(sys.c_bar);
+            for e in &mut b {
+                *e = graph.add(*e, cb);
+            }
+            Ok(b)
+        }
+        Some((h, _)) => Ok(vec![h]),
+    }
+}
+
 /// W A W⁻¹ as expressions. A diagonal W is applied as (w_i · a_ij) / w_j so that interval
 /// evaluation rounds the weights' ratio outwards.
 fn transformed(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> Vec<NodeId> {
@@ -432,24 +452,13 @@ impl Quantities {
         let mut notes = Vec::new();
         let mut outputs: Vec<NodeId> = Vec::new();
         // H and its branches with their gradients.
-        let (h_branches, h_grads): (Vec<NodeId>, Vec<Vec<NodeId>>) = match sym.switching {
-            None => {
-                let (mut b, exact) = mu_branches(&mut graph, norm, sym.jac_open, n);
-                if !exact {
-                    return Err(CertifyError::AutoH2(n));
-                }
-                let cb = graph.constant(sys.c_bar);
-                for e in &mut b {
-                    *e = graph.add(*e, cb);
-                }
-                let grads = b
-                    .iter()
-                    .map(|&e| (0..n).map(|k| graph.diff(e, k as u32)).collect())
-                    .collect();
-                (b, grads)
-            }
-            Some((h, grad)) => (vec![h], vec![grad.to_vec()]),
-        };
+        let h_branches = switching_branches(&mut graph, sys)?;
+        // For a typed H these are the gradient nodes the system already holds (diff is
+        // memoised in the graph).
+        let h_grads: Vec<Vec<NodeId>> = h_branches
+            .iter()
+            .map(|&e| (0..n).map(|k| graph.diff(e, k as u32)).collect())
+            .collect();
         let h = 0..h_branches.len();
         outputs.extend(&h_branches);
         let (plus_b, exact_plus) = mu_branches(&mut graph, norm, sym.jac_plus, n);

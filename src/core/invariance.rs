@@ -10,7 +10,6 @@
 use web_time::Instant;
 
 use super::certify::{Certifier, CertifyError, CertifyOptions, Enclosure, Verdict, max_of};
-use super::expr::NodeId;
 use super::interval::Interval;
 use super::system::System;
 
@@ -50,33 +49,10 @@ pub fn check_invariance(
     let n = sys.n;
     let sym = sys.symbolic();
     let mut graph = sym.graph.clone();
-    let mut outputs: Vec<NodeId> = match sym.switching {
-        None => {
-            let (mut b, exact) =
-                super::certify::mu_branches(&mut graph, &sys.norm, sym.jac_open, n);
-            if !exact {
-                return Err(CertifyError::AutoH2(n));
-            }
-            let cb = graph.constant(sys.c_bar);
-            for e in &mut b {
-                *e = graph.add(*e, cb);
-            }
-            b
-        }
-        Some((h, _)) => vec![h],
-    };
+    let mut outputs = super::certify::switching_branches(&mut graph, sys)?;
     let nh = outputs.len();
-    // F± = f + g u±, componentwise.
-    for u in [sym.u_plus, sym.u_minus] {
-        for r in 0..n {
-            let mut acc = sym.f[r];
-            for (k, &uk) in u.iter().enumerate() {
-                let t = graph.mul(sym.g[r][k], uk);
-                acc = graph.add(acc, t);
-            }
-            outputs.push(acc);
-        }
-    }
+    outputs.extend(sym.field_plus);
+    outputs.extend(sym.field_minus);
     let enc = Enclosure::new(&mut graph, &outputs, n);
     let mut out = vec![Interval::ENTIRE; enc.out_len()];
     let mut regs = Vec::new();

@@ -52,7 +52,6 @@ pub struct System {
     pub c_bar: f64,
     graph: Graph,
     scope: Scope,
-    f_open: Vec<NodeId>,
     g: Vec<Vec<NodeId>>,
     jac: [Vec<NodeId>; 3],
     f_plus: Vec<NodeId>,
@@ -230,7 +229,6 @@ impl System {
             m,
             graph,
             scope,
-            f_open: f,
             g,
             jac: [jac_open, jac_plus, jac_minus],
             f_plus,
@@ -292,10 +290,11 @@ impl System {
         Symbolic {
             graph: &self.graph,
             scope: &self.scope,
-            f: &self.f_open,
             g: &self.g,
             u_plus: &self.u_plus,
             u_minus: &self.u_minus,
+            field_plus: &self.f_plus,
+            field_minus: &self.f_minus,
             jac_open: &self.jac[0],
             jac_plus: &self.jac[1],
             jac_minus: &self.jac[2],
@@ -338,14 +337,16 @@ pub struct Symbolic<'a> {
     pub graph: &'a Graph,
     /// States and parameters, to parse more expressions in the same scope.
     pub scope: &'a Scope,
-    /// The drift f (n).
-    pub f: &'a [NodeId],
     /// g, n rows of m.
     pub g: &'a [Vec<NodeId>],
     /// u⁺ (m).
     pub u_plus: &'a [NodeId],
     /// u⁻ (m).
     pub u_minus: &'a [NodeId],
+    /// F⁺ = f + g u⁺ (n).
+    pub field_plus: &'a [NodeId],
+    /// F⁻ = f + g u⁻ (n).
+    pub field_minus: &'a [NodeId],
     /// ∂f/∂x, row-major n².
     pub jac_open: &'a [NodeId],
     /// ∂F⁺/∂x, row-major n².
