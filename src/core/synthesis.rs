@@ -320,8 +320,8 @@ struct Design<'a> {
 }
 
 /// What one point contributes.
+#[derive(Clone)]
 struct PointRows {
-    x: Vec<f64>,
     /// Condition 1 (and, at Σ, condition 3).
     constraints: Vec<MatrixConstraint>,
     /// u⁺_j(θ) there, for the max-abs effort.
@@ -464,7 +464,6 @@ impl<'a> Design<'a> {
             });
         }
         PointRows {
-            x: x.to_vec(),
             constraints,
             inputs,
             sigma: sigma_grad.is_some(),
@@ -1108,15 +1107,9 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
                 break;
             }
             let mut added = 0;
+            // The check grid's rows are already built: they join the LP as they are.
             for &(_, i) in bad.iter().take(256) {
-                let r = &fine_rows[i];
-                let grad = fine
-                    .sigma
-                    .iter()
-                    .find(|(x, _)| *x == r.x)
-                    .map(|(_, g)| g.as_slice());
-                let again = design.rows_at(&r.x, &mut scratch, &mut buf, grad);
-                if push_rows(&mut rows, again) {
+                if push_rows(&mut rows, fine_rows[i].clone()) {
                     added += 1;
                 }
             }
