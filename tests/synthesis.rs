@@ -144,3 +144,24 @@ x2 = [-3.0, 3.0]
     assert_relative_eq!(s.theta[0][0], -2.0, epsilon = 1e-6);
     assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
 }
+
+#[test]
+fn a_branch_the_basis_cannot_move_that_fails_makes_the_lp_infeasible() {
+    // ∂F⁺/∂x = [[-1, 3], [0, -3]] whatever θ (u⁺ = θ·1 has no Jacobian): column 2 of μ1 is
+    // −3 + |3| = 0 > −c̄, through the constant off-diagonal alone. No u⁺ in this span works.
+    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + 3*x2", "-3*x2"]
+g = [["0"], ["1"]]
+[measure]
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap();
+    let e = synthesize(&sc, &opts("1", Objective::SumAbs)).unwrap_err();
+    assert!(e.to_string().contains("infeasible"), "{e}");
+}

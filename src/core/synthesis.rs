@@ -577,6 +577,29 @@ fn bits_key(r: &PointRows) -> Vec<u64> {
     key
 }
 
+/// c · θ + k as an LP expression.
+fn lin_expr(l: &Lin, theta: &[Variable]) -> Expression {
+    let mut e = Expression::from(l.k);
+    for (q, &c) in l.c.iter().enumerate() {
+        if c != 0.0 {
+            e.add_mul(c, theta[q]);
+        }
+    }
+    e
+}
+
+/// A new variable t with t ≥ |e| (two inequalities).
+fn abs_bound(
+    vars: &mut ProblemVariables,
+    cons: &mut Vec<good_lp::Constraint>,
+    e: Expression,
+) -> Variable {
+    let t = vars.add(variable().min(0.0));
+    cons.push((e.clone() - t).leq(0.0));
+    cons.push((-e - t).leq(0.0));
+    t
+}
+
 /// Adds μ(A(θ)) ≤ limit (μ1/μ∞ over the already transformed entries) to the LP.
 fn add_matrix_constraint(
     vars: &mut ProblemVariables,
@@ -586,15 +609,7 @@ fn add_matrix_constraint(
     n: usize,
     columns: bool,
 ) {
-    let lin_expr = |l: &Lin| -> Expression {
-        let mut e = Expression::from(l.k);
-        for (q, &c) in l.c.iter().enumerate() {
-            if c != 0.0 {
-                e.add_mul(c, theta[q]);
-            }
-        }
-        e
-    };
+    let lin_expr = |l: &Lin| lin_expr(l, theta);
     if mc.equality {
         for l in &mc.a {
             if l.depends() {
@@ -604,8 +619,11 @@ fn add_matrix_constraint(
         return;
     }
     for b in 0..n {
-        let mut e = lin_expr(&mc.a[b * n + b]);
-        let mut any = mc.a[b * n + b].depends();
+        let diag = &mc.a[b * n + b];
+        let mut e = lin_expr(diag);
+        let mut any = diag.depends();
+        // The branch's value where it does not depend on θ.
+        let mut fixed = diag.k;
         for o in (0..n).filter(|&o| o != b) {
             let entry = if columns {
                 &mc.a[o * n + b]
@@ -613,32 +631,17 @@ fn add_matrix_constraint(
                 &mc.a[b * n + o]
             };
             if entry.depends() {
-                let t = vars.add(variable().min(0.0));
-                let le = lin_expr(entry);
-                cons.push((le.clone() - t).leq(0.0));
-                cons.push((-le - t).leq(0.0));
-                e += t;
+                e += abs_bound(vars, cons, lin_expr(entry));
                 any = true;
             } else {
                 e += entry.k.abs();
+                fixed += entry.k.abs();
             }
         }
-        if any {
-            cons.push(e.leq(mc.limit));
-        } else if lin_expr(&mc.a[b * n + b]).eval_with(&NoVars) > mc.limit {
-            // A branch θ cannot move and that fails: keep it so the LP reports infeasible.
+        // A branch θ cannot move is only kept when it fails, so the LP reports infeasible.
+        if any || fixed > mc.limit {
             cons.push(e.leq(mc.limit));
         }
-    }
-}
-
-struct NoVars;
-impl Solution for NoVars {
-    fn status(&self) -> good_lp::SolutionStatus {
-        good_lp::SolutionStatus::Optimal
-    }
-    fn value(&self, _: Variable) -> f64 {
-        0.0
     }
 }
 
@@ -668,10 +671,7 @@ fn solve_lp(
         Objective::SumAbs => {
             let mut obj = Expression::from(0.0);
             for &t in &theta {
-                let s = vars.add(variable().min(0.0));
-                cons.push((Expression::from(t) - s).leq(0.0));
-                cons.push((-Expression::from(t) - s).leq(0.0));
-                obj += s;
+                obj += abs_bound(&mut vars, &mut cons, Expression::from(t));
             }
             obj
         }
@@ -683,12 +683,7 @@ fn solve_lp(
                     if !seen.insert(l.c.iter().map(|v| v.to_bits()).collect()) {
                         continue;
                     }
-                    let mut e = Expression::from(0.0);
-                    for (q, &c) in l.c.iter().enumerate() {
-                        if c != 0.0 {
-                            e.add_mul(c, theta[q]);
-                        }
-                    }
+                    let e = lin_expr(l, &theta);
                     cons.push((e.clone() - peak).leq(0.0));
                     cons.push((-e - peak).leq(0.0));
                 }
@@ -696,9 +691,7 @@ fn solve_lp(
             // A small Σ|θ| term picks the sparsest of equally small peaks.
             let mut obj = Expression::from(peak);
             for &t in &theta {
-                let s = vars.add(variable().min(0.0));
-                cons.push((Expression::from(t) - s).leq(0.0));
-                cons.push((-Expression::from(t) - s).leq(0.0));
+                let s = abs_bound(&mut vars, &mut cons, Expression::from(t));
                 obj.add_mul(1e-9, s);
             }
             obj
