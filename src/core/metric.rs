@@ -12,13 +12,8 @@
 //! program solved again (a few rounds); the final check with the metric found says whether
 //! the conditions hold for the H it induces.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
-    SupportedConeT,
-};
-
 use super::analysis::{ConditionsReport, check_conditions, lerp, sigma_on_edge};
+use super::cone::{AffineRow, ConeProgram};
 use super::measure::Norm;
 use super::scenario::Scenario;
 use super::system::{Field, Loop, System};
@@ -133,110 +128,43 @@ fn sample(sys: &System, per: usize) -> Samples {
 
 /// Variables: p11, p12, p22, κ. Returns P and κ when feasible at rate c.
 fn feasible(s: &Samples, c: f64) -> Option<([f64; 3], f64)> {
-    let (mut ti, mut tj, mut tv, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
-    let mut row = 0usize;
-    // One SOC row block for S(P) ⪯ 0 where S's entries are linear in (p11, p12, p22):
-    // s = [−tr S, s11 − s22, 2 s12] with s = −A x ⇒ A rows are −(coefficients).
-    let mut lmi = |s11: [f64; 3], s12: [f64; 3], s22: [f64; 3], k: [f64; 3]| {
-        let rows = [
-            [
-                -(s11[0] + s22[0]),
-                -(s11[1] + s22[1]),
-                -(s11[2] + s22[2]),
-                -(k[0] + k[2]),
-            ],
-            [
-                s11[0] - s22[0],
-                s11[1] - s22[1],
-                s11[2] - s22[2],
-                k[0] - k[2],
-            ],
-            [2.0 * s12[0], 2.0 * s12[1], 2.0 * s12[2], 2.0 * k[1]],
-        ];
-        for r in rows {
-            for (jj, &v) in r[..3].iter().enumerate() {
-                if v != 0.0 {
-                    ti.push(row);
-                    tj.push(jj);
-                    tv.push(-v);
-                }
-            }
-            b.push(r[3]);
-            row += 1;
-        }
-        cones.push(SecondOrderConeT(3));
-    };
-    // P A + Aᵀ P + 2c P with P = [[p11, p12], [p12, p22]], entries as coefficients of
-    // (p11, p12, p22).
-    let sym_pa = |a: &[f64; 4], c2: f64| -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let var = |j: usize, v: f64| -> AffineRow { (vec![(j, v)], 0.0) };
+    // P A + Aᵀ P + 2c P with P = [[p11, p12], [p12, p22]], entries affine in (p11, p12, p22):
+    // (PA)_11 = p11 a11 + p12 a21, (PA)_12 = p11 a12 + p12 a22,
+    // (PA)_21 = p12 a11 + p22 a21, (PA)_22 = p12 a12 + p22 a22.
+    let sym_pa = |a: &[f64; 4], c2: f64| -> [AffineRow; 3] {
         let (a11, a12, a21, a22) = (a[0], a[1], a[2], a[3]);
-        // (PA)_11 = p11 a11 + p12 a21; (PA)_12 = p11 a12 + p12 a22;
-        // (PA)_21 = p12 a11 + p22 a21; (PA)_22 = p12 a12 + p22 a22.
-        let s11 = [2.0 * a11 + c2, 2.0 * a21, 0.0];
-        let s22 = [0.0, 2.0 * a12, 2.0 * a22 + c2];
-        let s12 = [a12, a11 + a22 + c2, a21];
-        (s11, s12, s22)
+        [
+            (vec![(0, 2.0 * a11 + c2), (1, 2.0 * a21)], 0.0),
+            (vec![(0, a12), (1, a11 + a22 + c2), (2, a21)], 0.0),
+            (vec![(1, 2.0 * a12), (2, 2.0 * a22 + c2)], 0.0),
+        ]
     };
+    let mut cp = ConeProgram::new();
     for a in s.plus.iter().chain(&s.minus) {
-        let (s11, s12, s22) = sym_pa(a, 2.0 * c);
-        lmi(s11, s12, s22, [0.0; 3]);
+        let [s11, s12, s22] = sym_pa(a, 2.0 * c);
+        cp.nsd2(&s11, &s12, &s22);
     }
     for m in &s.sigma {
-        let (s11, s12, s22) = sym_pa(m, 0.0);
-        lmi(s11, s12, s22, [0.0; 3]);
+        let [s11, s12, s22] = sym_pa(m, 0.0);
+        cp.nsd2(&s11, &s12, &s22);
     }
-    // I − P ⪯ 0 (P ⪰ I): S = I − P.
-    lmi(
-        [-1.0, 0.0, 0.0],
-        [0.0, -1.0, 0.0],
-        [0.0, 0.0, -1.0],
-        [1.0, 0.0, 1.0],
+    // I − P ⪯ 0 (P ⪰ I).
+    cp.nsd2(
+        &(vec![(0, -1.0)], 1.0),
+        &var(1, -1.0),
+        &(vec![(2, -1.0)], 1.0),
     );
-    // P − κ I ⪯ 0 with κ the 4th variable: its own block (κ enters the trace and diagonal).
-    {
-        // s = [−(p11 + p22 − 2κ), (p11 − p22), 2 p12] ∈ SOC.
-        let rows: [[f64; 4]; 3] = [
-            [-1.0, 0.0, -1.0, 2.0],
-            [1.0, 0.0, -1.0, 0.0],
-            [0.0, 2.0, 0.0, 0.0],
-        ];
-        for r in rows {
-            for (jj, &v) in r.iter().enumerate() {
-                if v != 0.0 {
-                    ti.push(row);
-                    tj.push(jj);
-                    tv.push(-v);
-                }
-            }
-            b.push(0.0);
-            row += 1;
-        }
-        cones.push(SecondOrderConeT(3));
-    }
+    // P − κ I ⪯ 0, κ the 4th variable.
+    cp.nsd2(
+        &(vec![(0, 1.0), (3, -1.0)], 0.0),
+        &var(1, 1.0),
+        &(vec![(2, 1.0), (3, -1.0)], 0.0),
+    );
     // κ ≤ 1e6.
-    ti.push(row);
-    tj.push(3);
-    tv.push(1.0);
-    b.push(1e6);
-    row += 1;
-    cones.push(NonnegativeConeT(1));
-    let a = CscMatrix::new_from_triplets(row, 4, ti, tj, tv);
-    let p = CscMatrix::<f64>::zeros((4, 4));
-    let q = [0.0, 0.0, 0.0, 1.0];
-    let settings = DefaultSettings {
-        verbose: false,
-        ..DefaultSettings::default()
-    };
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            let x = &solver.solution.x;
-            Some(([x[0], x[1], x[2]], x[3]))
-        }
-        _ => None,
-    }
+    cp.nonneg(&[(vec![(3, -1.0)], 1e6)]);
+    let x = cp.minimise(4, &[0.0, 0.0, 0.0, 1.0]).ok()?;
+    Some(([x[0], x[1], x[2]], x[3]))
 }
 
 /// Searches P for the scenario (n = 2) with its u±, maximising the rate on a `grid`²

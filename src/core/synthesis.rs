@@ -22,6 +22,7 @@ use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, var
 
 use super::analysis::{self, ConditionsReport, lerp, sigma_on_edge};
 use super::certify::{self, Certificate, CertifyOptions};
+use super::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
 use super::expr::{Graph, NodeId, Program};
 use super::measure::NormKind;
 use super::scenario::{Scenario, ScenarioError};
@@ -717,116 +718,48 @@ fn solve_lp(
     }
 }
 
-/// Sparse coefficients (variable, value) and a constant: one affine row of a cone.
-type AffineRow = (Vec<(usize, f64)>, f64);
-
 /// The μ2 (or metric) case, n ≤ 2, as a second-order cone program for clarabel.
 ///
-/// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0; for S = [[a, b], [b, d]] that
-/// is −a − d ≥ ‖(a − d, 2b)‖, a cone of dimension 3 whose entries are affine in θ (n = 1:
-/// the scalar a ≤ 0). Variables: θ, then the effort's auxiliaries.
+/// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0, a 2×2 matrix inequality whose
+/// entries are affine in θ ([`ConeProgram::nsd2`]; n = 1: the scalar B − ℓ ≤ 0).
+/// Variables: θ, then the effort's auxiliaries.
 fn solve_socp(
     design: &Design<'_>,
     rows: &[PointRows],
     opts: &SynthesisOptions,
 ) -> Result<(Vec<f64>, f64), SynthesisError> {
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
-        SupportedConeT, ZeroConeT,
-    };
     let p = design.p();
     let n = design.n;
-    let m = design.m;
     // Auxiliaries: the peak t (max-abs) or s_k ≥ |θ_k| (sum-abs).
     let n_aux = match opts.objective {
         Objective::MaxAbs => 1,
         Objective::SumAbs => p,
     };
     let nv = p + n_aux;
-    // Rows of A x + s = b, grouped by cone.
-    let (mut ti, mut tj, mut tv) = (Vec::new(), Vec::new(), Vec::new());
-    let mut b = Vec::new();
-    let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
-    let mut row = 0usize;
-    // s = k + c·θ (+ aux) ⇒ A row = −c, b = k.
-    let mut push = |coef: &[(usize, f64)],
-                    k: f64,
-                    ti: &mut Vec<usize>,
-                    tj: &mut Vec<usize>,
-                    tv: &mut Vec<f64>,
-                    b: &mut Vec<f64>| {
-        for &(j, c) in coef {
-            if c != 0.0 {
-                ti.push(row);
-                tj.push(j);
-                tv.push(-c);
-            }
-        }
-        b.push(k);
-        row += 1;
+    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    let minus = |l: &Lin, limit: f64| -> AffineRow {
+        let (c, k) = affine(l);
+        (c, k - limit)
     };
-    let lin = |l: &Lin, scale: f64| -> (Vec<(usize, f64)>, f64) {
-        (
-            l.c.iter()
-                .enumerate()
-                .map(|(q, &c)| (q, scale * c))
-                .collect(),
-            scale * l.k,
-        )
-    };
-    let add = |a: &(Vec<(usize, f64)>, f64), bb: &(Vec<(usize, f64)>, f64), sb: f64| {
-        let mut c = a.0.clone();
-        for (q, v) in &bb.0 {
-            c[*q].1 += sb * v;
-        }
-        (c, a.1 + sb * bb.1)
-    };
-    let mut zero_rows = 0usize;
-    let mut zero: Vec<AffineRow> = Vec::new();
+    let mut cp = ConeProgram::new();
     for r in rows {
         for mc in &r.constraints {
             let e = |i: usize, j: usize| &mc.a[i * n + j];
-            if mc.equality || n == 1 {
-                let (c, k) = lin(e(0, 0), 1.0);
-                if mc.equality {
-                    zero.push((c, k));
-                    zero_rows += 1;
-                } else {
-                    // −(a − ℓ) ≥ 0.
-                    let (c, k) = lin(e(0, 0), -1.0);
-                    push(&c, k + mc.limit, &mut ti, &mut tj, &mut tv, &mut b);
-                    cones.push(NonnegativeConeT(1));
-                }
-                continue;
+            if mc.equality {
+                cp.zero(affine(e(0, 0)));
+            } else if n == 1 {
+                // ℓ − B ≥ 0.
+                cp.nonneg(&[scale(-1.0, &minus(e(0, 0), mc.limit))]);
+            } else {
+                let s12 = combine(0.5, &affine(e(0, 1)), 0.5, &affine(e(1, 0)));
+                cp.nsd2(&minus(e(0, 0), mc.limit), &s12, &minus(e(1, 1), mc.limit));
             }
-            // a = B11 − ℓ, d = B22 − ℓ, b = (B12 + B21)/2.
-            let a = lin(e(0, 0), 1.0);
-            let d = lin(e(1, 1), 1.0);
-            let off = add(&lin(e(0, 1), 1.0), &lin(e(1, 0), 1.0), 1.0);
-            let l = mc.limit;
-            // t = −a − d + 2ℓ, v1 = a − d, v2 = 2b = B12 + B21.
-            let neg_sum = add(&lin(e(0, 0), -1.0), &lin(e(1, 1), -1.0), 1.0);
-            push(
-                &neg_sum.0,
-                neg_sum.1 + 2.0 * l,
-                &mut ti,
-                &mut tj,
-                &mut tv,
-                &mut b,
-            );
-            let diff = add(&a, &d, -1.0);
-            push(&diff.0, diff.1, &mut ti, &mut tj, &mut tv, &mut b);
-            push(&off.0, off.1, &mut ti, &mut tj, &mut tv, &mut b);
-            cones.push(SecondOrderConeT(3));
         }
     }
     // Coefficient bounds B ± θ ≥ 0.
     let bound = opts.coefficient_bound;
     for q in 0..p {
-        push(&[(q, -1.0)], bound, &mut ti, &mut tj, &mut tv, &mut b);
-        push(&[(q, 1.0)], bound, &mut ti, &mut tj, &mut tv, &mut b);
-        cones.push(NonnegativeConeT(2));
+        cp.nonneg(&[(vec![(q, -1.0)], bound), (vec![(q, 1.0)], bound)]);
     }
     let mut q_obj = vec![0.0; nv];
     match opts.objective {
@@ -840,73 +773,32 @@ fn solve_socp(
                         continue;
                     }
                     // t − u ≥ 0 and t + u ≥ 0.
-                    let mut c1: Vec<(usize, f64)> =
-                        l.c.iter().enumerate().map(|(q, &c)| (q, -c)).collect();
-                    c1.push((t, 1.0));
-                    push(&c1, 0.0, &mut ti, &mut tj, &mut tv, &mut b);
-                    let mut c2: Vec<(usize, f64)> =
-                        l.c.iter().enumerate().map(|(q, &c)| (q, c)).collect();
-                    c2.push((t, 1.0));
-                    push(&c2, 0.0, &mut ti, &mut tj, &mut tv, &mut b);
-                    cones.push(NonnegativeConeT(2));
+                    let u = affine(l);
+                    let tt: AffineRow = (vec![(t, 1.0)], 0.0);
+                    cp.nonneg(&[combine(1.0, &tt, -1.0, &u), combine(1.0, &tt, 1.0, &u)]);
                 }
             }
-            let _ = m;
         }
         Objective::SumAbs => {
             for k in 0..p {
                 q_obj[p + k] = 1.0;
-                push(
-                    &[(p + k, 1.0), (k, -1.0)],
-                    0.0,
-                    &mut ti,
-                    &mut tj,
-                    &mut tv,
-                    &mut b,
-                );
-                push(
-                    &[(p + k, 1.0), (k, 1.0)],
-                    0.0,
-                    &mut ti,
-                    &mut tj,
-                    &mut tv,
-                    &mut b,
-                );
-                cones.push(NonnegativeConeT(2));
+                cp.nonneg(&[
+                    (vec![(p + k, 1.0), (k, -1.0)], 0.0),
+                    (vec![(p + k, 1.0), (k, 1.0)], 0.0),
+                ]);
             }
         }
     }
-    for (c, k) in &zero {
-        push(c, *k, &mut ti, &mut tj, &mut tv, &mut b);
-    }
-    if zero_rows > 0 {
-        // Equalities last: a zero cone over the final rows.
-        cones.push(ZeroConeT(zero_rows));
-    }
-    let a_mat = CscMatrix::new_from_triplets(row, nv, ti, tj, tv);
-    let p_mat = CscMatrix::<f64>::zeros((nv, nv));
-    let settings = DefaultSettings {
-        verbose: false,
-        ..DefaultSettings::default()
-    };
-    let mut solver = DefaultSolver::new(&p_mat, &q_obj, &a_mat, &b, &cones, settings)
-        .map_err(|e| SynthesisError::Solver(format!("{e:?}")))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            let x = solver.solution.x.clone();
+    match cp.minimise(nv, &q_obj) {
+        Ok(x) => {
             let eff = q_obj.iter().zip(&x).map(|(a, b)| a * b).sum();
             Ok((x[..p].to_vec(), eff))
         }
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            Err(SynthesisError::Infeasible {
-                basis: String::new(),
-                hint: String::new(),
-            })
-        }
-        other => Err(SynthesisError::Solver(format!(
-            "clarabel stopped: {other:?}"
-        ))),
+        Err(ConeFailure::Infeasible) => Err(SynthesisError::Infeasible {
+            basis: String::new(),
+            hint: String::new(),
+        }),
+        Err(ConeFailure::Solver(e)) => Err(SynthesisError::Solver(e)),
     }
 }
 
