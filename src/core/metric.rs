@@ -12,7 +12,7 @@
 //! program solved again (a few rounds); the final check with the metric found says whether
 //! the conditions hold for the H it induces.
 
-use super::analysis::{ConditionsReport, check_conditions, lerp, sigma_on_edge};
+use super::analysis::{ConditionsReport, check_conditions, sample_regions};
 use super::cone::{AffineRow, ConeProgram};
 use super::measure::Norm;
 use super::scenario::Scenario;
@@ -62,65 +62,32 @@ struct Samples {
     sigma: Vec<[f64; 4]>,
 }
 
+/// The Jacobians on S̄⁺ and S̄⁻ (Σ points count for both) and the jumps g(u⁺ − u⁻)∇Hᵀ on Σ.
 fn sample(sys: &System, per: usize) -> Samples {
-    let region = sys.scenario.region_box();
+    let pts = sample_regions(sys, per, 1.0e5);
     let mut ev = sys.evaluator();
     let (mut plus, mut minus, mut sigma) = (Vec::new(), Vec::new(), Vec::new());
     let mut j = [0.0; 4];
-    let at = |i: usize, k: usize| -> Vec<f64> {
-        let mut x = vec![lerp(region[0], i, per), lerp(region[1], k, per)];
-        for (d, r) in x.iter_mut().zip(&region) {
-            if r[1] <= r[0] {
-                *d = r[0];
-            }
-        }
-        x
-    };
     let (mut fp, mut fm, mut u) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; sys.m]);
-    let mut grad = vec![0.0; 2];
-    let mut sigma_at =
-        |ev: &mut super::system::Evaluator<'_>, x: &[f64], out: &mut Vec<[f64; 4]>| {
-            ev.field(Field::Plus, x, &mut fp, &mut u);
-            ev.field(Field::Minus, x, &mut fm, &mut u);
-            ev.grad_h(x, &mut grad);
-            let m = [
-                (fp[0] - fm[0]) * grad[0],
-                (fp[0] - fm[0]) * grad[1],
-                (fp[1] - fm[1]) * grad[0],
-                (fp[1] - fm[1]) * grad[1],
-            ];
-            if m.iter().all(|v| v.is_finite()) {
-                out.push(m);
-            }
-        };
-    for i in 0..per {
-        for k in 0..per {
-            let x = at(i, k);
-            let h = ev.h_value(&x);
-            if !h.is_finite() {
-                continue;
-            }
-            if h >= 0.0 {
-                ev.jacobian(Loop::Plus, &x, &mut j);
-                plus.push(j);
-            }
-            if h <= 0.0 {
-                ev.jacobian(Loop::Minus, &x, &mut j);
-                minus.push(j);
-            }
-            for (di, dk) in [(1, 0), (0, 1)] {
-                if i + di >= per || k + dk >= per {
-                    continue;
-                }
-                let y = at(i + di, k + dk);
-                if let Some(s) = sigma_on_edge(&mut ev, &x, &y, h) {
-                    ev.jacobian(Loop::Plus, &s, &mut j);
-                    plus.push(j);
-                    ev.jacobian(Loop::Minus, &s, &mut j);
-                    minus.push(j);
-                    sigma_at(&mut ev, &s, &mut sigma);
-                }
-            }
+    for x in pts.plus.iter().chain(pts.sigma.iter().map(|(x, _)| x)) {
+        ev.jacobian(Loop::Plus, x, &mut j);
+        plus.push(j);
+    }
+    for x in pts.minus.iter().chain(pts.sigma.iter().map(|(x, _)| x)) {
+        ev.jacobian(Loop::Minus, x, &mut j);
+        minus.push(j);
+    }
+    for (x, grad) in &pts.sigma {
+        ev.field(Field::Plus, x, &mut fp, &mut u);
+        ev.field(Field::Minus, x, &mut fm, &mut u);
+        let m = [
+            (fp[0] - fm[0]) * grad[0],
+            (fp[0] - fm[0]) * grad[1],
+            (fp[1] - fm[1]) * grad[0],
+            (fp[1] - fm[1]) * grad[1],
+        ];
+        if m.iter().all(|v| v.is_finite()) {
+            sigma.push(m);
         }
     }
     Samples { plus, minus, sigma }

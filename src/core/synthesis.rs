@@ -20,7 +20,7 @@ use std::collections::HashSet;
 
 use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, variable};
 
-use super::analysis::{self, ConditionsReport, lerp, sigma_on_edge};
+use super::analysis::{self, ConditionsReport, sample_regions};
 use super::certify::{self, Certificate, CertifyOptions};
 use super::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
 use super::expr::{Graph, NodeId, Program};
@@ -485,83 +485,6 @@ fn clean(v: f64) -> f64 {
     if v.abs() < 1e-300 { 0.0 } else { v }
 }
 
-/// Grid points of C_d with their H values (S̄⁺ points and Σ points on the edges).
-struct Samples {
-    plus: Vec<Vec<f64>>,
-    sigma: Vec<(Vec<f64>, Vec<f64>)>,
-}
-
-fn sample(sys: &System, per_axis: usize, max_points: f64) -> Samples {
-    let n = sys.n;
-    let region = sys.scenario.region_box();
-    let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
-    let d = sampled.len().max(1);
-    let per = per_axis
-        .min(max_points.powf(1.0 / d as f64).floor() as usize)
-        .max(2);
-    let dims: Vec<usize> = (0..n)
-        .map(|i| if sampled.contains(&i) { per } else { 1 })
-        .collect();
-    let total: usize = dims.iter().product();
-    let at = |ix: &[usize]| -> Vec<f64> {
-        (0..n)
-            .map(|i| {
-                if dims[i] == 1 {
-                    region[i][0]
-                } else {
-                    lerp(region[i], ix[i], dims[i])
-                }
-            })
-            .collect()
-    };
-    let mut ev = sys.evaluator();
-    let tol = 1e-12;
-    let mut plus = Vec::new();
-    let mut sigma = Vec::new();
-    let mut grad = vec![0.0; n];
-    for idx in 0..total {
-        let mut rest = idx;
-        let ix: Vec<usize> = dims
-            .iter()
-            .map(|&d| {
-                let v = rest % d;
-                rest /= d;
-                v
-            })
-            .collect();
-        let x = at(&ix);
-        let h = ev.h_value(&x);
-        if !h.is_finite() {
-            continue;
-        }
-        if h >= -tol {
-            plus.push(x.clone());
-        }
-        if h.abs() <= tol {
-            // A grid point on Σ itself (the edge search below skips exact zeros).
-            ev.grad_h(&x, &mut grad);
-            if grad.iter().all(|v| v.is_finite()) {
-                sigma.push((x.clone(), grad.clone()));
-            }
-        }
-        for i in 0..n {
-            if ix[i] + 1 >= dims[i] {
-                continue;
-            }
-            let mut jx = ix.clone();
-            jx[i] += 1;
-            let y = at(&jx);
-            if let Some(s) = sigma_on_edge(&mut ev, &x, &y, h) {
-                ev.grad_h(&s, &mut grad);
-                if grad.iter().all(|v| v.is_finite()) {
-                    sigma.push((s, grad.clone()));
-                }
-            }
-        }
-    }
-    Samples { plus, sigma }
-}
-
 fn bits_key(r: &PointRows) -> Vec<u64> {
     let mut key = Vec::new();
     for c in &r.constraints {
@@ -883,7 +806,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
     };
     // The first LP stays small (the simplex is the cost): at most ~300 grid points, 17² in
     // 2-D, 6³ in 3-D; refinement adds what the check grid finds, 256 points a round.
-    let coarse = sample(&sys, opts.grid, 300.0);
+    let coarse = sample_regions(&sys, opts.grid, 300.0);
     for x in &coarse.plus {
         let r = design.rows_at(x, &mut scratch, &mut buf, None);
         push_rows(&mut rows, r);
@@ -893,7 +816,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
         push_rows(&mut rows, r);
     }
     // The check grid's rows, computed once (θ only enters through the affine entries).
-    let fine = sample(&sys, opts.verify_grid, 6.0e4);
+    let fine = sample_regions(&sys, opts.verify_grid, 6.0e4);
     let mut fine_rows: Vec<PointRows> = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
     for x in &fine.plus {
         fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, None));
