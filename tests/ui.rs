@@ -90,6 +90,53 @@ fn clicking_the_phase_portrait_launches_a_pair() {
     );
 }
 
+#[test]
+fn switching_presets_between_two_and_three_states_never_mixes_systems() {
+    // The browser's path: no threads, the analysis advances a few rows per frame, so for
+    // several frames the new system is on screen while its analysis is still running. The
+    // pointer rests on the heatmap all along (its hover readout evaluates the system).
+    use contraction_lab::core::reference::shipped;
+    use contraction_lab::ui::NoPlatform;
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &NoPlatform),
+            Playground::default(),
+        );
+    h.run_steps(40);
+    let centre = egui::pos2(600.0, 450.0);
+    for stem in ["three_state", "example1", "three_state", "damped_pendulum"] {
+        let sc = shipped(stem);
+        h.state_mut().load(&sc);
+        for _ in 0..60 {
+            h.hover_at(centre);
+            h.run_steps(1);
+            let pg = h.state();
+            if let Some(a) = &pg.model.analysis {
+                assert_eq!(a.slice.base.len(), a.system.n, "{stem}");
+            }
+            if let Some(p) = &pg.model.pair {
+                assert_eq!(p.system.n, p.starts[0].len());
+                assert!(std::sync::Arc::ptr_eq(
+                    &p.system,
+                    pg.model.system.as_ref().unwrap()
+                ));
+            }
+        }
+        let pg = h.state();
+        let a = pg
+            .model
+            .analysis
+            .as_ref()
+            .expect("the new analysis arrived");
+        assert!(
+            std::sync::Arc::ptr_eq(&a.system, pg.model.system.as_ref().unwrap()),
+            "{stem}: after the job finished, the analysis is the system's"
+        );
+        assert_eq!(a.system.scenario.name, sc.name);
+    }
+}
+
 fn view_snapshot(tab: Tab, name: &str) {
     let mut h = Harness::builder()
         .with_size(egui::vec2(820.0, 560.0))

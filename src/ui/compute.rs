@@ -15,6 +15,9 @@ pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
 pub struct Analysis {
     /// Request counter this answers.
     pub generation: u64,
+    /// The system every field below was computed for: views draw from it, never from a
+    /// newer system whose analysis is still running.
+    pub system: Arc<System>,
     /// Window and slice.
     pub slice: Slice,
     /// μ(∂f/∂x).
@@ -185,6 +188,7 @@ impl AnalysisJob {
         let conditions = analysis::check_conditions(sys, self.conditions_grid);
         Analysis {
             generation: self.generation,
+            system: Arc::clone(&self.sys),
             slice: self.slice.clone(),
             mu_open,
             mu_plus,

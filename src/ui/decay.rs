@@ -25,7 +25,7 @@ fn log_points(t: &[f64], v: &[f64]) -> Vec<[f64; 2]> {
 impl DecayView {
     /// Draws the decay plot.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) {
-        let (Some(sys), Some(pair)) = (&model.system, &model.pair) else {
+        let Some(pair) = &model.pair else {
             ui.label("launch a pair (click the phase portrait) to see |x − y| decay");
             return;
         };
@@ -72,7 +72,6 @@ impl DecayView {
                 .map(|(_, _, d)| log_points(&d.t, &d.value))
         };
         let violated = bound.violated_at;
-        let _ = sys;
         Plot::new("decay")
             .x_axis_label("t (s)")
             .y_axis_label(format!("log₁₀ {norm}"))

@@ -3,6 +3,8 @@
 
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint, Points};
 
+use std::sync::Arc;
+
 use super::Model;
 use super::colormap::{self, UNDEFINED, diverging};
 use crate::core::analysis::{PointReport, Slice, measure_at};
@@ -67,11 +69,14 @@ impl HeatmapView {
 
     /// Draws the heatmap.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) {
-        let (Some(sys), Some(an)) = (model.system.clone(), model.analysis.clone()) else {
+        let Some(an) = model.analysis.clone() else {
             ui.spinner();
             ui.label("computing the first map…");
             return;
         };
+        // Everything drawn comes from the system the analysis was computed for (a newer
+        // system is shown once its analysis arrives).
+        let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let mu_name = format!(
@@ -327,8 +332,11 @@ impl HeatmapView {
                 (avail.y - hover_h).max(100.0),
             );
         });
-        // Ask for a recompute at screen resolution when the window changed (pan/zoom).
-        if let Some((bx, by, px)) = bounds_px
+        // Ask for a recompute at screen resolution when the window changed (pan/zoom) — only
+        // for the system on screen, never a window of the previous one for a new system.
+        let current = model.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, &sys));
+        if current
+            && let Some((bx, by, px)) = bounds_px
             && bx[1] > bx[0]
             && by[1] > by[0]
         {

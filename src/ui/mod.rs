@@ -86,6 +86,10 @@ impl Platform for Synchronous {
 /// A simulated pair, closed loop and open loop.
 #[derive(Debug, Clone)]
 pub struct PairResult {
+    /// The system the pair was simulated for (views hide a pair of another system).
+    pub system: Arc<System>,
+    /// The initial states x₀ and y₀.
+    pub starts: [Vec<f64>; 2],
     /// x(t) with the switched control.
     pub x: Trajectory,
     /// y(t) with the switched control.
@@ -101,7 +105,8 @@ pub struct PairResult {
 }
 
 /// Simulates the pair the views show.
-pub fn simulate_pair(sys: &System, x0: &[f64], y0: &[f64], t_end: f64) -> PairResult {
+pub fn simulate_pair(system: &Arc<System>, x0: &[f64], y0: &[f64], t_end: f64) -> PairResult {
+    let sys = system.as_ref();
     let sc = &sys.scenario;
     let opts = SimOptions {
         t_end,
@@ -130,6 +135,8 @@ pub fn simulate_pair(sys: &System, x0: &[f64], y0: &[f64], t_end: f64) -> PairRe
         },
     );
     PairResult {
+        system: Arc::clone(system),
+        starts: [x0.to_vec(), y0.to_vec()],
         effort_switched: x.effort,
         effort_continuous: cont.effort,
         x,
@@ -233,10 +240,8 @@ impl Playground {
             open_path: String::new(),
             model: Model::default(),
         };
+        // Compiles the system, requests its analysis and simulates its first pair.
         p.rebuild();
-        if let Some(pair) = sc.pairs.first() {
-            p.launch_pair(&pair.x0.clone(), &pair.y0.clone());
-        }
         p
     }
 
@@ -259,8 +264,9 @@ impl Playground {
                     .filter(|(s, _, _)| s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n)
                     .map(|(s, nx, ny)| (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny))
                     .unwrap_or_else(|| (Slice::from_system(&sys), 512, 512));
-                self.model.system = Some(sys);
+                self.model.system = Some(Arc::clone(&sys));
                 self.request(slice.0, slice.1, slice.2);
+                self.rerun_pair(&sys);
             }
             Err(e) => {
                 self.model.status =
@@ -289,6 +295,7 @@ impl Playground {
             let s = Arc::new(s);
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
+                a2.system = Arc::clone(&s);
                 a2.h = compute::h_grid(&s, &a2.mu_open);
                 a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
                 a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
@@ -299,6 +306,27 @@ impl Playground {
             if let Some((slice, nx, ny)) = self.model.requested.clone() {
                 self.request(slice, nx, ny);
             }
+        }
+    }
+
+    /// Re-simulates the pair for a new system from the same starts, or from the scenario's
+    /// first pair when the number of states changed; no pair when there is neither.
+    fn rerun_pair(&mut self, sys: &Arc<System>) {
+        let starts = self
+            .model
+            .pair
+            .as_ref()
+            .map(|p| p.starts.clone())
+            .filter(|[x0, y0]| x0.len() == sys.n && y0.len() == sys.n)
+            .or_else(|| {
+                sys.scenario
+                    .pairs
+                    .first()
+                    .map(|p| [p.x0.clone(), p.y0.clone()])
+            });
+        self.model.pair = None;
+        if let Some([x0, y0]) = starts {
+            self.launch_pair(&x0, &y0);
         }
     }
 
@@ -347,6 +375,12 @@ impl Playground {
                 (self.model.system.clone(), self.model.requested.clone())
             else {
                 return;
+            };
+            // A window for another number of states is not this system's.
+            let slice = if slice.base.len() == sys.n && slice.ax < sys.n && slice.ay < sys.n {
+                slice
+            } else {
+                Slice::from_system(&sys)
             };
             self.model.pending = false;
             self.model.running = true;
@@ -876,10 +910,8 @@ impl Playground {
         self.model.pair = None;
         self.heatmap = heatmap::HeatmapView::default();
         self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
+        // Compiles it, requests its analysis and simulates its first pair.
         self.rebuild();
-        if let Some(p) = sc.pairs.first() {
-            self.launch_pair(&p.x0.clone(), &p.y0.clone());
-        }
     }
 
     /// Asks the integration for a screenshot; the view's part of it is saved when it arrives.

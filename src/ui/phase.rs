@@ -5,6 +5,8 @@
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
 
+use std::sync::Arc;
+
 use super::Model;
 use super::compute::closed_field;
 use crate::core::sim::{EventKind, Mode, Trajectory};
@@ -112,10 +114,11 @@ fn trajectory_lines(
 impl PhaseView {
     /// Draws the portrait; returns the clicked state (full vector) to launch a pair from.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) -> Option<Vec<f64>> {
-        let (Some(sys), Some(an)) = (model.system.clone(), model.analysis.clone()) else {
+        let Some(an) = model.analysis.clone() else {
             ui.spinner();
             return None;
         };
+        let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
@@ -163,7 +166,7 @@ impl PhaseView {
         let reset = !self.bounds_set;
         self.bounds_set = true;
         let show_null = self.nullclines;
-        let pair = model.pair.clone();
+        let pair = model.pair.clone().filter(|p| Arc::ptr_eq(&p.system, &sys));
         let resp = Plot::new("phase")
             .x_axis_label(names[ax].clone())
             .y_axis_label(names[ay].clone())
@@ -250,7 +253,7 @@ impl PhaseView {
                 }
                 pui.pointer_coordinate()
             });
-        if let Some(pr) = &model.pair {
+        if let Some(pr) = &pair {
             ui.label(super::plain(&format!(
                 "x: {} · y: {}",
                 pr.x.termination.message, pr.y.termination.message
