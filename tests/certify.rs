@@ -23,9 +23,10 @@ fn example1_switched_design_is_certified_at_rate_c_bar_minus_delta() {
 }
 
 #[test]
-fn example1_at_exactly_c_bar_cannot_be_proved_in_floating_point() {
-    // The design has zero margin at x2 = 7: with δ = 0 outward rounding leaves the
-    // boundary boxes undecided (never a false certificate, never a false counterexample).
+fn example1_is_proved_at_exactly_c_bar_because_its_arithmetic_is_exact() {
+    // The design has zero margin at x2 = 7 (column 2 of μ1 is 2·x2 − 16 = −2 there). The
+    // interval arithmetic rounds only inexact results, and these are exact, so δ = 0
+    // proves rate 2 itself — which is true.
     let sys = ex1_with("-10*x2");
     let opts = CertifyOptions {
         delta: 0.0,
@@ -33,8 +34,22 @@ fn example1_at_exactly_c_bar_cannot_be_proved_in_floating_point() {
         ..Default::default()
     };
     let cert = certify(&sys, &opts).unwrap();
-    assert_eq!(cert.verdict, Verdict::Undecided);
-    assert!(cert.undecided > 0);
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert_eq!(cert.rate, 2.0);
+}
+
+#[test]
+fn a_design_that_misses_c_bar_by_an_ulp_is_never_certified_at_c_bar() {
+    // u⁺ = −9.999999999999998·x2: column 2 of μ1 is 2·x2 − 16 + 2ε′ > −2 at x2 = 7.
+    let sys = ex1_with("-9.999999999999998*x2");
+    let opts = CertifyOptions {
+        delta: 0.0,
+        max_depth: 30,
+        time_limit_secs: 2.0,
+        ..Default::default()
+    };
+    let cert = certify(&sys, &opts).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified, "{cert:#?}");
 }
 
 #[test]

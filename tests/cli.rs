@@ -309,14 +309,20 @@ fn certify_gain_five_finds_a_counterexample_with_exit_1() {
 }
 
 #[test]
-fn certify_undecided_at_zero_delta_exits_3() {
-    let (code, out, _) = run(&[
-        "certify", EX1, "--delta", "0", "--depth", "12", "--format", "json",
-    ]);
-    assert_eq!(code, 3);
+fn certify_of_a_jumping_field_is_undecided_with_exit_3_and_says_why() {
+    // sign(x1) has the a.e. derivative 0, so ∂f/∂x would look contracting: the jump itself
+    // must keep the boxes along x1 = 0 undecided.
+    let text = std::fs::read_to_string(EX1)
+        .unwrap()
+        .replace("\"-4*x1\"", "\"-4*x1 + 0.5*sign(x1)\"");
+    assert!(text.contains("sign(x1)"));
+    let p = temp_scenario("ex1_sign.toml", &text);
+    let (code, out, _) = run(&["certify", p.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(code, 3, "{out}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["verdict"], "undecided");
     assert!(v["boxes"]["undecided"].as_u64().unwrap() > 0);
+    assert!(out.contains("jump"), "{out}");
 }
 
 #[test]

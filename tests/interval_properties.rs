@@ -4,7 +4,7 @@
 
 use contraction_lab::core::certify::{CertifyOptions, Verdict, certify};
 use contraction_lab::core::expr::{Graph, Scope};
-use contraction_lab::core::interval::{Interval, IntervalProgram};
+use contraction_lab::core::interval::{Interval, IntervalProgram, Registers};
 use contraction_lab::core::scenario::Scenario;
 use contraction_lab::core::system::{Loop, System};
 use proptest::prelude::*;
@@ -71,7 +71,7 @@ proptest! {
         let mut g = Graph::new();
         let Ok(id) = g.parse(&e, &scope) else { return Ok(()); };
         let p = IntervalProgram::new(&g, &[id]);
-        let mut regs = Vec::new();
+        let mut regs = Registers::default();
         let mut out = [Interval::ENTIRE];
         p.eval(&[b1, b2], &mut regs, &mut out);
         for i in 0..=6 {

@@ -397,8 +397,15 @@ pub struct ConditionsReport {
     pub grid: usize,
     /// Number of Σ points located.
     pub sigma_points: usize,
-    /// Σ points where the automatic H has two active branches.
+    /// Σ points where the automatic H has two active branches (or a |·| kink).
     pub ambiguous_branch_points: usize,
+    /// Σ points where ∇H vanishes (|∇H|·diam C_d ≤ 1e-8·max|H|): 0 is not a regular value
+    /// of H there, the theorem does not apply, and the check fails.
+    pub singular_sigma_points: usize,
+    /// The first such point.
+    pub singular_at: Option<Vec<f64>>,
+    /// Where f, g, u± or H may jump in C_d: the theorem needs them C¹, the check fails.
+    pub discontinuities: Vec<super::system::Discontinuity>,
 }
 
 struct Acc {
@@ -514,17 +521,21 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
     // Pass 1: grid points. Also collect Σ crossings along each axis edge.
     let chunk = 4096;
     let nchunks = total.div_ceil(chunk);
-    let results: Vec<(Acc, Acc, Vec<Vec<f64>>)> = (0..nchunks)
+    let results: Vec<(Acc, Acc, Vec<Vec<f64>>, f64)> = (0..nchunks)
         .into_par_iter()
         .map(|c| {
             let mut ev = sys.evaluator();
             let mut a1 = Acc::new();
             let mut a2 = Acc::new();
             let mut sigma = Vec::new();
+            let mut h_max = 0.0f64;
             let mut j = vec![0.0; n * n];
             for idx in c * chunk..((c + 1) * chunk).min(total) {
                 let (x, ix) = index_to_state(idx);
                 let h = ev.h_value(&x);
+                if h.is_finite() {
+                    h_max = h_max.max(h.abs());
+                }
                 let scale = 1.0;
                 let region = classify(h, scale);
                 if matches!(region, Region::SPlus | Region::Sigma | Region::Undefined) {
@@ -563,24 +574,35 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                     }
                 }
             }
-            (a1, a2, sigma)
+            (a1, a2, sigma, h_max)
         })
         .collect();
     let mut a1 = Acc::new();
     let mut a2 = Acc::new();
     let mut sigma = Vec::new();
-    for (x1, x2, s) in results {
+    let mut h_max = 0.0f64;
+    for (x1, x2, s, hm) in results {
         a1 = a1.merge(x1);
         a2 = a2.merge(x2);
         sigma.extend(s);
+        h_max = h_max.max(hm);
     }
+    let diameter = axes
+        .iter()
+        .map(|a| (a[a.len() - 1] - a[0]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
+    let singular_grad = 1e-8 * h_max.max(1.0) / diameter;
     // Pass 2: Σ points count for both closures, and condition 3.
-    let sigma_results: Vec<(Acc, Acc, Acc, usize)> = sigma
+    let sigma_results: Vec<SigmaAcc> = sigma
         .par_chunks(256)
         .map(|pts| {
             let mut ev = sys.evaluator();
             let (mut b1, mut b2, mut b3) = (Acc::new(), Acc::new(), Acc::new());
             let mut ambiguous = 0;
+            let mut worst_rel = 0.0f64;
+            let mut singular: (usize, Option<Vec<f64>>) = (0, None);
             let mut j = vec![0.0; n * n];
             let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
             let mut u = vec![0.0; sys.m];
@@ -596,6 +618,11 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                 if ev.grad_h(x, &mut grad) {
                     ambiguous += 1;
                 }
+                let grad_norm = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if grad_norm <= singular_grad {
+                    singular.0 += 1;
+                    singular.1.get_or_insert_with(|| x.clone());
+                }
                 for r in 0..n {
                     for c in 0..n {
                         outer[r * n + c] = (fp[r] - fm[r]) * grad[c];
@@ -603,24 +630,37 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
                 }
                 let mu3 = sys.norm.mu(&outer, n);
                 let scale = sys.norm.induced_norm(&outer, n).max(1e-300);
-                // Relative to the size of the jump matrix, so that the test is scale-free.
-                let rel = if mu3.is_finite() {
-                    mu3.abs() / scale.max(1.0)
+                // The value reported is |μ| itself; the test is relative to the size of the
+                // jump matrix, so that it is scale-free.
+                if mu3.is_finite() {
+                    b3.push(mu3.abs(), x);
+                    worst_rel = worst_rel.max(mu3.abs() / scale.max(1.0));
                 } else {
-                    f64::NAN
-                };
-                b3.push(rel, x);
+                    b3.push(f64::NAN, x);
+                }
             }
-            (b1, b2, b3, ambiguous)
+            SigmaAcc {
+                plus: b1,
+                minus: b2,
+                cond3: b3,
+                worst_rel,
+                ambiguous,
+                singular,
+            }
         })
         .collect();
     let mut a3 = Acc::new();
     let mut ambiguous = 0;
-    for (b1, b2, b3, amb) in sigma_results {
-        a1 = a1.merge(b1);
-        a2 = a2.merge(b2);
-        a3 = a3.merge(b3);
-        ambiguous += amb;
+    let mut worst_rel = 0.0f64;
+    let (mut singular_sigma_points, mut singular_at) = (0, None);
+    for r in sigma_results {
+        a1 = a1.merge(r.plus);
+        a2 = a2.merge(r.minus);
+        a3 = a3.merge(r.cond3);
+        ambiguous += r.ambiguous;
+        worst_rel = worst_rel.max(r.worst_rel);
+        singular_sigma_points += r.singular.0;
+        singular_at = singular_at.or(r.singular.1);
     }
     let c1 = a1.at.as_ref().map(|_| -a1.worst);
     let c2 = a2.at.as_ref().map(|_| -a2.worst);
@@ -632,9 +672,15 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
     let sigma_points = a3.points;
     let r1 = a1.result(1, -c_bar, tol, false);
     let r2 = a2.result(2, -c_bar, tol, false);
-    let r3 = a3.result(3, 0.0, 1e-9, true);
+    let mut r3 = a3.result(3, 0.0, f64::INFINITY, true);
+    r3.holds = r3.undefined == 0 && worst_rel <= 1e-9;
+    let discontinuities = sys.discontinuities().to_vec();
     ConditionsReport {
-        holds: r1.holds && r2.holds && r3.holds,
+        holds: r1.holds
+            && r2.holds
+            && r3.holds
+            && singular_sigma_points == 0
+            && discontinuities.is_empty(),
         rate,
         conditions: vec![r1, r2, r3],
         norm: sys.norm.kind.as_str().to_string(),
@@ -642,7 +688,21 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
         grid: dims.iter().copied().max().unwrap_or(0),
         sigma_points,
         ambiguous_branch_points: ambiguous,
+        singular_sigma_points,
+        singular_at,
+        discontinuities,
     }
+}
+
+/// What one chunk of Σ points contributes to the conditions.
+struct SigmaAcc {
+    plus: Acc,
+    minus: Acc,
+    cond3: Acc,
+    /// Largest |μ3| relative to the jump matrix's size.
+    worst_rel: f64,
+    ambiguous: usize,
+    singular: (usize, Option<Vec<f64>>),
 }
 
 /// The point of Σ on the segment from x (where H = hx) to y, when H changes sign strictly

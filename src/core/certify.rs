@@ -2,31 +2,41 @@
 //! branch-and-bound.
 //!
 //! The measures are built as expressions — μ1 and μ∞ as the max over columns/rows of
-//! `a_jj + Σ|a_ij|` of W A W⁻¹, μ2 for n ≤ 2 by its closed form, μ2 for n ≥ 3 by Gershgorin
-//! on the symmetric part (an upper bound) — and evaluated over boxes with outward-rounded
-//! interval arithmetic ([`super::interval`]). A box is *certified* when, everywhere in it,
-//! μ(∂F⁺/∂x) ≤ −c where it may meet S̄⁺ (H ≥ 0 somewhere), μ(∂F⁻/∂x) ≤ −c where it may meet
-//! S̄⁻, and, where it may meet Σ, μ(g(u⁺ − u⁻)∇Hᵀ) ≤ δ (for n ≥ 2 that measure of a rank-one
-//! matrix is ≥ 0, so ≤ 0 is the paper's "= 0"). Here c = c̄ − δ. A box that fails is split
-//! along the axis that lowers the worst excess most (each axis is tried); its centre is
-//! tested first, with point intervals, so a *counterexample* is a point where the violation
-//! is proved, not just observed in floating point (for condition 3, at a point bisection
-//! puts on Σ to within rounding; its |H| is reported). Boxes left at the depth or time
-//! budget are *undecided*.
+//! `a_jj + Σ|a_ij|` of W A W⁻¹, μ2 for n ≤ 2 by its closed form — and evaluated over boxes
+//! with outward-rounded, decorated interval arithmetic ([`super::interval`]); μ2 for n ≥ 3
+//! is enclosed from the interval symmetric part ([`sym_lambda_max`]: the midpoint's λmax
+//! proved by a congruence plus Weyl's bound, a Rayleigh quotient below). A box is
+//! *certified* when, everywhere in it:
+//! - H is defined and continuous, and F⁺ (F⁻) is defined and continuous wherever the box
+//!   may meet S̄⁺ (S̄⁻), with its Jacobian defined (|·|, min, max, sat kinks are allowed: F±
+//!   is Lipschitz and the interval of the a.e. derivative covers Clarke's gradient);
+//! - μ(∂F⁺/∂x) ≤ −c where it may meet S̄⁺ (H ≥ 0 somewhere), μ(∂F⁻/∂x) ≤ −c where it may
+//!   meet S̄⁻, with c = c̄ − δ;
+//! - where it may meet Σ: one branch of H alone can reach 0 there, it is C¹ with a
+//!   component of ∇H bounded away from 0 (0 is a regular value), and
+//!   μ(g(u⁺ − u⁻)∇Hᵀ) = 0 is proved exactly from the rank-one structure (no slack: for
+//!   n ≥ 2 that measure is ≥ 0, so ≤ 0 is "= 0").
+//!
+//! A box that fails is split along the axis that lowers the worst excess most (each axis is
+//! tried). A *counterexample* is proved, not observed: a point inside S⁺ (S⁻) where the
+//! measure's expressions are continuous and μ's lower bound exceeds −c, or, for condition 3,
+//! a bracket of a few ulps across Σ on which H provably changes sign and μ(g(u⁺ − u⁻)∇Hᵀ)
+//! is provably > 0. Boxes left at the depth or time budget, or blocked by a structural
+//! [`Obstacle`], are *undecided*, and the certificate says why.
 //!
 //! When H is the automatic μ(∂f/∂x) + c̄ and ∂F⁻/∂x is ∂f/∂x (u⁻ does not depend on x
 //! through g u⁻, e.g. u⁻ = 0), condition 2 holds by the definition of S⁻ and is not
 //! re-proved box by box; the certificate says so.
 //!
 //! Limits, stated in the certificate's notes: constants are the f64 values the parser read
-//! (0.1 is the double nearest 0.1); a non-diagonal weight W uses its floating-point inverse,
-//! and a metric P its floating-point Cholesky factor, so the norm certified is the one they
-//! define.
+//! (0.1 is the double nearest 0.1); libm's functions are taken to be within 4 ulps; a
+//! non-diagonal weight W uses its floating-point inverse, and a metric P its floating-point
+//! Cholesky factor, so the norm certified is the one they define.
 
 use web_time::Instant;
 
 use super::expr::{Graph, NodeId};
-use super::interval::{Interval, IntervalProgram};
+use super::interval::{Decoration, Interval, IntervalProgram, Registers};
 use super::measure::{Norm, NormKind};
 use super::system::System;
 
@@ -34,7 +44,7 @@ use super::system::System;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct CertifyOptions {
-    /// The certified rate is c̄ − δ; also the tolerance of condition 3.
+    /// The certified rate is c̄ − δ (conditions 1 and 2; condition 3 is proved exactly).
     pub delta: f64,
     /// Maximum number of bisections from the whole box to a leaf.
     pub max_depth: u32,
@@ -104,7 +114,7 @@ pub struct Counterexample {
     pub condition: u8,
     /// A proved lower bound of μ there (for condition 3, of μ(g(u⁺ − u⁻)∇Hᵀ)).
     pub mu_lower: f64,
-    /// The limit it exceeds: −c for conditions 1 and 2, δ for condition 3.
+    /// The limit it exceeds: −c for conditions 1 and 2, 0 for condition 3.
     pub limit: f64,
     /// For condition 3: |H| at the point, which bisection put on Σ up to this (the other
     /// conditions are proved exactly at `x`).
@@ -138,8 +148,11 @@ pub struct Certificate {
     pub elapsed_secs: f64,
     /// Whether the time or box budget stopped the run.
     pub budget_exhausted: bool,
-    /// What was assumed or shown without boxes (condition 2 by construction, norm caveats).
+    /// What was assumed or shown without boxes (condition 2 by construction, norm caveats,
+    /// the rate), and why boxes stayed undecided.
     pub notes: Vec<String>,
+    /// Why the undecided leaves are undecided, with how many leaves each.
+    pub obstacles: Vec<(Obstacle, usize)>,
 }
 
 /// Errors setting up a certification.
@@ -302,111 +315,533 @@ fn transformed(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> Vec<No
     out
 }
 
-/// Whether an expression uses a discontinuous function (sign, step).
-fn contains_jump(graph: &Graph, root: NodeId) -> bool {
-    use super::expr::{Node, Un};
-    let mut seen = std::collections::HashSet::new();
-    let mut stack = vec![root];
-    while let Some(id) = stack.pop() {
-        if !seen.insert(id) {
-            continue;
-        }
-        match graph.node(id) {
-            Node::Un(Un::Sign | Un::Step, _) => return true,
-            Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
-            Node::Bin(_, a, b) => {
-                stack.push(a);
-                stack.push(b);
-            }
-            Node::Const(_) | Node::Var(_) => {}
-        }
-    }
-    false
-}
-
 /// Interval enclosures of a set of expressions over boxes: the natural extension
 /// intersected with the mean-value form q(B) ⊆ q(c) + Σ ∂q/∂x_i(B) (B_i − c_i), which
-/// removes most of the dependency effect on small boxes.
+/// removes most of the dependency effect on small boxes. Each output comes with its
+/// [`Decoration`] on the box. *Guards* are expressions evaluated for their values and
+/// decorations only (no gradients), e.g. F± to know that they do not jump on the box.
 #[derive(Debug, Clone)]
 pub struct Enclosure {
-    /// Outputs, then ∂output/∂x_i for every output.
+    /// Outputs, then ∂output/∂x_i for every output, then the guards.
     program: IntervalProgram,
-    /// Outputs only (for the centre and for points).
+    /// Outputs and guards only (for the centre and for points).
     centre: IntervalProgram,
     n_outputs: usize,
-    /// Whether the mean-value form is valid for each output (Lipschitz: no sign/step).
-    lipschitz: Vec<bool>,
+    n_guards: usize,
     n: usize,
+}
+
+/// Values and decorations of an [`Enclosure`] over one box (outputs first, then guards).
+#[derive(Debug, Clone, Default)]
+pub struct Enclosed {
+    /// One interval per output, then per guard.
+    pub values: Vec<Interval>,
+    /// One decoration per output, then per guard.
+    pub decorations: Vec<Decoration>,
+    all: Vec<Interval>,
+    all_decorations: Vec<Decoration>,
+    regs: Registers,
+}
+
+impl Enclosed {
+    /// The weakest decoration over a range of outputs.
+    pub fn weakest(&self, r: std::ops::Range<usize>) -> Decoration {
+        self.decorations[r]
+            .iter()
+            .copied()
+            .min()
+            .unwrap_or(Decoration::Continuous)
+    }
 }
 
 impl Enclosure {
     /// Compiles the outputs and their gradients (added to `graph`).
     pub fn new(graph: &mut Graph, outputs: &[NodeId], n: usize) -> Self {
-        // The form needs a Lipschitz output (Lebourg's theorem with the interval of the
-        // a.e. derivative covering Clarke's gradient); sign and step are not, so outputs
-        // containing them keep the natural extension only.
-        let lipschitz = outputs.iter().map(|&o| !contains_jump(graph, o)).collect();
-        let centre = IntervalProgram::new(graph, outputs);
+        Self::with_guards(graph, outputs, &[], n)
+    }
+
+    /// Compiles the outputs with their gradients, and guards evaluated without.
+    pub fn with_guards(graph: &mut Graph, outputs: &[NodeId], guards: &[NodeId], n: usize) -> Self {
         let mut all = outputs.to_vec();
         for &o in outputs {
             for i in 0..n {
                 all.push(graph.diff(o, i as u32));
             }
         }
+        all.extend(guards);
+        let plain: Vec<NodeId> = outputs.iter().chain(guards).copied().collect();
         Self {
             program: IntervalProgram::new(graph, &all),
-            centre,
+            centre: IntervalProgram::new(graph, &plain),
             n_outputs: outputs.len(),
-            lipschitz,
+            n_guards: guards.len(),
             n,
         }
     }
 
-    /// Length of the `out` buffer [`Self::enclose`] needs (outputs first, then gradients).
-    pub fn out_len(&self) -> usize {
-        self.program.n_outputs()
+    /// Number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+
+    /// The index range of the guards in [`Enclosed::values`].
+    pub fn guards(&self) -> std::ops::Range<usize> {
+        self.n_outputs..self.n_outputs + self.n_guards
     }
 
     /// Encloses every output over the box: the natural interval extension intersected with
-    /// the mean-value form around the centre.
-    pub fn enclose(&self, bx: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) {
-        self.program.eval(bx, regs, out);
-        let n = self.n;
-        let c: Vec<f64> = bx.iter().map(|i| i.mid()).collect();
-        let cb: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
-        let offsets: Vec<Interval> = bx.iter().zip(&cb).map(|(b, c)| *b - *c).collect();
-        let mut at_c = vec![Interval::ENTIRE; self.n_outputs];
-        let mut regs_c = Vec::new();
-        self.centre.eval(&cb, &mut regs_c, &mut at_c);
-        for k in (0..self.n_outputs).filter(|&k| self.lipschitz[k]) {
-            let mut mv = at_c[k];
-            for i in 0..n {
-                if offsets[i].lo == 0.0 && offsets[i].hi == 0.0 {
-                    continue;
+    /// the mean-value form around the centre where that form is valid on the box (the
+    /// output continuous there, its gradient defined: Lebourg's theorem, the interval of
+    /// the a.e. derivative covering Clarke's gradient at |·|, min, max and sat kinks).
+    pub fn enclose(&self, bx: &[Interval], e: &mut Enclosed) {
+        let (no, n, ng) = (self.n_outputs, self.n, self.n_guards);
+        let total = no * (1 + n) + ng;
+        e.all.resize(total, Interval::ENTIRE);
+        e.all_decorations.resize(total, Decoration::Undefined);
+        self.program
+            .eval_decorated(bx, &mut e.regs, &mut e.all, &mut e.all_decorations);
+        let c: Vec<Interval> = bx.iter().map(|i| Interval::point(i.mid())).collect();
+        let offsets: Vec<Interval> = bx.iter().zip(&c).map(|(b, c)| *b - *c).collect();
+        e.values.resize(no + ng, Interval::ENTIRE);
+        e.decorations.resize(no + ng, Decoration::Undefined);
+        let mut at_c = vec![Interval::ENTIRE; no + ng];
+        let mut dec_c = vec![Decoration::Undefined; no + ng];
+        self.centre
+            .eval_decorated(&c, &mut e.regs, &mut at_c, &mut dec_c);
+        for k in 0..no {
+            let mut v = e.all[k];
+            let d = e.all_decorations[k];
+            let grad = no + k * n..no + (k + 1) * n;
+            let gradient_defined = e.all_decorations[grad.clone()]
+                .iter()
+                .all(|&g| g >= Decoration::Defined);
+            if d == Decoration::Continuous && gradient_defined && dec_c[k] != Decoration::Undefined
+            {
+                let mut mv = at_c[k];
+                for (i, off) in offsets.iter().enumerate() {
+                    if off.lo == 0.0 && off.hi == 0.0 {
+                        continue;
+                    }
+                    mv = mv + e.all[grad.start + i] * *off;
                 }
-                mv = mv + out[self.n_outputs + k * n + i] * offsets[i];
+                if let Some(both) = v.intersect(mv) {
+                    v = both;
+                }
             }
-            if let Some(both) = out[k].intersect(mv) {
-                out[k] = both;
-            }
+            e.values[k] = v;
+            e.decorations[k] = d;
+        }
+        for g in 0..ng {
+            e.values[no + g] = e.all[no * (1 + n) + g];
+            e.decorations[no + g] = e.all_decorations[no * (1 + n) + g];
         }
     }
 
-    /// Encloses the outputs at a point (rounding only).
-    pub fn at_point(&self, x: &[f64], regs: &mut Vec<Interval>, out: &mut [Interval]) {
+    /// Encloses the outputs and guards at a point (rounding only).
+    pub fn at_point(&self, x: &[f64], e: &mut Enclosed) {
         let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
-        self.centre.eval(&bx, regs, out);
+        self.over_box_plain(&bx, e);
+    }
+
+    /// The natural extension of outputs and guards over a (small) box, no gradients.
+    pub fn over_box_plain(&self, bx: &[Interval], e: &mut Enclosed) {
+        let len = self.n_outputs + self.n_guards;
+        e.values.resize(len, Interval::ENTIRE);
+        e.decorations.resize(len, Decoration::Undefined);
+        self.centre
+            .eval_decorated(bx, &mut e.regs, &mut e.values, &mut e.decorations);
     }
 }
 
-/// Output ranges of the one interval program that serves every box.
+/// How the measure of a matrix of expressions is enclosed over a box.
+#[derive(Debug, Clone)]
+enum MeasureForm {
+    /// μ is the max of these outputs (exact: μ1, μ∞, μ2 for n ≤ 2).
+    Branches(std::ops::Range<usize>),
+    /// μ2 for n ≥ 3: these outputs are the upper triangle, row by row, of the symmetric
+    /// part of W A W⁻¹; λmax is bounded by [`sym_lambda_max`].
+    Symmetric(std::ops::Range<usize>),
+}
+
+impl MeasureForm {
+    fn range(&self) -> std::ops::Range<usize> {
+        match self {
+            Self::Branches(r) | Self::Symmetric(r) => r.clone(),
+        }
+    }
+
+    fn enclose(&self, v: &[Interval], n: usize) -> Interval {
+        match self {
+            Self::Branches(r) => max_of(&v[r.clone()]),
+            Self::Symmetric(r) => sym_lambda_max(&v[r.clone()], n),
+        }
+    }
+}
+
+/// The outputs for μ(A) of a matrix of expressions in the certificate's norm.
+fn measure_form(
+    graph: &mut Graph,
+    norm: &Norm,
+    a: &[NodeId],
+    n: usize,
+    outputs: &mut Vec<NodeId>,
+) -> MeasureForm {
+    let start = outputs.len();
+    if norm.kind == NormKind::Two && n >= 3 {
+        let t = transformed(graph, norm, a, n);
+        let half = graph.constant(0.5);
+        for i in 0..n {
+            for j in i..n {
+                let e = if i == j {
+                    t[i * n + i]
+                } else {
+                    let s = graph.add(t[i * n + j], t[j * n + i]);
+                    graph.mul(half, s)
+                };
+                outputs.push(e);
+            }
+        }
+        return MeasureForm::Symmetric(start..outputs.len());
+    }
+    let (b, _) = mu_branches(graph, norm, a, n);
+    outputs.extend(b);
+    MeasureForm::Branches(start..outputs.len())
+}
+
+/// Encloses λmax of every symmetric matrix whose upper-triangle entries lie in `upper`
+/// (row by row). Upper bound: λmax(M_c) for the midpoint matrix, proved by a congruence
+/// (Vᵀ(tI − M_c)V strictly diagonally dominant with a positive diagonal in interval
+/// arithmetic ⇒ tI − M_c ≻ 0 by Sylvester's law of inertia), plus ‖R‖₂ ≤ min(‖R‖_F, ‖R‖_∞)
+/// for the radius matrix R (Weyl). Lower bound: the Rayleigh quotient of M_c's top
+/// eigenvector over the interval matrix.
+pub fn sym_lambda_max(upper: &[Interval], n: usize) -> Interval {
+    if upper.iter().any(|v| !v.is_bounded()) {
+        return Interval::ENTIRE;
+    }
+    let idx = |i: usize, j: usize| {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        i * n - i * (i + 1) / 2 + j
+    };
+    let entry = |i: usize, j: usize| upper[idx(i, j)];
+    let mc = nalgebra::DMatrix::from_fn(n, n, |i, j| entry(i, j).mid());
+    let eig = nalgebra::SymmetricEigen::new(mc.clone());
+    let top = (0..n)
+        .max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap_or(0);
+    let v: Vec<f64> = eig.eigenvectors.column(top).iter().copied().collect();
+    // Lower: vᵀ S v / vᵀ v ≤ λmax(S) for every S in the box.
+    let mut num = Interval::point(0.0);
+    let mut den = Interval::point(0.0);
+    for i in 0..n {
+        den = den + Interval::point(v[i]) * Interval::point(v[i]);
+        for j in 0..n {
+            num = num + Interval::point(v[i]) * entry(i, j) * Interval::point(v[j]);
+        }
+    }
+    let lower = (num / den).lo;
+    // Upper: t ≥ λmax(M_c), then the radius.
+    let t = prove_lambda_upper(&mc, &eig, eig.eigenvalues[top], n).unwrap_or_else(|| {
+        (0..n)
+            .map(|i| {
+                let mut acc = Interval::point(mc[(i, i)]);
+                for j in (0..n).filter(|&j| j != i) {
+                    acc = acc + Interval::point(mc[(i, j)]).abs();
+                }
+                acc.hi
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
+    let mut frob = Interval::point(0.0);
+    let mut inf_norm = f64::NEG_INFINITY;
+    for i in 0..n {
+        let mut row = Interval::point(0.0);
+        for j in 0..n {
+            let e = entry(i, j);
+            let m = Interval::point(mc[(i, j)]);
+            let r = (e - m).abs().hi;
+            frob = frob + Interval::point(r) * Interval::point(r);
+            row = row + Interval::point(r);
+        }
+        inf_norm = inf_norm.max(row.hi);
+    }
+    let radius = frob.sqrt().hi.min(inf_norm);
+    let upper_bound = (Interval::point(t) + Interval::point(radius)).hi;
+    Interval::new(lower.min(upper_bound), upper_bound)
+}
+
+/// A float t with λmax(M) ≤ t proved, near the computed λ̂ (None when the proof fails).
+fn prove_lambda_upper(
+    m: &nalgebra::DMatrix<f64>,
+    eig: &nalgebra::SymmetricEigen<f64, nalgebra::Dyn>,
+    lambda: f64,
+    n: usize,
+) -> Option<f64> {
+    let scale = m
+        .iter()
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let vk = |i: usize, k: usize| Interval::point(eig.eigenvectors[(i, k)]);
+    let mut eta = 16.0 * n as f64 * f64::EPSILON * scale;
+    for _ in 0..4 {
+        let t = lambda + eta;
+        // A = tI − M (intervals), C = Vᵀ A V.
+        let a = |i: usize, j: usize| {
+            let mij = Interval::point(m[(i, j)]);
+            if i == j {
+                Interval::point(t) - mij
+            } else {
+                -mij
+            }
+        };
+        let mut av = vec![Interval::point(0.0); n * n];
+        for i in 0..n {
+            for l in 0..n {
+                let mut acc = Interval::point(0.0);
+                for j in 0..n {
+                    acc = acc + a(i, j) * vk(j, l);
+                }
+                av[i * n + l] = acc;
+            }
+        }
+        let c = |k: usize, l: usize| {
+            let mut acc = Interval::point(0.0);
+            for i in 0..n {
+                acc = acc + vk(i, k) * av[i * n + l];
+            }
+            acc
+        };
+        let dominant = (0..n).all(|k| {
+            let mut off = Interval::point(0.0);
+            for l in (0..n).filter(|&l| l != k) {
+                off = off + c(k, l).abs();
+            }
+            c(k, k).lo > off.hi
+        });
+        if dominant {
+            return Some(t);
+        }
+        eta *= 64.0;
+    }
+    None
+}
+
+/// The nonzero signs an interval's values can have: +1, −1 or [−1, 1] (at 0 the term
+/// they multiply vanishes anyway).
+fn nonzero_sign(v: Interval) -> Interval {
+    if v.lo >= 0.0 {
+        Interval::point(1.0)
+    } else if v.hi <= 0.0 {
+        Interval::point(-1.0)
+    } else {
+        Interval::new(-1.0, 1.0)
+    }
+}
+
+fn is_exact_zero(v: Interval) -> bool {
+    v.lo == 0.0 && v.hi == 0.0
+}
+
+/// Proves μ(d·a bᵀ) ≤ 0 for every a, b, d in the intervals, with no slack: the rank-one
+/// measure factored so that structural zeros and strict signs settle it. μ1's column j is
+/// |b_j d|·(s(b_j) s(d) a_j + Σ_{i≠j}|a_i|), μ∞ is μ1 of the transpose, μ2 is
+/// (d bᵀa + |d|‖a‖‖b‖)/2, zero only when a ∥ −s(d) b (all 2×2 minors exactly 0). For
+/// n = 1 the measure is the product itself and must be exactly 0.
+fn rank_one_nonpositive(kind: NormKind, a: &[Interval], d: Interval, b: &[Interval]) -> bool {
+    let n = a.len();
+    if is_exact_zero(d)
+        || a.iter().all(|&v| is_exact_zero(v))
+        || b.iter().all(|&v| is_exact_zero(v))
+    {
+        return true;
+    }
+    if n == 1 {
+        return is_exact_zero(a[0] * d * b[0]);
+    }
+    let sd = nonzero_sign(d);
+    // Column sums of the matrix p qᵀ (μ1 of p qᵀ; μ∞ of a bᵀ is μ1 of b aᵀ).
+    let columns = |p: &[Interval], q: &[Interval]| {
+        (0..n).all(|j| {
+            if is_exact_zero(q[j]) {
+                return true;
+            }
+            let mut t = nonzero_sign(q[j]) * sd * p[j];
+            for i in (0..n).filter(|&i| i != j) {
+                t = t + p[i].abs();
+            }
+            t.hi <= 0.0
+        })
+    };
+    match kind {
+        NormKind::One => columns(a, b),
+        NormKind::Inf => columns(b, a),
+        NormKind::Two => {
+            let parallel =
+                (0..n).all(|i| (i + 1..n).all(|j| is_exact_zero(a[i] * b[j] - a[j] * b[i])));
+            let mut dot = Interval::point(0.0);
+            for i in 0..n {
+                dot = dot + a[i] * b[i];
+            }
+            parallel && (sd * dot).hi <= 0.0
+        }
+    }
+}
+
+/// An enclosure of μ(d·a bᵀ) by interval evaluation of the measure's formula.
+fn rank_one_measure(kind: NormKind, a: &[Interval], d: Interval, b: &[Interval]) -> Interval {
+    let n = a.len();
+    let m = |i: usize, j: usize| a[i] * d * b[j];
+    if n == 1 {
+        return m(0, 0);
+    }
+    match kind {
+        NormKind::One | NormKind::Inf => {
+            let col = kind == NormKind::One;
+            let terms: Vec<Interval> = (0..n)
+                .map(|j| {
+                    let mut t = m(j, j);
+                    for i in (0..n).filter(|&i| i != j) {
+                        t = t + if col { m(i, j) } else { m(j, i) }.abs();
+                    }
+                    t
+                })
+                .collect();
+            max_of(&terms)
+        }
+        NormKind::Two => {
+            let (mut dot, mut aa, mut bb) = (
+                Interval::point(0.0),
+                Interval::point(0.0),
+                Interval::point(0.0),
+            );
+            for i in 0..n {
+                dot = dot + a[i] * b[i];
+                aa = aa + a[i].powi(2);
+                bb = bb + b[i].powi(2);
+            }
+            (d * dot + d.abs() * (aa * bb).sqrt()) * Interval::point(0.5)
+        }
+    }
+}
+
+/// W v for a vector of expressions (the jump direction in the certified norm).
+fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
+    let n = v.len();
+    if let Some(d) = norm.diagonal_weights() {
+        return (0..n)
+            .map(|i| {
+                let w = graph.constant(d[i]);
+                graph.mul(w, v[i])
+            })
+            .collect();
+    }
+    let Some((w, _)) = norm.weight() else {
+        return v.to_vec();
+    };
+    (0..n)
+        .map(|i| linear(graph, (0..n).map(|k| (w[i * n + k], v[k]))))
+        .collect()
+}
+
+/// W⁻ᵀ b for a covector of expressions (∇H in the certified norm: W v bᵀ W⁻¹ = (Wv)(W⁻ᵀb)ᵀ).
+fn weighted_covector(graph: &mut Graph, norm: &Norm, b: &[NodeId]) -> Vec<NodeId> {
+    let n = b.len();
+    if let Some(d) = norm.diagonal_weights() {
+        return (0..n)
+            .map(|j| {
+                let w = graph.constant(d[j]);
+                graph.div(b[j], w)
+            })
+            .collect();
+    }
+    let Some((_, wi)) = norm.weight() else {
+        return b.to_vec();
+    };
+    (0..n)
+        .map(|j| linear(graph, (0..n).map(|k| (wi[k * n + j], b[k]))))
+        .collect()
+}
+
+/// Σ c_k e_k as an expression, zero coefficients skipped.
+fn linear(graph: &mut Graph, terms: impl Iterator<Item = (f64, NodeId)>) -> NodeId {
+    let mut acc = graph.constant(0.0);
+    for (c, e) in terms {
+        if c != 0.0 {
+            let k = graph.constant(c);
+            let t = graph.mul(k, e);
+            acc = graph.add(acc, t);
+        }
+    }
+    acc
+}
+
+/// Why a box was not certified (the first reason found, in this order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Obstacle {
+    /// f, g, u± or H may be undefined somewhere on the box (a division by 0, a logarithm
+    /// or square root of a negative number, a real power of a negative base, a pole).
+    Undefined,
+    /// F⁺, F⁻ or H may jump on the box (sign, atan2 across its cut): Theorem 3 needs them C¹.
+    Jump,
+    /// H may not be C¹ where the box meets Σ (two branches of the automatic H may tie there,
+    /// or the active one has a |·| kink).
+    NonsmoothSwitching,
+    /// ∇H may vanish where the box meets Σ (0 must be a regular value of H).
+    SingularSwitching,
+    /// μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ could not be proved from the sign structure.
+    Condition3,
+    /// An upper bound of μ(∂F±/∂x) is above −c (a coarse box, or a true violation nearby).
+    Margin,
+}
+
+impl Obstacle {
+    /// Whether splitting the box cannot be expected to remove it (a structural cause at a
+    /// point or surface inside the box, not a coarse bound).
+    fn structural(self) -> bool {
+        matches!(
+            self,
+            Self::Undefined | Self::Jump | Self::NonsmoothSwitching | Self::SingularSwitching
+        )
+    }
+
+    /// A sentence for the certificate's notes.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Undefined => {
+                "f, g, u± or H may be undefined there (division by 0, ln/sqrt of a negative number, a real power of a negative base, a pole)"
+            }
+            Self::Jump => {
+                "F± or H may jump there (sign, atan2 across its cut): the theorem needs them C¹"
+            }
+            Self::NonsmoothSwitching => {
+                "H may not be C¹ on Σ there (branches of μ tie, or a |·| kink of the active one)"
+            }
+            Self::SingularSwitching => "∇H may vanish on Σ there (0 must be a regular value of H)",
+            Self::Condition3 => {
+                "μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ is not provable there from the sign structure"
+            }
+            Self::Margin => "the bound on μ(∂F±/∂x) there is above −c",
+        }
+    }
+}
+
+/// Output ranges of the one enclosure that serves every box.
 #[derive(Debug, Clone)]
 struct Layout {
+    /// H's branches (one for a typed H).
     h: std::ops::Range<usize>,
-    plus: std::ops::Range<usize>,
-    minus: std::ops::Range<usize>,
-    /// Per H branch, the branches of μ(g(u⁺ − u⁻)∇H_kᵀ).
-    cond3: Vec<std::ops::Range<usize>>,
+    /// Per H branch: ∇H_k (n), then W⁻ᵀ∇H_k (n).
+    h_grad: Vec<std::ops::Range<usize>>,
+    h_grad_weighted: Vec<std::ops::Range<usize>>,
+    plus: MeasureForm,
+    minus: MeasureForm,
+    /// The jump g(u⁺ − u⁻) = d·a in the norm's coordinates: a (n) and, for one input, the
+    /// scalar d = u⁺ − u⁻ (else d = 1).
+    jump_dir: std::ops::Range<usize>,
+    jump_scale: Option<usize>,
+    /// Guards: F⁺ (n), then F⁻ (n).
+    field_plus: std::ops::Range<usize>,
+    field_minus: std::ops::Range<usize>,
 }
 
 /// The quantities a box is judged on, compiled once.
@@ -414,10 +849,10 @@ struct Layout {
 pub struct Quantities {
     enc: Enclosure,
     layout: Layout,
+    kind: NormKind,
     n: usize,
     /// c = c̄ − δ.
     rate: f64,
-    delta: f64,
     cond2_by_construction: bool,
     notes: Vec<String>,
 }
@@ -425,10 +860,13 @@ pub struct Quantities {
 /// The judgement of one box.
 #[derive(Debug, Clone, Copy)]
 struct Judgement {
-    /// Largest excess over a needed limit (≤ 0 when the box is certified).
+    /// Largest excess over a needed limit (≤ 0 when the box is certified; +∞ when a
+    /// structural obstacle stands).
     excess: f64,
     /// Condition 1 or 2 provably fails on the whole box.
     fails_everywhere: bool,
+    /// Why it is not certified.
+    obstacle: Option<Obstacle>,
 }
 
 /// The max of several enclosures (of a measure's branches).
@@ -437,6 +875,14 @@ pub fn max_of(v: &[Interval]) -> Interval {
         .copied()
         .reduce(Interval::max)
         .unwrap_or(Interval::ENTIRE)
+}
+
+/// The branch of H that is the only one that can reach 0 on the box, if there is one: then
+/// H = H_k near Σ ∩ box (every other branch is < 0 on the box).
+fn sole_branch_at_sigma(hb: &[Interval]) -> Option<usize> {
+    let mut reaching = (0..hb.len()).filter(|&k| hb[k].hi >= 0.0);
+    let k = reaching.next()?;
+    reaching.next().is_none().then_some(k)
 }
 
 impl Quantities {
@@ -451,49 +897,55 @@ impl Quantities {
         let norm = &sys.norm;
         let mut notes = Vec::new();
         let mut outputs: Vec<NodeId> = Vec::new();
-        // H and its branches with their gradients.
-        let h_branches = switching_branches(&mut graph, sys)?;
-        // For a typed H these are the gradient nodes the system already holds (diff is
-        // memoised in the graph).
-        let h_grads: Vec<Vec<NodeId>> = h_branches
-            .iter()
-            .map(|&e| (0..n).map(|k| graph.diff(e, k as u32)).collect())
-            .collect();
+        let mut h_branches = switching_branches(&mut graph, sys)?;
+        // Identical branches (hash-consed to one node) are one branch, not a tie.
+        let mut seen = std::collections::HashSet::new();
+        h_branches.retain(|e| seen.insert(*e));
         let h = 0..h_branches.len();
         outputs.extend(&h_branches);
-        let (plus_b, exact_plus) = mu_branches(&mut graph, norm, sym.jac_plus, n);
-        let plus = outputs.len()..outputs.len() + plus_b.len();
-        outputs.extend(&plus_b);
-        let (minus_b, exact_minus) = mu_branches(&mut graph, norm, sym.jac_minus, n);
-        let minus = outputs.len()..outputs.len() + minus_b.len();
-        outputs.extend(&minus_b);
-        if !(exact_plus && exact_minus) {
+        let mut h_grad = Vec::new();
+        let mut h_grad_weighted = Vec::new();
+        for &e in &h_branches {
+            let grad: Vec<NodeId> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
+            h_grad.push(outputs.len()..outputs.len() + n);
+            outputs.extend(&grad);
+            let w = weighted_covector(&mut graph, norm, &grad);
+            h_grad_weighted.push(outputs.len()..outputs.len() + n);
+            outputs.extend(w);
+        }
+        let plus = measure_form(&mut graph, norm, sym.jac_plus, n, &mut outputs);
+        let minus = measure_form(&mut graph, norm, sym.jac_minus, n, &mut outputs);
+        if matches!(plus, MeasureForm::Symmetric(_)) {
             notes.push(format!(
-                "μ2 for n = {n} is bounded by Gershgorin discs of the symmetric part: sound, but it may leave boxes undecided"
+                "μ2 for n = {n}: λmax of the midpoint matrix proved by a congruence, plus Weyl's bound for the radius (sound, tight on small boxes)"
             ));
         }
-        // g (u⁺ − u⁻), built directly so that f does not appear twice.
+        // The jump g(u⁺ − u⁻): for one input, d·(g column) so that d's sign factors out.
         let m = sym.u_plus.len();
-        let jump: Vec<NodeId> = (0..n)
-            .map(|r| {
-                let mut acc = graph.constant(0.0);
-                for k in 0..m {
-                    let du = graph.sub(sym.u_plus[k], sym.u_minus[k]);
-                    let t = graph.mul(sym.g[r][k], du);
-                    acc = graph.add(acc, t);
-                }
-                acc
-            })
-            .collect();
-        let mut cond3 = Vec::new();
-        for grad in &h_grads {
-            let mat: Vec<NodeId> = (0..n * n)
-                .map(|idx| graph.mul(jump[idx / n], grad[idx % n]))
+        let (dir, scale): (Vec<NodeId>, Option<NodeId>) = if m == 1 {
+            let col: Vec<NodeId> = (0..n).map(|r| sym.g[r][0]).collect();
+            (col, Some(graph.sub(sym.u_plus[0], sym.u_minus[0])))
+        } else {
+            let jump = (0..n)
+                .map(|r| {
+                    let mut acc = graph.constant(0.0);
+                    for k in 0..m {
+                        let du = graph.sub(sym.u_plus[k], sym.u_minus[k]);
+                        let t = graph.mul(sym.g[r][k], du);
+                        acc = graph.add(acc, t);
+                    }
+                    acc
+                })
                 .collect();
-            let (b, _) = mu_branches(&mut graph, norm, &mat, n);
-            cond3.push(outputs.len()..outputs.len() + b.len());
-            outputs.extend(&b);
-        }
+            (jump, None)
+        };
+        let dir = weighted_vector(&mut graph, norm, &dir);
+        let jump_dir = outputs.len()..outputs.len() + n;
+        outputs.extend(dir);
+        let jump_scale = scale.map(|d| {
+            outputs.push(d);
+            outputs.len() - 1
+        });
         let cond2_by_construction = sym.switching.is_none() && sym.jac_minus == sym.jac_open;
         if cond2_by_construction {
             notes.push(
@@ -505,19 +957,38 @@ impl Quantities {
                 "the weight is not diagonal: W⁻¹ (or the Cholesky factor of P) is the floating-point one, so the certified norm is the one it defines".into(),
             );
         }
-        notes.push("constants are the f64 values the parser read".into());
-        let enc = Enclosure::new(&mut graph, &outputs, n);
+        notes.push(format!(
+            "rate c = c̄ − δ = {} on conditions 1 and 2; condition 3 is proved exactly (no slack)",
+            sys.c_bar - delta
+        ));
+        notes.push(
+            "constants are the f64 values the parser read; libm functions are widened by 4 ulps"
+                .into(),
+        );
+        let no = outputs.len();
+        let guards: Vec<NodeId> = sym
+            .field_plus
+            .iter()
+            .chain(sym.field_minus)
+            .copied()
+            .collect();
+        let enc = Enclosure::with_guards(&mut graph, &outputs, &guards, n);
         Ok(Self {
             enc,
             layout: Layout {
                 h,
+                h_grad,
+                h_grad_weighted,
                 plus,
                 minus,
-                cond3,
+                jump_dir,
+                jump_scale,
+                field_plus: no..no + n,
+                field_minus: no + n..no + 2 * n,
             },
+            kind: norm.kind,
             n,
             rate: sys.c_bar - delta,
-            delta,
             cond2_by_construction,
             notes,
         })
@@ -528,35 +999,88 @@ impl Quantities {
         self.cond2_by_construction
     }
 
-    fn judge(&self, bx: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) -> Judgement {
-        self.enc.enclose(bx, regs, out);
+    /// The jump's direction a and scale d (d = [1, 1] for several inputs).
+    fn jump(&self, e: &Enclosed) -> (Vec<Interval>, Interval) {
+        let a = e.values[self.layout.jump_dir.clone()].to_vec();
+        let d = self
+            .layout
+            .jump_scale
+            .map_or(Interval::point(1.0), |k| e.values[k]);
+        (a, d)
+    }
+
+    fn judge(&self, bx: &[Interval], e: &mut Enclosed) -> Judgement {
+        self.enc.enclose(bx, e);
         let l = &self.layout;
-        let hb = &out[l.h.clone()];
+        let blocked = |o: Obstacle| Judgement {
+            excess: f64::INFINITY,
+            fails_everywhere: false,
+            obstacle: Some(o),
+        };
+        // H must be defined and continuous on every box: S̄± are read from its enclosure.
+        match e.weakest(l.h.clone()) {
+            Decoration::Undefined => return blocked(Obstacle::Undefined),
+            Decoration::Defined => return blocked(Obstacle::Jump),
+            Decoration::Continuous => {}
+        }
+        let hb = &e.values[l.h.clone()];
         let h = max_of(hb);
+        let (meets_plus, meets_minus) = (h.hi >= 0.0, h.lo <= 0.0);
+        // Where a side is met, its field must not jump and its Jacobian must be defined.
+        for (meets, field, form) in [
+            (meets_plus, &l.field_plus, &l.plus),
+            (meets_minus, &l.field_minus, &l.minus),
+        ] {
+            if !meets {
+                continue;
+            }
+            match e.weakest(field.clone()) {
+                Decoration::Undefined => return blocked(Obstacle::Undefined),
+                Decoration::Defined => return blocked(Obstacle::Jump),
+                Decoration::Continuous => {}
+            }
+            if e.weakest(form.range()) == Decoration::Undefined {
+                return blocked(Obstacle::Undefined);
+            }
+        }
         let limit = -self.rate;
         let mut excess = f64::NEG_INFINITY;
-        let plus = max_of(&out[l.plus.clone()]);
-        let minus = max_of(&out[l.minus.clone()]);
-        if h.hi >= 0.0 {
+        let mut obstacle = None;
+        let plus = l.plus.enclose(&e.values, self.n);
+        let minus = l.minus.enclose(&e.values, self.n);
+        if meets_plus {
             excess = excess.max(plus.hi - limit);
         }
-        if h.lo <= 0.0 && !self.cond2_by_construction {
+        if meets_minus && !self.cond2_by_construction {
             excess = excess.max(minus.hi - limit);
+        }
+        if excess > 0.0 || excess.is_nan() {
+            obstacle = Some(Obstacle::Margin);
         }
         let fails_everywhere = (h.lo > 0.0 && plus.lo > limit)
             || (!self.cond2_by_construction && h.hi < 0.0 && minus.lo > limit);
-        if h.lo <= 0.0 && h.hi >= 0.0 {
-            for (k, r) in l.cond3.iter().enumerate() {
-                let hk = hb[k];
-                // Branch k can be the active one on Σ ∩ box only if it can be 0 and be the max.
-                if !(hk.contains(0.0) && hk.hi >= h.lo) {
-                    continue;
-                }
-                let v = max_of(&out[r.clone()]);
-                excess = excess.max(v.hi - self.delta);
-                if self.n == 1 {
-                    excess = excess.max(-self.delta - v.lo);
-                }
+        if meets_plus && meets_minus {
+            // The box may meet Σ: H must be C¹ there with ∇H ≠ 0, and condition 3 exact.
+            let Some(k) = sole_branch_at_sigma(hb) else {
+                return blocked(Obstacle::NonsmoothSwitching);
+            };
+            let grad = l.h_grad[k].clone();
+            if e.weakest(grad.clone()) != Decoration::Continuous {
+                return blocked(Obstacle::NonsmoothSwitching);
+            }
+            if !e.values[grad].iter().any(|g| g.excludes_zero()) {
+                return blocked(Obstacle::SingularSwitching);
+            }
+            let b = &e.values[l.h_grad_weighted[k].clone()];
+            let (a, d) = self.jump(e);
+            let jump_range = l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
+            if e.weakest(jump_range) == Decoration::Undefined {
+                return blocked(Obstacle::Undefined);
+            }
+            if !rank_one_nonpositive(self.kind, &a, d, b) {
+                let ub = rank_one_measure(self.kind, &a, d, b).hi;
+                excess = excess.max(if ub > 0.0 { ub } else { f64::MIN_POSITIVE });
+                obstacle = obstacle.or(Some(Obstacle::Condition3));
             }
         }
         if excess.is_nan() {
@@ -565,58 +1089,63 @@ impl Quantities {
         Judgement {
             excess,
             fails_everywhere,
+            obstacle: if excess <= 0.0 { None } else { obstacle },
         }
     }
 
-    /// A proved violation of condition 1 or 2 at the point `x`, if there is one.
-    fn violation_at(
-        &self,
-        x: &[f64],
-        regs: &mut Vec<Interval>,
-        out: &mut [Interval],
-    ) -> Option<Counterexample> {
-        self.enc.at_point(x, regs, out);
+    /// A proved violation of condition 1 or 2 at the point `x`, if there is one: the point
+    /// is inside S⁺ (or S⁻), F± and the measure's expressions are continuous there (so the
+    /// violation holds on a neighbourhood where the Jacobian is the true one).
+    fn violation_at(&self, x: &[f64], e: &mut Enclosed) -> Option<Counterexample> {
+        self.enc.at_point(x, e);
         let l = &self.layout;
-        let h = max_of(&out[l.h.clone()]);
-        let limit = -self.rate;
-        let plus = max_of(&out[l.plus.clone()]);
-        if h.lo > 0.0 && plus.lo > limit {
-            return Some(Counterexample {
-                x: x.to_vec(),
-                condition: 1,
-                mu_lower: plus.lo,
-                limit,
-                h_residual: None,
-            });
+        if e.weakest(l.h.clone()) != Decoration::Continuous {
+            return None;
         }
-        let minus = max_of(&out[l.minus.clone()]);
-        if !self.cond2_by_construction && h.hi < 0.0 && minus.lo > limit {
-            return Some(Counterexample {
-                x: x.to_vec(),
-                condition: 2,
-                mu_lower: minus.lo,
-                limit,
-                h_residual: None,
-            });
+        let h = max_of(&e.values[l.h.clone()]);
+        let limit = -self.rate;
+        let sides = [
+            (1u8, h.lo > 0.0, &l.field_plus, &l.plus),
+            (
+                2u8,
+                h.hi < 0.0 && !self.cond2_by_construction,
+                &l.field_minus,
+                &l.minus,
+            ),
+        ];
+        for (condition, inside, field, form) in sides {
+            if !inside
+                || e.weakest(field.clone()) != Decoration::Continuous
+                || e.weakest(form.range()) != Decoration::Continuous
+            {
+                continue;
+            }
+            let mu = form.enclose(&e.values, self.n);
+            if mu.lo > limit {
+                return Some(Counterexample {
+                    x: x.to_vec(),
+                    condition,
+                    mu_lower: mu.lo,
+                    limit,
+                    h_residual: None,
+                });
+            }
         }
         None
     }
 
     /// H at a point (the midpoint of its enclosure).
-    fn h_at(&self, x: &[f64], regs: &mut Vec<Interval>, out: &mut [Interval]) -> f64 {
-        self.enc.at_point(x, regs, out);
-        max_of(&out[self.layout.h.clone()]).mid()
+    fn h_at(&self, x: &[f64], e: &mut Enclosed) -> f64 {
+        self.enc.at_point(x, e);
+        max_of(&e.values[self.layout.h.clone()]).mid()
     }
 
     /// A condition-3 violation on Σ inside the box: along each axis through the centre,
-    /// where H changes sign, bisect to Σ and evaluate μ(g(u⁺ − u⁻)∇H_kᵀ) for the active
-    /// branch k there with point intervals.
-    fn sigma_violation(
-        &self,
-        bx: &[Interval],
-        regs: &mut Vec<Interval>,
-        out: &mut [Interval],
-    ) -> Option<Counterexample> {
+    /// where H changes sign, bisect to a bracket [a, b] of a few ulps; it is a proved
+    /// counterexample when H is provably ≥ 0 at one end and ≤ 0 at the other and is C¹ on the
+    /// bracket with one branch, and μ(g(u⁺ − u⁻)∇Hᵀ) > 0 on the whole bracket — so at
+    /// the point of Σ inside it.
+    fn sigma_violation(&self, bx: &[Interval], e: &mut Enclosed) -> Option<Counterexample> {
         let c: Vec<f64> = bx.iter().map(|i| i.mid()).collect();
         for i in 0..self.n {
             if bx[i].hi <= bx[i].lo {
@@ -625,16 +1154,18 @@ impl Quantities {
             let (mut a, mut b) = (c.clone(), c.clone());
             a[i] = bx[i].lo;
             b[i] = bx[i].hi;
-            let (mut ha, hb) = (self.h_at(&a, regs, out), self.h_at(&b, regs, out));
+            let (mut ha, hb) = (self.h_at(&a, e), self.h_at(&b, e));
             if !(ha.is_finite() && hb.is_finite()) || (ha > 0.0) == (hb > 0.0) {
                 continue;
             }
             let mut x = a.clone();
-            let mut hx = ha;
             for _ in 0..200 {
                 x[i] = 0.5 * (a[i] + b[i]);
-                hx = self.h_at(&x, regs, out);
-                if hx == 0.0 || b[i] - a[i] <= f64::EPSILON * x[i].abs().max(1e-300) {
+                if x[i] <= a[i] || x[i] >= b[i] {
+                    break;
+                }
+                let hx = self.h_at(&x, e);
+                if !hx.is_finite() {
                     break;
                 }
                 if (hx > 0.0) == (ha > 0.0) {
@@ -644,24 +1175,69 @@ impl Quantities {
                     b[i] = x[i];
                 }
             }
-            self.enc.at_point(&x, regs, out);
-            let l = &self.layout;
-            let hb_all = &out[l.h.clone()];
-            // The active branch: the largest H branch at the point.
-            let k =
-                (0..hb_all.len()).max_by(|&p, &q| hb_all[p].mid().total_cmp(&hb_all[q].mid()))?;
-            let v = max_of(&out[l.cond3[k].clone()]);
-            if v.lo > self.delta {
-                return Some(Counterexample {
-                    x,
-                    condition: 3,
-                    mu_lower: v.lo,
-                    limit: self.delta,
-                    h_residual: Some(hx.abs()),
-                });
+            if let Some(cx) = self.proved_sigma_violation(&a, &b, i, e) {
+                return Some(cx);
             }
         }
         None
+    }
+
+    /// The proof of [`Self::sigma_violation`] on the bracket from `a` to `b` along axis `i`.
+    fn proved_sigma_violation(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        i: usize,
+        e: &mut Enclosed,
+    ) -> Option<Counterexample> {
+        let l = &self.layout;
+        self.enc.at_point(a, e);
+        let ha = max_of(&e.values[l.h.clone()]);
+        self.enc.at_point(b, e);
+        let hb = max_of(&e.values[l.h.clone()]);
+        // H ≥ 0 at one end and ≤ 0 at the other: Σ meets the closed bracket (H continuous).
+        let opposite = (ha.lo >= 0.0 && hb.hi <= 0.0) || (ha.hi <= 0.0 && hb.lo >= 0.0);
+        if !opposite {
+            return None;
+        }
+        let bracket: Vec<Interval> = a
+            .iter()
+            .zip(b)
+            .map(|(&p, &q)| Interval::new(p.min(q), p.max(q)))
+            .collect();
+        self.enc.over_box_plain(&bracket, e);
+        if e.weakest(l.h.clone()) != Decoration::Continuous {
+            return None;
+        }
+        let k = sole_branch_at_sigma(&e.values[l.h.clone()])?;
+        if e.weakest(l.h_grad[k].clone()) != Decoration::Continuous {
+            return None;
+        }
+        let bw = e.values[l.h_grad_weighted[k].clone()].to_vec();
+        let (av, d) = self.jump(e);
+        let mu = rank_one_measure(self.kind, &av, d, &bw);
+        let violated = if self.n == 1 {
+            mu.excludes_zero()
+        } else {
+            mu.lo > 0.0
+        };
+        if !violated {
+            return None;
+        }
+        let mut x = a.to_vec();
+        x[i] = 0.5 * (a[i] + b[i]);
+        let h_residual = (ha.mid().abs()).max(hb.mid().abs());
+        Some(Counterexample {
+            x,
+            condition: 3,
+            mu_lower: if self.n == 1 {
+                mu.lo.abs().min(mu.hi.abs())
+            } else {
+                mu.lo
+            },
+            limit: 0.0,
+            h_residual: Some(h_residual),
+        })
     }
 }
 
@@ -687,8 +1263,9 @@ pub struct Certifier {
     /// Axes with a non-degenerate range.
     axes: Vec<usize>,
     scale: Vec<f64>,
-    regs: Vec<Interval>,
-    out: Vec<Interval>,
+    work: Enclosed,
+    /// Why the undecided leaves are undecided, counted.
+    obstacles: std::collections::BTreeMap<Obstacle, usize>,
     started: Instant,
     exhausted: bool,
 }
@@ -723,7 +1300,6 @@ impl Certifier {
             .map(|i| (region[i][1] - region[i][0]).max(f64::MIN_POSITIVE))
             .collect();
         let bx: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
-        let n_out = q.enc.out_len();
         Ok(Self {
             q,
             opts,
@@ -739,8 +1315,8 @@ impl Certifier {
             total_volume: 1.0,
             axes,
             scale,
-            regs: Vec::new(),
-            out: vec![Interval::ENTIRE; n_out],
+            work: Enclosed::default(),
+            obstacles: Default::default(),
             started: Instant::now(),
             exhausted: false,
         })
@@ -756,6 +1332,13 @@ impl Certifier {
     fn leaf(&mut self, p: &Pending, verdict: Verdict) {
         if verdict == Verdict::Certified {
             self.certified_volume += self.volume(&p.bx);
+        }
+        if verdict == Verdict::Undecided {
+            let why = p
+                .judgement
+                .and_then(|j| j.obstacle)
+                .unwrap_or(Obstacle::Margin);
+            *self.obstacles.entry(why).or_default() += 1;
         }
         self.leaves.push(LeafBox {
             lo: p.bx.iter().map(|i| i.lo).collect(),
@@ -782,7 +1365,7 @@ impl Certifier {
                 Some(j) => j,
                 None => {
                     self.evaluated += 1;
-                    self.q.judge(&p.bx, &mut self.regs, &mut self.out)
+                    self.q.judge(&p.bx, &mut self.work)
                 }
             };
             p.judgement = Some(j);
@@ -793,8 +1376,8 @@ impl Certifier {
             let centre: Vec<f64> = p.bx.iter().map(|i| i.mid()).collect();
             let violation = self
                 .q
-                .violation_at(&centre, &mut self.regs, &mut self.out)
-                .or_else(|| self.q.sigma_violation(&p.bx, &mut self.regs, &mut self.out));
+                .violation_at(&centre, &mut self.work)
+                .or_else(|| self.q.sigma_violation(&p.bx, &mut self.work));
             let violated = violation.is_some();
             if let Some(cx) = violation
                 && self.counterexample.is_none()
@@ -811,7 +1394,14 @@ impl Certifier {
                 self.leaf(&p, Verdict::Counterexample);
                 continue;
             }
-            if p.depth >= self.opts.max_depth || self.axes.is_empty() {
+            // A structural obstacle (a jump, an undefined point, a kink of H on Σ) does not
+            // go away by splitting: stop once the box is small (2⁻¹⁰ of C_d per axis).
+            let structural_floor = 10 * self.axes.len() as u32;
+            let structural = j.obstacle.is_some_and(Obstacle::structural);
+            if p.depth >= self.opts.max_depth
+                || self.axes.is_empty()
+                || (structural && p.depth >= structural_floor)
+            {
                 let v = if violated {
                     Verdict::Counterexample
                 } else {
@@ -832,8 +1422,8 @@ impl Certifier {
                 let mut b = p.bx.clone();
                 a[i] = Interval::new(iv.lo, mid);
                 b[i] = Interval::new(mid, iv.hi);
-                let ja = self.q.judge(&a, &mut self.regs, &mut self.out);
-                let jb = self.q.judge(&b, &mut self.regs, &mut self.out);
+                let ja = self.q.judge(&a, &mut self.work);
+                let jb = self.q.judge(&b, &mut self.work);
                 // A child that is settled (certified, or failing everywhere) scores best;
                 // otherwise its excess says how far it is from being certified.
                 let score = |j: &Judgement| {
@@ -937,7 +1527,14 @@ impl Certifier {
             certified_fraction: self.certified_volume / self.total_volume,
             elapsed_secs: self.started.elapsed().as_secs_f64(),
             budget_exhausted: exhausted,
-            notes: self.q.notes.clone(),
+            notes: {
+                let mut notes = self.q.notes.clone();
+                for (o, k) in &self.obstacles {
+                    notes.push(format!("{k} undecided box(es): {}", o.describe()));
+                }
+                notes
+            },
+            obstacles: self.obstacles.into_iter().collect(),
             boxes: self.leaves,
         }
     }

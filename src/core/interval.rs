@@ -4,9 +4,18 @@
 //! operands: the floating-point bounds are pushed outwards with `f64::next_down`/`next_up`
 //! (one ulp covers round-to-nearest for + − × ÷ √), transcendental functions get a few ulps
 //! more (libm is not correctly rounded), and integer powers a relative margin that grows
-//! with the exponent. Undefined results (a division by an interval containing 0, the
-//! logarithm of a non-positive number) become the whole line, so nothing is ever certified
-//! from them. Pure Rust, so it builds for wasm32 (unlike inari).
+//! with the exponent. + − × ÷ √ are rounded exactly in the outward direction: the rounding
+//! error is computed (TwoSum, FMA) and the bound moves by an ulp only when the result was
+//! inexact, so exact zeros stay exact (which is what lets condition 3 be proved with no slack).
+//!
+//! Every value carries a [`Decoration`] (the IEEE 1788 idea, reduced to what the certificate
+//! needs): whether the function is defined on the whole box, and whether it is continuous
+//! there. A division by an interval containing 0, the logarithm or square root of a
+//! possibly negative number, a real power of a possibly non-positive base, a pole of tan, a
+//! non-finite constant: *undefined*, and the value is the whole line from there up (never
+//! laundered into a bounded set by an outer abs, sin or exp). `sign` and `step` whose
+//! argument may be 0, and `atan2` on a box that may meet its cut {x ≤ 0, y = 0}: *defined*
+//! but possibly discontinuous. Pure Rust, so it builds for wasm32 (unlike inari).
 
 use super::expr::{Bin, Graph, Node, NodeId, Un};
 
@@ -17,6 +26,18 @@ pub struct Interval {
     pub lo: f64,
     /// Upper bound.
     pub hi: f64,
+}
+
+/// What is known of a function on a box, from weakest to strongest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Decoration {
+    /// It may be undefined somewhere on the box: its enclosure is the whole line.
+    Undefined,
+    /// Defined everywhere on the box, but it may jump there (sign, step, atan2's cut).
+    Defined,
+    /// Defined and continuous on the box.
+    Continuous,
 }
 
 /// How many ulps transcendental functions are widened by.
@@ -36,6 +57,91 @@ fn up(v: f64) -> f64 {
     } else {
         v.next_up()
     }
+}
+
+/// |p| below this may have lost bits to underflow: FMA's residual is no longer exact.
+const EXACT_RESIDUAL_MIN: f64 = 1e-290;
+
+/// The float nearest the exact value `v + err` (where `err` is the exact rounding error
+/// of `v`), rounded towards −∞ (`down`) or +∞.
+fn directed(v: f64, err: f64, toward_down: bool) -> f64 {
+    if err.is_nan() {
+        return if toward_down { down(v) } else { up(v) };
+    }
+    if toward_down {
+        if err < 0.0 { v.next_down() } else { v }
+    } else if err > 0.0 {
+        v.next_up()
+    } else {
+        v
+    }
+}
+
+/// a + b rounded towards −∞ (`toward_down`) or +∞: exact when the float sum is.
+fn add_dir(a: f64, b: f64, toward_down: bool) -> f64 {
+    let s = a + b;
+    if !(a.is_finite() && b.is_finite()) {
+        return s;
+    }
+    if s.is_infinite() {
+        // Overflow: the exact sum is finite.
+        return if toward_down == (s > 0.0) {
+            s.signum() * f64::MAX
+        } else {
+            s
+        };
+    }
+    // TwoSum: a + b = s + err exactly.
+    let bb = s - a;
+    let err = (a - (s - bb)) + (b - bb);
+    directed(s, err, toward_down)
+}
+
+/// a · b rounded towards −∞ or +∞: exact when the float product is.
+fn mul_dir(a: f64, b: f64, toward_down: bool) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        return 0.0;
+    }
+    let p = a * b;
+    if !(a.is_finite() && b.is_finite()) {
+        return p;
+    }
+    if p.is_infinite() {
+        return if toward_down == (p > 0.0) {
+            p.signum() * f64::MAX
+        } else {
+            p
+        };
+    }
+    if p.abs() < EXACT_RESIDUAL_MIN {
+        return if toward_down { down(p) } else { up(p) };
+    }
+    directed(p, a.mul_add(b, -p), toward_down)
+}
+
+/// a / b rounded towards −∞ or +∞ (b ≠ 0): exact when the float quotient is.
+fn div_dir(a: f64, b: f64, toward_down: bool) -> f64 {
+    let q = a / b;
+    if a == 0.0 && b != 0.0 {
+        return 0.0;
+    }
+    if !(a.is_finite() && b.is_finite()) || q == 0.0 {
+        return if toward_down { down(q) } else { up(q) };
+    }
+    if q.is_infinite() {
+        return if toward_down == (q > 0.0) {
+            q.signum() * f64::MAX
+        } else {
+            q
+        };
+    }
+    if q.abs() < EXACT_RESIDUAL_MIN || (q * b).abs() < EXACT_RESIDUAL_MIN {
+        return if toward_down { down(q) } else { up(q) };
+    }
+    // a − q b exactly; the true quotient is q + r / b.
+    let r = (-q).mul_add(b, a);
+    let err = if r == 0.0 { 0.0 } else { r * b.signum() };
+    directed(q, err, toward_down)
 }
 
 fn down_n(mut v: f64, n: u32) -> f64 {
@@ -180,7 +286,15 @@ impl Interval {
             // Part of the box is outside the domain: the expression is undefined there.
             return Self::ENTIRE;
         }
-        Self::new(down(self.lo.sqrt()).max(0.0), up(self.hi.sqrt()))
+        let root = |v: f64, toward_down: bool| {
+            let r = v.sqrt();
+            if !r.is_finite() || r < EXACT_RESIDUAL_MIN {
+                return if toward_down { down(r) } else { up(r) };
+            }
+            // v − r² exactly: positive when r is below √v.
+            directed(r, (-r).mul_add(r, v), toward_down)
+        };
+        Self::new(root(self.lo, true).max(0.0), root(self.hi, false))
     }
 
     fn monotone(self, f: fn(f64) -> f64) -> Self {
@@ -325,17 +439,43 @@ impl Interval {
         if self.lo == 0.0 && self.hi == 0.0 && o.lo > 0.0 {
             return Self::point(0.0);
         }
-        (o * self.ln()).exp()
+        if self.lo > 0.0 {
+            return (o * self.ln()).exp();
+        }
+        if self.lo >= 0.0 && o.lo > 0.0 {
+            // a ∈ [0, hi] with a positive exponent: a^b ∈ [0, max over b of hi^b].
+            if self.hi == 0.0 {
+                return Self::point(0.0);
+            }
+            let top = (o * Self::point(self.hi).ln()).exp();
+            return Self::new(0.0, top.hi);
+        }
+        // A real power of a base that may be ≤ 0 is undefined there.
+        Self::ENTIRE
     }
 
-    /// atan2(a, b): only the trivially true enclosure [−π, π] unless b > 0.
+    /// atan2(a, b) (y = a, x = b): atan(y/x) for x > 0, ±π/2 − atan(x/y) for y ≷ 0, and
+    /// [−π, π] on a box that may meet the cut {x ≤ 0, y = 0}.
     pub fn atan2(self, o: Self) -> Self {
+        use std::f64::consts::{FRAC_PI_2, PI};
         if o.lo > 0.0 {
             // atan2(y, x) = atan(y / x) for x > 0.
             return (self / o).unary(Un::Atan);
         }
-        let pi = up(std::f64::consts::PI);
+        let half_pi = Self::new(down(FRAC_PI_2), up(FRAC_PI_2));
+        if self.lo > 0.0 {
+            return half_pi - (o / self).unary(Un::Atan);
+        }
+        if self.hi < 0.0 {
+            return -half_pi - (o / self).unary(Un::Atan);
+        }
+        let pi = up(PI);
         Self::new(-pi, pi)
+    }
+
+    /// Whether 0 is outside the interval.
+    pub fn excludes_zero(self) -> bool {
+        self.lo > 0.0 || self.hi < 0.0
     }
 
     /// A unary function of the expression language.
@@ -381,11 +521,45 @@ impl Interval {
     }
 }
 
+/// The decoration an operation itself gives on its operands' box (the result's is the
+/// weakest of this and its operands').
+fn unary_decoration(op: Un, a: Interval, value: Interval) -> Decoration {
+    match op {
+        Un::Ln if a.lo <= 0.0 => Decoration::Undefined,
+        Un::Sqrt if a.lo < 0.0 => Decoration::Undefined,
+        Un::Tan if !value.is_bounded() => Decoration::Undefined,
+        Un::Sign | Un::Step if !a.excludes_zero() => Decoration::Defined,
+        _ => Decoration::Continuous,
+    }
+}
+
+fn binary_decoration(op: Bin, a: Interval, b: Interval) -> Decoration {
+    match op {
+        Bin::Div if !b.excludes_zero() => Decoration::Undefined,
+        Bin::Pow => {
+            let integer = b.lo == b.hi && b.lo.fract() == 0.0 && b.lo.abs() < 1e6;
+            let ok = if integer {
+                b.lo >= 0.0 || a.excludes_zero()
+            } else {
+                a.lo > 0.0 || (a.lo >= 0.0 && b.lo > 0.0)
+            };
+            if ok {
+                Decoration::Continuous
+            } else {
+                Decoration::Undefined
+            }
+        }
+        // The cut of atan2(y, x) is {x ≤ 0, y = 0}.
+        Bin::Atan2 if !(b.lo > 0.0 || a.excludes_zero()) => Decoration::Defined,
+        _ => Decoration::Continuous,
+    }
+}
+
 impl std::ops::Add for Interval {
     type Output = Self;
     /// a + b
     fn add(self, o: Self) -> Self {
-        Self::new(down(self.lo + o.lo), up(self.hi + o.hi))
+        Self::new(add_dir(self.lo, o.lo, true), add_dir(self.hi, o.hi, false))
     }
 }
 
@@ -393,7 +567,10 @@ impl std::ops::Sub for Interval {
     type Output = Self;
     /// a − b
     fn sub(self, o: Self) -> Self {
-        Self::new(down(self.lo - o.hi), up(self.hi - o.lo))
+        Self::new(
+            add_dir(self.lo, -o.hi, true),
+            add_dir(self.hi, -o.lo, false),
+        )
     }
 }
 
@@ -404,25 +581,33 @@ impl std::ops::Mul for Interval {
         if self.is_zero() || o.is_zero() {
             return Self::point(0.0);
         }
-        // 0 · ∞ is NaN: hull_outward then gives the whole line.
-        hull_outward([
-            self.lo * o.lo,
-            self.lo * o.hi,
-            self.hi * o.lo,
-            self.hi * o.hi,
-        ])
+        // 0 · ∞ is NaN: hull_directed then gives the whole line.
+        hull_directed(
+            mul_dir,
+            [
+                (self.lo, o.lo),
+                (self.lo, o.hi),
+                (self.hi, o.lo),
+                (self.hi, o.hi),
+            ],
+        )
     }
 }
 
-/// The hull of four rounded endpoint results, pushed out by an ulp (the whole line when
-/// one is NaN).
-fn hull_outward(p: [f64; 4]) -> Interval {
-    if p.iter().any(|v| v.is_nan()) {
-        return Interval::ENTIRE;
+/// The hull of an operation over four endpoint pairs, each rounded in the outward direction
+/// (the whole line when one is NaN).
+fn hull_directed(op: fn(f64, f64, bool) -> f64, pairs: [(f64, f64); 4]) -> Interval {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for (a, b) in pairs {
+        let (l, h) = (op(a, b, true), op(a, b, false));
+        if l.is_nan() || h.is_nan() {
+            return Interval::ENTIRE;
+        }
+        lo = lo.min(l);
+        hi = hi.max(h);
     }
-    let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Interval::new(down(lo), up(hi))
+    Interval::new(lo, hi)
 }
 
 impl std::ops::Div for Interval {
@@ -432,12 +617,15 @@ impl std::ops::Div for Interval {
         if o.lo <= 0.0 && o.hi >= 0.0 {
             return Self::ENTIRE;
         }
-        hull_outward([
-            self.lo / o.lo,
-            self.lo / o.hi,
-            self.hi / o.lo,
-            self.hi / o.hi,
-        ])
+        hull_directed(
+            div_dir,
+            [
+                (self.lo, o.lo),
+                (self.lo, o.hi),
+                (self.hi, o.lo),
+                (self.hi, o.hi),
+            ],
+        )
     }
 }
 
@@ -450,6 +638,13 @@ impl std::ops::Neg for Interval {
             hi: -self.lo,
         }
     }
+}
+
+/// Working memory of [`IntervalProgram::eval`]: one value and decoration per node.
+#[derive(Debug, Clone, Default)]
+pub struct Registers {
+    values: Vec<Interval>,
+    decorations: Vec<Decoration>,
 }
 
 /// A set of output nodes evaluated over boxes: the reachable nodes in topological order.
@@ -522,21 +717,74 @@ impl IntervalProgram {
     }
 
     /// Evaluates every output over the box `x` (one interval per variable); `regs` is
-    /// working memory reused between calls.
-    pub fn eval(&self, x: &[Interval], regs: &mut Vec<Interval>, out: &mut [Interval]) {
-        regs.clear();
-        for &node in &self.nodes {
-            let v = match node {
-                Node::Const(c) => Interval::point(c),
-                Node::Var(i) => x.get(i as usize).copied().unwrap_or(Interval::ENTIRE),
-                Node::Un(op, a) => regs[a as usize].unary(op),
-                Node::PowI(a, k) => regs[a as usize].powi(k),
-                Node::Bin(op, a, b) => regs[a as usize].binary(op, regs[b as usize]),
-            };
-            regs.push(v);
-        }
+    /// working memory reused between calls. Outputs that may be undefined somewhere on the
+    /// box are the whole line.
+    pub fn eval(&self, x: &[Interval], regs: &mut Registers, out: &mut [Interval]) {
+        self.run(x, regs);
         for (o, &s) in out.iter_mut().zip(&self.outputs) {
-            *o = regs[s as usize];
+            *o = regs.values[s as usize];
+        }
+    }
+
+    /// [`Self::eval`] with each output's decoration.
+    pub fn eval_decorated(
+        &self,
+        x: &[Interval],
+        regs: &mut Registers,
+        out: &mut [Interval],
+        decorations: &mut [Decoration],
+    ) {
+        self.eval(x, regs, out);
+        for (d, &s) in decorations.iter_mut().zip(&self.outputs) {
+            *d = regs.decorations[s as usize];
+        }
+    }
+
+    fn run(&self, x: &[Interval], regs: &mut Registers) {
+        let Registers {
+            values,
+            decorations,
+        } = regs;
+        values.clear();
+        decorations.clear();
+        for &node in &self.nodes {
+            let (v, d) = match node {
+                Node::Const(c) if c.is_finite() => (Interval::point(c), Decoration::Continuous),
+                Node::Const(_) => (Interval::ENTIRE, Decoration::Undefined),
+                Node::Var(i) => match x.get(i as usize) {
+                    Some(&v) => (v, Decoration::Continuous),
+                    None => (Interval::ENTIRE, Decoration::Undefined),
+                },
+                Node::Un(op, a) => {
+                    let av = values[a as usize];
+                    let v = av.unary(op);
+                    (v, decorations[a as usize].min(unary_decoration(op, av, v)))
+                }
+                Node::PowI(a, k) => {
+                    let av = values[a as usize];
+                    let own = if k >= 0 || av.excludes_zero() {
+                        Decoration::Continuous
+                    } else {
+                        Decoration::Undefined
+                    };
+                    (av.powi(k), decorations[a as usize].min(own))
+                }
+                Node::Bin(op, a, b) => {
+                    let (av, bv) = (values[a as usize], values[b as usize]);
+                    let d = decorations[a as usize]
+                        .min(decorations[b as usize])
+                        .min(binary_decoration(op, av, bv));
+                    (av.binary(op, bv), d)
+                }
+            };
+            // Nothing is laundered: once undefined, the whole line from there up.
+            let v = if d == Decoration::Undefined {
+                Interval::ENTIRE
+            } else {
+                v
+            };
+            values.push(v);
+            decorations.push(d);
         }
     }
 
@@ -580,11 +828,28 @@ mod tests {
     }
 
     #[test]
-    fn rounding_is_outward() {
-        // 0.1 + 0.2 is not representable: the true sum lies strictly inside.
+    fn rounding_is_outward_and_exact_results_stay_exact() {
+        // The float sum 0.1 + 0.2 rounds up (TwoSum's error is negative): the bounds are the
+        // two floats around the exact sum.
         let s = Interval::point(0.1) + Interval::point(0.2);
-        assert!(s.lo < 0.1 + 0.2 && s.hi > 0.1 + 0.2);
-        assert!(s.width() < 1e-15);
+        assert_eq!(s.hi, 0.1 + 0.2);
+        assert_eq!(s.lo, (0.1f64 + 0.2).next_down());
+        // Exact operations are not widened: 0 stays 0, 2·3 stays 6.
+        let zero = Interval::point(0.0);
+        assert_eq!(zero + zero, zero);
+        assert_eq!(
+            Interval::point(2.0) * Interval::point(3.0),
+            Interval::point(6.0)
+        );
+        assert_eq!(
+            Interval::point(1.0) / Interval::point(4.0),
+            Interval::point(0.25)
+        );
+        assert_eq!(Interval::point(9.0).sqrt(), Interval::point(3.0));
+        // 1/3 is inexact: two neighbouring floats.
+        let t = Interval::point(1.0) / Interval::point(3.0);
+        assert_eq!(t.lo.next_up(), t.hi);
+        assert!(t.contains(1.0 / 3.0));
     }
 
     #[test]
@@ -611,7 +876,7 @@ mod tests {
         let e = g.parse("x2^2 - 6*x2 + sin(x1)*x2", &scope).unwrap();
         let p = IntervalProgram::new(&g, &[e]);
         let bx = [iv(-1.0, 0.5), iv(2.0, 3.0)];
-        let mut regs = Vec::new();
+        let mut regs = Registers::default();
         let mut out = [Interval::ENTIRE];
         p.eval(&bx, &mut regs, &mut out);
         for i in 0..=10 {

@@ -9,8 +9,10 @@
 
 use web_time::Instant;
 
-use super::certify::{Certifier, CertifyError, CertifyOptions, Enclosure, Verdict, max_of};
-use super::interval::Interval;
+use super::certify::{
+    Certifier, CertifyError, CertifyOptions, Enclosed, Enclosure, Verdict, max_of,
+};
+use super::interval::{Decoration, Interval};
 use super::system::System;
 
 /// A point on a face where the field provably points out of the box.
@@ -54,8 +56,7 @@ pub fn check_invariance(
     outputs.extend(sym.field_plus);
     outputs.extend(sym.field_minus);
     let enc = Enclosure::new(&mut graph, &outputs, n);
-    let mut out = vec![Interval::ENTIRE; enc.out_len()];
-    let mut regs = Vec::new();
+    let mut e = Enclosed::default();
     let started = Instant::now();
     let mut evaluated = 0;
     let mut undecided = false;
@@ -75,7 +76,8 @@ pub fn check_invariance(
                     break;
                 }
                 evaluated += 1;
-                enc.enclose(&bx, &mut regs, &mut out);
+                enc.enclose(&bx, &mut e);
+                let out = &e.values;
                 let h = max_of(&out[..nh]);
                 let fp = out[nh + i];
                 let fm = out[nh + n + i];
@@ -87,13 +89,20 @@ pub fn check_invariance(
                 }
                 // A proved outward point at the centre?
                 let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
-                enc.at_point(&c, &mut regs, &mut out);
+                enc.at_point(&c, &mut e);
+                let out = &e.values;
                 let hc = max_of(&out[..nh]);
                 let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
                 let (fpc, fmc) = (out[nh + i], out[nh + n + i]);
-                let bad = if hc.lo > 0.0 && outward(fpc) {
+                // Outward at a point where the field is continuous: it is outward nearby,
+                // so a trajectory from there leaves the box.
+                let continuous = |k: usize| {
+                    e.weakest(0..nh) == Decoration::Continuous
+                        && e.decorations[k] == Decoration::Continuous
+                };
+                let bad = if hc.lo > 0.0 && outward(fpc) && continuous(nh + i) {
                     Some(fpc)
-                } else if hc.hi < 0.0 && outward(fmc) {
+                } else if hc.hi < 0.0 && outward(fmc) && continuous(nh + n + i) {
                     Some(fmc)
                 } else {
                     None

@@ -298,7 +298,7 @@ impl Norm {
     pub fn mu_gradient(&self, a: &[f64], da: &[f64], n: usize, grad: &mut [f64]) -> Branch {
         let mut m = vec![0.0; n * n];
         self.transform(a, n, &mut m);
-        let (_, branch) = mu_branch_plain(self.kind, &m, n);
+        let (top, mut branch) = mu_branch_plain(self.kind, &m, n);
         let v = if self.kind == NormKind::Two {
             top_eigenvector_sym(&m, n)
         } else {
@@ -319,6 +319,11 @@ impl Norm {
                             } else {
                                 b * n + l
                             };
+                            // |m_e| has a kink where m_e = 0 and moves: the gradient is
+                            // one-sided there.
+                            if m[e].abs() <= 1e-9 * top.abs().max(1.0) && dm[e] != 0.0 {
+                                branch.ambiguous = true;
+                            }
                             s += super::expr::sign(m[e]) * dm[e];
                         }
                     }
@@ -455,30 +460,36 @@ pub fn mu2(a: &[f64], n: usize) -> f64 {
             let o = 0.5 * (a[1] + a[2]);
             m + d.hypot(o)
         }
-        3 => sym3_max_eig(a),
-        _ => {
-            let s = DMatrix::from_fn(n, n, |i, j| 0.5 * (a[i * n + j] + a[j * n + i]));
-            if s.iter().any(|v| !v.is_finite()) {
-                return f64::NAN;
-            }
-            SymmetricEigen::new(s).eigenvalues.max()
-        }
+        3 => sym3_max_eig(a).unwrap_or_else(|| mu2_eigen(a, 3)),
+        _ => mu2_eigen(a, n),
     }
 }
 
-/// Largest eigenvalue of the symmetric part of a 3×3 matrix (trigonometric method).
-fn sym3_max_eig(a: &[f64]) -> f64 {
+/// λmax of the symmetric part by the symmetric eigen-solver (accurate to ε‖A‖ whatever
+/// the multiplicity).
+fn mu2_eigen(a: &[f64], n: usize) -> f64 {
+    let s = DMatrix::from_fn(n, n, |i, j| 0.5 * (a[i * n + j] + a[j * n + i]));
+    if s.iter().any(|v| !v.is_finite()) {
+        return f64::NAN;
+    }
+    SymmetricEigen::new(s).eigenvalues.max()
+}
+
+/// Largest eigenvalue of the symmetric part of a 3×3 matrix (trigonometric method); None
+/// when the top eigenvalue is (nearly) double, where acos loses √ε and the eigen-solver is
+/// used instead.
+fn sym3_max_eig(a: &[f64]) -> Option<f64> {
     let s = |i: usize, j: usize| 0.5 * (a[i * 3 + j] + a[j * 3 + i]);
     let (a11, a22, a33) = (s(0, 0), s(1, 1), s(2, 2));
     let (a12, a13, a23) = (s(0, 1), s(0, 2), s(1, 2));
     let p1 = a12 * a12 + a13 * a13 + a23 * a23;
     let q = (a11 + a22 + a33) / 3.0;
     if !(p1.is_finite() && q.is_finite()) {
-        return f64::NAN;
+        return Some(f64::NAN);
     }
     let p2 = (a11 - q).powi(2) + (a22 - q).powi(2) + (a33 - q).powi(2) + 2.0 * p1;
     if p2 <= 1e-300 {
-        return q;
+        return Some(q);
     }
     let p = (p2 / 6.0).sqrt();
     let (b11, b22, b33) = ((a11 - q) / p, (a22 - q) / p, (a33 - q) / p);
@@ -486,8 +497,12 @@ fn sym3_max_eig(a: &[f64]) -> f64 {
     let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13)
         + b13 * (b12 * b23 - b22 * b13);
     let r = (det / 2.0).clamp(-1.0, 1.0);
+    // r → −1 is a double top eigenvalue (φ → π/3): there acos(r) has error ε/√(1 + r).
+    if r < -1.0 + 1e-4 {
+        return None;
+    }
     let phi = r.acos() / 3.0;
-    q + 2.0 * p * phi.cos()
+    Some(q + 2.0 * p * phi.cos())
 }
 
 #[inline]

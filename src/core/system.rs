@@ -67,6 +67,95 @@ pub struct System {
     /// u⁺, u⁻ and û alone (the control effort needs only the input).
     prog_inputs: [Program; 3],
     prog_h: Program,
+    discontinuities: Vec<Discontinuity>,
+}
+
+/// A place in C_d where one of the scenario's functions may jump: Theorem 3 needs F± ∈ C¹
+/// and H smooth, so nothing is certified across it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Discontinuity {
+    /// The field: `f[1]`, `g[2][1]`, `u_plus[1]`, `u_minus[1]` or `switching`.
+    pub field: String,
+    /// The sub-expression that jumps, printed.
+    pub expression: String,
+    /// Where it jumps.
+    pub jumps_where: String,
+}
+
+impl std::fmt::Display for Discontinuity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: `{}` jumps where {} (not C¹: nothing is certified across it)",
+            self.field, self.expression, self.jumps_where
+        )
+    }
+}
+
+/// The jumps (sign, atan2's cut) inside the expressions `fields` that may lie in `region`:
+/// each jump's argument is enclosed over the box, and reported unless it provably stays
+/// away from the jump.
+fn find_discontinuities(
+    graph: &Graph,
+    fields: &[(String, NodeId)],
+    region: &[[f64; 2]],
+    names: &[String],
+) -> Vec<Discontinuity> {
+    use super::expr::{Bin, Node, Un};
+    use super::interval::{Interval, IntervalProgram, Registers};
+    let bx: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
+    let mut regs = Registers::default();
+    let enclose = |regs: &mut Registers, e: NodeId| {
+        let mut out = [Interval::ENTIRE];
+        IntervalProgram::new(graph, &[e]).eval(&bx, regs, &mut out);
+        out[0]
+    };
+    let mut found = Vec::new();
+    for (field, root) in fields {
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![*root];
+        while let Some(id) = stack.pop() {
+            if !seen.insert(id) {
+                continue;
+            }
+            let jump = match graph.node(id) {
+                Node::Un(Un::Sign | Un::Step, a) => {
+                    stack.push(a);
+                    (!enclose(&mut regs, a).excludes_zero())
+                        .then(|| format!("{} = 0", graph.display(a, names)))
+                }
+                Node::Bin(Bin::Atan2, y, x) => {
+                    stack.extend([y, x]);
+                    let away =
+                        enclose(&mut regs, x).lo > 0.0 || enclose(&mut regs, y).excludes_zero();
+                    (!away).then(|| {
+                        format!(
+                            "{} = 0 with {} ≤ 0 (the branch cut)",
+                            graph.display(y, names),
+                            graph.display(x, names)
+                        )
+                    })
+                }
+                Node::Un(_, a) | Node::PowI(a, _) => {
+                    stack.push(a);
+                    None
+                }
+                Node::Bin(_, a, b) => {
+                    stack.extend([a, b]);
+                    None
+                }
+                Node::Const(_) | Node::Var(_) => None,
+            };
+            if let Some(jumps_where) = jump {
+                found.push(Discontinuity {
+                    field: field.clone(),
+                    expression: graph.display(id, names),
+                    jumps_where,
+                });
+            }
+        }
+    }
+    found
 }
 
 fn loop_index(l: Loop) -> usize {
@@ -221,6 +310,22 @@ impl System {
             Program::compile(&graph, u_cont.as_deref().unwrap_or(&u_plus), n),
         ];
         let prog_h = Program::compile(&graph, &h_outputs, n);
+        let mut fields: Vec<(String, NodeId)> = Vec::new();
+        for (i, &e) in f.iter().enumerate() {
+            fields.push((format!("f[{}]", i + 1), e));
+            for (k, &gk) in g[i].iter().enumerate() {
+                fields.push((format!("g[{}][{}]", i + 1, k + 1), gk));
+            }
+        }
+        for (k, (&up, &um)) in u_plus.iter().zip(&u_minus).enumerate() {
+            fields.push((format!("u_plus[{}]", k + 1), up));
+            fields.push((format!("u_minus[{}]", k + 1), um));
+        }
+        if let Switching::Expr { h, .. } = &switching {
+            fields.push(("switching".into(), *h));
+        }
+        let discontinuities =
+            find_discontinuities(&graph, &fields, &scenario.region_box(), &scenario.states);
         Ok(Self {
             norm: scenario.norm()?,
             c_bar: scenario.measure.c_bar,
@@ -243,7 +348,13 @@ impl System {
             prog_open,
             prog_inputs,
             prog_h,
+            discontinuities,
         })
+    }
+
+    /// Where f, g, u± or a typed H may jump in C_d (empty when they are continuous there).
+    pub fn discontinuities(&self) -> &[Discontinuity] {
+        &self.discontinuities
     }
 
     /// The compiled Jacobian program of a loop (n² outputs, row-major).
