@@ -4,6 +4,45 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// `print!` that never panics: see [`write_stdout`].
+macro_rules! out {
+    ($($t:tt)*) => { write_stdout(format_args!($($t)*), false) };
+}
+
+/// `println!` that never panics: see [`write_stdout`].
+macro_rules! outln {
+    ($($t:tt)*) => { write_stdout(format_args!($($t)*), true) };
+}
+
+/// Exit code when standard output is a closed pipe (128 + SIGPIPE, as a shell reports it).
+pub const EXIT_BROKEN_PIPE: u8 = 141;
+/// Exit code when standard output cannot be written otherwise (a full disk): EX_IOERR.
+pub const EXIT_OUTPUT_ERROR: u8 = 74;
+
+/// Writes to standard output. A closed pipe (`… | head -1`) ends the process quietly with
+/// [`EXIT_BROKEN_PIPE`]; any other write error (a full disk) is said once on stderr and
+/// ends it with [`EXIT_OUTPUT_ERROR`] — never a panic.
+fn write_stdout(args: std::fmt::Arguments<'_>, newline: bool) {
+    let mut out = std::io::stdout().lock();
+    let written = out
+        .write_fmt(args)
+        .and_then(|()| {
+            if newline {
+                out.write_all(b"\n")
+            } else {
+                Ok(())
+            }
+        })
+        .and_then(|()| out.flush());
+    if let Err(e) = written {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(EXIT_BROKEN_PIPE.into());
+        }
+        eprintln!("contraction-lab: error: writing to standard output: {e}");
+        std::process::exit(EXIT_OUTPUT_ERROR.into());
+    }
+}
 use std::process::ExitCode;
 
 use anyhow::{Context, anyhow, bail};
@@ -379,9 +418,15 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             let r = analysis::measure_at(&sys, &x);
             match format {
                 Format::Text => {
-                    println!(
+                    outln!(
                         "point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?})",
-                        r.point, r.norm, r.mu_open_loop, r.mu_plus, r.mu_minus, r.h, r.region
+                        r.point,
+                        r.norm,
+                        r.mu_open_loop,
+                        r.mu_plus,
+                        r.mu_minus,
+                        r.h,
+                        r.region
                     );
                 }
                 _ => print_json(&r),
@@ -574,7 +619,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                         u_plus: result.u_plus.clone(),
                     })
                     .unwrap_or_default();
-                    print!("{line}");
+                    out!("{line}");
                 }
                 SynthFormat::Text => print_synthesis_text(&result),
             }
@@ -589,7 +634,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                     scenario.display()
                 );
             }
-            Ok(if result.check.holds { 0 } else { 1 })
+            Ok(if result.holds { 0 } else { 1 })
         }
         Command::Certify {
             scenario,
@@ -625,11 +670,14 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 match format {
                     Format::Text => {
                         if found.region.is_empty() {
-                            println!("no box around {p:?} could be certified");
+                            outln!("no box around {p:?} could be certified");
                         } else {
-                            println!(
+                            outln!(
                                 "largest certified box around {p:?}: {:?} (scale {:.4} of C_d's half sides, {} tries, {:.2} s)",
-                                found.region, found.scale, found.tries, found.elapsed_secs
+                                found.region,
+                                found.scale,
+                                found.tries,
+                                found.elapsed_secs
                             );
                         }
                         if let Some(inv) = inv {
@@ -678,7 +726,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             let r = crate::core::weights::search_weights(&sys, grid)
                 .map_err(|e| bad_input(anyhow!(e)))?;
             match format {
-                Format::Text => println!(
+                Format::Text => outln!(
                     "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} ({} points, {} evaluations)",
                     r.weights,
                     r.fraction_before,
@@ -718,7 +766,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 Err(e) => return Err(bad_input(anyhow!(e))),
             };
             match format {
-                Format::Text => println!(
+                Format::Text => outln!(
                     "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s)); check with this metric: {}",
                     r.p,
                     r.rate,
@@ -793,6 +841,7 @@ struct SynthesisJson<'a> {
     rounds: usize,
     constraint_points: usize,
     sigma_points: usize,
+    holds: bool,
     holds_on_grid: bool,
     check: &'a analysis::ConditionsReport,
     certificate: Option<serde_json::Value>,
@@ -810,6 +859,7 @@ impl<'a> From<&'a synthesis::Synthesis> for SynthesisJson<'a> {
             rounds: s.rounds,
             constraint_points: s.constraint_points,
             sigma_points: s.sigma_points,
+            holds: s.holds,
             holds_on_grid: s.check.holds,
             check: &s.check,
             certificate: s.certificate.as_ref().map(|c| {
@@ -828,9 +878,9 @@ impl<'a> From<&'a synthesis::Synthesis> for SynthesisJson<'a> {
 
 fn print_synthesis_text(s: &synthesis::Synthesis) {
     for (j, u) in s.u_plus.iter().enumerate() {
-        println!("u_plus[{}] = {u}", j + 1);
+        outln!("u_plus[{}] = {u}", j + 1);
     }
-    println!(
+    outln!(
         "effort ({}): {:.6}; {} constraint points ({} on Σ), {} round(s)",
         s.objective.as_str(),
         s.effort,
@@ -838,7 +888,7 @@ fn print_synthesis_text(s: &synthesis::Synthesis) {
         s.sigma_points,
         s.rounds
     );
-    println!(
+    outln!(
         "check on a {}-point grid: {}",
         s.check.grid,
         if s.check.holds {
@@ -848,7 +898,7 @@ fn print_synthesis_text(s: &synthesis::Synthesis) {
         }
     );
     if let Some(c) = &s.certificate {
-        println!(
+        outln!(
             "certificate at rate {}: {} ({} certified, {} undecided boxes, {:.3} s)",
             c.rate,
             c.verdict.as_str(),
@@ -857,8 +907,16 @@ fn print_synthesis_text(s: &synthesis::Synthesis) {
             c.elapsed_secs
         );
     }
+    outln!(
+        "{}",
+        if s.holds {
+            "the law holds (the check grid and the certificate agree)"
+        } else {
+            "the law is NOT reported as holding (see the check and the certificate)"
+        }
+    );
     for w in &s.warnings {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
 }
 
@@ -899,16 +957,20 @@ fn certificate_json(
 fn print_invariance_text(inv: &invariance::Invariance) {
     match (&inv.verdict, &inv.outward) {
         (certify::Verdict::Certified, _) => {
-            println!("forward invariant: the field points inward on every face")
+            outln!("forward invariant: the field points inward on every face")
         }
-        (_, Some(o)) => println!(
+        (_, Some(o)) => outln!(
             "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}])",
-            o.side, o.state, o.x, o.f_i[0], o.f_i[1]
+            o.side,
+            o.state,
+            o.x,
+            o.f_i[0],
+            o.f_i[1]
         ),
-        _ => println!("forward invariance undecided within the budget"),
+        _ => outln!("forward invariance undecided within the budget"),
     }
     if !inv.fixed_states.is_empty() {
-        println!("(on the slice: {} held fixed)", inv.fixed_states.join(", "));
+        outln!("(on the slice: {} held fixed)", inv.fixed_states.join(", "));
     }
 }
 
@@ -920,7 +982,7 @@ fn print_certificate_text(sys: &System, c: &certify::Certificate) {
         .zip(&sys.scenario.states)
         .map(|(r, s)| format!("{s} ∈ [{}, {}]", r[0], r[1]))
         .collect();
-    println!(
+    outln!(
         "{} on {} at rate {} (c̄ = {}, μ{})",
         c.verdict.as_str(),
         region.join(" × "),
@@ -929,12 +991,15 @@ fn print_certificate_text(sys: &System, c: &certify::Certificate) {
         sys.norm.kind.as_str()
     );
     if let Some(x) = &c.counterexample {
-        println!(
+        outln!(
             "counterexample: condition {} fails at {:?}: μ ≥ {:.6} > {:.6}",
-            x.condition, x.x, x.mu_lower, x.limit
+            x.condition,
+            x.x,
+            x.mu_lower,
+            x.limit
         );
     }
-    println!(
+    outln!(
         "boxes: {} certified, {} undecided, {} with a counterexample; {} evaluated, depth {}, {:.3} s{}",
         c.certified,
         c.undecided,
@@ -949,7 +1014,7 @@ fn print_certificate_text(sys: &System, c: &certify::Certificate) {
         }
     );
     for n in &c.notes {
-        println!("note: {n}");
+        outln!("note: {n}");
     }
 }
 
@@ -1033,22 +1098,26 @@ fn parse_grid(s: &str) -> anyhow::Result<(usize, usize)> {
 fn print_json<T: serde::Serialize>(v: &T) {
     let text =
         serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{text}");
+    outln!("{text}");
 }
 
 fn print_check_text(sys: &System, r: &analysis::ConditionsReport) {
-    println!(
+    outln!(
         "{} — μ_{} with c̄ = {}, grid {} per axis, {} Σ points",
-        sys.scenario.name, r.norm, r.c_bar, r.grid, r.sigma_points
+        sys.scenario.name,
+        r.norm,
+        r.c_bar,
+        r.grid,
+        r.sigma_points
     );
     let names = [
-        "μ(∂F⁺/∂x) ≤ −c̄ on S̄⁺",
-        "μ(∂F⁻/∂x) ≤ −c̄ on S̄⁻",
-        "μ(g(u⁺−u⁻)∇H) = 0 on Σ",
+        ("μ(∂F⁺/∂x) ≤ −c̄ on S̄⁺", "worst μ"),
+        ("μ(∂F⁻/∂x) ≤ −c̄ on S̄⁻", "worst μ"),
+        ("μ(g(u⁺−u⁻)∇Hᵀ) = 0 on Σ", "largest |μ|"),
     ];
-    for (c, name) in r.conditions.iter().zip(names) {
-        let worst = c.worst.map_or("—".to_string(), |w| format!("{w:.6}"));
+    for (c, (name, label)) in r.conditions.iter().zip(names) {
+        // The shortest decimal that round-trips: 4.4e-8 is not "0.000000".
+        let worst = c.worst.map_or("—".to_string(), |w| format!("{w:?}"));
         let at =
             c.at.as_ref()
                 .map_or(String::new(), |a| format!(" at {a:?}"));
@@ -1060,18 +1129,28 @@ fn print_check_text(sys: &System, r: &analysis::ConditionsReport) {
         } else {
             String::new()
         };
-        println!(
-            "  [{}] condition {}: {name}: worst {worst}{at} over {} points{undef}",
+        outln!(
+            "  [{}] condition {}: {name}: {label} {worst}{at} over {} points{undef}",
             if c.holds { "ok" } else { "FAIL" },
             c.id,
             c.points
         );
     }
-    match r.rate {
-        Some(c) => println!("  rate c = min(c1, c2) = {c:.6}"),
-        None => println!("  rate: no points checked"),
+    if r.singular_sigma_points > 0 {
+        outln!(
+            "  [FAIL] 0 is not a regular value of H: ∇H vanishes at {} Σ point(s), first at {:?} — the theorem does not apply there",
+            r.singular_sigma_points,
+            r.singular_at.clone().unwrap_or_default()
+        );
     }
-    println!(
+    for d in &r.discontinuities {
+        outln!("  [FAIL] {d}");
+    }
+    match r.rate {
+        Some(c) => outln!("  rate c = min(c1, c2) = {c:?}"),
+        None => outln!("  rate: no points checked"),
+    }
+    outln!(
         "  {}",
         if r.holds {
             "all conditions hold"
@@ -1084,9 +1163,9 @@ fn print_check_text(sys: &System, r: &analysis::ConditionsReport) {
 fn print_jacobians(sys: &System) {
     let states = &sys.scenario.states;
     let show = |title: &str, m: Vec<Vec<String>>| {
-        println!("{title}");
+        outln!("{title}");
         for (i, row) in m.iter().enumerate() {
-            println!(
+            outln!(
                 "  d/d({}) of row {}: [{}]",
                 states.join(", "),
                 i + 1,
@@ -1095,13 +1174,13 @@ fn print_jacobians(sys: &System) {
         }
     };
     show("∂f/∂x:", sys.jacobian_text(Loop::Open));
-    println!(
+    outln!(
         "F⁺ = f + g·u⁺ = [{}]  with u⁺ = [{}]",
         sys.field_text(true).join(", "),
         sys.input_text(true).join(", ")
     );
     show("∂F⁺/∂x:", sys.jacobian_text(Loop::Plus));
-    println!(
+    outln!(
         "F⁻ = f + g·u⁻ = [{}]  with u⁻ = [{}]",
         sys.field_text(false).join(", "),
         sys.input_text(false).join(", ")
@@ -1242,11 +1321,10 @@ fn simulate_cmd(sys: &System, cfg: &SimConfig, format: Format) -> Result<u8, Cli
             )));
         }
         let t = &trajectories[0];
-        let mut out = std::io::stdout().lock();
-        let _ = writeln!(out, "t,{}", sys.scenario.states.join(","));
+        outln!("t,{}", sys.scenario.states.join(","));
         for (ti, s) in t.t.iter().zip(&t.states) {
             let row: Vec<String> = s.iter().map(|v| format!("{v:.17e}")).collect();
-            let _ = writeln!(out, "{ti},{}", row.join(","));
+            outln!("{ti},{}", row.join(","));
         }
         if t.termination.kind != TerminationKind::Completed {
             eprintln!(

@@ -126,3 +126,234 @@ fn certificate_counts_add_up() {
         cert.certified + cert.undecided + cert.counterexample_boxes
     );
 }
+
+// ---- Regression tests of the soundness issue (#11), one per way a verdict could lie ----
+
+use contraction_lab::core::analysis::check_conditions;
+use contraction_lab::core::certify::{Enclosed, Enclosure, Obstacle};
+use contraction_lab::core::expr::{Graph, Scope};
+use contraction_lab::core::interval::{Decoration, Interval, IntervalProgram, Registers};
+use contraction_lab::core::scenario::Scenario;
+
+fn system(toml: &str) -> System {
+    System::new(&Scenario::from_toml(toml).unwrap()).unwrap()
+}
+
+fn quick() -> CertifyOptions {
+    CertifyOptions {
+        time_limit_secs: 2.0,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn sign_in_f_is_a_jump_not_a_zero_derivative() {
+    // ∂f/∂x = −1 a.e., but f has two equilibria (±10): trajectories separate.
+    let sys = system(
+        r#"
+states = ["x1"]
+f = ["-x1 + 10*sign(x1)"]
+g = [["1"]]
+switching = "x1 - 100"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-20.0, 20.0]
+"#,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert!(cert.obstacles.iter().any(|(o, _)| *o == Obstacle::Jump));
+    assert_eq!(sys.discontinuities().len(), 1);
+    assert_eq!(sys.discontinuities()[0].field, "f[1]");
+    assert_eq!(sys.discontinuities()[0].expression, "sign(x1)");
+    let report = check_conditions(&sys, 101);
+    assert!(!report.holds);
+    assert_eq!(report.discontinuities.len(), 1);
+}
+
+#[test]
+fn atan2_across_its_cut_keeps_a_true_enclosure_and_blocks_the_certificate() {
+    // On the face x1 = −1 of [−1, 1] × [−0.1, 0.1], f1 = atan2(x2, x1) − 3 takes −6.09 at
+    // (−1, −0.05): the mean-value form must not be used across the cut.
+    let scope = Scope {
+        states: vec!["x1".into(), "x2".into()],
+        params: vec![],
+    };
+    let mut g = Graph::new();
+    let e = g.parse("atan2(x2, x1) - 3", &scope).unwrap();
+    let enc = Enclosure::new(&mut g, &[e], 2);
+    let mut out = Enclosed::default();
+    enc.enclose(&[Interval::point(-1.0), Interval::new(-0.1, 0.1)], &mut out);
+    let v = (-0.05f64).atan2(-1.0) - 3.0;
+    assert!(out.values[0].contains(v), "{:?} misses {v}", out.values[0]);
+    assert_eq!(out.decorations[0], Decoration::Defined);
+    let sys = system(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + 0.2*atan2(x2, x1)", "-x2"]
+g = [["0"], ["1"]]
+switching = "x2 - 100"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(certify(&sys, &quick()).unwrap().verdict, Verdict::Certified);
+    assert!(!sys.discontinuities().is_empty());
+}
+
+#[test]
+fn undefined_values_are_never_laundered() {
+    let scope = Scope {
+        states: vec!["x1".into()],
+        params: vec![],
+    };
+    let bx = [Interval::new(-2.0, -1.0)];
+    for src in [
+        "x1^2.5",
+        "abs(x1^2.5)",
+        "sin(ln(x1))",
+        "exp(sqrt(x1))",
+        "tanh(1/(x1 + 1.5))",
+        "sat(x1^0.5)",
+    ] {
+        let mut g = Graph::new();
+        let e = g.parse(src, &scope).unwrap();
+        let p = IntervalProgram::new(&g, &[e]);
+        let (mut out, mut deco) = ([Interval::ENTIRE], [Decoration::Continuous]);
+        p.eval_decorated(&bx, &mut Registers::default(), &mut out, &mut deco);
+        assert_eq!(deco[0], Decoration::Undefined, "{src}");
+        assert_eq!(out[0], Interval::ENTIRE, "{src}");
+    }
+    // x1^2.5 is NaN on all of C_d: nothing to certify.
+    let sys = system(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + 0.1*x1^2.5", "-x2"]
+g = [["0"], ["1"]]
+switching = "x2 - 100"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-2.0, -1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified);
+    assert!(
+        cert.obstacles
+            .iter()
+            .any(|(o, _)| *o == Obstacle::Undefined)
+    );
+}
+
+#[test]
+fn mu2_in_three_states_is_never_refuted_from_an_upper_bound() {
+    // f = S x with S = −I + 0.6·K, K = [[0,1,−1],[1,0,1],[−1,1,0]]: μ2 = −0.4 everywhere (a
+    // double top eigenvalue of S), so at c̄ = 0.3 condition 2 holds on all of C_d.
+    let sys = system(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["-x1 + 0.6*x2 - 0.6*x3", "0.6*x1 - x2 + 0.6*x3", "-0.6*x1 + 0.6*x2 - x3"]
+g = [["0"], ["0"], ["1"]]
+switching = "x3 - 100"
+[measure]
+norm = "2"
+c_bar = 0.3
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+x3 = [-1.0, 1.0]
+"#,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    let s = [-1.0, 0.6, -0.6, 0.6, -1.0, 0.6, -0.6, 0.6, -1.0];
+    let mu = contraction_lab::core::measure::mu2(&s, 3);
+    assert!((mu + 0.4).abs() < 1e-14, "{mu}");
+    // Just above the true rate: a proved counterexample, never a certificate.
+    let mut sc = sys.scenario.clone();
+    sc.measure.c_bar = 0.41;
+    let cert = certify(&System::new(&sc).unwrap(), &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Counterexample, "{cert:#?}");
+}
+
+#[test]
+fn a_singular_switching_function_is_not_a_regular_sigma() {
+    // H = (x2 − 2)³ has Example 1's Σ but ∇H = 0 on it: condition 3 would hold vacuously,
+    // and with u⁺ = −10·x2 + 22 a pair violates the bound.
+    let mut sc = shipped("example1");
+    sc.switching = "(x2 - 2)^3".into();
+    sc.u_plus = Some(vec!["-10*x2 + 22".into()]);
+    let sys = System::new(&sc).unwrap();
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    let report = check_conditions(&sys, 101);
+    assert!(!report.holds);
+    assert!(report.singular_sigma_points > 0);
+}
+
+#[test]
+fn condition_three_has_no_slack() {
+    // 1-D: a jump η ≤ δ on Σ used to be certified; the bound then fails near grazing.
+    let sys = system(
+        r#"
+states = ["x1"]
+f = ["-x1"]
+g = [["1"]]
+u_plus = ["-1e-7"]
+switching = "x1"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+"#,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    if let Some(cx) = &cert.counterexample {
+        assert_eq!(cx.condition, 3);
+        assert!(cx.x[0].abs() < 1e-12);
+    }
+}
+
+#[test]
+fn condition_three_in_the_two_norm_is_exact_at_a_double_zero_eigenvalue() {
+    // g = e3, H = x3, u⁺ − u⁻ = −2: g(u⁺ − u⁻)∇Hᵀ = −2 e3 e3ᵀ, whose symmetric part has the
+    // top eigenvalue 0 twice: μ2 = 0 exactly, condition 3 holds.
+    let sys = system(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["-x1", "-x2 + 0.1*x1", "-x3"]
+g = [["0"], ["0"], ["1"]]
+u_plus = ["-2"]
+switching = "x3"
+[measure]
+norm = "2"
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+x3 = [-1.0, 1.0]
+"#,
+    );
+    let report = check_conditions(&sys, 21);
+    assert!(report.conditions[2].holds, "{:?}", report.conditions[2]);
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+}
+
+#[test]
+fn the_active_branch_gradient_is_one_sided_at_an_abs_kink() {
+    use contraction_lab::core::measure::{Norm, NormKind};
+    // Column 1 of μ1 is a11 + |a21| and is active; a21 = 0 there but moves with x.
+    let norm = Norm::plain(NormKind::One, 2);
+    let a = [1.0, 0.0, 0.0, -5.0];
+    let da = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let mut grad = [0.0; 2];
+    assert!(norm.mu_gradient(&a, &da, 2, &mut grad).ambiguous);
+}

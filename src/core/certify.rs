@@ -1009,7 +1009,7 @@ impl Quantities {
         (a, d)
     }
 
-    fn judge(&self, bx: &[Interval], e: &mut Enclosed) -> Judgement {
+    fn judge(&self, bx: &[Interval], e: &mut Enclosed, near_sigma: &mut Enclosed) -> Judgement {
         self.enc.enclose(bx, e);
         let l = &self.layout;
         let blocked = |o: Obstacle| Judgement {
@@ -1071,16 +1071,23 @@ impl Quantities {
             if !e.values[grad].iter().any(|g| g.excludes_zero()) {
                 return blocked(Obstacle::SingularSwitching);
             }
-            let b = &e.values[l.h_grad_weighted[k].clone()];
-            let (a, d) = self.jump(e);
-            let jump_range = l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
-            if e.weakest(jump_range) == Decoration::Undefined {
-                return blocked(Obstacle::Undefined);
-            }
-            if !rank_one_nonpositive(self.kind, &a, d, b) {
-                let ub = rank_one_measure(self.kind, &a, d, b).hi;
-                excess = excess.max(if ub > 0.0 { ub } else { f64::MIN_POSITIVE });
-                obstacle = obstacle.or(Some(Obstacle::Condition3));
+            // Condition 3 only matters on Σ ∩ box: judge it on the box narrowed to Σ by an
+            // interval Newton step along an axis where ∂H_k/∂x_i ≠ 0 (none left: no Σ here).
+            if let Some(sb) = self.narrow_to_sigma(bx, k, e, near_sigma) {
+                self.enc.enclose(&sb, near_sigma);
+                let ns = &*near_sigma;
+                let b = &ns.values[l.h_grad_weighted[k].clone()];
+                let (a, d) = self.jump(ns);
+                let jump_range =
+                    l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
+                if ns.weakest(jump_range) == Decoration::Undefined {
+                    return blocked(Obstacle::Undefined);
+                }
+                if !rank_one_nonpositive(self.kind, &a, d, b) {
+                    let ub = rank_one_measure(self.kind, &a, d, b).hi;
+                    excess = excess.max(if ub > 0.0 { ub } else { f64::MIN_POSITIVE });
+                    obstacle = obstacle.or(Some(Obstacle::Condition3));
+                }
             }
         }
         if excess.is_nan() {
@@ -1091,6 +1098,43 @@ impl Quantities {
             fails_everywhere,
             obstacle: if excess <= 0.0 { None } else { obstacle },
         }
+    }
+
+    /// A box holding Σ ∩ `bx`, where H = H_k is C¹ with ∂H_k/∂x_i ≠ 0 for some i (checked
+    /// by the caller): x_i is narrowed by interval Newton steps, x_i ∈ m − H_k(m, B)/∂_iH_k(B)
+    /// (the mean-value theorem along x_i). None when the box provably misses Σ.
+    fn narrow_to_sigma(
+        &self,
+        bx: &[Interval],
+        k: usize,
+        e: &Enclosed,
+        work: &mut Enclosed,
+    ) -> Option<Vec<Interval>> {
+        let grad = &e.values[self.layout.h_grad[k].clone()];
+        let i = (0..self.n)
+            .filter(|&i| grad[i].excludes_zero())
+            .max_by(|&p, &q| {
+                // The axis along which H changes most over the box.
+                let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
+                reach(p).total_cmp(&reach(q))
+            })?;
+        let mut sb = bx.to_vec();
+        for _ in 0..2 {
+            let m = sb[i].mid();
+            let mut at_m = sb.clone();
+            at_m[i] = Interval::point(m);
+            self.enc.enclose(&at_m, work);
+            if work.decorations[self.layout.h.start + k] == Decoration::Undefined {
+                return Some(sb);
+            }
+            let hm = work.values[self.layout.h.start + k];
+            let step = Interval::point(m) - hm / grad[i];
+            sb[i] = sb[i].intersect(step)?;
+            if sb[i].lo == sb[i].hi {
+                break;
+            }
+        }
+        Some(sb)
     }
 
     /// A proved violation of condition 1 or 2 at the point `x`, if there is one: the point
@@ -1206,7 +1250,12 @@ impl Quantities {
             .map(|(&p, &q)| Interval::new(p.min(q), p.max(q)))
             .collect();
         self.enc.over_box_plain(&bracket, e);
-        if e.weakest(l.h.clone()) != Decoration::Continuous {
+        // The system itself must be defined and continuous there: a counterexample is a
+        // point of a system the theorem is about.
+        let fields = l.field_plus.start..l.field_minus.end;
+        if e.weakest(l.h.clone()) != Decoration::Continuous
+            || e.weakest(fields) != Decoration::Continuous
+        {
             return None;
         }
         let k = sole_branch_at_sigma(&e.values[l.h.clone()])?;
@@ -1264,6 +1313,9 @@ pub struct Certifier {
     axes: Vec<usize>,
     scale: Vec<f64>,
     work: Enclosed,
+    near_sigma: Enclosed,
+    /// Points a local search found where a condition seems to fail, to be proved first.
+    candidates: Vec<Vec<f64>>,
     /// Why the undecided leaves are undecided, counted.
     obstacles: std::collections::BTreeMap<Obstacle, usize>,
     started: Instant,
@@ -1293,6 +1345,7 @@ impl Certifier {
             }
         }
         let q = Quantities::new(sys, opts.delta)?;
+        let candidates = search_violations(sys, region, q.rate, q.cond2_by_construction);
         let axes: Vec<usize> = (0..sys.n)
             .filter(|&i| region[i][1] > region[i][0])
             .collect();
@@ -1316,6 +1369,8 @@ impl Certifier {
             axes,
             scale,
             work: Enclosed::default(),
+            near_sigma: Enclosed::default(),
+            candidates,
             obstacles: Default::default(),
             started: Instant::now(),
             exhausted: false,
@@ -1351,6 +1406,18 @@ impl Certifier {
     /// Processes up to `max_boxes` boxes; returns true when the run is over (nothing left,
     /// or the budget is spent).
     pub fn step(&mut self, max_boxes: usize) -> bool {
+        // The local search's points first: a failing law is refuted at once.
+        for x in std::mem::take(&mut self.candidates) {
+            self.evaluated += 1;
+            if self.counterexample.is_none()
+                && let Some(cx) = self.q.violation_at(&x, &mut self.work)
+            {
+                self.counterexample = Some(cx);
+                if self.opts.stop_at_counterexample {
+                    return true;
+                }
+            }
+        }
         for _ in 0..max_boxes {
             if self.evaluated >= self.opts.max_boxes
                 || self.started.elapsed().as_secs_f64() > self.opts.time_limit_secs
@@ -1365,7 +1432,7 @@ impl Certifier {
                 Some(j) => j,
                 None => {
                     self.evaluated += 1;
-                    self.q.judge(&p.bx, &mut self.work)
+                    self.q.judge(&p.bx, &mut self.work, &mut self.near_sigma)
                 }
             };
             p.judgement = Some(j);
@@ -1422,8 +1489,8 @@ impl Certifier {
                 let mut b = p.bx.clone();
                 a[i] = Interval::new(iv.lo, mid);
                 b[i] = Interval::new(mid, iv.hi);
-                let ja = self.q.judge(&a, &mut self.work);
-                let jb = self.q.judge(&b, &mut self.work);
+                let ja = self.q.judge(&a, &mut self.work, &mut self.near_sigma);
+                let jb = self.q.judge(&b, &mut self.work, &mut self.near_sigma);
                 // A child that is settled (certified, or failing everywhere) scores best;
                 // otherwise its excess says how far it is from being certified.
                 let score = |j: &Judgement| {
@@ -1538,6 +1605,93 @@ impl Certifier {
             boxes: self.leaves,
         }
     }
+}
+
+/// Where conditions 1 and 2 seem to fail: μ(∂F±/∂x) + c on a grid of ~4096 points of the
+/// box, then a compass search (on the same side of Σ) from the six worst points, which finds
+/// a maximum that lies between grid points. Returns the points where the excess is > 0,
+/// worst first; the certifier proves them with intervals before it splits any box.
+fn search_violations(
+    sys: &System,
+    region: &[[f64; 2]],
+    rate: f64,
+    cond2_by_construction: bool,
+) -> Vec<Vec<f64>> {
+    use super::system::Loop;
+    let n = sys.n;
+    let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
+    if sampled.is_empty() {
+        return Vec::new();
+    }
+    let per = (4096f64.powf(1.0 / sampled.len() as f64).floor() as usize).max(2);
+    let mut ev = sys.evaluator();
+    let mut j = vec![0.0; n * n];
+    // The excess on the side of x, and which side (+1 S⁺, −1 S⁻).
+    let mut excess = |x: &[f64]| -> Option<(f64, i8)> {
+        let h = ev.h_value(x);
+        let (side, l) = if h > 0.0 {
+            (1, Loop::Plus)
+        } else if h < 0.0 && !cond2_by_construction {
+            (-1, Loop::Minus)
+        } else {
+            return None;
+        };
+        ev.jacobian(l, x, &mut j);
+        let v = sys.norm.mu(&j, n) + rate;
+        v.is_finite().then_some((v, side))
+    };
+    let total = per.pow(sampled.len() as u32);
+    let mut scored: Vec<(f64, i8, Vec<f64>)> = Vec::new();
+    for idx in 0..total {
+        let mut x: Vec<f64> = region.iter().map(|r| r[0]).collect();
+        let mut rest = idx;
+        for &i in &sampled {
+            let k = rest % per;
+            rest /= per;
+            x[i] = region[i][0] + (region[i][1] - region[i][0]) * k as f64 / (per - 1) as f64;
+        }
+        if let Some((v, side)) = excess(&x) {
+            scored.push((v, side, x));
+        }
+    }
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut found = Vec::new();
+    for (mut best, side, mut x) in scored.into_iter().take(6) {
+        let mut step: Vec<f64> = sampled
+            .iter()
+            .map(|&i| (region[i][1] - region[i][0]) / (per - 1) as f64)
+            .collect();
+        for _ in 0..400 {
+            let mut improved = false;
+            for (s, &i) in step.iter().zip(&sampled) {
+                for dir in [1.0, -1.0] {
+                    let mut y = x.clone();
+                    y[i] = (x[i] + dir * s).clamp(region[i][0], region[i][1]);
+                    if let Some((v, sd)) = excess(&y)
+                        && sd == side
+                        && v > best
+                    {
+                        (best, x, improved) = (v, y, true);
+                    }
+                }
+            }
+            if !improved {
+                let mut small = true;
+                for (s, &i) in step.iter_mut().zip(&sampled) {
+                    *s *= 0.5;
+                    small &= *s < 1e-13 * (region[i][1] - region[i][0]);
+                }
+                if small {
+                    break;
+                }
+            }
+        }
+        if best > 0.0 {
+            found.push((best, x));
+        }
+    }
+    found.sort_by(|a, b| b.0.total_cmp(&a.0));
+    found.into_iter().map(|(_, x)| x).collect()
 }
 
 /// Certifies the conditions on the scenario's box C_d within the options' budget.

@@ -144,6 +144,41 @@ fn div_dir(a: f64, b: f64, toward_down: bool) -> f64 {
     directed(q, err, toward_down)
 }
 
+/// v^k (k ≥ 1) rounded towards −∞ or +∞: repeated directed multiplication of |v| (monotone
+/// on [0, ∞), so each rounding keeps the bound), the sign restored for odd k. Exact when every
+/// product is.
+fn pow_dir(v: f64, k: i32, toward_down: bool) -> f64 {
+    if v.is_nan() {
+        return if toward_down {
+            f64::NEG_INFINITY
+        } else {
+            f64::INFINITY
+        };
+    }
+    if v < 0.0 {
+        return if k % 2 == 0 {
+            pow_dir(-v, k, toward_down)
+        } else {
+            -pow_dir(-v, k, !toward_down)
+        };
+    }
+    if k > 64 {
+        // Long products: the libm power with a relative margin.
+        let p = v.powi(k);
+        let margin = 2.0 * k as f64 + 2.0;
+        return if toward_down {
+            down_rel(p, margin).max(0.0)
+        } else {
+            up_rel(p, margin)
+        };
+    }
+    let mut acc = v;
+    for _ in 1..k {
+        acc = mul_dir(acc, v, toward_down);
+    }
+    acc
+}
+
 fn down_n(mut v: f64, n: u32) -> f64 {
     for _ in 0..n {
         v = down(v);
@@ -261,19 +296,12 @@ impl Interval {
         if k == 1 {
             return self;
         }
-        // powi multiplies repeatedly: relative error ≤ about 2k ε.
-        let margin = 2.0 * k as f64 + 2.0;
-        let pw = |v: f64| v.powi(k);
+        let pw = |v: f64, toward_down: bool| pow_dir(v, k, toward_down);
         if k % 2 == 0 {
             let a = self.abs();
-            let lo = if a.lo == 0.0 {
-                0.0
-            } else {
-                down_rel(pw(a.lo), margin).max(0.0)
-            };
-            Self::new(lo, up_rel(pw(a.hi), margin))
+            Self::new(pw(a.lo, true).max(0.0), pw(a.hi, false))
         } else {
-            Self::new(down_rel(pw(self.lo), margin), up_rel(pw(self.hi), margin))
+            Self::new(pw(self.lo, true), pw(self.hi, false))
         }
     }
 

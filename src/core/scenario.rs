@@ -302,6 +302,12 @@ impl Scenario {
                     self.states.join(", ")
                 ));
             }
+            if r[0].is_finite() && r[1].is_finite() && !(r[1] - r[0]).is_finite() {
+                return bad(format!(
+                    "[region] {k} = [{:?}, {:?}]: its width overflows a double; use a smaller range",
+                    r[0], r[1]
+                ));
+            }
             if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
                 return bad(format!(
                     "[region] {k} = [{}, {}] is empty: need lo < hi",
@@ -328,22 +334,45 @@ impl Scenario {
                 return bad("[view] axes must be two different states".into());
             }
         }
-        for k in self.view.fixed.keys() {
+        for (k, v) in &self.view.fixed {
             if !self.states.contains(k) {
                 return bad(format!("[view] fixed names `{k}`, which is not a state"));
             }
+            if !v.is_finite() {
+                return bad(format!("[view] fixed {k} = {v} is not finite"));
+            }
+        }
+        for (what, w) in [("weights", &self.measure.weights)] {
+            if let Some(w) = w
+                && let Some(v) = w.iter().find(|v| !v.is_finite())
+            {
+                return bad(format!("[measure] {what} has a non-finite entry {v}"));
+            }
+        }
+        if let Some(p) = &self.measure.metric
+            && let Some(v) = p.iter().flatten().find(|v| !v.is_finite())
+        {
+            return bad(format!("[measure] metric has a non-finite entry {v}"));
         }
         for (i, p) in self.pairs.iter().enumerate() {
             if p.x0.len() != n || p.y0.len() != n {
                 return bad(format!("[[pairs]] #{}: x0 and y0 need {n} entries", i + 1));
+            }
+            if let Some(v) = p.x0.iter().chain(&p.y0).find(|v| !v.is_finite()) {
+                return bad(format!(
+                    "[[pairs]] #{}: x0 and y0 must be finite, got {v}",
+                    i + 1
+                ));
             }
             if !(p.t_end.is_finite() && p.t_end > 0.0) {
                 return bad(format!("[[pairs]] #{}: t_end must be positive", i + 1));
             }
         }
         let sim = &self.simulation;
-        if !(sim.rtol > 0.0 && sim.atol > 0.0 && sim.dt > 0.0) {
-            return bad("[simulation] rtol, atol and dt must be positive".into());
+        if !(sim.rtol > 0.0 && sim.atol > 0.0 && sim.dt > 0.0)
+            || !(sim.rtol.is_finite() && sim.atol.is_finite() && sim.dt.is_finite())
+        {
+            return bad("[simulation] rtol, atol and dt must be positive and finite".into());
         }
         self.norm()?;
         Ok(())

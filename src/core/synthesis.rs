@@ -190,7 +190,8 @@ pub struct SynthesisOptions {
     pub max_rounds: usize,
     /// |θ| ≤ this (keeps the LP bounded).
     pub coefficient_bound: f64,
-    /// Design for μ ≤ −c̄ − margin.
+    /// Design for μ(∂F⁺/∂x) ≤ −c̄ − margin on the LP's points (≥ 0; a margin makes the law
+    /// hold between grid points too, at the price of effort).
     pub margin: f64,
     /// Run the interval certificate on the result (and refine on its counterexample).
     pub certify: Option<CertifyOptions>,
@@ -246,14 +247,19 @@ pub enum SynthesisError {
     NoInputs,
     /// The LP has no solution.
     #[error(
-        "no u⁺ in the span of {basis} satisfies conditions 1 and 3 on the grid (the LP is infeasible{hint})"
+        "no u⁺ in the span of {basis} satisfies conditions 1 and 3 on the grid (the LP is infeasible): {reason}{hint}"
     )]
     Infeasible {
         /// The basis tried.
         basis: String,
+        /// The constraint that cannot be met.
+        reason: String,
         /// A suggestion.
         hint: String,
     },
+    /// A negative or non-finite margin.
+    #[error("the margin must be finite and ≥ 0, got {0}")]
+    Margin(f64),
     /// The solver failed otherwise.
     #[error("the LP solver failed: {0}")]
     Solver(String),
@@ -262,6 +268,9 @@ pub enum SynthesisError {
 /// The law found, with its checks.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Synthesis {
+    /// The law holds: the check grid says so and, when a certificate was asked for, it is
+    /// certified on C_d.
+    pub holds: bool,
     /// u⁺, one expression per input.
     pub u_plus: Vec<String>,
     /// The basis functions.
@@ -308,11 +317,18 @@ struct MatrixConstraint {
     /// Entries of W A(θ) W⁻¹, row-major.
     a: Vec<Lin>,
     limit: f64,
+    /// The check's tolerance on this limit, which the LP grants too: a branch equal to the
+    /// limit in exact arithmetic may land an ulp above it in floating point.
+    slack: f64,
     equality: bool,
 }
 
 struct Design<'a> {
     sys: &'a System,
+    /// μ(∂F⁺/∂x) ≤ −c̄ − margin.
+    margin: f64,
+    /// The check's tolerance on condition 1 (1e-9·max(|c̄|, 1)).
+    tolerance: f64,
     n: usize,
     m: usize,
     k: usize,
@@ -323,6 +339,8 @@ struct Design<'a> {
 /// What one point contributes.
 #[derive(Clone)]
 struct PointRows {
+    /// The point.
+    x: Vec<f64>,
     /// Condition 1 (and, at Σ, condition 3).
     constraints: Vec<MatrixConstraint>,
     /// u⁺_j(θ) there, for the max-abs effort.
@@ -334,6 +352,9 @@ impl<'a> Design<'a> {
     fn new(sys: &'a System, opts: &SynthesisOptions) -> Result<Self, SynthesisError> {
         if sys.norm.kind == NormKind::Two && sys.n > 2 {
             return Err(SynthesisError::Norm(sys.n));
+        }
+        if !(opts.margin.is_finite() && opts.margin >= 0.0) {
+            return Err(SynthesisError::Margin(opts.margin));
         }
         let n = sys.n;
         let m = sys.m;
@@ -380,6 +401,8 @@ impl<'a> Design<'a> {
         let program = Program::compile(&graph, &outputs, n);
         Ok(Self {
             sys,
+            margin: opts.margin,
+            tolerance: 1e-9 * sys.c_bar.abs().max(1.0),
             n,
             m,
             k,
@@ -429,10 +452,11 @@ impl<'a> Design<'a> {
         let phi = &buf[off..off + k];
         let g = &buf[off + k..off + k + n * m];
         let um = &buf[off + k + n * m..off + k + n * m + m];
-        let limit = -self.sys.c_bar;
+        let limit = -self.sys.c_bar - self.margin;
         let mut constraints = vec![MatrixConstraint {
             a: self.transformed(a0, &ak),
             limit,
+            slack: self.tolerance,
             equality: false,
         }];
         let inputs = (0..m)
@@ -458,13 +482,17 @@ impl<'a> Design<'a> {
                     m0[r * n + c] = konst * grad[c];
                 }
             }
+            // Condition 3 gets no slack in the LP (the certificate proves it exactly); only a
+            // branch θ cannot move is judged with the check's tolerance.
             constraints.push(MatrixConstraint {
                 a: self.transformed(&m0, &mk),
                 limit: 0.0,
+                slack: 0.0,
                 equality: n == 1,
             });
         }
         PointRows {
+            x: x.to_vec(),
             constraints,
             inputs,
             sigma: sigma_grad.is_some(),
@@ -562,8 +590,12 @@ fn add_matrix_constraint(
                 fixed += entry.k.abs();
             }
         }
-        // A branch θ cannot move is only kept when it fails, so the LP reports infeasible.
-        if any || fixed > mc.limit {
+        // A branch θ cannot move is only kept when it fails beyond the check's tolerance, so
+        // the LP reports infeasible exactly when the check would fail.
+        let tolerance = mc.slack.max(1e-9 * mc.limit.abs().max(1.0));
+        if any {
+            cons.push(e.leq(mc.limit + mc.slack));
+        } else if fixed > mc.limit + tolerance {
             cons.push(e.leq(mc.limit));
         }
     }
@@ -632,6 +664,7 @@ fn solve_lp(
         }
         Err(good_lp::ResolutionError::Infeasible) => Err(SynthesisError::Infeasible {
             basis: String::new(),
+            reason: String::new(),
             hint: String::new(),
         }),
         Err(good_lp::ResolutionError::Unbounded) => Err(SynthesisError::Solver(
@@ -672,10 +705,11 @@ fn solve_socp(
                 cp.zero(affine(e(0, 0)));
             } else if n == 1 {
                 // ℓ − B ≥ 0.
-                cp.nonneg(&[scale(-1.0, &minus(e(0, 0), mc.limit))]);
+                cp.nonneg(&[scale(-1.0, &minus(e(0, 0), mc.limit + mc.slack))]);
             } else {
                 let s12 = combine(0.5, &affine(e(0, 1)), 0.5, &affine(e(1, 0)));
-                cp.nsd2(&minus(e(0, 0), mc.limit), &s12, &minus(e(1, 1), mc.limit));
+                let limit = mc.limit + mc.slack;
+                cp.nsd2(&minus(e(0, 0), limit), &s12, &minus(e(1, 1), limit));
             }
         }
     }
@@ -719,10 +753,79 @@ fn solve_socp(
         }
         Err(ConeFailure::Infeasible) => Err(SynthesisError::Infeasible {
             basis: String::new(),
+            reason: String::new(),
             hint: String::new(),
         }),
         Err(ConeFailure::Solver(e)) => Err(SynthesisError::Solver(e)),
     }
+}
+
+/// Names the constraint an infeasible LP cannot meet: a branch no coefficient can move that
+/// fails beyond the check's tolerance, else the first point whose rows alone are infeasible,
+/// else condition 3 against condition 1, else the points jointly.
+fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisOptions) -> String {
+    let n = design.n;
+    let columns = design.sys.norm.kind == NormKind::One;
+    let what = |sigma_row: bool, k: usize| {
+        if sigma_row && k > 0 {
+            "condition 3 (μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 on Σ)"
+        } else {
+            "condition 1 (μ(∂F⁺/∂x) ≤ −c̄)"
+        }
+    };
+    for r in rows {
+        for (k, mc) in r.constraints.iter().enumerate() {
+            if mc.equality || design.sys.norm.kind == NormKind::Two {
+                continue;
+            }
+            for b in 0..n {
+                let entry = |o: usize| {
+                    if columns {
+                        &mc.a[o * n + b]
+                    } else {
+                        &mc.a[b * n + o]
+                    }
+                };
+                if (0..n).any(|o| entry(o).depends()) {
+                    continue;
+                }
+                let fixed = entry(b).k
+                    + (0..n)
+                        .filter(|&o| o != b)
+                        .map(|o| entry(o).k.abs())
+                        .sum::<f64>();
+                if fixed > mc.limit + mc.slack.max(1e-9 * mc.limit.abs().max(1.0)) {
+                    return format!(
+                        "{} fails at x = {:?}: its {} {} is {fixed} > {} and no coefficient of the basis changes it",
+                        what(r.sigma, k),
+                        r.x,
+                        if columns { "column" } else { "row" },
+                        b + 1,
+                        mc.limit
+                    );
+                }
+            }
+        }
+    }
+    for r in rows.iter().take(400) {
+        if let Err(SynthesisError::Infeasible { .. }) =
+            solve_lp(design, std::slice::from_ref(r), opts)
+        {
+            return format!(
+                "{} cannot be met at x = {:?} by any u⁺ in the span",
+                what(r.sigma, r.constraints.len() - 1),
+                r.x
+            );
+        }
+    }
+    let plus_only: Vec<PointRows> = rows.iter().filter(|r| !r.sigma).cloned().collect();
+    if plus_only.len() < rows.len() && solve_lp(design, &plus_only, opts).is_ok() {
+        return "condition 3 on Σ cannot be met together with condition 1 on S̄⁺".into();
+    }
+    format!(
+        "condition 1 cannot be met at all {} points of S̄⁺ ∩ C_d at once",
+        plus_only.len()
+    )
 }
 
 /// θ rounded to `digits` significant decimal digits of the largest |θ| (a common quantum,
@@ -830,9 +933,10 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
     let mut effort = 0.0;
     let mut rounds = 0;
     let mut certificate = None;
-    let infeasible = |e: SynthesisError| match e {
+    let infeasible = |e: SynthesisError, rows: &[PointRows]| match e {
         SynthesisError::Infeasible { .. } => SynthesisError::Infeasible {
             basis: opts.basis.to_string(),
+            reason: explain_infeasible(&design, rows, opts),
             hint: if matches!(opts.basis, Basis::Monomials(d) if d < 3) {
                 "; try a richer basis, e.g. monomials:3, or a smaller C_d".into()
             } else {
@@ -849,7 +953,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             theta = vec![0.0; p];
             break;
         }
-        let (th, eff) = solve_lp(&design, &rows, opts).map_err(infeasible)?;
+        let (th, eff) = solve_lp(&design, &rows, opts).map_err(|e| infeasible(e, &rows))?;
         let violations = |set: &[PointRows], t: &[f64]| -> Vec<(f64, usize)> {
             let mut v: Vec<(f64, usize)> = set
                 .iter()
@@ -975,6 +1079,12 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
         .verify_grid
         .min(6.0e4f64.powf(1.0 / d as f64).floor() as usize)
         .max(2);
+    if per < opts.verify_grid {
+        warnings.push(format!(
+            "the check grid was capped at {per} points per axis (at most 6e4 points in {d}-D), not the {} asked for",
+            opts.verify_grid
+        ));
+    }
     let check = analysis::check_conditions(&final_sys, per);
     if let Some(c2) = check.conditions.get(1)
         && !c2.holds
@@ -992,7 +1102,18 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
     {
         certificate = Some(cert);
     }
+    let holds = check.holds
+        && certificate
+            .as_ref()
+            .is_none_or(|c| c.verdict == certify::Verdict::Certified);
+    if check.holds && !holds {
+        warnings.push(format!(
+            "the law holds on the check grid but the certificate says {}: it is not reported as holding",
+            certificate.as_ref().map_or("nothing", |c| c.verdict.as_str())
+        ));
+    }
     Ok(Synthesis {
+        holds,
         u_plus,
         basis: design.basis.clone(),
         theta: (0..m)
