@@ -383,3 +383,40 @@ fn synthesize_two_norm_limits_and_bad_bases() {
     assert_eq!(code, 2);
     assert!(err.contains("x3"), "{err}");
 }
+
+#[test]
+fn non_finite_inputs_are_bad_input_with_the_field_named() {
+    let text = std::fs::read_to_string(EX1).unwrap();
+    let wide = text.replace("x1 = [-10.0, 10.0]", "x1 = [-1e308, 1e308]");
+    assert_ne!(wide, text);
+    let p = temp_scenario("wide.toml", &wide);
+    for cmd in ["check", "certify", "synthesize", "weights"] {
+        let (code, _, err) = run(&[cmd, p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{cmd}: {err}");
+        assert!(err.contains("x1") && err.contains("overflows"), "{cmd}: {err}");
+    }
+    let nan_pair = text.replace("x0 = [1.0, 4.0]", "x0 = [nan, 4.0]");
+    assert_ne!(nan_pair, text);
+    let p = temp_scenario("nan_pair.toml", &nan_pair);
+    let (code, _, err) = run(&["simulate", p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("pairs"), "{err}");
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly_without_a_panic() {
+    use std::io::Read;
+    let mut child = bin()
+        .args(["simulate", EX1, "--x0", "1,4", "--format", "csv", "--t-end", "50", "--dt", "1e-4"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.as_mut().unwrap().read_exact(&mut first).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(141), "{err}");
+}

@@ -165,3 +165,105 @@ x2 = [-1.0, 1.0]
     let e = synthesize(&sc, &opts("1", Objective::SumAbs)).unwrap_err();
     assert!(e.to_string().contains("infeasible"), "{e}");
 }
+
+fn scenario(toml: &str) -> contraction_lab::core::scenario::Scenario {
+    contraction_lab::core::scenario::Scenario::from_toml(toml).unwrap()
+}
+
+#[test]
+fn a_branch_equal_to_the_limit_in_exact_arithmetic_is_not_infeasible() {
+    // Row 1 of μ∞(∂F⁺/∂x) is −1 + 0.2·x2 + 0.2·|x1|, no coefficient moves it, and at
+    // (±1, 2) it is −0.4 exactly but −0.39999999999999997 in floating point.
+    let sc = scenario(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + 0.2*x1*x2", "x2^2 - x2"]
+g = [["0"], ["1"]]
+[measure]
+norm = "inf"
+c_bar = 0.4
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 2.0]
+"#,
+    );
+    let s = synthesize(&sc, &opts("monomials:2", Objective::MaxAbs)).unwrap();
+    assert!(s.check.holds, "{:?}", s.check);
+}
+
+#[test]
+fn a_law_that_fails_between_grid_points_is_refuted_and_refined() {
+    // μ∞ with two inputs: the first LP's law fails off its grids (the true worst μ∞ was
+    // −0.49995 > −0.5); the certificate's local search refutes it and the LP is re-solved.
+    let sc = scenario(
+        r#"
+states = ["x1", "x2"]
+inputs = ["u1", "u2"]
+f = ["0.5*x1 + x2*cos(x1)", "x1 + 0.2*x2^2"]
+g = [["1", "0"], ["0", "1"]]
+[measure]
+norm = "inf"
+c_bar = 0.5
+[region]
+x1 = [-1.5, 1.5]
+x2 = [-1.5, 1.5]
+"#,
+    );
+    let s = synthesize(&sc, &opts("x1, x2, 1", Objective::MaxAbs)).unwrap();
+    let cert = s.certificate.as_ref().unwrap();
+    // Whatever comes out is reported as holding only when it is certified.
+    assert_eq!(s.holds, s.check.holds && cert.verdict == Verdict::Certified);
+    assert_eq!(cert.verdict, Verdict::Certified, "{:?} {:?}", s.u_plus, s.warnings);
+    assert!(cert.elapsed_secs < 5.0);
+}
+
+#[test]
+fn an_uncertified_law_is_not_reported_as_holding() {
+    // u⁺ = −(x2 − 0.3)² vanishes on Σ = {x2 = 0.3}, where 0.3 is not a double: condition 3
+    // (u⁺ ≤ 0 there, with equality) cannot be proved in floating point.
+    let mut sc = scenario(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + 0.2*x1*x2", "x2^2 - x2"]
+g = [["0"], ["1"]]
+[measure]
+norm = "inf"
+c_bar = 0.4
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 2.0]
+"#,
+    );
+    sc.u_plus = Some(vec!["0.6*x2 - x2^2 - 0.09".into()]);
+    let sys = contraction_lab::core::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::certify::certify(
+        &sys,
+        &contraction_lab::core::certify::CertifyOptions::default(),
+    )
+    .unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified);
+}
+
+#[test]
+fn a_capped_check_grid_is_a_visible_warning() {
+    let mut o = opts("x2", Objective::MaxAbs);
+    o.verify_grid = 4001;
+    o.certify = None;
+    let s = synthesize(&shipped("example1"), &o).unwrap();
+    assert!(
+        s.warnings.iter().any(|w| w.contains("capped")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn the_margin_is_designed_for() {
+    // Example 1 with basis {x2}: θ ≤ −10 − margin (column 2 of μ1 is 2·x2 − 6 + θ at x2 = 7).
+    let mut o = opts("x2", Objective::MaxAbs);
+    o.margin = 0.5;
+    let s = synthesize(&shipped("example1"), &o).unwrap();
+    assert_relative_eq!(s.theta[0][0], -10.5, epsilon = 1e-6);
+    o.margin = -1.0;
+    assert!(synthesize(&shipped("example1"), &o).is_err());
+}
