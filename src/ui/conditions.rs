@@ -49,15 +49,15 @@ impl ConditionsView {
             ui.label(title);
             match c.worst {
                 Some(w) => {
-                    let lim = if c.id == 3 {
-                        "0 (relative to ||·||)".to_string()
+                    let text = if c.id == 3 {
+                        format!(
+                            "largest |μ| {w:?} (limit 0, relative to the jump's size) over {} points",
+                            c.points
+                        )
                     } else {
-                        format!("{:.4}", c.limit)
+                        format!("worst μ {w:.5} (limit {:.4}) over {} points", c.limit, c.points)
                     };
-                    ui.label(format!(
-                        "worst {w:.5} (limit {lim}) over {} points",
-                        c.points
-                    ));
+                    ui.label(text);
                 }
                 None => {
                     ui.label("no point of C_d in this set");
@@ -88,6 +88,19 @@ impl ConditionsView {
             Some(c) => ui.label(format!("rate c = min(c₁, c₂) = {c:.4}")),
             None => ui.label("rate: no points"),
         };
+        if r.singular_sigma_points > 0 {
+            ui.colored_label(
+                bad,
+                format!(
+                    "FAIL: ∇H vanishes at {} Σ point(s), first at {:?}: 0 is not a regular value of H, the theorem does not apply",
+                    r.singular_sigma_points,
+                    r.singular_at.clone().unwrap_or_default()
+                ),
+            );
+        }
+        for d in &r.discontinuities {
+            ui.colored_label(bad, format!("FAIL: {d}"));
+        }
         if r.ambiguous_branch_points > 0 {
             ui.label(format!(
                 "{} Σ points where the measure has two active branches (grad H one-sided)",
