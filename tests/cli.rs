@@ -393,7 +393,10 @@ fn non_finite_inputs_are_bad_input_with_the_field_named() {
     for cmd in ["check", "certify", "synthesize", "weights"] {
         let (code, _, err) = run(&[cmd, p.to_str().unwrap()]);
         assert_eq!(code, 2, "{cmd}: {err}");
-        assert!(err.contains("x1") && err.contains("overflows"), "{cmd}: {err}");
+        assert!(
+            err.contains("x1") && err.contains("overflows"),
+            "{cmd}: {err}"
+        );
     }
     let nan_pair = text.replace("x0 = [1.0, 4.0]", "x0 = [nan, 4.0]");
     assert_ne!(nan_pair, text);
@@ -407,13 +410,20 @@ fn non_finite_inputs_are_bad_input_with_the_field_named() {
 fn a_closed_pipe_ends_quietly_without_a_panic() {
     use std::io::Read;
     let mut child = bin()
-        .args(["simulate", EX1, "--x0", "1,4", "--format", "csv", "--t-end", "50", "--dt", "1e-4"])
+        .args([
+            "simulate", EX1, "--x0", "1,4", "--format", "csv", "--t-end", "50", "--dt", "1e-4",
+        ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     let mut first = [0u8; 16];
-    child.stdout.as_mut().unwrap().read_exact(&mut first).unwrap();
+    child
+        .stdout
+        .as_mut()
+        .unwrap()
+        .read_exact(&mut first)
+        .unwrap();
     drop(child.stdout.take());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

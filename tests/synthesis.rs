@@ -213,7 +213,13 @@ x2 = [-1.5, 1.5]
     let cert = s.certificate.as_ref().unwrap();
     // Whatever comes out is reported as holding only when it is certified.
     assert_eq!(s.holds, s.check.holds && cert.verdict == Verdict::Certified);
-    assert_eq!(cert.verdict, Verdict::Certified, "{:?} {:?}", s.u_plus, s.warnings);
+    assert_eq!(
+        cert.verdict,
+        Verdict::Certified,
+        "{:?} {:?}",
+        s.u_plus,
+        s.warnings
+    );
     assert!(cert.elapsed_secs < 5.0);
 }
 

@@ -48,7 +48,8 @@ fn a_broken_expression_shows_inline_and_keeps_the_heatmap() {
     let field = h.get_by_label("f[x2]");
     field.focus();
     field.type_text(" + x3");
-    h.run_steps(3);
+    // The edit is adopted after a pause in typing (EDIT_PAUSE_SECS; a kittest step is 0.25 s).
+    h.run_steps(5);
     h.get_by_label_contains("unknown name `x3`");
     let pg = h.state();
     assert!(pg.editor.error.is_some());
@@ -88,6 +89,67 @@ fn clicking_the_phase_portrait_launches_a_pair() {
         before, after,
         "a click launches a new pair from the clicked point"
     );
+}
+
+#[test]
+fn half_typed_input_never_becomes_the_system_and_errors_leave_with_their_cause() {
+    let mut h = harness();
+    let field = h.get_by_label("f[x2]");
+    field.focus();
+    // Typing at 0.25 s per key: no pause, so nothing is adopted, not even "x2^2 - 6*x2 + ".
+    for c in " + 0.5*x1".chars() {
+        h.get_by_label("f[x2]").type_text(&c.to_string());
+        h.run_steps(1);
+        assert_eq!(
+            h.state().model.system.as_ref().unwrap().scenario.f[1],
+            "x2^2 - 6*x2"
+        );
+    }
+    h.run_steps(4);
+    let pg = h.state();
+    assert_eq!(
+        pg.model.system.as_ref().unwrap().scenario.f[1],
+        "x2^2 - 6*x2 + 0.5*x1"
+    );
+    // The pair was re-run for the edited system.
+    assert!(std::sync::Arc::ptr_eq(
+        &pg.model.pair.as_ref().unwrap().system,
+        pg.model.system.as_ref().unwrap()
+    ));
+    // An error, then its fix: the message goes with its cause.
+    h.get_by_label("f[x2]").type_text(" + x9");
+    h.run_steps(5);
+    assert!(h.state().editor.error.is_some());
+    assert!(h.state().model.status.contains("error"));
+    for _ in 0..5 {
+        h.key_press(egui::Key::Backspace);
+        h.run_steps(1);
+    }
+    h.run_steps(5);
+    let pg = h.state();
+    assert!(pg.editor.error.is_none(), "{:?}", pg.editor.error);
+    assert!(!pg.model.status.contains("error"), "{}", pg.model.status);
+}
+
+#[test]
+fn a_restored_session_is_recomputed_for_its_own_system() {
+    // Save a session whose u⁺ differs from Example 1's, restore it: every panel is the
+    // restored system's, not Example 1's.
+    let mut pg = Playground::default();
+    pg.editor.u_plus = vec!["-5*x2".into()];
+    let saved = serde_json::to_string(&pg).unwrap();
+    let back: Playground = serde_json::from_str(&saved).unwrap();
+    let pg = back.restored();
+    let sys = pg.model.system.as_ref().unwrap();
+    assert_eq!(sys.scenario.u_plus.as_ref().unwrap()[0], "-5*x2");
+    assert!(
+        pg.model
+            .pair
+            .as_ref()
+            .is_some_and(|p| std::sync::Arc::ptr_eq(&p.system, sys))
+    );
+    let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();
+    assert_eq!(truth["scenario"], sys.scenario.name);
 }
 
 #[test]

@@ -369,9 +369,8 @@ impl Scenario {
             }
         }
         let sim = &self.simulation;
-        if !(sim.rtol > 0.0 && sim.atol > 0.0 && sim.dt > 0.0)
-            || !(sim.rtol.is_finite() && sim.atol.is_finite() && sim.dt.is_finite())
-        {
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        if !(positive(sim.rtol) && positive(sim.atol) && positive(sim.dt)) {
             return bad("[simulation] rtol, atol and dt must be positive and finite".into());
         }
         self.norm()?;

@@ -20,19 +20,17 @@ impl App {
         platform: Box<dyn Platform>,
         initial: Option<crate::core::scenario::Scenario>,
     ) -> Self {
-        let mut playground = match &initial {
-            Some(sc) => Playground::with_scenario(sc),
+        let restored = match &initial {
+            Some(_) => None,
             None => cc
                 .storage
-                .and_then(|s| eframe::get_value::<Playground>(s, STORAGE_KEY))
-                .unwrap_or_default(),
+                .and_then(|s| eframe::get_value::<Playground>(s, STORAGE_KEY)),
         };
-        if playground.model.system.is_none() {
-            playground.rebuild();
-            if playground.model.system.is_none() {
-                playground = Playground::default();
-            }
-        }
+        let playground = match (restored, &initial) {
+            (_, Some(sc)) => Playground::with_scenario(sc),
+            (Some(p), None) => Playground::restored(p),
+            (None, None) => Playground::default(),
+        };
         Self {
             playground,
             platform,

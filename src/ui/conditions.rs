@@ -23,6 +23,7 @@ impl ConditionsView {
             ui.spinner();
             return None;
         };
+        super::stale_marker(ui, model, &an.system);
         let r = &an.conditions;
         let mut jump = None;
         let ok = egui::Color32::from_rgb(0, 140, 60);
@@ -55,7 +56,10 @@ impl ConditionsView {
                             c.points
                         )
                     } else {
-                        format!("worst μ {w:.5} (limit {:.4}) over {} points", c.limit, c.points)
+                        format!(
+                            "worst μ {w:.5} (limit {:.4}) over {} points",
+                            c.limit, c.points
+                        )
                     };
                     ui.label(text);
                 }
@@ -91,15 +95,15 @@ impl ConditionsView {
         if r.singular_sigma_points > 0 {
             ui.colored_label(
                 bad,
-                format!(
+                super::plain(&format!(
                     "FAIL: ∇H vanishes at {} Σ point(s), first at {:?}: 0 is not a regular value of H, the theorem does not apply",
                     r.singular_sigma_points,
                     r.singular_at.clone().unwrap_or_default()
-                ),
+                )),
             );
         }
         for d in &r.discontinuities {
-            ui.colored_label(bad, format!("FAIL: {d}"));
+            ui.colored_label(bad, super::plain(&format!("FAIL: {d}")));
         }
         if r.ambiguous_branch_points > 0 {
             ui.label(format!(

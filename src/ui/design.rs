@@ -71,6 +71,9 @@ pub struct DesignState {
     pub synthesis: Option<Result<Synthesis, String>>,
     /// A synthesis running on a worker thread.
     pub synthesis_rx: Option<std::sync::mpsc::Receiver<Result<Synthesis, String>>>,
+    /// The system generation the running synthesis was started for: a result for an older
+    /// system is not applied.
+    pub synthesis_for: u64,
     /// The last weight search.
     pub weights: Option<Result<WeightSearch, String>>,
     /// A running largest-box search.
@@ -85,7 +88,17 @@ impl DesignState {
         self.certifier.is_some() || self.synthesis_rx.is_some() || self.grower.is_some()
     }
 
-    /// Drops results that belong to another system.
+    /// Forgets every result (a new scenario was loaded): the law, weights, boxes and
+    /// certificate of the previous one must not stay beside it.
+    pub fn clear_results(&mut self) {
+        self.invalidate();
+        self.synthesis = None;
+        self.synthesis_rx = None;
+        self.weights = None;
+        self.generation += 1;
+    }
+
+    /// Drops results that belong to another system (an edit: the certificate, the boxes).
     pub fn invalidate(&mut self) {
         self.certifier = None;
         self.grower = None;

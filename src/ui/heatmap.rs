@@ -78,6 +78,7 @@ impl HeatmapView {
         // system is shown once its analysis arrives).
         let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
+        super::stale_marker(ui, model, &sys);
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let mu_name = format!(
             "μ{}",

@@ -146,6 +146,24 @@ pub fn simulate_pair(system: &Arc<System>, x0: &[f64], y0: &[f64], t_end: f64) -
     }
 }
 
+/// Marks a view whose results are for an older system than the one in the editor (its
+/// analysis is still running): "updating…", so that no stale panel passes for current.
+pub fn stale_marker(ui: &mut egui::Ui, model: &Model, shown: &Arc<System>) {
+    let current = model.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, shown));
+    if !current {
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            "updating… (this panel still shows the previous system)",
+        );
+    }
+}
+
+/// How long the editor waits after the last keystroke before the edit becomes the system.
+pub const EDIT_PAUSE_SECS: f64 = 0.35;
+
+/// The status line while the editor holds an error.
+const EDIT_ERROR: &str = "the last edit has an error; the views show the last good system";
+
 /// The playground: editor, views and the background work behind them.
 #[derive(serde::Deserialize, serde::Serialize)]
 #[serde(default)]
@@ -201,6 +219,13 @@ pub struct Model {
     pub status: String,
     /// The scenario name last shown as the title.
     pub title: String,
+    /// Bumped every time `system` is replaced: results carry the generation (or the system)
+    /// they were computed for, and anything older is marked or hidden.
+    pub system_generation: u64,
+    /// When the editor was last changed, while that edit waits to be adopted.
+    edit_since: Option<f64>,
+    /// What was last published through `Platform::report` (only changes are sent).
+    published: std::collections::BTreeMap<&'static str, String>,
     generation: u64,
     requested: Option<(Slice, usize, usize)>,
     local_job: Option<AnalysisJob>,
@@ -245,6 +270,19 @@ impl Playground {
         p
     }
 
+    /// A playground deserialised from a saved session: its live state is whatever the
+    /// deserialiser filled in (the default scenario's), so it is dropped and the restored
+    /// editor is compiled, analysed and simulated afresh; a session that no longer compiles
+    /// falls back to the default scenario.
+    pub fn restored(mut self) -> Self {
+        self.model = Model::default();
+        self.rebuild();
+        if self.model.system.is_none() {
+            return Self::default();
+        }
+        self
+    }
+
     /// Re-reads the editor: on success the new system replaces the old one and analysis is
     /// requested; on failure the error stays on the field and the old views stay.
     pub fn rebuild(&mut self) {
@@ -255,6 +293,10 @@ impl Playground {
         {
             Ok((_, sys)) => {
                 self.editor.error = None;
+                if self.model.status.starts_with(EDIT_ERROR) {
+                    self.model.status.clear();
+                }
+                self.model.system_generation += 1;
                 self.model.design.invalidate();
                 let sys = Arc::new(sys);
                 let slice = self
@@ -269,8 +311,7 @@ impl Playground {
                 self.rerun_pair(&sys);
             }
             Err(e) => {
-                self.model.status =
-                    "the last edit has an error; the views show the last good system".into();
+                self.model.status = EDIT_ERROR.into();
                 self.editor.error = Some(editor::FieldError::from(e));
             }
         }
@@ -293,6 +334,7 @@ impl Playground {
             s.c_bar = c_bar;
             s.scenario.measure.c_bar = c_bar;
             let s = Arc::new(s);
+            self.model.system_generation += 1;
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
                 a2.system = Arc::clone(&s);
@@ -302,7 +344,8 @@ impl Playground {
                 a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
                 self.model.analysis = Some(Arc::new(a2));
             }
-            self.model.system = Some(s);
+            self.model.system = Some(Arc::clone(&s));
+            self.rerun_pair(&s);
             if let Some((slice, nx, ny)) = self.model.requested.clone() {
                 self.request(slice, nx, ny);
             }
@@ -426,7 +469,7 @@ impl Playground {
         if let Some(c) = &mut self.model.design.certifier
             && c.step_for(0.008)
         {
-            self.finish_certificate(platform);
+            self.finish_certificate();
         }
         let done = self
             .model
@@ -446,10 +489,9 @@ impl Playground {
         }
     }
 
-    fn finish_certificate(&mut self, platform: &dyn Platform) {
+    fn finish_certificate(&mut self) {
         if let Some(c) = self.model.design.certifier.take() {
             let cert = c.finish();
-            platform.report("certificate", cert.verdict.as_str());
             self.model.status = format!(
                 "certificate: {} ({} certified, {} undecided boxes)",
                 cert.verdict.as_str(),
@@ -465,7 +507,7 @@ impl Playground {
     pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
         use crate::core::synthesis::{Basis, SynthesisOptions, synthesize};
         match action {
-            design::DesignAction::Stop => self.finish_certificate(platform),
+            design::DesignAction::Stop => self.finish_certificate(),
             design::DesignAction::Weights => {
                 self.model.design.weights = self.model.system.as_ref().map(|sys| {
                     crate::core::weights::search_weights(sys, 61).map_err(|e| e.to_string())
@@ -525,10 +567,7 @@ impl Playground {
                     Err(e) => self.model.design.largest = Some(Err(e.to_string())),
                 }
             }
-            design::DesignAction::Certify => {
-                platform.report("certificate", "running");
-                self.start_certificate();
-            }
+            design::DesignAction::Certify => self.start_certificate(),
             design::DesignAction::Synthesize => {
                 let sc = match self.editor.to_scenario() {
                     Ok(sc) => sc,
@@ -552,6 +591,7 @@ impl Playground {
                     certify: None,
                     ..Default::default()
                 };
+                self.model.design.synthesis_for = self.model.system_generation;
                 let run = move || synthesize(&sc, &opts).map_err(|e| e.to_string());
                 // Through a slot, so that a platform without threads runs it here instead.
                 let slot = Arc::new(std::sync::Mutex::new(Some(run)));
@@ -579,22 +619,23 @@ impl Playground {
         r: Result<crate::core::synthesis::Synthesis, String>,
         platform: &dyn Platform,
     ) {
+        if self.model.design.synthesis_for != self.model.system_generation {
+            // The system changed while the LP ran: its law is for another system.
+            self.model.status =
+                "a synthesis finished for a system that has changed since; it was discarded".into();
+            return;
+        }
         match &r {
             Ok(s) => {
                 platform.report("synthesis", &s.u_plus.join("; "));
-                platform.report("certificate", "running");
             }
             Err(e) => platform.report("synthesis", &format!("error: {e}")),
         }
         match &r {
             Ok(s) => {
                 self.editor.u_plus = s.u_plus.clone();
+                // Recompiles, re-analyses and re-runs the pair with the new law.
                 self.rebuild();
-                // The pair on screen is re-run with the new law (decay, effort).
-                if let Some(p) = &self.model.pair {
-                    let (x0, y0) = (p.x.initial.clone(), p.y.initial.clone());
-                    self.launch_pair(&x0, &y0);
-                }
                 self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
                 self.start_certificate();
             }
@@ -641,6 +682,69 @@ impl Playground {
             Err(mpsc::TryRecvError::Disconnected) => {
                 self.model.running = false;
                 self.model.receiver = None;
+            }
+        }
+    }
+
+    /// What each panel shows, as key/value pairs (published through [`Platform::report`];
+    /// on the web, `data-*` attributes on `<body>`, which the browser test reads): the system
+    /// on screen and its generation, whether the analysis, conditions and pair shown are for
+    /// it, their verdicts, the certificate and the last synthesis.
+    pub fn panel_truth(&self) -> Vec<(&'static str, String)> {
+        let m = &self.model;
+        let current = |s: &Arc<System>| m.system.as_ref().is_some_and(|c| Arc::ptr_eq(c, s));
+        let mut out = vec![
+            (
+                "scenario",
+                m.system
+                    .as_ref()
+                    .map_or(String::new(), |s| s.scenario.name.clone()),
+            ),
+            ("states", m.system.as_ref().map_or(0, |s| s.n).to_string()),
+            ("system-generation", m.system_generation.to_string()),
+        ];
+        let (analysis, conditions) = match &m.analysis {
+            None => ("none".to_string(), "none".to_string()),
+            Some(a) if !current(&a.system) => ("updating".into(), "updating".into()),
+            Some(a) => (
+                format!("{} states, {}", a.system.n, a.system.scenario.name),
+                if a.conditions.holds { "holds" } else { "fails" }.into(),
+            ),
+        };
+        out.push(("analysis", analysis));
+        out.push(("conditions", conditions));
+        let pair = match &m.pair {
+            None => "none".to_string(),
+            Some(p) if !current(&p.system) => "updating".into(),
+            Some(p) => format!(
+                "x0={:?} y0={:?} bound={}",
+                p.starts[0],
+                p.starts[1],
+                match p.closed.1.violated_at {
+                    Some(t) => format!("violated at t={t}"),
+                    None => "holds".into(),
+                }
+            ),
+        };
+        out.push(("pair", pair));
+        let certificate = if m.design.certifier.is_some() {
+            "running".to_string()
+        } else {
+            m.design
+                .certificate
+                .as_ref()
+                .map_or("none".into(), |c| c.verdict.as_str().to_string())
+        };
+        out.push(("certificate", certificate));
+        out
+    }
+
+    /// Sends what changed in [`Self::panel_truth`] since the last frame.
+    fn publish(&mut self, platform: &dyn Platform) {
+        for (key, value) in self.panel_truth() {
+            if self.model.published.get(key) != Some(&value) {
+                platform.report(key, &value);
+                self.model.published.insert(key, value);
             }
         }
     }
@@ -718,10 +822,25 @@ impl Playground {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let change = self.editor.ui(ui, self.model.system.as_deref());
+                    let now = ui.input(|i| i.time);
                     match change {
                         editor::Change::None => {}
                         editor::Change::CBar(c) => self.set_c_bar(c),
-                        editor::Change::System => self.rebuild(),
+                        // Adopted after a pause in typing (or on Enter), so that half-typed
+                        // input never becomes the system.
+                        editor::Change::System => self.model.edit_since = Some(now),
+                    }
+                    if let Some(since) = self.model.edit_since {
+                        let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+                        if enter || now - since >= EDIT_PAUSE_SECS {
+                            self.model.edit_since = None;
+                            self.rebuild();
+                        } else {
+                            ui.ctx()
+                                .request_repaint_after(std::time::Duration::from_secs_f64(
+                                    EDIT_PAUSE_SECS - (now - since),
+                                ));
+                        }
                     }
                 });
             });
@@ -752,6 +871,7 @@ impl Playground {
             self.view_ui(ui, self.tab);
             self.model.view_rect = Some(egui::Rect::from_min_max(top, ui.min_rect().max));
         });
+        self.publish(platform);
         if self.busy() {
             ui.ctx().request_repaint();
         }
@@ -908,6 +1028,7 @@ impl Playground {
         self.editor = editor::SystemEditor::from_scenario(sc);
         self.model.requested = None;
         self.model.pair = None;
+        self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();
         self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
         // Compiles it, requests its analysis and simulates its first pair.

@@ -120,6 +120,7 @@ impl PhaseView {
         };
         let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
+        super::stale_marker(ui, model, &sys);
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
         ui.horizontal(|ui| {
