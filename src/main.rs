@@ -116,6 +116,7 @@ mod native {
 fn main() {
     use eframe::wasm_bindgen::JsCast as _;
     eframe::WebLogger::init(log::LevelFilter::Warn).ok();
+    web::show_panics();
     wasm_bindgen_futures::spawn_local(async {
         let Some(document) = web_sys::window().and_then(|w| w.document()) else {
             return;
@@ -160,11 +161,74 @@ mod web {
     /// No threads: jobs advance a few rows per frame. Links in the URL hash, files as downloads.
     pub struct WebPlatform;
 
-    /// The scenario in `#scenario=…`, if any and valid.
+    /// A panic anywhere shows its message over the canvas with a reload button (and in the
+    /// console, and as `data-panic` on `<body>`), instead of a frozen page.
+    pub fn show_panics() {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            previous(info);
+            let message = info.to_string();
+            let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+                return;
+            };
+            if let Some(body) = document.body() {
+                let _ = body.set_attribute("data-panic", &message);
+                if let Ok(div) = document.create_element("div") {
+                    div.set_id("panic");
+                    let escaped = message
+                        .replace('&', "&amp;")
+                        .replace('<', "&lt;")
+                        .replace('>', "&gt;");
+                    div.set_inner_html(&format!(
+                        "<p><strong>contraction-lab stopped with an internal error.</strong> The page cannot continue; reload it to start again (your last saved session is kept).</p><pre>{escaped}</pre><button onclick=\"location.reload()\">Reload</button>"
+                    ));
+                    let _ = body.append_child(&div);
+                }
+            }
+        }));
+    }
+
+    /// The scenario a URL hash names: `#scenario=…` (a shared link) or `#preset=STEM` (a
+    /// shipped scenario), as (name, TOML text).
+    fn scenario_text_from_hash(hash: &str) -> Option<(String, String)> {
+        if let Some(stem) = hash.strip_prefix("#preset=") {
+            return contraction_lab::core::reference::SHIPPED
+                .iter()
+                .find(|(s, _)| *s == stem)
+                .map(|(s, t)| (format!("preset {s}"), (*t).to_string()));
+        }
+        let text = decode_scenario(hash.strip_prefix("#scenario=")?)?;
+        Some(("the shared link".into(), text))
+    }
+
+    thread_local! {
+        /// The URL hash last seen, to open a scenario when it changes.
+        static LAST_HASH: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+    }
+
+    /// A scenario named by a hash that changed since the last call (the first call only
+    /// records the hash: the page opened with it already).
+    fn scenario_from_hash_change() -> Option<(String, String)> {
+        let hash = web_sys::window()?.location().hash().ok()?;
+        let changed = LAST_HASH.with(|h| {
+            let mut h = h.borrow_mut();
+            let first = h.is_none();
+            let changed = h.as_deref() != Some(hash.as_str());
+            *h = Some(hash.clone());
+            changed && !first
+        });
+        if changed {
+            scenario_text_from_hash(&hash)
+        } else {
+            None
+        }
+    }
+
+    /// The scenario in `#scenario=…` or `#preset=…`, if any and valid.
     pub fn scenario_from_url() -> Option<Scenario> {
         let hash = web_sys::window()?.location().hash().ok()?;
-        let encoded = hash.strip_prefix("#scenario=")?;
-        let text = decode_scenario(encoded)?;
+        LAST_HASH.with(|h| *h.borrow_mut() = Some(hash.clone()));
+        let (_, text) = scenario_text_from_hash(&hash)?;
         match Scenario::from_toml(&text) {
             Ok(sc) => Some(sc),
             Err(e) => {
@@ -199,6 +263,9 @@ mod web {
             location
                 .set_hash(&format!("scenario={}", encode_scenario(scenario_toml)))
                 .ok()?;
+            // The hash now names what is on screen: not a change to open.
+            let hash = location.hash().ok();
+            LAST_HASH.with(|h| *h.borrow_mut() = hash);
             location.href().ok()
         }
 
@@ -258,7 +325,10 @@ mod web {
         }
 
         fn take_picked(&self) -> Option<(String, String)> {
-            PICKED.with(|p| p.borrow_mut().take())
+            // A file the user picked, or a scenario a changed URL hash names.
+            PICKED
+                .with(|p| p.borrow_mut().take())
+                .or_else(scenario_from_hash_change)
         }
     }
 

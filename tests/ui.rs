@@ -343,3 +343,23 @@ fn grow_box_and_weight_search_report_in_the_design_panel() {
     assert!(matches!(h.state().model.design.weights, Some(Ok(_))));
     h.get_by_label_contains("area gained");
 }
+
+#[test]
+fn the_axis_picker_changes_what_both_plots_show() {
+    use contraction_lab::core::reference::shipped;
+    let mut h = harness();
+    h.state_mut().load(&shipped("three_state"));
+    h.run_steps(4);
+    // Vertical = x3: x2 becomes the fixed slider, the plots show x1–x3.
+    h.state_mut().editor.axes = [0, 2];
+    h.state_mut().rebuild();
+    h.run_steps(4);
+    let pg = h.state();
+    let a = pg.model.analysis.as_ref().unwrap();
+    assert_eq!((a.slice.ax, a.slice.ay), (0, 2));
+    assert_eq!(a.slice.y, a.system.scenario.range(2));
+    assert!(std::sync::Arc::ptr_eq(
+        &a.system,
+        pg.model.system.as_ref().unwrap()
+    ));
+}

@@ -102,6 +102,39 @@ try {
   if (png.length < 1000 || png.toString("latin1", 1, 4) !== "PNG") fail("the exported file is not a PNG");
   console.log(`Ctrl+E downloaded ${dl.suggestedFilename()} (${png.readUInt32BE(16)}×${png.readUInt32BE(20)} px)`);
 
+  // Switching presets between 2 and 3 states (#preset=STEM in the URL opens a shipped
+  // scenario) with the pointer on the heatmap: at every sample, each panel published on
+  // <body> is either for the system on screen or says "updating" — never another system —
+  // and nothing panics.
+  const truth = () => page.evaluate(() => ({ ...document.body.dataset }));
+  const presets = [["three_state", 3], ["example1", 2], ["three_state", 3], ["damped_pendulum", 2]];
+  for (const [stem, n] of presets) {
+    await page.evaluate((s) => { location.hash = "#preset=" + s; }, stem);
+    const started = Date.now();
+    let settled = null;
+    while (Date.now() - started < 60000) {
+      await page.mouse.move(700 + Math.random() * 40, 420 + Math.random() * 40);
+      await sleep(100);
+      const t = await truth();
+      if (t.panic) fail(`panic after #preset=${stem}: ${t.panic}`);
+      for (const key of ["analysis", "conditions", "pair"]) {
+        if (t[key] === undefined) fail(`data-${key} is not published`);
+      }
+      if (!["updating", "none"].includes(t.analysis)) {
+        if (!t.analysis.startsWith(`${t.states} states, ${t.scenario}`)) {
+          fail(`#preset=${stem}: the heatmap shows "${t.analysis}" beside the system "${t.scenario}" (${t.states} states)`);
+        }
+      }
+      if (Number(t.states) === n && t.analysis.startsWith(`${n} states`) && t.pair !== "updating") {
+        settled = t;
+        break;
+      }
+    }
+    if (!settled) fail(`#preset=${stem}: the panels never showed the ${n}-state system (${JSON.stringify(await truth())})`);
+    console.log(`#preset=${stem}: ${settled.analysis}; conditions ${settled.conditions}; pair ${settled.pair} (${Date.now() - started} ms)`);
+  }
+  writeFileSync(join(out, "browser-presets.png"), await page.screenshot());
+
   // A shared link opens its scenario.
   const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");
   const page2 = await browser.newPage({ viewport: { width: 1400, height: 860 } });

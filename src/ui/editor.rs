@@ -274,11 +274,14 @@ impl SystemEditor {
         Ok(sc)
     }
 
-    /// Keeps a requested slice valid for a (possibly new) system.
+    /// Keeps a requested slice valid for a (possibly new) system: the fixed values follow
+    /// the editor; a change of plotted axes starts from the new axes' ranges (the old window
+    /// was in other coordinates).
     pub fn adjust_slice(&self, mut s: Slice, sys: &System) -> Slice {
         let fresh = Slice::from_system(sys);
-        s.ax = fresh.ax;
-        s.ay = fresh.ay;
+        if (s.ax, s.ay) != (fresh.ax, fresh.ay) {
+            return fresh;
+        }
         s.base = fresh.base;
         s
     }

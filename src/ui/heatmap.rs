@@ -33,6 +33,9 @@ pub struct HeatmapView {
     marker: Option<[f64; 2]>,
     #[serde(skip)]
     bounds_set: bool,
+    /// The plotted axes of the last frame: new axes reset the plot bounds.
+    #[serde(skip)]
+    drawn_axes: Option<(usize, usize)>,
     #[serde(skip)]
     hover: Option<PointReport>,
 }
@@ -50,6 +53,7 @@ impl Default for HeatmapView {
             jump: None,
             marker: None,
             bounds_set: false,
+            drawn_axes: None,
             hover: None,
         }
     }
@@ -214,6 +218,9 @@ impl HeatmapView {
         let jump = self.jump.take();
         if let Some(j) = &jump {
             self.marker = Some([j[ax], j[ay]]);
+        }
+        if self.drawn_axes.replace((an.slice.ax, an.slice.ay)) != Some((an.slice.ax, an.slice.ay)) {
+            self.bounds_set = false;
         }
         let reset = !self.bounds_set;
         self.bounds_set = true;

@@ -297,6 +297,8 @@ impl Playground {
                     self.model.status.clear();
                 }
                 self.model.system_generation += 1;
+                // A window the views asked for was in the old system's coordinates.
+                self.model.want_window = None;
                 self.model.design.invalidate();
                 let sys = Arc::new(sys);
                 let slice = self

@@ -29,6 +29,9 @@ pub struct PhaseView {
     pub nullclines: bool,
     #[serde(skip)]
     bounds_set: bool,
+    /// The plotted axes of the last frame: new axes reset the plot bounds.
+    #[serde(skip)]
+    drawn_axes: Option<(usize, usize)>,
 }
 
 impl Default for PhaseView {
@@ -37,6 +40,7 @@ impl Default for PhaseView {
             closed_loop: true,
             nullclines: true,
             bounds_set: false,
+            drawn_axes: None,
         }
     }
 }
@@ -163,6 +167,9 @@ impl PhaseView {
                 origins.push([x[ax] - 0.5 * vx * s * cw, x[ay] - 0.5 * vy * s * chh]);
                 tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
             }
+        }
+        if self.drawn_axes.replace((an.slice.ax, an.slice.ay)) != Some((an.slice.ax, an.slice.ay)) {
+            self.bounds_set = false;
         }
         let reset = !self.bounds_set;
         self.bounds_set = true;
