@@ -1219,8 +1219,24 @@ impl Quantities {
                     b[i] = x[i];
                 }
             }
-            if let Some(cx) = self.proved_sigma_violation(&a, &b, i, e) {
-                return Some(cx);
+            // Near Σ, H's point enclosures straddle 0 (rounding): widen the bracket around
+            // the located point until its ends have provably opposite signs.
+            let (lo_end, hi_end) = (bx[i].lo, bx[i].hi);
+            let centre = 0.5 * (a[i] + b[i]);
+            let mut half = (b[i] - a[i])
+                .abs()
+                .max(f64::EPSILON * centre.abs().max(1e-300));
+            for _ in 0..64 {
+                let (mut pa, mut pb) = (a.clone(), b.clone());
+                pa[i] = (centre - half).max(lo_end);
+                pb[i] = (centre + half).min(hi_end);
+                if let Some(cx) = self.proved_sigma_violation(&pa, &pb, i, e) {
+                    return Some(cx);
+                }
+                if pa[i] <= lo_end && pb[i] >= hi_end {
+                    break;
+                }
+                half *= 4.0;
             }
         }
         None
@@ -1446,6 +1462,9 @@ impl Certifier {
                 .violation_at(&centre, &mut self.work)
                 .or_else(|| self.q.sigma_violation(&p.bx, &mut self.work));
             let violated = violation.is_some();
+            // A violation of condition 3 lives on Σ (measure zero): no sub-box fails
+            // everywhere, so like a structural obstacle it stops splitting at the floor.
+            let on_sigma = violation.as_ref().is_some_and(|c| c.condition == 3);
             if let Some(cx) = violation
                 && self.counterexample.is_none()
             {
@@ -1465,9 +1484,13 @@ impl Certifier {
             // go away by splitting: stop once the box is small (2⁻¹⁰ of C_d per axis).
             let structural_floor = 10 * self.axes.len() as u32;
             let structural = j.obstacle.is_some_and(Obstacle::structural);
+            // A box holding a proved violation on Σ is refined less (2⁻⁶ per axis): enough
+            // to draw where Σ fails.
+            let sigma_floor = 6 * self.axes.len() as u32;
             if p.depth >= self.opts.max_depth
                 || self.axes.is_empty()
                 || (structural && p.depth >= structural_floor)
+                || (on_sigma && p.depth >= sigma_floor)
             {
                 let v = if violated {
                     Verdict::Counterexample

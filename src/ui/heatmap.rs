@@ -1,5 +1,6 @@
-//! The μ heatmap: μ(∂f/∂x) + c_bar (or the closed loop μ(∂F±/∂x) + c_bar) over the window, S+ red,
-//! S- blue, Σ as a curve, C_d outlined, undefined points magenta, a colour bar with −c_bar marked.
+//! The μ heatmap: μ(∂f/∂x) (or the closed loop μ(∂F±/∂x)) over the window, coloured around
+//! the threshold −c_bar (S+ red, S- blue), Σ as a curve, C_d outlined, undefined points
+//! magenta, a colour bar with −c_bar marked; a constant map says so.
 
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint, Points};
 
@@ -36,6 +37,9 @@ pub struct HeatmapView {
     /// The plotted axes of the last frame: new axes reset the plot bounds.
     #[serde(skip)]
     drawn_axes: Option<(usize, usize)>,
+    /// μ's value when the map is constant over the window.
+    #[serde(skip)]
+    constant: Option<f64>,
     #[serde(skip)]
     hover: Option<PointReport>,
 }
@@ -54,6 +58,7 @@ impl Default for HeatmapView {
             marker: None,
             bounds_set: false,
             drawn_axes: None,
+            constant: None,
             hover: None,
         }
     }
@@ -83,6 +88,11 @@ impl HeatmapView {
         let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
         super::stale_marker(ui, model, &sys);
+        if let Some(v) = self.constant {
+            ui.label(format!(
+                "the map is constant: μ = {v} over the whole window"
+            ));
+        }
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let mu_name = format!(
             "μ{}",
@@ -94,9 +104,15 @@ impl HeatmapView {
         );
         ui.horizontal(|ui| {
             ui.strong(if self.closed_loop {
-                format!("{mu_name}(∂F±/∂x) + c_bar, closed loop")
+                format!(
+                    "{mu_name}(∂F±/∂x), closed loop: blue below −c_bar = {}",
+                    -sys.c_bar
+                )
             } else {
-                format!("{mu_name}(∂f/∂x) + c_bar, open loop")
+                format!(
+                    "{mu_name}(∂f/∂x), open loop: blue below −c_bar = {}",
+                    -sys.c_bar
+                )
             });
             ui.separator();
             ui.checkbox(&mut self.closed_loop, "closed loop");
@@ -136,6 +152,12 @@ impl HeatmapView {
                 an.mu_open.values.iter().map(|v| v + c).collect()
             };
             self.scale = colormap::scale_for(&vals);
+            let finite = vals.iter().copied().filter(|v| v.is_finite());
+            let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+            // A constant map would be one flat colour: say so instead of leaving a blank.
+            self.constant = (lo == hi).then_some(lo - c);
             let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
             let mut pixels = Vec::with_capacity(nx * ny);
             // Texture rows go top to bottom; grid rows bottom (ymin) to top.
@@ -261,7 +283,12 @@ impl HeatmapView {
                     (slice.x[1] - slice.x[0]) as f32,
                     (slice.y[1] - slice.y[0]) as f32,
                 );
-                pui.image(PlotImage::new("μ + c_bar", tex_id, centre, size));
+                pui.image(PlotImage::new(
+                    format!("{mu_name} map"),
+                    tex_id,
+                    centre,
+                    size,
+                ));
                 if let Some(rect) = &largest {
                     pui.line(
                         Line::new("largest certified box", rect.clone())
