@@ -1,4 +1,4 @@
-//! The pure math core: no egui, eframe or wgpu here (checked by `tests/layering.rs`).
+//! The pure math core: no egui, eframe or wgpu here (checked by `tests/it/layering.rs`).
 //!
 //! Layers, bottom up: [`expr`] (parse, differentiate, compile) → [`measure`] (matrix
 //! measures) → [`scenario`] (TOML) → [`system`] (compiled F±, Jacobians, H) → [`analysis`]

@@ -1,0 +1,13 @@
+//! The one integration-test binary (linking egui, wgpu and clarabel once instead of once per
+//! file): a module per area.
+
+mod certify;
+mod cli;
+mod interval_properties;
+mod layering;
+mod paper_examples;
+mod properties;
+mod render;
+mod simulator;
+mod synthesis;
+mod ui;
