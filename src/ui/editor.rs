@@ -63,6 +63,9 @@ pub struct SystemEditor {
     pub name: String,
     /// Description.
     pub description: String,
+    /// Whether the description is shown as an editable field.
+    #[serde(skip)]
+    pub editing_description: bool,
     /// State names, comma-separated.
     pub states: String,
     /// Input names, comma-separated.
@@ -152,6 +155,7 @@ impl SystemEditor {
         Self {
             name: sc.name.clone(),
             description: sc.description.clone(),
+            editing_description: false,
             states: sc.states.join(", "),
             inputs: sc.inputs.join(", "),
             f: sc.f.clone(),
@@ -342,9 +346,28 @@ impl SystemEditor {
         let mut change = Change::None;
         let mut sys_changed = false;
         ui.heading("System");
-        ui.label(egui::RichText::new(super::plain(&self.name)).strong());
-        if !self.description.is_empty() {
-            ui.label(egui::RichText::new(super::plain(&self.description)).small());
+        // The name and description are the scenario's own: Save and Export follow them.
+        ui.horizontal(|ui| {
+            let l = ui.label("name");
+            sys_changed |= ui
+                .text_edit_singleline(&mut self.name)
+                .labelled_by(l.id)
+                .changed();
+        });
+        ui.horizontal(|ui| {
+            ui.label("description");
+            ui.toggle_value(&mut self.editing_description, "edit");
+        });
+        if self.editing_description {
+            sys_changed |= ui
+                .add(
+                    egui::TextEdit::multiline(&mut self.description)
+                        .desired_rows(2)
+                        .desired_width(f32::INFINITY),
+                )
+                .changed();
+        } else if !self.description.is_empty() {
+            ui.label(super::plain(&self.description));
         }
         if let Some(e) = &self.error
             && e.field.is_empty()

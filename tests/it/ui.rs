@@ -363,3 +363,24 @@ fn the_axis_picker_changes_what_both_plots_show() {
         pg.model.system.as_ref().unwrap()
     ));
 }
+
+#[test]
+fn the_scenario_name_and_description_follow_edits() {
+    let mut h = harness();
+    let field = h.get_by_label("name");
+    field.focus();
+    field.type_text(" (my variant)");
+    h.run_steps(5);
+    let pg = h.state();
+    let name = &pg.model.system.as_ref().unwrap().scenario.name;
+    assert!(name.ends_with("(my variant)"), "{name}");
+    let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();
+    assert_eq!(&truth["scenario"], name);
+    assert!(
+        pg.editor
+            .to_scenario()
+            .unwrap()
+            .name
+            .ends_with("(my variant)")
+    );
+}
