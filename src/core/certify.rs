@@ -176,6 +176,16 @@ pub enum CertifyError {
     /// δ not positive-or-zero and finite.
     #[error("delta must be finite and ≥ 0, got {0}")]
     Delta(f64),
+    /// Theorem 3 proves a positive rate: c̄ − δ must be > 0.
+    #[error(
+        "the certified rate c̄ − δ = {c_bar} − {delta} must be positive (Theorem 3 needs c > 0)"
+    )]
+    Rate {
+        /// c̄.
+        c_bar: f64,
+        /// δ.
+        delta: f64,
+    },
 }
 
 /// The branches of μ(A) as expressions, μ = max over them; `exact` is false when the max
@@ -283,36 +293,79 @@ fn transformed(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> Vec<No
         }
         return out;
     }
-    let Some((w, wi)) = norm.weight() else {
+    let Some((w, _)) = norm.weight() else {
         return a.to_vec();
     };
+    let wi = inverse_constants(graph, norm, n);
     // T = W A, then T W⁻¹.
-    let lin = |graph: &mut Graph, terms: Vec<(f64, NodeId)>| -> NodeId {
-        let mut acc = graph.constant(0.0);
-        for (c, e) in terms {
-            if c != 0.0 {
-                let k = graph.constant(c);
-                let t = graph.mul(k, e);
-                acc = graph.add(acc, t);
-            }
-        }
-        acc
-    };
     let mut wa = Vec::with_capacity(n * n);
     for i in 0..n {
         for j in 0..n {
-            let terms = (0..n).map(|k| (w[i * n + k], a[k * n + j])).collect();
-            wa.push(lin(graph, terms));
+            wa.push(linear(graph, (0..n).map(|k| (w[i * n + k], a[k * n + j]))));
         }
     }
     let mut out = Vec::with_capacity(n * n);
     for i in 0..n {
         for j in 0..n {
-            let terms = (0..n).map(|k| (wi[k * n + j], wa[i * n + k])).collect();
-            out.push(lin(graph, terms));
+            out.push(linear_nodes(
+                graph,
+                (0..n).map(|k| (wi[k * n + j], wa[i * n + k])),
+            ));
         }
     }
     out
+}
+
+/// The entries of W⁻¹ for the (float) weight W as constants enclosing the exact inverse of
+/// that W: with X the float inverse and R = I − W X in interval arithmetic, ‖R‖∞ = ρ < 1
+/// gives W⁻¹ = X (I − R)⁻¹ within ‖X‖∞ ρ/(1 − ρ) of X entrywise. So the norm certified is
+/// exactly |x| = |W x|, not one whose inverse was rounded.
+fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
+    let Some((w, x)) = norm.weight() else {
+        return Vec::new();
+    };
+    let iv = Interval::point;
+    let mut rho = Interval::point(0.0);
+    let mut x_norm = Interval::point(0.0);
+    for i in 0..n {
+        let (mut row_r, mut row_x) = (Interval::point(0.0), Interval::point(0.0));
+        for j in 0..n {
+            let mut wx = Interval::point(0.0);
+            for k in 0..n {
+                wx = wx + iv(w[i * n + k]) * iv(x[k * n + j]);
+            }
+            let r = iv(if i == j { 1.0 } else { 0.0 }) - wx;
+            row_r = row_r + r.abs();
+            row_x = row_x + iv(x[i * n + j]).abs();
+        }
+        rho = rho.max(row_r);
+        x_norm = x_norm.max(row_x);
+    }
+    let radius = if rho.hi < 0.5 {
+        (x_norm * Interval::point(rho.hi) / (Interval::point(1.0) - Interval::point(rho.hi))).hi
+    } else {
+        f64::INFINITY
+    };
+    (0..n * n)
+        .map(|k| {
+            let c = x[k];
+            let exact = Interval::new((iv(c) - iv(radius)).lo, (iv(c) + iv(radius)).hi);
+            graph.enclosed_constant(c, exact)
+        })
+        .collect()
+}
+
+/// Σ c_k e_k for constant nodes c_k.
+fn linear_nodes(graph: &mut Graph, terms: impl Iterator<Item = (NodeId, NodeId)>) -> NodeId {
+    let mut acc = graph.constant(0.0);
+    for (c, e) in terms {
+        if graph.as_const(c) != Some(0.0) || graph.const_enclosure(c) != Some(Interval::point(0.0))
+        {
+            let t = graph.mul(c, e);
+            acc = graph.add(acc, t);
+        }
+    }
+    acc
 }
 
 /// Interval enclosures of a set of expressions over boxes: the natural extension
@@ -753,11 +806,12 @@ fn weighted_covector(graph: &mut Graph, norm: &Norm, b: &[NodeId]) -> Vec<NodeId
             })
             .collect();
     }
-    let Some((_, wi)) = norm.weight() else {
+    if norm.weight().is_none() {
         return b.to_vec();
-    };
+    }
+    let wi = inverse_constants(graph, norm, n);
     (0..n)
-        .map(|j| linear(graph, (0..n).map(|k| (wi[k * n + j], b[k]))))
+        .map(|j| linear_nodes(graph, (0..n).map(|k| (wi[k * n + j], b[k]))))
         .collect()
 }
 
@@ -865,6 +919,8 @@ struct Judgement {
     excess: f64,
     /// Condition 1 or 2 provably fails on the whole box.
     fails_everywhere: bool,
+    /// Which, and the proved lower bound of μ over the box, when it does.
+    fails_with: Option<(u8, f64)>,
     /// Why it is not certified.
     obstacle: Option<Obstacle>,
 }
@@ -890,6 +946,13 @@ impl Quantities {
     pub fn new(sys: &System, delta: f64) -> Result<Self, CertifyError> {
         if !(delta.is_finite() && delta >= 0.0) {
             return Err(CertifyError::Delta(delta));
+        }
+        let rate = sys.c_bar - delta;
+        if rate.is_nan() || rate <= 0.0 {
+            return Err(CertifyError::Rate {
+                c_bar: sys.c_bar,
+                delta,
+            });
         }
         let n = sys.n;
         let sym = sys.symbolic();
@@ -954,7 +1017,7 @@ impl Quantities {
         }
         if norm.is_weighted() && norm.diagonal_weights().is_none() {
             notes.push(
-                "the weight is not diagonal: W⁻¹ (or the Cholesky factor of P) is the floating-point one, so the certified norm is the one it defines".into(),
+                "the weight is not diagonal: the norm certified is |x| = |W x| for W as a double matrix (for a metric P, the double Cholesky factor); W⁻¹ is enclosed rigorously".into(),
             );
         }
         notes.push(format!(
@@ -1015,6 +1078,7 @@ impl Quantities {
         let blocked = |o: Obstacle| Judgement {
             excess: f64::INFINITY,
             fails_everywhere: false,
+            fails_with: None,
             obstacle: Some(o),
         };
         // H must be defined and continuous on every box: S̄± are read from its enclosure.
@@ -1057,8 +1121,14 @@ impl Quantities {
         if excess > 0.0 || excess.is_nan() {
             obstacle = Some(Obstacle::Margin);
         }
-        let fails_everywhere = (h.lo > 0.0 && plus.lo > limit)
-            || (!self.cond2_by_construction && h.hi < 0.0 && minus.lo > limit);
+        let fails_with = if h.lo > 0.0 && plus.lo > limit {
+            Some((1, plus.lo))
+        } else if !self.cond2_by_construction && h.hi < 0.0 && minus.lo > limit {
+            Some((2, minus.lo))
+        } else {
+            None
+        };
+        let fails_everywhere = fails_with.is_some();
         if meets_plus && meets_minus {
             // The box may meet Σ: H must be C¹ there with ∇H ≠ 0, and condition 3 exact.
             let Some(k) = sole_branch_at_sigma(hb) else {
@@ -1096,6 +1166,7 @@ impl Quantities {
         Judgement {
             excess,
             fails_everywhere,
+            fails_with,
             obstacle: if excess <= 0.0 { None } else { obstacle },
         }
     }
@@ -1475,9 +1546,23 @@ impl Certifier {
                 // Whatever is left is not looked at: it counts as undecided.
                 return true;
             }
-            if j.fails_everywhere {
-                // Proved to fail on all of it: no point in splitting.
+            if let Some((condition, mu_lower)) = j.fails_with {
+                // Proved to fail on all of it (inside S⁺ or S⁻, F continuous, every matrix of
+                // the Jacobian's enclosure — Clarke's at kinks — above the limit): a
+                // counterexample even where no single point could be proved.
                 self.leaf(&p, Verdict::Counterexample);
+                if self.counterexample.is_none() {
+                    self.counterexample = Some(Counterexample {
+                        x: centre.clone(),
+                        condition,
+                        mu_lower,
+                        limit: -self.q.rate,
+                        h_residual: None,
+                    });
+                    if self.opts.stop_at_counterexample {
+                        return true;
+                    }
+                }
                 continue;
             }
             // A structural obstacle (a jump, an undefined point, a kink of H on Σ) does not
@@ -1598,7 +1683,7 @@ impl Certifier {
         let certified = count(Verdict::Certified);
         let undecided = count(Verdict::Undecided);
         let counterexample_boxes = count(Verdict::Counterexample);
-        let verdict = if self.counterexample.is_some() {
+        let verdict = if self.counterexample.is_some() || counterexample_boxes > 0 {
             Verdict::Counterexample
         } else if undecided == 0 {
             Verdict::Certified

@@ -316,7 +316,8 @@ impl Interval {
         }
         let root = |v: f64, toward_down: bool| {
             let r = v.sqrt();
-            if !r.is_finite() || r < EXACT_RESIDUAL_MIN {
+            // Below ~2⁻⁹⁶⁰ the residual v − r² underflows: widen instead.
+            if !r.is_finite() || v < EXACT_RESIDUAL_MIN {
                 return if toward_down { down(r) } else { up(r) };
             }
             // v − r² exactly: positive when r is below √v.
@@ -408,32 +409,28 @@ impl Interval {
         self.monotone(f64::tan)
     }
 
-    /// sign a ∈ {−1, 0, 1}
+    /// sign a ∈ {−1, 0, 1}; [−1, 1] whenever a may be 0 — also at a point a = 0, where sign
+    /// (as abs's derivative) stands for Clarke's gradient [−1, 1] of |·|.
     pub fn sign(self) -> Self {
-        let s = |v: f64| {
-            if v > 0.0 {
-                1.0
-            } else if v < 0.0 {
-                -1.0
-            } else {
-                0.0
-            }
-        };
-        Self::new(s(self.lo), s(self.hi))
+        if self.lo > 0.0 {
+            Self::point(1.0)
+        } else if self.hi < 0.0 {
+            Self::point(-1.0)
+        } else {
+            Self::new(-1.0, 1.0)
+        }
     }
 
-    /// Heaviside step ∈ {0, ½, 1}
+    /// Heaviside step ∈ {0, ½, 1}; [0, 1] whenever a may be 0 (Clarke's hull of min/max/sat
+    /// derivatives at a tie, even at a point).
     pub fn step(self) -> Self {
-        let s = |v: f64| {
-            if v > 0.0 {
-                1.0
-            } else if v < 0.0 {
-                0.0
-            } else {
-                0.5
-            }
-        };
-        Self::new(s(self.lo), s(self.hi))
+        if self.lo > 0.0 {
+            Self::point(1.0)
+        } else if self.hi < 0.0 {
+            Self::point(0.0)
+        } else {
+            Self::new(0.0, 1.0)
+        }
     }
 
     /// clamp(a, −1, 1)
@@ -680,6 +677,8 @@ pub struct Registers {
 pub struct IntervalProgram {
     order: Vec<NodeId>,
     nodes: Vec<Node>,
+    /// Per node: the enclosure of a constant's exact value (unused for other nodes).
+    constants: Vec<Interval>,
     slot: Vec<u32>,
     outputs: Vec<u32>,
 }
@@ -721,9 +720,15 @@ impl IntervalProgram {
             })
             .collect();
         let outputs = outputs.iter().map(|&o| remap(o)).collect();
+        // Constants as enclosures of the exact values folding rounded (1/10, 1e17 + 9, π).
+        let constants = order
+            .iter()
+            .map(|&id| graph.const_enclosure(id).unwrap_or(Interval::ENTIRE))
+            .collect();
         Self {
             order,
             nodes,
+            constants,
             slot,
             outputs,
         }
@@ -775,9 +780,9 @@ impl IntervalProgram {
         } = regs;
         values.clear();
         decorations.clear();
-        for &node in &self.nodes {
+        for (k, &node) in self.nodes.iter().enumerate() {
             let (v, d) = match node {
-                Node::Const(c) if c.is_finite() => (Interval::point(c), Decoration::Continuous),
+                Node::Const(c) if c.is_finite() => (self.constants[k], Decoration::Continuous),
                 Node::Const(_) => (Interval::ENTIRE, Decoration::Undefined),
                 Node::Var(i) => match x.get(i as usize) {
                     Some(&v) => (v, Decoration::Continuous),

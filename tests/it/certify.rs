@@ -357,3 +357,146 @@ fn the_active_branch_gradient_is_one_sided_at_an_abs_kink() {
     let mut grad = [0.0; 2];
     assert!(norm.mu_gradient(&a, &da, 2, &mut grad).ambiguous);
 }
+
+// ---- Regressions from an independent audit of the certifier ----
+
+fn verdict_of(toml: &str) -> Verdict {
+    certify(&system(toml), &quick()).unwrap().verdict
+}
+
+#[test]
+fn boxes_that_fail_everywhere_are_a_counterexample_even_without_a_proved_point() {
+    // abs(max(x1, −5) − x1) ≡ 0 on C_d: ẋ1 = x1 is unstable; at every point the kink's
+    // argument is exactly 0, so no point proof succeeds — the box proof must count.
+    let v = verdict_of(
+        r#"
+states = ["x1", "x2"]
+f = ["x1 + abs(max(x1, -5) - x1)", "-x2"]
+g = [["0"], ["0"]]
+switching = "x2 + 5"
+[measure]
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_eq!(v, Verdict::Counterexample);
+}
+
+#[test]
+fn a_kink_on_a_fixed_state_takes_clarkes_gradient() {
+    // x3 is fixed at 0, where −2·x3 + 1.5·|x3| has Clarke's derivatives [−3.5, −0.5]:
+    // μ1 reaches −0.5 > −1 on the slice.
+    let v = verdict_of(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["-x1", "-x2", "-2*x3 + 1.5*abs(x3)"]
+g = [["0"], ["0"], ["0"]]
+switching = "x1 + 5"
+[measure]
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(v, Verdict::Certified);
+}
+
+#[test]
+fn folded_constants_keep_their_exact_value() {
+    // 1e17 + 9 rounds to 1e17 + 16 in floating point: the true Jacobian is −9, not −16.
+    let one_d = |f: &str, c_bar: f64| {
+        format!(
+            r#"
+states = ["x1"]
+f = ["{f}"]
+g = [["0"]]
+switching = "x1 + 5"
+[measure]
+c_bar = {c_bar}
+[region]
+x1 = [-1.0, 1.0]
+"#
+        )
+    };
+    assert_ne!(
+        verdict_of(&one_d("1e17*x1 - (1e17 + 9)*x1", 10.0)),
+        Verdict::Certified
+    );
+    // 1e17 + 7 rounds to 1e17: the true Jacobian −7 ≤ −5 holds, never a counterexample.
+    assert_ne!(
+        verdict_of(&one_d("1e17*x1 - (1e17 + 7)*x1", 5.0)),
+        Verdict::Counterexample
+    );
+    // x1/10 is not fl(0.1)·x1: at δ = 0 and c̄ = 0.1 the true μ = −0.1 > −fl(0.1).
+    let sys = system(&one_d("-x1/10", 0.1));
+    let cert = certify(
+        &sys,
+        &CertifyOptions {
+            delta: 0.0,
+            ..quick()
+        },
+    )
+    .unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified);
+}
+
+#[test]
+fn condition_three_is_not_proved_from_a_rounded_fold() {
+    // g = (3·0.1, −0.30000000000000004): folded, the column sums are exactly 0; in exact
+    // arithmetic 3·fl(0.1) > fl(0.30000000000000004)'s magnitude, so μ1 > 0 on Σ.
+    let v = verdict_of(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1", "-x2"]
+g = [["3*0.1"], ["-0.30000000000000004"]]
+u_plus = ["1"]
+switching = "x2 - x1"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(v, Verdict::Certified);
+}
+
+#[test]
+fn simplification_does_not_hide_undefined_points() {
+    // 0·ln(x1) is undefined for x1 ≤ 0.
+    let v = verdict_of(
+        r#"
+states = ["x1"]
+f = ["-x1 + 0*ln(x1)"]
+g = [["0"]]
+switching = "x1 + 5"
+[measure]
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(v, Verdict::Certified);
+    let tiny = Interval::point(1e-323).sqrt();
+    assert!(tiny.contains(1e-323f64.sqrt()) && tiny.lo * tiny.lo <= 1e-323);
+}
+
+#[test]
+fn a_non_positive_rate_is_not_a_certificate() {
+    let sys = system(
+        r#"
+states = ["x1"]
+f = ["x1"]
+g = [["0"]]
+switching = "x1 + 5"
+[measure]
+c_bar = -2.0
+[region]
+x1 = [-1.0, 1.0]
+"#,
+    );
+    assert!(certify(&sys, &quick()).is_err());
+}

@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use super::parse::{Ast, BinaryOp, ParseError};
+use crate::core::interval::Interval;
 
 /// Index of a node in a [`Graph`].
 pub type NodeId = u32;
@@ -116,6 +117,15 @@ pub struct Graph {
     nodes: Vec<Node>,
     index: HashMap<Key, NodeId>,
     diff_memo: HashMap<(NodeId, u32), NodeId>,
+    /// Enclosures of the exact values of constants that folding rounded (1e17 + 9, 1/10, π):
+    /// interval evaluation uses these, so a certificate is about the expression typed.
+    inexact: HashMap<NodeId, Interval>,
+    /// Whether a node is defined everywhere (no division, ln, sqrt, tan, real power, atan2
+    /// or negative integer power inside): only then may 0·e, e − e fold away.
+    total: Vec<bool>,
+    /// Positive while differentiating: a derivative's terms are defined wherever the
+    /// function is (which the certificate checks on F itself), so zero terms always fold.
+    in_diff: u32,
 }
 
 impl Graph {
@@ -145,9 +155,64 @@ impl Graph {
             return id;
         }
         let id = self.nodes.len() as NodeId;
+        let total = match n {
+            Node::Const(c) => c.is_finite(),
+            Node::Var(_) => true,
+            Node::Un(op, a) => self.total[a as usize] && !matches!(op, Un::Ln | Un::Sqrt | Un::Tan),
+            Node::PowI(a, k) => self.total[a as usize] && k >= 0,
+            Node::Bin(op, a, b) => {
+                self.total[a as usize]
+                    && self.total[b as usize]
+                    && !matches!(op, Bin::Div | Bin::Pow | Bin::Atan2)
+            }
+        };
         self.nodes.push(n);
+        self.total.push(total);
         self.index.insert(key, id);
         id
+    }
+
+    /// An enclosure of the exact value of a constant node (a point unless folding rounded).
+    pub fn const_enclosure(&self, id: NodeId) -> Option<Interval> {
+        match self.node(id) {
+            Node::Const(c) => Some(
+                self.inexact
+                    .get(&id)
+                    .copied()
+                    .unwrap_or_else(|| Interval::point(c)),
+            ),
+            _ => None,
+        }
+    }
+
+    /// A constant known only to lie in `exact` (the float `v` inside it is what point
+    /// evaluation uses): e.g. an entry of W⁻¹ enclosed rigorously.
+    pub fn enclosed_constant(&mut self, v: f64, exact: Interval) -> NodeId {
+        self.folded(v, exact)
+    }
+
+    /// A folded constant: the float `v` and an enclosure of the exact value it stands for.
+    /// A rounded one gets a node of its own, never shared with an exact constant of the same
+    /// float value (1e17 + 7 is not 1e17, so `1e17·x − (1e17 + 7)·x` must not fold to 0).
+    fn folded(&mut self, v: f64, exact: Interval) -> NodeId {
+        let v = if v == 0.0 { 0.0 } else { v };
+        if exact == Interval::point(v) || !v.is_finite() {
+            return self.constant(v);
+        }
+        let id = self.nodes.len() as NodeId;
+        self.nodes.push(Node::Const(v));
+        self.total.push(true);
+        self.inexact.insert(id, exact.hull(Interval::point(v)));
+        id
+    }
+
+    fn enc(&self, id: NodeId) -> Interval {
+        self.const_enclosure(id).unwrap_or(Interval::ENTIRE)
+    }
+
+    /// Whether `0·e` or `e − e` may fold to 0 (e defined everywhere, or inside a derivative).
+    fn zero_folds(&self, e: NodeId) -> bool {
+        self.in_diff > 0 || self.total[e as usize]
     }
 
     /// The constant value of a node, if it is one.
@@ -171,7 +236,8 @@ impl Graph {
     /// `f(a)` with constant folding and a few identities.
     pub fn un(&mut self, op: Un, a: NodeId) -> NodeId {
         if let Some(v) = self.as_const(a) {
-            return self.constant(eval_un(op, v));
+            let exact = self.enc(a).unary(op);
+            return self.folded(eval_un(op, v), exact);
         }
         match (op, self.node(a)) {
             (Un::Neg, Node::Un(Un::Neg, inner)) => return inner,
@@ -206,14 +272,18 @@ impl Graph {
     /// `a ^ k`, integer exponent.
     pub fn powi(&mut self, a: NodeId, k: i32) -> NodeId {
         if let Some(v) = self.as_const(a) {
-            return self.constant(v.powi(k));
+            let exact = self.enc(a).powi(k);
+            return self.folded(v.powi(k), exact);
         }
         match k {
             0 => self.constant(1.0),
             1 => a,
             _ => {
+                // (x^j)^k = x^(jk), except that (x⁻¹)⁻¹ is undefined at 0 and x is not.
                 if let Node::PowI(inner, j) = self.node(a)
+                    && !(j < 0 && k < 0)
                     && let Some(jk) = j.checked_mul(k)
+                    && jk != i32::MIN
                 {
                     return self.powi(inner, jk);
                 }
@@ -226,7 +296,8 @@ impl Graph {
     pub fn bin(&mut self, op: Bin, a: NodeId, b: NodeId) -> NodeId {
         let (ca, cb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ca, cb) {
-            return self.constant(eval_bin(op, x, y));
+            let exact = self.enc(a).binary(op, self.enc(b));
+            return self.folded(eval_bin(op, x, y), exact);
         }
         match op {
             Bin::Add => {
@@ -247,7 +318,7 @@ impl Graph {
                     && let Some(cv) = self.as_const(c)
                     && cv < 0.0
                 {
-                    let pc = self.constant(-cv);
+                    let pc = self.folded(-cv, -self.enc(c));
                     let m = self.mul(pc, y);
                     return self.sub(a, m);
                 }
@@ -259,17 +330,19 @@ impl Graph {
                     // Fold (x ± c1) + c2 and keep the constant's sign readable: x - |c|.
                     match self.node(a) {
                         Node::Bin(Bin::Add, x, c1) if self.as_const(c1).is_some() => {
-                            let c = self.constant(self.as_const(c1).unwrap_or(0.0) + c2);
+                            let exact = self.enc(c1) + self.enc(b);
+                            let c = self.folded(self.as_const(c1).unwrap_or(0.0) + c2, exact);
                             return self.add(x, c);
                         }
                         Node::Bin(Bin::Sub, x, c1) if self.as_const(c1).is_some() => {
-                            let c = self.constant(c2 - self.as_const(c1).unwrap_or(0.0));
+                            let exact = self.enc(b) - self.enc(c1);
+                            let c = self.folded(c2 - self.as_const(c1).unwrap_or(0.0), exact);
                             return self.add(x, c);
                         }
                         _ => {}
                     }
                     if c2 < 0.0 {
-                        let c = self.constant(-c2);
+                        let c = self.folded(-c2, -self.enc(b));
                         return self.intern(Node::Bin(Bin::Sub, a, c));
                     }
                     return self.intern(Node::Bin(Bin::Add, a, b));
@@ -288,11 +361,11 @@ impl Graph {
                 if ca == Some(0.0) {
                     return self.neg(b);
                 }
-                if a == b {
+                if a == b && self.zero_folds(a) {
                     return self.constant(0.0);
                 }
                 if let Some(c) = cb {
-                    let m = self.constant(-c);
+                    let m = self.folded(-c, -self.enc(b));
                     return self.add(a, m);
                 }
                 if let Node::Un(Un::Neg, nb) = self.node(b) {
@@ -301,7 +374,9 @@ impl Graph {
                 self.intern(Node::Bin(Bin::Sub, a, b))
             }
             Bin::Mul => {
-                if ca == Some(0.0) || cb == Some(0.0) {
+                if (ca == Some(0.0) && self.zero_folds(b))
+                    || (cb == Some(0.0) && self.zero_folds(a))
+                {
                     return self.constant(0.0);
                 }
                 if ca == Some(1.0) {
@@ -336,7 +411,8 @@ impl Graph {
                     && let Node::Bin(Bin::Mul, l, r) = self.node(b)
                     && let Some(c2) = self.as_const(l)
                 {
-                    let c = self.constant(c1 * c2);
+                    let exact = self.enc(a) * self.enc(l);
+                    let c = self.folded(c1 * c2, exact);
                     return self.mul(c, r);
                 }
                 let (x, y) = if ca.is_none() && a > b {
@@ -350,11 +426,15 @@ impl Graph {
                 if cb == Some(1.0) {
                     return a;
                 }
-                if ca == Some(0.0) {
+                if ca == Some(0.0) && self.in_diff > 0 {
                     return self.constant(0.0);
                 }
+                // x / c = (1/c)·x only when 1/c is exact (c a power of two) and c is too.
                 if let Some(c) = cb
                     && c != 0.0
+                    && self.enc(b) == Interval::point(c)
+                    && (1.0 / c).is_finite()
+                    && (1.0 / c).mul_add(c, -1.0) == 0.0
                 {
                     let inv = self.constant(1.0 / c);
                     return self.mul(inv, a);
@@ -394,9 +474,11 @@ impl Graph {
                 } else if let Some((_, v)) = scope.params.iter().find(|(p, _)| p == name) {
                     self.constant(*v)
                 } else if name == "pi" {
-                    self.constant(std::f64::consts::PI)
+                    let v = std::f64::consts::PI;
+                    self.folded(v, Interval::new(v.next_down(), v.next_up()))
                 } else if name == "e" {
-                    self.constant(std::f64::consts::E)
+                    let v = std::f64::consts::E;
+                    self.folded(v, Interval::new(v.next_down(), v.next_up()))
                 } else {
                     let mut msg = format!(
                         "unknown name `{name}`; the states are {}",
@@ -476,7 +558,15 @@ impl Graph {
         if let Some(&d) = self.diff_memo.get(&(e, var)) {
             return d;
         }
-        let d = match self.node(e) {
+        self.in_diff += 1;
+        let d = self.diff_uncached(e, var);
+        self.in_diff -= 1;
+        self.diff_memo.insert((e, var), d);
+        d
+    }
+
+    fn diff_uncached(&mut self, e: NodeId, var: u32) -> NodeId {
+        match self.node(e) {
             Node::Const(_) => self.constant(0.0),
             Node::Var(i) => self.constant(if i == var { 1.0 } else { 0.0 }),
             Node::Un(op, a) => {
@@ -590,9 +680,7 @@ impl Graph {
                     }
                 }
             }
-        };
-        self.diff_memo.insert((e, var), d);
-        d
+        }
     }
 
     /// Evaluates a node at one point (reference path; the hot path is [`super::Program`]).
