@@ -283,6 +283,9 @@ pub enum Command {
         /// Desired rate c̄ override.
         #[arg(long = "c-bar", allow_negative_numbers = true)]
         c_bar: Option<f64>,
+        /// Design for μ(∂F⁺/∂x) ≤ −c̄ − margin on the LP's points (≥ 0).
+        #[arg(long, default_value_t = 0.0)]
+        margin: f64,
         /// Skip the interval certificate.
         #[arg(long = "no-certify")]
         no_certify: bool,
@@ -560,6 +563,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             verify_grid,
             norm,
             c_bar,
+            margin,
             no_certify,
             write,
             format,
@@ -589,6 +593,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 },
                 grid,
                 verify_grid,
+                margin,
                 certify: (!no_certify).then(|| certify::CertifyOptions {
                     time_limit_secs: 5.0,
                     ..Default::default()
@@ -909,7 +914,9 @@ fn print_synthesis_text(s: &synthesis::Synthesis) {
     }
     outln!(
         "{}",
-        if s.holds {
+        if s.holds && s.certificate.is_none() {
+            "the law holds on the check grid (no certificate was asked for)"
+        } else if s.holds {
             "the law holds (the check grid and the certificate agree)"
         } else {
             "the law is NOT reported as holding (see the check and the certificate)"
