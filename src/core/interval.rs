@@ -291,7 +291,10 @@ impl Interval {
             return Self::point(1.0);
         }
         if k < 0 {
-            return Self::point(1.0) / self.powi(-k);
+            return match k.checked_neg() {
+                Some(m) => Self::point(1.0) / self.powi(m),
+                None => Self::ENTIRE,
+            };
         }
         if k == 1 {
             return self;
@@ -362,7 +365,9 @@ impl Interval {
     fn periodic(self, f: fn(f64) -> f64, offset: f64) -> Self {
         use std::f64::consts::PI;
         let unit = Self::new(-1.0, 1.0);
-        if !self.is_bounded() || self.width() >= 2.0 * PI {
+        // Beyond 2⁵⁰ the multiples of π are not resolved by doubles (and k would overflow).
+        if !self.is_bounded() || self.width() >= 2.0 * PI || self.lo.abs().max(self.hi.abs()) > 1e15
+        {
             return unit;
         }
         let (a, b) = (f(self.lo), f(self.hi));
@@ -392,7 +397,7 @@ impl Interval {
     /// tan a (the whole line when a pole is inside).
     pub fn tan(self) -> Self {
         use std::f64::consts::PI;
-        if !self.is_bounded() || self.width() >= PI {
+        if !self.is_bounded() || self.width() >= PI || self.lo.abs().max(self.hi.abs()) > 1e15 {
             return Self::ENTIRE;
         }
         // Poles at π/2 + k π.

@@ -500,3 +500,19 @@ x1 = [-1.0, 1.0]
     );
     assert!(certify(&sys, &quick()).is_err());
 }
+
+#[test]
+fn huge_arguments_and_exponents_neither_panic_nor_lie() {
+    let x = Interval::new(1e20, 1e20 + 1e5);
+    assert_eq!(x.sin(), Interval::new(-1.0, 1.0));
+    assert_eq!(x.tan(), Interval::ENTIRE);
+    assert_eq!(Interval::new(1.0, 2.0).powi(i32::MIN), Interval::ENTIRE);
+    let scope = Scope {
+        states: vec!["x1".into()],
+        params: vec![],
+    };
+    let mut g = Graph::new();
+    // (x1^-2)^64^64^64^64 reaches the exponent i32::MIN if folded naively.
+    let e = g.parse("((((x1^(-2))^64)^64)^64)^64", &scope).unwrap();
+    let _ = g.diff(e, 0);
+}
