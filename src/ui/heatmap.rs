@@ -36,7 +36,7 @@ pub struct HeatmapView {
     bounds_set: bool,
     /// The plotted axes of the last frame: new axes reset the plot bounds.
     #[serde(skip)]
-    drawn_axes: Option<(usize, usize, [u64; 2], [u64; 2])>,
+    drawn_axes: Option<super::compute::PlotFrame>,
     /// μ's value when the map is constant over the window.
     #[serde(skip)]
     constant: Option<f64>,
@@ -241,14 +241,7 @@ impl HeatmapView {
         if let Some(j) = &jump {
             self.marker = Some([j[ax], j[ay]]);
         }
-        // New axes or another C_d (a new scenario): the old bounds mean nothing now.
-        let frame = (
-            an.slice.ax,
-            an.slice.ay,
-            sys.scenario.range(an.slice.ax).map(f64::to_bits),
-            sys.scenario.range(an.slice.ay).map(f64::to_bits),
-        );
-        if self.drawn_axes.replace(frame) != Some(frame) {
+        if super::compute::PlotFrame::of(&an).replaces(&mut self.drawn_axes) {
             self.bounds_set = false;
         }
         let reset = !self.bounds_set;

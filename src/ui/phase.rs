@@ -31,7 +31,7 @@ pub struct PhaseView {
     bounds_set: bool,
     /// The plotted axes of the last frame: new axes reset the plot bounds.
     #[serde(skip)]
-    drawn_axes: Option<(usize, usize, [u64; 2], [u64; 2])>,
+    drawn_axes: Option<super::compute::PlotFrame>,
 }
 
 impl Default for PhaseView {
@@ -168,14 +168,7 @@ impl PhaseView {
                 tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
             }
         }
-        // New axes or another C_d (a new scenario): the old bounds mean nothing now.
-        let frame = (
-            an.slice.ax,
-            an.slice.ay,
-            sys.scenario.range(an.slice.ax).map(f64::to_bits),
-            sys.scenario.range(an.slice.ay).map(f64::to_bits),
-        );
-        if self.drawn_axes.replace(frame) != Some(frame) {
+        if super::compute::PlotFrame::of(&an).replaces(&mut self.drawn_axes) {
             self.bounds_set = false;
         }
         let reset = !self.bounds_set;
