@@ -450,18 +450,11 @@ impl Acc {
         }
         self
     }
-    fn result(self, id: u8, limit: f64, tol: f64, abs_compare: bool) -> ConditionResult {
+    /// The condition's result: it holds when every point was defined and `within` accepts
+    /// the worst value.
+    fn result(self, id: u8, limit: f64, within: impl FnOnce(f64) -> bool) -> ConditionResult {
         let worst = self.at.as_ref().map(|_| self.worst);
-        let ok_value = match worst {
-            Some(w) => {
-                if abs_compare {
-                    w <= tol
-                } else {
-                    w <= limit + tol
-                }
-            }
-            None => true,
-        };
+        let ok_value = worst.is_none_or(within);
         ConditionResult {
             id,
             holds: ok_value && self.undefined == 0,
@@ -670,10 +663,10 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
         (None, None) => None,
     };
     let sigma_points = a3.points;
-    let r1 = a1.result(1, -c_bar, tol, false);
-    let r2 = a2.result(2, -c_bar, tol, false);
-    let mut r3 = a3.result(3, 0.0, f64::INFINITY, true);
-    r3.holds = r3.undefined == 0 && worst_rel <= 1e-9;
+    let r1 = a1.result(1, -c_bar, |w| w <= -c_bar + tol);
+    let r2 = a2.result(2, -c_bar, |w| w <= -c_bar + tol);
+    // Condition 3 is judged relative to the jump's size (worst_rel), |μ| itself is reported.
+    let r3 = a3.result(3, 0.0, |_| worst_rel <= 1e-9);
     let discontinuities = sys.discontinuities().to_vec();
     ConditionsReport {
         holds: r1.holds

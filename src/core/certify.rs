@@ -359,8 +359,7 @@ fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
 fn linear_nodes(graph: &mut Graph, terms: impl Iterator<Item = (NodeId, NodeId)>) -> NodeId {
     let mut acc = graph.constant(0.0);
     for (c, e) in terms {
-        if graph.as_const(c) != Some(0.0) || graph.const_enclosure(c) != Some(Interval::point(0.0))
-        {
+        if graph.const_enclosure(c) != Some(Interval::point(0.0)) {
             let t = graph.mul(c, e);
             acc = graph.add(acc, t);
         }
@@ -430,16 +429,6 @@ impl Enclosure {
             n_guards: guards.len(),
             n,
         }
-    }
-
-    /// Number of outputs.
-    pub fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-
-    /// The index range of the guards in [`Enclosed::values`].
-    pub fn guards(&self) -> std::ops::Range<usize> {
-        self.n_outputs..self.n_outputs + self.n_guards
     }
 
     /// Encloses every output over the box: the natural interval extension intersected with
@@ -817,15 +806,8 @@ fn weighted_covector(graph: &mut Graph, norm: &Norm, b: &[NodeId]) -> Vec<NodeId
 
 /// Σ c_k e_k as an expression, zero coefficients skipped.
 fn linear(graph: &mut Graph, terms: impl Iterator<Item = (f64, NodeId)>) -> NodeId {
-    let mut acc = graph.constant(0.0);
-    for (c, e) in terms {
-        if c != 0.0 {
-            let k = graph.constant(c);
-            let t = graph.mul(k, e);
-            acc = graph.add(acc, t);
-        }
-    }
-    acc
+    let nodes: Vec<(NodeId, NodeId)> = terms.map(|(c, e)| (graph.constant(c), e)).collect();
+    linear_nodes(graph, nodes.into_iter())
 }
 
 /// Why a box was not certified (the first reason found, in this order).
@@ -917,9 +899,8 @@ struct Judgement {
     /// Largest excess over a needed limit (≤ 0 when the box is certified; +∞ when a
     /// structural obstacle stands).
     excess: f64,
-    /// Condition 1 or 2 provably fails on the whole box.
-    fails_everywhere: bool,
-    /// Which, and the proved lower bound of μ over the box, when it does.
+    /// Condition 1 or 2 provably fails on the whole box: which, and the proved lower bound
+    /// of μ over it.
     fails_with: Option<(u8, f64)>,
     /// Why it is not certified.
     obstacle: Option<Obstacle>,
@@ -1077,7 +1058,6 @@ impl Quantities {
         let l = &self.layout;
         let blocked = |o: Obstacle| Judgement {
             excess: f64::INFINITY,
-            fails_everywhere: false,
             fails_with: None,
             obstacle: Some(o),
         };
@@ -1128,7 +1108,6 @@ impl Quantities {
         } else {
             None
         };
-        let fails_everywhere = fails_with.is_some();
         if meets_plus && meets_minus {
             // The box may meet Σ: H must be C¹ there with ∇H ≠ 0, and condition 3 exact.
             let Some(k) = sole_branch_at_sigma(hb) else {
@@ -1165,7 +1144,6 @@ impl Quantities {
         }
         Judgement {
             excess,
-            fails_everywhere,
             fails_with,
             obstacle: if excess <= 0.0 { None } else { obstacle },
         }
@@ -1602,7 +1580,7 @@ impl Certifier {
                 // A child that is settled (certified, or failing everywhere) scores best;
                 // otherwise its excess says how far it is from being certified.
                 let score = |j: &Judgement| {
-                    if j.excess <= 0.0 || j.fails_everywhere {
+                    if j.excess <= 0.0 || j.fails_with.is_some() {
                         f64::NEG_INFINITY
                     } else {
                         j.excess
