@@ -238,9 +238,12 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Views: heatmap,phase,decay,conditions,certificate or all.
+        /// Views: heatmap,phase,decay,conditions,certificate,time or all.
         #[arg(long, default_value = "all")]
         views: String,
+        /// png (through wgpu) or svg (the same drawing as vector shapes and text).
+        #[arg(long, value_enum, default_value_t = crate::render::Format::Png)]
+        format: crate::render::Format,
         /// Width in logical points.
         #[arg(long, default_value_t = 900)]
         width: u32,
@@ -511,6 +514,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             scenario,
             out,
             views,
+            format,
             width,
             height,
             scale,
@@ -548,6 +552,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 x0,
                 y0,
                 t_end,
+                format,
                 ..Default::default()
             };
             let manifest = crate::render::render_scenario(&sc, &out, &opts)

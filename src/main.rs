@@ -38,13 +38,14 @@ fn main() -> std::process::ExitCode {
 
 #[cfg(not(target_arch = "wasm32"))]
 mod native {
-    use contraction_lab::ui::Platform;
+    use contraction_lab::ui::{Platform, SaveRequest};
 
     /// Threads for background work, native file dialogs (XDG portal), files by path.
     pub struct NativePlatform;
 
     /// A scenario file picked in the native dialog, once read.
     static PICKED: std::sync::Mutex<Option<(String, String)>> = std::sync::Mutex::new(None);
+    static SAVED: std::sync::Mutex<Option<Result<String, String>>> = std::sync::Mutex::new(None);
 
     impl Platform for NativePlatform {
         fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
@@ -54,16 +55,45 @@ mod native {
                 .is_ok()
         }
 
-        fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
-            std::fs::write(name, toml)
-                .map(|()| name.to_string())
-                .map_err(|e| format!("could not write {name}: {e}"))
+        /// A known path is written at once; otherwise the save dialog (on its own thread,
+        /// its outcome through `take_saved`), or, where `CONTRACTION_LAB_SAVE_DIR` is set
+        /// (automation, no desktop portal), that folder.
+        fn save_file(&self, file: SaveRequest) -> Result<String, String> {
+            let write = |path: std::path::PathBuf, bytes: &[u8]| -> Result<String, String> {
+                let shown = std::path::absolute(&path).unwrap_or(path.clone());
+                std::fs::write(&path, bytes)
+                    .map(|()| shown.display().to_string())
+                    .map_err(|e| format!("could not write {}: {e}", shown.display()))
+            };
+            if let Some(path) = &file.path {
+                return write(path.into(), &file.bytes).map(|p| format!("saved {p}"));
+            }
+            if let Some(dir) = std::env::var_os("CONTRACTION_LAB_SAVE_DIR") {
+                let path = std::path::Path::new(&dir).join(&file.name);
+                return write(path, &file.bytes).map(|p| format!("saved {p}"));
+            }
+            let name = file.name.clone();
+            std::thread::spawn(move || {
+                let outcome = match rfd::FileDialog::new()
+                    .set_title("Save")
+                    .set_file_name(&file.name)
+                    .save_file()
+                {
+                    Some(path) => write(path, &file.bytes),
+                    None => Err(format!(
+                        "{} was not saved (the dialog was closed)",
+                        file.name
+                    )),
+                };
+                if let Ok(mut slot) = SAVED.lock() {
+                    *slot = Some(outcome);
+                }
+            });
+            Ok(format!("saving {name}: choose where in the dialog"))
         }
 
-        fn save_png(&self, name: &str, png: &[u8]) -> Result<String, String> {
-            std::fs::write(name, png)
-                .map(|()| name.to_string())
-                .map_err(|e| format!("could not write {name}: {e}"))
+        fn take_saved(&self) -> Option<Result<String, String>> {
+            SAVED.lock().ok().and_then(|mut slot| slot.take())
         }
 
         fn read_scenario(&self, path: &str) -> Result<String, String> {
@@ -93,21 +123,6 @@ mod native {
 
         fn take_picked(&self) -> Option<(String, String)> {
             PICKED.lock().ok().and_then(|mut slot| slot.take())
-        }
-
-        fn save_scenario_as(&self, name: &str, toml: &str) -> Result<String, String> {
-            let (name, toml) = (name.to_string(), toml.to_string());
-            std::thread::spawn(move || {
-                if let Some(path) = rfd::FileDialog::new()
-                    .set_title("Save scenario")
-                    .set_file_name(&name)
-                    .save_file()
-                    && let Err(e) = std::fs::write(&path, toml)
-                {
-                    log::error!("could not write {}: {e}", path.display());
-                }
-            });
-            Ok("(choose where in the dialog)".into())
         }
     }
 }
@@ -155,7 +170,7 @@ fn main() {
 #[cfg(target_arch = "wasm32")]
 mod web {
     use contraction_lab::core::scenario::Scenario;
-    use contraction_lab::ui::{Platform, decode_scenario, encode_scenario};
+    use contraction_lab::ui::{Platform, SaveRequest, decode_scenario, encode_scenario};
     use eframe::wasm_bindgen::JsCast as _;
 
     /// No threads: jobs advance a few rows per frame. Links in the URL hash, files as downloads.
@@ -284,12 +299,12 @@ mod web {
             }
         }
 
-        fn save_scenario(&self, name: &str, toml: &str) -> Result<String, String> {
-            download(name, "text/plain;charset=utf-8", &encode_scenario(toml))
-        }
-
-        fn save_png(&self, name: &str, png: &[u8]) -> Result<String, String> {
-            download(name, "image/png;base64", &base64(png))
+        fn save_file(&self, file: SaveRequest) -> Result<String, String> {
+            download(
+                &file.name,
+                &format!("{};base64", file.mime),
+                &contraction_lab::ui::export::base64(&file.bytes),
+            )
         }
 
         fn pick_scenario(&self) -> bool {
@@ -335,32 +350,5 @@ mod web {
     thread_local! {
         /// A file the user picked, once read (the browser reads it asynchronously).
         static PICKED: std::cell::RefCell<Option<(String, String)>> = const { std::cell::RefCell::new(None) };
-    }
-
-    /// Standard base64 (for data URLs).
-    fn base64(bytes: &[u8]) -> String {
-        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-        for chunk in bytes.chunks(3) {
-            let b = [
-                chunk[0],
-                *chunk.get(1).unwrap_or(&0),
-                *chunk.get(2).unwrap_or(&0),
-            ];
-            let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-            out.push(T[(n >> 18) as usize & 63] as char);
-            out.push(T[(n >> 12) as usize & 63] as char);
-            out.push(if chunk.len() > 1 {
-                T[(n >> 6) as usize & 63] as char
-            } else {
-                '='
-            });
-            out.push(if chunk.len() > 2 {
-                T[n as usize & 63] as char
-            } else {
-                '='
-            });
-        }
-        out
     }
 }

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::core::analysis::lerp;
 use crate::core::scenario::Scenario;
+use crate::ui::export::Figure;
 use crate::ui::{Playground, Synchronous, Tab};
 
 /// A view that can be rendered.
@@ -25,16 +26,30 @@ pub enum View {
     Conditions,
     /// The heatmap with the interval certificate's boxes over C_d.
     Certificate,
+    /// x(t), u(t) and H(t) of the pair.
+    Time,
+}
+
+/// The figures' file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Format {
+    /// Raster, through wgpu.
+    #[default]
+    Png,
+    /// Vector, from the same drawn shapes.
+    Svg,
 }
 
 impl View {
     /// All views, in file order.
-    pub const ALL: [View; 5] = [
+    pub const ALL: [View; 6] = [
         View::Heatmap,
         View::Phase,
         View::Decay,
         View::Conditions,
         View::Certificate,
+        View::Time,
     ];
 
     /// File stem.
@@ -45,6 +60,7 @@ impl View {
             View::Decay => "decay",
             View::Conditions => "conditions",
             View::Certificate => "certificate",
+            View::Time => "time",
         }
     }
 
@@ -55,18 +71,7 @@ impl View {
             View::Decay => Tab::Decay,
             View::Conditions => Tab::Conditions,
             View::Certificate => Tab::Heatmap,
-        }
-    }
-
-    fn title(self) -> &'static str {
-        match self {
-            View::Heatmap => "matrix measure of the Jacobian with S+, S-, Σ and C_d",
-            View::Phase => "phase portrait with the trajectory pair",
-            View::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
-            View::Conditions => "the conditions of Theorem 3 on C_d",
-            View::Certificate => {
-                "interval certificate on C_d: green certified, amber undecided, purple failing"
-            }
+            View::Time => Tab::Time,
         }
     }
 }
@@ -83,7 +88,7 @@ pub fn parse_views(s: &str) -> anyhow::Result<Vec<View>> {
             .find(|v| v.name() == p.trim())
             .ok_or_else(|| {
                 anyhow!(
-                    "unknown view `{}`; the views are heatmap, phase, decay, conditions, certificate (or all)",
+                    "unknown view `{}`; the views are heatmap, phase, decay, conditions, certificate, time (or all)",
                     p.trim()
                 )
             })?;
@@ -113,6 +118,8 @@ pub struct RenderOptions {
     pub t_end: Option<f64>,
     /// Time budget of the certificate view's branch-and-bound (s).
     pub certify_secs: f64,
+    /// PNG or SVG.
+    pub format: Format,
 }
 
 impl Default for RenderOptions {
@@ -126,6 +133,7 @@ impl Default for RenderOptions {
             y0: None,
             t_end: None,
             certify_secs: 2.0,
+            format: Format::Png,
         }
     }
 }
@@ -207,45 +215,15 @@ impl Headless {
         })
     }
 
-    /// Runs `ui` for a few passes at `size_pts` and returns RGBA8 pixels (sRGB) with their size.
-    pub fn render(
-        &mut self,
-        size_pts: [u32; 2],
-        ppp: f32,
-        mut ui: impl FnMut(&mut egui::Ui),
-    ) -> anyhow::Result<(Vec<u8>, [u32; 2])> {
-        let ctx = egui::Context::default();
-        ctx.set_theme(egui::Theme::Light);
-        ctx.set_pixels_per_point(ppp);
-        let screen = egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(size_pts[0] as f32, size_pts[1] as f32),
-        );
-        let mut output = None;
-        // A few passes so that fonts, layout and plot bounds settle.
-        for pass in 0..3 {
-            let input = egui::RawInput {
-                screen_rect: Some(screen),
-                time: Some(pass as f64 * 0.1),
-                ..Default::default()
-            };
-            let mut out = ctx.run_ui(input, &mut ui);
-            // Apply (and so consume) every texture change before the next pass.
-            for (id, deltas) in out.textures_delta.set.drain() {
-                for delta in &deltas {
-                    self.renderer
-                        .update_texture(&self.device, &self.queue, id, delta);
-                }
-            }
-            for id in out.textures_delta.free.drain() {
-                self.renderer.free_texture(&id);
-            }
-            output = Some(out);
+    /// Draws a figure through egui-wgpu and returns RGBA8 pixels (sRGB) with their size.
+    pub fn rasterize(&mut self, fig: &Figure) -> anyhow::Result<(Vec<u8>, [u32; 2])> {
+        for (id, delta) in &fig.deltas {
+            self.renderer
+                .update_texture(&self.device, &self.queue, *id, delta);
         }
-        let out = output.ok_or_else(|| anyhow!("no egui output"))?;
-        let prims = ctx.tessellate(out.shapes, ppp);
-        let w = (size_pts[0] as f32 * ppp).round() as u32;
-        let h = (size_pts[1] as f32 * ppp).round() as u32;
+        let ppp = fig.pixels_per_point;
+        let prims = fig.ctx.tessellate(fig.shapes.clone(), ppp);
+        let [w, h] = fig.size_px();
         let max = self.device.limits().max_texture_dimension_2d;
         if w > max || h > max {
             bail!("{w}×{h} px exceeds this adapter's texture limit of {max}");
@@ -353,14 +331,9 @@ impl Headless {
         }
         drop(data);
         buffer.unmap();
-        // Free what this context uploaded.
-        for id in ctx
-            .tex_manager()
-            .read()
-            .allocated()
-            .map(|(id, _)| *id)
-            .collect::<Vec<_>>()
-        {
+        // Free what this figure uploaded.
+        let ids: std::collections::BTreeSet<_> = fig.deltas.iter().map(|(id, _)| *id).collect();
+        for id in ids {
             self.renderer.free_texture(&id);
         }
         Ok((rgba, [w, h]))
@@ -401,12 +374,11 @@ pub fn render_with(
     let x0 = opts.x0.clone().or_else(|| first.map(|p| p.x0.clone()));
     let y0 = opts.y0.clone().or_else(|| first.map(|p| p.y0.clone()));
     if let (Some(x0), Some(y0)) = (&x0, &y0) {
-        pg.launch_pair(x0, y0);
+        pg.keep_only_pair(x0, y0);
     }
     let platform = Synchronous;
     pg.poll(&platform);
     let mut files = Vec::new();
-    let name = sc.name.clone();
     let timing = std::env::var_os("CONTRACTION_LAB_TIMING").is_some();
     let mut clock = web_time::Instant::now();
     let mut lap = |what: &str| {
@@ -428,21 +400,28 @@ pub fn render_with(
             }
             lap("certificate");
         }
-        // Every figure is drawn in a fresh egui context: textures cached by the views
-        // belong to the previous one.
-        pg.forget_textures();
-        let (rgba, size) = h.render([opts.width, opts.height], opts.scale, |ui| {
-            pg.poll(&platform);
-            egui::CentralPanel::default().show(ui, |ui| {
-                ui.heading(crate::ui::plain(&format!("{name} — {}", view.title())));
-                pg.view_ui(ui, view.tab());
-            });
-        })?;
-        let file = format!("{}.png", view.name());
-        std::fs::write(out.join(&file), encode_png(&rgba, size)?)
-            .with_context(|| format!("writing {file}"))?;
+        // Every figure is drawn in a fresh egui context, as the app's Export does.
+        pg.poll(&platform);
+        let size = egui::vec2(opts.width as f32, opts.height as f32);
+        let fig = match view {
+            View::Certificate => pg.figure_titled(
+                view.tab(),
+                "interval certificate on C_d: green certified, amber undecided, purple failing",
+                size,
+                opts.scale,
+            ),
+            _ => pg.figure(view.tab(), size, opts.scale),
+        };
+        let (file, bytes) = match opts.format {
+            Format::Png => {
+                let (rgba, size) = h.rasterize(&fig)?;
+                (format!("{}.png", view.name()), encode_png(&rgba, size)?)
+            }
+            Format::Svg => (format!("{}.svg", view.name()), fig.to_svg().into_bytes()),
+        };
+        std::fs::write(out.join(&file), bytes).with_context(|| format!("writing {file}"))?;
         files.push(file);
-        lap(&format!("{} png", view.name()));
+        lap(&format!("{} figure", view.name()));
         let csv = format!("{}.csv", view.name());
         std::fs::write(out.join(&csv), view_data_csv(&pg, view))
             .with_context(|| format!("writing {csv}"))?;
@@ -568,26 +547,13 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
                 }
             }
         }
-        View::Phase => {
-            if let Some(p) = &pg.model.pair {
-                let hdr: Vec<String> = names
-                    .iter()
-                    .map(|n| format!("x_{n}"))
-                    .chain(names.iter().map(|n| format!("y_{n}")))
-                    .collect();
-                s.push_str(&format!("t,{}\n", hdr.join(",")));
-                for i in 0..p.x.t.len().min(p.y.t.len()) {
-                    let row: Vec<String> = p.x.states[i]
-                        .iter()
-                        .chain(&p.y.states[i])
-                        .map(|v| v.to_string())
-                        .collect();
-                    s.push_str(&format!("{},{}\n", p.x.t[i], row.join(",")));
-                }
+        View::Phase | View::Time => {
+            if let Some(p) = pg.model.pair() {
+                s = crate::ui::pairs::trajectory_csv(p);
             }
         }
         View::Decay => {
-            if let Some(p) = &pg.model.pair {
+            if let Some(p) = pg.model.pair() {
                 let (d, b) = &p.closed;
                 s.push_str("t,distance_switched,bound,distance_open_loop\n");
                 let d0 = d.value.first().copied().unwrap_or(0.0);

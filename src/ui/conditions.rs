@@ -111,7 +111,7 @@ impl ConditionsView {
                 r.ambiguous_branch_points
             ));
         }
-        if let Some(p) = &model.pair {
+        if let Some(p) = model.pair() {
             ui.separator();
             ui.strong("Control effort ∫|u|² dt of x(t)");
             let cont_name = if model

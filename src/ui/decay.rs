@@ -23,12 +23,24 @@ fn log_points(t: &[f64], v: &[f64]) -> Vec<[f64; 2]> {
 }
 
 impl DecayView {
-    /// Draws the decay plot.
+    /// Draws the decay plot with its controls.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) {
-        let Some(pair) = &model.pair else {
+        self.show(ui, model, false);
+    }
+
+    /// Draws the decay plot as a figure.
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &Model) {
+        self.show(ui, model, true);
+    }
+
+    fn show(&mut self, ui: &mut egui::Ui, model: &Model, figure: bool) {
+        let Some(pair) = model.pair() else {
             ui.label("launch a pair (click the phase portrait) to see |x − y| decay");
             return;
         };
+        if !figure {
+            super::stale_marker(ui, model, &pair.system);
+        }
         let (dist, bound) = &pair.closed;
         let norm = format!(
             "|·|{}",
@@ -38,20 +50,50 @@ impl DecayView {
                 _ => "∞",
             }
         );
-        ui.horizontal(|ui| {
-            ui.strong(format!("{norm} distance of the pair, log scale"));
-            ui.separator();
-            ui.checkbox(&mut self.hide_open_loop, "hide open loop");
+        let title = format!(
+            "{norm} distance of the pair {}, log scale",
+            super::timeplot::pair_title(pair)
+        );
+        ui.horizontal_wrapped(|ui| {
+            ui.strong(title);
+            if !figure {
+                ui.separator();
+                ui.checkbox(&mut self.hide_open_loop, "hide open loop");
+            }
         });
-        let fitted = bound.fitted_rate.map_or("—".into(), |r| format!("{r:.4}"));
+        let fitted = bound.fitted_rate.map_or("—".into(), super::number_short);
         let violation = match bound.violated_at {
-            Some(t) => format!("bound violated first at t = {t:.4} s"),
+            Some(t) => format!("bound violated first at t = {} s", super::number_short(t)),
             None => "bound holds at every sample".into(),
         };
-        ui.label(format!(
-            "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
-            bound.k, bound.c
-        ));
+        if pair.backward {
+            ui.label("backward in time: contraction forward means |x − y| grows as t decreases; the bound is for t ≥ 0");
+        } else {
+            ui.label(format!(
+                "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
+                super::number(bound.k),
+                super::number(bound.c)
+            ));
+        }
+        // Other visible pairs of the same system: their switched distance, thinner.
+        let others: Vec<(usize, Vec<[f64; 2]>)> = model
+            .pairs
+            .list
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| {
+                p.visible
+                    && Some(p.id) != model.pairs.selected
+                    && std::sync::Arc::ptr_eq(&p.result.system, &pair.system)
+            })
+            .map(|(k, p)| {
+                (
+                    k,
+                    log_points(&p.result.closed.0.t, &p.result.closed.0.value),
+                )
+            })
+            .collect();
+        let backward = pair.backward;
         let d0 = dist.value.first().copied().unwrap_or(1.0);
         let bound_pts: Vec<[f64; 2]> = dist
             .t
@@ -91,12 +133,21 @@ impl DecayView {
                             .width(2.0),
                     );
                 }
-                pui.line(
-                    Line::new("K e^(−ct)|x₀−y₀|", bound_pts)
-                        .color(Color32::from_rgb(200, 30, 30))
-                        .style(LineStyle::dashed_loose())
-                        .width(1.8),
-                );
+                if !backward {
+                    pui.line(
+                        Line::new("K e^(−ct)|x₀−y₀|", bound_pts)
+                            .color(Color32::from_rgb(200, 30, 30))
+                            .style(LineStyle::dashed_loose())
+                            .width(1.8),
+                    );
+                }
+                for (k, pts) in others {
+                    pui.line(
+                        Line::new(format!("pair #{}", k + 1), pts)
+                            .color(super::pairs::colours(k).0)
+                            .width(1.2),
+                    );
+                }
                 if let Some(t) = violated {
                     pui.vline(
                         VLine::new("first violation", t)

@@ -578,21 +578,26 @@ impl SystemEditor {
 
 fn join(v: &[f64]) -> String {
     v.iter()
-        .map(|x| x.to_string())
+        .map(|x| super::number(*x))
         .collect::<Vec<_>>()
         .join(", ")
 }
 
 fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
     ui.label(egui::RichText::new(title).strong());
-    egui::Grid::new(title).striped(true).show(ui, |ui| {
-        for row in m {
-            for e in row {
-                ui.monospace(e);
+    // Columns aligned and spaced, so that entries of neighbouring columns never run together.
+    egui::Grid::new(title)
+        .striped(true)
+        .spacing([18.0, 3.0])
+        .min_col_width(36.0)
+        .show(ui, |ui| {
+            for row in m {
+                for e in row {
+                    ui.monospace(e);
+                }
+                ui.end_row();
             }
-            ui.end_row();
-        }
-    });
+        });
 }
 
 /// Shows an error message with the offending span of `text` highlighted.

@@ -8,7 +8,19 @@ use std::sync::Arc;
 
 use super::Model;
 use super::colormap::{self, UNDEFINED, diverging};
-use crate::core::analysis::{PointReport, Slice, measure_at};
+use super::compute::Analysis;
+use super::plotctl::PlotState;
+use crate::core::analysis::{Grid, PointReport, Slice, h_map, measure_at, mu_map};
+use crate::core::system::{Loop, System};
+
+/// How the map is coloured.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
+pub enum ColourRange {
+    /// The diverging map's range spans μ over C_d (the same colours while panning).
+    OverCd,
+    /// A range the user fixed: μ + c̄ in [−s, s].
+    Locked(f64),
+}
 
 /// Heatmap settings (persisted) and caches (not).
 #[derive(serde::Deserialize, serde::Serialize)]
@@ -22,10 +34,17 @@ pub struct HeatmapView {
     pub show_cd: bool,
     /// Draw the certificate's boxes.
     pub show_boxes: bool,
+    /// Two colours only: S+ (μ above −c̄) red, S- blue.
+    pub two_colour: bool,
+    /// The colour range.
+    pub range: ColourRange,
     #[serde(skip)]
     boxes_texture: Option<(egui::TextureHandle, u64)>,
     #[serde(skip)]
-    texture: Option<(egui::TextureHandle, (usize, bool, u64))>,
+    texture: Option<(egui::TextureHandle, TextureKey)>,
+    /// The diverging range over C_d, per (system, loop, slice).
+    #[serde(skip)]
+    cd_scale: Option<(ScaleKey, f64)>,
     #[serde(skip)]
     scale: f64,
     #[serde(skip)]
@@ -33,16 +52,18 @@ pub struct HeatmapView {
     #[serde(skip)]
     marker: Option<[f64; 2]>,
     #[serde(skip)]
-    bounds_set: bool,
-    /// The plotted axes of the last frame: new axes reset the plot bounds.
-    #[serde(skip)]
-    drawn_axes: Option<super::compute::PlotFrame>,
+    plot: PlotState,
     /// μ's value when the map is constant over the window.
     #[serde(skip)]
     constant: Option<f64>,
     #[serde(skip)]
     hover: Option<PointReport>,
 }
+
+/// What the texture's colours depend on.
+type TextureKey = (usize, bool, u64, u64, bool);
+/// What the C_d range depends on: system, loop, axes, the hidden states' values.
+type ScaleKey = (usize, bool, usize, usize, Vec<u64>);
 
 impl Default for HeatmapView {
     fn default() -> Self {
@@ -51,16 +72,58 @@ impl Default for HeatmapView {
             show_sigma: true,
             show_cd: true,
             show_boxes: true,
+            two_colour: false,
+            range: ColourRange::OverCd,
             boxes_texture: None,
             texture: None,
+            cd_scale: None,
             scale: 1.0,
             jump: None,
             marker: None,
-            bounds_set: false,
-            drawn_axes: None,
+            plot: PlotState::default(),
             constant: None,
             hover: None,
         }
+    }
+}
+
+/// The subscript of a norm's μ.
+pub fn mu_name(sys: &System) -> String {
+    format!(
+        "μ{}",
+        match sys.norm.kind.as_str() {
+            "1" => "₁",
+            "2" => "₂",
+            _ => "∞",
+        }
+    )
+}
+
+/// The plotted values μ + c̄ of a grid (closed loop: F+ where H > 0, F- elsewhere).
+fn shifted_values(
+    mu_open: &Grid,
+    plus: &Grid,
+    minus: &Grid,
+    h: &Grid,
+    closed: bool,
+    c: f64,
+) -> Vec<f64> {
+    if closed {
+        h.values
+            .iter()
+            .zip(plus.values.iter().zip(&minus.values))
+            .map(|(h, (p, m))| {
+                if !h.is_finite() {
+                    f64::NAN
+                } else if *h > 0.0 {
+                    p + c
+                } else {
+                    m + c
+                }
+            })
+            .collect()
+    } else {
+        mu_open.values.iter().map(|v| v + c).collect()
     }
 }
 
@@ -76,8 +139,22 @@ impl HeatmapView {
         self.jump = Some(x);
     }
 
-    /// Draws the heatmap.
+    /// The colour range in use: μ + c̄ in [−scale, scale].
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// Draws the heatmap with its controls and hover readout.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) {
+        self.show(ui, model, false);
+    }
+
+    /// Draws the heatmap as a figure: no controls, no readout, the bounds on screen.
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &mut Model) {
+        self.show(ui, model, true);
+    }
+
+    fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) {
         let Some(an) = model.analysis.clone() else {
             ui.spinner();
             ui.label("computing the first map…");
@@ -86,35 +163,93 @@ impl HeatmapView {
         // Everything drawn comes from the system the analysis was computed for (a newer
         // system is shown once its analysis arrives).
         let sys = Arc::clone(&an.system);
-        let names = &sys.scenario.states;
-        super::stale_marker(ui, model, &sys);
+        if !figure {
+            super::stale_marker(ui, model, &sys);
+        }
+        let (rx, ry) = (
+            sys.scenario.range(an.slice.ax),
+            sys.scenario.range(an.slice.ay),
+        );
+        let home = PlotBounds::from_min_max([rx[0], ry[0]], [rx[1], ry[1]]);
+        self.title_ui(ui, &sys, model, home, figure);
         if let Some(v) = self.constant {
             ui.label(format!(
-                "the map is constant: μ = {v} over the whole window"
+                "the map is constant: μ = {} over the whole window",
+                super::number(v)
             ));
         }
-        let (ax, ay) = (an.slice.ax, an.slice.ay);
-        let mu_name = format!(
-            "μ{}",
-            match sys.norm.kind.as_str() {
-                "1" => "₁",
-                "2" => "₂",
-                _ => "∞",
-            }
-        );
+        self.colour(ui.ctx(), &an);
+        let overlay = self.overlay(ui.ctx(), model, &sys, an.slice.ax, an.slice.ay);
+        let Some((tex, _)) = &self.texture else {
+            return;
+        };
+        let tex_id = tex.id();
+        let hover_h = if figure { 0.0 } else { 22.0 };
+        let bar_w = 104.0;
+        let avail = ui.available_size();
+        let mut set = self.plot.bounds(&an, home, figure);
+        if let Some(j) = self.jump.take() {
+            let (ax, ay) = (an.slice.ax, an.slice.ay);
+            self.marker = Some([j[ax], j[ay]]);
+            let b = self.plot.last().unwrap_or(home);
+            let (w, h) = (b.width(), b.height());
+            set = Some(PlotBounds::from_min_max(
+                [j[ax] - w / 2.0, j[ay] - h / 2.0],
+                [j[ax] + w / 2.0, j[ay] + h / 2.0],
+            ));
+        }
+        let mut drawn = None;
         ui.horizontal(|ui| {
-            ui.strong(if self.closed_loop {
-                format!(
-                    "{mu_name}(∂F±/∂x), closed loop: blue below −c_bar = {}",
-                    -sys.c_bar
-                )
-            } else {
-                format!(
-                    "{mu_name}(∂f/∂x), open loop: blue below −c_bar = {}",
-                    -sys.c_bar
-                )
-            });
-            ui.separator();
+            let plot_size = egui::vec2(
+                (avail.x - bar_w - 8.0).max(100.0),
+                (avail.y - hover_h).max(100.0),
+            );
+            drawn = Some(self.plot_ui(ui, model, &an, tex_id, overlay, set, plot_size));
+            colour_bar_ui(
+                ui,
+                self.scale,
+                sys.c_bar,
+                self.two_colour,
+                bar_w,
+                plot_size.y,
+            );
+        });
+        let Some((hovered, bounds, px)) = drawn else {
+            return;
+        };
+        if figure {
+            return;
+        }
+        self.plot.shown(bounds);
+        self.want_window(model, &an, bounds, px);
+        self.hover_ui(ui, &an, hovered);
+    }
+
+    /// The title (what the colours mean) and, interactively, the controls.
+    fn title_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        sys: &System,
+        model: &Model,
+        home: PlotBounds,
+        figure: bool,
+    ) {
+        let mu = mu_name(sys);
+        let what = if self.closed_loop {
+            format!("{mu}(∂F±/∂x), closed loop")
+        } else {
+            format!("{mu}(∂f/∂x), open loop")
+        };
+        let title = format!(
+            "{what}: blue below −c_bar = {} (S-), red above (S+)",
+            super::number(-sys.c_bar)
+        );
+        if figure {
+            ui.strong(title);
+            return;
+        }
+        ui.strong(title);
+        ui.horizontal_wrapped(|ui| {
             ui.checkbox(&mut self.closed_loop, "closed loop");
             ui.checkbox(&mut self.show_sigma, "Σ");
             ui.checkbox(&mut self.show_cd, "C_d");
@@ -122,158 +257,214 @@ impl HeatmapView {
                 ui.checkbox(&mut self.show_boxes, "certificate")
                     .on_hover_text("green: certified, amber: undecided, purple: a condition fails");
             }
-            if ui.button("reset view").clicked() {
-                self.bounds_set = false;
-            }
-        });
-        // (Re)colour the texture when the data, the loop or c_bar changed: no recompute of μ.
-        let key = (
-            std::sync::Arc::as_ptr(&an) as usize,
-            self.closed_loop,
-            sys.c_bar.to_bits(),
-        );
-        if self.texture.as_ref().is_none_or(|(_, k)| *k != key) {
-            let c = sys.c_bar;
-            let vals: Vec<f64> = if self.closed_loop {
-                an.h.values
-                    .iter()
-                    .zip(an.mu_plus.values.iter().zip(&an.mu_minus.values))
-                    .map(|(h, (p, m))| {
-                        if !h.is_finite() {
-                            f64::NAN
-                        } else if *h > 0.0 {
-                            p + c
-                        } else {
-                            m + c
-                        }
-                    })
-                    .collect()
-            } else {
-                an.mu_open.values.iter().map(|v| v + c).collect()
-            };
-            self.scale = colormap::scale_for(&vals);
-            let finite = vals.iter().copied().filter(|v| v.is_finite());
-            let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            // A constant map would be one flat colour: say so instead of leaving a blank.
-            self.constant = (lo == hi).then_some(lo - c);
-            let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
-            let mut pixels = Vec::with_capacity(nx * ny);
-            // Texture rows go top to bottom; grid rows bottom (ymin) to top.
-            for iy in (0..ny).rev() {
-                for ix in 0..nx {
-                    pixels.push(diverging(vals[iy * nx + ix], self.scale));
-                }
-            }
-            let img = egui::ColorImage::new([nx, ny], pixels);
-            match &mut self.texture {
-                Some((t, k)) => {
-                    t.set(img, egui::TextureOptions::NEAREST);
-                    *k = key;
-                }
-                None => {
-                    self.texture = Some((
-                        ui.ctx()
-                            .load_texture("mu-heatmap", img, egui::TextureOptions::NEAREST),
-                        key,
-                    ))
-                }
-            }
-        }
-        // The certificate's leaves, rasterised once per certificate over C_d's window.
-        let overlay = match (&model.design.certificate, self.show_boxes) {
-            (Some(cert), true) => {
-                let gen_ = model.design.generation;
-                if self.boxes_texture.as_ref().is_none_or(|(_, g)| *g != gen_) {
-                    let region = sys.scenario.region_box();
-                    let img = boxes_image(cert, &region, ax, ay, 512);
-                    self.boxes_texture = Some((
-                        ui.ctx()
-                            .load_texture("certificate", img, egui::TextureOptions::NEAREST),
-                        gen_,
-                    ));
-                }
-                let region = sys.scenario.region_box();
-                let outlines: Vec<Vec<[f64; 2]>> = if cert.boxes.len() <= 400 {
-                    cert.boxes
-                        .iter()
-                        .map(|b| {
-                            let (x0, x1, y0, y1) = (b.lo[ax], b.hi[ax], b.lo[ay], b.hi[ay]);
-                            vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]
-                        })
-                        .collect()
+            ui.checkbox(&mut self.two_colour, "two colours")
+                .on_hover_text("S+ red, S- blue, nothing in between");
+            let mut locked = matches!(self.range, ColourRange::Locked(_));
+            if ui
+                .checkbox(&mut locked, "lock colours")
+                .on_hover_text("keep the colour range while the system or window changes (default: the range over C_d)")
+                .changed()
+            {
+                self.range = if locked {
+                    ColourRange::Locked(self.scale)
                 } else {
-                    Vec::new()
+                    ColourRange::OverCd
                 };
-                self.boxes_texture.as_ref().map(|(t, _)| {
-                    (
-                        t.id(),
-                        region[ax],
-                        region[ay],
-                        outlines,
-                        cert.counterexample.as_ref().map(|c| [c.x[ax], c.x[ay]]),
-                    )
-                })
             }
-            _ => None,
-        };
-        let largest: Option<Vec<[f64; 2]>> = match &model.design.largest {
-            Some(Ok(b)) if b.region.len() == sys.n => {
-                let (x, y) = (b.region[ax], b.region[ay]);
-                Some(vec![
-                    [x[0], y[0]],
-                    [x[1], y[0]],
-                    [x[1], y[1]],
-                    [x[0], y[1]],
-                    [x[0], y[0]],
-                ])
+            if let ColourRange::Locked(s) = &mut self.range {
+                ui.add(
+                    egui::DragValue::new(s)
+                        .speed(0.05)
+                        .range(1e-9..=1e12)
+                        .prefix("|μ + c_bar| ≤ "),
+                );
             }
-            _ => None,
+            self.plot.controls_ui(ui, home);
+        });
+    }
+
+    /// (Re)colours the texture when the data, the loop, c̄ or the range changed.
+    fn colour(&mut self, ctx: &egui::Context, an: &Arc<Analysis>) {
+        let sys = &an.system;
+        let c = sys.c_bar;
+        let scale = match self.range {
+            ColourRange::Locked(s) => s,
+            ColourRange::OverCd => self.cd_scale(an),
         };
-        let Some((tex, _)) = &self.texture else {
+        let key = (
+            Arc::as_ptr(an) as usize,
+            self.closed_loop,
+            c.to_bits(),
+            scale.to_bits(),
+            self.two_colour,
+        );
+        if self.texture.as_ref().is_some_and(|(_, k)| *k == key) {
             return;
+        }
+        let vals = shifted_values(
+            &an.mu_open,
+            &an.mu_plus,
+            &an.mu_minus,
+            &an.h,
+            self.closed_loop,
+            c,
+        );
+        self.scale = scale;
+        let finite = vals.iter().copied().filter(|v| v.is_finite());
+        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        // A constant map would be one flat colour: say so instead of leaving a blank.
+        self.constant = (lo == hi).then_some(lo - c);
+        let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
+        let mut pixels = Vec::with_capacity(nx * ny);
+        // Texture rows go top to bottom; grid rows bottom (ymin) to top.
+        for iy in (0..ny).rev() {
+            for ix in 0..nx {
+                let v = vals[iy * nx + ix];
+                pixels.push(if self.two_colour {
+                    two_colour(v)
+                } else {
+                    diverging(v, scale)
+                });
+            }
+        }
+        let img = egui::ColorImage::new([nx, ny], pixels);
+        match &mut self.texture {
+            Some((t, k)) => {
+                t.set(img, egui::TextureOptions::NEAREST);
+                *k = key;
+            }
+            None => {
+                self.texture = Some((
+                    ctx.load_texture("mu-heatmap", img, egui::TextureOptions::NEAREST),
+                    key,
+                ))
+            }
+        }
+    }
+
+    /// The diverging range over C_d (a 64×64 map of the slice's plane over C_d), so that
+    /// colours mean the same while panning.
+    fn cd_scale(&mut self, an: &Analysis) -> f64 {
+        let sys = &an.system;
+        let key: ScaleKey = (
+            Arc::as_ptr(sys) as usize,
+            self.closed_loop,
+            an.slice.ax,
+            an.slice.ay,
+            an.slice.base.iter().map(|v| v.to_bits()).collect(),
+        );
+        if let Some((k, s)) = &self.cd_scale
+            && *k == key
+        {
+            return *s;
+        }
+        let cd = Slice {
+            x: sys.scenario.range(an.slice.ax),
+            y: sys.scenario.range(an.slice.ay),
+            ..an.slice.clone()
         };
-        let tex_id = tex.id();
-        let slice = an.slice.clone();
-        let cd = sys.scenario.clone();
-        let jump = self.jump.take();
-        if let Some(j) = &jump {
-            self.marker = Some([j[ax], j[ay]]);
+        let n = 64;
+        let open = mu_map(sys, Loop::Open, &cd, n, n);
+        let vals = if self.closed_loop {
+            let plus = mu_map(sys, Loop::Plus, &cd, n, n);
+            let minus = mu_map(sys, Loop::Minus, &cd, n, n);
+            let h = h_map(sys, &cd, n, n);
+            shifted_values(&open, &plus, &minus, &h, true, sys.c_bar)
+        } else {
+            shifted_values(&open, &open, &open, &open, false, sys.c_bar)
+        };
+        let s = colormap::scale_for(&vals);
+        self.cd_scale = Some((key, s));
+        s
+    }
+
+    /// The certificate's boxes over C_d (rasterised once per certificate), their outlines
+    /// when few, and the counterexample.
+    fn overlay(
+        &mut self,
+        ctx: &egui::Context,
+        model: &Model,
+        sys: &System,
+        ax: usize,
+        ay: usize,
+    ) -> Option<Overlay> {
+        let cert = model
+            .design
+            .certificate
+            .as_ref()
+            .filter(|_| self.show_boxes)?;
+        let gen_ = model.design.generation;
+        let region = sys.scenario.region_box();
+        if self.boxes_texture.as_ref().is_none_or(|(_, g)| *g != gen_) {
+            let img = boxes_image(cert, &region, ax, ay, 512);
+            self.boxes_texture = Some((
+                ctx.load_texture("certificate", img, egui::TextureOptions::NEAREST),
+                gen_,
+            ));
         }
-        if super::compute::PlotFrame::of(&an).replaces(&mut self.drawn_axes) {
-            self.bounds_set = false;
-        }
-        let reset = !self.bounds_set;
-        self.bounds_set = true;
-        let marker = self.marker;
-        let sigma = an.sigma.clone();
-        let (show_sigma, show_cd) = (self.show_sigma, self.show_cd);
-        let bar_w = 96.0;
-        let avail = ui.available_size();
-        let hover_h = 22.0;
-        let mut hovered = None;
-        let mut bounds_px = None;
-        ui.horizontal(|ui| {
-            let plot = Plot::new("heatmap")
-                .width((avail.x - bar_w - 8.0).max(100.0))
-                .height((avail.y - hover_h).max(100.0))
-                .x_axis_label(names[ax].clone())
-                .y_axis_label(names[ay].clone())
-                .legend(Legend::default().position(egui_plot::Corner::RightTop))
-                .show_grid(false);
-            let resp = plot.show(ui, |pui| {
-                if reset {
-                    let (rx, ry) = (cd.range(ax), cd.range(ay));
-                    pui.set_plot_bounds(PlotBounds::from_min_max([rx[0], ry[0]], [rx[1], ry[1]]));
-                }
-                if let Some(j) = &jump {
-                    let b = pui.plot_bounds();
-                    let (w, h) = (b.width(), b.height());
-                    pui.set_plot_bounds(PlotBounds::from_min_max(
-                        [j[ax] - w / 2.0, j[ay] - h / 2.0],
-                        [j[ax] + w / 2.0, j[ay] + h / 2.0],
-                    ));
+        let outlines = if cert.boxes.len() <= 400 {
+            cert.boxes
+                .iter()
+                .map(|b| rectangle([b.lo[ax], b.hi[ax]], [b.lo[ay], b.hi[ay]]))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let largest = match &model.design.largest {
+            Some(Ok(b)) if b.region.len() == sys.n => Some(rectangle(b.region[ax], b.region[ay])),
+            _ => None,
+        };
+        self.boxes_texture.as_ref().map(|(t, _)| Overlay {
+            texture: t.id(),
+            rx: region[ax],
+            ry: region[ay],
+            outlines,
+            counterexample: cert.counterexample.as_ref().map(|c| [c.x[ax], c.x[ay]]),
+            largest,
+        })
+    }
+
+    /// The plot itself; returns the hovered point, the bounds drawn and the size in pixels.
+    #[allow(clippy::too_many_arguments)]
+    fn plot_ui(
+        &self,
+        ui: &mut egui::Ui,
+        model: &Model,
+        an: &Analysis,
+        tex_id: egui::TextureId,
+        overlay: Option<Overlay>,
+        set: Option<PlotBounds>,
+        size: egui::Vec2,
+    ) -> (Option<PlotPoint>, PlotBounds, egui::Vec2) {
+        let sys = &an.system;
+        let names = &sys.scenario.states;
+        let (ax, ay) = (an.slice.ax, an.slice.ay);
+        let slice = &an.slice;
+        let dark = ui.visuals().dark_mode;
+        let ink = if dark {
+            egui::Color32::WHITE
+        } else {
+            egui::Color32::BLACK
+        };
+        let largest = model
+            .design
+            .largest
+            .as_ref()
+            .and_then(|b| b.as_ref().ok())
+            .filter(|b| b.region.len() == sys.n && overlay.is_none())
+            .map(|b| rectangle(b.region[ax], b.region[ay]));
+        let resp = Plot::new("heatmap")
+            .width(size.x)
+            .height(size.y)
+            .x_axis_label(names[ax].clone())
+            .y_axis_label(names[ay].clone())
+            .legend(Legend::default().position(egui_plot::Corner::RightTop))
+            .show_grid(false)
+            .show(ui, |pui| {
+                if let Some(b) = set {
+                    pui.set_plot_bounds(b);
                 }
                 let centre = PlotPoint::new(
                     0.5 * (slice.x[0] + slice.x[1]),
@@ -283,66 +474,54 @@ impl HeatmapView {
                     (slice.x[1] - slice.x[0]) as f32,
                     (slice.y[1] - slice.y[0]) as f32,
                 );
-                pui.image(PlotImage::new(
-                    format!("{mu_name} map"),
-                    tex_id,
-                    centre,
-                    size,
-                ));
-                if let Some(rect) = &largest {
+                pui.image(PlotImage::new("μ map", tex_id, centre, size));
+                if let Some(rect) = overlay.as_ref().and_then(|o| o.largest.clone()).or(largest) {
                     pui.line(
-                        Line::new("largest certified box", rect.clone())
+                        Line::new("largest certified box", rect)
                             .color(egui::Color32::from_rgb(20, 60, 200))
                             .width(2.5)
                             .style(LineStyle::dashed_dense()),
                     );
                 }
-                if let Some((id, rx, ry, outlines, cx)) = &overlay {
-                    let c = PlotPoint::new(0.5 * (rx[0] + rx[1]), 0.5 * (ry[0] + ry[1]));
-                    let sz = egui::vec2((rx[1] - rx[0]) as f32, (ry[1] - ry[0]) as f32);
-                    pui.image(PlotImage::new("certificate boxes", *id, c, sz));
-                    for o in outlines {
+                if let Some(o) = &overlay {
+                    let c = PlotPoint::new(0.5 * (o.rx[0] + o.rx[1]), 0.5 * (o.ry[0] + o.ry[1]));
+                    let sz = egui::vec2((o.rx[1] - o.rx[0]) as f32, (o.ry[1] - o.ry[0]) as f32);
+                    pui.image(PlotImage::new("certificate boxes", o.texture, c, sz));
+                    for r in &o.outlines {
                         pui.line(
-                            Line::new("certificate boxes", o.clone())
-                                .color(egui::Color32::from_rgba_unmultiplied(20, 20, 20, 160))
+                            Line::new("certificate boxes", r.clone())
+                                .color(egui::Color32::from_rgba_unmultiplied(20, 20, 20, 110))
                                 .width(1.0),
                         );
                     }
-                    if let Some(p) = cx {
+                    if let Some(p) = o.counterexample {
                         pui.points(
-                            Points::new("counterexample", vec![*p])
-                                .radius(7.0)
+                            Points::new("counterexample", vec![p])
+                                .radius(8.0)
                                 .shape(egui_plot::MarkerShape::Cross)
-                                .color(egui::Color32::from_rgb(110, 30, 190)),
+                                .color(COUNTEREXAMPLE),
                         );
                     }
                 }
-                if show_sigma {
-                    for line in &sigma {
+                if self.show_sigma {
+                    for line in &an.sigma {
                         pui.line(
                             Line::new("Σ (μ = −c_bar)", line.clone())
-                                .color(egui::Color32::BLACK)
+                                .color(ink)
                                 .width(2.5),
                         );
                     }
                 }
-                if show_cd {
-                    let (rx, ry) = (cd.range(ax), cd.range(ay));
-                    let rect = vec![
-                        [rx[0], ry[0]],
-                        [rx[1], ry[0]],
-                        [rx[1], ry[1]],
-                        [rx[0], ry[1]],
-                        [rx[0], ry[0]],
-                    ];
+                if self.show_cd {
+                    let (rx, ry) = (sys.scenario.range(ax), sys.scenario.range(ay));
                     pui.line(
-                        Line::new("C_d", rect)
+                        Line::new("C_d", rectangle(rx, ry))
                             .color(egui::Color32::from_rgb(0, 130, 60))
                             .width(2.0)
                             .style(LineStyle::dashed_loose()),
                     );
                 }
-                if let Some(m) = marker {
+                if let Some(m) = self.marker {
                     pui.points(
                         Points::new("worst point", vec![m])
                             .radius(6.0)
@@ -352,47 +531,44 @@ impl HeatmapView {
                 }
                 pui.pointer_coordinate()
             });
-            hovered = resp.inner;
-            let b = resp.transform.bounds();
-            bounds_px = Some((
-                [b.min()[0], b.max()[0]],
-                [b.min()[1], b.max()[1]],
-                resp.response.rect.size() * ui.ctx().pixels_per_point(),
-            ));
-            colour_bar_ui(
-                ui,
-                self.scale,
-                sys.c_bar,
-                bar_w,
-                (avail.y - hover_h).max(100.0),
-            );
-        });
-        // Ask for a recompute at screen resolution when the window changed (pan/zoom) — only
-        // for the system on screen, never a window of the previous one for a new system.
-        let current = model.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, &sys));
-        if current
-            && let Some((bx, by, px)) = bounds_px
-            && bx[1] > bx[0]
-            && by[1] > by[0]
-        {
+        (
+            resp.inner,
+            *resp.transform.bounds(),
+            resp.response.rect.size() * ui.ctx().pixels_per_point(),
+        )
+    }
+
+    /// Asks for a recompute at screen resolution when the window changed (pan/zoom) — only
+    /// for the system on screen, never a window of the previous one for a new system.
+    fn want_window(&self, model: &mut Model, an: &Analysis, b: PlotBounds, px: egui::Vec2) {
+        let current = model
+            .system
+            .as_ref()
+            .is_some_and(|s| Arc::ptr_eq(s, &an.system));
+        let (bx, by) = ([b.min()[0], b.max()[0]], [b.min()[1], b.max()[1]]);
+        if current && bx[1] > bx[0] && by[1] > by[0] {
             let nx = ((px.x as usize).clamp(64, 512) / 16) * 16;
             let ny = ((px.y as usize).clamp(64, 512) / 16) * 16;
             let want = Slice {
                 x: bx,
                 y: by,
-                ..slice.clone()
+                ..an.slice.clone()
             };
             model.want_window = Some((want, nx, ny));
         }
-        match hovered {
-            Some(p) => {
-                let mut x = slice.base.clone();
-                x[ax] = p.x;
-                x[ay] = p.y;
-                self.hover = Some(measure_at(&sys, &x));
-            }
-            None => self.hover = None,
-        }
+    }
+
+    /// The readout under the plot: μ, H, the region and the active branch at the pointer.
+    fn hover_ui(&mut self, ui: &mut egui::Ui, an: &Analysis, hovered: Option<PlotPoint>) {
+        let sys = &an.system;
+        let names = &sys.scenario.states;
+        let (ax, ay) = (an.slice.ax, an.slice.ay);
+        self.hover = hovered.map(|p| {
+            let mut x = an.slice.base.clone();
+            x[ax] = p.x;
+            x[ay] = p.y;
+            measure_at(sys, &x)
+        });
         let text = match &self.hover {
             Some(r) => {
                 let branch = match (r.branch, sys.norm.kind.as_str()) {
@@ -422,6 +598,43 @@ impl HeatmapView {
             None => "hover the map for μ, H, the region and the active branch".into(),
         };
         ui.label(egui::RichText::new(text).monospace().small());
+    }
+}
+
+/// What the certificate adds to the map.
+struct Overlay {
+    texture: egui::TextureId,
+    rx: [f64; 2],
+    ry: [f64; 2],
+    outlines: Vec<Vec<[f64; 2]>>,
+    counterexample: Option<[f64; 2]>,
+    largest: Option<Vec<[f64; 2]>>,
+}
+
+/// The counterexample marker: bright, so that it reads on the purple of failing boxes.
+pub const COUNTEREXAMPLE: egui::Color32 = egui::Color32::from_rgb(255, 235, 0);
+
+/// The closed polyline of an axis-aligned rectangle.
+pub fn rectangle(x: [f64; 2], y: [f64; 2]) -> Vec<[f64; 2]> {
+    vec![
+        [x[0], y[0]],
+        [x[1], y[0]],
+        [x[1], y[1]],
+        [x[0], y[1]],
+        [x[0], y[0]],
+    ]
+}
+
+/// S+ red, S- blue, Σ itself (exactly −c̄) white, undefined magenta.
+fn two_colour(v: f64) -> egui::Color32 {
+    if !v.is_finite() {
+        UNDEFINED
+    } else if v > 0.0 {
+        diverging(1.0, 1.0)
+    } else if v < 0.0 {
+        diverging(-1.0, 1.0)
+    } else {
+        egui::Color32::WHITE
     }
 }
 
@@ -466,18 +679,24 @@ pub fn boxes_image(
         .into_iter()
         .map(|r| match r {
             1 => egui::Color32::from_rgba_unmultiplied(0, 170, 70, 90),
-            2 => egui::Color32::from_rgba_unmultiplied(255, 180, 0, 200),
-            3 => egui::Color32::from_rgba_unmultiplied(110, 30, 190, 200),
+            2 => egui::Color32::from_rgba_unmultiplied(255, 180, 0, 120),
+            3 => egui::Color32::from_rgba_unmultiplied(110, 30, 190, 130),
             _ => egui::Color32::TRANSPARENT,
         })
         .collect();
     egui::ColorImage::new([size, size], pixels)
 }
 
-/// A vertical colour bar for v = μ + c_bar ∈ [−s, s] with the −c_bar level (v = 0) marked.
-fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: f32) {
+/// A vertical colour bar for v = μ + c_bar ∈ [−s, s] (labelled in μ) with the −c_bar level
+/// (v = 0) marked; in two-colour mode, the two regions.
+fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f32, height: f32) {
     let (rect, _) = ui.allocate_exact_size(egui::vec2(width, height), egui::Sense::hover());
     let painter = ui.painter_at(rect);
+    let text_color = ui.visuals().text_color();
+    let font = egui::FontId::proportional(11.0);
+    let text = |pos: egui::Pos2, s: String| {
+        painter.text(pos, egui::Align2::LEFT_CENTER, s, font.clone(), text_color);
+    };
     let bar = egui::Rect::from_min_max(
         rect.min + egui::vec2(4.0, 20.0),
         egui::pos2(rect.min.x + 20.0, rect.max.y - 36.0),
@@ -491,59 +710,55 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: 
             egui::pos2(bar.min.x, bar.min.y + t0 * bar.height()),
             egui::pos2(bar.max.x, bar.min.y + t1 * bar.height()),
         );
-        painter.rect_filled(r, 0.0, diverging(v, scale));
+        painter.rect_filled(
+            r,
+            0.0,
+            if two {
+                two_colour(v)
+            } else {
+                diverging(v, scale)
+            },
+        );
     }
-    let text_color = ui.visuals().text_color();
     painter.rect_stroke(
         bar,
         0.0,
         egui::Stroke::new(1.0, text_color),
         egui::StrokeKind::Outside,
     );
-    let font = egui::FontId::proportional(11.0);
-    let label = |v: f64| format!("{:.3}", v - c_bar);
-    painter.text(
-        egui::pos2(bar.max.x + 3.0, bar.min.y),
-        egui::Align2::LEFT_CENTER,
-        label(scale),
-        font.clone(),
-        text_color,
+    let label = |v: f64| super::number_short(v - c_bar);
+    text(
+        egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0),
+        "μ  (S+ red)".into(),
     );
-    painter.text(
-        egui::pos2(bar.max.x + 3.0, bar.max.y),
-        egui::Align2::LEFT_CENTER,
-        label(-scale),
-        font.clone(),
-        text_color,
-    );
+    if two {
+        text(
+            egui::pos2(bar.max.x + 3.0, bar.min.y + 0.25 * bar.height()),
+            "S+".into(),
+        );
+        text(
+            egui::pos2(bar.max.x + 3.0, bar.min.y + 0.75 * bar.height()),
+            "S-".into(),
+        );
+    } else {
+        text(egui::pos2(bar.max.x + 3.0, bar.min.y), label(scale));
+        text(egui::pos2(bar.max.x + 3.0, bar.max.y), label(-scale));
+    }
     let mid = bar.center().y;
     painter.line_segment(
         [
             egui::pos2(bar.min.x - 3.0, mid),
             egui::pos2(bar.max.x + 3.0, mid),
         ],
-        egui::Stroke::new(2.0, egui::Color32::BLACK),
+        egui::Stroke::new(2.0, text_color),
     );
-    painter.text(
+    text(
         egui::pos2(bar.max.x + 3.0, mid),
-        egui::Align2::LEFT_CENTER,
-        format!("−c_bar\n= {:.2}", -c_bar),
-        font.clone(),
-        text_color,
+        format!("−c_bar\n= {}", super::number_short(-c_bar)),
     );
-    painter.text(
-        egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0),
-        egui::Align2::LEFT_CENTER,
-        "μ  (S+ red)",
-        font.clone(),
-        text_color,
-    );
-    painter.text(
+    text(
         egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0),
-        egui::Align2::LEFT_CENTER,
-        "S- blue",
-        font.clone(),
-        text_color,
+        "S- blue".into(),
     );
     painter.rect_filled(
         egui::Rect::from_min_size(
@@ -553,11 +768,8 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, width: f32, height: 
         0.0,
         UNDEFINED,
     );
-    painter.text(
+    text(
         egui::pos2(rect.min.x + 17.0, bar.max.y + 27.0),
-        egui::Align2::LEFT_CENTER,
-        "undefined",
-        font,
-        text_color,
+        "undefined".into(),
     );
 }

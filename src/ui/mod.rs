@@ -11,16 +11,20 @@ pub mod design;
 pub mod editor;
 pub mod export;
 pub mod heatmap;
+pub mod history;
+pub mod pairs;
 pub mod phase;
+pub mod plotctl;
+pub mod timeplot;
 
 use std::sync::Arc;
 use std::sync::mpsc;
 
 use crate::core::analysis::Slice;
 use crate::core::scenario::{Scenario, ScenarioError};
-use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
 use crate::core::system::System;
 use compute::{Analysis, AnalysisJob};
+pub use pairs::{PairResult, simulate_pair};
 
 /// What the host platform provides (threads natively, URL and storage on the web).
 pub trait Platform {
@@ -36,13 +40,15 @@ pub trait Platform {
     /// Publishes an outcome for automation and assistive tools (web: a `data-KEY`
     /// attribute on the page body, e.g. `data-certificate="certified"`).
     fn report(&self, _key: &str, _value: &str) {}
-    /// Saves a scenario file (native: to a path; web: a download).
-    fn save_scenario(&self, _name: &str, _toml: &str) -> Result<String, String> {
-        Err("saving is not available here".into())
+    /// Saves a file the user asked for (native: the path it came from, else a save
+    /// dialog; web: a download). Returns what to tell the user now; a dialog's outcome comes
+    /// later through [`Self::take_saved`].
+    fn save_file(&self, _file: SaveRequest) -> Result<String, String> {
+        Err("saving files is not available here".into())
     }
-    /// Saves a PNG (native: to a file; web: a download).
-    fn save_png(&self, _name: &str, _png: &[u8]) -> Result<String, String> {
-        Err("PNG export is not available here".into())
+    /// Where a save dialog's file went (or why it did not), once the dialog closed.
+    fn take_saved(&self) -> Option<Result<String, String>> {
+        None
     }
     /// Starts picking a scenario file to open (web: an upload); false where the platform has
     /// no picker, in which case the playground offers a path field.
@@ -53,14 +59,35 @@ pub trait Platform {
     fn take_picked(&self) -> Option<(String, String)> {
         None
     }
-    /// Saves a scenario through a file dialog where there is one (default: like
-    /// [`Self::save_scenario`]).
-    fn save_scenario_as(&self, name: &str, toml: &str) -> Result<String, String> {
-        self.save_scenario(name, toml)
-    }
     /// Reads a scenario file by path (native).
     fn read_scenario(&self, _path: &str) -> Result<String, String> {
         Err("opening files by path is not available here".into())
+    }
+}
+
+/// A file to save: its suggested name (after the scenario), MIME type and bytes, and the
+/// path to write without asking (a scenario opened from a file, saved back with Ctrl+S).
+#[derive(Debug, Clone)]
+pub struct SaveRequest {
+    /// Suggested file name, e.g. `example_1-decay.svg`.
+    pub name: String,
+    /// MIME type (the web download's).
+    pub mime: &'static str,
+    /// The content.
+    pub bytes: Vec<u8>,
+    /// Write here without a dialog.
+    pub path: Option<String>,
+}
+
+impl SaveRequest {
+    /// A file to save through the dialog (or download).
+    pub fn new(name: String, mime: &'static str, bytes: Vec<u8>) -> Self {
+        Self {
+            name,
+            mime,
+            bytes,
+            path: None,
+        }
     }
 }
 
@@ -80,69 +107,6 @@ impl Platform for Synchronous {
     fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
         job();
         true
-    }
-}
-
-/// A simulated pair, closed loop and open loop.
-#[derive(Debug, Clone)]
-pub struct PairResult {
-    /// The system the pair was simulated for (views hide a pair of another system).
-    pub system: Arc<System>,
-    /// The initial states x₀ and y₀.
-    pub starts: [Vec<f64>; 2],
-    /// x(t) with the switched control.
-    pub x: Trajectory,
-    /// y(t) with the switched control.
-    pub y: Trajectory,
-    /// |x − y| and the bound, switched control.
-    pub closed: (Distance, Bound),
-    /// Open loop pair, when it completed at least partly.
-    pub open: Option<(Trajectory, Trajectory, Distance)>,
-    /// ∫|u|² of x with the switched law.
-    pub effort_switched: f64,
-    /// ∫|u|² of x with the continuous law (û from the scenario, or u+ everywhere).
-    pub effort_continuous: f64,
-}
-
-/// Simulates the pair the views show.
-pub fn simulate_pair(system: &Arc<System>, x0: &[f64], y0: &[f64], t_end: f64) -> PairResult {
-    let sys = system.as_ref();
-    let sc = &sys.scenario;
-    let opts = SimOptions {
-        t_end,
-        dt: (t_end / 400.0).min(sc.simulation.dt.max(t_end / 4000.0)),
-        rtol: sc.simulation.rtol.max(1e-10),
-        atol: sc.simulation.atol,
-        max_steps: 50_000,
-        ..SimOptions::default()
-    };
-    let x = sim::simulate(sys, x0, &opts);
-    let y = sim::simulate(sys, y0, &opts);
-    let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
-    let open_opts = SimOptions {
-        method: Method::OpenLoop,
-        ..opts.clone()
-    };
-    let xo = sim::simulate(sys, x0, &open_opts);
-    let yo = sim::simulate(sys, y0, &open_opts);
-    let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar);
-    let cont = sim::simulate(
-        sys,
-        x0,
-        &SimOptions {
-            method: Method::Continuous,
-            ..opts
-        },
-    );
-    PairResult {
-        system: Arc::clone(system),
-        starts: [x0.to_vec(), y0.to_vec()],
-        effort_switched: x.effort,
-        effort_continuous: cont.effort,
-        x,
-        y,
-        closed,
-        open: Some((xo, yo, dist_open)),
     }
 }
 
@@ -180,6 +144,12 @@ pub struct Playground {
     pub conditions: conditions::ConditionsView,
     /// The design assistant panel.
     pub design: design::DesignView,
+    /// The trajectory pairs panel.
+    pub pairs: pairs::PairsView,
+    /// The time plots of the selected pair.
+    pub time: timeplot::TimeView,
+    /// Where the scenario came from on disk (Ctrl+S writes it back there).
+    pub scenario_path: Option<String>,
     /// Offset of y0 from the clicked x0.
     pub pair_offset: [f64; 2],
     /// Final time of launched pairs (s).
@@ -204,6 +174,41 @@ pub enum Tab {
     Decay,
     /// Conditions
     Conditions,
+    /// x(t), u(t), H(t) of the selected pair
+    Time,
+}
+
+impl Tab {
+    /// The file-name stem of the view.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Tab::Heatmap => "heatmap",
+            Tab::Phase => "phase",
+            Tab::Decay => "decay",
+            Tab::Conditions => "conditions",
+            Tab::Time => "time",
+        }
+    }
+
+    /// What the view shows, as a figure's title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Tab::Heatmap => "matrix measure of the Jacobian with S+, S-, Σ and C_d",
+            Tab::Phase => "phase portrait with the trajectory pairs",
+            Tab::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
+            Tab::Conditions => "the conditions of Theorem 3 on C_d",
+            Tab::Time => "x(t), u(t) and H(t) of the selected pair",
+        }
+    }
+}
+
+/// A figure's file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureFormat {
+    /// Raster.
+    Png,
+    /// Vector.
+    Svg,
 }
 
 /// Live, non-persistent state: the last good system, its analysis and running jobs.
@@ -213,8 +218,8 @@ pub struct Model {
     pub system: Option<Arc<System>>,
     /// The latest finished analysis.
     pub analysis: Option<Arc<Analysis>>,
-    /// Launched pair.
-    pub pair: Option<PairResult>,
+    /// The kept trajectory pairs.
+    pub pairs: pairs::Pairs,
     /// Status line for the user.
     pub status: String,
     /// The scenario name last shown as the title.
@@ -236,10 +241,17 @@ pub struct Model {
     pub want_window: Option<(Slice, usize, usize)>,
     /// Synthesis and certification in progress and their results.
     pub design: design::DesignState,
-    /// Where the central view was drawn last frame (for PNG export).
-    view_rect: Option<egui::Rect>,
-    /// A screenshot requested for export arrives here.
-    screenshot: Option<mpsc::Receiver<Arc<egui::ColorImage>>>,
+    /// Undo/redo of adopted edits.
+    pub history: history::History,
+    /// The central view's size last frame (an exported figure has it).
+    view_size: Option<egui::Vec2>,
+}
+
+impl Model {
+    /// The selected pair's simulation (the decay plot, the time plots, the effort).
+    pub fn pair(&self) -> Option<&PairResult> {
+        self.pairs.selected().map(|p| &p.result)
+    }
 }
 
 impl Default for Playground {
@@ -259,6 +271,9 @@ impl Playground {
             decay: decay::DecayView::default(),
             conditions: conditions::ConditionsView::default(),
             design: design::DesignView::default(),
+            pairs: pairs::PairsView::default(),
+            time: timeplot::TimeView::default(),
+            scenario_path: None,
             pair_offset: [1.0, 1.0],
             pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
             tab: Tab::Heatmap,
@@ -293,6 +308,7 @@ impl Playground {
         {
             Ok((_, sys)) => {
                 self.editor.error = None;
+                self.model.history.adopt(&self.editor);
                 if self.model.status.starts_with(EDIT_ERROR) {
                     self.model.status.clear();
                 }
@@ -354,39 +370,78 @@ impl Playground {
         }
     }
 
-    /// Re-simulates the pair for a new system from the same starts, or from the scenario's
-    /// first pair when the number of states changed; no pair when there is neither.
+    /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
+    /// number of states changed).
     fn rerun_pair(&mut self, sys: &Arc<System>) {
-        let starts = self
-            .model
-            .pair
-            .as_ref()
-            .map(|p| p.starts.clone())
-            .filter(|[x0, y0]| x0.len() == sys.n && y0.len() == sys.n)
-            .or_else(|| {
-                sys.scenario
-                    .pairs
-                    .first()
-                    .map(|p| [p.x0.clone(), p.y0.clone()])
-            });
-        self.model.pair = None;
-        if let Some([x0, y0]) = starts {
-            self.launch_pair(&x0, &y0);
+        self.model.pairs.rerun(sys, self.pair_t_end.max(1e-3));
+    }
+
+    /// Simulates a pair from x0 and y0 (forward in time) and keeps it beside the others.
+    pub fn launch_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        self.add_pair(x0, y0, false);
+    }
+
+    /// Replaces every kept pair by one from x0 and y0 (the headless renderer's pair).
+    pub fn keep_only_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        self.model.pairs = pairs::Pairs::default();
+        self.add_pair(x0, y0, false);
+    }
+
+    fn add_pair(&mut self, x0: &[f64], y0: &[f64], backward: bool) {
+        let Some(sys) = &self.model.system else {
+            return;
+        };
+        if x0.len() != sys.n || y0.len() != sys.n {
+            self.model.status = format!("a pair needs {} coordinates each", sys.n);
+            return;
+        }
+        let r = simulate_pair(sys, [x0, y0], self.pair_t_end.max(1e-3), backward);
+        self.model.status = format!(
+            "pair from x₀ = ({}){}: {}",
+            x0.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", "),
+            if backward { ", backward in time" } else { "" },
+            r.x.termination.message
+        );
+        if self.model.pairs.add(r) {
+            self.model.status.push_str(&format!(
+                " (at most {} pairs are kept: the oldest was dropped)",
+                pairs::Pairs::MAX
+            ));
         }
     }
 
-    /// Launches a trajectory pair from x0 and y0.
-    pub fn launch_pair(&mut self, x0: &[f64], y0: &[f64]) {
-        if let Some(sys) = &self.model.system {
-            let r = simulate_pair(sys, x0, y0, self.pair_t_end.max(1e-3));
-            self.model.status = format!(
-                "pair launched from {:?}: {}",
-                x0.iter()
-                    .map(|v| (v * 1000.0).round() / 1000.0)
-                    .collect::<Vec<_>>(),
-                r.x.termination.message
-            );
-            self.model.pair = Some(r);
+    /// Carries out what the pairs panel asked for.
+    pub fn pair_action(&mut self, action: pairs::PairAction, platform: &dyn Platform) {
+        use pairs::PairAction;
+        match action {
+            PairAction::Add { x0, y0, backward } => self.add_pair(&x0, &y0, backward),
+            PairAction::Select(id) => self.model.pairs.selected = Some(id),
+            PairAction::Toggle(id) => {
+                if let Some(p) = self.model.pairs.list.iter_mut().find(|p| p.id == id) {
+                    p.visible = !p.visible;
+                }
+            }
+            PairAction::Remove(id) => self.model.pairs.remove(id),
+            PairAction::Rerun => {
+                if let Some(sys) = self.model.system.clone() {
+                    self.rerun_pair(&sys);
+                }
+            }
+            PairAction::ExportCsv(id) => {
+                let Some(p) = self.model.pairs.list.iter().find(|p| p.id == id) else {
+                    return;
+                };
+                let name = format!(
+                    "{}-pair-{}.csv",
+                    sanitize(&p.result.system.scenario.name),
+                    id + 1
+                );
+                let csv = pairs::trajectory_csv(&p.result);
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/csv", csv.into_bytes()),
+                );
+            }
         }
     }
 
@@ -715,7 +770,8 @@ impl Playground {
         };
         out.push(("analysis", analysis));
         out.push(("conditions", conditions));
-        let pair = match &m.pair {
+        out.push(("pairs", m.pairs.list.len().to_string()));
+        let pair = match m.pair() {
             None => "none".to_string(),
             Some(p) if !current(&p.system) => "updating".into(),
             Some(p) => format!(
@@ -772,20 +828,10 @@ impl Playground {
         if let Some((name, text)) = platform.take_picked() {
             self.open_text(&name, &text);
         }
-        if let Some(rx) = &self.model.screenshot
-            && let Ok(image) = rx.try_recv()
-        {
-            self.model.screenshot = None;
-            let name = format!("contraction-lab-{}.png", self.tab_name());
-            let rect = self.model.view_rect.unwrap_or(egui::Rect::from_min_size(
-                egui::Pos2::ZERO,
-                ui.ctx().content_rect().size(),
-            ));
-            self.model.status = match export::crop_to_png(&image, rect, ui.ctx().pixels_per_point())
-                .and_then(|png| platform.save_png(&name, &png))
-            {
-                Ok(where_) => format!("exported {where_}"),
-                Err(e) => format!("PNG export failed: {e}"),
+        if let Some(outcome) = platform.take_saved() {
+            self.model.status = match outcome {
+                Ok(path) => format!("saved {path}"),
+                Err(e) => e,
             };
         }
         if let Some(sys) = &self.model.system
@@ -818,6 +864,18 @@ impl Playground {
                 ui.label(plain(&self.model.status));
             });
         });
+        egui::Panel::bottom("pairs")
+            .resizable(true)
+            .default_size(150.0)
+            .show(ui, |ui| {
+                let settings = pairs::PairSettings {
+                    t_end: &mut self.pair_t_end,
+                    offset: &mut self.pair_offset,
+                };
+                if let Some(action) = self.pairs.ui(ui, &self.model, settings) {
+                    self.pair_action(action, platform);
+                }
+            });
         egui::Panel::left("editor")
             .resizable(true)
             .default_size(340.0)
@@ -867,11 +925,11 @@ impl Playground {
                 ui.selectable_value(&mut self.tab, Tab::Heatmap, "μ heatmap");
                 ui.selectable_value(&mut self.tab, Tab::Phase, "Phase portrait");
                 ui.selectable_value(&mut self.tab, Tab::Decay, "Decay |x−y|");
+                ui.selectable_value(&mut self.tab, Tab::Time, "x(t), u(t), H(t)");
             });
             ui.separator();
-            let top = ui.cursor().min;
+            self.model.view_size = Some(ui.available_size());
             self.view_ui(ui, self.tab);
-            self.model.view_rect = Some(egui::Rect::from_min_max(top, ui.min_rect().max));
         });
         self.publish(platform);
         if self.busy() {
@@ -910,7 +968,101 @@ impl Playground {
             Tab::Conditions => {
                 let _ = self.conditions.ui(ui, &self.model);
             }
+            Tab::Time => self.time.ui(ui, &self.model),
         }
+    }
+
+    /// Draws one view as a figure: its plot without controls or readouts, titled with the
+    /// scenario and what the view shows (the export's and the headless renderer's content).
+    pub fn figure_ui(&mut self, ui: &mut egui::Ui, tab: Tab, title: &str) {
+        let name = self
+            .model
+            .system
+            .as_ref()
+            .map_or(String::new(), |s| s.scenario.name.clone());
+        ui.heading(plain(&format!("{name} — {title}")));
+        match tab {
+            Tab::Heatmap => self.heatmap.figure(ui, &mut self.model),
+            Tab::Phase => self.phase.figure(ui, &mut self.model),
+            Tab::Decay => self.decay.figure(ui, &self.model),
+            Tab::Conditions => {
+                let _ = self.conditions.ui(ui, &self.model);
+            }
+            Tab::Time => self.time.figure(ui, &self.model),
+        }
+    }
+
+    /// A view drawn as a figure in a fresh context of `size_pts` points (the views' cached
+    /// textures belong to one context, so they are dropped before and after).
+    pub fn figure(
+        &mut self,
+        tab: Tab,
+        size_pts: egui::Vec2,
+        pixels_per_point: f32,
+    ) -> export::Figure {
+        self.figure_titled(tab, tab.title(), size_pts, pixels_per_point)
+    }
+
+    /// [`Self::figure`] with a title of its own.
+    pub fn figure_titled(
+        &mut self,
+        tab: Tab,
+        title: &str,
+        size_pts: egui::Vec2,
+        pixels_per_point: f32,
+    ) -> export::Figure {
+        self.forget_textures();
+        let fig = export::Figure::draw(size_pts, pixels_per_point, |ui| {
+            egui::CentralPanel::default().show(ui, |ui| self.figure_ui(ui, tab, title));
+        });
+        self.forget_textures();
+        fig
+    }
+
+    /// Exports the current view as a figure file named after the scenario.
+    pub fn export(&mut self, platform: &dyn Platform, format: FigureFormat) {
+        let size = self
+            .model
+            .view_size
+            .unwrap_or(egui::vec2(900.0, 640.0))
+            .max(egui::vec2(320.0, 240.0));
+        let tab = self.tab;
+        let stem = format!("{}-{}", self.scenario_stem(), tab.stem());
+        let fig = self.figure(tab, size, 2.0);
+        let request = match format {
+            FigureFormat::Png => match fig.to_png() {
+                Ok(png) => SaveRequest::new(format!("{stem}.png"), "image/png", png),
+                Err(e) => {
+                    self.model.status = format!("PNG export failed: {e}");
+                    return;
+                }
+            },
+            FigureFormat::Svg => SaveRequest::new(
+                format!("{stem}.svg"),
+                "image/svg+xml",
+                fig.to_svg().into_bytes(),
+            ),
+        };
+        self.save_file(platform, request);
+    }
+
+    /// The scenario's name as a file-name stem.
+    fn scenario_stem(&self) -> String {
+        sanitize(
+            &self
+                .model
+                .system
+                .as_ref()
+                .map_or("scenario".to_string(), |s| s.scenario.name.clone()),
+        )
+    }
+
+    /// Hands a file to the platform and says what happened.
+    fn save_file(&mut self, platform: &dyn Platform, request: SaveRequest) {
+        self.model.status = match platform.save_file(request) {
+            Ok(what) => what,
+            Err(e) => format!("not saved: {e}"),
+        };
     }
 
     fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
@@ -943,8 +1095,11 @@ impl Playground {
             {
                 match platform.read_scenario(&self.open_path) {
                     Ok(text) => {
-                        let name = self.open_path.clone();
+                        let name = self.open_path.trim().to_string();
                         self.open_text(&name, &text);
+                        if self.model.status.starts_with("opened") {
+                            self.scenario_path = Some(name);
+                        }
                     }
                     Err(e) => self.model.status = e,
                 }
@@ -955,34 +1110,35 @@ impl Playground {
             if ui.button("Save as…").clicked() {
                 self.save(platform, true);
             }
+            ui.menu_button("Export", |ui| {
+                ui.label("the current view as a figure (no controls), named after the scenario");
+                if ui.button("PNG (Ctrl+E)").clicked() {
+                    self.export(platform, FigureFormat::Png);
+                    ui.close();
+                }
+                if ui.button("SVG (Ctrl+Shift+E)").clicked() {
+                    self.export(platform, FigureFormat::Svg);
+                    ui.close();
+                }
+            });
+            let can_undo = self.model.history.can_undo(&self.editor);
             if ui
-                .button("Export PNG")
-                .on_hover_text("the current view, as an image (Ctrl+E)")
+                .add_enabled(can_undo, egui::Button::new("Undo"))
+                .on_hover_text("Ctrl+Z")
                 .clicked()
             {
-                self.request_export(ui.ctx());
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.model.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
+                self.redo();
             }
             if ui.button("Share link").clicked() {
                 self.share(platform);
             }
-            ui.label("pair offset y₀ − x₀:");
-            ui.add(
-                egui::DragValue::new(&mut self.pair_offset[0])
-                    .speed(0.05)
-                    .prefix("Δx: "),
-            );
-            ui.add(
-                egui::DragValue::new(&mut self.pair_offset[1])
-                    .speed(0.05)
-                    .prefix("Δy: "),
-            );
-            ui.add(
-                egui::DragValue::new(&mut self.pair_t_end)
-                    .speed(0.1)
-                    .range(0.01..=1000.0)
-                    .prefix("t_end: ")
-                    .suffix(" s"),
-            );
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 theme_ui(ui);
                 ui.label(egui::RichText::new("contraction-lab").strong());
@@ -991,13 +1147,33 @@ impl Playground {
     }
 
     fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        let (save, export, k1, k2, k3, synth, cert) = ui.input_mut(|i| {
+        let (redo, undo) = ui.input_mut(|i| {
             (
+                i.consume_key(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::Z,
+                ),
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z),
+            )
+        });
+        if undo {
+            self.undo();
+        }
+        if redo {
+            self.redo();
+        }
+        let (svg, save, export, k1, k2, k3, k4, synth, cert) = ui.input_mut(|i| {
+            (
+                i.consume_key(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::E,
+                ),
                 i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
                 i.consume_key(egui::Modifiers::COMMAND, egui::Key::E),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num4),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::S),
                 i.consume_key(egui::Modifiers::ALT, egui::Key::C),
             )
@@ -1012,7 +1188,10 @@ impl Playground {
             self.save(platform, false);
         }
         if export {
-            self.request_export(ui.ctx());
+            self.export(platform, FigureFormat::Png);
+        }
+        if svg {
+            self.export(platform, FigureFormat::Svg);
         }
         if k1 {
             self.tab = Tab::Heatmap;
@@ -1023,29 +1202,45 @@ impl Playground {
         if k3 {
             self.tab = Tab::Decay;
         }
+        if k4 {
+            self.tab = Tab::Time;
+        }
+    }
+
+    /// Goes back one edit (an edit still waiting to be adopted first).
+    pub fn undo(&mut self) {
+        match self.model.history.undo(&self.editor) {
+            Some(ed) => self.restore_editor(ed, "undone"),
+            None => self.model.status = "nothing to undo".into(),
+        }
+    }
+
+    /// Goes forward one undone edit.
+    pub fn redo(&mut self) {
+        match self.model.history.redo() {
+            Some(ed) => self.restore_editor(ed, "redone"),
+            None => self.model.status = "nothing to redo".into(),
+        }
+    }
+
+    fn restore_editor(&mut self, ed: editor::SystemEditor, what: &str) {
+        self.editor = ed;
+        self.model.edit_since = None;
+        self.rebuild();
+        self.model.status = format!("{what}: {}", self.editor.name);
     }
 
     /// Loads a scenario into the editor and the views.
     pub fn load(&mut self, sc: &Scenario) {
         self.editor = editor::SystemEditor::from_scenario(sc);
         self.model.requested = None;
-        self.model.pair = None;
+        self.model.pairs = pairs::Pairs::default();
+        self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();
         self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
         // Compiles it, requests its analysis and simulates its first pair.
         self.rebuild();
-    }
-
-    /// Asks the integration for a screenshot; the view's part of it is saved when it arrives.
-    fn request_export(&mut self, ctx: &egui::Context) {
-        let (tx, rx) = mpsc::channel();
-        self.model.screenshot = Some(rx);
-        let repaint = ctx.clone();
-        ctx.request_screenshot(move |image| {
-            let _ = tx.send(image);
-            repaint.request_repaint();
-        });
     }
 
     /// Opens scenario text (from a file or an upload); errors go to the status line.
@@ -1059,28 +1254,20 @@ impl Playground {
         }
     }
 
-    fn tab_name(&self) -> &'static str {
-        match self.tab {
-            Tab::Heatmap => "heatmap",
-            Tab::Phase => "phase",
-            Tab::Decay => "decay",
-            Tab::Conditions => "conditions",
-        }
-    }
-
+    /// Saves the scenario: back to the file it came from (Ctrl+S), else (or with `choose`)
+    /// through the save dialog or a download.
     fn save(&mut self, platform: &dyn Platform, choose: bool) {
         match self.editor.to_scenario() {
             Ok(sc) => {
-                let name = format!("{}.toml", sanitize(&sc.name));
-                let result = if choose {
-                    platform.save_scenario_as(&name, &sc.to_toml())
-                } else {
-                    platform.save_scenario(&name, &sc.to_toml())
-                };
-                self.model.status = match result {
-                    Ok(where_) => format!("saved {where_}"),
-                    Err(e) => e,
-                };
+                let mut request = SaveRequest::new(
+                    format!("{}.toml", sanitize(&sc.name)),
+                    "text/plain;charset=utf-8",
+                    sc.to_toml().into_bytes(),
+                );
+                if !choose {
+                    request.path = self.scenario_path.clone();
+                }
+                self.save_file(platform, request);
             }
             Err(e) => self.model.status = format!("cannot save: {e}"),
         }
@@ -1092,6 +1279,54 @@ impl Playground {
                 Some(link) => format!("link: {link}"),
                 None => "sharing links exist in the web build".into(),
             };
+        }
+    }
+}
+
+/// A number as the shortest decimal that reads back as the same float (`0.3`, `-10`,
+/// `1e-7`): for values that came from the user or from exact arithmetic.
+pub fn number(v: f64) -> String {
+    if v.is_nan() {
+        return "NaN".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf" } else { "-inf" }.into();
+    }
+    let v = v + 0.0;
+    let mut buf = ryu::Buffer::new();
+    let s = buf.format_finite(v);
+    s.strip_suffix(".0").unwrap_or(s).to_string()
+}
+
+/// A measured number to four significant digits (`0.3127`, `-12.5`, `1.25e-7`), for
+/// readouts and plot labels.
+pub fn number_short(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return number(v);
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if (-4..=6).contains(&mag) {
+        let decimals = (3 - mag).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
+        if s == "-0" { "0".into() } else { s }
+    } else {
+        let s = format!("{v:.3e}");
+        // 1.250e-7 → 1.25e-7
+        match s.split_once('e') {
+            Some((m, e)) => {
+                let m = if m.contains('.') {
+                    m.trim_end_matches('0').trim_end_matches('.')
+                } else {
+                    m
+                };
+                format!("{m}e{e}")
+            }
+            None => s,
         }
     }
 }
@@ -1136,16 +1371,14 @@ fn close(a: [f64; 2], b: [f64; 2]) -> bool {
 }
 
 fn sanitize(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let mut s = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            s.push(c.to_ascii_lowercase());
+        } else if !s.ends_with('_') {
+            s.push('_');
+        }
+    }
     let s = s.trim_matches('_').to_string();
     if s.is_empty() { "scenario".into() } else { s }
 }

@@ -5,6 +5,8 @@
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
 
+use super::plotctl::PlotState;
+
 use std::sync::Arc;
 
 use super::Model;
@@ -28,10 +30,7 @@ pub struct PhaseView {
     /// Draw nullclines.
     pub nullclines: bool,
     #[serde(skip)]
-    bounds_set: bool,
-    /// The plotted axes of the last frame: new axes reset the plot bounds.
-    #[serde(skip)]
-    drawn_axes: Option<super::compute::PlotFrame>,
+    plot: PlotState,
 }
 
 impl Default for PhaseView {
@@ -39,8 +38,7 @@ impl Default for PhaseView {
         Self {
             closed_loop: true,
             nullclines: true,
-            bounds_set: false,
-            drawn_axes: None,
+            plot: PlotState::default(),
         }
     }
 }
@@ -52,6 +50,7 @@ fn trajectory_lines(
     ay: usize,
     name: &str,
     color: Color32,
+    ink: Color32,
 ) {
     let pts: Vec<[f64; 2]> = t.states.iter().map(|s| [s[ax], s[ay]]).collect();
     pui.line(Line::new(name, pts.clone()).color(color).width(2.0));
@@ -102,7 +101,7 @@ fn trajectory_lines(
             Points::new("crossing events", crossings)
                 .radius(4.0)
                 .shape(MarkerShape::Cross)
-                .color(Color32::BLACK),
+                .color(ink),
         );
     }
     if !slides.is_empty() {
@@ -116,28 +115,47 @@ fn trajectory_lines(
 }
 
 impl PhaseView {
-    /// Draws the portrait; returns the clicked state (full vector) to launch a pair from.
+    /// Draws the portrait with its controls; returns the clicked state (full vector) to
+    /// launch a pair from.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) -> Option<Vec<f64>> {
+        self.show(ui, model, false)
+    }
+
+    /// Draws the portrait as a figure (no controls, the bounds on screen).
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &mut Model) {
+        let _ = self.show(ui, model, true);
+    }
+
+    fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) -> Option<Vec<f64>> {
         let Some(an) = model.analysis.clone() else {
             ui.spinner();
             return None;
         };
         let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
-        super::stale_marker(ui, model, &sys);
+        if !figure {
+            super::stale_marker(ui, model, &sys);
+        }
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
-        ui.horizontal(|ui| {
-            ui.strong(if self.closed_loop {
-                "closed-loop field (F+ on S+, F- on S-)"
-            } else {
-                "open-loop field f"
+        let home = PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]]);
+        let title = if self.closed_loop {
+            "closed-loop field (F+ on S+, F- on S-)"
+        } else {
+            "open-loop field f"
+        };
+        if figure {
+            ui.strong(title);
+        } else {
+            ui.horizontal_wrapped(|ui| {
+                ui.strong(title);
+                ui.separator();
+                ui.checkbox(&mut self.closed_loop, "closed loop");
+                ui.checkbox(&mut self.nullclines, "nullclines");
+                self.plot.controls_ui(ui, home);
+                ui.label("click: launch a pair");
             });
-            ui.separator();
-            ui.checkbox(&mut self.closed_loop, "closed loop");
-            ui.checkbox(&mut self.nullclines, "nullclines");
-            ui.label("click to launch a pair");
-        });
+        }
         // Field arrows on a 21×21 grid of the analysis window.
         let k = 21;
         let mut ev = sys.evaluator();
@@ -168,24 +186,29 @@ impl PhaseView {
                 tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
             }
         }
-        if super::compute::PlotFrame::of(&an).replaces(&mut self.drawn_axes) {
-            self.bounds_set = false;
-        }
-        let reset = !self.bounds_set;
-        self.bounds_set = true;
+        let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
-        let pair = model.pair.clone().filter(|p| Arc::ptr_eq(&p.system, &sys));
+        let ink = if ui.visuals().dark_mode {
+            Color32::WHITE
+        } else {
+            Color32::BLACK
+        };
+        // Every visible pair of this system, in its list colours.
+        let pairs: Vec<(usize, super::PairResult)> = model
+            .pairs
+            .list
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.visible && Arc::ptr_eq(&p.result.system, &sys))
+            .map(|(k, p)| (k, p.result.clone()))
+            .collect();
         let resp = Plot::new("phase")
             .x_axis_label(names[ax].clone())
             .y_axis_label(names[ay].clone())
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
-            .allow_boxed_zoom(false)
             .show(ui, |pui| {
-                if reset {
-                    pui.set_plot_bounds(PlotBounds::from_min_max(
-                        [slice.x[0], slice.y[0]],
-                        [slice.x[1], slice.y[1]],
-                    ));
+                if let Some(b) = set {
+                    pui.set_plot_bounds(b);
                 }
                 pui.arrows(
                     Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)),
@@ -231,7 +254,7 @@ impl PhaseView {
                         Points::new("equilibria", pts)
                             .radius(6.0)
                             .shape(MarkerShape::Asterisk)
-                            .color(Color32::BLACK),
+                            .color(ink),
                     );
                     for (p, eig) in &an.equilibria {
                         let txt = eig
@@ -255,15 +278,25 @@ impl PhaseView {
                         );
                     }
                 }
-                if let Some(pr) = &pair {
-                    trajectory_lines(pui, &pr.x, ax, ay, "x(t)", Color32::from_rgb(20, 90, 200));
-                    trajectory_lines(pui, &pr.y, ax, ay, "y(t)", Color32::from_rgb(200, 60, 20));
+                for (k, pr) in &pairs {
+                    let (cx, cy) = super::pairs::colours(*k);
+                    let tag = if *k == 0 {
+                        String::new()
+                    } else {
+                        format!(" #{}", k + 1)
+                    };
+                    trajectory_lines(pui, &pr.x, ax, ay, &format!("x(t){tag}"), cx, ink);
+                    trajectory_lines(pui, &pr.y, ax, ay, &format!("y(t){tag}"), cy, ink);
                 }
                 pui.pointer_coordinate()
             });
-        if let Some(pr) = &pair {
+        if figure {
+            return None;
+        }
+        self.plot.shown(*resp.transform.bounds());
+        if let Some(pr) = model.pair().filter(|p| Arc::ptr_eq(&p.system, &sys)) {
             ui.label(super::plain(&format!(
-                "x: {} · y: {}",
+                "selected pair: x: {} · y: {}",
                 pr.x.termination.message, pr.y.termination.message
             )));
         }

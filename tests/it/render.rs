@@ -127,5 +127,8 @@ fn rendering_is_deterministic() {
 #[test]
 fn unknown_view_is_an_error() {
     assert!(render::parse_views("heatmap,bogus").is_err());
-    assert_eq!(render::parse_views("all").unwrap().len(), 5);
+    assert_eq!(
+        render::parse_views("all").unwrap().len(),
+        render::View::ALL.len()
+    );
 }

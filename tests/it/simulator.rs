@@ -256,3 +256,47 @@ fn effort_of_the_switched_law_is_below_the_continuous_one() {
     assert_abs_diff_eq!(sw.effort, s, epsilon = 1e-5 * s);
     assert!(sw.events.iter().all(|e| e.kind == EventKind::Crossing));
 }
+
+#[test]
+fn backward_time_retraces_the_forward_solution_through_its_crossing() {
+    // Forward from x₀ past the crossing at t_c, then backward from x(T) for T: the reversed
+    // Filippov system crosses Σ at −(T − t_c) and arrives at x₀ (the closed form says where).
+    let t_end = 0.3;
+    let (sc, exact) = reference::example1_crossing([1.0, 4.0], t_end);
+    let sys = System::new(&sc).unwrap();
+    let x_t = (exact.state)(t_end);
+    let back = sim::simulate(
+        &sys,
+        &x_t,
+        &SimOptions {
+            backward: true,
+            dt: 0.01,
+            ..tight(t_end)
+        },
+    );
+    assert_eq!(
+        back.termination.kind,
+        TerminationKind::Completed,
+        "{:?}",
+        back.termination
+    );
+    assert!(back.t.windows(2).all(|w| w[1] < w[0]), "times run backward");
+    assert_abs_diff_eq!(*back.t.last().unwrap(), -t_end, epsilon = 1e-12);
+    assert_eq!(back.events.len(), 1, "{:?}", back.events);
+    assert_eq!(back.events[0].kind, EventKind::Crossing);
+    assert_abs_diff_eq!(
+        back.events[0].t,
+        -(t_end - exact.events[0].t),
+        epsilon = 1e-9
+    );
+    for (a, b) in back.states.last().unwrap().iter().zip(&exact.x0) {
+        assert_abs_diff_eq!(*a, *b, epsilon = 1e-8);
+    }
+    // Every sample matches the closed form at t_end + t.
+    for (t, x) in back.t.iter().zip(&back.states) {
+        let want = (exact.state)(t_end + t);
+        for (a, b) in x.iter().zip(&want) {
+            assert_abs_diff_eq!(*a, *b, epsilon = 1e-8);
+        }
+    }
+}

@@ -69,7 +69,7 @@ fn clicking_the_phase_portrait_launches_a_pair() {
     let mut h = harness();
     h.get_by_label("Phase portrait").click();
     h.run_steps(3);
-    let before = h.state().model.pair.as_ref().map(|p| p.x.initial.clone());
+    let before = h.state().model.pair().map(|p| p.x.initial.clone());
     let pos = egui::pos2(620.0, 520.0);
     h.hover_at(pos);
     h.run_steps(1);
@@ -83,7 +83,7 @@ fn clicking_the_phase_portrait_launches_a_pair() {
         h.run_steps(1);
     }
     h.run_steps(2);
-    let after = h.state().model.pair.as_ref().map(|p| p.x.initial.clone());
+    let after = h.state().model.pair().map(|p| p.x.initial.clone());
     assert!(after.is_some());
     assert_ne!(
         before, after,
@@ -113,7 +113,7 @@ fn half_typed_input_never_becomes_the_system_and_errors_leave_with_their_cause()
     );
     // The pair was re-run for the edited system.
     assert!(std::sync::Arc::ptr_eq(
-        &pg.model.pair.as_ref().unwrap().system,
+        &pg.model.pair().unwrap().system,
         pg.model.system.as_ref().unwrap()
     ));
     // An error, then its fix: the message goes with its cause.
@@ -144,8 +144,7 @@ fn a_restored_session_is_recomputed_for_its_own_system() {
     assert_eq!(sys.scenario.u_plus.as_ref().unwrap()[0], "-5*x2");
     assert!(
         pg.model
-            .pair
-            .as_ref()
+            .pair()
             .is_some_and(|p| std::sync::Arc::ptr_eq(&p.system, sys))
     );
     let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();
@@ -177,7 +176,7 @@ fn switching_presets_between_two_and_three_states_never_mixes_systems() {
             if let Some(a) = &pg.model.analysis {
                 assert_eq!(a.slice.base.len(), a.system.n, "{stem}");
             }
-            if let Some(p) = &pg.model.pair {
+            if let Some(p) = pg.model.pair() {
                 assert_eq!(p.system.n, p.starts[0].len());
                 assert!(std::sync::Arc::ptr_eq(
                     &p.system,
@@ -322,7 +321,8 @@ fn certify_button_draws_a_counterexample_for_a_weak_gain() {
 fn grow_box_and_weight_search_report_in_the_design_panel() {
     let mut h = harness();
     h.state_mut().design.around = "0, 0".into();
-    h.get_by_label("Grow box").click();
+    // The design panel is below the conditions, out of view: press it through accesskit.
+    h.get_by_label("Grow box").click_accesskit();
     let mut steps = 0;
     while steps < 400 && h.state().model.design.largest.is_none() {
         h.run_steps(1);
@@ -338,7 +338,7 @@ fn grow_box_and_weight_search_report_in_the_design_panel() {
     );
     h.get_by_label_contains("certified on [");
     h.get_by_label_contains("not forward invariant");
-    h.get_by_label("Search weights").click();
+    h.get_by_label("Search weights").click_accesskit();
     h.run_steps(2);
     assert!(matches!(h.state().model.design.weights, Some(Ok(_))));
     h.get_by_label_contains("area gained");
@@ -382,5 +382,322 @@ fn the_scenario_name_and_description_follow_edits() {
             .unwrap()
             .name
             .ends_with("(my variant)")
+    );
+}
+
+/// A platform that runs jobs at once and records what the playground asks it to save.
+#[derive(Default)]
+struct Recorder {
+    saved: std::cell::RefCell<Vec<contraction_lab::ui::SaveRequest>>,
+}
+
+impl contraction_lab::ui::Platform for Recorder {
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+        job();
+        true
+    }
+    fn save_file(&self, file: contraction_lab::ui::SaveRequest) -> Result<String, String> {
+        let name = file.name.clone();
+        self.saved.borrow_mut().push(file);
+        Ok(format!("saved {name}"))
+    }
+    fn read_scenario(&self, _path: &str) -> Result<String, String> {
+        Ok(contraction_lab::core::reference::SHIPPED
+            .iter()
+            .find(|(s, _)| *s == "van_der_pol")
+            .unwrap()
+            .1
+            .to_string())
+    }
+}
+
+fn recording_harness() -> (Harness<'static, Playground>, std::rc::Rc<Recorder>) {
+    let rec = std::rc::Rc::new(Recorder::default());
+    let platform = std::rc::Rc::clone(&rec);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(
+            move |ui, pg: &mut Playground| pg.ui(ui, &*platform),
+            Playground::default(),
+        );
+    h.run_steps(4);
+    (h, rec)
+}
+
+fn type_into(h: &mut Harness<'static, Playground>, label: &str, text: &str) {
+    let field = h.get_by_label(label);
+    field.focus();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_by_label(label).type_text(text);
+    h.run_steps(1);
+}
+
+#[test]
+fn typed_pairs_are_kept_listed_hidden_and_deleted_with_time_plots_and_csv() {
+    let (mut h, rec) = recording_harness();
+    assert_eq!(
+        h.state().model.pairs.list.len(),
+        1,
+        "the scenario's own pair"
+    );
+    // x₀ = (1, 4), y₀ = (2, 5), typed: fields are labelled by their state's name, x₀ first.
+    let fields: Vec<String> = ["x₀[x1]", "x₀[x2]", "y₀[x1]", "y₀[x2]"]
+        .map(String::from)
+        .to_vec();
+    for (label, v) in fields.iter().zip(["1", "4", "2", "5"]) {
+        let node = h.get_by_label(label);
+        node.focus();
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.get_by_label(label).type_text(v);
+        h.run_steps(1);
+    }
+    h.get_by_label("Add pair").click();
+    h.run_steps(2);
+    let pg = h.state();
+    assert_eq!(
+        pg.model.pairs.list.len(),
+        2,
+        "a second pair beside the first"
+    );
+    let sel = pg.model.pair().expect("the new pair is selected");
+    assert_eq!(sel.starts, [vec![1.0, 4.0], vec![2.0, 5.0]]);
+    assert!(
+        sel.x
+            .events
+            .iter()
+            .any(|e| e.kind == contraction_lab::core::sim::EventKind::Crossing),
+        "x crosses Σ (x2 = 2) on its way down"
+    );
+    // H along x changes sign at the crossing.
+    assert!(sel.h[0].first().unwrap() > &0.0 && sel.h[0].last().unwrap() < &0.0);
+    // The time plots show the selected pair.
+    h.get_by_label("x(t), u(t), H(t)").click();
+    h.run_steps(2);
+    h.get_by_label_contains("x₀ = (1, 4), y₀ = (2, 5)");
+    // CSV of the selected pair: a header with x, u and H of both trajectories.
+    let id = h.state().model.pairs.selected.unwrap();
+    let k = h.state().model.pairs.index_of(id).unwrap();
+    h.get_all_by_label("CSV").nth(k).unwrap().click();
+    h.run_steps(1);
+    {
+        let saved = rec.saved.borrow();
+        let csv = saved.last().expect("a CSV was saved");
+        assert!(
+            csv.name.ends_with(".csv") && csv.name.starts_with("example_1"),
+            "{}",
+            csv.name
+        );
+        let text = String::from_utf8(csv.bytes.clone()).unwrap();
+        let header = text.lines().next().unwrap();
+        assert_eq!(
+            header,
+            "t,x_mode,x_x1,x_x2,x_u1,x_H,y_mode,y_x1,y_x2,y_u1,y_H"
+        );
+        assert!(text.lines().count() > 100);
+    }
+    // Hide the first pair, then delete it.
+    let first = h.state().model.pairs.list[0].id;
+    h.state_mut()
+        .pair_action(contraction_lab::ui::pairs::PairAction::Toggle(first), &*rec);
+    assert!(!h.state().model.pairs.list[0].visible);
+    h.get_all_by_label("delete").next().unwrap().click();
+    h.run_steps(1);
+    let pg = h.state();
+    assert_eq!(pg.model.pairs.list.len(), 1);
+    assert_eq!(pg.model.pair().unwrap().starts[0], vec![1.0, 4.0]);
+}
+
+#[test]
+fn a_backward_pair_runs_to_negative_times() {
+    let (mut h, rec) = recording_harness();
+    h.state_mut().pair_action(
+        contraction_lab::ui::pairs::PairAction::Add {
+            x0: vec![0.5, 1.0],
+            y0: vec![1.0, 1.5],
+            backward: true,
+        },
+        &*rec,
+    );
+    h.run_steps(1);
+    let p = h.state().model.pair().unwrap().clone();
+    assert!(p.backward);
+    assert!(p.x.t.last().unwrap() < &0.0, "{:?}", p.x.termination);
+    assert!(p.x.t.windows(2).all(|w| w[1] < w[0]));
+}
+
+#[test]
+fn export_writes_figures_without_chrome_named_after_the_scenario() {
+    let (mut h, rec) = recording_harness();
+    h.get_by_label("Decay |x−y|").click();
+    h.run_steps(2);
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::E,
+    );
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::E);
+    h.run_steps(1);
+    let saved = rec.saved.borrow();
+    assert_eq!(
+        saved.len(),
+        2,
+        "{:?}",
+        saved.iter().map(|s| &s.name).collect::<Vec<_>>()
+    );
+    let svg = &saved[0];
+    assert_eq!(svg.name, "example_1_di_bernardo_fiore-decay.svg");
+    assert_eq!(svg.mime, "image/svg+xml");
+    let text = String::from_utf8(svg.bytes.clone()).unwrap();
+    assert!(text.starts_with("<svg"));
+    assert!(
+        text.contains(">switched control</text>"),
+        "the legend is text"
+    );
+    assert!(
+        text.contains("Example 1"),
+        "the figure is titled with the scenario"
+    );
+    for chrome in [
+        "hide open loop",
+        "Phase portrait",
+        "Save scenario",
+        "hover the map",
+    ] {
+        assert!(
+            !text.contains(chrome),
+            "no UI chrome in the figure: {chrome}"
+        );
+    }
+    let png = &saved[1];
+    assert_eq!(png.name, "example_1_di_bernardo_fiore-decay.png");
+    assert_eq!(&png.bytes[1..4], b"PNG");
+}
+
+#[test]
+fn the_colour_range_spans_c_d_by_default_and_stays_when_locked() {
+    let mut h = harness();
+    let over_cd = h.state().heatmap.scale();
+    // Pan: the map is recomputed for the new window, the colours stay.
+    let before = h.state().model.analysis.as_ref().unwrap().slice.clone();
+    let from = egui::pos2(600.0, 400.0);
+    h.hover_at(from);
+    h.run_steps(1);
+    h.drag_at(from);
+    h.run_steps(1);
+    for k in 1..=5 {
+        h.hover_at(from + egui::vec2(30.0 * k as f32, 20.0 * k as f32));
+        h.run_steps(1);
+    }
+    h.drop_at(from + egui::vec2(150.0, 100.0));
+    h.run_steps(6);
+    let after = h.state().model.analysis.as_ref().unwrap().slice.clone();
+    assert_ne!(
+        (before.x, before.y),
+        (after.x, after.y),
+        "the window changed"
+    );
+    assert_eq!(
+        h.state().heatmap.scale(),
+        over_cd,
+        "colours mean the same after a zoom"
+    );
+    // Locked: a new c̄ keeps the range.
+    h.get_by_label("lock colours").click();
+    h.run_steps(1);
+    h.state_mut().set_c_bar(3.0);
+    h.run_steps(3);
+    assert_eq!(h.state().heatmap.scale(), over_cd);
+}
+
+#[test]
+fn two_colour_mode_paints_only_s_plus_and_s_minus() {
+    let mut pg = Playground::default();
+    pg.poll(&Synchronous);
+    pg.heatmap.two_colour = true;
+    let fig = pg.figure(Tab::Heatmap, egui::vec2(700.0, 500.0), 1.0);
+    let textures = fig.textures();
+    let map = textures
+        .values()
+        .find(|t| t.size == [512, 512])
+        .expect("the μ map texture");
+    let colours: std::collections::BTreeSet<[u8; 4]> =
+        map.pixels.iter().map(|c| c.to_array()).collect();
+    assert_eq!(colours.len(), 2, "{colours:?}");
+}
+
+#[test]
+fn undo_and_redo_step_through_adopted_edits() {
+    let mut h = harness();
+    let original = h.state().model.system.as_ref().unwrap().scenario.f[1].clone();
+    h.get_by_label("f[x2]").focus();
+    h.get_by_label("f[x2]").type_text(" + 0.5*x1");
+    h.run_steps(5);
+    let edited = h.state().model.system.as_ref().unwrap().scenario.f[1].clone();
+    assert_ne!(edited, original);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(3);
+    let pg = h.state();
+    assert_eq!(pg.editor.f[1], original);
+    assert_eq!(pg.model.system.as_ref().unwrap().scenario.f[1], original);
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    h.run_steps(3);
+    assert_eq!(
+        h.state().model.system.as_ref().unwrap().scenario.f[1],
+        edited
+    );
+    // A preset is a step too.
+    use contraction_lab::core::reference::shipped;
+    h.state_mut().load(&shipped("van_der_pol"));
+    h.run_steps(2);
+    h.state_mut().undo();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().model.system.as_ref().unwrap().scenario.f[1],
+        edited
+    );
+}
+
+#[test]
+fn save_asks_where_unless_the_scenario_came_from_a_file() {
+    let (mut h, rec) = recording_harness();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run_steps(1);
+    assert_eq!(
+        rec.saved.borrow().last().unwrap().path,
+        None,
+        "no silent write: a dialog"
+    );
+    h.state_mut().open_path = "/tmp/somewhere/vdp.toml".into();
+    h.run_steps(1);
+    h.get_by_label("Open").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().scenario_path.as_deref(),
+        Some("/tmp/somewhere/vdp.toml")
+    );
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run_steps(1);
+    let saved = rec.saved.borrow();
+    let last = saved.last().unwrap();
+    assert_eq!(last.path.as_deref(), Some("/tmp/somewhere/vdp.toml"));
+    assert!(
+        String::from_utf8(last.bytes.clone())
+            .unwrap()
+            .contains("Van der Pol")
+    );
+}
+
+#[test]
+fn jacobian_coefficients_print_as_short_decimals() {
+    let mut h = harness();
+    type_into(&mut h, "f[x2]", "0.1*x2^3");
+    h.run_steps(5);
+    assert!(h.get_all_by_label("0.3*x2^2").count() >= 1);
+    assert_eq!(
+        h.query_all_by_label_contains("0.30000000000000004").count(),
+        0
     );
 }

@@ -719,7 +719,12 @@ impl Graph {
     fn fmt_prec(&self, id: NodeId, names: &[String], ctx: u8, out: &mut String) {
         let (prec, text) = match self.node(id) {
             Node::Const(v) => {
-                let t = fmt_num(v);
+                // A folded constant that rounded (0.1·3) prints as the shortest decimal
+                // inside the enclosure of its exact value (0.3), not its float's digits.
+                let t = match self.inexact.get(&id) {
+                    Some(e) => fmt_num(shortest_within(v, e.lo, e.hi)),
+                    None => fmt_num(v),
+                };
                 (if v < 0.0 { 2 } else { 4 }, t)
             }
             Node::Var(i) => (
@@ -813,6 +818,23 @@ impl Graph {
             out.push_str(&text);
         }
     }
+}
+
+/// The float with the fewest significant decimal digits in [lo, hi] (v itself if none is
+/// shorter): what a folded constant is shown as.
+pub fn shortest_within(v: f64, lo: f64, hi: f64) -> f64 {
+    if !(v.is_finite() && lo <= v && v <= hi) {
+        return v;
+    }
+    for digits in 1..17 {
+        if let Ok(w) = format!("{:.*e}", digits - 1, v).parse::<f64>()
+            && lo <= w
+            && w <= hi
+        {
+            return w;
+        }
+    }
+    v
 }
 
 fn fmt_num(v: f64) -> String {
@@ -926,6 +948,23 @@ mod tests {
         assert!(
             e.message
                 .contains("unknown name `x3`; the states are x1, x2")
+        );
+    }
+
+    #[test]
+    fn a_rounded_fold_prints_its_shortest_decimal_not_its_float_digits() {
+        // d/dx2 of 0.1·x2³ is 0.1·3·x2² = 0.30000000000000004·x2² in floats; it reads 0.3.
+        let mut g = Graph::new();
+        let e = g.parse("0.1*x2^3", &scope2()).unwrap();
+        let d = g.diff(e, 1);
+        let names = vec!["x1".to_string(), "x2".to_string()];
+        assert_eq!(g.display(d, &names), "0.3*x2^2");
+        // Exact constants keep every digit they have.
+        let e = g.parse("0.30000000000000004*x1", &scope2()).unwrap();
+        assert_eq!(g.display(e, &names), "0.30000000000000004*x1");
+        assert_eq!(
+            shortest_within(0.30000000000000004, 0.3, 0.30000000000000004),
+            0.3
         );
     }
 

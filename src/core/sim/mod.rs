@@ -54,6 +54,10 @@ pub struct SimOptions {
     pub max_events: usize,
     /// The Runge–Kutta pair.
     pub integrator: Integrator,
+    /// Integrate backward in time: the solution of ẋ = −F(x) (Filippov's construction
+    /// applied to the reversed fields, so attractive sliding becomes repulsive), reported
+    /// at times −s for s in [0, t_end].
+    pub backward: bool,
 }
 
 impl Default for SimOptions {
@@ -68,6 +72,7 @@ impl Default for SimOptions {
             blowup: 1e10,
             max_events: 2_000,
             integrator: Integrator::Dop853,
+            backward: false,
         }
     }
 }
@@ -185,6 +190,8 @@ pub fn transition(s: f64) -> f64 {
 
 struct Fields<'a> {
     ev: Evaluator<'a>,
+    /// +1 forward in time, −1 backward (every field is reversed).
+    sign: f64,
     n: usize,
     m: usize,
     fp: Vec<f64>,
@@ -195,10 +202,11 @@ struct Fields<'a> {
 }
 
 impl<'a> Fields<'a> {
-    fn new(sys: &'a System) -> Self {
+    fn new(sys: &'a System, backward: bool) -> Self {
         let (n, m) = (sys.n, sys.m);
         Self {
             ev: sys.evaluator(),
+            sign: if backward { -1.0 } else { 1.0 },
             n,
             m,
             fp: vec![0.0; n],
@@ -211,19 +219,38 @@ impl<'a> Fields<'a> {
 
     /// σ± = ∇H·F± at x (also leaves F±, u±, ∇H in the buffers).
     fn sigmas(&mut self, x: &[f64]) -> (f64, f64) {
-        self.ev.field(Field::Plus, x, &mut self.fp, &mut self.up);
-        self.ev.field(Field::Minus, x, &mut self.fm, &mut self.um);
+        self.both(x);
         self.ev.grad_h(x, &mut self.grad);
         let sp: f64 = self.grad.iter().zip(&self.fp).map(|(g, f)| g * f).sum();
         let sm: f64 = self.grad.iter().zip(&self.fm).map(|(g, f)| g * f).sum();
         (sp, sm)
     }
 
+    /// F⁺ and F⁻ (time-reversed when integrating backward) into `fp`, `fm`.
+    fn both(&mut self, x: &[f64]) {
+        self.ev.field(Field::Plus, x, &mut self.fp, &mut self.up);
+        self.ev.field(Field::Minus, x, &mut self.fm, &mut self.um);
+        if self.sign < 0.0 {
+            self.fp
+                .iter_mut()
+                .chain(self.fm.iter_mut())
+                .for_each(|v| *v = -*v);
+        }
+    }
+
+    /// One field (time-reversed when integrating backward).
+    fn field(&mut self, which: Field, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
+        self.ev.field(which, x, dx, u);
+        if self.sign < 0.0 {
+            dx.iter_mut().for_each(|v| *v = -*v);
+        }
+    }
+
     /// The right-hand side of a mode; writes u into `u`.
     fn rhs(&mut self, mode: Mode, method: Method, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
         match (mode, method) {
-            (Mode::Plus, _) => self.ev.field(Field::Plus, x, dx, u),
-            (Mode::Minus, _) => self.ev.field(Field::Minus, x, dx, u),
+            (Mode::Plus, _) => self.field(Field::Plus, x, dx, u),
+            (Mode::Minus, _) => self.field(Field::Minus, x, dx, u),
             (Mode::Sliding, _) => {
                 let (sp, sm) = self.sigmas(x);
                 let den = sm - sp;
@@ -235,13 +262,12 @@ impl<'a> Fields<'a> {
                     u[k] = alpha * self.up[k] + (1.0 - alpha) * self.um[k];
                 }
             }
-            (Mode::Smooth, Method::OpenLoop) => self.ev.field(Field::Open, x, dx, u),
-            (Mode::Smooth, Method::Continuous) => self.ev.field(Field::Continuous, x, dx, u),
+            (Mode::Smooth, Method::OpenLoop) => self.field(Field::Open, x, dx, u),
+            (Mode::Smooth, Method::Continuous) => self.field(Field::Continuous, x, dx, u),
             (Mode::Smooth, Method::Regularized { eps }) => {
                 let h = self.ev.h_value(x);
                 let phi = transition(h / eps);
-                self.ev.field(Field::Plus, x, &mut self.fp, &mut self.up);
-                self.ev.field(Field::Minus, x, &mut self.fm, &mut self.um);
+                self.both(x);
                 let (wp, wm) = (0.5 * (1.0 + phi), 0.5 * (1.0 - phi));
                 for i in 0..self.n {
                     dx[i] = wp * self.fp[i] + wm * self.fm[i];
@@ -250,7 +276,7 @@ impl<'a> Fields<'a> {
                     u[k] = wp * self.up[k] + wm * self.um[k];
                 }
             }
-            (Mode::Smooth, Method::Filippov) => self.ev.field(Field::Minus, x, dx, u),
+            (Mode::Smooth, Method::Filippov) => self.field(Field::Minus, x, dx, u),
         }
     }
 
@@ -344,10 +370,27 @@ fn mode_on_sigma(sp: f64, sm: f64, scale: f64) -> Option<Mode> {
 
 /// Simulates from x0. Never panics or hangs; termination is always explicit.
 pub fn simulate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
+    let mut traj = integrate(sys, x0, opts);
+    if opts.backward {
+        reverse_time(&mut traj);
+    }
+    traj
+}
+
+/// Reports a trajectory integrated in s = −t at its real times t = −s.
+fn reverse_time(traj: &mut Trajectory) {
+    traj.t.iter_mut().for_each(|t| *t = -*t);
+    traj.events.iter_mut().for_each(|e| e.t = -e.t);
+    traj.termination.t = -traj.termination.t;
+    traj.termination.message = format!("backward in time (s = −t): {}", traj.termination.message);
+}
+
+/// Integrates forward in the integration variable (t, or s = −t backward).
+fn integrate(sys: &System, x0: &[f64], opts: &SimOptions) -> Trajectory {
     let started = web_time::Instant::now();
     let n = sys.n;
     let m = sys.m;
-    let mut fields = Fields::new(sys);
+    let mut fields = Fields::new(sys, opts.backward);
     let mut rk = Stepper::new(opts.integrator, n);
     let mut traj = Trajectory {
         initial: x0.to_vec(),

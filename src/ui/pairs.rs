@@ -1,0 +1,453 @@
+//! Trajectory pairs: the pairs the user keeps (typed or clicked, forward or backward in
+//! time), each simulated for the system on screen, their CSV, and the panel that lists,
+//! adds, selects, hides and deletes them.
+
+use std::sync::Arc;
+
+use egui::Color32;
+
+use super::Model;
+use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
+use crate::core::system::System;
+
+/// A simulated pair, closed loop and open loop.
+#[derive(Debug, Clone)]
+pub struct PairResult {
+    /// The system the pair was simulated for (views hide a pair of another system).
+    pub system: Arc<System>,
+    /// The initial states x₀ and y₀.
+    pub starts: [Vec<f64>; 2],
+    /// Simulated backward in time (t from 0 down to −t_end).
+    pub backward: bool,
+    /// x(t) with the switched control.
+    pub x: Trajectory,
+    /// y(t) with the switched control.
+    pub y: Trajectory,
+    /// H along x(t) and y(t), at their samples.
+    pub h: [Vec<f64>; 2],
+    /// |x − y| and the bound, switched control.
+    pub closed: (Distance, Bound),
+    /// Open loop pair, when it completed at least partly.
+    pub open: Option<(Trajectory, Trajectory, Distance)>,
+    /// ∫|u|² of x with the switched law.
+    pub effort_switched: f64,
+    /// ∫|u|² of x with the continuous law (û from the scenario, or u+ everywhere).
+    pub effort_continuous: f64,
+}
+
+/// Simulates a pair for a system: both starts closed loop (Filippov), open loop and with the
+/// continuous law (for the effort), forward or backward in time.
+pub fn simulate_pair(
+    system: &Arc<System>,
+    [x0, y0]: [&[f64]; 2],
+    t_end: f64,
+    backward: bool,
+) -> PairResult {
+    let sys = system.as_ref();
+    let sc = &sys.scenario;
+    let opts = SimOptions {
+        t_end,
+        dt: (t_end / 400.0).min(sc.simulation.dt.max(t_end / 4000.0)),
+        rtol: sc.simulation.rtol.max(1e-10),
+        atol: sc.simulation.atol,
+        max_steps: 50_000,
+        backward,
+        ..SimOptions::default()
+    };
+    let x = sim::simulate(sys, x0, &opts);
+    let y = sim::simulate(sys, y0, &opts);
+    let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
+    let open_opts = SimOptions {
+        method: Method::OpenLoop,
+        ..opts.clone()
+    };
+    let xo = sim::simulate(sys, x0, &open_opts);
+    let yo = sim::simulate(sys, y0, &open_opts);
+    let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar);
+    let cont = sim::simulate(
+        sys,
+        x0,
+        &SimOptions {
+            method: Method::Continuous,
+            ..opts
+        },
+    );
+    let mut ev = sys.evaluator();
+    let mut h_along =
+        |t: &Trajectory| -> Vec<f64> { t.states.iter().map(|s| ev.h_value(s)).collect() };
+    PairResult {
+        system: Arc::clone(system),
+        starts: [x0.to_vec(), y0.to_vec()],
+        backward,
+        effort_switched: x.effort,
+        effort_continuous: cont.effort,
+        h: [h_along(&x), h_along(&y)],
+        x,
+        y,
+        closed,
+        open: Some((xo, yo, dist_open)),
+    }
+}
+
+/// One kept pair.
+#[derive(Debug, Clone)]
+pub struct Pair {
+    /// Stable identity (list position changes as pairs are deleted).
+    pub id: u32,
+    /// Drawn in the phase portrait and the decay plot.
+    pub visible: bool,
+    /// The simulation for the system on screen.
+    pub result: PairResult,
+}
+
+/// The kept pairs, the selected one first in the time and decay plots.
+#[derive(Debug, Clone, Default)]
+pub struct Pairs {
+    /// In the order they were added.
+    pub list: Vec<Pair>,
+    /// The pair the time plots, the decay plot and the effort show.
+    pub selected: Option<u32>,
+    next_id: u32,
+}
+
+impl Pairs {
+    /// At most this many pairs are kept; adding one more drops the oldest unselected.
+    pub const MAX: usize = 12;
+
+    /// The selected pair.
+    pub fn selected(&self) -> Option<&Pair> {
+        self.list.iter().find(|p| Some(p.id) == self.selected)
+    }
+
+    /// Position of a pair in the list (its colours follow it).
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.list.iter().position(|p| p.id == id)
+    }
+
+    /// Keeps a new pair and selects it; returns whether an old one had to be dropped.
+    pub fn add(&mut self, result: PairResult) -> bool {
+        let dropped = self.list.len() >= Self::MAX;
+        if dropped && let Some(k) = self.list.iter().position(|p| Some(p.id) != self.selected) {
+            self.list.remove(k);
+        }
+        let id = self.next_id;
+        self.next_id += 1;
+        self.list.push(Pair {
+            id,
+            visible: true,
+            result,
+        });
+        self.selected = Some(id);
+        dropped
+    }
+
+    /// Deletes a pair; the selection moves to the last one left.
+    pub fn remove(&mut self, id: u32) {
+        self.list.retain(|p| p.id != id);
+        if self.selected == Some(id) {
+            self.selected = self.list.last().map(|p| p.id);
+        }
+    }
+
+    /// Re-simulates every pair for a new system. Pairs of another number of states cannot
+    /// be, so then the list becomes the scenario's own pairs.
+    pub fn rerun(&mut self, sys: &Arc<System>, t_end: f64) {
+        let fits = !self.list.is_empty()
+            && self
+                .list
+                .iter()
+                .all(|p| p.result.starts.iter().all(|s| s.len() == sys.n));
+        if fits {
+            for p in &mut self.list {
+                let [x0, y0] = &p.result.starts;
+                p.result = simulate_pair(sys, [x0, y0], t_end, p.result.backward);
+            }
+        } else {
+            self.list.clear();
+            self.selected = None;
+            for p in &sys.scenario.pairs {
+                self.add(simulate_pair(sys, [&p.x0, &p.y0], t_end, false));
+            }
+            self.selected = self.list.first().map(|p| p.id);
+        }
+    }
+}
+
+/// The colours of the pair at a list position: (x, y).
+pub fn colours(index: usize) -> (Color32, Color32) {
+    const PALETTE: [(Color32, Color32); 4] = [
+        (
+            Color32::from_rgb(20, 90, 200),
+            Color32::from_rgb(200, 60, 20),
+        ),
+        (
+            Color32::from_rgb(0, 140, 140),
+            Color32::from_rgb(190, 0, 140),
+        ),
+        (
+            Color32::from_rgb(90, 60, 190),
+            Color32::from_rgb(170, 120, 0),
+        ),
+        (
+            Color32::from_rgb(40, 140, 40),
+            Color32::from_rgb(140, 70, 40),
+        ),
+    ];
+    PALETTE[index % PALETTE.len()]
+}
+
+/// The pair's trajectories as CSV: one row per sample of x (y shares the sample times),
+/// with the mode, the states, the inputs and H of both.
+pub fn trajectory_csv(p: &PairResult) -> String {
+    let sc = &p.system.scenario;
+    let mut cols = vec!["t".to_string()];
+    for who in ["x", "y"] {
+        cols.push(format!("{who}_mode"));
+        cols.extend(sc.states.iter().map(|s| format!("{who}_{s}")));
+        cols.extend((1..=p.system.m).map(|k| format!("{who}_u{k}")));
+        cols.push(format!("{who}_H"));
+    }
+    let mut out = cols.join(",");
+    out.push('\n');
+    let rows = p.x.t.len().min(p.y.t.len());
+    for i in 0..rows {
+        let mut row = vec![super::number(p.x.t[i])];
+        for (tr, h) in [(&p.x, &p.h[0]), (&p.y, &p.h[1])] {
+            row.push(format!("{:?}", tr.modes[i]).to_lowercase());
+            row.extend(tr.states[i].iter().map(|v| super::number(*v)));
+            row.extend(tr.u[i].iter().map(|v| super::number(*v)));
+            row.push(super::number(h[i]));
+        }
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// What the pairs panel asks the playground to do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PairAction {
+    /// Simulate and keep a new pair.
+    Add {
+        /// x₀.
+        x0: Vec<f64>,
+        /// y₀.
+        y0: Vec<f64>,
+        /// Backward in time.
+        backward: bool,
+    },
+    /// Make a pair the one the time and decay plots show.
+    Select(u32),
+    /// Show or hide a pair in the plots.
+    Toggle(u32),
+    /// Delete a pair.
+    Remove(u32),
+    /// Save a pair's trajectories as CSV.
+    ExportCsv(u32),
+    /// The final time changed: simulate every pair again.
+    Rerun,
+}
+
+/// The pair settings the playground keeps (the headless renderer sets them too).
+pub struct PairSettings<'a> {
+    /// Final time of every pair (s).
+    pub t_end: &'a mut f64,
+    /// y₀ − x₀ of a pair launched by a click, in the plotted plane.
+    pub offset: &'a mut [f64; 2],
+}
+
+/// The pairs panel: typed starts (persisted) and the list.
+#[derive(Default, serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct PairsView {
+    /// x₀ as typed, one field per state.
+    pub x0: Vec<String>,
+    /// y₀ as typed.
+    pub y0: Vec<String>,
+    /// Simulate new pairs backward in time.
+    pub backward: bool,
+}
+
+impl PairsView {
+    /// Draws the form (left) and the list (right); returns what the user asked for.
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        model: &Model,
+        settings: PairSettings<'_>,
+    ) -> Option<PairAction> {
+        let sys = model.system.as_ref()?;
+        let mut action = None;
+        ui.horizontal_top(|ui| {
+            ui.vertical(|ui| {
+                ui.strong("New pair");
+                if let Some(a) = self.form_ui(ui, sys) {
+                    action = Some(a);
+                }
+                ui.horizontal(|ui| {
+                    if ui
+                        .add(
+                            egui::DragValue::new(settings.t_end)
+                                .speed(0.1)
+                                .range(0.01..=1000.0)
+                                .prefix("t_end: ")
+                                .suffix(" s"),
+                        )
+                        .changed()
+                    {
+                        action = Some(PairAction::Rerun);
+                    }
+                    ui.label("click offset y₀ − x₀:");
+                    ui.add(
+                        egui::DragValue::new(&mut settings.offset[0])
+                            .speed(0.05)
+                            .prefix("Δ: "),
+                    );
+                    ui.add(
+                        egui::DragValue::new(&mut settings.offset[1])
+                            .speed(0.05)
+                            .prefix("Δ: "),
+                    );
+                });
+            });
+            ui.separator();
+            ui.vertical(|ui| {
+                ui.strong("Trajectory pairs (the selected one is in the time and decay plots)");
+                egui::ScrollArea::vertical()
+                    .id_salt("pair-list")
+                    .show(ui, |ui| {
+                        for (k, p) in model.pairs.list.iter().enumerate() {
+                            if let Some(a) = pair_row_ui(ui, model, k, p) {
+                                action = Some(a);
+                            }
+                        }
+                        if model.pairs.list.is_empty() {
+                            ui.label("no pairs yet: click the phase portrait or type x₀ and y₀");
+                        }
+                    });
+            });
+        });
+        action
+    }
+
+    fn form_ui(&mut self, ui: &mut egui::Ui, sys: &System) -> Option<PairAction> {
+        let n = sys.n;
+        if self.x0.len() != n || self.y0.len() != n {
+            let pair = sys.scenario.pairs.first();
+            let fill = |v: Option<&Vec<f64>>| -> Vec<String> {
+                (0..n)
+                    .map(|i| {
+                        v.and_then(|v| v.get(i))
+                            .map_or("0".into(), |x| super::number(*x))
+                    })
+                    .collect()
+            };
+            self.x0 = fill(pair.map(|p| &p.x0));
+            self.y0 = fill(pair.map(|p| &p.y0));
+        }
+        let names = &sys.scenario.states;
+        let mut parsed: [Vec<Option<f64>>; 2] = [Vec::new(), Vec::new()];
+        egui::Grid::new("pair-form")
+            .num_columns(n + 1)
+            .show(ui, |ui| {
+                ui.label("");
+                for name in names {
+                    ui.label(egui::RichText::new(name).small());
+                }
+                ui.end_row();
+                for (row, (label, fields)) in [("x₀", &mut self.x0), ("y₀", &mut self.y0)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    ui.label(label);
+                    for (i, text) in fields.iter_mut().enumerate() {
+                        let value = text.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+                        let mut edit = egui::TextEdit::singleline(text).desired_width(52.0);
+                        if value.is_none() {
+                            edit = edit.text_color(ui.visuals().error_fg_color);
+                        }
+                        let name = format!("{label}[{}]", names[i]);
+                        let r = ui.add(edit);
+                        r.widget_info(|| {
+                            egui::WidgetInfo::labeled(egui::Role::TextInput, true, &name)
+                        });
+                        parsed[row].push(value);
+                    }
+                    ui.end_row();
+                }
+            });
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut self.backward, "backward in time");
+            let x0: Option<Vec<f64>> = parsed[0].iter().copied().collect();
+            let y0: Option<Vec<f64>> = parsed[1].iter().copied().collect();
+            let ready = x0.is_some() && y0.is_some();
+            let add = ui
+                .add_enabled(ready, egui::Button::new("Add pair"))
+                .on_disabled_hover_text("every field must be a finite number");
+            match (add.clicked(), x0, y0) {
+                (true, Some(x0), Some(y0)) => Some(PairAction::Add {
+                    x0,
+                    y0,
+                    backward: self.backward,
+                }),
+                _ => None,
+            }
+        })
+        .inner
+    }
+}
+
+/// One line of the list: select, show/hide, what it is, CSV, delete.
+fn pair_row_ui(ui: &mut egui::Ui, model: &Model, k: usize, p: &Pair) -> Option<PairAction> {
+    let r = &p.result;
+    let current = model
+        .system
+        .as_ref()
+        .is_some_and(|s| Arc::ptr_eq(s, &r.system));
+    let (cx, cy) = colours(k);
+    ui.horizontal(|ui| {
+        let mut action = None;
+        let selected = model.pairs.selected == Some(p.id);
+        if ui
+            .radio(selected, "")
+            .on_hover_text("show this pair in the time and decay plots")
+            .clicked()
+        {
+            action = Some(PairAction::Select(p.id));
+        }
+        let mut visible = p.visible;
+        if ui
+            .checkbox(&mut visible, "")
+            .on_hover_text("draw this pair")
+            .changed()
+        {
+            action = Some(PairAction::Toggle(p.id));
+        }
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| super::number(*x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        ui.colored_label(cx, format!("x₀ = ({})", fmt(&r.starts[0])));
+        ui.colored_label(cy, format!("y₀ = ({})", fmt(&r.starts[1])));
+        if r.backward {
+            ui.label("backward");
+        }
+        if !current {
+            ui.colored_label(ui.visuals().warn_fg_color, "updating…");
+        }
+        if ui
+            .small_button("CSV")
+            .on_hover_text("save x(t), u(t), H(t) as CSV")
+            .clicked()
+        {
+            action = Some(PairAction::ExportCsv(p.id));
+        }
+        if ui.small_button("delete").clicked() {
+            action = Some(PairAction::Remove(p.id));
+        }
+        action
+    })
+    .inner
+}
