@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Desktop smoke test: starts the real app (eframe + wgpu) under Xvfb, screenshots the
-# screen and fails when it is blank or uniform; then presses Ctrl+E (export the current view
-# as PNG) and checks that the app wrote a non-empty image, and Alt+C (certify) redraws it.
+# screen and fails when it is blank or uniform; then presses Ctrl+E and Ctrl+Shift+E (export
+# the current view as a PNG and an SVG figure named after the scenario; with
+# CONTRACTION_LAB_SAVE_DIR set they go there instead of through a save dialog, for which
+# Xvfb has no desktop portal) and checks both files, and Alt+C (certify) redraws the window.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=$(realpath "${1:-target/debug/contraction-lab}")
@@ -10,10 +12,10 @@ mkdir -p "$out"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 chmod 700 "$XDG_RUNTIME_DIR"
 home=$(mktemp -d)  # fresh persistence, so the default scenario shows
-work=$(mktemp -d)  # the app's working directory, where exports land
+work=$(mktemp -d)  # where exports land (CONTRACTION_LAB_SAVE_DIR)
 shot="$out/desktop.png"
 rm -f "$shot"
-(cd "$work" && HOME=$home xvfb-run -a -s "-screen 0 1400x900x24" bash -c "
+(cd "$work" && HOME=$home CONTRACTION_LAB_SAVE_DIR=$work xvfb-run -a -s "-screen 0 1400x900x24" bash -c "
   '$bin' > '$out/desktop.log' 2>&1 &
   pid=\$!
   for i in \$(seq 1 40); do sleep 1; kill -0 \$pid 2>/dev/null || break; [ \$i -ge ${SMOKE_WAIT:-12} ] && break; done
@@ -21,6 +23,8 @@ rm -f "$shot"
   w=\$(xdotool search --name contraction-lab | head -1)
   xdotool windowfocus --sync \$w
   xdotool key --window \$w ctrl+e
+  sleep 3
+  xdotool key --window \$w ctrl+shift+e
   sleep 3
   xdotool key --window \$w alt+c
   sleep 4
@@ -33,10 +37,13 @@ colours=$(identify -format "%k" "$shot")
 echo "desktop window: luminance sd $sd, $colours colours ($shot)"
 awk -v sd="$sd" -v k="$colours" 'BEGIN { exit !(sd > 0.04 && k > 50) }' || {
   echo "desktop smoke test FAILED: the screenshot is blank or uniform"; cat "$out/desktop.log"; exit 1; }
-exported="$work/contraction-lab-heatmap.png"
-[ -s "$exported" ] || { echo "desktop smoke test FAILED: Ctrl+E did not export the view"; cat "$out/desktop.log"; exit 1; }
-cp "$exported" "$out/desktop-export-heatmap.png"
-echo "Ctrl+E exported $(identify -format '%wx%h' "$exported") px of the heatmap view"
+stem="$work/example_1_di_bernardo_fiore-heatmap"
+[ -s "$stem.png" ] || { echo "desktop smoke test FAILED: Ctrl+E did not export the view"; ls "$work"; cat "$out/desktop.log"; exit 1; }
+cp "$stem.png" "$out/desktop-export-heatmap.png"
+echo "Ctrl+E exported $(identify -format '%wx%h' "$stem.png") px of the heatmap figure"
+grep -q "<svg" "$stem.svg" 2>/dev/null || { echo "desktop smoke test FAILED: Ctrl+Shift+E did not export an SVG"; ls "$work"; exit 1; }
+cp "$stem.svg" "$out/desktop-export-heatmap.svg"
+echo "Ctrl+Shift+E exported an SVG of $(wc -c < "$stem.svg") bytes"
 # Alt+C certifies the conditions on C_d: the boxes and the verdict change the window.
 changed=$(compare -metric AE -fuzz 10% "$shot" "$out/desktop-certified.png" null: 2>&1 || true)
 echo "Alt+C (certify): ${changed%% *} pixels changed"

@@ -101,6 +101,23 @@ try {
   const png = readFileSync(exported);
   if (png.length < 1000 || png.toString("latin1", 1, 4) !== "PNG") fail("the exported file is not a PNG");
   console.log(`Ctrl+E downloaded ${dl.suggestedFilename()} (${png.readUInt32BE(16)}×${png.readUInt32BE(20)} px)`);
+  if (!dl.suggestedFilename().startsWith("example_1_di_bernardo_fiore-")) fail(`the figure is not named after the scenario: ${dl.suggestedFilename()}`);
+
+  // The decay figure as SVG (Alt+3, Ctrl+Shift+E): vector shapes and text, no UI chrome.
+  await page.keyboard.press("Alt+Digit3");
+  await sleep(1000);
+  const svgDownload = page.waitForEvent("download", { timeout: 20000 }).catch(() => null);
+  await page.keyboard.press("Control+Shift+KeyE");
+  const svgDl = await svgDownload;
+  if (!svgDl) fail("Ctrl+Shift+E did not download an SVG of the view");
+  const svgPath = join(out, "browser-export-" + svgDl.suggestedFilename());
+  await svgDl.saveAs(svgPath);
+  const svg = readFileSync(svgPath, "utf8");
+  if (!svg.startsWith("<svg") || !svg.includes(">switched control</text>")) fail("the SVG export is not the decay figure");
+  if (svg.includes("hide open loop")) fail("the SVG export carries UI chrome");
+  console.log(`Ctrl+Shift+E downloaded ${svgDl.suggestedFilename()} (${svg.length} bytes)`);
+  const pairs = await page.evaluate(() => document.body.dataset.pairs);
+  if (pairs !== "1") fail(`data-pairs should list the scenario's one pair, not ${pairs}`);
 
   // Switching presets between 2 and 3 states (#preset=STEM in the URL opens a shipped
   // scenario) with the pointer on the heatmap: at every sample, each panel published on

@@ -57,8 +57,10 @@ impl ConditionsView {
                         )
                     } else {
                         format!(
-                            "worst μ {w:.5} (limit {:.4}) over {} points",
-                            c.limit, c.points
+                            "worst μ {} (limit {}) over {} points",
+                            super::number_short(w),
+                            super::number(c.limit),
+                            c.points
                         )
                     };
                     ui.label(text);
@@ -70,7 +72,7 @@ impl ConditionsView {
             if let Some(at) = &c.at {
                 let txt = at
                     .iter()
-                    .map(|v| format!("{v:.3}"))
+                    .map(|v| super::number_short(*v))
                     .collect::<Vec<_>>()
                     .join(", ");
                 if ui.button(format!("worst at ({txt}) -> show")).clicked() {
@@ -89,7 +91,7 @@ impl ConditionsView {
         }
         ui.separator();
         match r.rate {
-            Some(c) => ui.label(format!("rate c = min(c₁, c₂) = {c:.4}")),
+            Some(c) => ui.label(format!("rate c = min(c₁, c₂) = {}", super::number_short(c))),
             None => ui.label("rate: no points"),
         };
         if r.singular_sigma_points > 0 {
@@ -123,12 +125,18 @@ impl ConditionsView {
             } else {
                 "u+ everywhere"
             };
-            ui.label(format!("switched: {:.4}", p.effort_switched));
-            ui.label(format!("{cont_name}: {:.4}", p.effort_continuous));
+            ui.label(format!(
+                "switched: {}",
+                super::number_short(p.effort_switched)
+            ));
+            ui.label(format!(
+                "{cont_name}: {}",
+                super::number_short(p.effort_continuous)
+            ));
             if p.effort_continuous > 0.0 {
                 ui.label(format!(
-                    "switched / continuous = {:.3}",
-                    p.effort_switched / p.effort_continuous
+                    "switched / continuous = {}",
+                    super::number_short(p.effort_switched / p.effort_continuous)
                 ));
             }
         }

@@ -158,8 +158,8 @@ impl DesignView {
                     ui.label(egui::RichText::new(format!("u+[{}] = {u}", j + 1)).monospace());
                 }
                 ui.label(format!(
-                    "effort {:.4} ({}) · {} points ({} on Sigma) · {} round(s)",
-                    s.effort,
+                    "effort {} ({}) · {} points ({} on Sigma) · {} round(s)",
+                    super::number_short(s.effort),
                     s.objective.as_str(),
                     s.constraint_points,
                     s.sigma_points,
@@ -241,7 +241,8 @@ impl DesignView {
                 let sides: Vec<String> = b
                     .region
                     .iter()
-                    .map(|r| format!("[{:.4}, {:.4}]", r[0], r[1]))
+                    // Exact: a rounded side could claim more than was certified.
+                    .map(|r| format!("[{}, {}]", super::number(r[0]), super::number(r[1])))
                     .collect();
                 ui.label(format!("certified on {}", sides.join(" x ")));
                 match b
@@ -292,15 +293,15 @@ impl DesignView {
         match &state.weights {
             Some(Ok(w)) => {
                 ui.label(format!(
-                    "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {:.4}",
+                    "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {}",
                     w.weights
                         .iter()
-                        .map(|v| format!("{v:.4}"))
+                        .map(|v| super::number(*v))
                         .collect::<Vec<_>>()
                         .join(", "),
                     100.0 * w.fraction_before,
                     100.0 * w.fraction_after,
-                    w.area_gained
+                    super::number_short(w.area_gained)
                 ));
             }
             Some(Err(e)) => {
@@ -323,7 +324,7 @@ fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
             };
             ui.colored_label(
                 colour,
-                egui::RichText::new(format!("{text} at rate {}", c.rate)).strong(),
+                egui::RichText::new(format!("{text} at rate {}", super::number(c.rate))).strong(),
             );
             ui.label(format!(
                 "{} certified, {} undecided, {} counterexample boxes · {:.0}% of C_d · {:.2} s",
@@ -335,13 +336,15 @@ fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
             ));
             if let Some(x) = &c.counterexample {
                 ui.label(format!(
-                    "condition {} fails at {:?}: mu >= {:.5} > {:.5}",
+                    // Exact numbers: the bound is a proof, a rounded one might not be.
+                    "condition {} fails at ({}): mu >= {} > {}",
                     x.condition,
                     x.x.iter()
-                        .map(|v| (v * 1e4).round() / 1e4)
-                        .collect::<Vec<_>>(),
-                    x.mu_lower,
-                    x.limit
+                        .map(|v| super::number(*v))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    super::number(x.mu_lower),
+                    super::number(x.limit)
                 ));
             }
             for n in &c.notes {

@@ -95,8 +95,9 @@ impl Figure {
         out
     }
 
-    /// The figure as RGBA8 pixels (sRGB, premultiplied blending in gamma space as egui
-    /// does), on white.
+    /// The figure as RGBA8 pixels (sRGB), on white, blended as egui-wgpu does on an sRGB
+    /// target: each fragment's colour (vertex × texel, gamma-encoded, premultiplied) is
+    /// decoded to linear and blended there.
     pub fn rasterize(&self) -> (Vec<u8>, [u32; 2]) {
         let [w, h] = self.size_px();
         let textures = self.textures();
@@ -149,7 +150,7 @@ pub fn encode_png(rgba: &[u8], size: [u32; 2]) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
-/// A premultiplied RGBA canvas in gamma space (0..1 floats).
+/// A premultiplied RGBA canvas in linear light (0..1 floats).
 struct Canvas {
     w: usize,
     h: usize,
@@ -211,7 +212,8 @@ impl Canvas {
                     if b.iter().any(|b| *b < -1e-6) {
                         continue;
                     }
-                    let src = shade(&v, b, tex);
+                    let g = shade(&v, b, tex);
+                    let src = [linear(g[0]), linear(g[1]), linear(g[2]), g[3]];
                     let d = &mut self.px[y * self.w + x];
                     for k in 0..4 {
                         d[k] = src[k] + d[k] * (1.0 - src[3]);
@@ -225,12 +227,34 @@ impl Canvas {
         self.px
             .iter()
             .flat_map(|p| {
-                // Un-premultiply onto the opaque white background (alpha is 1 everywhere).
-                let a = p[3].max(1e-6);
-                [p[0] / a, p[1] / a, p[2] / a, p[3]]
-                    .map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8)
+                // The background is opaque: alpha stays 1, rgb needs no un-premultiplying.
+                let g = |c: f32| (gamma(c).clamp(0.0, 1.0) * 255.0).round() as u8;
+                [
+                    g(p[0]),
+                    g(p[1]),
+                    g(p[2]),
+                    (p[3].clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]
             })
             .collect()
+    }
+}
+
+/// sRGB decoding (0..1).
+fn linear(c: f32) -> f32 {
+    if c < 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// sRGB encoding (0..1).
+fn gamma(c: f32) -> f32 {
+    if c < 0.0031308 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }
 

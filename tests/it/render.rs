@@ -132,3 +132,72 @@ fn unknown_view_is_an_error() {
         render::View::ALL.len()
     );
 }
+
+#[test]
+fn the_apps_software_export_matches_the_wgpu_render_of_the_same_figure() {
+    // One Figure, two rasterisers: the app's export (software, any platform) and render's
+    // (egui-wgpu). They differ only in antialiasing and blending details: the mean
+    // per-channel difference stays under 3/255 and 95% of pixels are within 24/255 (measured on lavapipe: 0.2–1.1 and 97.9–99.8%).
+    use contraction_lab::ui::{Playground, Synchronous, Tab};
+    let mut pg = Playground::default();
+    pg.poll(&Synchronous);
+    let mut gpu = render::Headless::new().expect("an adapter (lavapipe in CI)");
+    for tab in [Tab::Heatmap, Tab::Phase, Tab::Decay, Tab::Time] {
+        let fig = pg.figure(tab, egui::vec2(640.0, 420.0), 1.0);
+        let (soft, size_soft) = fig.rasterize();
+        let (hard, size_hard) = gpu.rasterize(&fig).unwrap();
+        assert_eq!(size_soft, size_hard);
+        let diffs: Vec<u8> = soft
+            .iter()
+            .zip(&hard)
+            .map(|(a, b)| a.abs_diff(*b))
+            .collect();
+        let mean = diffs.iter().map(|d| *d as f64).sum::<f64>() / diffs.len() as f64;
+        let close = soft
+            .chunks(4)
+            .zip(hard.chunks(4))
+            .filter(|(a, b)| a.iter().zip(*b).all(|(x, y)| x.abs_diff(*y) <= 24))
+            .count() as f64
+            / (soft.len() / 4) as f64;
+        eprintln!(
+            "{tab:?}: mean difference {mean:.3}/255, {:.2}% of pixels within 24/255",
+            100.0 * close
+        );
+        assert!(mean < 3.0, "{tab:?}: mean difference {mean}");
+        assert!(close > 0.95, "{tab:?}: {close} of pixels within 24/255");
+        let (sd, colours) = stats(&soft);
+        assert!(
+            sd > 5.0 && colours > 50,
+            "{tab:?}: the software image has content"
+        );
+    }
+}
+
+#[test]
+fn svg_figures_carry_the_plot_as_vector_shapes_and_text() {
+    let out = tmp("svg");
+    let opts = RenderOptions {
+        views: vec![View::Heatmap, View::Decay, View::Time],
+        format: render::Format::Svg,
+        ..RenderOptions::default()
+    };
+    let m = render::render_scenario(&shipped("example1"), &out, &opts).unwrap();
+    for v in ["heatmap", "decay", "time"] {
+        let file = format!("{v}.svg");
+        assert!(m.files.contains(&file));
+        let svg = std::fs::read_to_string(out.join(&file)).unwrap();
+        assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""));
+        assert!(svg.trim_end().ends_with("</svg>"));
+        assert!(svg.contains("<polyline"), "{v}: lines are vector paths");
+        assert!(svg.contains("Example 1"), "{v}: the title is text");
+    }
+    let heatmap = std::fs::read_to_string(out.join("heatmap.svg")).unwrap();
+    assert!(
+        heatmap.contains("<image") && heatmap.contains("data:image/png;base64,"),
+        "the map is an embedded image"
+    );
+    assert!(
+        heatmap.contains(">x1</text>") && heatmap.contains(">x2</text>"),
+        "axis labels are text"
+    );
+}

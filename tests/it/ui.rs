@@ -701,3 +701,86 @@ fn jacobian_coefficients_print_as_short_decimals() {
         0
     );
 }
+
+#[test]
+fn editing_while_the_analysis_runs_marks_every_older_panel_updating() {
+    // The browser's path (no threads): each edit starts an analysis that takes several
+    // frames; meanwhile the heatmap and the conditions panel say "updating…", and what is
+    // published never names an older system's verdict as the current one's.
+    use contraction_lab::ui::NoPlatform;
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &NoPlatform),
+            Playground::default(),
+        );
+    h.run_steps(40);
+    for edit in ["x2^2 - 6*x2 + 0.1*x1", "x2^2 - 5*x2", "x2^2 - 6*x2"] {
+        h.state_mut().editor.f[1] = edit.into();
+        h.state_mut().rebuild();
+        h.run_steps(1);
+        assert!(
+            h.query_all_by_label_contains("updating…").count() >= 2,
+            "{edit}: the heatmap and the conditions panel are marked while the job runs"
+        );
+        let mut settled = false;
+        for _ in 0..80 {
+            h.run_steps(1);
+            let pg = h.state();
+            let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();
+            let sys = pg.model.system.as_ref().unwrap();
+            assert_eq!(sys.scenario.f[1], edit);
+            match pg.model.analysis.as_ref() {
+                Some(a) if std::sync::Arc::ptr_eq(&a.system, sys) => {
+                    assert_ne!(truth["conditions"], "updating");
+                    settled = true;
+                    break;
+                }
+                _ => assert_eq!(truth["conditions"], "updating", "{edit}"),
+            }
+            if let Some(p) = pg.model.pair() {
+                assert!(
+                    std::sync::Arc::ptr_eq(&p.system, sys),
+                    "pairs re-run at once"
+                );
+            }
+        }
+        assert!(settled, "{edit}: the analysis of the edited system arrived");
+        assert_eq!(h.query_all_by_label_contains("updating…").count(), 0);
+    }
+}
+
+#[test]
+fn box_zoom_narrows_the_heatmap_window() {
+    let mut h = harness();
+    let before = h.state().model.analysis.as_ref().unwrap().slice.clone();
+    let (from, to) = (egui::pos2(500.0, 300.0), egui::pos2(640.0, 420.0));
+    h.hover_at(from);
+    h.run_steps(1);
+    h.event(egui::Event::PointerButton {
+        pos: from,
+        button: egui::PointerButton::Secondary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run_steps(1);
+    for k in 1..=4 {
+        h.hover_at(from + (to - from) * (k as f32 / 4.0));
+        h.run_steps(1);
+    }
+    h.event(egui::Event::PointerButton {
+        pos: to,
+        button: egui::PointerButton::Secondary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run_steps(6);
+    let after = h.state().model.analysis.as_ref().unwrap().slice.clone();
+    let width = |s: &contraction_lab::core::analysis::Slice| s.x[1] - s.x[0];
+    assert!(
+        width(&after) < 0.5 * width(&before),
+        "the window shrank to the box: {:?} -> {:?}",
+        before.x,
+        after.x
+    );
+}
