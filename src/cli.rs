@@ -299,6 +299,30 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = SynthFormat::Text)]
         format: SynthFormat,
     },
+    /// Write the switched law u(x) as a self-contained controller in C, Python or Rust
+    /// (the certificate's verdict and the date in its header).
+    Export {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Target language.
+        #[arg(long, value_enum)]
+        lang: LangArg,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The function's name.
+        #[arg(long, default_value = "controller")]
+        name: String,
+        /// The regularised law with boundary layer |H| < EPS instead of the switch.
+        #[arg(long)]
+        regularized: Option<f64>,
+        /// Time budget of the certificate whose verdict goes into the header (s).
+        #[arg(long = "certify-secs", default_value_t = 5.0)]
+        certify_secs: f64,
+        /// Do not certify (the header says so).
+        #[arg(long = "no-certify")]
+        no_certify: bool,
+    },
     /// Prove the three conditions on all of C_d by interval branch-and-bound; exit 0
     /// certified, 1 counterexample, 3 undecided.
     Certify {
@@ -375,6 +399,27 @@ pub enum Command {
         #[arg(long, default_value = "figures")]
         out: PathBuf,
     },
+}
+
+/// A controller language.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum LangArg {
+    /// C99, <math.h> only.
+    C,
+    /// Python 3, math only.
+    Python,
+    /// Rust, std only.
+    Rust,
+}
+
+impl From<LangArg> for crate::core::codegen::Lang {
+    fn from(l: LangArg) -> Self {
+        match l {
+            LangArg::C => Self::C,
+            LangArg::Python => Self::Python,
+            LangArg::Rust => Self::Rust,
+        }
+    }
 }
 
 /// An error with the exit code it maps to.
@@ -645,6 +690,50 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 );
             }
             Ok(if result.holds { 0 } else { 1 })
+        }
+        Command::Export {
+            scenario,
+            lang,
+            out,
+            name,
+            regularized,
+            certify_secs,
+            no_certify,
+        } => {
+            let sc = load_scenario(&scenario).map_err(bad_input)?;
+            let sys = System::new(&sc).map_err(|e| bad_input(e.into()))?;
+            let verdict = if no_certify {
+                "certificate: not run (--no-certify)".to_string()
+            } else {
+                let opts = certify::CertifyOptions {
+                    time_limit_secs: certify_secs.max(0.01),
+                    ..Default::default()
+                };
+                match certify::certify(&sys, &opts) {
+                    Ok(c) => crate::core::codegen::certificate_note(&c),
+                    Err(e) => format!("certificate: could not run ({e})"),
+                }
+            };
+            let opts = crate::core::codegen::ControllerOptions {
+                name,
+                regularized_eps: regularized,
+                notes: vec![
+                    verdict,
+                    format!("generated on {}", crate::core::codegen::today_utc()),
+                ],
+            };
+            let code = crate::core::codegen::controller(&sc, lang.into(), &opts)
+                .map_err(|e| bad_input(e.into()))?;
+            match out {
+                Some(path) => {
+                    std::fs::write(&path, &code)
+                        .with_context(|| format!("writing {}", path.display()))
+                        .map_err(|e| CliError { code: 74, error: e })?;
+                    eprintln!("wrote {}", path.display());
+                }
+                None => out!("{code}"),
+            }
+            Ok(0)
         }
         Command::Certify {
             scenario,

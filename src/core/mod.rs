@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod certify;
+pub mod codegen;
 pub mod cone;
 pub mod expr;
 pub mod interval;
