@@ -376,8 +376,11 @@ impl Syntax for Rust {
             } else {
                 "f64::NEG_INFINITY".into()
             }
-        } else {
+        } else if v < 0.0 {
+            // In parentheses, so that a method call applies to the number, not its negation.
             format!("({}_f64)", float_literal(v))
+        } else {
+            format!("{}_f64", float_literal(v))
         }
     }
     fn state(&self, i: usize) -> String {
@@ -956,7 +959,7 @@ mod tests {
         sc.params.insert("k".into(), 10.0);
         sc.u_plus = Some(vec!["-k*x2".into()]);
         let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();
-        assert!(code.contains("pub const p_k: f64 = (10.0_f64);"), "{code}");
+        assert!(code.contains("pub const p_k: f64 = 10.0_f64;"), "{code}");
         assert!(
             code.contains("p_k *") || code.contains("* p_k") || code.contains("-p_k"),
             "{code}"

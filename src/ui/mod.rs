@@ -1046,6 +1046,33 @@ impl Playground {
         self.save_file(platform, request);
     }
 
+    /// Exports the adopted system's law as controller code; the header carries this
+    /// session's certificate verdict when there is one for it.
+    pub fn export_controller(&mut self, platform: &dyn Platform, lang: crate::core::codegen::Lang) {
+        use crate::core::codegen;
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let verdict = match &self.model.design.certificate {
+            Some(c) => codegen::certificate_note(c),
+            None => "certificate: not run for this law (Certify in the design assistant, or the CLI's export)".into(),
+        };
+        let opts = codegen::ControllerOptions {
+            notes: vec![verdict, format!("generated on {}", codegen::today_utc())],
+            ..codegen::ControllerOptions::default()
+        };
+        match codegen::controller(&sys.scenario, lang, &opts) {
+            Ok(code) => {
+                let name = format!("{}-controller.{}", self.scenario_stem(), lang.extension());
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/plain;charset=utf-8", code.into_bytes()),
+                );
+            }
+            Err(e) => self.model.status = format!("cannot export the controller: {e}"),
+        }
+    }
+
     /// The scenario's name as a file-name stem.
     fn scenario_stem(&self) -> String {
         sanitize(
@@ -1119,6 +1146,19 @@ impl Playground {
                 if ui.button("SVG (Ctrl+Shift+E)").clicked() {
                     self.export(platform, FigureFormat::Svg);
                     ui.close();
+                }
+                ui.separator();
+                ui.label("the switched law u(x) as a self-contained controller");
+                for lang in crate::core::codegen::Lang::ALL {
+                    let label = match lang {
+                        crate::core::codegen::Lang::C => "controller in C99",
+                        crate::core::codegen::Lang::Python => "controller in Python",
+                        crate::core::codegen::Lang::Rust => "controller in Rust",
+                    };
+                    if ui.button(label).clicked() {
+                        self.export_controller(platform, lang);
+                        ui.close();
+                    }
                 }
             });
             let can_undo = self.model.history.can_undo(&self.editor);

@@ -430,3 +430,42 @@ fn a_closed_pipe_ends_quietly_without_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(141), "{err}");
 }
+
+#[test]
+fn export_writes_a_controller_with_the_verdict_and_refuses_bad_requests_with_exit_2() {
+    let (code, out, err) = run(&["export", EX1, "--lang", "python", "--certify-secs", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("def controller(x):"));
+    assert!(out.contains("# certificate: CERTIFIED on C_d"), "{out}");
+    assert!(out.contains("# generated on 20"));
+    let file = std::env::temp_dir().join(format!("cl-export-{}.c", std::process::id()));
+    let (code, _, err) = run(&[
+        "export",
+        EX1,
+        "--lang",
+        "c",
+        "--no-certify",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .contains("void controller(const double *x, double *u)")
+    );
+    let (code, _, err) = run(&["export", EX1, "--lang", "fortran"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("fortran"), "{err}");
+    let broken = temp_scenario(
+        "broken-export.toml",
+        &std::fs::read_to_string(EX1)
+            .unwrap()
+            .replace("-10*x2", "-10*x9"),
+    );
+    let (code, _, err) = run(&["export", broken.to_str().unwrap(), "--lang", "rust"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("x9"), "{err}");
+    let (code, _, err) = run(&["export", EX1, "--lang", "c", "--name", "9lives"]);
+    assert_eq!(code, 2, "{err}");
+}

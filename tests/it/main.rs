@@ -3,6 +3,7 @@
 
 mod certify;
 mod cli;
+mod codegen;
 mod interval_properties;
 mod layering;
 mod paper_examples;

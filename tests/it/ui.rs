@@ -784,3 +784,20 @@ fn box_zoom_narrows_the_heatmap_window() {
         after.x
     );
 }
+
+#[test]
+fn export_controller_saves_code_named_after_the_scenario() {
+    let (mut h, rec) = recording_harness();
+    h.state_mut()
+        .export_controller(&*rec, contraction_lab::core::codegen::Lang::Python);
+    h.run_steps(1);
+    let saved = rec.saved.borrow();
+    let file = saved.last().expect("the controller was saved");
+    assert_eq!(file.name, "example_1_di_bernardo_fiore-controller.py");
+    let code = String::from_utf8(file.bytes.clone()).unwrap();
+    assert!(code.contains("def controller(x):"));
+    assert!(
+        code.contains("certificate: not run"),
+        "no verdict is claimed without one"
+    );
+}
