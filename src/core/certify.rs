@@ -766,7 +766,7 @@ fn rank_one_measure(kind: NormKind, a: &[Interval], d: Interval, b: &[Interval])
 }
 
 /// W v for a vector of expressions (the jump direction in the certified norm).
-fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
+pub(crate) fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
     let n = v.len();
     if let Some(d) = norm.diagonal_weights() {
         return (0..n)

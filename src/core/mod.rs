@@ -14,6 +14,7 @@ pub mod invariance;
 pub mod measure;
 pub mod metric;
 pub mod reference;
+pub mod robust;
 pub mod scenario;
 pub mod sim;
 pub mod synthesis;

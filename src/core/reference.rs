@@ -10,6 +10,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
         include_str!("../../assets/scenarios/example1.toml"),
     ),
     (
+        "example1_disturbed",
+        include_str!("../../assets/scenarios/example1_disturbed.toml"),
+    ),
+    (
         "example2",
         include_str!("../../assets/scenarios/example2.toml"),
     ),

@@ -87,6 +87,27 @@ fn default_t_end() -> f64 {
     5.0
 }
 
+/// A bounded disturbance |w| ≤ bound entering on one input channel: ẋ = f + g(u + w e_k).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// The input it enters on (a name from `inputs`).
+    pub input: String,
+    /// w̄: |w| ≤ w̄.
+    pub bound: f64,
+    /// The signal the disturbed pair is simulated with: "random" (a seeded smooth field
+    /// w̄ sin(a·x + φ)), "plus" (w = +w̄) or "minus" (w = −w̄).
+    #[serde(default = "default_signal")]
+    pub signal: String,
+    /// Seed of the random signal.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_signal() -> String {
+    "random".into()
+}
+
 /// `[view]`: which two states are plotted and where the others are fixed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -184,6 +205,9 @@ pub struct Scenario {
     /// Trajectory pairs.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pairs: Vec<PairSpec>,
+    /// A bounded disturbance for the robustness margins.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<DisturbanceSpec>,
 }
 
 fn default_name() -> String {
@@ -232,6 +256,27 @@ impl Scenario {
         }
         if m == 0 {
             return bad("`inputs` is empty: name at least one input (default is [\"u\"])".into());
+        }
+        if let Some(d) = &self.disturbance {
+            if !self.inputs.contains(&d.input) {
+                return bad(format!(
+                    "[disturbance] input `{}` is not one of the inputs ({})",
+                    d.input,
+                    self.inputs.join(", ")
+                ));
+            }
+            if !(d.bound.is_finite() && d.bound >= 0.0) {
+                return bad(format!(
+                    "[disturbance] bound must be a finite number ≥ 0, not {}",
+                    d.bound
+                ));
+            }
+            if !["random", "plus", "minus"].contains(&d.signal.as_str()) {
+                return bad(format!(
+                    "[disturbance] signal `{}` is not one of random, plus, minus",
+                    d.signal
+                ));
+            }
         }
         let mut seen = std::collections::BTreeSet::new();
         for name in self.states.iter().chain(self.params.keys()) {

@@ -94,6 +94,13 @@ impl DecayView {
             })
             .collect();
         let backward = pair.backward;
+        let disturbed = pair.disturbed.as_ref().map(|d| {
+            ui.label(super::plain(&disturbance_summary(d)));
+            (
+                log_points(&d.distance.t, &d.distance.value),
+                log_points(&d.distance.t, &d.tube),
+            )
+        });
         let d0 = dist.value.first().copied().unwrap_or(1.0);
         let bound_pts: Vec<[f64; 2]> = dist
             .t
@@ -148,6 +155,19 @@ impl DecayView {
                             .width(1.2),
                     );
                 }
+                if let Some((dist, tube)) = disturbed {
+                    pui.line(
+                        Line::new("disturbed x vs nominal y", dist)
+                            .color(Color32::from_rgb(140, 40, 170))
+                            .width(2.0),
+                    );
+                    pui.line(
+                        Line::new("disturbance tube", tube)
+                            .color(Color32::from_rgb(140, 40, 170))
+                            .style(LineStyle::dashed_dense())
+                            .width(1.5),
+                    );
+                }
                 if let Some(t) = violated {
                     pui.vline(
                         VLine::new("first violation", t)
@@ -157,4 +177,22 @@ impl DecayView {
                 }
             });
     }
+}
+
+/// What the disturbance tube says, in one line.
+pub fn disturbance_summary(d: &super::pairs::DisturbedPair) -> String {
+    let verdict = match (d.outside_at, d.left_cd_at) {
+        (Some(t), _) => format!("OUTSIDE the tube at t = {} s", super::number_short(t)),
+        (None, Some(t)) => format!(
+            "inside the tube until it left C_d at t = {} s (no promise beyond)",
+            super::number_short(t)
+        ),
+        (None, None) => "inside the tube at every sample".into(),
+    };
+    format!(
+        "disturbance |w| ≤ {} (G = sup|g_w| ≤ {}): tube radius → w̄G/c = {}; the disturbed pair is {verdict}",
+        super::number(d.bound),
+        super::number_short(d.gain),
+        super::number_short(d.bound * d.gain / d.rate)
+    )
 }

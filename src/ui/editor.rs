@@ -106,6 +106,8 @@ pub struct SystemEditor {
     pub simulation: SimulationSpec,
     /// Pairs (from the file).
     pub pairs: Vec<PairSpec>,
+    /// The disturbance of the robustness margins (from the file).
+    pub disturbance: Option<crate::core::scenario::DisturbanceSpec>,
     /// The current error, if the last edit did not compile.
     #[serde(skip)]
     pub error: Option<FieldError>,
@@ -194,6 +196,7 @@ impl SystemEditor {
             fixed: (0..n).map(|i| sc.fixed_value(i)).collect(),
             simulation: sc.simulation.clone(),
             pairs: sc.pairs.clone(),
+            disturbance: sc.disturbance.clone(),
             error: None,
             show_jacobians: true,
         }
@@ -273,6 +276,11 @@ impl SystemEditor {
                 .filter(|p| p.x0.len() == n && p.y0.len() == n)
                 .cloned()
                 .collect(),
+            // Kept while its input still exists.
+            disturbance: self
+                .disturbance
+                .clone()
+                .filter(|d| self.inputs.split(',').any(|i| i.trim() == d.input)),
         };
         sc.validate_shape()?;
         Ok(sc)

@@ -33,6 +33,74 @@ pub struct PairResult {
     pub effort_switched: f64,
     /// ∫|u|² of x with the continuous law (û from the scenario, or u+ everywhere).
     pub effort_continuous: f64,
+    /// x(t) again under the scenario's `[disturbance]`, against the tube around y(t).
+    pub disturbed: Option<DisturbedPair>,
+}
+
+/// A disturbed x(t) beside the nominal y(t), and the contraction tube they must stay in.
+#[derive(Debug, Clone)]
+pub struct DisturbedPair {
+    /// x(t) with w on its channel.
+    pub x: Trajectory,
+    /// |x_w(t) − y(t)| at the samples both have.
+    pub distance: Distance,
+    /// The tube e^{−ct}|x₀ − y₀| + (w̄ G / c)(1 − e^{−ct}) at those samples.
+    pub tube: Vec<f64>,
+    /// w̄.
+    pub bound: f64,
+    /// G ≥ sup over C_d of |g_k| (intervals).
+    pub gain: f64,
+    /// The rate c used.
+    pub rate: f64,
+    /// The first sample outside the tube while both are in C_d.
+    pub outside_at: Option<f64>,
+    /// When one of them first left C_d (the tube is only promised inside).
+    pub left_cd_at: Option<f64>,
+}
+
+/// Simulates x under the scenario's disturbance and checks it against the tube around y.
+fn disturbed_pair(
+    system: &System,
+    x0: &[f64],
+    y: &Trajectory,
+    opts: &SimOptions,
+) -> Option<DisturbedPair> {
+    use crate::core::robust::{Disturbance, disturbed, gain_bound, tube};
+    let d = Disturbance::of(&system.scenario).ok()??;
+    let dsys = System::new(&disturbed(&system.scenario, &d)).ok()?;
+    let x = sim::simulate(&dsys, x0, opts);
+    let (distance, _) = sim::distance_and_bound(&x, y, &system.norm, system.c_bar);
+    let gain = gain_bound(system, d.input);
+    let c = system.c_bar;
+    let d0 = distance.value.first().copied().unwrap_or(0.0);
+    let tube: Vec<f64> = distance
+        .t
+        .iter()
+        .map(|t| tube(d0, c, d.bound, gain, t.abs()))
+        .collect();
+    let region = system.scenario.region_box();
+    let inside = |s: &[f64]| {
+        s.iter()
+            .zip(&region)
+            .all(|(v, [lo, hi])| lo <= v && v <= hi)
+    };
+    let left_cd_at = (0..distance.t.len())
+        .find(|&i| !(inside(&x.states[i]) && inside(&y.states[i])))
+        .map(|i| distance.t[i]);
+    let outside_at = (0..distance.t.len())
+        .take_while(|&i| Some(distance.t[i]) != left_cd_at)
+        .find(|&i| distance.value[i] > tube[i] * (1.0 + 1e-6) + 1e-9 * d0.max(1e-300))
+        .map(|i| distance.t[i]);
+    Some(DisturbedPair {
+        x,
+        distance,
+        tube,
+        bound: d.bound,
+        gain,
+        rate: c,
+        outside_at,
+        left_cd_at,
+    })
 }
 
 /// Simulates a pair for a system: both starts closed loop (Filippov), open loop and with the
@@ -72,6 +140,12 @@ pub fn simulate_pair(
             ..opts
         },
     );
+    // The tube is a forward-time promise.
+    let disturbed = if backward {
+        None
+    } else {
+        disturbed_pair(sys, x0, &y, &opts)
+    };
     let mut ev = sys.evaluator();
     let mut h_along =
         |t: &Trajectory| -> Vec<f64> { t.states.iter().map(|s| ev.h_value(s)).collect() };
@@ -86,6 +160,7 @@ pub fn simulate_pair(
         y,
         closed,
         open: Some((xo, yo, dist_open)),
+        disturbed,
     }
 }
 

@@ -202,6 +202,31 @@ impl PhaseView {
             .filter(|(_, p)| p.visible && Arc::ptr_eq(&p.result.system, &sys))
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
+        // The selected pair's disturbed x and the tube's balls around y at a dozen times
+        // (drawn for the unweighted norms, whose balls are the plane's).
+        let tube = model
+            .pair()
+            .filter(|p| Arc::ptr_eq(&p.system, &sys))
+            .and_then(|p| Some((p, p.disturbed.as_ref()?)))
+            .map(|(p, d)| {
+                let path: Vec<[f64; 2]> = d.x.states.iter().map(|s| [s[ax], s[ay]]).collect();
+                let balls = if sys.norm.is_weighted() {
+                    Vec::new()
+                } else {
+                    let step = (d.tube.len() / 12).max(1);
+                    (0..d.tube.len())
+                        .step_by(step)
+                        .map(|i| {
+                            ball(
+                                &sys.norm.kind,
+                                [p.y.states[i][ax], p.y.states[i][ay]],
+                                d.tube[i],
+                            )
+                        })
+                        .collect()
+                };
+                (path, balls)
+            });
         let resp = Plot::new("phase")
             .x_axis_label(names[ax].clone())
             .y_axis_label(names[ay].clone())
@@ -278,6 +303,21 @@ impl PhaseView {
                         );
                     }
                 }
+                if let Some((path, balls)) = &tube {
+                    let purple = Color32::from_rgb(140, 40, 170);
+                    pui.line(
+                        Line::new("disturbed x(t)", path.clone())
+                            .color(purple)
+                            .width(1.8),
+                    );
+                    for b in balls {
+                        pui.line(
+                            Line::new("disturbance tube around y(t)", b.clone())
+                                .color(purple.gamma_multiply(0.6))
+                                .width(1.0),
+                        );
+                    }
+                }
                 for (k, pr) in &pairs {
                     let (cx, cy) = super::pairs::colours(*k);
                     let tag = if *k == 0 {
@@ -309,5 +349,27 @@ impl PhaseView {
             return Some(x);
         }
         None
+    }
+}
+
+/// The boundary of the ball of radius r around c in the plotted plane: a diamond (1-norm),
+/// a circle (2-norm) or a square (∞-norm).
+fn ball(kind: &crate::core::measure::NormKind, c: [f64; 2], r: f64) -> Vec<[f64; 2]> {
+    use crate::core::measure::NormKind;
+    match kind {
+        NormKind::One => vec![
+            [c[0] + r, c[1]],
+            [c[0], c[1] + r],
+            [c[0] - r, c[1]],
+            [c[0], c[1] - r],
+            [c[0] + r, c[1]],
+        ],
+        NormKind::Inf => super::heatmap::rectangle([c[0] - r, c[0] + r], [c[1] - r, c[1] + r]),
+        NormKind::Two => (0..=48)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 48.0;
+                [c[0] + r * a.cos(), c[1] + r * a.sin()]
+            })
+            .collect(),
     }
 }

@@ -9,6 +9,7 @@ mod layering;
 mod paper_examples;
 mod properties;
 mod render;
+mod robust;
 mod simulator;
 mod synthesis;
 mod ui;

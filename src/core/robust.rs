@@ -1,0 +1,415 @@
+//! Robustness of a switched design.
+//!
+//! - A disturbance |w| ≤ w̄ on input channel k (`[disturbance]`): while x(t) and y(t) stay in
+//!   C_d, contraction at rate c in the scenario's norm gives, for x disturbed and y nominal,
+//!   |x(t) − y(t)| ≤ e^{−ct}|x₀ − y₀| + (w̄ G / c)(1 − e^{−ct}) with G ≥ sup_{C_d} |g_k(x)|
+//!   (the norm of g's column k), which [`gain_bound`] encloses by intervals. [`disturbed`]
+//!   is the scenario with w added to u± on channel k, for the simulator.
+//! - A mis-measured H: if the switch sees H + e with |e| ≤ η, u⁺ may act where H > −η and
+//!   u⁻ where H < η; [`rate_under_error`] proves a lower bound on the rate that still holds
+//!   there, by interval branch-and-bound over C_d, and [`measurement_margin`] tabulates it.
+
+use super::certify::{
+    Enclosed, Enclosure, max_of, mu_branches, switching_branches, weighted_vector,
+};
+use super::expr::Graph;
+use super::interval::{Decoration, Interval};
+use super::measure::NormKind;
+use super::scenario::{DisturbanceSpec, Scenario};
+use super::system::System;
+
+/// Why a robustness figure could not be computed.
+#[derive(Debug, thiserror::Error)]
+pub enum RobustError {
+    /// The automatic H is not available as expressions for this norm and size.
+    #[error("{0}")]
+    Certify(#[from] super::certify::CertifyError),
+    /// A disturbance on an input that does not exist.
+    #[error("the disturbance's input `{0}` is not one of the scenario's inputs")]
+    Input(String),
+}
+
+/// The disturbance of a scenario, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disturbance {
+    /// Input channel index.
+    pub input: usize,
+    /// w̄.
+    pub bound: f64,
+    /// How the disturbed pair is driven.
+    pub signal: String,
+    /// Seed of the random signal.
+    pub seed: u64,
+}
+
+impl Disturbance {
+    /// The scenario's `[disturbance]`, if any.
+    pub fn of(sc: &Scenario) -> Result<Option<Self>, RobustError> {
+        let Some(DisturbanceSpec {
+            input,
+            bound,
+            signal,
+            seed,
+        }) = &sc.disturbance
+        else {
+            return Ok(None);
+        };
+        let k = sc
+            .inputs
+            .iter()
+            .position(|i| i == input)
+            .ok_or_else(|| RobustError::Input(input.clone()))?;
+        Ok(Some(Self {
+            input: k,
+            bound: *bound,
+            signal: signal.clone(),
+            seed: *seed,
+        }))
+    }
+
+    /// The disturbance as an expression of the state: w̄ sin(a·x + φ) with a and φ drawn
+    /// from the seed (a_i a few periods over C_d's side i), or ±w̄. |w| ≤ w̄ everywhere.
+    pub fn expression(&self, sc: &Scenario) -> String {
+        let num = |v: f64| format!("{v:?}");
+        match self.signal.as_str() {
+            "plus" => format!("({})", num(self.bound)),
+            "minus" => format!("({})", num(-self.bound)),
+            _ => {
+                let mut state = self.seed ^ 0x2545_F491_4F6C_DD1D;
+                let mut next = move || {
+                    state = state
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1_442_695_040_888_963_407);
+                    (state >> 11) as f64 / (1u64 << 53) as f64
+                };
+                let region = sc.region_box();
+                let terms: Vec<String> = sc
+                    .states
+                    .iter()
+                    .zip(&region)
+                    .map(|(name, [lo, hi])| {
+                        let width = (hi - lo).abs().max(1e-9);
+                        let a = std::f64::consts::TAU * (0.5 + 2.5 * next()) / width;
+                        format!("{}*{name}", num(a))
+                    })
+                    .collect();
+                let phase = std::f64::consts::TAU * next();
+                format!(
+                    "({}*sin({} + {}))",
+                    num(self.bound),
+                    terms.join(" + "),
+                    num(phase)
+                )
+            }
+        }
+    }
+}
+
+/// The scenario with the disturbance added to u⁺ and u⁻ on its channel (H unchanged: the
+/// switch does not know w).
+pub fn disturbed(sc: &Scenario, d: &Disturbance) -> Scenario {
+    let w = d.expression(sc);
+    let mut out = sc.clone();
+    let add = |u: &Option<Vec<String>>| -> Option<Vec<String>> {
+        let mut u = u.clone().unwrap_or_else(|| vec!["0".into(); sc.m()]);
+        if let Some(e) = u.get_mut(d.input) {
+            *e = format!("({e}) + {w}");
+        }
+        Some(u)
+    };
+    out.u_plus = add(&sc.u_plus);
+    out.u_minus = add(&sc.u_minus);
+    // Not for the disturbed copy: its H must stay the nominal one.
+    out.disturbance = None;
+    out
+}
+
+/// A rigorous upper bound of sup over C_d of |g_k(x)| in the system's norm (|W g_k|_p for a
+/// weighted norm): interval enclosures on a grid of boxes covering C_d.
+pub fn gain_bound(sys: &System, input: usize) -> f64 {
+    let n = sys.n;
+    let sym = sys.symbolic();
+    let mut graph: Graph = sym.graph.clone();
+    let col: Vec<_> = (0..n).map(|r| sym.g[r][input]).collect();
+    let wcol = weighted_vector(&mut graph, &sys.norm, &col);
+    let enc = Enclosure::new(&mut graph, &wcol, n);
+    let region = sys.scenario.region_box();
+    let per_axis: usize = match n {
+        1 => 256,
+        2 => 48,
+        3 => 14,
+        _ => 7,
+    };
+    let mut e = Enclosed::default();
+    let mut sup = 0.0f64;
+    let total = per_axis.pow(n as u32);
+    for k in 0..total {
+        let mut rest = k;
+        let bx: Vec<Interval> = region
+            .iter()
+            .map(|[lo, hi]| {
+                let i = rest % per_axis;
+                rest /= per_axis;
+                // Box i's upper end is box i + 1's lower end (the same float): no gaps.
+                let edge = |j: usize| {
+                    if j == per_axis {
+                        *hi
+                    } else {
+                        lo + (hi - lo) * j as f64 / per_axis as f64
+                    }
+                };
+                Interval::new(edge(i), edge(i + 1))
+            })
+            .collect();
+        enc.enclose(&bx, &mut e);
+        if e.weakest(0..n) == Decoration::Undefined {
+            return f64::INFINITY;
+        }
+        let abs: Vec<Interval> = e.values[..n].iter().map(|v| v.abs()).collect();
+        let norm = match sys.norm.kind {
+            NormKind::One => abs.iter().copied().fold(Interval::point(0.0), |a, b| a + b),
+            NormKind::Inf => max_of(&abs),
+            NormKind::Two => abs
+                .iter()
+                .map(|v| *v * *v)
+                .fold(Interval::point(0.0), |a, b| a + b)
+                .sqrt(),
+        };
+        sup = sup.max(norm.hi);
+    }
+    sup
+}
+
+/// The tube around y(t) that a disturbed x(t) stays in: e^{−ct} d₀ + (w̄ G / c)(1 − e^{−ct}).
+pub fn tube(d0: f64, c: f64, wbar: f64, gain: f64, t: f64) -> f64 {
+    let decay = (-c * t).exp();
+    decay * d0 + wbar * gain / c * (1.0 - decay)
+}
+
+/// A proved lower bound of the contraction rate when H is mis-measured by at most η: the
+/// rate c(η) = −max(sup μ(∂F⁺/∂x) over {H > −η}, sup μ(∂F⁻/∂x) over {H < η}) on C_d, by
+/// best-first interval branch-and-bound with at most `max_boxes` boxes. μ2 for n ≥ 3 uses
+/// Gershgorin's bound (an upper bound, so the rate stays a lower bound).
+pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64, RobustError> {
+    let q = MarginQuantities::new(sys)?;
+    Ok(q.rate(sys, eta, max_boxes))
+}
+
+/// The quantities of the margin, compiled once: H's branches, μ of ∂F⁺/∂x and ∂F⁻/∂x.
+struct MarginQuantities {
+    enc: Enclosure,
+    h: std::ops::Range<usize>,
+    plus: std::ops::Range<usize>,
+    minus: std::ops::Range<usize>,
+}
+
+impl MarginQuantities {
+    fn new(sys: &System) -> Result<Self, RobustError> {
+        let n = sys.n;
+        let sym = sys.symbolic();
+        let mut graph = sym.graph.clone();
+        let mut outputs = switching_branches(&mut graph, sys)?;
+        let h = 0..outputs.len();
+        let (p, _) = mu_branches(&mut graph, &sys.norm, sym.jac_plus, n);
+        let plus = outputs.len()..outputs.len() + p.len();
+        outputs.extend(p);
+        let (m, _) = mu_branches(&mut graph, &sys.norm, sym.jac_minus, n);
+        let minus = outputs.len()..outputs.len() + m.len();
+        outputs.extend(m);
+        Ok(Self {
+            enc: Enclosure::new(&mut graph, &outputs, n),
+            h,
+            plus,
+            minus,
+        })
+    }
+
+    /// An upper bound of the worst μ the mis-measured switch may meet on a box.
+    fn worst_on(&self, bx: &[Interval], eta: f64, e: &mut Enclosed) -> f64 {
+        self.enc.enclose(bx, e);
+        let all = 0..self.minus.end;
+        if e.weakest(all) == Decoration::Undefined {
+            return f64::INFINITY;
+        }
+        let h = max_of(&e.values[self.h.clone()]);
+        let mut worst = f64::NEG_INFINITY;
+        if h.hi >= -eta {
+            worst = worst.max(max_of(&e.values[self.plus.clone()]).hi);
+        }
+        if h.lo <= eta {
+            worst = worst.max(max_of(&e.values[self.minus.clone()]).hi);
+        }
+        if worst.is_nan() { f64::INFINITY } else { worst }
+    }
+
+    fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {
+        #[derive(PartialEq)]
+        struct Item(f64, Vec<Interval>, u32);
+        impl Eq for Item {}
+        impl PartialOrd for Item {
+            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for Item {
+            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+                self.0.total_cmp(&o.0)
+            }
+        }
+        let mut e = Enclosed::default();
+        let root: Vec<Interval> = sys
+            .scenario
+            .region_box()
+            .iter()
+            .map(|[lo, hi]| Interval::new(*lo, *hi))
+            .collect();
+        let mut heap = std::collections::BinaryHeap::new();
+        let w = self.worst_on(&root, eta, &mut e);
+        heap.push(Item(w, root, 0));
+        let mut evaluated = 1;
+        let mut finished = f64::NEG_INFINITY;
+        while let Some(Item(w, bx, depth)) = heap.pop() {
+            if w <= finished {
+                // Every box left is no worse than one already at its limit.
+                heap.push(Item(w, bx, depth));
+                break;
+            }
+            if evaluated + 2 > max_boxes || depth >= 40 {
+                finished = finished.max(w);
+                heap.push(Item(w, bx, depth));
+                break;
+            }
+            let k = (0..bx.len())
+                .max_by(|&a, &b| bx[a].width().total_cmp(&bx[b].width()))
+                .unwrap_or(0);
+            let mid = bx[k].mid();
+            for half in [Interval::new(bx[k].lo, mid), Interval::new(mid, bx[k].hi)] {
+                let mut child = bx.clone();
+                child[k] = half;
+                let wc = self.worst_on(&child, eta, &mut e);
+                evaluated += 1;
+                heap.push(Item(wc, child, depth + 1));
+            }
+        }
+        // The worst bound among the boxes left (all of C_d is covered by them).
+        let top = heap.peek().map_or(f64::NEG_INFINITY, |i| i.0).max(finished);
+        -top
+    }
+}
+
+/// The rate guaranteed under measurement errors of H: a few η and the largest η that keeps
+/// a required rate.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MeasurementMargin {
+    /// (η, proved rate) pairs, η from 0 up.
+    pub table: Vec<(f64, f64)>,
+    /// The rate asked for (the certificate's c̄ − δ, or c̄/2).
+    pub required_rate: f64,
+    /// The largest η found (by bisection) with proved rate ≥ `required_rate`; 0 if even η = 0
+    /// does not prove it.
+    pub eta_max: f64,
+    /// What the η are relative to: max |H| sampled over C_d.
+    pub h_scale: f64,
+}
+
+/// Tabulates [`rate_under_error`] and bisects for the largest η keeping `required_rate`.
+pub fn measurement_margin(
+    sys: &System,
+    required_rate: f64,
+    max_boxes: usize,
+) -> Result<MeasurementMargin, RobustError> {
+    let q = MarginQuantities::new(sys)?;
+    let samples = super::analysis::sample_regions(sys, 9, 1e4);
+    let mut ev = sys.evaluator();
+    let h_scale = samples
+        .plus
+        .iter()
+        .chain(samples.sigma.iter().map(|(x, _)| x))
+        .map(|x| ev.h_value(x).abs())
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        .max(1e-12);
+    let table: Vec<(f64, f64)> = [0.0, 1e-3, 1e-2, 3e-2, 0.1]
+        .iter()
+        .map(|f| {
+            let eta = f * h_scale;
+            (eta, q.rate(sys, eta, max_boxes))
+        })
+        .collect();
+    let (mut lo, mut hi) = (0.0, h_scale);
+    let eta_max = if q.rate(sys, 0.0, max_boxes) < required_rate {
+        0.0
+    } else if q.rate(sys, hi, max_boxes) >= required_rate {
+        hi
+    } else {
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if q.rate(sys, mid, max_boxes) >= required_rate {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    Ok(MeasurementMargin {
+        table,
+        required_rate,
+        eta_max,
+        h_scale,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::reference::shipped;
+
+    #[test]
+    fn example1s_gain_is_the_norm_of_its_constant_column() {
+        // g = (1, 2): |g|₁ = 3.
+        let sys = System::new(&shipped("example1")).unwrap();
+        let g = gain_bound(&sys, 0);
+        assert!((3.0..3.0 + 1e-9).contains(&g), "{g}");
+    }
+
+    #[test]
+    fn the_rate_under_error_degrades_like_its_closed_form() {
+        // Example 1: μ1(∂F⁻/∂x) = max(−4, 2x2 − 6) = H − c̄ with H = 2x2 − 4 where 2x2 − 6 ≥ −4;
+        // u⁻ acting on {H < η} meets μ up to η − 2, and u⁺ stays at ≤ −2 on all of C_d, so
+        // c(η) = 2 − η for η ≤ 2.
+        let sys = System::new(&shipped("example1")).unwrap();
+        for eta in [0.0, 0.1, 0.5, 1.0] {
+            let c = rate_under_error(&sys, eta, 4000).unwrap();
+            assert!(
+                c <= 2.0 - eta + 1e-12,
+                "η = {eta}: {c} claims more than the truth"
+            );
+            assert!(c >= 2.0 - eta - 0.05, "η = {eta}: {c} is needlessly loose");
+        }
+    }
+
+    #[test]
+    fn the_disturbance_is_bounded_by_its_bound() {
+        let mut sc = shipped("example1");
+        sc.disturbance = Some(DisturbanceSpec {
+            input: "u".into(),
+            bound: 0.7,
+            signal: "random".into(),
+            seed: 3,
+        });
+        let d = Disturbance::of(&sc).unwrap().unwrap();
+        let dis = disturbed(&sc, &d);
+        let nominal = System::new(&sc).unwrap();
+        let sys = System::new(&dis).unwrap();
+        let (mut a, mut b) = (nominal.evaluator(), sys.evaluator());
+        let (mut u0, mut u1) = ([0.0], [0.0]);
+        for k in 0..200 {
+            let x = [-10.0 + 0.1 * k as f64, 7.0 - 0.08 * k as f64];
+            a.input(crate::core::system::Field::Plus, &x, &mut u0);
+            b.input(crate::core::system::Field::Plus, &x, &mut u1);
+            assert!((u1[0] - u0[0]).abs() <= 0.7 + 1e-12);
+            assert_eq!(a.h_value(&x), b.h_value(&x), "H is the nominal one");
+        }
+    }
+}
