@@ -25,6 +25,9 @@ cargo test
 step "wasm32 build"
 bash scripts/build-web.sh | tee artifacts/wasm-size.txt
 
+step "design report of the disturbed Example 1 (the browser test opens it offline)"
+target/debug/contraction-lab report assets/scenarios/example1_disturbed.toml --out artifacts/report
+
 step "browser smoke test (headless Chromium)"
 (cd scripts/browser && node smoke.mjs ../../dist ../../artifacts)
 

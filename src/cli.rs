@@ -323,6 +323,31 @@ pub enum Command {
         #[arg(long = "no-certify")]
         no_certify: bool,
     },
+    /// Write the design report: one self-contained HTML file (figures embedded) with the
+    /// system, the conditions, the certificate, the pairs, the margins and the controller.
+    Report {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Output folder (report.html goes there).
+        #[arg(long)]
+        out: PathBuf,
+        /// Time budget of the certificate (s).
+        #[arg(long = "certify-secs", default_value_t = 5.0)]
+        certify_secs: f64,
+    },
+    /// Robustness margins: the disturbance tube of `[disturbance]` checked on the disturbed
+    /// pair, and the rate proved under measurement errors of H. Exit 0 inside the tube (or
+    /// no disturbance), 1 outside.
+    Robust {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Rate to keep under measurement error (default: c̄/2).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// Boxes per branch-and-bound.
+        #[arg(long = "max-boxes", default_value_t = 3000)]
+        max_boxes: usize,
+    },
     /// Prove the three conditions on all of C_d by interval branch-and-bound; exit 0
     /// certified, 1 counterexample, 3 undecided.
     Certify {
@@ -399,6 +424,46 @@ pub enum Command {
         #[arg(long, default_value = "figures")]
         out: PathBuf,
     },
+}
+
+/// The `robust` command: the tube on the scenario's first pair and the measurement margin.
+fn robust_cmd(scenario: &Path, rate: Option<f64>, max_boxes: usize) -> Result<u8, CliError> {
+    let sc = load_scenario(scenario).map_err(bad_input)?;
+    let sys = std::sync::Arc::new(System::new(&sc).map_err(|e| bad_input(e.into()))?);
+    let required = rate.unwrap_or(0.5 * sys.c_bar);
+    if !(required.is_finite() && required > 0.0) || max_boxes == 0 {
+        return Err(bad_input(anyhow!(
+            "--rate must be positive and --max-boxes at least 1"
+        )));
+    }
+    let margin = crate::core::robust::measurement_margin(&sys, required, max_boxes)
+        .map_err(|e| bad_input(e.into()))?;
+    let pair = sc.pairs.first();
+    let disturbed = match pair {
+        Some(p) => crate::ui::simulate_pair(&sys, [&p.x0, &p.y0], p.t_end, false).disturbed,
+        None => None,
+    };
+    let tube = disturbed.as_ref().map(|d| {
+        serde_json::json!({
+            "bound": d.bound,
+            "gain_bound": d.gain,
+            "rate": d.rate,
+            "tube_radius": d.bound * d.gain / d.rate,
+            "inside": d.outside_at.is_none(),
+            "outside_at": d.outside_at,
+            "left_cd_at": d.left_cd_at,
+            "samples": d.tube.len(),
+        })
+    });
+    print_json(&serde_json::json!({
+        "scenario": sc.name,
+        "disturbance": tube,
+        "measurement_margin": margin,
+    }));
+    Ok(match &disturbed {
+        Some(d) if d.outside_at.is_some() => 1,
+        _ => 0,
+    })
 }
 
 /// A controller language.
@@ -735,6 +800,45 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             }
             Ok(0)
         }
+        Command::Report {
+            scenario,
+            out,
+            certify_secs,
+        } => {
+            let sc = load_scenario(&scenario).map_err(bad_input)?;
+            System::new(&sc).map_err(|e| bad_input(e.into()))?;
+            if !(certify_secs.is_finite() && certify_secs > 0.0) {
+                return Err(bad_input(anyhow!(
+                    "--certify-secs must be a positive number of seconds"
+                )));
+            }
+            let mut pg = crate::ui::Playground::with_scenario(&sc);
+            pg.poll(&crate::ui::Synchronous);
+            let budget = crate::ui::report::ReportBudget {
+                certify_secs,
+                ..Default::default()
+            };
+            let html =
+                crate::ui::report::html(&mut pg, budget).map_err(|e| bad_input(anyhow!(e)))?;
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("creating {}", out.display()))
+                .map_err(|e| CliError { code: 74, error: e })?;
+            let file = out.join("report.html");
+            std::fs::write(&file, &html)
+                .with_context(|| format!("writing {}", file.display()))
+                .map_err(|e| CliError { code: 74, error: e })?;
+            print_json(&serde_json::json!({
+                "report": file.display().to_string(),
+                "bytes": html.len(),
+                "figures": html.matches("<img ").count(),
+            }));
+            Ok(0)
+        }
+        Command::Robust {
+            scenario,
+            rate,
+            max_boxes,
+        } => robust_cmd(&scenario, rate, max_boxes),
         Command::Certify {
             scenario,
             delta,

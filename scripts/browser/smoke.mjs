@@ -5,7 +5,7 @@
 // usage: node smoke.mjs DIST_DIR OUT_DIR
 // (Playwright gives each launch a fresh temporary profile, so no --user-data-dir is passed.)
 import { spawn } from "node:child_process";
-import { readFileSync, writeFileSync, mkdirSync } from "node:fs";
+import { existsSync, readFileSync, writeFileSync, mkdirSync } from "node:fs";
 import { join, resolve } from "node:path";
 import { chromium } from "playwright-core";
 
@@ -151,6 +151,22 @@ try {
     console.log(`#preset=${stem}: ${settled.analysis}; conditions ${settled.conditions}; pair ${settled.pair} (${Date.now() - started} ms)`);
   }
   writeFileSync(join(out, "browser-presets.png"), await page.screenshot());
+
+  // The design report (written by `contraction-lab report` before this test) opens from
+  // the file system with no network, and every figure in it is drawn.
+  const reportPath = resolve(out, "report", "report.html");
+  if (!existsSync(reportPath)) fail(`no design report at ${reportPath}`);
+  const rp = await browser.newPage({ viewport: { width: 1000, height: 900 } });
+  const requests = [];
+  rp.on("request", (r) => { if (!r.url().startsWith("file:") && !r.url().startsWith("data:")) requests.push(r.url()); });
+  await rp.goto("file://" + reportPath, { waitUntil: "load" });
+  const imgs = await rp.evaluate(() => [...document.images].map((i) => ({ ok: i.complete && i.naturalWidth > 0, w: i.naturalWidth, alt: i.alt })));
+  if (imgs.length !== 5) fail(`the report should have 5 figures, not ${imgs.length}`);
+  for (const i of imgs) if (!i.ok) fail(`a report figure is not drawn: ${i.alt}`);
+  if (requests.length) fail(`the report reached for the network: ${requests.join(", ")}`);
+  writeFileSync(join(out, "browser-report.png"), await rp.screenshot({ fullPage: true }));
+  console.log(`design report: ${imgs.length} figures drawn offline (${imgs.map((i) => i.w).join(", ")} px wide)`);
+  await rp.close();
 
   // A shared link opens its scenario.
   const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");

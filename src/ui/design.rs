@@ -56,6 +56,8 @@ pub enum DesignAction {
     ApplyWeights,
     /// Grow the largest certified box around the typed point.
     GrowBox,
+    /// Prove the rate under measurement errors of H.
+    Margin,
 }
 
 /// Live design state (not persisted).
@@ -80,6 +82,8 @@ pub struct DesignState {
     pub grower: Option<BoxGrower>,
     /// The last largest box, or why there is none.
     pub largest: Option<Result<LargestBox, String>>,
+    /// The measurement-error margin of the switching decision, for the current system.
+    pub margin: Option<Result<crate::core::robust::MeasurementMargin, String>>,
 }
 
 impl DesignState {
@@ -103,6 +107,7 @@ impl DesignState {
         self.certifier = None;
         self.grower = None;
         self.largest = None;
+        self.margin = None;
         if self.certificate.take().is_some() {
             self.generation += 1;
         }
@@ -302,6 +307,35 @@ impl DesignView {
                     100.0 * w.fraction_before,
                     100.0 * w.fraction_after,
                     super::number_short(w.area_gained)
+                ));
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().error_fg_color, plain(e));
+            }
+            None => {}
+        }
+        ui.separator();
+        ui.strong("Measurement error of H");
+        if ui
+            .button("Margin")
+            .on_hover_text("the rate proved when the switch sees H with an error |e| ≤ η (interval branch-and-bound on C_d)")
+            .clicked()
+        {
+            action = Some(DesignAction::Margin);
+        }
+        match &state.margin {
+            Some(Ok(m)) => {
+                for (eta, rate) in &m.table {
+                    ui.label(format!(
+                        "η = {}: rate ≥ {}",
+                        super::number_short(*eta),
+                        super::number_short(*rate)
+                    ));
+                }
+                ui.label(format!(
+                    "largest η keeping rate {}: {}",
+                    super::number_short(m.required_rate),
+                    super::number_short(m.eta_max)
                 ));
             }
             Some(Err(e)) => {

@@ -15,6 +15,7 @@ pub mod history;
 pub mod pairs;
 pub mod phase;
 pub mod plotctl;
+pub mod report;
 pub mod timeplot;
 
 use std::sync::Arc;
@@ -565,6 +566,16 @@ impl Playground {
         use crate::core::synthesis::{Basis, SynthesisOptions, synthesize};
         match action {
             design::DesignAction::Stop => self.finish_certificate(),
+            design::DesignAction::Margin => {
+                let required = match &self.model.design.certificate {
+                    Some(c) if c.verdict == crate::core::certify::Verdict::Certified => c.rate,
+                    _ => 0.5 * self.editor.c_bar,
+                };
+                self.model.design.margin = self.model.system.as_ref().map(|sys| {
+                    crate::core::robust::measurement_margin(sys, required, 1500)
+                        .map_err(|e| e.to_string())
+                });
+            }
             design::DesignAction::Weights => {
                 self.model.design.weights = self.model.system.as_ref().map(|sys| {
                     crate::core::weights::search_weights(sys, 61).map_err(|e| e.to_string())
@@ -1073,6 +1084,25 @@ impl Playground {
         }
     }
 
+    /// Exports the design report (HTML with embedded figures) for the adopted system.
+    pub fn export_report(&mut self, platform: &dyn Platform) {
+        // Short budgets: the report runs in the frame (the browser has no threads).
+        let budget = report::ReportBudget {
+            certify_secs: 1.0,
+            margin_boxes: 1500,
+        };
+        match report::html(self, budget) {
+            Ok(html) => {
+                let name = format!("{}-report.html", self.scenario_stem());
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/html;charset=utf-8", html.into_bytes()),
+                );
+            }
+            Err(e) => self.model.status = format!("no report yet: {e}"),
+        }
+    }
+
     /// The scenario's name as a file-name stem.
     fn scenario_stem(&self) -> String {
         sanitize(
@@ -1145,6 +1175,15 @@ impl Playground {
                 }
                 if ui.button("SVG (Ctrl+Shift+E)").clicked() {
                     self.export(platform, FigureFormat::Svg);
+                    ui.close();
+                }
+                ui.separator();
+                if ui
+                    .button("design report (HTML)")
+                    .on_hover_text("one self-contained file: system, conditions, certificate, figures, margins, code")
+                    .clicked()
+                {
+                    self.export_report(platform);
                     ui.close();
                 }
                 ui.separator();

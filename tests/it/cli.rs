@@ -469,3 +469,121 @@ fn export_writes_a_controller_with_the_verdict_and_refuses_bad_requests_with_exi
     let (code, _, err) = run(&["export", EX1, "--lang", "c", "--name", "9lives"]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn report_writes_one_offline_html_file_with_every_figure() {
+    let dir = std::env::temp_dir().join(format!("cl-report-{}", std::process::id()));
+    let (code, out, err) = run(&[
+        "report",
+        "assets/scenarios/example1_disturbed.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--certify-secs",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["figures"], 5);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "no network"
+    );
+    assert!(!html.contains("<script"), "nothing to run");
+    for section in [
+        "The system",
+        "Jacobians",
+        "The conditions of Theorem 3",
+        "CERTIFIED",
+        "Simulated pairs",
+        "Robustness margins",
+        "inside the tube at every sample",
+        "void controller(const double *x, double *u)",
+    ] {
+        assert!(html.contains(section), "the report has {section}");
+    }
+    // Every figure is a PNG that decodes to a non-blank image.
+    for chunk in html.split("src=\"data:image/png;base64,").skip(1) {
+        let b64 = &chunk[..chunk.find('"').unwrap()];
+        let png = decode_base64(b64);
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height), (900, 600));
+        let first = &buf[..4];
+        assert!(buf.chunks(4).any(|p| p != first), "a figure is blank");
+    }
+    let broken = temp_scenario("broken-report.toml", "states = [\"x1\"]\nf = [\"x1 +\"]\n");
+    let (code, _, err) = run(&[
+        "report",
+        broken.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn robust_checks_the_disturbed_pair_and_proves_a_measurement_margin() {
+    let (code, out, err) = run(&[
+        "robust",
+        "assets/scenarios/example1_disturbed.toml",
+        "--max-boxes",
+        "2000",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["disturbance"]["inside"], true);
+    assert_eq!(v["disturbance"]["gain_bound"], 3.0);
+    let eta = v["measurement_margin"]["eta_max"].as_f64().unwrap();
+    // Example 1: c(η) = 2 − η, so rate 1 survives η up to 1 (and no more).
+    assert!(eta > 0.8 && eta <= 1.0, "{eta}");
+}
+
+fn decode_base64(s: &str) -> Vec<u8> {
+    let val = |c: u8| -> u32 {
+        match c {
+            b'A'..=b'Z' => (c - b'A') as u32,
+            b'a'..=b'z' => (c - b'a' + 26) as u32,
+            b'0'..=b'9' => (c - b'0' + 52) as u32,
+            b'+' => 62,
+            _ => 63,
+        }
+    };
+    let bytes: Vec<u8> = s.bytes().filter(|c| *c != b'=').collect();
+    let mut out = Vec::with_capacity(bytes.len() * 3 / 4);
+    for chunk in bytes.chunks(4) {
+        let mut v = 0u32;
+        for (i, c) in chunk.iter().enumerate() {
+            v |= val(*c) << (18 - 6 * i);
+        }
+        out.push((v >> 16) as u8);
+        if chunk.len() > 2 {
+            out.push((v >> 8) as u8);
+        }
+        if chunk.len() > 3 {
+            out.push(v as u8);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_three_state_scenario_has_a_report_too() {
+    let dir = std::env::temp_dir().join(format!("cl-report3-{}", std::process::id()));
+    let (code, out, err) = run(&[
+        "report",
+        "assets/scenarios/three_state.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--certify-secs",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["figures"], 5);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("pub fn controller(x: &amp;[f64; 3]) -&gt; [f64; 1]"));
+}

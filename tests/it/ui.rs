@@ -801,3 +801,27 @@ fn export_controller_saves_code_named_after_the_scenario() {
         "no verdict is claimed without one"
     );
 }
+
+#[test]
+fn the_report_button_saves_one_html_file_with_the_figures() {
+    let (mut h, rec) = recording_harness();
+    h.state_mut().export_report(&*rec);
+    h.run_steps(1);
+    let saved = rec.saved.borrow();
+    let file = saved.last().expect("the report was saved");
+    assert_eq!(file.name, "example_1_di_bernardo_fiore-report.html");
+    let html = String::from_utf8(file.bytes.clone()).unwrap();
+    assert_eq!(html.matches("<img ").count(), 5);
+    assert!(html.contains("CERTIFIED"));
+}
+
+#[test]
+fn the_margin_button_proves_a_rate_under_measurement_error() {
+    let mut h = harness();
+    h.get_by_label("Margin").click_accesskit();
+    h.run_steps(2);
+    let m = h.state().model.design.margin.clone().unwrap().unwrap();
+    // Example 1: c(η) = 2 − η; rate 1 = c̄/2 survives η up to 1.
+    assert!(m.eta_max > 0.8 && m.eta_max <= 1.0, "{m:?}");
+    h.get_by_label_contains("largest η keeping rate 1");
+}
