@@ -151,6 +151,8 @@ pub struct Playground {
     pub time: timeplot::TimeView,
     /// Where the scenario came from on disk (Ctrl+S writes it back there).
     pub scenario_path: Option<String>,
+    /// Exported controllers use the regularised law with this ε (None: the switch).
+    pub controller_eps: Option<f64>,
     /// Offset of y0 from the clicked x0.
     pub pair_offset: [f64; 2],
     /// Final time of launched pairs (s).
@@ -275,6 +277,7 @@ impl Playground {
             pairs: pairs::PairsView::default(),
             time: timeplot::TimeView::default(),
             scenario_path: None,
+            controller_eps: None,
             pair_offset: [1.0, 1.0],
             pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
             tab: Tab::Heatmap,
@@ -1070,6 +1073,7 @@ impl Playground {
         };
         let opts = codegen::ControllerOptions {
             notes: vec![verdict, format!("generated on {}", codegen::today_utc())],
+            regularized_eps: self.controller_eps,
             ..codegen::ControllerOptions::default()
         };
         match codegen::controller(&sys.scenario, lang, &opts) {
@@ -1188,6 +1192,16 @@ impl Playground {
                 }
                 ui.separator();
                 ui.label("the switched law u(x) as a self-contained controller");
+                let mut regularised = self.controller_eps.is_some();
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut regularised, "regularised, ε =");
+                    let mut eps = self.controller_eps.unwrap_or(0.1);
+                    ui.add_enabled(
+                        regularised,
+                        egui::DragValue::new(&mut eps).speed(0.01).range(1e-9..=1e9),
+                    );
+                    self.controller_eps = regularised.then_some(eps);
+                });
                 for lang in crate::core::codegen::Lang::ALL {
                     let label = match lang {
                         crate::core::codegen::Lang::C => "controller in C99",

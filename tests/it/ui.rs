@@ -800,6 +800,14 @@ fn export_controller_saves_code_named_after_the_scenario() {
         code.contains("certificate: not run"),
         "no verdict is claimed without one"
     );
+    drop(saved);
+    // The regularised law, with the ε chosen in the menu.
+    h.state_mut().controller_eps = Some(0.25);
+    h.state_mut()
+        .export_controller(&*rec, contraction_lab::core::codegen::Lang::C);
+    let saved = rec.saved.borrow();
+    let code = String::from_utf8(saved.last().unwrap().bytes.clone()).unwrap();
+    assert!(code.contains("eps = 0.25 (regularised)"), "{code}");
 }
 
 #[test]
