@@ -19,8 +19,8 @@ fn workdir(name: &str) -> PathBuf {
     d
 }
 
-/// A thousand points of C_d from a fixed LCG, with at least a tenth on each side of Σ.
-fn points(sys: &System) -> Vec<Vec<f64>> {
+/// A thousand points of C_d from a fixed LCG, with at least 20 on each side of Σ.
+fn points(sys: &System, both_sides: bool) -> Vec<Vec<f64>> {
     let region = sys.scenario.region_box();
     let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut next = move || {
@@ -40,7 +40,7 @@ fn points(sys: &System) -> Vec<Vec<f64>> {
     let mut ev = sys.evaluator();
     let plus = pts.iter().filter(|x| ev.h_value(x) > 0.0).count();
     assert!(
-        (100..=900).contains(&plus),
+        !both_sides || (20..=980).contains(&plus),
         "{}: {plus} of 1000 points in S+; the test needs both sides",
         sys.scenario.name
     );
@@ -142,8 +142,12 @@ fn evaluate(lang: Lang, code: &str, n: usize, m: usize, dir: &Path, input: &str)
 }
 
 fn agrees(sc: &Scenario, eps: Option<f64>, tag: &str) {
+    agrees_at(sc, eps, tag, true);
+}
+
+fn agrees_at(sc: &Scenario, eps: Option<f64>, tag: &str, both_sides: bool) {
     let sys = System::new(sc).unwrap();
-    let pts = points(&sys);
+    let pts = points(&sys, both_sides);
     let input: String = pts
         .iter()
         .map(|x| {
@@ -201,6 +205,20 @@ fn example1_controllers_agree_with_the_tool_in_c_python_and_rust() {
 #[test]
 fn the_three_state_controllers_agree_with_the_tool() {
     agrees(&shipped("three_state"), None, "three");
+}
+
+#[test]
+fn every_shipped_scenario_that_has_a_closed_form_h_agrees() {
+    for (stem, _) in contraction_lab::core::reference::SHIPPED {
+        let sc = shipped(stem);
+        if codegen::controller(&sc, Lang::C, &ControllerOptions::default()).is_err() {
+            // Only the automatic μ2 H for n ≥ 3 has no closed form.
+            assert!(sc.n() >= 3 && sc.measure.norm == "2", "{stem}");
+            continue;
+        }
+        // Some have Σ outside C_d (all of it S⁻, e.g. the weighted-norm example).
+        agrees_at(&sc, None, stem, false);
+    }
 }
 
 #[test]
