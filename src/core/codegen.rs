@@ -634,6 +634,11 @@ fn c_source(
          }\n\n",
     );
     let _ = writeln!(s, "void {name}(const double *x, double *u) {{");
+    // A law need not read x or every parameter; no warnings for those.
+    s.push_str("    (void)x;\n");
+    for (k, _) in &law.params {
+        let _ = writeln!(s, "    (void){};", C.param(k));
+    }
     s.push_str(locals);
     let _ = writeln!(s, "    const double h = {h};");
     match eps {
@@ -846,7 +851,7 @@ fn rust_source(
     for (k, v) in &law.params {
         let _ = writeln!(
             s,
-            "#[allow(non_upper_case_globals)]\npub const {}: f64 = {};",
+            "#[allow(non_upper_case_globals, dead_code)]\npub const {}: f64 = {};",
             Rust.param(k),
             Rust.literal(*v)
         );
@@ -862,7 +867,8 @@ fn rust_source(
         "#[allow(unused_parens, clippy::all)]\npub fn {name}(x: &[f64; {}]) -> [f64; {}] {{",
         law.n, law.m
     );
-    s.push_str("    let _ = (cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64);\n");
+    // Every helper and x are "used" even by a law that needs none of them.
+    s.push_str("    let _ = (x, cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64);\n");
     s.push_str(locals);
     let _ = writeln!(s, "    let h: f64 = {h};");
     match eps {

@@ -244,6 +244,38 @@ fn every_operation_of_the_language_agrees_with_the_tool() {
 }
 
 #[test]
+fn two_inputs_four_states_and_a_law_that_ignores_x_agree() {
+    let sc = Scenario::from_toml(
+        r#"
+states = ["a", "b", "c", "d"]
+inputs = ["u", "v"]
+f = ["-a + 0.1*b", "-2*b + c*d", "-c", "-3*d + sin(a)"]
+g = [["1", "0"], ["0", "1"], ["0.5", "0"], ["0", "0"]]
+u_plus = ["-k*b", "-c^2"]
+u_minus = ["0", "0.25"]
+switching = "b - 0.2*a"
+params = { k = 4.0 }
+[measure]
+norm = "inf"
+c_bar = 0.5
+[region]
+a = [-1.0, 1.0]
+b = [-1.0, 1.0]
+c = [-1.0, 1.0]
+d = [-1.0, 1.0]
+"#,
+    )
+    .unwrap();
+    agrees(&sc, None, "four");
+    // A law that never reads x still compiles warning-free everywhere.
+    let mut constant = sc.clone();
+    constant.u_plus = Some(vec!["1".into(), "2".into()]);
+    constant.u_minus = Some(vec!["-1".into(), "0".into()]);
+    constant.switching = "1".into();
+    agrees_at(&constant, None, "constant", false);
+}
+
+#[test]
 fn bad_requests_are_refused_with_a_reason() {
     let mut sc = shipped("example1");
     sc.measure.norm = "2".into();
