@@ -442,12 +442,7 @@ impl HeatmapView {
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let slice = &an.slice;
-        let dark = ui.visuals().dark_mode;
-        let ink = if dark {
-            egui::Color32::WHITE
-        } else {
-            egui::Color32::BLACK
-        };
+        let ink = super::ink(ui.visuals());
         let largest = model
             .design
             .largest

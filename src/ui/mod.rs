@@ -111,6 +111,16 @@ impl Platform for Synchronous {
     }
 }
 
+/// The colour of lines and markers that must read on the background (Σ, equilibria,
+/// crossings): black on the light theme, white on the dark one.
+pub fn ink(visuals: &egui::Visuals) -> egui::Color32 {
+    if visuals.dark_mode {
+        egui::Color32::WHITE
+    } else {
+        egui::Color32::BLACK
+    }
+}
+
 /// Marks a view whose results are for an older system than the one in the editor (its
 /// analysis is still running): "updating…", so that no stale panel passes for current.
 pub fn stale_marker(ui: &mut egui::Ui, model: &Model, shown: &Arc<System>) {

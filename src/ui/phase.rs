@@ -188,11 +188,7 @@ impl PhaseView {
         }
         let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
-        let ink = if ui.visuals().dark_mode {
-            Color32::WHITE
-        } else {
-            Color32::BLACK
-        };
+        let ink = super::ink(ui.visuals());
         // Every visible pair of this system, in its list colours.
         let pairs: Vec<(usize, super::PairResult)> = model
             .pairs

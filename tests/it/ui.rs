@@ -833,3 +833,56 @@ fn the_margin_button_proves_a_rate_under_measurement_error() {
     assert!(m.eta_max > 0.8 && m.eta_max <= 1.0, "{m:?}");
     h.get_by_label_contains("largest η keeping rate 1");
 }
+
+#[test]
+fn the_heatmap_says_what_its_colours_and_legend_mean() {
+    let mut pg = Playground::default();
+    pg.poll(&Synchronous);
+    let svg = pg
+        .figure(Tab::Heatmap, egui::vec2(800.0, 560.0), 1.0)
+        .to_svg();
+    assert!(
+        svg.contains("blue below −c_bar = -2"),
+        "the title names the threshold −c̄"
+    );
+    assert!(svg.contains(">μ map</text>"), "the legend names the map");
+    assert!(
+        !svg.contains("μ + c_bar"),
+        "no legend entry that means nothing"
+    );
+}
+
+#[test]
+fn a_constant_map_says_so_instead_of_a_blank_plot() {
+    let mut h = harness();
+    type_into(&mut h, "f[x2]", "-3*x2");
+    h.run_steps(6);
+    h.get_by_label_contains("the map is constant: μ = -3");
+}
+
+#[test]
+fn the_certificate_overlay_lets_the_map_show_through_and_its_marker_reads_on_it() {
+    use contraction_lab::core::reference::shipped;
+    use contraction_lab::ui::heatmap::{COUNTEREXAMPLE, boxes_image};
+    let mut sc = shipped("example1");
+    sc.u_plus = Some(vec!["-5*x2".into()]);
+    let sys = contraction_lab::core::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::certify::certify(&sys, &Default::default()).unwrap();
+    let img = boxes_image(&cert, &sc.region_box(), 0, 1, 64);
+    assert!(
+        img.pixels.iter().all(|p| p.a() <= 140),
+        "every verdict is translucent"
+    );
+    // The counterexample marker against the purple of failing boxes: far apart in luminance.
+    let lum = |c: egui::Color32| 0.299 * c.r() as f64 + 0.587 * c.g() as f64 + 0.114 * c.b() as f64;
+    assert!(lum(COUNTEREXAMPLE) - lum(egui::Color32::from_rgb(110, 30, 190)) > 120.0);
+}
+
+#[test]
+fn markers_read_on_both_themes() {
+    let dark = egui::Visuals::dark();
+    let light = egui::Visuals::light();
+    let contrast = |a: egui::Color32, b: egui::Color32| (a.r() as i32 - b.r() as i32).abs();
+    assert!(contrast(contraction_lab::ui::ink(&dark), dark.extreme_bg_color) > 150);
+    assert!(contrast(contraction_lab::ui::ink(&light), light.extreme_bg_color) > 150);
+}
