@@ -443,8 +443,19 @@ fn robust_cmd(scenario: &Path, rate: Option<f64>, max_boxes: usize) -> Result<u8
         Some(p) => crate::ui::simulate_pair(&sys, [&p.x0, &p.y0], p.t_end, false).disturbed,
         None => None,
     };
+    // The tube is a promise only where the conditions are proved.
+    let promised = disturbed.is_some()
+        && certify::certify(
+            &sys,
+            &certify::CertifyOptions {
+                time_limit_secs: 5.0,
+                ..Default::default()
+            },
+        )
+        .is_ok_and(|c| c.verdict == certify::Verdict::Certified);
     let tube = disturbed.as_ref().map(|d| {
         serde_json::json!({
+            "promised": promised,
             "bound": d.bound,
             "gain_bound": d.gain,
             "rate": d.rate,

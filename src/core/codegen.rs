@@ -73,7 +73,7 @@ pub enum CodegenError {
     NoClosedForm(usize),
     /// A function name that is not an identifier.
     #[error(
-        "`{0}` is not a valid function name (letters, digits and _, not starting with a digit)"
+        "`{0}` cannot name the function: use letters, digits and _ starting with a letter, and no keyword of C, Python or Rust or name the generated code uses (x, u, h, p_*, t<N>, cl_*)"
     )]
     Name(String),
     /// ε must be positive.
@@ -292,8 +292,8 @@ impl Syntax for C {
             Bin::Div => format!("{a} / {b}"),
             Bin::Pow => format!("pow({a}, {b})"),
             Bin::Atan2 => format!("atan2({a}, {b})"),
-            Bin::Min => format!("fmin({a}, {b})"),
-            Bin::Max => format!("fmax({a}, {b})"),
+            Bin::Min => format!("cl_min({a}, {b})"),
+            Bin::Max => format!("cl_max({a}, {b})"),
         }
     }
     fn powi(&self, a: &str, k: i32) -> String {
@@ -421,8 +421,8 @@ impl Syntax for Rust {
             Bin::Div => format!("{a} / {b}"),
             Bin::Pow => format!("{a}.powf({b})"),
             Bin::Atan2 => format!("{a}.atan2({b})"),
-            Bin::Min => format!("{a}.min({b})"),
-            Bin::Max => format!("{a}.max({b})"),
+            Bin::Min => format!("cl_min({a}, {b})"),
+            Bin::Max => format!("cl_max({a}, {b})"),
         }
     }
     fn powi(&self, a: &str, k: i32) -> String {
@@ -484,12 +484,37 @@ fn resolve(text: &str, law: &Law, syn: &dyn Syntax) -> String {
     out
 }
 
+/// Names the generated code uses itself, keywords of the three languages, and the C and
+/// Python library names the body calls: a function may not be called any of them.
+const RESERVED: &[&str] = &[
+    // C
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
+    "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict",
+    "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union",
+    "unsigned", "void", "volatile", "while", "main", "sin", "cos", "tan", "exp", "log", "sqrt",
+    "fabs", "tanh", "sinh", "cosh", "atan", "atan2", "pow", "fmin", "fmax", "NAN", "INFINITY",
+    // Python
+    "and", "as", "assert", "async", "await", "class", "def", "del", "elif", "except", "finally",
+    "from", "global", "import", "in", "is", "lambda", "nonlocal", "not", "or", "pass", "raise",
+    "try", "with", "yield", "None", "True", "False", "abs", "min", "max", "len", "math", "print",
+    "list", "range", "sum", "type", "object", // Rust
+    "fn", "let", "mut", "pub", "use", "mod", "impl", "trait", "match", "loop", "move", "ref",
+    "self", "Self", "super", "crate", "where", "dyn", "true", "false", "f64", "i32", "usize",
+    "box", "priv", "macro", "virtual", "override", "final", "abstract", "become", "unsafe", "gen",
+    // The generated code's own names
+    "x", "u", "h", "sv", "phi", "wp", "wm",
+];
+
 fn valid_name(name: &str) -> bool {
     let mut chars = name.chars();
-    chars
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    let identifier = chars.next().is_some_and(|c| c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let generated = name.starts_with("p_")
+        || name.starts_with("cl_")
+        || ["t", "x"].iter().any(|p| {
+            name.len() > 1 && name.starts_with(p) && name[1..].bytes().all(|b| b.is_ascii_digit())
+        });
+    identifier && !generated && !RESERVED.contains(&name)
 }
 
 /// The header comment's lines.
@@ -533,7 +558,11 @@ fn header(sc: &Scenario, sys_norm: &str, c_bar: f64, opts: &ControllerOptions) -
         sc.inputs.join(", ")
     ));
     lines.extend(opts.notes.iter().cloned());
+    // One comment line each: expressions and names may hold line breaks.
     lines
+        .into_iter()
+        .map(|l| l.replace(['\n', '\r'], " "))
+        .collect()
 }
 
 /// Generates the controller.
@@ -558,10 +587,20 @@ pub fn controller(
         Lang::Python => &Python,
         Lang::Rust => &Rust,
     };
-    let locals = body(&law, syn);
-    let h = operand(&law, law.h);
-    let up: Vec<String> = law.u_plus.iter().map(|&id| operand(&law, id)).collect();
-    let um: Vec<String> = law.u_minus.iter().map(|&id| operand(&law, id)).collect();
+    // Placeholders are resolved in the code only, never in the header's free text.
+    let code = |t: &str| resolve(t, &law, syn);
+    let locals = code(&body(&law, syn));
+    let h = code(&operand(&law, law.h));
+    let up: Vec<String> = law
+        .u_plus
+        .iter()
+        .map(|&id| code(&operand(&law, id)))
+        .collect();
+    let um: Vec<String> = law
+        .u_minus
+        .iter()
+        .map(|&id| code(&operand(&law, id)))
+        .collect();
     let text = match lang {
         Lang::C => c_source(
             &law,
@@ -594,7 +633,7 @@ pub fn controller(
             opts.regularized_eps,
         ),
     };
-    Ok(resolve(&text, &law, syn))
+    Ok(text)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -624,6 +663,8 @@ fn c_source(
         "\nstatic inline double cl_sign(double a) { return a > 0.0 ? 1.0 : (a < 0.0 ? -1.0 : a * 0.0); }\n\
          static inline double cl_step(double a) { return a > 0.0 ? 1.0 : (a < 0.0 ? 0.0 : (a == 0.0 ? 0.5 : a)); }\n\
          static inline double cl_sat(double a) { return a != a ? a : (a < -1.0 ? -1.0 : (a > 1.0 ? 1.0 : a)); }\n\
+         static inline double cl_min(double a, double b) { return (a != a || b != b) ? NAN : (a < b ? a : b); }\n\
+         static inline double cl_max(double a, double b) { return (a != a || b != b) ? NAN : (a > b ? a : b); }\n\
          static inline double cl_powi(double a, int k) {\n\
          \x20   if (k == 2) return a * a;\n\
          \x20   if (k == 3) return a * a * a;\n\
@@ -779,18 +820,14 @@ def _sat(a):
 
 
 def _min(a, b):
-    if a != a:
-        return b
-    if b != b:
-        return a
+    if a != a or b != b:
+        return math.nan
     return a if a < b else b
 
 
 def _max(a, b):
-    if a != a:
-        return b
-    if b != b:
-        return a
+    if a != a or b != b:
+        return math.nan
     return a if a > b else b
 
 
@@ -806,6 +843,10 @@ def _pow(a, b):
     try:
         r = math.pow(a, b)
     except ValueError:
+        if a == 0.0 and b < 0.0:
+            # IEEE pow: ±0 to a negative power is ±inf (−inf only for −0 and an odd integer b).
+            odd = float(b).is_integer() and int(b) % 2 == 1
+            return -math.inf if (odd and math.copysign(1.0, a) < 0.0) else math.inf
         return math.nan
     except OverflowError:
         return math.inf if (a > 0.0 or float(b).is_integer() and int(b) % 2 == 0) else -math.inf
@@ -851,7 +892,7 @@ fn rust_source(
     for (k, v) in &law.params {
         let _ = writeln!(
             s,
-            "#[allow(non_upper_case_globals, dead_code)]\npub const {}: f64 = {};",
+            "#[allow(non_upper_case_globals, dead_code, unused_parens)]\npub const {}: f64 = {};",
             Rust.param(k),
             Rust.literal(*v)
         );
@@ -860,15 +901,17 @@ fn rust_source(
         "\nfn cl_sign(a: f64) -> f64 { if a > 0.0 { 1.0 } else if a < 0.0 { -1.0 } else { a * 0.0 } }\n\
          fn cl_step(a: f64) -> f64 { if a > 0.0 { 1.0 } else if a < 0.0 { 0.0 } else if a == 0.0 { 0.5 } else { a } }\n\
          fn cl_sat(a: f64) -> f64 { if a.is_nan() { a } else { a.clamp(-1.0, 1.0) } }\n\
-         fn cl_powi(a: f64, k: i32) -> f64 { match k { 2 => a * a, 3 => a * a * a, _ => a.powi(k) } }\n\n",
+         fn cl_powi(a: f64, k: i32) -> f64 { match k { 2 => a * a, 3 => a * a * a, _ => a.powi(k) } }\n\
+         fn cl_min(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else { a.min(b) } }\n\
+         fn cl_max(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) } }\n\n",
     );
     let _ = writeln!(
         s,
-        "#[allow(unused_parens, clippy::all)]\npub fn {name}(x: &[f64; {}]) -> [f64; {}] {{",
+        "#[allow(unused_parens, non_snake_case, clippy::all)]\npub fn {name}(x: &[f64; {}]) -> [f64; {}] {{",
         law.n, law.m
     );
     // Every helper and x are "used" even by a law that needs none of them.
-    s.push_str("    let _ = (x, cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64);\n");
+    s.push_str("    let _ = (x, cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64, cl_min as fn(f64, f64) -> f64, cl_max as fn(f64, f64) -> f64);\n");
     s.push_str(locals);
     let _ = writeln!(s, "    let h: f64 = {h};");
     match eps {

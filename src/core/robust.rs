@@ -5,9 +5,12 @@
 //!   |x(t) − y(t)| ≤ e^{−ct}|x₀ − y₀| + (w̄ G / c)(1 − e^{−ct}) with G ≥ sup_{C_d} |g_k(x)|
 //!   (the norm of g's column k), which [`gain_bound`] encloses by intervals. [`disturbed`]
 //!   is the scenario with w added to u± on channel k, for the simulator.
-//! - A mis-measured H: if the switch sees H + e with |e| ≤ η, u⁺ may act where H > −η and
-//!   u⁻ where H < η; [`rate_under_error`] proves a lower bound on the rate that still holds
-//!   there, by interval branch-and-bound over C_d, and [`measurement_margin`] tabulates it.
+//! - A mis-measured H: if the switch sees H + e with a constant bias |e| ≤ η, it switches on
+//!   {H = −e} instead of Σ, so u⁺ may act where H ≥ −η, u⁻ where H ≤ η, and the jump
+//!   condition 3 must hold wherever that surface may lie (|H| ≤ η). [`rate_under_error`]
+//!   proves a lower bound on the rate that still holds, by interval branch-and-bound over
+//!   C_d (no rate at all where condition 3 cannot be proved in the band), and
+//!   [`measurement_margin`] tabulates it. A time-varying error is not covered.
 
 use super::certify::{
     Enclosed, Enclosure, max_of, mu_branches, switching_branches, weighted_vector,
@@ -27,6 +30,9 @@ pub enum RobustError {
     /// A disturbance on an input that does not exist.
     #[error("the disturbance's input `{0}` is not one of the scenario's inputs")]
     Input(String),
+    /// η must be a number ≥ 0.
+    #[error("the measurement error bound η must be a finite number ≥ 0, not {0}")]
+    Eta(f64),
 }
 
 /// The disturbance of a scenario, resolved.
@@ -134,12 +140,8 @@ pub fn gain_bound(sys: &System, input: usize) -> f64 {
     let wcol = weighted_vector(&mut graph, &sys.norm, &col);
     let enc = Enclosure::new(&mut graph, &wcol, n);
     let region = sys.scenario.region_box();
-    let per_axis: usize = match n {
-        1 => 256,
-        2 => 48,
-        3 => 14,
-        _ => 7,
-    };
+    // About 2500 boxes whatever n (one per axis beyond n = 11).
+    let per_axis = (2500f64.powf(1.0 / n as f64).floor() as usize).max(1);
     let mut e = Enclosed::default();
     let mut sup = 0.0f64;
     let total = per_axis.pow(n as u32);
@@ -191,16 +193,22 @@ pub fn tube(d0: f64, c: f64, wbar: f64, gain: f64, t: f64) -> f64 {
 /// best-first interval branch-and-bound with at most `max_boxes` boxes. μ2 for n ≥ 3 uses
 /// Gershgorin's bound (an upper bound, so the rate stays a lower bound).
 pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64, RobustError> {
+    if !(eta.is_finite() && eta >= 0.0) {
+        return Err(RobustError::Eta(eta));
+    }
     let q = MarginQuantities::new(sys)?;
     Ok(q.rate(sys, eta, max_boxes))
 }
 
-/// The quantities of the margin, compiled once: H's branches, μ of ∂F⁺/∂x and ∂F⁻/∂x.
+/// The quantities of the margin, compiled once: H's branches, μ of ∂F⁺/∂x and ∂F⁻/∂x, and
+/// for each H branch the branches of μ(g(u⁺ − u⁻)∇H_kᵀ) (condition 3 with that branch's
+/// gradient).
 struct MarginQuantities {
     enc: Enclosure,
     h: std::ops::Range<usize>,
     plus: std::ops::Range<usize>,
     minus: std::ops::Range<usize>,
+    jump: Vec<std::ops::Range<usize>>,
 }
 
 impl MarginQuantities {
@@ -216,22 +224,61 @@ impl MarginQuantities {
         let (m, _) = mu_branches(&mut graph, &sys.norm, sym.jac_minus, n);
         let minus = outputs.len()..outputs.len() + m.len();
         outputs.extend(m);
+        // g(u⁺ − u⁻), then the rank-one matrix of condition 3 per H branch.
+        let jump: Vec<_> = (0..n)
+            .map(|r| {
+                let mut acc = graph.constant(0.0);
+                for k in 0..sym.u_plus.len() {
+                    let du = graph.sub(sym.u_plus[k], sym.u_minus[k]);
+                    let t = graph.mul(sym.g[r][k], du);
+                    acc = graph.add(acc, t);
+                }
+                acc
+            })
+            .collect();
+        let mut jump_ranges = Vec::new();
+        let h_nodes: Vec<_> = outputs[h.clone()].to_vec();
+        for e in h_nodes {
+            let grad: Vec<_> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
+            let m: Vec<_> = (0..n * n)
+                .map(|k| graph.mul(jump[k / n], grad[k % n]))
+                .collect();
+            let (b, _) = mu_branches(&mut graph, &sys.norm, &m, n);
+            jump_ranges.push(outputs.len()..outputs.len() + b.len());
+            outputs.extend(b);
+        }
         Ok(Self {
             enc: Enclosure::new(&mut graph, &outputs, n),
             h,
             plus,
             minus,
+            jump: jump_ranges,
         })
     }
 
-    /// An upper bound of the worst μ the mis-measured switch may meet on a box.
+    /// An upper bound of the worst μ the mis-measured switch may meet on a box; +∞ where
+    /// the switching surface may lie (|H| ≤ η) and condition 3 is not proved there (with
+    /// the gradient of the one H branch that can be active; none proved at a kink).
     fn worst_on(&self, bx: &[Interval], eta: f64, e: &mut Enclosed) -> f64 {
         self.enc.enclose(bx, e);
-        let all = 0..self.minus.end;
+        let all = 0..self.jump.last().map_or(self.minus.end, |r| r.end);
         if e.weakest(all) == Decoration::Undefined {
             return f64::INFINITY;
         }
-        let h = max_of(&e.values[self.h.clone()]);
+        let hb = &e.values[self.h.clone()];
+        let h = max_of(hb);
+        if h.lo <= eta && h.hi >= -eta {
+            let top = hb.iter().map(|v| v.lo).fold(f64::NEG_INFINITY, f64::max);
+            let mut active = (0..hb.len()).filter(|&k| hb[k].hi >= top);
+            let (Some(k), None) = (active.next(), active.next()) else {
+                return f64::INFINITY;
+            };
+            let m3 = max_of(&e.values[self.jump[k].clone()]);
+            // NaN counts as not proved.
+            if m3.hi.is_nan() || m3.hi > 0.0 {
+                return f64::INFINITY;
+            }
+        }
         let mut worst = f64::NEG_INFINITY;
         if h.hi >= -eta {
             worst = worst.max(max_of(&e.values[self.plus.clone()]).hi);
@@ -318,17 +365,28 @@ pub fn measurement_margin(
     required_rate: f64,
     max_boxes: usize,
 ) -> Result<MeasurementMargin, RobustError> {
+    if !(required_rate.is_finite()) {
+        return Err(RobustError::Eta(required_rate));
+    }
     let q = MarginQuantities::new(sys)?;
-    let samples = super::analysis::sample_regions(sys, 9, 1e4);
+    // max |H| on a grid of all of C_d (S⁺ and S⁻ alike).
+    let region = sys.scenario.region_box();
+    let per_axis = (4096f64.powf(1.0 / sys.n as f64).floor() as usize).max(2);
     let mut ev = sys.evaluator();
-    let h_scale = samples
-        .plus
-        .iter()
-        .chain(samples.sigma.iter().map(|(x, _)| x))
-        .map(|x| ev.h_value(x).abs())
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max)
-        .max(1e-12);
+    let mut h_scale = 0.0f64;
+    let mut x = vec![0.0; sys.n];
+    for k in 0..per_axis.pow(sys.n as u32) {
+        let mut rest = k;
+        for (xi, [lo, hi]) in x.iter_mut().zip(&region) {
+            *xi = lo + (hi - lo) * (rest % per_axis) as f64 / (per_axis - 1) as f64;
+            rest /= per_axis;
+        }
+        let v = ev.h_value(&x).abs();
+        if v.is_finite() {
+            h_scale = h_scale.max(v);
+        }
+    }
+    let h_scale = h_scale.max(1e-12);
     let table: Vec<(f64, f64)> = [0.0, 1e-3, 1e-2, 3e-2, 0.1]
         .iter()
         .map(|f| {
@@ -387,6 +445,35 @@ mod tests {
             );
             assert!(c >= 2.0 - eta - 0.05, "η = {eta}: {c} is needlessly loose");
         }
+    }
+
+    #[test]
+    fn no_rate_is_claimed_where_a_biased_switch_breaks_condition_3() {
+        // f = (−x1, −3x2), u± = ±x2 on x2's channel, H = x2, μ∞: condition 3 holds on Σ
+        // itself (μ(g(u⁺−u⁻)∇Hᵀ) = max(0, 2x2) = 0 at x2 = 0) but fails for x2 > 0, so a
+        // bias e > 0 moves the switch to where pairs separate: no rate may be claimed.
+        let sc = Scenario::from_toml(
+            r#"
+states = ["x1", "x2"]
+f = ["-x1", "-3*x2"]
+g = [["0"], ["1"]]
+u_plus = ["x2"]
+u_minus = ["-x2"]
+switching = "x2"
+[measure]
+norm = "inf"
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+        )
+        .unwrap();
+        let sys = System::new(&sc).unwrap();
+        let r = rate_under_error(&sys, 0.1, 4000).unwrap();
+        assert!(r <= 0.0, "a rate {r} was claimed");
+        assert!(rate_under_error(&sys, f64::NAN, 10).is_err());
+        assert!(rate_under_error(&sys, -1.0, 10).is_err());
     }
 
     #[test]

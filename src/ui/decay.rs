@@ -96,6 +96,15 @@ impl DecayView {
         let backward = pair.backward;
         let disturbed = pair.disturbed.as_ref().map(|d| {
             ui.label(super::plain(&disturbance_summary(d)));
+            let fails = model.analysis.as_ref().is_some_and(|a| {
+                std::sync::Arc::ptr_eq(&a.system, &pair.system) && !a.conditions.holds
+            });
+            if fails {
+                ui.colored_label(
+                    ui.visuals().warn_fg_color,
+                    "the conditions fail for this system, so the tube is not promised",
+                );
+            }
             (
                 log_points(&d.distance.t, &d.distance.value),
                 log_points(&d.distance.t, &d.tube),

@@ -316,6 +316,9 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
     match pg.model.pair().and_then(|p| p.disturbed.as_ref()) {
         Some(d) => {
             let _ = write!(out, "<p>{}</p>", esc(&super::decay::disturbance_summary(d)));
+            if c.verdict != certify::Verdict::Certified {
+                out.push_str("<p class=\"fail\">The conditions are not certified, so this tube is not promised.</p>");
+            }
         }
         None => out.push_str("<p>No <code>[disturbance]</code> in the scenario: add one (input, bound) for the disturbance tube.</p>"),
     }

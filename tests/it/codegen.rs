@@ -146,8 +146,20 @@ fn agrees(sc: &Scenario, eps: Option<f64>, tag: &str) {
 }
 
 fn agrees_at(sc: &Scenario, eps: Option<f64>, tag: &str, both_sides: bool) {
+    agrees_also_at(sc, eps, tag, both_sides, &[]);
+}
+
+/// The random points and `extra` ones (exact zeros, domain edges).
+fn agrees_also_at(
+    sc: &Scenario,
+    eps: Option<f64>,
+    tag: &str,
+    both_sides: bool,
+    extra: &[Vec<f64>],
+) {
     let sys = System::new(sc).unwrap();
-    let pts = points(&sys, both_sides);
+    let mut pts = points(&sys, both_sides);
+    pts.extend(extra.iter().cloned());
     let input: String = pts
         .iter()
         .map(|x| {
@@ -276,6 +288,29 @@ d = [-1.0, 1.0]
 }
 
 #[test]
+fn nan_and_infinity_follow_the_tool() {
+    // NaN through min/max, ±0 to negative powers, logs and roots of negatives, overflow.
+    let mut sc = shipped("example1");
+    sc.params.insert("k".into(), -10.0);
+    sc.u_plus = Some(vec!["max(x1, sqrt(x2)) + min(ln(x2), x1)".into()]);
+    sc.u_minus = Some(vec![
+        "abs(x1)^(-0.5) + x1^-1 + exp(100*x2) + k*x2 + 0^(x1 - 20)".into(),
+    ]);
+    sc.switching = "x2 - 2".into();
+    let extra: Vec<Vec<f64>> = vec![
+        vec![0.0, 1.0],
+        vec![-0.0, 1.0],
+        vec![0.0, -1.0],
+        vec![1.0, 0.0],
+        vec![-3.0, -0.5],
+        vec![0.0, 7.0],
+        vec![-0.0, 2.0],
+        vec![5.0, 2.0],
+    ];
+    agrees_also_at(&sc, None, "nan", true, &extra);
+}
+
+#[test]
 fn bad_requests_are_refused_with_a_reason() {
     let mut sc = shipped("example1");
     sc.measure.norm = "2".into();
@@ -292,6 +327,26 @@ fn bad_requests_are_refused_with_a_reason() {
         ..ControllerOptions::default()
     };
     assert!(codegen::controller(&sc, Lang::Python, &bad_name).is_err());
+    for reserved in [
+        "double", "fn", "def", "x", "p_k", "t12", "x3", "math", "sin", "len",
+    ] {
+        let opts = ControllerOptions {
+            name: reserved.into(),
+            ..ControllerOptions::default()
+        };
+        assert!(
+            codegen::controller(&sc, Lang::C, &opts).is_err(),
+            "{reserved}"
+        );
+    }
+    // Header text with line breaks and @ stays in the comment.
+    let mut odd = shipped("example1");
+    odd.name = "rig @p3 @é\nsecond line".into();
+    odd.switching = "x2 -\n 2".into();
+    for lang in Lang::ALL {
+        let code = codegen::controller(&odd, lang, &ControllerOptions::default()).unwrap();
+        assert!(code.contains("rig @p3 @é second line"), "{code}");
+    }
     sc.u_plus = Some(vec!["x1 +".into()]);
     assert!(codegen::controller(&sc, Lang::Rust, &ControllerOptions::default()).is_err());
 }

@@ -37,6 +37,10 @@ fn disturbed_pairs_stay_in_the_tube_for_every_signal_bound_and_seed() {
                 d.outside_at, None,
                 "{signal} w̄ = {bound} seed {seed} from {x0:?}: left the tube"
             );
+            assert_eq!(
+                d.left_cd_at, None,
+                "{signal} from {x0:?}: the check covered the whole run"
+            );
             // The tube is not vacuous: the disturbance moved x.
             let moved =
                 d.x.states
