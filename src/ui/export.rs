@@ -312,6 +312,19 @@ fn colour_attr(name: &str, c: Color32) -> String {
     }
 }
 
+/// A path stroke's colour (a per-point colour callback is drawn grey).
+fn stroke_colour(stroke: &epaint::PathStroke) -> Color32 {
+    match stroke.color {
+        epaint::ColorMode::Solid(c) => c,
+        epaint::ColorMode::UV(_) => Color32::GRAY,
+    }
+}
+
+/// An SVG coordinate pair.
+fn point(p: Pos2) -> String {
+    format!("{},{}", num(p.x), num(p.y))
+}
+
 fn stroke_attrs(width: f32, c: Color32) -> String {
     if width <= 0.0 || c.a() == 0 {
         return " stroke=\"none\"".into();
@@ -421,10 +434,7 @@ impl Svg {
                     .iter()
                     .map(|q| format!("{},{}", num(q.x), num(q.y)))
                     .collect();
-                let colour = match p.stroke.color {
-                    epaint::ColorMode::Solid(c) => c,
-                    epaint::ColorMode::UV(_) => Color32::GRAY,
-                };
+                let colour = stroke_colour(&p.stroke);
                 let tag = if p.closed { "polygon" } else { "polyline" };
                 let _ = writeln!(
                     self.body,
@@ -445,61 +455,16 @@ impl Svg {
             Shape::Text(t) => self.text(t),
             Shape::Mesh(m) => self.mesh(m),
             Shape::QuadraticBezier(b) => {
-                let [p0, p1, p2] = b.points;
-                let _ = writeln!(
-                    self.body,
-                    "<path d=\"M{},{} Q{},{} {},{}\"{}{}/>",
-                    num(p0.x),
-                    num(p0.y),
-                    num(p1.x),
-                    num(p1.y),
-                    num(p2.x),
-                    num(p2.y),
-                    colour_attr(
-                        "fill",
-                        if b.closed {
-                            b.fill
-                        } else {
-                            Color32::TRANSPARENT
-                        }
-                    ),
-                    stroke_attrs(
-                        b.stroke.width,
-                        match b.stroke.color {
-                            epaint::ColorMode::Solid(c) => c,
-                            epaint::ColorMode::UV(_) => Color32::GRAY,
-                        }
-                    )
-                );
+                let [p0, p1, p2] = b.points.map(point);
+                self.path(&format!("M{p0} Q{p1} {p2}"), b.closed, b.fill, &b.stroke);
             }
             Shape::CubicBezier(b) => {
-                let [p0, p1, p2, p3] = b.points;
-                let _ = writeln!(
-                    self.body,
-                    "<path d=\"M{},{} C{},{} {},{} {},{}\"{}{}/>",
-                    num(p0.x),
-                    num(p0.y),
-                    num(p1.x),
-                    num(p1.y),
-                    num(p2.x),
-                    num(p2.y),
-                    num(p3.x),
-                    num(p3.y),
-                    colour_attr(
-                        "fill",
-                        if b.closed {
-                            b.fill
-                        } else {
-                            Color32::TRANSPARENT
-                        }
-                    ),
-                    stroke_attrs(
-                        b.stroke.width,
-                        match b.stroke.color {
-                            epaint::ColorMode::Solid(c) => c,
-                            epaint::ColorMode::UV(_) => Color32::GRAY,
-                        }
-                    )
+                let [p0, p1, p2, p3] = b.points.map(point);
+                self.path(
+                    &format!("M{p0} C{p1} {p2} {p3}"),
+                    b.closed,
+                    b.fill,
+                    &b.stroke,
                 );
             }
             // Bands and anything newer: drawn through their tessellation.
@@ -515,6 +480,16 @@ impl Svg {
                 self.mesh(&mesh);
             }
         }
+    }
+
+    /// An SVG path (a Bézier curve), filled only when closed.
+    fn path(&mut self, d: &str, closed: bool, fill: Color32, stroke: &epaint::PathStroke) {
+        let _ = writeln!(
+            self.body,
+            "<path d=\"{d}\"{}{}/>",
+            colour_attr("fill", if closed { fill } else { Color32::TRANSPARENT }),
+            stroke_attrs(stroke.width, stroke_colour(stroke))
+        );
     }
 
     fn rect(&mut self, r: &epaint::RectShape) {
