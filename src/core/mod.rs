@@ -2,7 +2,10 @@
 //!
 //! Layers, bottom up: [`expr`] (parse, differentiate, compile) → [`measure`] (matrix
 //! measures) → [`scenario`] (TOML) → [`system`] (compiled F±, Jacobians, H) → [`analysis`]
-//! (maps, Σ, conditions) and [`sim`] (Filippov integration).
+//! (maps, Σ, conditions) and [`sim`] (Filippov integration) → [`interval`] and [`certify`]
+//! (proofs on boxes), [`invariance`] → [`synthesis`], [`weights`], [`metric`], [`cone`]
+//! (design) → [`robust`] (disturbance tube, measurement margin) and [`codegen`] (controller
+//! source). [`reference`](mod@reference) holds the shipped scenarios and reference problems.
 
 pub mod analysis;
 pub mod certify;
