@@ -527,7 +527,8 @@ impl HeatmapView {
                 pui.pointer_coordinate()
             });
         (
-            resp.inner,
+            // The readout is for the point under the pointer, not wherever the pointer is.
+            resp.inner.filter(|_| resp.response.hovered()),
             *resp.transform.bounds(),
             resp.response.rect.size() * ui.ctx().pixels_per_point(),
         )

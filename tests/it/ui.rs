@@ -886,3 +886,16 @@ fn markers_read_on_both_themes() {
     assert!(contrast(contraction_lab::ui::ink(&dark), dark.extreme_bg_color) > 150);
     assert!(contrast(contraction_lab::ui::ink(&light), light.extreme_bg_color) > 150);
 }
+
+#[test]
+fn the_hover_readout_is_only_for_points_on_the_map() {
+    let mut h = harness();
+    h.hover_at(egui::pos2(600.0, 450.0));
+    h.run_steps(2);
+    h.get_by_label_contains("-> S");
+    // Over the status bar, far below the plot: no readout of a point outside the window.
+    h.hover_at(egui::pos2(700.0, 885.0));
+    h.run_steps(2);
+    assert_eq!(h.query_all_by_label_contains("-> S").count(), 0);
+    h.get_by_label_contains("hover the map");
+}
