@@ -793,10 +793,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             let opts = crate::core::codegen::ControllerOptions {
                 name,
                 regularized_eps: regularized,
-                notes: vec![
-                    verdict,
-                    format!("generated on {}", crate::core::codegen::today_utc()),
-                ],
+                notes: crate::core::codegen::dated_notes(verdict),
             };
             let code = crate::core::codegen::controller(&sc, lang.into(), &opts)
                 .map_err(|e| bad_input(e.into()))?;

@@ -116,9 +116,9 @@ struct Law {
 }
 
 impl Law {
-    fn new(sc: &Scenario) -> Result<Self, CodegenError> {
-        // The tool's own compilation validates the scenario and gives the norm.
-        let sys = System::new(sc)?;
+    /// The law of `sys` (the tool's own compilation of `sc`, which validated it and gives
+    /// the norm and c̄).
+    fn new(sc: &Scenario, sys: &System) -> Result<Self, CodegenError> {
         let (n, m) = (sys.n, sys.m);
         let params: Vec<(String, f64)> = sc.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
         let scope = Scope {
@@ -579,8 +579,8 @@ pub fn controller(
     {
         return Err(CodegenError::Epsilon(eps));
     }
-    let law = Law::new(sc)?;
     let sys = System::new(sc)?;
+    let law = Law::new(sc, &sys)?;
     let head = header(sc, sys.norm.kind.as_str(), sys.c_bar, opts);
     let syn: &dyn Syntax = match lang {
         Lang::C => &C,
@@ -958,6 +958,12 @@ pub fn certificate_note(c: &super::certify::Certificate) -> String {
             100.0 * c.certified_fraction
         ),
     }
+}
+
+/// The header notes every exported controller carries: the certificate's verdict and the
+/// date of generation.
+pub fn dated_notes(verdict: String) -> Vec<String> {
+    vec![verdict, format!("generated on {}", today_utc())]
 }
 
 /// Today's date (UTC) as YYYY-MM-DD, for the header.

@@ -1082,7 +1082,7 @@ impl Playground {
             None => "certificate: not run for this law (Certify in the design assistant, or the CLI's export)".into(),
         };
         let opts = codegen::ControllerOptions {
-            notes: vec![verdict, format!("generated on {}", codegen::today_utc())],
+            notes: codegen::dated_notes(verdict),
             regularized_eps: self.controller_eps,
             ..codegen::ControllerOptions::default()
         };

@@ -359,10 +359,7 @@ fn code_section(out: &mut String, sys: &crate::core::system::System, c: &Certifi
     out.push_str("<h2>The controller</h2>");
     for lang in Lang::ALL {
         let opts = ControllerOptions {
-            notes: vec![
-                codegen::certificate_note(c),
-                format!("generated on {}", codegen::today_utc()),
-            ],
+            notes: codegen::dated_notes(codegen::certificate_note(c)),
             ..ControllerOptions::default()
         };
         match codegen::controller(&sys.scenario, lang, &opts) {
