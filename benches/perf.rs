@@ -12,10 +12,10 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use contraction_lab::core::analysis::{Slice, mu_map, mu_row};
-use contraction_lab::core::measure::NormKind;
-use contraction_lab::core::scenario::Scenario;
+use contraction_lab::core::model::measure::NormKind;
+use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::sim::{SimOptions, simulate};
-use contraction_lab::core::system::{Loop, System};
 
 const N: usize = 1024;
 
@@ -124,8 +124,8 @@ fn main() {
 
     // The Example 1 pair as scipy's solve_ivp is timed (scripts/bench_scipy.py): final state
     // only, events on. Error: max relative error at t = 3 against the closed form.
-    let (sc, ex_x) = contraction_lab::core::reference::example1_crossing([1.0, 4.0], 3.0);
-    let (_, ex_y) = contraction_lab::core::reference::example1_crossing([2.0, 5.0], 3.0);
+    let (sc, ex_x) = contraction_lab::core::model::reference::example1_crossing([1.0, 4.0], 3.0);
+    let (_, ex_y) = contraction_lab::core::model::reference::example1_crossing([2.0, 5.0], 3.0);
     let ex1 = System::new(&sc).unwrap();
     let exact = [(ex_x.state)(3.0), (ex_y.state)(3.0)];
     println!(
@@ -209,9 +209,11 @@ fn main() {
 }
 
 fn design_benchmarks() {
-    use contraction_lab::core::certify::{CertifyOptions, certify};
-    use contraction_lab::core::reference::shipped;
-    use contraction_lab::core::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+    use contraction_lab::core::design::synthesis::{
+        Basis, Objective, SynthesisOptions, synthesize,
+    };
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::verify::certify::{CertifyOptions, certify};
     println!();
     println!("| design assistant | time | result |");
     println!("|---|---|---|");

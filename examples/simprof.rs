@@ -1,7 +1,7 @@
 //! Profiling aid: simulates the Example 1 pair many times (run under callgrind or perf).
-use contraction_lab::core::reference;
+use contraction_lab::core::model::reference;
+use contraction_lab::core::model::system::System;
 use contraction_lab::core::sim::{SimOptions, simulate};
-use contraction_lab::core::system::System;
 
 fn main() {
     let sys = System::new(&reference::shipped("example1")).unwrap();

@@ -49,11 +49,11 @@ use anyhow::{Context, anyhow, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use crate::core::analysis::{self, Slice};
-use crate::core::measure::NormKind;
-use crate::core::scenario::Scenario;
+use crate::core::model::measure::NormKind;
+use crate::core::model::scenario::Scenario;
+use crate::core::model::system::{Loop, System};
 use crate::core::sim::{self, Method, SimOptions, TerminationKind, Trajectory};
-use crate::core::system::{Loop, System};
-use crate::core::{certify, invariance, synthesis};
+use crate::core::{design::synthesis, verify::certify, verify::invariance};
 
 /// contraction-lab: see where a system contracts, and design a switching controller that makes it
 /// contract everywhere (di Bernardo & Fiore).
@@ -436,7 +436,7 @@ fn robust_cmd(scenario: &Path, rate: Option<f64>, max_boxes: usize) -> Result<u8
             "--rate must be positive and --max-boxes at least 1"
         )));
     }
-    let margin = crate::core::robust::measurement_margin(&sys, required, max_boxes)
+    let margin = crate::core::verify::robust::measurement_margin(&sys, required, max_boxes)
         .map_err(|e| bad_input(e.into()))?;
     let pair = sc.pairs.first();
     let disturbed = match pair {
@@ -488,7 +488,7 @@ pub enum LangArg {
     Rust,
 }
 
-impl From<LangArg> for crate::core::codegen::Lang {
+impl From<LangArg> for crate::core::design::codegen::Lang {
     fn from(l: LangArg) -> Self {
         match l {
             LangArg::C => Self::C,
@@ -786,16 +786,16 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                     ..Default::default()
                 };
                 match certify::certify(&sys, &opts) {
-                    Ok(c) => crate::core::codegen::certificate_note(&c),
+                    Ok(c) => crate::core::design::codegen::certificate_note(&c),
                     Err(e) => format!("certificate: could not run ({e})"),
                 }
             };
-            let opts = crate::core::codegen::ControllerOptions {
+            let opts = crate::core::design::codegen::ControllerOptions {
                 name,
                 regularized_eps: regularized,
-                notes: crate::core::codegen::dated_notes(verdict),
+                notes: crate::core::design::codegen::dated_notes(verdict),
             };
-            let code = crate::core::codegen::controller(&sc, lang.into(), &opts)
+            let code = crate::core::design::codegen::controller(&sc, lang.into(), &opts)
                 .map_err(|e| bad_input(e.into()))?;
             match out {
                 Some(path) => {
@@ -934,7 +934,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             if !(2..=2001).contains(&grid) {
                 return Err(bad_input(anyhow!("--grid must be in 2..=2001")));
             }
-            let r = crate::core::weights::search_weights(&sys, grid)
+            let r = crate::core::design::weights::search_weights(&sys, grid)
                 .map_err(|e| bad_input(anyhow!(e)))?;
             match format {
                 Format::Text => outln!(
@@ -966,9 +966,9 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             format,
         } => {
             let sc = load_scenario(&scenario).map_err(bad_input)?;
-            let r = match crate::core::metric::search_metric(&sc, grid) {
+            let r = match crate::core::design::metric::search_metric(&sc, grid) {
                 Ok(r) => r,
-                Err(e @ crate::core::metric::MetricError::Infeasible(_)) => {
+                Err(e @ crate::core::design::metric::MetricError::Infeasible(_)) => {
                     return Err(CliError {
                         code: 1,
                         error: anyhow!(e),

@@ -169,7 +169,7 @@ fn main() {
 
 #[cfg(target_arch = "wasm32")]
 mod web {
-    use contraction_lab::core::scenario::Scenario;
+    use contraction_lab::core::model::scenario::Scenario;
     use contraction_lab::ui::{Platform, SaveRequest, decode_scenario, encode_scenario};
     use eframe::wasm_bindgen::JsCast as _;
 
@@ -207,7 +207,7 @@ mod web {
     /// shipped scenario), as (name, TOML text).
     fn scenario_text_from_hash(hash: &str) -> Option<(String, String)> {
         if let Some(stem) = hash.strip_prefix("#preset=") {
-            return contraction_lab::core::reference::SHIPPED
+            return contraction_lab::core::model::reference::SHIPPED
                 .iter()
                 .find(|(s, _)| *s == stem)
                 .map(|(s, t)| (format!("preset {s}"), (*t).to_string()));

@@ -8,7 +8,7 @@ use anyhow::{Context, anyhow, bail};
 use serde::Serialize;
 
 use crate::core::analysis::lerp;
-use crate::core::scenario::Scenario;
+use crate::core::model::scenario::Scenario;
 use crate::ui::export::Figure;
 use crate::ui::{Playground, Synchronous, Tab};
 

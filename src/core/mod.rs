@@ -1,25 +1,23 @@
 //! The pure math core: no egui, eframe or wgpu here (checked by `tests/it/layering.rs`).
 //!
-//! Layers, bottom up: [`expr`] (parse, differentiate, compile) → [`measure`] (matrix
-//! measures) → [`scenario`] (TOML) → [`system`] (compiled F±, Jacobians, H) → [`analysis`]
-//! (maps, Σ, conditions) and [`sim`] (Filippov integration) → [`interval`] and [`certify`]
-//! (proofs on boxes), [`invariance`] → [`synthesis`], [`weights`], [`metric`], [`cone`]
-//! (design) → [`robust`] (disturbance tube, measurement margin) and [`codegen`] (controller
-//! source). [`reference`](mod@reference) holds the shipped scenarios and reference problems.
+//! One folder per layer, bottom up; each imports only the layers before it:
+//!
+//! 1. [`expr`] — the expression language: parse, graph (symbolic ∂), compile (points),
+//!    interval (boxes);
+//! 2. [`model`] — matrix measures, the scenario format, the compiled system, the shipped
+//!    scenarios;
+//! 3. [`analysis`] — maps over a 2-D slice, Σ, the S⁺/S⁻ classification and the three
+//!    conditions on a grid of C_d (sampling: evidence, never a proof);
+//! 4. [`sim`] — the event-driven Filippov simulator (`Simulation`, DOPRI5, DOP853);
+//! 5. [`verify`] — proofs on boxes: the certificate, forward invariance, robustness;
+//! 6. [`design`] — synthesis of u⁺, weights, metrics, and code generation.
+//!
+//! `analysis` and `sim` sit side by side (neither imports the other); `verify` imports
+//! neither; `design` may use all of them.
 
 pub mod analysis;
-pub mod certify;
-pub mod codegen;
-pub mod cone;
+pub mod design;
 pub mod expr;
-pub mod interval;
-pub mod invariance;
-pub mod measure;
-pub mod metric;
-pub mod reference;
-pub mod robust;
-pub mod scenario;
+pub mod model;
 pub mod sim;
-pub mod synthesis;
-pub mod system;
-pub mod weights;
+pub mod verify;

@@ -18,7 +18,7 @@ impl App {
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         platform: Box<dyn Platform>,
-        initial: Option<crate::core::scenario::Scenario>,
+        initial: Option<crate::core::model::scenario::Scenario>,
     ) -> Self {
         let restored = match &initial {
             Some(_) => None,

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
-use crate::core::system::{Field, Loop, System};
+use crate::core::model::system::{Field, Loop, System};
 
 /// An equilibrium in the plotted plane with the eigenvalues (re, im) of its Jacobian.
 pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
@@ -276,7 +276,7 @@ pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> V
 
 /// The closed-loop field at x (F+ where H > 0, F- elsewhere).
 pub fn closed_field(
-    ev: &mut crate::core::system::Evaluator<'_>,
+    ev: &mut crate::core::model::system::Evaluator<'_>,
     x: &[f64],
     dx: &mut [f64],
     u: &mut [f64],

@@ -3,10 +3,10 @@
 
 use std::sync::Arc;
 
-use crate::core::certify::{Certificate, Certifier, Verdict};
-use crate::core::invariance::{BoxGrower, LargestBox};
-use crate::core::synthesis::{Objective, Synthesis};
-use crate::core::weights::WeightSearch;
+use crate::core::design::synthesis::{Objective, Synthesis};
+use crate::core::design::weights::WeightSearch;
+use crate::core::verify::certify::{Certificate, Certifier, Verdict};
+use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
 use super::{Model, plain};
 
@@ -83,7 +83,7 @@ pub struct DesignState {
     /// The last largest box, or why there is none.
     pub largest: Option<Result<LargestBox, String>>,
     /// The measurement-error margin of the switching decision, for the current system.
-    pub margin: Option<Result<crate::core::robust::MeasurementMargin, String>>,
+    pub margin: Option<Result<crate::core::verify::robust::MeasurementMargin, String>>,
 }
 
 impl DesignState {

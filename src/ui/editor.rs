@@ -5,11 +5,11 @@
 use std::collections::BTreeMap;
 
 use crate::core::analysis::Slice;
-use crate::core::measure::NormKind;
-use crate::core::scenario::{
+use crate::core::model::measure::NormKind;
+use crate::core::model::scenario::{
     MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec,
 };
-use crate::core::system::{Loop, System};
+use crate::core::model::system::{Loop, System};
 
 /// An error attached to one field of the editor ("f[2]", "g[1][1]", "switching", …).
 #[derive(Debug, Clone, PartialEq)]
@@ -107,7 +107,7 @@ pub struct SystemEditor {
     /// Pairs (from the file).
     pub pairs: Vec<PairSpec>,
     /// The disturbance of the robustness margins (from the file).
-    pub disturbance: Option<crate::core::scenario::DisturbanceSpec>,
+    pub disturbance: Option<crate::core::model::scenario::DisturbanceSpec>,
     /// The current error, if the last edit did not compile.
     #[serde(skip)]
     pub error: Option<FieldError>,
@@ -117,7 +117,7 @@ pub struct SystemEditor {
 
 impl Default for SystemEditor {
     fn default() -> Self {
-        Self::from_scenario(&crate::core::reference::shipped("example1"))
+        Self::from_scenario(&crate::core::model::reference::shipped("example1"))
     }
 }
 
@@ -184,7 +184,8 @@ impl SystemEditor {
                     },
                 })
                 .collect(),
-            norm: crate::core::measure::NormKind::parse(&sc.measure.norm).unwrap_or(NormKind::One),
+            norm: crate::core::model::measure::NormKind::parse(&sc.measure.norm)
+                .unwrap_or(NormKind::One),
             weighting,
             weights,
             metric,

@@ -11,7 +11,7 @@ use super::colormap::{self, UNDEFINED, diverging};
 use super::compute::Analysis;
 use super::plotctl::PlotState;
 use crate::core::analysis::{Grid, PointReport, Slice, h_map, measure_at, mu_map};
-use crate::core::system::{Loop, System};
+use crate::core::model::system::{Loop, System};
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -638,13 +638,13 @@ fn two_colour(v: f64) -> egui::Color32 {
 /// each pixel takes the worst verdict of the boxes over it (counterexample, then undecided,
 /// then certified), so for n > 2 it is the worst over the hidden states.
 pub fn boxes_image(
-    cert: &crate::core::certify::Certificate,
+    cert: &crate::core::verify::certify::Certificate,
     region: &[[f64; 2]],
     ax: usize,
     ay: usize,
     size: usize,
 ) -> egui::ColorImage {
-    use crate::core::certify::Verdict;
+    use crate::core::verify::certify::Verdict;
     let (rx, ry) = (region[ax], region[ay]);
     let (w, h) = ((rx[1] - rx[0]).max(1e-300), (ry[1] - ry[0]).max(1e-300));
     let mut rank = vec![0u8; size * size];

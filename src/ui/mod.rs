@@ -22,8 +22,8 @@ use std::sync::Arc;
 use std::sync::mpsc;
 
 use crate::core::analysis::Slice;
-use crate::core::scenario::{Scenario, ScenarioError};
-use crate::core::system::System;
+use crate::core::model::scenario::{Scenario, ScenarioError};
+use crate::core::model::system::System;
 use compute::{Analysis, AnalysisJob};
 pub use pairs::{PairResult, simulate_pair};
 
@@ -269,7 +269,7 @@ impl Model {
 
 impl Default for Playground {
     fn default() -> Self {
-        let sc = crate::core::reference::shipped("example1");
+        let sc = crate::core::model::reference::shipped("example1");
         Self::with_scenario(&sc)
     }
 }
@@ -576,22 +576,24 @@ impl Playground {
 
     /// Runs what the design panel asked for.
     pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
-        use crate::core::synthesis::{Basis, SynthesisOptions, synthesize};
+        use crate::core::design::synthesis::{Basis, SynthesisOptions, synthesize};
         match action {
             design::DesignAction::Stop => self.finish_certificate(),
             design::DesignAction::Margin => {
                 let required = match &self.model.design.certificate {
-                    Some(c) if c.verdict == crate::core::certify::Verdict::Certified => c.rate,
+                    Some(c) if c.verdict == crate::core::verify::certify::Verdict::Certified => {
+                        c.rate
+                    }
                     _ => 0.5 * self.editor.c_bar,
                 };
                 self.model.design.margin = self.model.system.as_ref().map(|sys| {
-                    crate::core::robust::measurement_margin(sys, required, 1500)
+                    crate::core::verify::robust::measurement_margin(sys, required, 1500)
                         .map_err(|e| e.to_string())
                 });
             }
             design::DesignAction::Weights => {
                 self.model.design.weights = self.model.system.as_ref().map(|sys| {
-                    crate::core::weights::search_weights(sys, 61).map_err(|e| e.to_string())
+                    crate::core::design::weights::search_weights(sys, 61).map_err(|e| e.to_string())
                 });
             }
             design::DesignAction::ApplyWeights => {
@@ -634,13 +636,13 @@ impl Playground {
                         }
                     }
                 };
-                let opts = crate::core::certify::CertifyOptions {
+                let opts = crate::core::verify::certify::CertifyOptions {
                     delta: self.design.delta,
                     max_depth: self.design.max_depth.min(30),
                     time_limit_secs: 1.0,
                     ..Default::default()
                 };
-                match crate::core::invariance::BoxGrower::new(sys, &centre, 4.0, opts) {
+                match crate::core::verify::invariance::BoxGrower::new(sys, &centre, 4.0, opts) {
                     Ok(g) => {
                         self.model.design.grower = Some(g);
                         self.model.design.largest = None;
@@ -697,7 +699,7 @@ impl Playground {
 
     fn synthesis_done(
         &mut self,
-        r: Result<crate::core::synthesis::Synthesis, String>,
+        r: Result<crate::core::design::synthesis::Synthesis, String>,
         platform: &dyn Platform,
     ) {
         if self.model.design.synthesis_for != self.model.system_generation {
@@ -726,7 +728,7 @@ impl Playground {
     }
 
     fn start_certificate(&mut self) {
-        use crate::core::certify::{Certifier, CertifyOptions};
+        use crate::core::verify::certify::{Certifier, CertifyOptions};
         let Some(sys) = self.model.system.clone() else {
             return;
         };
@@ -1072,8 +1074,12 @@ impl Playground {
 
     /// Exports the adopted system's law as controller code; the header carries this
     /// session's certificate verdict when there is one for it.
-    pub fn export_controller(&mut self, platform: &dyn Platform, lang: crate::core::codegen::Lang) {
-        use crate::core::codegen;
+    pub fn export_controller(
+        &mut self,
+        platform: &dyn Platform,
+        lang: crate::core::design::codegen::Lang,
+    ) {
+        use crate::core::design::codegen;
         let Some(sys) = self.model.system.clone() else {
             return;
         };
@@ -1139,7 +1145,7 @@ impl Playground {
     fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         ui.horizontal(|ui| {
             ui.menu_button("Presets", |ui| {
-                for (stem, text) in crate::core::reference::SHIPPED {
+                for (stem, text) in crate::core::model::reference::SHIPPED {
                     if let Ok(sc) = Scenario::from_toml(text)
                         && ui.button(format!("{} ({stem})", sc.name)).clicked()
                     {
@@ -1212,11 +1218,11 @@ impl Playground {
                     );
                     self.controller_eps = regularised.then_some(eps);
                 });
-                for lang in crate::core::codegen::Lang::ALL {
+                for lang in crate::core::design::codegen::Lang::ALL {
                     let label = match lang {
-                        crate::core::codegen::Lang::C => "controller in C99",
-                        crate::core::codegen::Lang::Python => "controller in Python",
-                        crate::core::codegen::Lang::Rust => "controller in Rust",
+                        crate::core::design::codegen::Lang::C => "controller in C99",
+                        crate::core::design::codegen::Lang::Python => "controller in Python",
+                        crate::core::design::codegen::Lang::Rust => "controller in Rust",
                     };
                     if ui.button(label).clicked() {
                         self.export_controller(platform, lang);
@@ -1565,7 +1571,7 @@ mod tests {
 
     #[test]
     fn scenario_url_encoding_round_trips() {
-        let text = crate::core::reference::SHIPPED[0].1;
+        let text = crate::core::model::reference::SHIPPED[0].1;
         assert_eq!(
             decode_scenario(&encode_scenario(text)).as_deref(),
             Some(text)

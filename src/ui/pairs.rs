@@ -7,8 +7,8 @@ use std::sync::Arc;
 use egui::Color32;
 
 use super::Model;
+use crate::core::model::system::System;
 use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
-use crate::core::system::System;
 
 /// A simulated pair, closed loop and open loop.
 #[derive(Debug, Clone)]
@@ -65,7 +65,7 @@ fn disturbed_pair(
     y: &Trajectory,
     opts: &SimOptions,
 ) -> Option<DisturbedPair> {
-    use crate::core::robust::{Disturbance, disturbed, gain_bound, tube};
+    use crate::core::verify::robust::{Disturbance, disturbed, gain_bound, tube};
     let d = Disturbance::of(&system.scenario).ok()??;
     let dsys = System::new(&disturbed(&system.scenario, &d)).ok()?;
     let x = sim::simulate(&dsys, x0, opts);

@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use super::Model;
 use super::compute::closed_field;
+use crate::core::model::system::Field;
 use crate::core::sim::{EventKind, Mode, Trajectory};
-use crate::core::system::Field;
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -350,8 +350,8 @@ impl PhaseView {
 
 /// The boundary of the ball of radius r around c in the plotted plane: a diamond (1-norm),
 /// a circle (2-norm) or a square (∞-norm).
-fn ball(kind: &crate::core::measure::NormKind, c: [f64; 2], r: f64) -> Vec<[f64; 2]> {
-    use crate::core::measure::NormKind;
+fn ball(kind: &crate::core::model::measure::NormKind, c: [f64; 2], r: f64) -> Vec<[f64; 2]> {
+    use crate::core::model::measure::NormKind;
     match kind {
         NormKind::One => vec![
             [c[0] + r, c[1]],

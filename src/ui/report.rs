@@ -8,10 +8,10 @@
 use std::fmt::Write as _;
 
 use super::{Playground, Tab};
-use crate::core::certify::{self, Certificate};
-use crate::core::codegen::{self, ControllerOptions, Lang};
-use crate::core::robust;
-use crate::core::system::Loop;
+use crate::core::design::codegen::{self, ControllerOptions, Lang};
+use crate::core::model::system::Loop;
+use crate::core::verify::certify::{self, Certificate};
+use crate::core::verify::robust;
 
 /// Budgets of the computations a report runs when the playground has no result yet.
 #[derive(Debug, Clone, Copy)]
@@ -151,7 +151,7 @@ td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left;font-family:monos
 .pass{color:#0a7a30;font-weight:bold}.fail{color:#b00020;font-weight:bold}.meta{color:#666}\
 figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}pre{background:#f6f6f6;padding:1em;overflow:auto}";
 
-fn system_section(out: &mut String, sys: &crate::core::system::System) {
+fn system_section(out: &mut String, sys: &crate::core::model::system::System) {
     let sc = &sys.scenario;
     out.push_str("<h2>The system</h2><table>");
     let row = |out: &mut String, k: &str, v: String| {
@@ -355,7 +355,7 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
     }
 }
 
-fn code_section(out: &mut String, sys: &crate::core::system::System, c: &Certificate) {
+fn code_section(out: &mut String, sys: &crate::core::model::system::System, c: &Certificate) {
     out.push_str("<h2>The controller</h2>");
     for lang in Lang::ALL {
         let opts = ControllerOptions {

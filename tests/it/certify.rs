@@ -1,9 +1,9 @@
 //! Interval branch-and-bound certificates: the paper's Example 1 design is proved on the
 //! whole box, a weaker gain is refuted at a proved point.
 
-use contraction_lab::core::certify::{CertifyOptions, Verdict, certify};
-use contraction_lab::core::reference::shipped;
-use contraction_lab::core::system::System;
+use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::system::System;
+use contraction_lab::core::verify::certify::{CertifyOptions, Verdict, certify};
 
 fn ex1_with(u_plus: &str) -> System {
     let mut s = shipped("example1");
@@ -130,10 +130,10 @@ fn certificate_counts_add_up() {
 // ---- Regression tests of the soundness issue (#11), one per way a verdict could lie ----
 
 use contraction_lab::core::analysis::check_conditions;
-use contraction_lab::core::certify::{Enclosed, Enclosure, Obstacle};
+use contraction_lab::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use contraction_lab::core::expr::{Graph, Scope};
-use contraction_lab::core::interval::{Decoration, Interval, IntervalProgram, Registers};
-use contraction_lab::core::scenario::Scenario;
+use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::verify::certify::{Enclosed, Enclosure, Obstacle};
 
 fn system(toml: &str) -> System {
     System::new(&Scenario::from_toml(toml).unwrap()).unwrap()
@@ -273,7 +273,7 @@ x3 = [-1.0, 1.0]
     let cert = certify(&sys, &quick()).unwrap();
     assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
     let s = [-1.0, 0.6, -0.6, 0.6, -1.0, 0.6, -0.6, 0.6, -1.0];
-    let mu = contraction_lab::core::measure::mu2(&s, 3);
+    let mu = contraction_lab::core::model::measure::mu2(&s, 3);
     assert!((mu + 0.4).abs() < 1e-14, "{mu}");
     // Just above the true rate: a proved counterexample, never a certificate.
     let mut sc = sys.scenario.clone();
@@ -349,7 +349,7 @@ x3 = [-1.0, 1.0]
 
 #[test]
 fn the_active_branch_gradient_is_one_sided_at_an_abs_kink() {
-    use contraction_lab::core::measure::{Norm, NormKind};
+    use contraction_lab::core::model::measure::{Norm, NormKind};
     // Column 1 of μ1 is a11 + |a21| and is active; a21 = 0 there but moves with x.
     let norm = Norm::plain(NormKind::One, 2);
     let a = [1.0, 0.0, 0.0, -5.0];

@@ -6,11 +6,11 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use contraction_lab::core::codegen::{self, ControllerOptions, Lang};
-use contraction_lab::core::reference::shipped;
-use contraction_lab::core::scenario::Scenario;
+use contraction_lab::core::design::codegen::{self, ControllerOptions, Lang};
+use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::system::{Field, System};
 use contraction_lab::core::sim::transition;
-use contraction_lab::core::system::{Field, System};
 
 fn workdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("cl-codegen-{name}-{}", std::process::id()));
@@ -221,7 +221,7 @@ fn the_three_state_controllers_agree_with_the_tool() {
 
 #[test]
 fn every_shipped_scenario_that_has_a_closed_form_h_agrees() {
-    for (stem, _) in contraction_lab::core::reference::SHIPPED {
+    for (stem, _) in contraction_lab::core::model::reference::SHIPPED {
         let sc = shipped(stem);
         if codegen::controller(&sc, Lang::C, &ControllerOptions::default()).is_err() {
             // Only the automatic μ2 H for n ≥ 3 has no closed form.

@@ -2,11 +2,11 @@
 //! (operations and whole expressions), the symbolic measures agree with the numeric ones, and
 //! a certificate never contradicts a dense grid.
 
-use contraction_lab::core::certify::{CertifyOptions, Verdict, certify};
+use contraction_lab::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use contraction_lab::core::expr::{Graph, Scope};
-use contraction_lab::core::interval::{Decoration, Interval, IntervalProgram, Registers};
-use contraction_lab::core::scenario::Scenario;
-use contraction_lab::core::system::{Field, Loop, System};
+use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::system::{Field, Loop, System};
+use contraction_lab::core::verify::certify::{CertifyOptions, Verdict, certify};
 use proptest::prelude::*;
 
 fn interval() -> impl Strategy<Value = Interval> {
@@ -143,8 +143,8 @@ x2 = [-2.0, 2.0]
                 let cx = cert.counterexample.unwrap();
                 prop_assert!(ev.h_value(&cx.x).abs() < 1e-9, "{cx:?}");
                 let (mut fp, mut fm, mut u, mut g) = ([0.0; 2], [0.0; 2], [0.0; 1], [0.0; 2]);
-                ev.field(contraction_lab::core::system::Field::Plus, &cx.x, &mut fp, &mut u);
-                ev.field(contraction_lab::core::system::Field::Minus, &cx.x, &mut fm, &mut u);
+                ev.field(contraction_lab::core::model::system::Field::Plus, &cx.x, &mut fp, &mut u);
+                ev.field(contraction_lab::core::model::system::Field::Minus, &cx.x, &mut fm, &mut u);
                 ev.grad_h(&cx.x, &mut g);
                 let m: Vec<f64> = (0..4).map(|k| (fp[k / 2] - fm[k / 2]) * g[k % 2]).collect();
                 prop_assert!(sys.norm.mu(&m, 2) > cx.limit, "{cx:?}");

@@ -57,6 +57,30 @@ fn core_imports_no_ui_or_gpu_crate() {
     );
 }
 
+/// The core's folders are layers, bottom up: expr → model → (analysis | sim) → verify →
+/// design. Each may import only the layers before it (analysis and sim side by side).
+#[test]
+fn core_folders_import_only_lower_layers() {
+    let layers: [(&str, &[&str]); 5] = [
+        ("expr", &["model", "analysis", "sim", "verify", "design"]),
+        ("model", &["analysis", "sim", "verify", "design"]),
+        ("analysis", &["sim", "verify", "design"]),
+        ("sim", &["analysis", "verify", "design"]),
+        ("verify", &["analysis", "sim", "design"]),
+    ];
+    let mut bad = Vec::new();
+    for (layer, above) in layers {
+        let forbidden: Vec<String> = above.iter().map(|m| format!("crate::core::{m}")).collect();
+        let forbidden: Vec<&str> = forbidden.iter().map(String::as_str).collect();
+        bad.extend(offenders(&format!("src/core/{layer}"), &forbidden));
+    }
+    assert!(
+        bad.is_empty(),
+        "a core layer imports one above it:\n{}",
+        bad.join("\n")
+    );
+}
+
 #[test]
 fn views_do_not_touch_wgpu_or_the_cli() {
     let bad = offenders(

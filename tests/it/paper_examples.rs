@@ -3,9 +3,9 @@
 
 use approx::assert_abs_diff_eq;
 use contraction_lab::core::analysis::{self, Slice};
-use contraction_lab::core::measure::NormKind;
-use contraction_lab::core::reference::shipped;
-use contraction_lab::core::system::{Loop, System};
+use contraction_lab::core::model::measure::NormKind;
+use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::system::{Loop, System};
 
 #[test]
 fn example1_sigma_is_the_line_x2_equals_2() {

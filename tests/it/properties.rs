@@ -2,7 +2,7 @@
 //! a fuzz of the parser/evaluator over random strings (never a panic).
 
 use contraction_lab::core::expr::{Graph, Program, Scope, parse};
-use contraction_lab::core::measure::{Norm, NormKind};
+use contraction_lab::core::model::measure::{Norm, NormKind};
 use proptest::prelude::*;
 
 fn matrix(n: usize) -> impl Strategy<Value = Vec<f64>> {

@@ -2,10 +2,10 @@
 //! signal, bound and seed tried; the tube's gain is a true upper bound of |g_w| on C_d; the
 //! rate under a mis-measured H is never more than its closed form.
 
-use contraction_lab::core::reference::shipped;
-use contraction_lab::core::robust::{self, Disturbance};
-use contraction_lab::core::scenario::DisturbanceSpec;
-use contraction_lab::core::system::System;
+use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::scenario::DisturbanceSpec;
+use contraction_lab::core::model::system::System;
+use contraction_lab::core::verify::robust::{self, Disturbance};
 use contraction_lab::ui::simulate_pair;
 
 #[test]

@@ -1,9 +1,9 @@
 //! The Filippov simulator against references that can be re-derived by hand.
 
 use approx::assert_abs_diff_eq;
-use contraction_lab::core::reference::{self, ExactSolution};
+use contraction_lab::core::model::reference::{self, ExactSolution};
+use contraction_lab::core::model::system::System;
 use contraction_lab::core::sim::{self, EventKind, Method, SimOptions, TerminationKind};
-use contraction_lab::core::system::System;
 
 fn tight(t_end: f64) -> SimOptions {
     SimOptions {
@@ -157,7 +157,7 @@ fn blowup_is_reported_with_its_time() {
 #[test]
 fn repulsive_sliding_is_reported_as_escaping() {
     // H = x2 with F⁺ pushing up and F⁻ pushing down: starting on Σ is not unique.
-    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
         r#"
 states = ["x1", "x2"]
 f = ["1", "0"]
@@ -177,7 +177,7 @@ switching = "x2"
 fn chattering_ends_with_a_message_not_a_hang() {
     // A relay with a step-dependent crossing pattern: sign switching of x' = -sign(x) + 0.5 sin(1000 t)-like
     // behaviour is emulated by a fast oscillator crossing Σ = {x1 = 0} many times.
-    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
         r#"
 states = ["x1", "x2"]
 f = ["x2", "-1e8*x1"]

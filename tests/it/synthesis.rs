@@ -1,9 +1,9 @@
 //! LP synthesis of u⁺: the paper's two designs come out by themselves.
 
 use approx::assert_relative_eq;
-use contraction_lab::core::certify::Verdict;
-use contraction_lab::core::reference::shipped;
-use contraction_lab::core::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+use contraction_lab::core::design::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::verify::certify::Verdict;
 
 fn opts(basis: &str, objective: Objective) -> SynthesisOptions {
     SynthesisOptions {
@@ -88,7 +88,7 @@ fn two_norm_synthesis_by_second_order_cone_matches_the_closed_form() {
     // With u⁺ = a + θ·x2, ∂F⁺/∂x = diag(−2, 2·x2 + θ): condition 1 on −½ ≤ x2 ≤ 3 is
     // θ ≤ −7; condition 3 (μ2 of diag(0, 2u⁺) ≤ 0) is u⁺(−½) ≤ 0. The smallest peak
     // |u⁺| puts u⁺(−½) = 0: u⁺ = −7·x2 − 3.5, peak 24.5.
-    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
         r#"
 states = ["x1", "x2"]
 f = ["-2*x1", "x2^2"]
@@ -124,7 +124,7 @@ fn refinement_finds_the_binding_point_between_grid_points() {
     // ∂F⁺₂/∂x2 = 1 − (x2 − c)² + θ peaks at x2 = c = 1.2345, on neither grid: the first LP
     // (17 points per axis) gives θ ≤ −2 − 1 + (1.125 − c)²; the check grid and then the
     // certificate's counterexample push it to θ* = −2, which the certificate proves.
-    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
         r#"
 states = ["x1", "x2"]
 f = ["-4*x1", "x2 - (x2 - 1.2345)^3/3"]
@@ -149,7 +149,7 @@ x2 = [-3.0, 3.0]
 fn a_branch_the_basis_cannot_move_that_fails_makes_the_lp_infeasible() {
     // ∂F⁺/∂x = [[-1, 3], [0, -3]] whatever θ (u⁺ = θ·1 has no Jacobian): column 2 of μ1 is
     // −3 + |3| = 0 > −c̄, through the constant off-diagonal alone. No u⁺ in this span works.
-    let sc = contraction_lab::core::scenario::Scenario::from_toml(
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
         r#"
 states = ["x1", "x2"]
 f = ["-x1 + 3*x2", "-3*x2"]
@@ -166,8 +166,8 @@ x2 = [-1.0, 1.0]
     assert!(e.to_string().contains("infeasible"), "{e}");
 }
 
-fn scenario(toml: &str) -> contraction_lab::core::scenario::Scenario {
-    contraction_lab::core::scenario::Scenario::from_toml(toml).unwrap()
+fn scenario(toml: &str) -> contraction_lab::core::model::scenario::Scenario {
+    contraction_lab::core::model::scenario::Scenario::from_toml(toml).unwrap()
 }
 
 #[test]
@@ -241,10 +241,10 @@ x2 = [-1.0, 2.0]
 "#,
     );
     sc.u_plus = Some(vec!["0.6*x2 - x2^2 - 0.09".into()]);
-    let sys = contraction_lab::core::system::System::new(&sc).unwrap();
-    let cert = contraction_lab::core::certify::certify(
+    let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::verify::certify::certify(
         &sys,
-        &contraction_lab::core::certify::CertifyOptions::default(),
+        &contraction_lab::core::verify::certify::CertifyOptions::default(),
     )
     .unwrap();
     assert_ne!(cert.verdict, Verdict::Certified);

@@ -34,7 +34,7 @@ fn switching_the_norm_to_infinity_breaks_condition_3() {
     h.run_steps(4);
     assert_eq!(
         h.state().editor.norm,
-        contraction_lab::core::measure::NormKind::Inf
+        contraction_lab::core::model::measure::NormKind::Inf
     );
     h.get_by_label("a condition fails");
     let report = &h.state().model.analysis.as_ref().unwrap().conditions;
@@ -156,7 +156,7 @@ fn switching_presets_between_two_and_three_states_never_mixes_systems() {
     // The browser's path: no threads, the analysis advances a few rows per frame, so for
     // several frames the new system is on screen while its analysis is still running. The
     // pointer rests on the heatmap all along (its hover readout evaluates the system).
-    use contraction_lab::core::reference::shipped;
+    use contraction_lab::core::model::reference::shipped;
     use contraction_lab::ui::NoPlatform;
     let mut h = Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
@@ -288,7 +288,7 @@ fn synthesize_button_fills_u_plus_and_certifies_it() {
         .expect("certified after synthesis");
     assert_eq!(
         cert.verdict,
-        contraction_lab::core::certify::Verdict::Certified
+        contraction_lab::core::verify::certify::Verdict::Certified
     );
     h.get_by_label_contains("CERTIFIED at rate");
     h.get_by_label("all three conditions hold");
@@ -310,7 +310,7 @@ fn certify_button_draws_a_counterexample_for_a_weak_gain() {
     let cert = h.state().model.design.certificate.clone().unwrap();
     assert_eq!(
         cert.verdict,
-        contraction_lab::core::certify::Verdict::Counterexample
+        contraction_lab::core::verify::certify::Verdict::Counterexample
     );
     // Mapped exhaustively in the playground: the failing band 4.5 < x2 ≤ 7 is red.
     assert!(cert.counterexample_boxes > 1);
@@ -346,7 +346,7 @@ fn grow_box_and_weight_search_report_in_the_design_panel() {
 
 #[test]
 fn the_axis_picker_changes_what_both_plots_show() {
-    use contraction_lab::core::reference::shipped;
+    use contraction_lab::core::model::reference::shipped;
     let mut h = harness();
     h.state_mut().load(&shipped("three_state"));
     h.run_steps(4);
@@ -402,7 +402,7 @@ impl contraction_lab::ui::Platform for Recorder {
         Ok(format!("saved {name}"))
     }
     fn read_scenario(&self, _path: &str) -> Result<String, String> {
-        Ok(contraction_lab::core::reference::SHIPPED
+        Ok(contraction_lab::core::model::reference::SHIPPED
             .iter()
             .find(|(s, _)| *s == "van_der_pol")
             .unwrap()
@@ -649,7 +649,7 @@ fn undo_and_redo_step_through_adopted_edits() {
         edited
     );
     // A preset is a step too.
-    use contraction_lab::core::reference::shipped;
+    use contraction_lab::core::model::reference::shipped;
     h.state_mut().load(&shipped("van_der_pol"));
     h.run_steps(2);
     h.state_mut().undo();
@@ -789,7 +789,7 @@ fn box_zoom_narrows_the_heatmap_window() {
 fn export_controller_saves_code_named_after_the_scenario() {
     let (mut h, rec) = recording_harness();
     h.state_mut()
-        .export_controller(&*rec, contraction_lab::core::codegen::Lang::Python);
+        .export_controller(&*rec, contraction_lab::core::design::codegen::Lang::Python);
     h.run_steps(1);
     let saved = rec.saved.borrow();
     let file = saved.last().expect("the controller was saved");
@@ -804,7 +804,7 @@ fn export_controller_saves_code_named_after_the_scenario() {
     // The regularised law, with the ε chosen in the menu.
     h.state_mut().controller_eps = Some(0.25);
     h.state_mut()
-        .export_controller(&*rec, contraction_lab::core::codegen::Lang::C);
+        .export_controller(&*rec, contraction_lab::core::design::codegen::Lang::C);
     let saved = rec.saved.borrow();
     let code = String::from_utf8(saved.last().unwrap().bytes.clone()).unwrap();
     assert!(code.contains("eps = 0.25 (regularised)"), "{code}");
@@ -862,12 +862,12 @@ fn a_constant_map_says_so_instead_of_a_blank_plot() {
 
 #[test]
 fn the_certificate_overlay_lets_the_map_show_through_and_its_marker_reads_on_it() {
-    use contraction_lab::core::reference::shipped;
+    use contraction_lab::core::model::reference::shipped;
     use contraction_lab::ui::heatmap::{COUNTEREXAMPLE, boxes_image};
     let mut sc = shipped("example1");
     sc.u_plus = Some(vec!["-5*x2".into()]);
-    let sys = contraction_lab::core::system::System::new(&sc).unwrap();
-    let cert = contraction_lab::core::certify::certify(&sys, &Default::default()).unwrap();
+    let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::verify::certify::certify(&sys, &Default::default()).unwrap();
     let img = boxes_image(&cert, &sc.region_box(), 0, 1, 64);
     assert!(
         img.pixels.iter().all(|p| p.a() <= 140),

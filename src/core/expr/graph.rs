@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use super::parse::{Ast, BinaryOp, ParseError};
-use crate::core::interval::Interval;
+use crate::core::expr::interval::Interval;
 
 /// Index of a node in a [`Graph`].
 pub type NodeId = u32;

@@ -1,8 +1,13 @@
-//! The expression engine: parser with located errors, a hash-consed DAG with symbolic
-//! differentiation, and a batched bytecode evaluator for the hot loops.
+//! The expression language and its evaluation: `parse` (recursive descent, byte spans in
+//! every error), `graph` (the hash-consed DAG with constant folding and symbolic
+//! differentiation), `compile` (the batched bytecode evaluator for points) and [`interval`]
+//! (outward-rounded, decorated interval arithmetic over the same graph, for boxes). The
+//! graph keeps an interval enclosure of every folded constant, so `graph` and `interval`
+//! are one pair of modules, not two layers. This folder imports nothing else of the crate.
 
 mod compile;
 mod graph;
+pub mod interval;
 mod parse;
 
 pub use compile::{BATCH, Program, Scratch};

@@ -12,8 +12,8 @@ pub mod rk;
 
 use serde::Serialize;
 
-use super::measure::Norm;
-use super::system::{Evaluator, Field, System};
+use crate::core::model::measure::Norm;
+use crate::core::model::system::{Evaluator, Field, System};
 pub use rk::Integrator;
 use rk::Stepper;
 

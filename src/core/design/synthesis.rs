@@ -12,7 +12,7 @@
 //!
 //! The LP is solved on a coarse grid of S̄⁺ ∩ C_d plus the Σ points on its edges, the law is
 //! checked on a finer grid, violated points are added, and the LP is solved again; once the
-//! grid holds, the interval certificate ([`super::certify`]) may add a proved
+//! grid holds, the interval certificate ([`crate::core::verify::certify`]) may add a proved
 //! counterexample the same way. Condition 2 does not depend on u⁺: it is reported, not
 //! designed.
 
@@ -20,13 +20,13 @@ use std::collections::HashSet;
 
 use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, variable};
 
-use super::analysis::{self, ConditionsReport, sample_regions};
-use super::certify::{self, Certificate, CertifyOptions};
-use super::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
-use super::expr::{Graph, NodeId, Program};
-use super::measure::NormKind;
-use super::scenario::{Scenario, ScenarioError};
-use super::system::System;
+use crate::core::analysis::{self, ConditionsReport, sample_regions};
+use crate::core::design::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
+use crate::core::expr::{Graph, NodeId, Program};
+use crate::core::model::measure::NormKind;
+use crate::core::model::scenario::{Scenario, ScenarioError};
+use crate::core::model::system::System;
+use crate::core::verify::certify::{self, Certificate, CertifyOptions};
 
 /// The functions u⁺ is a combination of.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -436,7 +436,7 @@ impl<'a> Design<'a> {
     fn rows_at(
         &self,
         x: &[f64],
-        scratch: &mut super::expr::Scratch,
+        scratch: &mut crate::core::expr::Scratch,
         buf: &mut [f64],
         sigma_grad: Option<&[f64]>,
     ) -> PointRows {
@@ -504,7 +504,7 @@ impl<'a> Design<'a> {
         let n = self.n;
         let vals: Vec<f64> = a.iter().map(|l| l.value(theta)).collect();
         // The entries are already transformed by W: the plain measure of the same kind.
-        super::measure::mu_plain(self.sys.norm.kind, &vals, n)
+        crate::core::model::measure::mu_plain(self.sys.norm.kind, &vals, n)
     }
 }
 

@@ -3,7 +3,7 @@
 //!
 //! The measures are built as expressions — μ1 and μ∞ as the max over columns/rows of
 //! `a_jj + Σ|a_ij|` of W A W⁻¹, μ2 for n ≤ 2 by its closed form — and evaluated over boxes
-//! with outward-rounded, decorated interval arithmetic ([`super::interval`]); μ2 for n ≥ 3
+//! with outward-rounded, decorated interval arithmetic ([`crate::core::expr::interval`]); μ2 for n ≥ 3
 //! is enclosed from the interval symmetric part ([`sym_lambda_max`]: the midpoint's λmax
 //! proved by a congruence plus Weyl's bound, a Rayleigh quotient below). A box is
 //! *certified* when, everywhere in it:
@@ -35,10 +35,10 @@
 
 use web_time::Instant;
 
-use super::expr::{Graph, NodeId};
-use super::interval::{Decoration, Interval, IntervalProgram, Registers};
-use super::measure::{Norm, NormKind};
-use super::system::System;
+use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
+use crate::core::expr::{Graph, NodeId};
+use crate::core::model::measure::{Norm, NormKind};
+use crate::core::model::system::System;
 
 /// Budgets and tolerances of a certification run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -201,7 +201,7 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
                     let mut acc = at(j, j);
                     for i in (0..n).filter(|&i| i != j) {
                         let e = if col { at(i, j) } else { at(j, i) };
-                        let abs = graph.un(super::expr::Un::Abs, e);
+                        let abs = graph.un(crate::core::expr::Un::Abs, e);
                         acc = graph.add(acc, abs);
                     }
                     acc
@@ -231,7 +231,7 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
                     let hd2 = graph.powi(hd, 2);
                     let b2 = graph.powi(b, 2);
                     let r2 = graph.add(hd2, b2);
-                    let r = graph.un(super::expr::Un::Sqrt, r2);
+                    let r = graph.un(crate::core::expr::Un::Sqrt, r2);
                     (vec![graph.add(mean, r)], true)
                 }
                 _ => {
@@ -240,7 +240,7 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
                             let mut acc = at(i, i);
                             for j in (0..n).filter(|&j| j != i) {
                                 let s = sym(graph, i, j);
-                                let abs = graph.un(super::expr::Un::Abs, s);
+                                let abs = graph.un(crate::core::expr::Un::Abs, s);
                                 acc = graph.add(acc, abs);
                             }
                             acc
@@ -1703,7 +1703,7 @@ fn search_violations(
     rate: f64,
     cond2_by_construction: bool,
 ) -> Vec<Vec<f64>> {
-    use super::system::Loop;
+    use crate::core::model::system::Loop;
     let n = sys.n;
     let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
     if sampled.is_empty() {
@@ -1790,8 +1790,8 @@ pub fn certify(sys: &System, opts: &CertifyOptions) -> Result<Certificate, Certi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::measure::mu_plain;
-    use crate::core::scenario::Scenario;
+    use crate::core::model::measure::mu_plain;
+    use crate::core::model::scenario::Scenario;
 
     fn system(toml: &str) -> System {
         System::new(&Scenario::from_toml(toml).unwrap()).unwrap()

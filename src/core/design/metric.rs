@@ -12,11 +12,11 @@
 //! program solved again (a few rounds); the final check with the metric found says whether
 //! the conditions hold for the H it induces.
 
-use super::analysis::{ConditionsReport, check_conditions, sample_regions};
-use super::cone::{AffineRow, ConeProgram};
-use super::measure::Norm;
-use super::scenario::Scenario;
-use super::system::{Field, Loop, System};
+use crate::core::analysis::{ConditionsReport, check_conditions, sample_regions};
+use crate::core::design::cone::{AffineRow, ConeProgram};
+use crate::core::model::measure::Norm;
+use crate::core::model::scenario::Scenario;
+use crate::core::model::system::{Field, Loop, System};
 
 /// What the metric search found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -156,7 +156,7 @@ pub fn search_metric(sc: &Scenario, grid: usize) -> Result<MetricSearch, MetricE
             .plus
             .iter()
             .chain(&s.minus)
-            .map(|a| super::measure::mu2(a, 2))
+            .map(|a| crate::core::model::measure::mu2(a, 2))
             .fold(0.0f64, f64::max);
         let (mut lo, mut hi) = (
             (-10.0 * c_bar.abs().max(1.0)).min(-worst - 1.0),

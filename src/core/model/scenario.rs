@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::measure::{MeasureError, Norm, NormKind};
+use crate::core::model::measure::{MeasureError, Norm, NormKind};
 
 /// Errors loading or validating a scenario.
 #[derive(Debug, thiserror::Error)]
@@ -286,7 +286,7 @@ impl Scenario {
                 ));
             }
             if RESERVED.contains(&name.as_str())
-                || super::expr::FUNCTIONS.iter().any(|(f, _)| f == name)
+                || crate::core::expr::FUNCTIONS.iter().any(|(f, _)| f == name)
             {
                 return bad(format!(
                     "`{name}` is reserved (a constant or function name)"

@@ -17,7 +17,7 @@
 //! argument may be 0, and `atan2` on a box that may meet its cut {x ≤ 0, y = 0}: *defined*
 //! but possibly discontinuous. Pure Rust, so it builds for wasm32 (unlike inari).
 
-use super::expr::{Bin, Graph, Node, NodeId, Un};
+use crate::core::expr::{Bin, Graph, Node, NodeId, Un};
 
 /// A closed interval [lo, hi]; the whole line is (−∞, ∞).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,9 +1,9 @@
 //! A scenario compiled into evaluable pieces: F± = f + g u±, their Jacobians, the switching
 //! function H and its gradient.
 
-use super::expr::{Graph, NodeId, Program, Scope, Scratch};
-use super::measure::{Branch, Norm};
-use super::scenario::{Scenario, ScenarioError};
+use crate::core::expr::{Graph, NodeId, Program, Scope, Scratch};
+use crate::core::model::measure::{Branch, Norm};
+use crate::core::model::scenario::{Scenario, ScenarioError};
 
 /// Which vector field a Jacobian or measure refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -101,8 +101,8 @@ fn find_discontinuities(
     region: &[[f64; 2]],
     names: &[String],
 ) -> Vec<Discontinuity> {
-    use super::expr::{Bin, Node, Un};
-    use super::interval::{Interval, IntervalProgram, Registers};
+    use crate::core::expr::interval::{Interval, IntervalProgram, Registers};
+    use crate::core::expr::{Bin, Node, Un};
     let bx: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
     let mut regs = Registers::default();
     let enclose = |regs: &mut Registers, e: NodeId| {

@@ -4,16 +4,16 @@
 //! each face: on the face x_i = hi_i the active field has F_i ≤ 0, on x_i = lo_i it has
 //! F_i ≥ 0. The active field is F⁺ where H > 0 and F⁻ where H < 0; where a face meets Σ
 //! both must point inward (then so does every Filippov convex combination). Each face is
-//! checked by the same interval branch-and-bound as the conditions ([`super::certify`]),
+//! checked by the same interval branch-and-bound as the conditions ([`crate::core::verify::certify`]),
 //! with proved outward points as counterexamples.
 
 use web_time::Instant;
 
-use super::certify::{
+use crate::core::expr::interval::{Decoration, Interval};
+use crate::core::model::system::System;
+use crate::core::verify::certify::{
     Certifier, CertifyError, CertifyOptions, Enclosed, Enclosure, Verdict, max_of,
 };
-use super::interval::{Decoration, Interval};
-use super::system::System;
 
 /// A point on a face where the field provably points out of the box.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -51,7 +51,7 @@ pub fn check_invariance(
     let n = sys.n;
     let sym = sys.symbolic();
     let mut graph = sym.graph.clone();
-    let mut outputs = super::certify::switching_branches(&mut graph, sys)?;
+    let mut outputs = crate::core::verify::certify::switching_branches(&mut graph, sys)?;
     let nh = outputs.len();
     outputs.extend(sym.field_plus);
     outputs.extend(sym.field_minus);
@@ -304,7 +304,7 @@ pub fn largest_box(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::reference::shipped;
+    use crate::core::model::reference::shipped;
 
     #[test]
     fn example1_box_is_not_invariant_on_the_left_face() {
@@ -319,7 +319,7 @@ mod tests {
 
     #[test]
     fn a_contracting_linear_field_keeps_a_centred_box() {
-        let sc = crate::core::scenario::Scenario::from_toml(
+        let sc = crate::core::model::scenario::Scenario::from_toml(
             r#"
 states = ["x1", "x2"]
 f = ["-x1 + 0.5*x2", "-2*x2"]

@@ -7,9 +7,9 @@
 //! C_d, maximising the contracting fraction, with the mean clipped margin as a tie-breaker
 //! that guides the steps through flat regions. The Jacobians are evaluated once.
 
-use super::analysis::lerp;
-use super::measure::{NormKind, mu_plain};
-use super::system::{Loop, System};
+use crate::core::analysis::lerp;
+use crate::core::model::measure::{NormKind, mu_plain};
+use crate::core::model::system::{Loop, System};
 
 /// What the search found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -163,7 +163,7 @@ pub fn search_weights(sys: &System, grid: usize) -> Result<WeightSearch, WeightE
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::scenario::Scenario;
+    use crate::core::model::scenario::Scenario;
 
     #[test]
     fn weights_recover_contraction_of_a_skewed_linear_system() {

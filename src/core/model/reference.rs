@@ -1,41 +1,41 @@
 //! Reference problems with answers that can be re-derived by hand: each returns
 //! `(problem, exact_solution)`.
 
-use super::scenario::Scenario;
+use crate::core::model::scenario::Scenario;
 
 /// The scenario files shipped in `assets/scenarios/`, by file stem.
 pub const SHIPPED: &[(&str, &str)] = &[
     (
         "example1",
-        include_str!("../../assets/scenarios/example1.toml"),
+        include_str!("../../../assets/scenarios/example1.toml"),
     ),
     (
         "example1_disturbed",
-        include_str!("../../assets/scenarios/example1_disturbed.toml"),
+        include_str!("../../../assets/scenarios/example1_disturbed.toml"),
     ),
     (
         "example2",
-        include_str!("../../assets/scenarios/example2.toml"),
+        include_str!("../../../assets/scenarios/example2.toml"),
     ),
     (
         "damped_pendulum",
-        include_str!("../../assets/scenarios/damped_pendulum.toml"),
+        include_str!("../../../assets/scenarios/damped_pendulum.toml"),
     ),
     (
         "van_der_pol",
-        include_str!("../../assets/scenarios/van_der_pol.toml"),
+        include_str!("../../../assets/scenarios/van_der_pol.toml"),
     ),
     (
         "sliding_mode",
-        include_str!("../../assets/scenarios/sliding_mode.toml"),
+        include_str!("../../../assets/scenarios/sliding_mode.toml"),
     ),
     (
         "three_state",
-        include_str!("../../assets/scenarios/three_state.toml"),
+        include_str!("../../../assets/scenarios/three_state.toml"),
     ),
     (
         "weighted_norm",
-        include_str!("../../assets/scenarios/weighted_norm.toml"),
+        include_str!("../../../assets/scenarios/weighted_norm.toml"),
     ),
 ];
 

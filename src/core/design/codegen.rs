@@ -8,10 +8,10 @@
 
 use std::fmt::Write as _;
 
-use super::certify::mu_branches;
-use super::expr::{Bin, Graph, Node, NodeId, Scope, Un};
-use super::scenario::{Scenario, ScenarioError};
-use super::system::System;
+use crate::core::expr::{Bin, Graph, Node, NodeId, Scope, Un};
+use crate::core::model::scenario::{Scenario, ScenarioError};
+use crate::core::model::system::System;
+use crate::core::verify::certify::mu_branches;
 
 /// A target language.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -940,8 +940,8 @@ fn rust_source(
 }
 
 /// The header line for a certificate: its verdict, the rate and what it covers.
-pub fn certificate_note(c: &super::certify::Certificate) -> String {
-    use super::certify::Verdict;
+pub fn certificate_note(c: &crate::core::verify::certify::Certificate) -> String {
+    use crate::core::verify::certify::Verdict;
     match (&c.verdict, &c.counterexample) {
         (Verdict::Certified, _) => format!(
             "certificate: CERTIFIED on C_d at rate {} (interval branch-and-bound, {} boxes)",
@@ -1002,7 +1002,7 @@ mod tests {
 
     #[test]
     fn shared_subexpressions_are_one_local() {
-        let mut sc = crate::core::reference::shipped("example1");
+        let mut sc = crate::core::model::reference::shipped("example1");
         sc.u_plus = Some(vec!["sin(x1*x2) + sin(x1*x2)^2".into()]);
         let code = controller(&sc, Lang::C, &ControllerOptions::default()).unwrap();
         assert_eq!(code.matches("= sin(").count(), 1, "{code}");
@@ -1010,7 +1010,7 @@ mod tests {
 
     #[test]
     fn parameters_stay_named_constants() {
-        let mut sc = crate::core::reference::shipped("example1");
+        let mut sc = crate::core::model::reference::shipped("example1");
         sc.params.insert("k".into(), 10.0);
         sc.u_plus = Some(vec!["-k*x2".into()]);
         let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();

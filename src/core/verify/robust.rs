@@ -12,21 +12,21 @@
 //!   C_d (no rate at all where condition 3 cannot be proved in the band), and
 //!   [`measurement_margin`] tabulates it. A time-varying error is not covered.
 
-use super::certify::{
+use crate::core::expr::Graph;
+use crate::core::expr::interval::{Decoration, Interval};
+use crate::core::model::measure::NormKind;
+use crate::core::model::scenario::{DisturbanceSpec, Scenario};
+use crate::core::model::system::System;
+use crate::core::verify::certify::{
     Enclosed, Enclosure, max_of, mu_branches, switching_branches, weighted_vector,
 };
-use super::expr::Graph;
-use super::interval::{Decoration, Interval};
-use super::measure::NormKind;
-use super::scenario::{DisturbanceSpec, Scenario};
-use super::system::System;
 
 /// Why a robustness figure could not be computed.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustError {
     /// The automatic H is not available as expressions for this norm and size.
     #[error("{0}")]
-    Certify(#[from] super::certify::CertifyError),
+    Certify(#[from] crate::core::verify::certify::CertifyError),
     /// A disturbance on an input that does not exist.
     #[error("the disturbance's input `{0}` is not one of the scenario's inputs")]
     Input(String),
@@ -421,7 +421,7 @@ pub fn measurement_margin(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::reference::shipped;
+    use crate::core::model::reference::shipped;
 
     #[test]
     fn example1s_gain_is_the_norm_of_its_constant_column() {
@@ -493,8 +493,8 @@ x2 = [-1.0, 1.0]
         let (mut u0, mut u1) = ([0.0], [0.0]);
         for k in 0..200 {
             let x = [-10.0 + 0.1 * k as f64, 7.0 - 0.08 * k as f64];
-            a.input(crate::core::system::Field::Plus, &x, &mut u0);
-            b.input(crate::core::system::Field::Plus, &x, &mut u1);
+            a.input(crate::core::model::system::Field::Plus, &x, &mut u0);
+            b.input(crate::core::model::system::Field::Plus, &x, &mut u1);
             assert!((u1[0] - u0[0]).abs() <= 0.7 + 1e-12);
             assert_eq!(a.h_value(&x), b.h_value(&x), "H is the nominal one");
         }

@@ -324,7 +324,7 @@ impl Norm {
                             if m[e].abs() <= 1e-9 * top.abs().max(1.0) && dm[e] != 0.0 {
                                 branch.ambiguous = true;
                             }
-                            s += super::expr::sign(m[e]) * dm[e];
+                            s += crate::core::expr::sign(m[e]) * dm[e];
                         }
                     }
                     s

@@ -1,0 +1,347 @@
+//! The three conditions of Theorem 3 checked on a grid of C_d and at Σ points found by
+//! bisection on its edges (evidence, not a proof: `verify` proves).
+
+use super::grid::lerp;
+use super::sigma::{Region, classify, sigma_on_edge};
+use crate::core::model::system::{Field, Loop, System};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// One condition's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionResult {
+    /// 1, 2 or 3.
+    pub id: u8,
+    /// Whether it holds at every checked point.
+    pub holds: bool,
+    /// The worst value (largest μ for 1 and 2, largest |μ| for 3); None if no point was checked.
+    pub worst: Option<f64>,
+    /// Where the worst value is attained.
+    pub at: Option<Vec<f64>>,
+    /// How many points were checked.
+    pub points: usize,
+    /// Points where the value is NaN/inf (division by zero etc.).
+    pub undefined: usize,
+    /// The first undefined point.
+    pub undefined_at: Option<Vec<f64>>,
+    /// The limit the worst value is compared against (−c̄ for 1 and 2, 0 for 3).
+    pub limit: f64,
+}
+
+/// The three conditions of Theorem 3 over C_d.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionsReport {
+    /// All three hold.
+    pub holds: bool,
+    /// c = min(c1, c2) with c_i = −max μ over the set (None when both sets are empty).
+    pub rate: Option<f64>,
+    /// Conditions 1, 2, 3.
+    pub conditions: Vec<ConditionResult>,
+    /// Norm used.
+    pub norm: String,
+    /// The desired rate c̄.
+    pub c_bar: f64,
+    /// Grid points per axis.
+    pub grid: usize,
+    /// Number of Σ points located.
+    pub sigma_points: usize,
+    /// Σ points where the automatic H has two active branches (or a |·| kink).
+    pub ambiguous_branch_points: usize,
+    /// Σ points where ∇H vanishes (|∇H|·diam C_d ≤ 1e-8·max|H|): 0 is not a regular value
+    /// of H there, the theorem does not apply, and the check fails.
+    pub singular_sigma_points: usize,
+    /// The first such point.
+    pub singular_at: Option<Vec<f64>>,
+    /// Where f, g, u± or H may jump in C_d: the theorem needs them C¹, the check fails.
+    pub discontinuities: Vec<crate::core::model::system::Discontinuity>,
+}
+
+struct Acc {
+    worst: f64,
+    at: Option<Vec<f64>>,
+    points: usize,
+    undefined: usize,
+    undefined_at: Option<Vec<f64>>,
+}
+
+impl Acc {
+    fn new() -> Self {
+        Self {
+            worst: f64::NEG_INFINITY,
+            at: None,
+            points: 0,
+            undefined: 0,
+            undefined_at: None,
+        }
+    }
+    fn push(&mut self, v: f64, x: &[f64]) {
+        self.points += 1;
+        if !v.is_finite() {
+            self.undefined += 1;
+            if self.undefined_at.is_none() {
+                self.undefined_at = Some(x.to_vec());
+            }
+        } else if v > self.worst {
+            self.worst = v;
+            self.at = Some(x.to_vec());
+        }
+    }
+    fn merge(mut self, o: Acc) -> Acc {
+        self.points += o.points;
+        self.undefined += o.undefined;
+        if self.undefined_at.is_none() {
+            self.undefined_at = o.undefined_at;
+        }
+        if o.worst > self.worst {
+            self.worst = o.worst;
+            self.at = o.at;
+        }
+        self
+    }
+    /// The condition's result: it holds when every point was defined and `within` accepts
+    /// the worst value.
+    fn result(self, id: u8, limit: f64, within: impl FnOnce(f64) -> bool) -> ConditionResult {
+        let worst = self.at.as_ref().map(|_| self.worst);
+        let ok_value = worst.is_none_or(within);
+        ConditionResult {
+            id,
+            holds: ok_value && self.undefined == 0,
+            worst,
+            at: self.at,
+            points: self.points,
+            undefined: self.undefined,
+            undefined_at: self.undefined_at,
+            limit,
+        }
+    }
+}
+
+/// The axes of the C_d grid: states with a `[region]` range are sampled, the others fixed.
+fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
+    let sc = &sys.scenario;
+    let (ax, ay) = sc.view_axes();
+    let sampled: Vec<usize> = (0..sys.n)
+        .filter(|&i| sc.has_range(i) || i == ax || i == ay)
+        .collect();
+    let d = sampled.len().max(1);
+    let max_total = 4.0e6f64;
+    let per = grid
+        .min(max_total.powf(1.0 / d as f64).floor() as usize)
+        .max(2);
+    (0..sys.n)
+        .map(|i| {
+            if sampled.contains(&i) {
+                let r = sc.range(i);
+                (0..per).map(|k| lerp(r, k, per)).collect()
+            } else {
+                vec![sc.fixed_value(i)]
+            }
+        })
+        .collect()
+}
+
+/// Checks the three conditions of Theorem 3 on a grid over C_d (states without a range are
+/// held at their `[view] fixed` value) and at Σ points found by bisection on grid edges.
+pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
+    let n = sys.n;
+    let axes = grid_axes(sys, grid);
+    let dims: Vec<usize> = axes.iter().map(Vec::len).collect();
+    let total: usize = dims.iter().product();
+    let c_bar = sys.c_bar;
+    let tol = 1e-9 * c_bar.abs().max(1.0);
+    let index_to_state = |mut idx: usize| -> (Vec<f64>, Vec<usize>) {
+        let mut x = vec![0.0; n];
+        let mut ix = vec![0; n];
+        for i in 0..n {
+            ix[i] = idx % dims[i];
+            idx /= dims[i];
+            x[i] = axes[i][ix[i]];
+        }
+        (x, ix)
+    };
+    // Pass 1: grid points. Also collect Σ crossings along each axis edge.
+    let chunk = 4096;
+    let nchunks = total.div_ceil(chunk);
+    let results: Vec<(Acc, Acc, Vec<Vec<f64>>, f64)> = (0..nchunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut ev = sys.evaluator();
+            let mut a1 = Acc::new();
+            let mut a2 = Acc::new();
+            let mut sigma = Vec::new();
+            let mut h_max = 0.0f64;
+            let mut j = vec![0.0; n * n];
+            for idx in c * chunk..((c + 1) * chunk).min(total) {
+                let (x, ix) = index_to_state(idx);
+                let h = ev.h_value(&x);
+                if h.is_finite() {
+                    h_max = h_max.max(h.abs());
+                }
+                let scale = 1.0;
+                let region = classify(h, scale);
+                if matches!(region, Region::SPlus | Region::Sigma | Region::Undefined) {
+                    ev.jacobian(Loop::Plus, &x, &mut j);
+                    let v = if region == Region::Undefined {
+                        f64::NAN
+                    } else {
+                        sys.norm.mu(&j, n)
+                    };
+                    a1.push(v, &x);
+                }
+                if matches!(region, Region::SMinus | Region::Sigma | Region::Undefined) {
+                    ev.jacobian(Loop::Minus, &x, &mut j);
+                    let v = if region == Region::Undefined {
+                        f64::NAN
+                    } else {
+                        sys.norm.mu(&j, n)
+                    };
+                    a2.push(v, &x);
+                }
+                if region == Region::Sigma {
+                    sigma.push(x.clone());
+                }
+                if !h.is_finite() {
+                    continue;
+                }
+                // Edges to the next point along each sampled axis.
+                for i in 0..n {
+                    if ix[i] + 1 >= dims[i] {
+                        continue;
+                    }
+                    let mut y = x.clone();
+                    y[i] = axes[i][ix[i] + 1];
+                    if let Some(p) = sigma_on_edge(&mut ev, &x, &y, h) {
+                        sigma.push(p);
+                    }
+                }
+            }
+            (a1, a2, sigma, h_max)
+        })
+        .collect();
+    let mut a1 = Acc::new();
+    let mut a2 = Acc::new();
+    let mut sigma = Vec::new();
+    let mut h_max = 0.0f64;
+    for (x1, x2, s, hm) in results {
+        a1 = a1.merge(x1);
+        a2 = a2.merge(x2);
+        sigma.extend(s);
+        h_max = h_max.max(hm);
+    }
+    let diameter = axes
+        .iter()
+        .map(|a| (a[a.len() - 1] - a[0]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
+    let singular_grad = 1e-8 * h_max.max(1.0) / diameter;
+    // Pass 2: Σ points count for both closures, and condition 3.
+    let sigma_results: Vec<SigmaAcc> = sigma
+        .par_chunks(256)
+        .map(|pts| {
+            let mut ev = sys.evaluator();
+            let (mut b1, mut b2, mut b3) = (Acc::new(), Acc::new(), Acc::new());
+            let mut ambiguous = 0;
+            let mut worst_rel = 0.0f64;
+            let mut singular: (usize, Option<Vec<f64>>) = (0, None);
+            let mut j = vec![0.0; n * n];
+            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+            let mut u = vec![0.0; sys.m];
+            let mut grad = vec![0.0; n];
+            let mut outer = vec![0.0; n * n];
+            for x in pts {
+                ev.jacobian(Loop::Plus, x, &mut j);
+                b1.push(sys.norm.mu(&j, n), x);
+                ev.jacobian(Loop::Minus, x, &mut j);
+                b2.push(sys.norm.mu(&j, n), x);
+                ev.field(Field::Plus, x, &mut fp, &mut u);
+                ev.field(Field::Minus, x, &mut fm, &mut u);
+                if ev.grad_h(x, &mut grad) {
+                    ambiguous += 1;
+                }
+                let grad_norm = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if grad_norm <= singular_grad {
+                    singular.0 += 1;
+                    singular.1.get_or_insert_with(|| x.clone());
+                }
+                for r in 0..n {
+                    for c in 0..n {
+                        outer[r * n + c] = (fp[r] - fm[r]) * grad[c];
+                    }
+                }
+                let mu3 = sys.norm.mu(&outer, n);
+                let scale = sys.norm.induced_norm(&outer, n).max(1e-300);
+                // The value reported is |μ| itself; the test is relative to the size of the
+                // jump matrix, so that it is scale-free.
+                if mu3.is_finite() {
+                    b3.push(mu3.abs(), x);
+                    worst_rel = worst_rel.max(mu3.abs() / scale.max(1.0));
+                } else {
+                    b3.push(f64::NAN, x);
+                }
+            }
+            SigmaAcc {
+                plus: b1,
+                minus: b2,
+                cond3: b3,
+                worst_rel,
+                ambiguous,
+                singular,
+            }
+        })
+        .collect();
+    let mut a3 = Acc::new();
+    let mut ambiguous = 0;
+    let mut worst_rel = 0.0f64;
+    let (mut singular_sigma_points, mut singular_at) = (0, None);
+    for r in sigma_results {
+        a1 = a1.merge(r.plus);
+        a2 = a2.merge(r.minus);
+        a3 = a3.merge(r.cond3);
+        ambiguous += r.ambiguous;
+        worst_rel = worst_rel.max(r.worst_rel);
+        singular_sigma_points += r.singular.0;
+        singular_at = singular_at.or(r.singular.1);
+    }
+    let c1 = a1.at.as_ref().map(|_| -a1.worst);
+    let c2 = a2.at.as_ref().map(|_| -a2.worst);
+    let rate = match (c1, c2) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (Some(a), None) | (None, Some(a)) => Some(a),
+        (None, None) => None,
+    };
+    let sigma_points = a3.points;
+    let r1 = a1.result(1, -c_bar, |w| w <= -c_bar + tol);
+    let r2 = a2.result(2, -c_bar, |w| w <= -c_bar + tol);
+    // Condition 3 is judged relative to the jump's size (worst_rel), |μ| itself is reported.
+    let r3 = a3.result(3, 0.0, |_| worst_rel <= 1e-9);
+    let discontinuities = sys.discontinuities().to_vec();
+    ConditionsReport {
+        holds: r1.holds
+            && r2.holds
+            && r3.holds
+            && singular_sigma_points == 0
+            && discontinuities.is_empty(),
+        rate,
+        conditions: vec![r1, r2, r3],
+        norm: sys.norm.kind.as_str().to_string(),
+        c_bar,
+        grid: dims.iter().copied().max().unwrap_or(0),
+        sigma_points,
+        ambiguous_branch_points: ambiguous,
+        singular_sigma_points,
+        singular_at,
+        discontinuities,
+    }
+}
+
+/// What one chunk of Σ points contributes to the conditions.
+struct SigmaAcc {
+    plus: Acc,
+    minus: Acc,
+    cond3: Acc,
+    /// Largest |μ3| relative to the jump matrix's size.
+    worst_rel: f64,
+    ambiguous: usize,
+    singular: (usize, Option<Vec<f64>>),
+}

@@ -1,0 +1,22 @@
+//! Analysis over grids: what the sampled state space says (evidence for the eye and for
+//! the design loop; proofs live in [`crate::core::verify`]).
+//!
+//! - [`grid`] — the 2-D [`Slice`] and μ/H maps over it;
+//! - [`sigma`] — S⁺/S⁻/Σ classification, area fractions, Σ polylines and Σ points;
+//! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
+//! - [`sampling`] — the report at one point and region-sorted samples of C_d.
+//!
+//! Imports [`crate::core::expr`] and [`crate::core::model`] only; never `design`, `verify`
+//! or `sim` (checked by the layering test).
+
+pub mod conditions;
+pub mod grid;
+pub mod sampling;
+pub mod sigma;
+
+pub use conditions::{ConditionResult, ConditionsReport, check_conditions};
+pub use grid::{Grid, Slice, h_map, lerp, mu_map, mu_row};
+pub use sampling::{PointReport, RegionSamples, measure_at, sample_regions};
+pub use sigma::{
+    Fractions, Region, bisect_sigma, classify, fractions, sigma_on_edge, sigma_polylines,
+};
