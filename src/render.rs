@@ -394,7 +394,7 @@ pub fn render_with(
     for &view in &views {
         if view == View::Certificate && pg.model.design.certificate.is_none() {
             pg.design.time_limit_secs = opts.certify_secs;
-            pg.design_action(crate::ui::design::DesignAction::Certify, &platform);
+            pg.design_action(crate::ui::views::design::DesignAction::Certify, &platform);
             while pg.model.design.certifier.is_some() {
                 pg.poll(&platform);
             }
@@ -549,7 +549,7 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
         }
         View::Phase | View::Time => {
             if let Some(p) = pg.model.pair() {
-                s = crate::ui::pairs::trajectory_csv(p);
+                s = crate::ui::views::pairs::trajectory_csv(p);
             }
         }
         View::Decay => {

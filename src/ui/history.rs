@@ -2,7 +2,7 @@
 //! as the system. Undo first drops an edit that is still waiting to be adopted, then steps
 //! back through adopted states; loading a preset or opening a file is a step too.
 
-use super::editor::SystemEditor;
+use super::views::editor::SystemEditor;
 
 /// The adopted editor states (as JSON, so that comparing and storing them is cheap).
 #[derive(Debug, Default)]

@@ -315,7 +315,7 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
     out.push_str("<h2>Robustness margins</h2>");
     match pg.model.pair().and_then(|p| p.disturbed.as_ref()) {
         Some(d) => {
-            let _ = write!(out, "<p>{}</p>", esc(&super::decay::disturbance_summary(d)));
+            let _ = write!(out, "<p>{}</p>", esc(&super::views::decay::disturbance_summary(d)));
             if c.verdict != certify::Verdict::Certified {
                 out.push_str("<p class=\"fail\">The conditions are not certified, so this tube is not promised.</p>");
             }

@@ -497,8 +497,10 @@ fn typed_pairs_are_kept_listed_hidden_and_deleted_with_time_plots_and_csv() {
     }
     // Hide the first pair, then delete it.
     let first = h.state().model.pairs.list[0].id;
-    h.state_mut()
-        .pair_action(contraction_lab::ui::pairs::PairAction::Toggle(first), &*rec);
+    h.state_mut().pair_action(
+        contraction_lab::ui::views::pairs::PairAction::Toggle(first),
+        &*rec,
+    );
     assert!(!h.state().model.pairs.list[0].visible);
     h.get_all_by_label("delete").next().unwrap().click();
     h.run_steps(1);
@@ -511,7 +513,7 @@ fn typed_pairs_are_kept_listed_hidden_and_deleted_with_time_plots_and_csv() {
 fn a_backward_pair_runs_to_negative_times() {
     let (mut h, rec) = recording_harness();
     h.state_mut().pair_action(
-        contraction_lab::ui::pairs::PairAction::Add {
+        contraction_lab::ui::views::pairs::PairAction::Add {
             x0: vec![0.5, 1.0],
             y0: vec![1.0, 1.5],
             backward: true,
@@ -863,7 +865,7 @@ fn a_constant_map_says_so_instead_of_a_blank_plot() {
 #[test]
 fn the_certificate_overlay_lets_the_map_show_through_and_its_marker_reads_on_it() {
     use contraction_lab::core::model::reference::shipped;
-    use contraction_lab::ui::heatmap::{COUNTEREXAMPLE, boxes_image};
+    use contraction_lab::ui::views::heatmap::{COUNTEREXAMPLE, boxes_image};
     let mut sc = shipped("example1");
     sc.u_plus = Some(vec!["-5*x2".into()]);
     let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();

@@ -5,14 +5,14 @@
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
 
-use super::plotctl::PlotState;
+use crate::ui::plotctl::PlotState;
 
 use std::sync::Arc;
 
-use super::Model;
-use super::compute::closed_field;
 use crate::core::model::system::Field;
 use crate::core::sim::{EventKind, Mode, Trajectory};
+use crate::ui::Model;
+use crate::ui::compute::closed_field;
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -134,7 +134,7 @@ impl PhaseView {
         let sys = Arc::clone(&an.system);
         let names = &sys.scenario.states;
         if !figure {
-            super::stale_marker(ui, model, &sys);
+            crate::ui::stale_marker(ui, model, &sys);
         }
         let slice = an.slice.clone();
         let (ax, ay) = (slice.ax, slice.ay);
@@ -188,9 +188,9 @@ impl PhaseView {
         }
         let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
-        let ink = super::ink(ui.visuals());
+        let ink = crate::ui::ink(ui.visuals());
         // Every visible pair of this system, in its list colours.
-        let pairs: Vec<(usize, super::PairResult)> = model
+        let pairs: Vec<(usize, crate::ui::PairResult)> = model
             .pairs
             .list
             .iter()
@@ -331,7 +331,7 @@ impl PhaseView {
         }
         self.plot.shown(*resp.transform.bounds());
         if let Some(pr) = model.pair().filter(|p| Arc::ptr_eq(&p.system, &sys)) {
-            ui.label(super::plain(&format!(
+            ui.label(crate::ui::plain(&format!(
                 "selected pair: x: {} · y: {}",
                 pr.x.termination.message, pr.y.termination.message
             )));

@@ -8,7 +8,7 @@ use crate::core::design::weights::WeightSearch;
 use crate::core::verify::certify::{Certificate, Certifier, Verdict};
 use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
-use super::{Model, plain};
+use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
 #[derive(Debug, Clone, serde::Deserialize, serde::Serialize)]
@@ -164,7 +164,7 @@ impl DesignView {
                 }
                 ui.label(format!(
                     "effort {} ({}) · {} points ({} on Sigma) · {} round(s)",
-                    super::number_short(s.effort),
+                    crate::ui::number_short(s.effort),
                     s.objective.as_str(),
                     s.constraint_points,
                     s.sigma_points,
@@ -247,7 +247,7 @@ impl DesignView {
                     .region
                     .iter()
                     // Exact: a rounded side could claim more than was certified.
-                    .map(|r| format!("[{}, {}]", super::number(r[0]), super::number(r[1])))
+                    .map(|r| format!("[{}, {}]", crate::ui::number(r[0]), crate::ui::number(r[1])))
                     .collect();
                 ui.label(format!("certified on {}", sides.join(" x ")));
                 match b
@@ -301,12 +301,12 @@ impl DesignView {
                     "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {}",
                     w.weights
                         .iter()
-                        .map(|v| super::number(*v))
+                        .map(|v| crate::ui::number(*v))
                         .collect::<Vec<_>>()
                         .join(", "),
                     100.0 * w.fraction_before,
                     100.0 * w.fraction_after,
-                    super::number_short(w.area_gained)
+                    crate::ui::number_short(w.area_gained)
                 ));
             }
             Some(Err(e)) => {
@@ -328,14 +328,14 @@ impl DesignView {
                 for (eta, rate) in &m.table {
                     ui.label(format!(
                         "η = {}: rate ≥ {}",
-                        super::number_short(*eta),
-                        super::number_short(*rate)
+                        crate::ui::number_short(*eta),
+                        crate::ui::number_short(*rate)
                     ));
                 }
                 ui.label(format!(
                     "largest η keeping rate {}: {}",
-                    super::number_short(m.required_rate),
-                    super::number_short(m.eta_max)
+                    crate::ui::number_short(m.required_rate),
+                    crate::ui::number_short(m.eta_max)
                 ));
             }
             Some(Err(e)) => {
@@ -358,7 +358,8 @@ fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
             };
             ui.colored_label(
                 colour,
-                egui::RichText::new(format!("{text} at rate {}", super::number(c.rate))).strong(),
+                egui::RichText::new(format!("{text} at rate {}", crate::ui::number(c.rate)))
+                    .strong(),
             );
             ui.label(format!(
                 "{} certified, {} undecided, {} counterexample boxes · {:.0}% of C_d · {:.2} s",
@@ -374,11 +375,11 @@ fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
                     "condition {} fails at ({}): mu >= {} > {}",
                     x.condition,
                     x.x.iter()
-                        .map(|v| super::number(*v))
+                        .map(|v| crate::ui::number(*v))
                         .collect::<Vec<_>>()
                         .join(", "),
-                    super::number(x.mu_lower),
-                    super::number(x.limit)
+                    crate::ui::number(x.mu_lower),
+                    crate::ui::number(x.limit)
                 ));
             }
             for n in &c.notes {

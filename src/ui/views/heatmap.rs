@@ -6,12 +6,12 @@ use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint,
 
 use std::sync::Arc;
 
-use super::Model;
-use super::colormap::{self, UNDEFINED, diverging};
-use super::compute::Analysis;
-use super::plotctl::PlotState;
 use crate::core::analysis::{Grid, PointReport, Slice, h_map, measure_at, mu_map};
 use crate::core::model::system::{Loop, System};
+use crate::ui::Model;
+use crate::ui::colormap::{self, UNDEFINED, diverging};
+use crate::ui::compute::Analysis;
+use crate::ui::plotctl::PlotState;
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -164,7 +164,7 @@ impl HeatmapView {
         // system is shown once its analysis arrives).
         let sys = Arc::clone(&an.system);
         if !figure {
-            super::stale_marker(ui, model, &sys);
+            crate::ui::stale_marker(ui, model, &sys);
         }
         let (rx, ry) = (
             sys.scenario.range(an.slice.ax),
@@ -175,7 +175,7 @@ impl HeatmapView {
         if let Some(v) = self.constant {
             ui.label(format!(
                 "the map is constant: μ = {} over the whole window",
-                super::number(v)
+                crate::ui::number(v)
             ));
         }
         self.colour(ui.ctx(), &an);
@@ -242,7 +242,7 @@ impl HeatmapView {
         };
         let title = format!(
             "{what}: blue below −c_bar = {} (S-), red above (S+)",
-            super::number(-sys.c_bar)
+            crate::ui::number(-sys.c_bar)
         );
         if figure {
             ui.strong(title);
@@ -442,7 +442,7 @@ impl HeatmapView {
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let slice = &an.slice;
-        let ink = super::ink(ui.visuals());
+        let ink = crate::ui::ink(ui.visuals());
         let largest = model
             .design
             .largest
@@ -722,7 +722,7 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
         egui::Stroke::new(1.0, text_color),
         egui::StrokeKind::Outside,
     );
-    let label = |v: f64| super::number_short(v - c_bar);
+    let label = |v: f64| crate::ui::number_short(v - c_bar);
     text(
         egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0),
         "μ  (S+ red)".into(),
@@ -750,7 +750,7 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
     );
     text(
         egui::pos2(bar.max.x + 3.0, mid),
-        format!("−c_bar\n= {}", super::number_short(-c_bar)),
+        format!("−c_bar\n= {}", crate::ui::number_short(-c_bar)),
     );
     text(
         egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0),

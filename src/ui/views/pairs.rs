@@ -6,9 +6,9 @@ use std::sync::Arc;
 
 use egui::Color32;
 
-use super::Model;
 use crate::core::model::system::System;
 use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
+use crate::ui::Model;
 
 /// A simulated pair, closed loop and open loop.
 #[derive(Debug, Clone)]
@@ -286,12 +286,12 @@ pub fn trajectory_csv(p: &PairResult) -> String {
     out.push('\n');
     let rows = p.x.t.len().min(p.y.t.len());
     for i in 0..rows {
-        let mut row = vec![super::number(p.x.t[i])];
+        let mut row = vec![crate::ui::number(p.x.t[i])];
         for (tr, h) in [(&p.x, &p.h[0]), (&p.y, &p.h[1])] {
             row.push(format!("{:?}", tr.modes[i]).to_lowercase());
-            row.extend(tr.states[i].iter().map(|v| super::number(*v)));
-            row.extend(tr.u[i].iter().map(|v| super::number(*v)));
-            row.push(super::number(h[i]));
+            row.extend(tr.states[i].iter().map(|v| crate::ui::number(*v)));
+            row.extend(tr.u[i].iter().map(|v| crate::ui::number(*v)));
+            row.push(crate::ui::number(h[i]));
         }
         out.push_str(&row.join(","));
         out.push('\n');
@@ -413,7 +413,7 @@ impl PairsView {
                 (0..n)
                     .map(|i| {
                         v.and_then(|v| v.get(i))
-                            .map_or("0".into(), |x| super::number(*x))
+                            .map_or("0".into(), |x| crate::ui::number(*x))
                     })
                     .collect()
             };
@@ -500,7 +500,7 @@ fn pair_row_ui(ui: &mut egui::Ui, model: &Model, k: usize, p: &Pair) -> Option<P
         }
         let fmt = |v: &[f64]| {
             v.iter()
-                .map(|x| super::number(*x))
+                .map(|x| crate::ui::number(*x))
                 .collect::<Vec<_>>()
                 .join(", ")
         };

@@ -7,9 +7,9 @@ use std::sync::Arc;
 use egui::Color32;
 use egui_plot::{HLine, Legend, Line, LineStyle, Plot, VLine};
 
-use super::Model;
 use super::pairs::{PairResult, colours};
 use crate::core::sim::{EventKind, Mode, Trajectory};
+use crate::ui::Model;
 
 /// Sliding, as in the phase portrait.
 const SLIDING: Color32 = Color32::from_rgb(255, 140, 0);
@@ -143,7 +143,7 @@ impl TimeView {
 pub fn pair_title(p: &PairResult) -> String {
     let fmt = |v: &[f64]| {
         v.iter()
-            .map(|x| super::number(*x))
+            .map(|x| crate::ui::number(*x))
             .collect::<Vec<_>>()
             .join(", ")
     };

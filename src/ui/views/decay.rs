@@ -4,7 +4,7 @@
 use egui::Color32;
 use egui_plot::{Legend, Line, LineStyle, Plot, VLine};
 
-use super::Model;
+use crate::ui::Model;
 
 /// Decay-plot settings.
 #[derive(Default, serde::Deserialize, serde::Serialize)]
@@ -39,7 +39,7 @@ impl DecayView {
             return;
         };
         if !figure {
-            super::stale_marker(ui, model, &pair.system);
+            crate::ui::stale_marker(ui, model, &pair.system);
         }
         let (dist, bound) = &pair.closed;
         let norm = format!(
@@ -61,9 +61,14 @@ impl DecayView {
                 ui.checkbox(&mut self.hide_open_loop, "hide open loop");
             }
         });
-        let fitted = bound.fitted_rate.map_or("—".into(), super::number_short);
+        let fitted = bound
+            .fitted_rate
+            .map_or("—".into(), crate::ui::number_short);
         let violation = match bound.violated_at {
-            Some(t) => format!("bound violated first at t = {} s", super::number_short(t)),
+            Some(t) => format!(
+                "bound violated first at t = {} s",
+                crate::ui::number_short(t)
+            ),
             None => "bound holds at every sample".into(),
         };
         if pair.backward {
@@ -71,8 +76,8 @@ impl DecayView {
         } else {
             ui.label(format!(
                 "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
-                super::number(bound.k),
-                super::number(bound.c)
+                crate::ui::number(bound.k),
+                crate::ui::number(bound.c)
             ));
         }
         // Other visible pairs of the same system: their switched distance, thinner.
@@ -95,7 +100,7 @@ impl DecayView {
             .collect();
         let backward = pair.backward;
         let disturbed = pair.disturbed.as_ref().map(|d| {
-            ui.label(super::plain(&disturbance_summary(d)));
+            ui.label(crate::ui::plain(&disturbance_summary(d)));
             let fails = model.analysis.as_ref().is_some_and(|a| {
                 std::sync::Arc::ptr_eq(&a.system, &pair.system) && !a.conditions.holds
             });
@@ -191,17 +196,17 @@ impl DecayView {
 /// What the disturbance tube says, in one line.
 pub fn disturbance_summary(d: &super::pairs::DisturbedPair) -> String {
     let verdict = match (d.outside_at, d.left_cd_at) {
-        (Some(t), _) => format!("OUTSIDE the tube at t = {} s", super::number_short(t)),
+        (Some(t), _) => format!("OUTSIDE the tube at t = {} s", crate::ui::number_short(t)),
         (None, Some(t)) => format!(
             "inside the tube until it left C_d at t = {} s (no promise beyond)",
-            super::number_short(t)
+            crate::ui::number_short(t)
         ),
         (None, None) => "inside the tube at every sample".into(),
     };
     format!(
         "disturbance |w| ≤ {} (G = sup|g_w| ≤ {}): tube radius → w̄G/c = {}; the disturbed pair is {verdict}",
-        super::number(d.bound),
-        super::number_short(d.gain),
-        super::number_short(d.bound * d.gain / d.rate)
+        crate::ui::number(d.bound),
+        crate::ui::number_short(d.gain),
+        crate::ui::number_short(d.bound * d.gain / d.rate)
     )
 }

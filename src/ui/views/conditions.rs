@@ -2,7 +2,7 @@
 //! worst point with a jump to the heatmap), the rate c, and the control effort of the
 //! switched law against a continuous one.
 
-use super::Model;
+use crate::ui::Model;
 
 /// Conditions-panel settings.
 #[derive(Default, serde::Deserialize, serde::Serialize)]
@@ -23,7 +23,7 @@ impl ConditionsView {
             ui.spinner();
             return None;
         };
-        super::stale_marker(ui, model, &an.system);
+        crate::ui::stale_marker(ui, model, &an.system);
         let r = &an.conditions;
         let mut jump = None;
         let ok = egui::Color32::from_rgb(0, 140, 60);
@@ -58,8 +58,8 @@ impl ConditionsView {
                     } else {
                         format!(
                             "worst μ {} (limit {}) over {} points",
-                            super::number_short(w),
-                            super::number(c.limit),
+                            crate::ui::number_short(w),
+                            crate::ui::number(c.limit),
                             c.points
                         )
                     };
@@ -72,7 +72,7 @@ impl ConditionsView {
             if let Some(at) = &c.at {
                 let txt = at
                     .iter()
-                    .map(|v| super::number_short(*v))
+                    .map(|v| crate::ui::number_short(*v))
                     .collect::<Vec<_>>()
                     .join(", ");
                 if ui.button(format!("worst at ({txt}) -> show")).clicked() {
@@ -91,13 +91,16 @@ impl ConditionsView {
         }
         ui.separator();
         match r.rate {
-            Some(c) => ui.label(format!("rate c = min(c₁, c₂) = {}", super::number_short(c))),
+            Some(c) => ui.label(format!(
+                "rate c = min(c₁, c₂) = {}",
+                crate::ui::number_short(c)
+            )),
             None => ui.label("rate: no points"),
         };
         if r.singular_sigma_points > 0 {
             ui.colored_label(
                 bad,
-                super::plain(&format!(
+                crate::ui::plain(&format!(
                     "FAIL: ∇H vanishes at {} Σ point(s), first at {:?}: 0 is not a regular value of H, the theorem does not apply",
                     r.singular_sigma_points,
                     r.singular_at.clone().unwrap_or_default()
@@ -105,7 +108,7 @@ impl ConditionsView {
             );
         }
         for d in &r.discontinuities {
-            ui.colored_label(bad, super::plain(&format!("FAIL: {d}")));
+            ui.colored_label(bad, crate::ui::plain(&format!("FAIL: {d}")));
         }
         if r.ambiguous_branch_points > 0 {
             ui.label(format!(
@@ -127,16 +130,16 @@ impl ConditionsView {
             };
             ui.label(format!(
                 "switched: {}",
-                super::number_short(p.effort_switched)
+                crate::ui::number_short(p.effort_switched)
             ));
             ui.label(format!(
                 "{cont_name}: {}",
-                super::number_short(p.effort_continuous)
+                crate::ui::number_short(p.effort_continuous)
             ));
             if p.effort_continuous > 0.0 {
                 ui.label(format!(
                     "switched / continuous = {}",
-                    super::number_short(p.effort_switched / p.effort_continuous)
+                    crate::ui::number_short(p.effort_switched / p.effort_continuous)
                 ));
             }
         }

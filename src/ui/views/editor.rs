@@ -376,12 +376,12 @@ impl SystemEditor {
                 )
                 .changed();
         } else if !self.description.is_empty() {
-            ui.label(super::plain(&self.description));
+            ui.label(crate::ui::plain(&self.description));
         }
         if let Some(e) = &self.error
             && e.field.is_empty()
         {
-            ui.colored_label(ui.visuals().error_fg_color, super::plain(&e.message));
+            ui.colored_label(ui.visuals().error_fg_color, crate::ui::plain(&e.message));
         }
         ui.horizontal(|ui| {
             let l = ui.label("states");
@@ -587,7 +587,7 @@ impl SystemEditor {
 
 fn join(v: &[f64]) -> String {
     v.iter()
-        .map(|x| super::number(*x))
+        .map(|x| crate::ui::number(*x))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -612,7 +612,7 @@ fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
 /// Shows an error message with the offending span of `text` highlighted.
 pub fn error_with_span_ui(ui: &mut egui::Ui, text: &str, e: &FieldError) {
     let err = ui.visuals().error_fg_color;
-    ui.colored_label(err, super::plain(&e.message));
+    ui.colored_label(err, crate::ui::plain(&e.message));
     if let Some(span) = &e.span {
         let start = span.start.min(text.len());
         let end = span.end.clamp(start, text.len());

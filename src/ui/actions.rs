@@ -1,0 +1,486 @@
+//! What the user asks for, carried out on the playground: trajectory pairs, the design
+//! assistant (synthesis, certificate, boxes, margins), files (open, save, share, export)
+//! and undo/redo.
+
+use std::sync::Arc;
+use std::sync::mpsc;
+
+use super::report;
+use super::text::sanitize;
+use super::views::{design, editor, heatmap, pairs};
+use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
+use crate::core::model::scenario::Scenario;
+use crate::core::model::system::System;
+
+impl Playground {
+    /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
+    /// number of states changed).
+    pub(super) fn rerun_pair(&mut self, sys: &Arc<System>) {
+        self.model.pairs.rerun(sys, self.pair_t_end.max(1e-3));
+    }
+
+    /// Simulates a pair from x0 and y0 (forward in time) and keeps it beside the others.
+    pub fn launch_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        self.add_pair(x0, y0, false);
+    }
+
+    /// Replaces every kept pair by one from x0 and y0 (the headless renderer's pair).
+    pub fn keep_only_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        self.model.pairs = pairs::Pairs::default();
+        self.add_pair(x0, y0, false);
+    }
+
+    pub(super) fn add_pair(&mut self, x0: &[f64], y0: &[f64], backward: bool) {
+        let Some(sys) = &self.model.system else {
+            return;
+        };
+        if x0.len() != sys.n || y0.len() != sys.n {
+            self.model.status = format!("a pair needs {} coordinates each", sys.n);
+            return;
+        }
+        let r = simulate_pair(sys, [x0, y0], self.pair_t_end.max(1e-3), backward);
+        self.model.status = format!(
+            "pair from x₀ = ({}){}: {}",
+            x0.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", "),
+            if backward { ", backward in time" } else { "" },
+            r.x.termination.message
+        );
+        if self.model.pairs.add(r) {
+            self.model.status.push_str(&format!(
+                " (at most {} pairs are kept: the oldest was dropped)",
+                pairs::Pairs::MAX
+            ));
+        }
+    }
+
+    /// Carries out what the pairs panel asked for.
+    pub fn pair_action(&mut self, action: pairs::PairAction, platform: &dyn Platform) {
+        use pairs::PairAction;
+        match action {
+            PairAction::Add { x0, y0, backward } => self.add_pair(&x0, &y0, backward),
+            PairAction::Select(id) => self.model.pairs.selected = Some(id),
+            PairAction::Toggle(id) => {
+                if let Some(p) = self.model.pairs.list.iter_mut().find(|p| p.id == id) {
+                    p.visible = !p.visible;
+                }
+            }
+            PairAction::Remove(id) => self.model.pairs.remove(id),
+            PairAction::Rerun => {
+                if let Some(sys) = self.model.system.clone() {
+                    self.rerun_pair(&sys);
+                }
+            }
+            PairAction::ExportCsv(id) => {
+                let Some(p) = self.model.pairs.list.iter().find(|p| p.id == id) else {
+                    return;
+                };
+                let name = format!(
+                    "{}-pair-{}.csv",
+                    sanitize(&p.result.system.scenario.name),
+                    id + 1
+                );
+                let csv = pairs::trajectory_csv(&p.result);
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/csv", csv.into_bytes()),
+                );
+            }
+        }
+    }
+
+    /// Advances the design assistant: a certification slice, a finished synthesis.
+    pub(super) fn poll_design(&mut self, platform: &dyn Platform) {
+        if let Some(g) = &mut self.model.design.grower
+            && let Some(found) = g.step_for(0.008)
+        {
+            self.model.design.grower = None;
+            platform.report(
+                "largest-box",
+                &serde_json::to_string(&found.region).unwrap_or_default(),
+            );
+            self.model.design.largest = Some(Ok(found));
+        }
+        if let Some(c) = &mut self.model.design.certifier
+            && c.step_for(0.008)
+        {
+            self.finish_certificate();
+        }
+        let done = self
+            .model
+            .design
+            .synthesis_rx
+            .as_ref()
+            .and_then(|rx| match rx.try_recv() {
+                Ok(r) => Some(Some(r)),
+                Err(mpsc::TryRecvError::Empty) => None,
+                Err(mpsc::TryRecvError::Disconnected) => Some(None),
+            });
+        if let Some(r) = done {
+            self.model.design.synthesis_rx = None;
+            if let Some(r) = r {
+                self.synthesis_done(r, platform);
+            }
+        }
+    }
+
+    pub(super) fn finish_certificate(&mut self) {
+        if let Some(c) = self.model.design.certifier.take() {
+            let cert = c.finish();
+            self.model.status = format!(
+                "certificate: {} ({} certified, {} undecided boxes)",
+                cert.verdict.as_str(),
+                cert.certified,
+                cert.undecided
+            );
+            self.model.design.certificate = Some(Arc::new(cert));
+            self.model.design.generation += 1;
+        }
+    }
+
+    /// Runs what the design panel asked for.
+    pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
+        use crate::core::design::synthesis::{Basis, SynthesisOptions, synthesize};
+        match action {
+            design::DesignAction::Stop => self.finish_certificate(),
+            design::DesignAction::Margin => {
+                let required = match &self.model.design.certificate {
+                    Some(c) if c.verdict == crate::core::verify::certify::Verdict::Certified => {
+                        c.rate
+                    }
+                    _ => 0.5 * self.editor.c_bar,
+                };
+                self.model.design.margin = self.model.system.as_ref().map(|sys| {
+                    crate::core::verify::robust::measurement_margin(sys, required, 1500)
+                        .map_err(|e| e.to_string())
+                });
+            }
+            design::DesignAction::Weights => {
+                self.model.design.weights = self.model.system.as_ref().map(|sys| {
+                    crate::core::design::weights::search_weights(sys, 61).map_err(|e| e.to_string())
+                });
+            }
+            design::DesignAction::ApplyWeights => {
+                if let Some(Ok(w)) = &self.model.design.weights {
+                    self.editor.weighting = editor::Weighting::Diagonal;
+                    self.editor.weights = w
+                        .weights
+                        .iter()
+                        .map(|v| format!("{:.6}", v))
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    self.rebuild();
+                }
+            }
+            design::DesignAction::GrowBox => {
+                let Some(sys) = self.model.system.clone() else {
+                    return;
+                };
+                let centre = if self.design.around.trim().is_empty() {
+                    sys.scenario
+                        .region_box()
+                        .iter()
+                        .map(|r| 0.5 * (r[0] + r[1]))
+                        .collect()
+                } else {
+                    let parsed: Result<Vec<f64>, _> = self
+                        .design
+                        .around
+                        .split(',')
+                        .map(|p| p.trim().parse::<f64>())
+                        .collect();
+                    match parsed {
+                        Ok(v) if v.len() == sys.n && v.iter().all(|x| x.is_finite()) => v,
+                        _ => {
+                            self.model.design.largest = Some(Err(format!(
+                                "type {} comma-separated numbers (one per state)",
+                                sys.n
+                            )));
+                            return;
+                        }
+                    }
+                };
+                let opts = crate::core::verify::certify::CertifyOptions {
+                    delta: self.design.delta,
+                    max_depth: self.design.max_depth.min(30),
+                    time_limit_secs: 1.0,
+                    ..Default::default()
+                };
+                match crate::core::verify::invariance::BoxGrower::new(sys, &centre, 4.0, opts) {
+                    Ok(g) => {
+                        self.model.design.grower = Some(g);
+                        self.model.design.largest = None;
+                    }
+                    Err(e) => self.model.design.largest = Some(Err(e.to_string())),
+                }
+            }
+            design::DesignAction::Certify => self.start_certificate(),
+            design::DesignAction::Synthesize => {
+                let sc = match self.editor.to_scenario() {
+                    Ok(sc) => sc,
+                    Err(e) => {
+                        self.model.design.synthesis =
+                            Some(Err(format!("fix the system first: {e}")));
+                        return;
+                    }
+                };
+                let basis = match Basis::parse(&self.design.basis) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        self.model.design.synthesis = Some(Err(format!("basis: {e}")));
+                        return;
+                    }
+                };
+                let opts = SynthesisOptions {
+                    basis,
+                    objective: self.design.objective,
+                    // The playground certifies afterwards, a slice per frame.
+                    certify: None,
+                    ..Default::default()
+                };
+                self.model.design.synthesis_for = self.model.system_generation;
+                let run = move || synthesize(&sc, &opts).map_err(|e| e.to_string());
+                // Through a slot, so that a platform without threads runs it here instead.
+                let slot = Arc::new(std::sync::Mutex::new(Some(run)));
+                let (tx, rx) = mpsc::channel();
+                let worker = Arc::clone(&slot);
+                let spawned = platform.spawn(Box::new(move || {
+                    if let Some(run) = worker.lock().ok().and_then(|mut s| s.take()) {
+                        let _ = tx.send(run());
+                    }
+                }));
+                if spawned {
+                    // A synchronous platform has already answered; a thread answers later.
+                    self.model.design.synthesis_rx = Some(rx);
+                    self.poll_design(platform);
+                } else if let Some(run) = slot.lock().ok().and_then(|mut s| s.take()) {
+                    // No threads (web): the LP runs in this frame.
+                    self.synthesis_done(run(), platform);
+                }
+            }
+        }
+    }
+
+    pub(super) fn synthesis_done(
+        &mut self,
+        r: Result<crate::core::design::synthesis::Synthesis, String>,
+        platform: &dyn Platform,
+    ) {
+        if self.model.design.synthesis_for != self.model.system_generation {
+            // The system changed while the LP ran: its law is for another system.
+            self.model.status =
+                "a synthesis finished for a system that has changed since; it was discarded".into();
+            return;
+        }
+        match &r {
+            Ok(s) => {
+                platform.report("synthesis", &s.u_plus.join("; "));
+            }
+            Err(e) => platform.report("synthesis", &format!("error: {e}")),
+        }
+        match &r {
+            Ok(s) => {
+                self.editor.u_plus = s.u_plus.clone();
+                // Recompiles, re-analyses and re-runs the pair with the new law.
+                self.rebuild();
+                self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
+                self.start_certificate();
+            }
+            Err(e) => self.model.status = format!("synthesis failed: {e}"),
+        }
+        self.model.design.synthesis = Some(r);
+    }
+
+    pub(super) fn start_certificate(&mut self) {
+        use crate::core::verify::certify::{Certifier, CertifyOptions};
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let opts = CertifyOptions {
+            delta: self.design.delta,
+            max_depth: self.design.max_depth,
+            time_limit_secs: self.design.time_limit_secs,
+            stop_at_counterexample: false,
+            ..Default::default()
+        };
+        match Certifier::new(&sys, opts) {
+            Ok(c) => {
+                self.model.design.certifier = Some(c);
+                self.model.design.certificate = None;
+                self.model.design.generation += 1;
+            }
+            Err(e) => self.model.status = format!("cannot certify: {e}"),
+        }
+    }
+
+    /// Exports the current view as a figure file named after the scenario.
+    pub fn export(&mut self, platform: &dyn Platform, format: FigureFormat) {
+        let size = self
+            .model
+            .view_size
+            .unwrap_or(egui::vec2(900.0, 640.0))
+            .max(egui::vec2(320.0, 240.0));
+        let tab = self.tab;
+        let stem = format!("{}-{}", self.scenario_stem(), tab.stem());
+        let fig = self.figure(tab, size, 2.0);
+        let request = match format {
+            FigureFormat::Png => match fig.to_png() {
+                Ok(png) => SaveRequest::new(format!("{stem}.png"), "image/png", png),
+                Err(e) => {
+                    self.model.status = format!("PNG export failed: {e}");
+                    return;
+                }
+            },
+            FigureFormat::Svg => SaveRequest::new(
+                format!("{stem}.svg"),
+                "image/svg+xml",
+                fig.to_svg().into_bytes(),
+            ),
+        };
+        self.save_file(platform, request);
+    }
+
+    /// Exports the adopted system's law as controller code; the header carries this
+    /// session's certificate verdict when there is one for it.
+    pub fn export_controller(
+        &mut self,
+        platform: &dyn Platform,
+        lang: crate::core::design::codegen::Lang,
+    ) {
+        use crate::core::design::codegen;
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let verdict = match &self.model.design.certificate {
+            Some(c) => codegen::certificate_note(c),
+            None => "certificate: not run for this law (Certify in the design assistant, or the CLI's export)".into(),
+        };
+        let opts = codegen::ControllerOptions {
+            notes: codegen::dated_notes(verdict),
+            regularized_eps: self.controller_eps,
+            ..codegen::ControllerOptions::default()
+        };
+        match codegen::controller(&sys.scenario, lang, &opts) {
+            Ok(code) => {
+                let name = format!("{}-controller.{}", self.scenario_stem(), lang.extension());
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/plain;charset=utf-8", code.into_bytes()),
+                );
+            }
+            Err(e) => self.model.status = format!("cannot export the controller: {e}"),
+        }
+    }
+
+    /// Exports the design report (HTML with embedded figures) for the adopted system.
+    pub fn export_report(&mut self, platform: &dyn Platform) {
+        // Short budgets: the report runs in the frame (the browser has no threads).
+        let budget = report::ReportBudget {
+            certify_secs: 1.0,
+            margin_boxes: 1500,
+        };
+        match report::html(self, budget) {
+            Ok(html) => {
+                let name = format!("{}-report.html", self.scenario_stem());
+                self.save_file(
+                    platform,
+                    SaveRequest::new(name, "text/html;charset=utf-8", html.into_bytes()),
+                );
+            }
+            Err(e) => self.model.status = format!("no report yet: {e}"),
+        }
+    }
+
+    /// The scenario's name as a file-name stem.
+    pub(super) fn scenario_stem(&self) -> String {
+        sanitize(
+            &self
+                .model
+                .system
+                .as_ref()
+                .map_or("scenario".to_string(), |s| s.scenario.name.clone()),
+        )
+    }
+
+    /// Hands a file to the platform and says what happened.
+    pub(super) fn save_file(&mut self, platform: &dyn Platform, request: SaveRequest) {
+        self.model.status = match platform.save_file(request) {
+            Ok(what) => what,
+            Err(e) => format!("not saved: {e}"),
+        };
+    }
+
+    /// Goes back one edit (an edit still waiting to be adopted first).
+    pub fn undo(&mut self) {
+        match self.model.history.undo(&self.editor) {
+            Some(ed) => self.restore_editor(ed, "undone"),
+            None => self.model.status = "nothing to undo".into(),
+        }
+    }
+
+    /// Goes forward one undone edit.
+    pub fn redo(&mut self) {
+        match self.model.history.redo() {
+            Some(ed) => self.restore_editor(ed, "redone"),
+            None => self.model.status = "nothing to redo".into(),
+        }
+    }
+
+    pub(super) fn restore_editor(&mut self, ed: editor::SystemEditor, what: &str) {
+        self.editor = ed;
+        self.model.edit_since = None;
+        self.rebuild();
+        self.model.status = format!("{what}: {}", self.editor.name);
+    }
+
+    /// Loads a scenario into the editor and the views.
+    pub fn load(&mut self, sc: &Scenario) {
+        self.editor = editor::SystemEditor::from_scenario(sc);
+        self.model.requested = None;
+        self.model.pairs = pairs::Pairs::default();
+        self.scenario_path = None;
+        self.model.design.clear_results();
+        self.heatmap = heatmap::HeatmapView::default();
+        self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
+        // Compiles it, requests its analysis and simulates its first pair.
+        self.rebuild();
+    }
+
+    /// Opens scenario text (from a file or an upload); errors go to the status line.
+    pub fn open_text(&mut self, name: &str, text: &str) {
+        match Scenario::from_toml(text).and_then(|sc| System::new(&sc).map(|_| sc)) {
+            Ok(sc) => {
+                self.load(&sc);
+                self.model.status = format!("opened {name}");
+            }
+            Err(e) => self.model.status = format!("could not open {name}: {e}"),
+        }
+    }
+
+    /// Saves the scenario: back to the file it came from (Ctrl+S), else (or with `choose`)
+    /// through the save dialog or a download.
+    pub(super) fn save(&mut self, platform: &dyn Platform, choose: bool) {
+        match self.editor.to_scenario() {
+            Ok(sc) => {
+                let mut request = SaveRequest::new(
+                    format!("{}.toml", sanitize(&sc.name)),
+                    "text/plain;charset=utf-8",
+                    sc.to_toml().into_bytes(),
+                );
+                if !choose {
+                    request.path = self.scenario_path.clone();
+                }
+                self.save_file(platform, request);
+            }
+            Err(e) => self.model.status = format!("cannot save: {e}"),
+        }
+    }
+
+    pub(super) fn share(&mut self, platform: &dyn Platform) {
+        if let Ok(sc) = self.editor.to_scenario() {
+            self.model.status = match platform.share(&sc.to_toml()) {
+                Some(link) => format!("link: {link}"),
+                None => "sharing links exist in the web build".into(),
+            };
+        }
+    }
+}

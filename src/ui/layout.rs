@@ -1,0 +1,419 @@
+//! The frame: the editor on the left, the views in the centre (tabs or a 2×2 grid), the
+//! pairs below, the menu bar, keyboard shortcuts and the theme; also the drawing helpers
+//! every view shares (`ink`, the stale-result marker).
+
+use std::sync::Arc;
+
+use super::views::{design, editor, pairs};
+use super::{EDIT_PAUSE_SECS, export};
+use super::{FigureFormat, Model, Platform, Playground, Tab, plain};
+use crate::core::model::scenario::Scenario;
+use crate::core::model::system::System;
+
+/// The colour of lines and markers that must read on the background (Σ, equilibria,
+/// crossings): black on the light theme, white on the dark one.
+pub fn ink(visuals: &egui::Visuals) -> egui::Color32 {
+    if visuals.dark_mode {
+        egui::Color32::WHITE
+    } else {
+        egui::Color32::BLACK
+    }
+}
+
+/// Marks a view whose results are for an older system than the one in the editor (its
+/// analysis is still running): "updating…", so that no stale panel passes for current.
+pub fn stale_marker(ui: &mut egui::Ui, model: &Model, shown: &Arc<System>) {
+    let current = model.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, shown));
+    if !current {
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            "updating… (this panel still shows the previous system)",
+        );
+    }
+}
+
+/// Theme switch (System follows the OS), with labels the default font can draw.
+pub(super) fn theme_ui(ui: &mut egui::Ui) {
+    let mut pref = ui.ctx().options(|o| o.theme_preference);
+    let before = pref;
+    ui.selectable_value(&mut pref, egui::ThemePreference::Dark, "Dark");
+    ui.selectable_value(&mut pref, egui::ThemePreference::Light, "Light");
+    ui.selectable_value(&mut pref, egui::ThemePreference::System, "System");
+    ui.label("theme:");
+    if pref != before {
+        ui.ctx().set_theme(pref);
+    }
+}
+
+impl Playground {
+    /// Draws the whole playground: editor on the left, views in the centre.
+    pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        self.poll(platform);
+        if let Some((name, text)) = platform.take_picked() {
+            self.open_text(&name, &text);
+        }
+        if let Some(outcome) = platform.take_saved() {
+            self.model.status = match outcome {
+                Ok(path) => format!("saved {path}"),
+                Err(e) => e,
+            };
+        }
+        if let Some(sys) = &self.model.system
+            && self.model.title != sys.scenario.name
+        {
+            self.model.title = sys.scenario.name.clone();
+            platform.show_title(&format!("{} — contraction-lab", self.model.title));
+        }
+        self.shortcuts_ui(ui, platform);
+        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
+        egui::Panel::bottom("status").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                if self.busy() {
+                    ui.spinner();
+                    match self.progress() {
+                        Some(p) => ui.label(format!("computing… {:.0}%", 100.0 * p)),
+                        None => ui.label("computing…"),
+                    };
+                }
+                if let Some(a) = &self.model.analysis {
+                    ui.label(format!(
+                        "{}×{} map in {:.1} ms · S+ covers {:.1}% of the window",
+                        a.mu_open.nx,
+                        a.mu_open.ny,
+                        a.map_secs * 1e3,
+                        100.0 * a.fraction_s_plus
+                    ));
+                }
+                ui.separator();
+                ui.label(plain(&self.model.status));
+            });
+        });
+        egui::Panel::bottom("pairs")
+            .resizable(true)
+            .default_size(150.0)
+            .show(ui, |ui| {
+                let settings = pairs::PairSettings {
+                    t_end: &mut self.pair_t_end,
+                    offset: &mut self.pair_offset,
+                };
+                if let Some(action) = self.pairs.ui(ui, &self.model, settings) {
+                    self.pair_action(action, platform);
+                }
+            });
+        egui::Panel::left("editor")
+            .resizable(true)
+            .default_size(340.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    let change = self.editor.ui(ui, self.model.system.as_deref());
+                    let now = ui.input(|i| i.time);
+                    match change {
+                        editor::Change::None => {}
+                        editor::Change::CBar(c) => self.set_c_bar(c),
+                        // Adopted after a pause in typing (or on Enter), so that half-typed
+                        // input never becomes the system.
+                        editor::Change::System => self.model.edit_since = Some(now),
+                    }
+                    if let Some(since) = self.model.edit_since {
+                        let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+                        if enter || now - since >= EDIT_PAUSE_SECS {
+                            self.model.edit_since = None;
+                            self.rebuild();
+                        } else {
+                            ui.ctx()
+                                .request_repaint_after(std::time::Duration::from_secs_f64(
+                                    EDIT_PAUSE_SECS - (now - since),
+                                ));
+                        }
+                    }
+                });
+            });
+        egui::Panel::right("conditions")
+            .resizable(true)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    if let Some(jump) = self.conditions.ui(ui, &self.model) {
+                        self.heatmap.jump_to(jump);
+                        self.tab = Tab::Heatmap;
+                    }
+                    ui.separator();
+                    if let Some(action) = self.design.ui(ui, &self.model) {
+                        self.design_action(action, platform);
+                        self.tab = Tab::Heatmap;
+                    }
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.tab, Tab::Heatmap, "μ heatmap");
+                ui.selectable_value(&mut self.tab, Tab::Phase, "Phase portrait");
+                ui.selectable_value(&mut self.tab, Tab::Decay, "Decay |x−y|");
+                ui.selectable_value(&mut self.tab, Tab::Time, "x(t), u(t), H(t)");
+            });
+            ui.separator();
+            self.model.view_size = Some(ui.available_size());
+            self.view_ui(ui, self.tab);
+        });
+        self.publish(platform);
+        if self.busy() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// Draws one view filling the available space (used by the tabs and the headless renderer).
+    pub fn view_ui(&mut self, ui: &mut egui::Ui, tab: Tab) {
+        match tab {
+            Tab::Heatmap => self.heatmap.ui(ui, &mut self.model),
+            Tab::Phase => {
+                if let Some(click) = self.phase.ui(ui, &mut self.model) {
+                    let y0: Vec<f64> = click
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            let (ax, ay) = self
+                                .model
+                                .analysis
+                                .as_ref()
+                                .map_or((0, 1), |a| (a.slice.ax, a.slice.ay));
+                            if i == ax {
+                                v + self.pair_offset[0]
+                            } else if i == ay {
+                                v + self.pair_offset[1]
+                            } else {
+                                *v
+                            }
+                        })
+                        .collect();
+                    self.launch_pair(&click, &y0);
+                }
+            }
+            Tab::Decay => self.decay.ui(ui, &self.model),
+            Tab::Conditions => {
+                let _ = self.conditions.ui(ui, &self.model);
+            }
+            Tab::Time => self.time.ui(ui, &self.model),
+        }
+    }
+
+    /// Draws one view as a figure: its plot without controls or readouts, titled with the
+    /// scenario and what the view shows (the export's and the headless renderer's content).
+    pub fn figure_ui(&mut self, ui: &mut egui::Ui, tab: Tab, title: &str) {
+        let name = self
+            .model
+            .system
+            .as_ref()
+            .map_or(String::new(), |s| s.scenario.name.clone());
+        ui.heading(plain(&format!("{name} — {title}")));
+        match tab {
+            Tab::Heatmap => self.heatmap.figure(ui, &mut self.model),
+            Tab::Phase => self.phase.figure(ui, &mut self.model),
+            Tab::Decay => self.decay.figure(ui, &self.model),
+            Tab::Conditions => {
+                let _ = self.conditions.ui(ui, &self.model);
+            }
+            Tab::Time => self.time.figure(ui, &self.model),
+        }
+    }
+
+    /// A view drawn as a figure in a fresh context of `size_pts` points (the views' cached
+    /// textures belong to one context, so they are dropped before and after).
+    pub fn figure(
+        &mut self,
+        tab: Tab,
+        size_pts: egui::Vec2,
+        pixels_per_point: f32,
+    ) -> export::Figure {
+        self.figure_titled(tab, tab.title(), size_pts, pixels_per_point)
+    }
+
+    /// [`Self::figure`] with a title of its own.
+    pub fn figure_titled(
+        &mut self,
+        tab: Tab,
+        title: &str,
+        size_pts: egui::Vec2,
+        pixels_per_point: f32,
+    ) -> export::Figure {
+        self.forget_textures();
+        let fig = export::Figure::draw(size_pts, pixels_per_point, |ui| {
+            egui::CentralPanel::default().show(ui, |ui| self.figure_ui(ui, tab, title));
+        });
+        self.forget_textures();
+        fig
+    }
+
+    pub(super) fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        ui.horizontal(|ui| {
+            ui.menu_button("Presets", |ui| {
+                for (stem, text) in crate::core::model::reference::SHIPPED {
+                    if let Ok(sc) = Scenario::from_toml(text)
+                        && ui.button(format!("{} ({stem})", sc.name)).clicked()
+                    {
+                        self.load(&sc);
+                        ui.close();
+                    }
+                }
+            });
+            if ui.button("Open…").clicked() && !platform.pick_scenario() {
+                self.model.status = "type a path in the field and press Open".into();
+            }
+            if ui
+                .add(
+                    egui::TextEdit::singleline(&mut self.open_path)
+                        .desired_width(140.0)
+                        .hint_text("scenario.toml"),
+                )
+                .lost_focus()
+                && ui.input(|i| i.key_pressed(egui::Key::Enter))
+                || ui
+                    .small_button("Open")
+                    .on_hover_text("open the scenario file at this path")
+                    .clicked()
+            {
+                match platform.read_scenario(&self.open_path) {
+                    Ok(text) => {
+                        let name = self.open_path.trim().to_string();
+                        self.open_text(&name, &text);
+                        if self.model.status.starts_with("opened") {
+                            self.scenario_path = Some(name);
+                        }
+                    }
+                    Err(e) => self.model.status = e,
+                }
+            }
+            if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
+                self.save(platform, false);
+            }
+            if ui.button("Save as…").clicked() {
+                self.save(platform, true);
+            }
+            ui.menu_button("Export", |ui| {
+                ui.label("the current view as a figure (no controls), named after the scenario");
+                if ui.button("PNG (Ctrl+E)").clicked() {
+                    self.export(platform, FigureFormat::Png);
+                    ui.close();
+                }
+                if ui.button("SVG (Ctrl+Shift+E)").clicked() {
+                    self.export(platform, FigureFormat::Svg);
+                    ui.close();
+                }
+                ui.separator();
+                if ui
+                    .button("design report (HTML)")
+                    .on_hover_text("one self-contained file: system, conditions, certificate, figures, margins, code")
+                    .clicked()
+                {
+                    self.export_report(platform);
+                    ui.close();
+                }
+                ui.separator();
+                ui.label("the switched law u(x) as a self-contained controller");
+                let mut regularised = self.controller_eps.is_some();
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut regularised, "regularised, ε =");
+                    let mut eps = self.controller_eps.unwrap_or(0.1);
+                    ui.add_enabled(
+                        regularised,
+                        egui::DragValue::new(&mut eps).speed(0.01).range(1e-9..=1e9),
+                    );
+                    self.controller_eps = regularised.then_some(eps);
+                });
+                for lang in crate::core::design::codegen::Lang::ALL {
+                    let label = match lang {
+                        crate::core::design::codegen::Lang::C => "controller in C99",
+                        crate::core::design::codegen::Lang::Python => "controller in Python",
+                        crate::core::design::codegen::Lang::Rust => "controller in Rust",
+                    };
+                    if ui.button(label).clicked() {
+                        self.export_controller(platform, lang);
+                        ui.close();
+                    }
+                }
+            });
+            let can_undo = self.model.history.can_undo(&self.editor);
+            if ui
+                .add_enabled(can_undo, egui::Button::new("Undo"))
+                .on_hover_text("Ctrl+Z")
+                .clicked()
+            {
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.model.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
+                self.redo();
+            }
+            if ui.button("Share link").clicked() {
+                self.share(platform);
+            }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                theme_ui(ui);
+                ui.label(egui::RichText::new("contraction-lab").strong());
+            });
+        });
+    }
+
+    pub(super) fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        let (redo, undo) = ui.input_mut(|i| {
+            (
+                i.consume_key(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::Z,
+                ),
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z),
+            )
+        });
+        if undo {
+            self.undo();
+        }
+        if redo {
+            self.redo();
+        }
+        let (svg, save, export, k1, k2, k3, k4, synth, cert) = ui.input_mut(|i| {
+            (
+                i.consume_key(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::E,
+                ),
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
+                i.consume_key(egui::Modifiers::COMMAND, egui::Key::E),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::Num4),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::S),
+                i.consume_key(egui::Modifiers::ALT, egui::Key::C),
+            )
+        });
+        if synth && self.model.design.synthesis_rx.is_none() {
+            self.design_action(design::DesignAction::Synthesize, platform);
+        }
+        if cert && self.model.design.certifier.is_none() {
+            self.design_action(design::DesignAction::Certify, platform);
+        }
+        if save {
+            self.save(platform, false);
+        }
+        if export {
+            self.export(platform, FigureFormat::Png);
+        }
+        if svg {
+            self.export(platform, FigureFormat::Svg);
+        }
+        if k1 {
+            self.tab = Tab::Heatmap;
+        }
+        if k2 {
+            self.tab = Tab::Phase;
+        }
+        if k3 {
+            self.tab = Tab::Decay;
+        }
+        if k4 {
+            self.tab = Tab::Time;
+        }
+    }
+}

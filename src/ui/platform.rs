@@ -1,0 +1,86 @@
+//! What the host platform provides: threads natively, URL and storage on the web, files
+//! to save, the headless renderer's synchronous stand-in.
+
+/// What the host platform provides (threads natively, URL and storage on the web).
+pub trait Platform {
+    /// Runs a job on another thread; returns false where threads are unavailable (web), in
+    /// which case the playground advances jobs a few rows per frame.
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool;
+    /// Publishes a shareable link for the scenario (web: the URL hash). Returns the link.
+    fn share(&self, _scenario_toml: &str) -> Option<String> {
+        None
+    }
+    /// Shows the scenario's name where the platform can (web: the page title).
+    fn show_title(&self, _title: &str) {}
+    /// Publishes an outcome for automation and assistive tools (web: a `data-KEY`
+    /// attribute on the page body, e.g. `data-certificate="certified"`).
+    fn report(&self, _key: &str, _value: &str) {}
+    /// Saves a file the user asked for (native: the path it came from, else a save
+    /// dialog; web: a download). Returns what to tell the user now; a dialog's outcome comes
+    /// later through [`Self::take_saved`].
+    fn save_file(&self, _file: SaveRequest) -> Result<String, String> {
+        Err("saving files is not available here".into())
+    }
+    /// Where a save dialog's file went (or why it did not), once the dialog closed.
+    fn take_saved(&self) -> Option<Result<String, String>> {
+        None
+    }
+    /// Starts picking a scenario file to open (web: an upload); false where the platform has
+    /// no picker, in which case the playground offers a path field.
+    fn pick_scenario(&self) -> bool {
+        false
+    }
+    /// A picked file (name, text), once it has been read.
+    fn take_picked(&self) -> Option<(String, String)> {
+        None
+    }
+    /// Reads a scenario file by path (native).
+    fn read_scenario(&self, _path: &str) -> Result<String, String> {
+        Err("opening files by path is not available here".into())
+    }
+}
+
+/// A file to save: its suggested name (after the scenario), MIME type and bytes, and the
+/// path to write without asking (a scenario opened from a file, saved back with Ctrl+S).
+#[derive(Debug, Clone)]
+pub struct SaveRequest {
+    /// Suggested file name, e.g. `example_1-decay.svg`.
+    pub name: String,
+    /// MIME type (the web download's).
+    pub mime: &'static str,
+    /// The content.
+    pub bytes: Vec<u8>,
+    /// Write here without a dialog.
+    pub path: Option<String>,
+}
+
+impl SaveRequest {
+    /// A file to save through the dialog (or download).
+    pub fn new(name: String, mime: &'static str, bytes: Vec<u8>) -> Self {
+        Self {
+            name,
+            mime,
+            bytes,
+            path: None,
+        }
+    }
+}
+
+/// A platform without threads or files (headless renderer, tests).
+pub struct NoPlatform;
+
+impl Platform for NoPlatform {
+    fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+        false
+    }
+}
+
+/// A platform that runs jobs synchronously to completion (headless rendering, tests).
+pub struct Synchronous;
+
+impl Platform for Synchronous {
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+        job();
+        true
+    }
+}

@@ -1,0 +1,486 @@
+//! The playground's state: [`Playground`] holds every view's persistent settings, [`Model`]
+//! the live part (the last good system, its analysis, pairs and running jobs). An edit
+//! adopts a new system (`rebuild`), which bumps the generation every result is tagged with;
+//! `poll` advances the background work once per frame.
+
+use std::sync::Arc;
+use std::sync::mpsc;
+
+use super::compute::{Analysis, AnalysisJob};
+use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
+use super::{PairResult, Platform};
+use super::{compute, history};
+use crate::core::analysis::Slice;
+use crate::core::model::scenario::{Scenario, ScenarioError};
+use crate::core::model::system::System;
+
+/// How long the editor waits after the last keystroke before the edit becomes the system.
+pub const EDIT_PAUSE_SECS: f64 = 0.35;
+
+/// The status line while the editor holds an error.
+pub(super) const EDIT_ERROR: &str =
+    "the last edit has an error; the views show the last good system";
+
+/// The playground: editor, views and the background work behind them.
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(default)]
+pub struct Playground {
+    /// The system editor panel.
+    pub editor: editor::SystemEditor,
+    /// The μ heatmap.
+    pub heatmap: heatmap::HeatmapView,
+    /// The phase portrait.
+    pub phase: phase::PhaseView,
+    /// The decay plot.
+    pub decay: decay::DecayView,
+    /// The conditions panel.
+    pub conditions: conditions::ConditionsView,
+    /// The design assistant panel.
+    pub design: design::DesignView,
+    /// The trajectory pairs panel.
+    pub pairs: pairs::PairsView,
+    /// The time plots of the selected pair.
+    pub time: timeplot::TimeView,
+    /// Where the scenario came from on disk (Ctrl+S writes it back there).
+    pub scenario_path: Option<String>,
+    /// Exported controllers use the regularised law with this ε (None: the switch).
+    pub controller_eps: Option<f64>,
+    /// Offset of y0 from the clicked x0.
+    pub pair_offset: [f64; 2],
+    /// Final time of launched pairs (s).
+    pub pair_t_end: f64,
+    /// Which central view is shown in the single-view layout.
+    pub tab: Tab,
+    /// Path typed in the Open field (native).
+    pub open_path: String,
+    /// The live state (rebuilt on load).
+    #[serde(skip)]
+    pub model: Model,
+}
+
+/// Central views.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum Tab {
+    /// μ heatmap
+    Heatmap,
+    /// Phase portrait
+    Phase,
+    /// Decay plot
+    Decay,
+    /// Conditions
+    Conditions,
+    /// x(t), u(t), H(t) of the selected pair
+    Time,
+}
+
+impl Tab {
+    /// The file-name stem of the view.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Tab::Heatmap => "heatmap",
+            Tab::Phase => "phase",
+            Tab::Decay => "decay",
+            Tab::Conditions => "conditions",
+            Tab::Time => "time",
+        }
+    }
+
+    /// What the view shows, as a figure's title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Tab::Heatmap => "matrix measure of the Jacobian with S+, S-, Σ and C_d",
+            Tab::Phase => "phase portrait with the trajectory pairs",
+            Tab::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
+            Tab::Conditions => "the conditions of Theorem 3 on C_d",
+            Tab::Time => "x(t), u(t) and H(t) of the selected pair",
+        }
+    }
+}
+
+/// A figure's file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureFormat {
+    /// Raster.
+    Png,
+    /// Vector.
+    Svg,
+}
+
+/// Live, non-persistent state: the last good system, its analysis and running jobs.
+#[derive(Default)]
+pub struct Model {
+    /// The last system that compiled.
+    pub system: Option<Arc<System>>,
+    /// The latest finished analysis.
+    pub analysis: Option<Arc<Analysis>>,
+    /// The kept trajectory pairs.
+    pub pairs: pairs::Pairs,
+    /// Status line for the user.
+    pub status: String,
+    /// The scenario name last shown as the title.
+    pub title: String,
+    /// Bumped every time `system` is replaced: results carry the generation (or the system)
+    /// they were computed for, and anything older is marked or hidden.
+    pub system_generation: u64,
+    /// When the editor was last changed, while that edit waits to be adopted.
+    pub(super) edit_since: Option<f64>,
+    /// What was last published through `Platform::report` (only changes are sent).
+    pub(super) published: std::collections::BTreeMap<&'static str, String>,
+    pub(super) generation: u64,
+    pub(super) requested: Option<(Slice, usize, usize)>,
+    pub(super) local_job: Option<AnalysisJob>,
+    pub(super) receiver: Option<mpsc::Receiver<Analysis>>,
+    pub(super) running: bool,
+    pub(super) pending: bool,
+    /// Set by views when the map must be recomputed for a new window or resolution.
+    pub want_window: Option<(Slice, usize, usize)>,
+    /// Synthesis and certification in progress and their results.
+    pub design: design::DesignState,
+    /// Undo/redo of adopted edits.
+    pub history: history::History,
+    /// The central view's size last frame (an exported figure has it).
+    pub(super) view_size: Option<egui::Vec2>,
+}
+
+impl Model {
+    /// The selected pair's simulation (the decay plot, the time plots, the effort).
+    pub fn pair(&self) -> Option<&PairResult> {
+        self.pairs.selected().map(|p| &p.result)
+    }
+}
+
+impl Default for Playground {
+    fn default() -> Self {
+        let sc = crate::core::model::reference::shipped("example1");
+        Self::with_scenario(&sc)
+    }
+}
+
+impl Playground {
+    /// A playground showing a scenario.
+    pub fn with_scenario(sc: &Scenario) -> Self {
+        let mut p = Self {
+            editor: editor::SystemEditor::from_scenario(sc),
+            heatmap: heatmap::HeatmapView::default(),
+            phase: phase::PhaseView::default(),
+            decay: decay::DecayView::default(),
+            conditions: conditions::ConditionsView::default(),
+            design: design::DesignView::default(),
+            pairs: pairs::PairsView::default(),
+            time: timeplot::TimeView::default(),
+            scenario_path: None,
+            controller_eps: None,
+            pair_offset: [1.0, 1.0],
+            pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
+            tab: Tab::Heatmap,
+            open_path: String::new(),
+            model: Model::default(),
+        };
+        // Compiles the system, requests its analysis and simulates its first pair.
+        p.rebuild();
+        p
+    }
+
+    /// A playground deserialised from a saved session: its live state is whatever the
+    /// deserialiser filled in (the default scenario's), so it is dropped and the restored
+    /// editor is compiled, analysed and simulated afresh; a session that no longer compiles
+    /// falls back to the default scenario.
+    pub fn restored(mut self) -> Self {
+        self.model = Model::default();
+        self.rebuild();
+        if self.model.system.is_none() {
+            return Self::default();
+        }
+        self
+    }
+
+    /// Re-reads the editor: on success the new system replaces the old one and analysis is
+    /// requested; on failure the error stays on the field and the old views stay.
+    pub fn rebuild(&mut self) {
+        match self
+            .editor
+            .to_scenario()
+            .and_then(|sc| System::new(&sc).map(|s| (sc, s)))
+        {
+            Ok((_, sys)) => {
+                self.editor.error = None;
+                self.model.history.adopt(&self.editor);
+                if self.model.status.starts_with(EDIT_ERROR) {
+                    self.model.status.clear();
+                }
+                self.model.system_generation += 1;
+                // A window the views asked for was in the old system's coordinates.
+                self.model.want_window = None;
+                self.model.design.invalidate();
+                let sys = Arc::new(sys);
+                let slice = self
+                    .model
+                    .requested
+                    .as_ref()
+                    .filter(|(s, _, _)| s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n)
+                    .map(|(s, nx, ny)| (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny))
+                    .unwrap_or_else(|| (Slice::from_system(&sys), 512, 512));
+                self.model.system = Some(Arc::clone(&sys));
+                self.request(slice.0, slice.1, slice.2);
+                self.rerun_pair(&sys);
+            }
+            Err(e) => {
+                self.model.status = EDIT_ERROR.into();
+                self.editor.error = Some(editor::FieldError::from(e));
+            }
+        }
+    }
+
+    pub(super) fn request(&mut self, slice: Slice, nx: usize, ny: usize) {
+        self.model.generation += 1;
+        self.model.requested = Some((slice, nx, ny));
+        self.model.pending = true;
+    }
+
+    /// Applies a new c_bar without recompiling: re-thresholds the cached maps at once and
+    /// re-checks the conditions in the background.
+    pub fn set_c_bar(&mut self, c_bar: f64) {
+        self.editor.c_bar = c_bar;
+        // A certificate is for one rate (and H moves with c̄).
+        self.model.design.invalidate();
+        if let Some(sys) = &self.model.system {
+            let mut s = (**sys).clone();
+            s.c_bar = c_bar;
+            s.scenario.measure.c_bar = c_bar;
+            let s = Arc::new(s);
+            self.model.system_generation += 1;
+            if let Some(a) = &self.model.analysis {
+                let mut a2 = (**a).clone();
+                a2.system = Arc::clone(&s);
+                a2.h = compute::h_grid(&s, &a2.mu_open);
+                a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
+                a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
+                a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
+                self.model.analysis = Some(Arc::new(a2));
+            }
+            self.model.system = Some(Arc::clone(&s));
+            self.rerun_pair(&s);
+            if let Some((slice, nx, ny)) = self.model.requested.clone() {
+                self.request(slice, nx, ny);
+            }
+        }
+    }
+
+    /// Starts or advances background work; call once per frame.
+    pub fn poll(&mut self, platform: &dyn Platform) {
+        if let Some(w) = self.model.want_window.take() {
+            let same = self.model.requested.as_ref().is_some_and(|(s, nx, ny)| {
+                *nx == w.1
+                    && *ny == w.2
+                    && s.ax == w.0.ax
+                    && s.ay == w.0.ay
+                    && s.base == w.0.base
+                    && close(s.x, w.0.x)
+                    && close(s.y, w.0.y)
+            });
+            if !same {
+                self.request(w.0, w.1, w.2);
+            }
+        }
+        self.receive();
+        self.poll_design(platform);
+        if let Some(job) = &mut self.model.local_job
+            && let Some(a) = job.step(0.008)
+        {
+            self.model.analysis = Some(Arc::new(a));
+            self.model.local_job = None;
+            self.model.running = false;
+        }
+        if self.model.pending && !self.model.running {
+            let (Some(sys), Some((slice, nx, ny))) =
+                (self.model.system.clone(), self.model.requested.clone())
+            else {
+                return;
+            };
+            // A window for another number of states is not this system's.
+            let slice = if slice.base.len() == sys.n && slice.ax < sys.n && slice.ay < sys.n {
+                slice
+            } else {
+                Slice::from_system(&sys)
+            };
+            self.model.pending = false;
+            self.model.running = true;
+            // At most ~2e5 grid points, so that the check stays interactive (also on the web,
+            // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
+            let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
+            let job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
+            // The job goes through a slot, so that a platform without threads (web) hands it
+            // back to be advanced a few rows per frame instead.
+            let slot = Arc::new(std::sync::Mutex::new(Some(job)));
+            let (tx, rx) = mpsc::channel();
+            self.model.receiver = Some(rx);
+            let worker_slot = Arc::clone(&slot);
+            let spawned = platform.spawn(Box::new(move || {
+                let job = worker_slot.lock().ok().and_then(|mut s| s.take());
+                if let Some(mut job) = job {
+                    let _ = tx.send(job.step(f64::INFINITY).expect("an unbounded step finishes"));
+                }
+            }));
+            if spawned {
+                // A synchronous platform (headless rendering) has already answered.
+                self.receive();
+            } else {
+                self.model.receiver = None;
+                self.model.local_job = slot.lock().ok().and_then(|mut s| s.take());
+                self.model.running = self.model.local_job.is_some();
+            }
+        }
+    }
+
+    /// Takes a finished analysis from the worker, if one has arrived.
+    pub(super) fn receive(&mut self) {
+        let Some(rx) = &self.model.receiver else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(a) => {
+                self.model.running = false;
+                self.model.receiver = None;
+                // An older answer is still better than none; a newer request stays pending.
+                self.model.analysis = Some(Arc::new(a));
+            }
+            Err(mpsc::TryRecvError::Empty) => {}
+            Err(mpsc::TryRecvError::Disconnected) => {
+                self.model.running = false;
+                self.model.receiver = None;
+            }
+        }
+    }
+
+    /// What each panel shows, as key/value pairs (published through [`Platform::report`];
+    /// on the web, `data-*` attributes on `<body>`, which the browser test reads): the system
+    /// on screen and its generation, whether the analysis, conditions and pair shown are for
+    /// it, their verdicts, the certificate and the last synthesis.
+    pub fn panel_truth(&self) -> Vec<(&'static str, String)> {
+        let m = &self.model;
+        let current = |s: &Arc<System>| m.system.as_ref().is_some_and(|c| Arc::ptr_eq(c, s));
+        let mut out = vec![
+            (
+                "scenario",
+                m.system
+                    .as_ref()
+                    .map_or(String::new(), |s| s.scenario.name.clone()),
+            ),
+            ("states", m.system.as_ref().map_or(0, |s| s.n).to_string()),
+            ("system-generation", m.system_generation.to_string()),
+        ];
+        let (analysis, conditions) = match &m.analysis {
+            None => ("none".to_string(), "none".to_string()),
+            Some(a) if !current(&a.system) => ("updating".into(), "updating".into()),
+            Some(a) => (
+                format!("{} states, {}", a.system.n, a.system.scenario.name),
+                if a.conditions.holds { "holds" } else { "fails" }.into(),
+            ),
+        };
+        out.push(("analysis", analysis));
+        out.push(("conditions", conditions));
+        out.push(("pairs", m.pairs.list.len().to_string()));
+        let pair = match m.pair() {
+            None => "none".to_string(),
+            Some(p) if !current(&p.system) => "updating".into(),
+            Some(p) => format!(
+                "x0={:?} y0={:?} bound={}",
+                p.starts[0],
+                p.starts[1],
+                match p.closed.1.violated_at {
+                    Some(t) => format!("violated at t={t}"),
+                    None => "holds".into(),
+                }
+            ),
+        };
+        out.push(("pair", pair));
+        let certificate = if m.design.certifier.is_some() {
+            "running".to_string()
+        } else {
+            m.design
+                .certificate
+                .as_ref()
+                .map_or("none".into(), |c| c.verdict.as_str().to_string())
+        };
+        out.push(("certificate", certificate));
+        out
+    }
+
+    /// Sends what changed in [`Self::panel_truth`] since the last frame.
+    pub(super) fn publish(&mut self, platform: &dyn Platform) {
+        for (key, value) in self.panel_truth() {
+            if self.model.published.get(key) != Some(&value) {
+                platform.report(key, &value);
+                self.model.published.insert(key, value);
+            }
+        }
+    }
+
+    /// Drops the views' cached textures, for a new egui context.
+    pub fn forget_textures(&mut self) {
+        self.heatmap.forget_textures();
+    }
+
+    /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
+    pub fn busy(&self) -> bool {
+        self.model.running || self.model.pending || self.model.design.busy()
+    }
+
+    /// Progress of the in-frame job (web), if any.
+    pub fn progress(&self) -> Option<f32> {
+        self.model.local_job.as_ref().map(AnalysisJob::progress)
+    }
+}
+
+pub(super) fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+    let w = (a[1] - a[0]).abs().max(1e-300);
+    (a[0] - b[0]).abs() < 1e-3 * w && (a[1] - b[1]).abs() < 1e-3 * w
+}
+
+/// A scenario error tied to an editor field.
+impl From<ScenarioError> for editor::FieldError {
+    fn from(e: ScenarioError) -> Self {
+        match e {
+            ScenarioError::Expr {
+                field,
+                message,
+                span,
+                ..
+            } => editor::FieldError {
+                field,
+                message,
+                span: Some(span),
+            },
+            other => editor::FieldError {
+                field: String::new(),
+                message: other.to_string(),
+                span: None,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ui::NoPlatform;
+
+    #[test]
+    fn without_threads_the_analysis_advances_over_frames() {
+        let mut pg = Playground::default();
+        assert!(pg.model.analysis.is_none());
+        let mut frames = 0;
+        while pg.model.analysis.is_none() && frames < 10_000 {
+            pg.poll(&NoPlatform);
+            frames += 1;
+        }
+        assert!(frames > 1, "the job was split over frames");
+        assert!(
+            pg.model
+                .analysis
+                .as_ref()
+                .is_some_and(|a| a.conditions.holds)
+        );
+        assert!(!pg.busy());
+    }
+}
