@@ -16,6 +16,7 @@ use contraction_lab::core::model::measure::NormKind;
 use contraction_lab::core::model::scenario::Scenario;
 use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::sim::{SimOptions, simulate};
+use contraction_lab::ui::background::Job;
 
 const N: usize = 1024;
 
@@ -189,7 +190,8 @@ fn main() {
             512,
             161,
         );
-        black_box(job.step(f64::INFINITY));
+        job.advance(f64::INFINITY);
+        black_box(job.finish());
     });
     println!(
         "| 512² analysis after an edit (3 μ maps, H, Σ, nullclines, equilibria, conditions on 161²) | {:.1} ms | | |",

@@ -3,14 +3,18 @@
 //! and undo/redo.
 
 use std::sync::Arc;
-use std::sync::mpsc;
 
+use super::background::{Background, FRAME_BUDGET_SECS, Once, poll_slot};
 use super::report;
 use super::text::sanitize;
-use super::views::{design, editor, heatmap, pairs};
+use super::views::design::{DesignAction, GrowJob, SynthesisRun};
+use super::views::{editor, heatmap, pairs};
 use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
+use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
+use crate::core::verify::certify::{Certificate, Certifier, CertifyOptions, Verdict};
+use crate::core::verify::invariance::BoxGrower;
 
 impl Playground {
     /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
@@ -88,184 +92,190 @@ impl Playground {
         }
     }
 
-    /// Advances the design assistant: a certification slice, a finished synthesis.
+    /// Advances the design assistant: a slice of the box search and of the certifier, a
+    /// finished synthesis.
     pub(super) fn poll_design(&mut self, platform: &dyn Platform) {
-        if let Some(g) = &mut self.model.design.grower
-            && let Some(found) = g.step_for(0.008)
-        {
-            self.model.design.grower = None;
+        let design = &mut self.model.design;
+        if let Some(found) = poll_slot(&mut design.grower, FRAME_BUDGET_SECS) {
             platform.report(
                 "largest-box",
                 &serde_json::to_string(&found.region).unwrap_or_default(),
             );
-            self.model.design.largest = Some(Ok(found));
+            design.largest = Some(Ok(found));
         }
-        if let Some(c) = &mut self.model.design.certifier
-            && c.step_for(0.008)
-        {
-            self.finish_certificate();
+        if let Some(cert) = poll_slot(&mut design.certifier, FRAME_BUDGET_SECS) {
+            self.certificate_done(cert);
         }
-        let done = self
+        let started_for = self
             .model
             .design
-            .synthesis_rx
+            .synthesis_job
             .as_ref()
-            .and_then(|rx| match rx.try_recv() {
-                Ok(r) => Some(Some(r)),
-                Err(mpsc::TryRecvError::Empty) => None,
-                Err(mpsc::TryRecvError::Disconnected) => Some(None),
-            });
-        if let Some(r) = done {
-            self.model.design.synthesis_rx = None;
-            if let Some(r) = r {
-                self.synthesis_done(r, platform);
-            }
+            .map(Background::tag);
+        if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, FRAME_BUDGET_SECS) {
+            self.synthesis_done(r, started_for.unwrap_or_default(), platform);
         }
     }
 
+    /// Stops the certifier and shows what it has proved so far.
     pub(super) fn finish_certificate(&mut self) {
-        if let Some(c) = self.model.design.certifier.take() {
-            let cert = c.finish();
-            self.model.status = format!(
-                "certificate: {} ({} certified, {} undecided boxes)",
-                cert.verdict.as_str(),
-                cert.certified,
-                cert.undecided
-            );
-            self.model.design.certificate = Some(Arc::new(cert));
-            self.model.design.generation += 1;
+        if let Some(cert) = self
+            .model
+            .design
+            .certifier
+            .take()
+            .and_then(Background::stop)
+        {
+            self.certificate_done(cert);
         }
+    }
+
+    fn certificate_done(&mut self, cert: Certificate) {
+        self.model.status = format!(
+            "certificate: {} ({} certified, {} undecided boxes)",
+            cert.verdict.as_str(),
+            cert.certified,
+            cert.undecided
+        );
+        self.model.design.certificate = Some(Arc::new(cert));
+        self.model.design.generation += 1;
     }
 
     /// Runs what the design panel asked for.
-    pub fn design_action(&mut self, action: design::DesignAction, platform: &dyn Platform) {
-        use crate::core::design::synthesis::{Basis, SynthesisOptions, synthesize};
+    pub fn design_action(&mut self, action: DesignAction, platform: &dyn Platform) {
         match action {
-            design::DesignAction::Stop => self.finish_certificate(),
-            design::DesignAction::Margin => {
-                let required = match &self.model.design.certificate {
-                    Some(c) if c.verdict == crate::core::verify::certify::Verdict::Certified => {
-                        c.rate
-                    }
-                    _ => 0.5 * self.editor.c_bar,
-                };
-                self.model.design.margin = self.model.system.as_ref().map(|sys| {
-                    crate::core::verify::robust::measurement_margin(sys, required, 1500)
-                        .map_err(|e| e.to_string())
-                });
-            }
-            design::DesignAction::Weights => {
+            DesignAction::Stop => self.finish_certificate(),
+            DesignAction::Margin => self.measure_margin(),
+            DesignAction::Weights => {
                 self.model.design.weights = self.model.system.as_ref().map(|sys| {
                     crate::core::design::weights::search_weights(sys, 61).map_err(|e| e.to_string())
                 });
             }
-            design::DesignAction::ApplyWeights => {
-                if let Some(Ok(w)) = &self.model.design.weights {
-                    self.editor.weighting = editor::Weighting::Diagonal;
-                    self.editor.weights = w
-                        .weights
-                        .iter()
-                        .map(|v| format!("{:.6}", v))
-                        .collect::<Vec<_>>()
-                        .join(", ");
-                    self.rebuild();
-                }
-            }
-            design::DesignAction::GrowBox => {
-                let Some(sys) = self.model.system.clone() else {
-                    return;
-                };
-                let centre = if self.design.around.trim().is_empty() {
-                    sys.scenario
-                        .region_box()
-                        .iter()
-                        .map(|r| 0.5 * (r[0] + r[1]))
-                        .collect()
-                } else {
-                    let parsed: Result<Vec<f64>, _> = self
-                        .design
-                        .around
-                        .split(',')
-                        .map(|p| p.trim().parse::<f64>())
-                        .collect();
-                    match parsed {
-                        Ok(v) if v.len() == sys.n && v.iter().all(|x| x.is_finite()) => v,
-                        _ => {
-                            self.model.design.largest = Some(Err(format!(
-                                "type {} comma-separated numbers (one per state)",
-                                sys.n
-                            )));
-                            return;
-                        }
-                    }
-                };
-                let opts = crate::core::verify::certify::CertifyOptions {
-                    delta: self.design.delta,
-                    max_depth: self.design.max_depth.min(30),
-                    time_limit_secs: 1.0,
-                    ..Default::default()
-                };
-                match crate::core::verify::invariance::BoxGrower::new(sys, &centre, 4.0, opts) {
-                    Ok(g) => {
-                        self.model.design.grower = Some(g);
-                        self.model.design.largest = None;
-                    }
-                    Err(e) => self.model.design.largest = Some(Err(e.to_string())),
-                }
-            }
-            design::DesignAction::Certify => self.start_certificate(),
-            design::DesignAction::Synthesize => {
-                let sc = match self.editor.to_scenario() {
-                    Ok(sc) => sc,
-                    Err(e) => {
-                        self.model.design.synthesis =
-                            Some(Err(format!("fix the system first: {e}")));
-                        return;
-                    }
-                };
-                let basis = match Basis::parse(&self.design.basis) {
-                    Ok(b) => b,
-                    Err(e) => {
-                        self.model.design.synthesis = Some(Err(format!("basis: {e}")));
-                        return;
-                    }
-                };
-                let opts = SynthesisOptions {
-                    basis,
-                    objective: self.design.objective,
-                    // The playground certifies afterwards, a slice per frame.
-                    certify: None,
-                    ..Default::default()
-                };
-                self.model.design.synthesis_for = self.model.system_generation;
-                let run = move || synthesize(&sc, &opts).map_err(|e| e.to_string());
-                // Through a slot, so that a platform without threads runs it here instead.
-                let slot = Arc::new(std::sync::Mutex::new(Some(run)));
-                let (tx, rx) = mpsc::channel();
-                let worker = Arc::clone(&slot);
-                let spawned = platform.spawn(Box::new(move || {
-                    if let Some(run) = worker.lock().ok().and_then(|mut s| s.take()) {
-                        let _ = tx.send(run());
-                    }
-                }));
-                if spawned {
-                    // A synchronous platform has already answered; a thread answers later.
-                    self.model.design.synthesis_rx = Some(rx);
-                    self.poll_design(platform);
-                } else if let Some(run) = slot.lock().ok().and_then(|mut s| s.take()) {
-                    // No threads (web): the LP runs in this frame.
-                    self.synthesis_done(run(), platform);
-                }
-            }
+            DesignAction::ApplyWeights => self.apply_weights(),
+            DesignAction::GrowBox => self.start_box_search(),
+            DesignAction::Certify => self.start_certificate(),
+            DesignAction::Synthesize => self.start_synthesis(platform),
         }
     }
 
+    /// The measurement margin for the rate the certificate proved (half of c̄ without one).
+    fn measure_margin(&mut self) {
+        let required = match &self.model.design.certificate {
+            Some(c) if c.verdict == Verdict::Certified => c.rate,
+            _ => 0.5 * self.editor.c_bar,
+        };
+        self.model.design.margin = self.model.system.as_ref().map(|sys| {
+            crate::core::verify::robust::measurement_margin(sys, required, 1500)
+                .map_err(|e| e.to_string())
+        });
+    }
+
+    /// Puts the weights found into the editor (a new system).
+    fn apply_weights(&mut self) {
+        if let Some(Ok(w)) = &self.model.design.weights {
+            self.editor.weighting = editor::Weighting::Diagonal;
+            self.editor.weights = w
+                .weights
+                .iter()
+                .map(|v| format!("{:.6}", v))
+                .collect::<Vec<_>>()
+                .join(", ");
+            self.rebuild();
+        }
+    }
+
+    /// The point the box search grows around: the typed one, or the centre of C_d.
+    fn box_centre(&self, sys: &System) -> Result<Vec<f64>, String> {
+        if self.design.around.trim().is_empty() {
+            return Ok(sys
+                .scenario
+                .region_box()
+                .iter()
+                .map(|r| 0.5 * (r[0] + r[1]))
+                .collect());
+        }
+        let parsed: Result<Vec<f64>, _> = self
+            .design
+            .around
+            .split(',')
+            .map(|p| p.trim().parse::<f64>())
+            .collect();
+        match parsed {
+            Ok(v) if v.len() == sys.n && v.iter().all(|x| x.is_finite()) => Ok(v),
+            _ => Err(format!(
+                "type {} comma-separated numbers (one per state)",
+                sys.n
+            )),
+        }
+    }
+
+    /// Starts the largest-certified-box search, a slice per frame.
+    fn start_box_search(&mut self) {
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let centre = match self.box_centre(&sys) {
+            Ok(c) => c,
+            Err(e) => {
+                self.model.design.largest = Some(Err(e));
+                return;
+            }
+        };
+        let opts = CertifyOptions {
+            delta: self.design.delta,
+            max_depth: self.design.max_depth.min(30),
+            time_limit_secs: 1.0,
+            ..Default::default()
+        };
+        match BoxGrower::new(sys, &centre, 4.0, opts) {
+            Ok(g) => {
+                let tag = self.model.system_generation;
+                self.model.design.grower = Some(Background::in_frames(GrowJob::new(g), tag));
+                self.model.design.largest = None;
+            }
+            Err(e) => self.model.design.largest = Some(Err(e.to_string())),
+        }
+    }
+
+    /// Starts the synthesis of u⁺ on a worker (in this frame where there are no threads).
+    fn start_synthesis(&mut self, platform: &dyn Platform) {
+        let sc = match self.editor.to_scenario() {
+            Ok(sc) => sc,
+            Err(e) => {
+                self.model.design.synthesis = Some(Err(format!("fix the system first: {e}")));
+                return;
+            }
+        };
+        let basis = match Basis::parse(&self.design.basis) {
+            Ok(b) => b,
+            Err(e) => {
+                self.model.design.synthesis = Some(Err(format!("basis: {e}")));
+                return;
+            }
+        };
+        let opts = SynthesisOptions {
+            basis,
+            objective: self.design.objective,
+            // The playground certifies afterwards, a slice per frame.
+            certify: None,
+            ..Default::default()
+        };
+        let run: SynthesisRun = Box::new(move || synthesize(&sc, &opts).map_err(|e| e.to_string()));
+        let tag = self.model.system_generation;
+        self.model.design.synthesis_job = Some(Background::spawn(Once::new(run), tag, platform));
+        // A synchronous platform has already answered, and without threads (web) the LP
+        // runs in this frame; a thread answers later.
+        self.poll_design(platform);
+    }
+
+    /// Applies a finished synthesis started for system generation `started_for`.
     pub(super) fn synthesis_done(
         &mut self,
-        r: Result<crate::core::design::synthesis::Synthesis, String>,
+        r: Result<Synthesis, String>,
+        started_for: u64,
         platform: &dyn Platform,
     ) {
-        if self.model.design.synthesis_for != self.model.system_generation {
+        if started_for != self.model.system_generation {
             // The system changed while the LP ran: its law is for another system.
             self.model.status =
                 "a synthesis finished for a system that has changed since; it was discarded".into();
@@ -290,8 +300,8 @@ impl Playground {
         self.model.design.synthesis = Some(r);
     }
 
+    /// Starts the certifier over C_d, a slice per frame (Stop keeps what it proved).
     pub(super) fn start_certificate(&mut self) {
-        use crate::core::verify::certify::{Certifier, CertifyOptions};
         let Some(sys) = self.model.system.clone() else {
             return;
         };
@@ -304,7 +314,8 @@ impl Playground {
         };
         match Certifier::new(&sys, opts) {
             Ok(c) => {
-                self.model.design.certifier = Some(c);
+                let tag = self.model.system_generation;
+                self.model.design.certifier = Some(Background::in_frames(c, tag));
                 self.model.design.certificate = None;
                 self.model.design.generation += 1;
             }

@@ -100,7 +100,7 @@ impl<J: Job> Background<J> {
         let worker = Arc::clone(&slot);
         let spawned = platform.spawn(Box::new(move || {
             if let Some(mut job) = worker.lock().ok().and_then(|mut s| s.take()) {
-                job.advance(f64::INFINITY);
+                while !job.advance(f64::INFINITY) {}
                 let _ = tx.send(job.finish());
             }
         }));
@@ -193,5 +193,52 @@ pub fn poll_slot<J: Job>(slot: &mut Option<Background<J>>, budget_secs: f64) -> 
             *slot = None;
             None
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ui::{NoPlatform, Synchronous};
+
+    /// Counts to a target, one per advance.
+    struct Count {
+        at: u32,
+        to: u32,
+    }
+
+    impl Job for Count {
+        type Output = u32;
+        fn advance(&mut self, _budget_secs: f64) -> bool {
+            self.at += 1;
+            self.at >= self.to
+        }
+        fn finish(self) -> u32 {
+            self.at
+        }
+    }
+
+    #[test]
+    fn without_threads_a_job_advances_once_per_poll_and_answers_once() {
+        let mut slot = Some(Background::spawn(Count { at: 0, to: 3 }, 7, &NoPlatform));
+        assert_eq!(slot.as_ref().map(Background::tag), Some(7));
+        assert_eq!(poll_slot(&mut slot, FRAME_BUDGET_SECS), None);
+        assert_eq!(poll_slot(&mut slot, FRAME_BUDGET_SECS), None);
+        assert_eq!(poll_slot(&mut slot, FRAME_BUDGET_SECS), Some(3));
+        assert!(slot.is_none(), "a spent background is cleared");
+    }
+
+    #[test]
+    fn a_synchronous_platform_has_answered_at_the_first_poll() {
+        let mut slot = Some(Background::spawn(Count { at: 0, to: 5 }, 0, &Synchronous));
+        assert!(slot.as_ref().unwrap().job().is_none(), "it ran on the 'worker'");
+        assert_eq!(poll_slot(&mut slot, 0.0), Some(5));
+    }
+
+    #[test]
+    fn stopping_an_in_frame_job_keeps_its_partial_result() {
+        let mut bg = Background::in_frames(Count { at: 0, to: 10 }, 0);
+        assert!(matches!(bg.poll(FRAME_BUDGET_SECS), Poll::Pending));
+        assert_eq!(bg.stop(), Some(1));
     }
 }

@@ -4,6 +4,8 @@
 
 use std::sync::Arc;
 
+use super::background::Job;
+
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
 use crate::core::model::system::{Field, Loop, System};
 
@@ -114,84 +116,61 @@ impl AnalysisJob {
         self.generation
     }
 
-    /// Fraction done in [0, 1].
-    pub fn progress(&self) -> f32 {
-        self.row as f32 / (self.ny as f32 + 1.0)
-    }
-
-    /// Does work until `budget_secs` has passed; returns the result when finished.
-    pub fn step(&mut self, budget_secs: f64) -> Option<Analysis> {
+    /// Maps rows until `budget_secs` has passed: the whole map at once on all cores when
+    /// the budget is unbounded, else four rows at a time (the web's in-frame path).
+    fn map_rows(&mut self, budget_secs: f64) {
         let start = web_time::Instant::now();
-        let sys = self.sys.as_ref();
+        let sys = Arc::clone(&self.sys);
         let (nx, ny) = (self.nx, self.ny);
-        if self.row < ny {
-            // Whole-map calls use all cores; row batches keep the web responsive.
-            let rows_per_call = if budget_secs.is_infinite() { ny } else { 4 };
-            let mut s_open = sys.jacobian_program(Loop::Open).scratch();
-            let mut s_plus = sys.jacobian_program(Loop::Plus).scratch();
-            let mut s_minus = sys.jacobian_program(Loop::Minus).scratch();
-            while self.row < ny {
-                if budget_secs.is_infinite() {
-                    let t0 = web_time::Instant::now();
-                    self.open = analysis::mu_map(sys, Loop::Open, &self.slice, nx, ny).values;
-                    self.plus = analysis::mu_map(sys, Loop::Plus, &self.slice, nx, ny).values;
-                    self.minus = analysis::mu_map(sys, Loop::Minus, &self.slice, nx, ny).values;
-                    self.map_secs += t0.elapsed().as_secs_f64();
-                    self.row = ny;
+        let loops = [Loop::Open, Loop::Plus, Loop::Minus];
+        if budget_secs.is_infinite() && self.row == 0 {
+            let [open, plus, minus] =
+                loops.map(|l| analysis::mu_map(&sys, l, &self.slice, nx, ny).values);
+            (self.open, self.plus, self.minus) = (open, plus, minus);
+            self.row = ny;
+        }
+        let mut scratch = loops.map(|l| sys.jacobian_program(l).scratch());
+        while self.row < ny {
+            for _ in 0..4 {
+                if self.row >= ny {
                     break;
                 }
-                let t0 = web_time::Instant::now();
-                for _ in 0..rows_per_call {
-                    if self.row >= ny {
-                        break;
-                    }
-                    let r = self.row;
-                    let span = r * nx..(r + 1) * nx;
-                    analysis::mu_row(
-                        sys,
-                        Loop::Open,
-                        &self.slice,
-                        nx,
-                        ny,
-                        r,
-                        &mut s_open,
-                        &mut self.open[span.clone()],
-                    );
-                    analysis::mu_row(
-                        sys,
-                        Loop::Plus,
-                        &self.slice,
-                        nx,
-                        ny,
-                        r,
-                        &mut s_plus,
-                        &mut self.plus[span.clone()],
-                    );
-                    analysis::mu_row(
-                        sys,
-                        Loop::Minus,
-                        &self.slice,
-                        nx,
-                        ny,
-                        r,
-                        &mut s_minus,
-                        &mut self.minus[span],
-                    );
-                    self.row += 1;
+                let r = self.row;
+                let span = r * nx..(r + 1) * nx;
+                let outs = [&mut self.open, &mut self.plus, &mut self.minus];
+                for ((l, s), out) in loops.iter().zip(&mut scratch).zip(outs) {
+                    let row = &mut out[span.clone()];
+                    analysis::mu_row(&sys, *l, &self.slice, nx, ny, r, s, row);
                 }
-                self.map_secs += t0.elapsed().as_secs_f64();
-                if start.elapsed().as_secs_f64() > budget_secs {
-                    return None;
-                }
+                self.row += 1;
             }
-            if !budget_secs.is_infinite() && start.elapsed().as_secs_f64() > budget_secs {
-                return None;
+            if start.elapsed().as_secs_f64() > budget_secs {
+                break;
             }
         }
-        Some(self.finish())
+        self.map_secs += start.elapsed().as_secs_f64();
+    }
+}
+
+impl Job for AnalysisJob {
+    type Output = Analysis;
+
+    /// The map is the part done in slices; Σ, the nullclines, the equilibria and the
+    /// conditions follow in [`finish`](Job::finish).
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        let start = web_time::Instant::now();
+        self.map_rows(budget_secs);
+        self.row >= self.ny && start.elapsed().as_secs_f64() <= budget_secs
     }
 
-    fn finish(&mut self) -> Analysis {
+    fn progress(&self) -> Option<f32> {
+        Some(self.row as f32 / (self.ny as f32 + 1.0))
+    }
+
+    fn finish(mut self) -> Analysis {
+        if self.row < self.ny {
+            self.map_rows(f64::INFINITY);
+        }
         let sys = self.sys.as_ref();
         let (nx, ny) = (self.nx, self.ny);
         let grid = |values: Vec<f64>| Grid {

@@ -388,7 +388,7 @@ impl Playground {
                 i.consume_key(egui::Modifiers::ALT, egui::Key::C),
             )
         });
-        if synth && self.model.design.synthesis_rx.is_none() {
+        if synth && self.model.design.synthesis_job.is_none() {
             self.design_action(design::DesignAction::Synthesize, platform);
         }
         if cert && self.model.design.certifier.is_none() {

@@ -4,8 +4,8 @@
 //! `poll` advances the background work once per frame.
 
 use std::sync::Arc;
-use std::sync::mpsc;
 
+use super::background::{Background, FRAME_BUDGET_SECS, poll_slot};
 use super::compute::{Analysis, AnalysisJob};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
@@ -128,9 +128,8 @@ pub struct Model {
     pub(super) published: std::collections::BTreeMap<&'static str, String>,
     pub(super) generation: u64,
     pub(super) requested: Option<(Slice, usize, usize)>,
-    pub(super) local_job: Option<AnalysisJob>,
-    pub(super) receiver: Option<mpsc::Receiver<Analysis>>,
-    pub(super) running: bool,
+    /// The analysis of the requested window, while it runs.
+    pub(super) analysis_job: Option<Background<AnalysisJob>>,
     pub(super) pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
@@ -268,87 +267,66 @@ impl Playground {
 
     /// Starts or advances background work; call once per frame.
     pub fn poll(&mut self, platform: &dyn Platform) {
-        if let Some(w) = self.model.want_window.take() {
-            let same = self.model.requested.as_ref().is_some_and(|(s, nx, ny)| {
-                *nx == w.1
-                    && *ny == w.2
-                    && s.ax == w.0.ax
-                    && s.ay == w.0.ay
-                    && s.base == w.0.base
-                    && close(s.x, w.0.x)
-                    && close(s.y, w.0.y)
-            });
-            if !same {
-                self.request(w.0, w.1, w.2);
-            }
-        }
-        self.receive();
+        self.adopt_wanted_window();
         self.poll_design(platform);
-        if let Some(job) = &mut self.model.local_job
-            && let Some(a) = job.step(0.008)
-        {
-            self.model.analysis = Some(Arc::new(a));
-            self.model.local_job = None;
-            self.model.running = false;
-        }
-        if self.model.pending && !self.model.running {
-            let (Some(sys), Some((slice, nx, ny))) =
-                (self.model.system.clone(), self.model.requested.clone())
-            else {
-                return;
-            };
-            // A window for another number of states is not this system's.
-            let slice = if slice.base.len() == sys.n && slice.ax < sys.n && slice.ay < sys.n {
-                slice
-            } else {
-                Slice::from_system(&sys)
-            };
-            self.model.pending = false;
-            self.model.running = true;
-            // At most ~2e5 grid points, so that the check stays interactive (also on the web,
-            // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
-            let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
-            let job = AnalysisJob::new(sys, self.model.generation, slice, nx, ny, grid);
-            // The job goes through a slot, so that a platform without threads (web) hands it
-            // back to be advanced a few rows per frame instead.
-            let slot = Arc::new(std::sync::Mutex::new(Some(job)));
-            let (tx, rx) = mpsc::channel();
-            self.model.receiver = Some(rx);
-            let worker_slot = Arc::clone(&slot);
-            let spawned = platform.spawn(Box::new(move || {
-                let job = worker_slot.lock().ok().and_then(|mut s| s.take());
-                if let Some(mut job) = job {
-                    let _ = tx.send(job.step(f64::INFINITY).expect("an unbounded step finishes"));
-                }
-            }));
-            if spawned {
-                // A synchronous platform (headless rendering) has already answered.
-                self.receive();
-            } else {
-                self.model.receiver = None;
-                self.model.local_job = slot.lock().ok().and_then(|mut s| s.take());
-                self.model.running = self.model.local_job.is_some();
-            }
+        self.poll_analysis(FRAME_BUDGET_SECS);
+        if self.model.pending && self.model.analysis_job.is_none() {
+            self.start_analysis(platform);
         }
     }
 
-    /// Takes a finished analysis from the worker, if one has arrived.
-    pub(super) fn receive(&mut self) {
-        let Some(rx) = &self.model.receiver else {
+    /// A window a view asked for becomes the request, unless it is the one requested.
+    fn adopt_wanted_window(&mut self) {
+        let Some(w) = self.model.want_window.take() else {
             return;
         };
-        match rx.try_recv() {
-            Ok(a) => {
-                self.model.running = false;
-                self.model.receiver = None;
-                // An older answer is still better than none; a newer request stays pending.
-                self.model.analysis = Some(Arc::new(a));
-            }
-            Err(mpsc::TryRecvError::Empty) => {}
-            Err(mpsc::TryRecvError::Disconnected) => {
-                self.model.running = false;
-                self.model.receiver = None;
-            }
+        let same = self.model.requested.as_ref().is_some_and(|(s, nx, ny)| {
+            *nx == w.1
+                && *ny == w.2
+                && s.ax == w.0.ax
+                && s.ay == w.0.ay
+                && s.base == w.0.base
+                && close(s.x, w.0.x)
+                && close(s.y, w.0.y)
+        });
+        if !same {
+            self.request(w.0, w.1, w.2);
+        }
+    }
+
+    /// Advances the analysis in frames, or takes a worker's answer. An older answer is
+    /// still better than none; a newer request stays pending until this one is done.
+    fn poll_analysis(&mut self, budget_secs: f64) {
+        if let Some(a) = poll_slot(&mut self.model.analysis_job, budget_secs) {
+            self.model.analysis = Some(Arc::new(a));
+        }
+    }
+
+    /// Starts the analysis of the requested window, on a worker where there are threads.
+    fn start_analysis(&mut self, platform: &dyn Platform) {
+        let (Some(sys), Some((slice, nx, ny))) =
+            (self.model.system.clone(), self.model.requested.clone())
+        else {
+            return;
+        };
+        // A window for another number of states is not this system's.
+        let slice = if slice.base.len() == sys.n && slice.ax < sys.n && slice.ay < sys.n {
+            slice
+        } else {
+            Slice::from_system(&sys)
+        };
+        self.model.pending = false;
+        // At most ~2e5 grid points, so that the check stays interactive (also on the web,
+        // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
+        let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
+        let generation = self.model.generation;
+        let job = AnalysisJob::new(sys, generation, slice, nx, ny, grid);
+        let bg = Background::spawn(job, generation, platform);
+        let on_worker = bg.job().is_none();
+        self.model.analysis_job = Some(bg);
+        if on_worker {
+            // A synchronous platform (headless rendering) has already answered.
+            self.poll_analysis(0.0);
         }
     }
 
@@ -423,12 +401,15 @@ impl Playground {
 
     /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
     pub fn busy(&self) -> bool {
-        self.model.running || self.model.pending || self.model.design.busy()
+        self.model.analysis_job.is_some() || self.model.pending || self.model.design.busy()
     }
 
     /// Progress of the in-frame job (web), if any.
     pub fn progress(&self) -> Option<f32> {
-        self.model.local_job.as_ref().map(AnalysisJob::progress)
+        self.model
+            .analysis_job
+            .as_ref()
+            .and_then(Background::progress)
     }
 }
 

@@ -8,6 +8,7 @@ use crate::core::design::weights::WeightSearch;
 use crate::core::verify::certify::{Certificate, Certifier, Verdict};
 use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
+use crate::ui::background::{Background, Job, Once};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
@@ -64,22 +65,20 @@ pub enum DesignAction {
 #[derive(Default)]
 pub struct DesignState {
     /// A running certification, advanced a slice per frame.
-    pub certifier: Option<Certifier>,
+    pub certifier: Option<Background<Certifier>>,
     /// The last finished certificate.
     pub certificate: Option<Arc<Certificate>>,
     /// Bumped whenever `certificate` changes (the heatmap re-rasterises its overlay).
     pub generation: u64,
     /// The last synthesis, or why it failed.
     pub synthesis: Option<Result<Synthesis, String>>,
-    /// A synthesis running on a worker thread.
-    pub synthesis_rx: Option<std::sync::mpsc::Receiver<Result<Synthesis, String>>>,
-    /// The system generation the running synthesis was started for: a result for an older
-    /// system is not applied.
-    pub synthesis_for: u64,
+    /// A running synthesis, tagged with the system generation it was started for: a
+    /// result for an older system is not applied.
+    pub synthesis_job: Option<Background<Once<Result<Synthesis, String>, SynthesisRun>>>,
     /// The last weight search.
     pub weights: Option<Result<WeightSearch, String>>,
-    /// A running largest-box search.
-    pub grower: Option<BoxGrower>,
+    /// A running largest-box search, advanced a slice per frame.
+    pub grower: Option<Background<GrowJob>>,
     /// The last largest box, or why there is none.
     pub largest: Option<Result<LargestBox, String>>,
     /// The measurement-error margin of the switching decision, for the current system.
@@ -89,7 +88,7 @@ pub struct DesignState {
 impl DesignState {
     /// Whether something is running.
     pub fn busy(&self) -> bool {
-        self.certifier.is_some() || self.synthesis_rx.is_some() || self.grower.is_some()
+        self.certifier.is_some() || self.synthesis_job.is_some() || self.grower.is_some()
     }
 
     /// Forgets every result (a new scenario was loaded): the law, weights, boxes and
@@ -97,7 +96,7 @@ impl DesignState {
     pub fn clear_results(&mut self) {
         self.invalidate();
         self.synthesis = None;
-        self.synthesis_rx = None;
+        self.synthesis_job = None;
         self.weights = None;
         self.generation += 1;
     }
@@ -111,6 +110,54 @@ impl DesignState {
         if self.certificate.take().is_some() {
             self.generation += 1;
         }
+    }
+}
+
+/// The synthesis as a closure for [`Once`].
+pub type SynthesisRun = Box<dyn FnOnce() -> Result<Synthesis, String> + Send>;
+
+/// The largest-box search as a [`Job`].
+pub struct GrowJob {
+    grower: BoxGrower,
+    found: Option<LargestBox>,
+}
+
+impl GrowJob {
+    /// The job of a started search.
+    pub fn new(grower: BoxGrower) -> Self {
+        Self {
+            grower,
+            found: None,
+        }
+    }
+}
+
+impl Job for GrowJob {
+    type Output = LargestBox;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        if self.found.is_none() {
+            self.found = self.grower.step_for(budget_secs);
+        }
+        self.found.is_some()
+    }
+
+    fn finish(mut self) -> LargestBox {
+        while !self.advance(f64::INFINITY) {}
+        self.found.expect("advance said done")
+    }
+}
+
+/// The certifier advances in slices and can be stopped for what it proved so far.
+impl Job for Certifier {
+    type Output = Certificate;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        self.step_for(budget_secs)
+    }
+
+    fn finish(self) -> Certificate {
+        Certifier::finish(self)
     }
 }
 
@@ -142,7 +189,7 @@ impl DesignView {
                     ui.selectable_value(&mut self.objective, Objective::SumAbs, "sum |theta|");
                 });
         });
-        ui.add_enabled_ui(state.synthesis_rx.is_none(), |ui| {
+        ui.add_enabled_ui(state.synthesis_job.is_none(), |ui| {
             if ui
                 .button("Synthesize")
                 .on_hover_text("solve the LP, fill u+ and certify the result")
@@ -151,7 +198,7 @@ impl DesignView {
                 action = Some(DesignAction::Synthesize);
             }
         });
-        if state.synthesis_rx.is_some() {
+        if state.synthesis_job.is_some() {
             ui.horizontal(|ui| {
                 ui.spinner();
                 ui.label("solving the LP…");
@@ -201,7 +248,7 @@ impl DesignView {
                     action = Some(DesignAction::Stop);
                 }
                 ui.spinner();
-                if let Some(c) = &state.certifier {
+                if let Some(c) = state.certifier.as_ref().and_then(Background::job) {
                     ui.label(format!("{} boxes…", c.evaluated()));
                 }
             } else if ui
