@@ -231,7 +231,10 @@ mod tests {
     #[test]
     fn a_synchronous_platform_has_answered_at_the_first_poll() {
         let mut slot = Some(Background::spawn(Count { at: 0, to: 5 }, 0, &Synchronous));
-        assert!(slot.as_ref().unwrap().job().is_none(), "it ran on the 'worker'");
+        assert!(
+            slot.as_ref().unwrap().job().is_none(),
+            "it ran on the 'worker'"
+        );
         assert_eq!(poll_slot(&mut slot, 0.0), Some(5));
     }
 

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use super::background::Job;
 
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
-use crate::core::model::system::{Field, Loop, System};
+use crate::core::model::system::{Evaluator, Field, Loop, System};
 
 /// An equilibrium in the plotted plane with the eigenvalues (re, im) of its Jacobian.
 pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
@@ -32,8 +32,8 @@ pub struct Analysis {
     pub h: Grid,
     /// Σ polylines.
     pub sigma: Vec<Vec<[f64; 2]>>,
-    /// Σ vertices classified: 0 crossing, 1 attractive sliding, 2 repulsive sliding.
-    pub sigma_kind: Vec<Vec<u8>>,
+    /// Σ vertices classified by the signs of σ± = ∇H·F±.
+    pub sigma_kind: Vec<Vec<SigmaKind>>,
     /// Zero sets of the two plotted closed-loop field components.
     pub nullclines: [Vec<Vec<[f64; 2]>>; 2],
     /// Equilibria of the closed loop in the slice, with Jacobian eigenvalues (re, im).
@@ -208,6 +208,49 @@ impl Job for AnalysisJob {
     }
 }
 
+/// What the flow does at a point of Σ, from σ± = ∇H·F± (F⁺ acts where H > 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SigmaKind {
+    /// σ⁺σ⁻ > 0: both fields point the same way across Σ.
+    Crossing,
+    /// σ⁺ ≤ 0 ≤ σ⁻: both fields point towards Σ (Filippov sliding).
+    AttractiveSliding,
+    /// σ⁺ ≥ 0 ≥ σ⁻ (not crossing): both point away; solutions are not unique there.
+    RepulsiveSliding,
+}
+
+impl SigmaKind {
+    /// The class of a point with σ⁺ = `sp`, σ⁻ = `sm`.
+    pub fn of(sp: f64, sm: f64) -> Self {
+        if sp * sm > 0.0 {
+            Self::Crossing
+        } else if sp <= 0.0 && sm >= 0.0 {
+            Self::AttractiveSliding
+        } else {
+            Self::RepulsiveSliding
+        }
+    }
+}
+
+/// The plotted 2×2 block (a b; c d) of the closed loop's Jacobian at x (∂F⁺/∂x where
+/// H > 0, ∂F⁻/∂x otherwise); `j` is n×n scratch.
+fn plane_jacobian(
+    ev: &mut Evaluator<'_>,
+    x: &[f64],
+    (ax, ay): (usize, usize),
+    j: &mut [f64],
+) -> (f64, f64, f64, f64) {
+    let n = x.len();
+    let h = ev.h_value(x);
+    ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, x, j);
+    (
+        j[ax * n + ax],
+        j[ax * n + ay],
+        j[ay * n + ax],
+        j[ay * n + ay],
+    )
+}
+
 /// H on the grid of `mu_open` (μ + c_bar when automatic, the typed H otherwise).
 pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
     if sys.auto_switching() {
@@ -222,7 +265,7 @@ pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
 }
 
 /// Classifies Σ vertices by σ± = grad H·F±.
-pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<u8>> {
+pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<SigmaKind>> {
     let mut ev = sys.evaluator();
     let n = sys.n;
     let (mut fp, mut fm, mut u, mut g) =
@@ -240,13 +283,7 @@ pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> V
                     ev.grad_h(&x, &mut g);
                     let sp: f64 = g.iter().zip(&fp).map(|(a, b)| a * b).sum();
                     let sm: f64 = g.iter().zip(&fm).map(|(a, b)| a * b).sum();
-                    if sp * sm > 0.0 {
-                        0
-                    } else if sp <= 0.0 && sm >= 0.0 {
-                        1
-                    } else {
-                        2
-                    }
+                    SigmaKind::of(sp, sm)
                 })
                 .collect()
         })
@@ -306,14 +343,7 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
             let mut ok = false;
             for _ in 0..40 {
                 closed_field(&mut ev, &x, &mut dx, &mut u);
-                let h = ev.h_value(&x);
-                ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
-                let (a, b, c, d) = (
-                    j[ax * n + ax],
-                    j[ax * n + ay],
-                    j[ay * n + ax],
-                    j[ay * n + ay],
-                );
+                let (a, b, c, d) = plane_jacobian(&mut ev, &x, (ax, ay), &mut j);
                 let det = a * d - b * c;
                 if !det.is_finite() || det.abs() < 1e-14 {
                     break;
@@ -342,14 +372,7 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
                     .iter()
                     .any(|(p, _)| (p[0] - x[ax]).hypot(p[1] - x[ay]) < 1e-6 * span.max(1.0))
             {
-                let h = ev.h_value(&x);
-                ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, &x, &mut j);
-                let (a, b, c, d) = (
-                    j[ax * n + ax],
-                    j[ax * n + ay],
-                    j[ay * n + ax],
-                    j[ay * n + ay],
-                );
+                let (a, b, c, d) = plane_jacobian(&mut ev, &x, (ax, ay), &mut j);
                 let tr = a + d;
                 let det = a * d - b * c;
                 let disc = tr * tr / 4.0 - det;

@@ -2,7 +2,8 @@
 //! worst point with a jump to the heatmap), the rate c, and the control effort of the
 //! switched law against a continuous one.
 
-use crate::ui::Model;
+use crate::core::analysis::ConditionResult;
+use crate::ui::{Model, PairResult};
 
 /// Conditions-panel settings.
 #[derive(Default, serde::Deserialize, serde::Serialize)]
@@ -25,7 +26,6 @@ impl ConditionsView {
         };
         crate::ui::stale_marker(ui, model, &an.system);
         let r = &an.conditions;
-        let mut jump = None;
         let ok = egui::Color32::from_rgb(0, 140, 60);
         let bad = ui.visuals().error_fg_color;
         let verdict = if r.holds {
@@ -38,56 +38,10 @@ impl ConditionsView {
             "μ{} · c_bar = {} · grid {} per axis · {} Σ points",
             r.norm, r.c_bar, r.grid, r.sigma_points
         ));
+        let mut jump = None;
         for (c, title) in r.conditions.iter().zip(TITLES) {
             ui.separator();
-            ui.horizontal(|ui| {
-                let (mark, color) = if c.holds { ("PASS", ok) } else { ("FAIL", bad) };
-                ui.colored_label(
-                    color,
-                    egui::RichText::new(format!("{mark} condition {}", c.id)).strong(),
-                );
-            });
-            ui.label(title);
-            match c.worst {
-                Some(w) => {
-                    let text = if c.id == 3 {
-                        format!(
-                            "largest |μ| {w:?} (limit 0, relative to the jump's size) over {} points",
-                            c.points
-                        )
-                    } else {
-                        format!(
-                            "worst μ {} (limit {}) over {} points",
-                            crate::ui::number_short(w),
-                            crate::ui::number(c.limit),
-                            c.points
-                        )
-                    };
-                    ui.label(text);
-                }
-                None => {
-                    ui.label("no point of C_d in this set");
-                }
-            }
-            if let Some(at) = &c.at {
-                let txt = at
-                    .iter()
-                    .map(|v| crate::ui::number_short(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                if ui.button(format!("worst at ({txt}) -> show")).clicked() {
-                    jump = Some(at.clone());
-                }
-            }
-            if c.undefined > 0 {
-                ui.colored_label(
-                    bad,
-                    format!(
-                        "{} undefined points (NaN/inf), first at {:?}",
-                        c.undefined, c.undefined_at
-                    ),
-                );
-            }
+            jump = condition_ui(ui, c, title, (ok, bad)).or(jump);
         }
         ui.separator();
         match r.rate {
@@ -117,32 +71,97 @@ impl ConditionsView {
             ));
         }
         if let Some(p) = model.pair() {
-            ui.separator();
-            ui.strong("Control effort ∫|u|² dt of x(t)");
-            let cont_name = if model
-                .system
-                .as_ref()
-                .is_some_and(|s| s.has_continuous_law())
-            {
-                "continuous û"
-            } else {
-                "u+ everywhere"
-            };
-            ui.label(format!(
-                "switched: {}",
-                crate::ui::number_short(p.effort_switched)
-            ));
-            ui.label(format!(
-                "{cont_name}: {}",
-                crate::ui::number_short(p.effort_continuous)
-            ));
-            if p.effort_continuous > 0.0 {
-                ui.label(format!(
-                    "switched / continuous = {}",
-                    crate::ui::number_short(p.effort_switched / p.effort_continuous)
-                ));
-            }
+            effort_ui(ui, model, p);
         }
         jump
+    }
+}
+
+/// One condition: PASS/FAIL, its worst value and where, its undefined points; returns the
+/// worst point when the user asks to be shown it.
+fn condition_ui(
+    ui: &mut egui::Ui,
+    c: &ConditionResult,
+    title: &str,
+    (ok, bad): (egui::Color32, egui::Color32),
+) -> Option<Vec<f64>> {
+    let mut jump = None;
+    ui.horizontal(|ui| {
+        let (mark, color) = if c.holds { ("PASS", ok) } else { ("FAIL", bad) };
+        ui.colored_label(
+            color,
+            egui::RichText::new(format!("{mark} condition {}", c.id)).strong(),
+        );
+    });
+    ui.label(title);
+    match c.worst {
+        Some(w) => {
+            let text = if c.id == 3 {
+                format!(
+                    "largest |μ| {w:?} (limit 0, relative to the jump's size) over {} points",
+                    c.points
+                )
+            } else {
+                format!(
+                    "worst μ {} (limit {}) over {} points",
+                    crate::ui::number_short(w),
+                    crate::ui::number(c.limit),
+                    c.points
+                )
+            };
+            ui.label(text);
+        }
+        None => {
+            ui.label("no point of C_d in this set");
+        }
+    }
+    if let Some(at) = &c.at {
+        let txt = at
+            .iter()
+            .map(|v| crate::ui::number_short(*v))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if ui.button(format!("worst at ({txt}) -> show")).clicked() {
+            jump = Some(at.clone());
+        }
+    }
+    if c.undefined > 0 {
+        ui.colored_label(
+            bad,
+            format!(
+                "{} undefined points (NaN/inf), first at {:?}",
+                c.undefined, c.undefined_at
+            ),
+        );
+    }
+    jump
+}
+
+/// The control effort of the selected pair's x(t), switched and continuous.
+fn effort_ui(ui: &mut egui::Ui, model: &Model, p: &PairResult) {
+    ui.separator();
+    ui.strong("Control effort ∫|u|² dt of x(t)");
+    let cont_name = if model
+        .system
+        .as_ref()
+        .is_some_and(|s| s.has_continuous_law())
+    {
+        "continuous û"
+    } else {
+        "u+ everywhere"
+    };
+    ui.label(format!(
+        "switched: {}",
+        crate::ui::number_short(p.effort_switched)
+    ));
+    ui.label(format!(
+        "{cont_name}: {}",
+        crate::ui::number_short(p.effort_continuous)
+    ));
+    if p.effort_continuous > 0.0 {
+        ui.label(format!(
+            "switched / continuous = {}",
+            crate::ui::number_short(p.effort_switched / p.effort_continuous)
+        ));
     }
 }

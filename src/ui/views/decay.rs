@@ -4,7 +4,8 @@
 use egui::Color32;
 use egui_plot::{Legend, Line, LineStyle, Plot, VLine};
 
-use crate::ui::Model;
+use crate::core::sim::{Bound, Distance};
+use crate::ui::{Model, PairResult};
 
 /// Decay-plot settings.
 #[derive(Default, serde::Deserialize, serde::Serialize)]
@@ -61,71 +62,11 @@ impl DecayView {
                 ui.checkbox(&mut self.hide_open_loop, "hide open loop");
             }
         });
-        let fitted = bound
-            .fitted_rate
-            .map_or("—".into(), crate::ui::number_short);
-        let violation = match bound.violated_at {
-            Some(t) => format!(
-                "bound violated first at t = {} s",
-                crate::ui::number_short(t)
-            ),
-            None => "bound holds at every sample".into(),
-        };
-        if pair.backward {
-            ui.label("backward in time: contraction forward means |x − y| grows as t decreases; the bound is for t ≥ 0");
-        } else {
-            ui.label(format!(
-                "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
-                crate::ui::number(bound.k),
-                crate::ui::number(bound.c)
-            ));
-        }
-        // Other visible pairs of the same system: their switched distance, thinner.
-        let others: Vec<(usize, Vec<[f64; 2]>)> = model
-            .pairs
-            .list
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| {
-                p.visible
-                    && Some(p.id) != model.pairs.selected
-                    && std::sync::Arc::ptr_eq(&p.result.system, &pair.system)
-            })
-            .map(|(k, p)| {
-                (
-                    k,
-                    log_points(&p.result.closed.0.t, &p.result.closed.0.value),
-                )
-            })
-            .collect();
+        ui.label(bound_caption(pair));
+        let others = other_pairs(model, pair);
         let backward = pair.backward;
-        let disturbed = pair.disturbed.as_ref().map(|d| {
-            ui.label(crate::ui::plain(&disturbance_summary(d)));
-            let fails = model.analysis.as_ref().is_some_and(|a| {
-                std::sync::Arc::ptr_eq(&a.system, &pair.system) && !a.conditions.holds
-            });
-            if fails {
-                ui.colored_label(
-                    ui.visuals().warn_fg_color,
-                    "the conditions fail for this system, so the tube is not promised",
-                );
-            }
-            (
-                log_points(&d.distance.t, &d.distance.value),
-                log_points(&d.distance.t, &d.tube),
-            )
-        });
-        let d0 = dist.value.first().copied().unwrap_or(1.0);
-        let bound_pts: Vec<[f64; 2]> = dist
-            .t
-            .iter()
-            .map(|t| {
-                [
-                    *t,
-                    (bound.k * d0 * (-bound.c * t).exp()).max(1e-300).log10(),
-                ]
-            })
-            .collect();
+        let disturbed = disturbed_ui(ui, model, pair);
+        let bound_pts = bound_points(dist, bound);
         let closed = log_points(&dist.t, &dist.value);
         let open = if self.hide_open_loop {
             None
@@ -191,6 +132,92 @@ impl DecayView {
                 }
             });
     }
+}
+
+/// (t, log₁₀ value) points of a plotted distance.
+type LogPoints = Vec<[f64; 2]>;
+
+/// The line under the title: the bound's K and c, the fitted rate, where it is violated.
+fn bound_caption(pair: &PairResult) -> String {
+    let bound = &pair.closed.1;
+    let fitted = bound
+        .fitted_rate
+        .map_or("—".into(), crate::ui::number_short);
+    let violation = match bound.violated_at {
+        Some(t) => format!(
+            "bound violated first at t = {} s",
+            crate::ui::number_short(t)
+        ),
+        None => "bound holds at every sample".into(),
+    };
+    if pair.backward {
+        "backward in time: contraction forward means |x − y| grows as t decreases; the bound is for t ≥ 0".into()
+    } else {
+        format!(
+            "bound K e^(−ct)|x₀ − y₀| with K = {}, c = {}; fitted rate {fitted}; {violation}",
+            crate::ui::number(bound.k),
+            crate::ui::number(bound.c)
+        )
+    }
+}
+
+/// Other visible pairs of the same system: their switched distance (drawn thinner).
+fn other_pairs(model: &Model, pair: &PairResult) -> Vec<(usize, LogPoints)> {
+    model
+        .pairs
+        .list
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| {
+            p.visible
+                && Some(p.id) != model.pairs.selected
+                && std::sync::Arc::ptr_eq(&p.result.system, &pair.system)
+        })
+        .map(|(k, p)| {
+            (
+                k,
+                log_points(&p.result.closed.0.t, &p.result.closed.0.value),
+            )
+        })
+        .collect()
+}
+
+/// The disturbed pair's summary line(s), and its distance and tube as log points.
+fn disturbed_ui(
+    ui: &mut egui::Ui,
+    model: &Model,
+    pair: &PairResult,
+) -> Option<(LogPoints, LogPoints)> {
+    pair.disturbed.as_ref().map(|d| {
+        ui.label(crate::ui::plain(&disturbance_summary(d)));
+        let fails = model.analysis.as_ref().is_some_and(|a| {
+            std::sync::Arc::ptr_eq(&a.system, &pair.system) && !a.conditions.holds
+        });
+        if fails {
+            ui.colored_label(
+                ui.visuals().warn_fg_color,
+                "the conditions fail for this system, so the tube is not promised",
+            );
+        }
+        (
+            log_points(&d.distance.t, &d.distance.value),
+            log_points(&d.distance.t, &d.tube),
+        )
+    })
+}
+
+/// K e^(−ct)|x₀ − y₀| at the distance's sample times, as log points.
+fn bound_points(dist: &Distance, bound: &Bound) -> Vec<[f64; 2]> {
+    let d0 = dist.value.first().copied().unwrap_or(1.0);
+    dist.t
+        .iter()
+        .map(|t| {
+            [
+                *t,
+                (bound.k * d0 * (-bound.c * t).exp()).max(1e-300).log10(),
+            ]
+        })
+        .collect()
 }
 
 /// What the disturbance tube says, in one line.

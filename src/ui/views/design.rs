@@ -161,12 +161,31 @@ impl Job for Certifier {
     }
 }
 
+/// One section of the panel.
+type SectionUi = fn(&mut DesignView, &mut egui::Ui, &DesignState) -> Option<DesignAction>;
+
 impl DesignView {
     /// Draws the panel; returns what the user asked for.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<DesignAction> {
-        let mut action = None;
         let state = &model.design;
         ui.heading("Design assistant");
+        let mut action = self.synthesis_ui(ui, state);
+        let sections: [SectionUi; 4] = [
+            Self::certificate_section_ui,
+            Self::box_ui,
+            Self::weights_ui,
+            Self::margin_ui,
+        ];
+        for section in sections {
+            ui.separator();
+            action = section(self, ui, state).or(action);
+        }
+        action
+    }
+
+    /// The basis, the effort objective, Synthesize and its outcome.
+    fn synthesis_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
+        let mut action = None;
         ui.label("u+ = sum of theta_k phi_k, by LP (norms 1 and inf)");
         ui.horizontal(|ui| {
             let l = ui.label("basis");
@@ -226,7 +245,16 @@ impl DesignView {
             }
             None => {}
         }
-        ui.separator();
+        action
+    }
+
+    /// δ and depth, Certify/Stop and the certificate.
+    fn certificate_section_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        state: &DesignState,
+    ) -> Option<DesignAction> {
+        let mut action = None;
         ui.strong("Certificate on C_d");
         ui.horizontal(|ui| {
             let l = ui.label("delta");
@@ -262,7 +290,12 @@ impl DesignView {
         if let Some(c) = &state.certificate {
             certificate_ui(ui, c);
         }
-        ui.separator();
+        action
+    }
+
+    /// The largest certified box around a point, and its forward invariance.
+    fn box_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
+        let mut action = None;
         ui.strong("Largest certified box, invariance");
         ui.horizontal(|ui| {
             let l = ui.label("around");
@@ -328,7 +361,12 @@ impl DesignView {
             }
             None => {}
         }
-        ui.separator();
+        action
+    }
+
+    /// The diagonal weight search and Apply.
+    fn weights_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
+        let mut action = None;
         ui.strong("Norm weights (1 and inf norms)");
         ui.horizontal(|ui| {
             if ui
@@ -361,7 +399,12 @@ impl DesignView {
             }
             None => {}
         }
-        ui.separator();
+        action
+    }
+
+    /// The measurement-error margin of the switching decision.
+    fn margin_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
+        let mut action = None;
         ui.strong("Measurement error of H");
         if ui
             .button("Margin")

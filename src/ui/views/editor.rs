@@ -352,9 +352,36 @@ impl SystemEditor {
 
     /// Draws the editor; returns what changed.
     pub fn ui(&mut self, ui: &mut egui::Ui, system: Option<&System>) -> Change {
-        let mut change = Change::None;
-        let mut sys_changed = false;
         ui.heading("System");
+        let mut sys_changed = self.identity_ui(ui);
+        if sys_changed {
+            self.resize();
+        }
+        let states = split_names(&self.states);
+        let inputs = split_names(&self.inputs);
+        ui.separator();
+        sys_changed |= self.dynamics_ui(ui, &states);
+        ui.separator();
+        sys_changed |= self.laws_ui(ui, &inputs);
+        sys_changed |= self.params_ui(ui);
+        ui.separator();
+        let (norm_changed, c_bar) = self.norm_ui(ui);
+        sys_changed |= norm_changed;
+        ui.separator();
+        sys_changed |= self.region_ui(ui, &states);
+        if let Some(sys) = system {
+            self.jacobians_ui(ui, sys);
+        }
+        match c_bar {
+            _ if sys_changed => Change::System,
+            Some(c) => Change::CBar(c),
+            None => Change::None,
+        }
+    }
+
+    /// The scenario's name and description (Save and Export follow them), its states and inputs.
+    fn identity_ui(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut sys_changed = false;
         // The name and description are the scenario's own: Save and Export follow them.
         ui.horizontal(|ui| {
             let l = ui.label("name");
@@ -397,12 +424,12 @@ impl SystemEditor {
                 .labelled_by(l.id)
                 .changed();
         });
-        if sys_changed {
-            self.resize();
-        }
-        let states = split_names(&self.states);
-        let inputs = split_names(&self.inputs);
-        ui.separator();
+        sys_changed
+    }
+
+    /// f and g, one field per entry.
+    fn dynamics_ui(&mut self, ui: &mut egui::Ui, states: &[String]) -> bool {
+        let mut sys_changed = false;
         ui.label("dx/dt = f(x) + g(x)·u");
         for i in 0..self.f.len() {
             let name = states
@@ -426,7 +453,12 @@ impl SystemEditor {
                 self.g[i][j] = t;
             }
         }
-        ui.separator();
+        sys_changed
+    }
+
+    /// u⁺ and u⁻ per input, and H (automatic or typed).
+    fn laws_ui(&mut self, ui: &mut egui::Ui, inputs: &[String]) -> bool {
+        let mut sys_changed = false;
         for k in 0..self.u_plus.len() {
             let name = inputs.get(k).cloned().unwrap_or_else(|| "u".into());
             let mut t = std::mem::take(&mut self.u_plus[k]);
@@ -456,6 +488,12 @@ impl SystemEditor {
             sys_changed |= self.expr_ui(ui, "H", "switching", &mut t);
             self.switching = t;
         }
+        sys_changed
+    }
+
+    /// A slider per parameter (dragging past the range is allowed).
+    fn params_ui(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut sys_changed = false;
         if !self.params.is_empty() {
             ui.separator();
             ui.label("Parameters");
@@ -471,7 +509,13 @@ impl SystemEditor {
                 });
             }
         }
-        ui.separator();
+        sys_changed
+    }
+
+    /// The norm, its weights or metric, and c̄ (a c̄ change needs no recompilation: it is
+    /// returned apart).
+    fn norm_ui(&mut self, ui: &mut egui::Ui) -> (bool, Option<f64>) {
+        let mut sys_changed = false;
         ui.label("Norm and rate");
         ui.horizontal(|ui| {
             let before = (self.norm, self.weighting);
@@ -524,10 +568,13 @@ impl SystemEditor {
                 .text("c_bar (desired rate)")
                 .clamping(egui::SliderClamping::Never),
         );
-        if resp.changed() {
-            change = Change::CBar(c);
-        }
-        ui.separator();
+        let c_bar = resp.changed().then_some(c);
+        (sys_changed, c_bar)
+    }
+
+    /// C_d per state, and for n > 2 the plotted axes and the fixed values of the others.
+    fn region_ui(&mut self, ui: &mut egui::Ui, states: &[String]) -> bool {
+        let mut sys_changed = false;
         ui.label("C_d box and view");
         for (i, name) in states.iter().enumerate() {
             ui.horizontal(|ui| {
@@ -572,16 +619,18 @@ impl SystemEditor {
                 }
             }
         }
-        if let Some(sys) = system {
-            ui.separator();
-            ui.checkbox(&mut self.show_jacobians, "show Jacobians");
-            if self.show_jacobians {
-                jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
-                jacobian_ui(ui, "∂F+/∂x", &sys.jacobian_text(Loop::Plus));
-                jacobian_ui(ui, "∂F-/∂x", &sys.jacobian_text(Loop::Minus));
-            }
+        sys_changed
+    }
+
+    /// The three Jacobians, symbolic, behind a checkbox.
+    fn jacobians_ui(&mut self, ui: &mut egui::Ui, sys: &System) {
+        ui.separator();
+        ui.checkbox(&mut self.show_jacobians, "show Jacobians");
+        if self.show_jacobians {
+            jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
+            jacobian_ui(ui, "∂F+/∂x", &sys.jacobian_text(Loop::Plus));
+            jacobian_ui(ui, "∂F-/∂x", &sys.jacobian_text(Loop::Minus));
         }
-        if sys_changed { Change::System } else { change }
     }
 }
 

@@ -9,10 +9,11 @@ use crate::ui::plotctl::PlotState;
 
 use std::sync::Arc;
 
-use crate::core::model::system::Field;
+use crate::core::analysis::Slice;
+use crate::core::model::system::{Field, System};
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::ui::Model;
-use crate::ui::compute::closed_field;
+use crate::ui::compute::{Analysis, SigmaKind, closed_field};
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -156,36 +157,7 @@ impl PhaseView {
                 ui.label("click: launch a pair");
             });
         }
-        // Field arrows on a 21×21 grid of the analysis window.
-        let k = 21;
-        let mut ev = sys.evaluator();
-        let (mut dx, mut u) = (vec![0.0; sys.n], vec![0.0; sys.m]);
-        let (cw, chh) = (
-            (slice.x[1] - slice.x[0]) / k as f64,
-            (slice.y[1] - slice.y[0]) / k as f64,
-        );
-        let mut origins = Vec::with_capacity(k * k);
-        let mut tips = Vec::with_capacity(k * k);
-        for iy in 0..k {
-            for ix in 0..k {
-                let mut x = slice.base.clone();
-                x[ax] = slice.x[0] + (ix as f64 + 0.5) * cw;
-                x[ay] = slice.y[0] + (iy as f64 + 0.5) * chh;
-                if self.closed_loop {
-                    closed_field(&mut ev, &x, &mut dx, &mut u);
-                } else {
-                    ev.field(Field::Open, &x, &mut dx, &mut u);
-                }
-                let (vx, vy) = (dx[ax] / cw, dx[ay] / chh);
-                let len = vx.hypot(vy);
-                if !len.is_finite() || len == 0.0 {
-                    continue;
-                }
-                let s = 0.8 / len;
-                origins.push([x[ax] - 0.5 * vx * s * cw, x[ay] - 0.5 * vy * s * chh]);
-                tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
-            }
-        }
+        let (origins, tips) = field_arrows(&sys, &slice, self.closed_loop);
         let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
         let ink = crate::ui::ink(ui.visuals());
@@ -198,31 +170,7 @@ impl PhaseView {
             .filter(|(_, p)| p.visible && Arc::ptr_eq(&p.result.system, &sys))
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
-        // The selected pair's disturbed x and the tube's balls around y at a dozen times
-        // (drawn for the unweighted norms, whose balls are the plane's).
-        let tube = model
-            .pair()
-            .filter(|p| Arc::ptr_eq(&p.system, &sys))
-            .and_then(|p| Some((p, p.disturbed.as_ref()?)))
-            .map(|(p, d)| {
-                let path: Vec<[f64; 2]> = d.x.states.iter().map(|s| [s[ax], s[ay]]).collect();
-                let balls = if sys.norm.is_weighted() {
-                    Vec::new()
-                } else {
-                    let step = (d.tube.len() / 12).max(1);
-                    (0..d.tube.len())
-                        .step_by(step)
-                        .map(|i| {
-                            ball(
-                                &sys.norm.kind,
-                                [p.y.states[i][ax], p.y.states[i][ay]],
-                                d.tube[i],
-                            )
-                        })
-                        .collect()
-                };
-                (path, balls)
-            });
+        let tube = disturbance_tube(model, &sys, ax, ay);
         let resp = Plot::new("phase")
             .x_axis_label(names[ax].clone())
             .y_axis_label(names[ay].clone())
@@ -235,84 +183,12 @@ impl PhaseView {
                     Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)),
                 );
                 if show_null {
-                    for (c, lines) in an.nullclines.iter().enumerate() {
-                        let name =
-                            format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
-                        let color = if c == 0 {
-                            Color32::from_rgb(90, 90, 200)
-                        } else {
-                            Color32::from_rgb(160, 90, 160)
-                        };
-                        for l in lines {
-                            pui.line(
-                                Line::new(name.clone(), l.clone())
-                                    .color(color)
-                                    .style(LineStyle::dashed_dense())
-                                    .width(1.2),
-                            );
-                        }
-                    }
+                    draw_nullclines(pui, &an, names, ax, ay);
                 }
-                // Σ by class.
-                for (line, kinds) in an.sigma.iter().zip(&an.sigma_kind) {
-                    let mut start = 0;
-                    for i in 1..=line.len() {
-                        if i == line.len() || kinds[i] != kinds[start] {
-                            let seg: Vec<[f64; 2]> = line[start..(i + 1).min(line.len())].to_vec();
-                            let (name, color) = match kinds[start] {
-                                0 => ("Σ crossing", CROSSING),
-                                1 => ("Σ attractive sliding", SLIDING),
-                                _ => ("Σ repulsive sliding", REPULSIVE),
-                            };
-                            pui.line(Line::new(name, seg).color(color).width(3.0));
-                            start = i;
-                        }
-                    }
-                }
-                if !an.equilibria.is_empty() {
-                    let pts: Vec<[f64; 2]> = an.equilibria.iter().map(|(p, _)| *p).collect();
-                    pui.points(
-                        Points::new("equilibria", pts)
-                            .radius(6.0)
-                            .shape(MarkerShape::Asterisk)
-                            .color(ink),
-                    );
-                    for (p, eig) in &an.equilibria {
-                        let txt = eig
-                            .iter()
-                            .map(|(re, im)| {
-                                if *im == 0.0 {
-                                    format!("{re:.2}")
-                                } else {
-                                    format!("{re:.2}{:+.2}i", im)
-                                }
-                            })
-                            .collect::<Vec<_>>()
-                            .join(", ");
-                        pui.text(
-                            egui_plot::Text::new(
-                                "",
-                                egui_plot::PlotPoint::new(p[0], p[1]),
-                                format!("  λ = {txt}"),
-                            )
-                            .anchor(egui::Align2::LEFT_BOTTOM),
-                        );
-                    }
-                }
+                draw_sigma(pui, &an);
+                draw_equilibria(pui, &an, ink);
                 if let Some((path, balls)) = &tube {
-                    let purple = Color32::from_rgb(140, 40, 170);
-                    pui.line(
-                        Line::new("disturbed x(t)", path.clone())
-                            .color(purple)
-                            .width(1.8),
-                    );
-                    for b in balls {
-                        pui.line(
-                            Line::new("disturbance tube around y(t)", b.clone())
-                                .color(purple.gamma_multiply(0.6))
-                                .width(1.0),
-                        );
-                    }
+                    draw_tube(pui, path, balls);
                 }
                 for (k, pr) in &pairs {
                     let (cx, cy) = super::pairs::colours(*k);
@@ -367,5 +243,175 @@ fn ball(kind: &crate::core::model::measure::NormKind, c: [f64; 2], r: f64) -> Ve
                 [c[0] + r * a.cos(), c[1] + r * a.sin()]
             })
             .collect(),
+    }
+}
+
+/// The field's direction on a 21×21 grid of the slice: arrows of equal screen length,
+/// as (origins, tips).
+fn field_arrows(sys: &System, slice: &Slice, closed_loop: bool) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let (ax, ay) = (slice.ax, slice.ay);
+    let k = 21;
+    let mut ev = sys.evaluator();
+    let (mut dx, mut u) = (vec![0.0; sys.n], vec![0.0; sys.m]);
+    let (cw, chh) = (
+        (slice.x[1] - slice.x[0]) / k as f64,
+        (slice.y[1] - slice.y[0]) / k as f64,
+    );
+    let mut origins = Vec::with_capacity(k * k);
+    let mut tips = Vec::with_capacity(k * k);
+    for iy in 0..k {
+        for ix in 0..k {
+            let mut x = slice.base.clone();
+            x[ax] = slice.x[0] + (ix as f64 + 0.5) * cw;
+            x[ay] = slice.y[0] + (iy as f64 + 0.5) * chh;
+            if closed_loop {
+                closed_field(&mut ev, &x, &mut dx, &mut u);
+            } else {
+                ev.field(Field::Open, &x, &mut dx, &mut u);
+            }
+            let (vx, vy) = (dx[ax] / cw, dx[ay] / chh);
+            let len = vx.hypot(vy);
+            if !len.is_finite() || len == 0.0 {
+                continue;
+            }
+            let s = 0.8 / len;
+            origins.push([x[ax] - 0.5 * vx * s * cw, x[ay] - 0.5 * vy * s * chh]);
+            tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
+        }
+    }
+    (origins, tips)
+}
+
+/// A path in the plotted plane.
+type Polyline = Vec<[f64; 2]>;
+
+/// The selected pair's disturbed x and the tube's balls around y at a dozen times (drawn
+/// for the unweighted norms, whose balls are the plane's).
+fn disturbance_tube(
+    model: &Model,
+    sys: &Arc<System>,
+    ax: usize,
+    ay: usize,
+) -> Option<(Polyline, Vec<Polyline>)> {
+    model
+        .pair()
+        .filter(|p| Arc::ptr_eq(&p.system, sys))
+        .and_then(|p| Some((p, p.disturbed.as_ref()?)))
+        .map(|(p, d)| {
+            let path: Vec<[f64; 2]> = d.x.states.iter().map(|s| [s[ax], s[ay]]).collect();
+            let balls = if sys.norm.is_weighted() {
+                Vec::new()
+            } else {
+                let step = (d.tube.len() / 12).max(1);
+                (0..d.tube.len())
+                    .step_by(step)
+                    .map(|i| {
+                        ball(
+                            &sys.norm.kind,
+                            [p.y.states[i][ax], p.y.states[i][ay]],
+                            d.tube[i],
+                        )
+                    })
+                    .collect()
+            };
+            (path, balls)
+        })
+}
+
+/// The zero sets of the two plotted field components, dashed.
+fn draw_nullclines(
+    pui: &mut egui_plot::PlotUi<'_>,
+    an: &Analysis,
+    names: &[String],
+    ax: usize,
+    ay: usize,
+) {
+    for (c, lines) in an.nullclines.iter().enumerate() {
+        let name = format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
+        let color = if c == 0 {
+            Color32::from_rgb(90, 90, 200)
+        } else {
+            Color32::from_rgb(160, 90, 160)
+        };
+        for l in lines {
+            pui.line(
+                Line::new(name.clone(), l.clone())
+                    .color(color)
+                    .style(LineStyle::dashed_dense())
+                    .width(1.2),
+            );
+        }
+    }
+}
+
+/// Σ coloured by what the flow does there (crossing, attractive or repulsive sliding).
+fn draw_sigma(pui: &mut egui_plot::PlotUi<'_>, an: &Analysis) {
+    // Σ by class.
+    for (line, kinds) in an.sigma.iter().zip(&an.sigma_kind) {
+        let mut start = 0;
+        for i in 1..=line.len() {
+            if i == line.len() || kinds[i] != kinds[start] {
+                let seg: Vec<[f64; 2]> = line[start..(i + 1).min(line.len())].to_vec();
+                let (name, color) = match kinds[start] {
+                    SigmaKind::Crossing => ("Σ crossing", CROSSING),
+                    SigmaKind::AttractiveSliding => ("Σ attractive sliding", SLIDING),
+                    SigmaKind::RepulsiveSliding => ("Σ repulsive sliding", REPULSIVE),
+                };
+                pui.line(Line::new(name, seg).color(color).width(3.0));
+                start = i;
+            }
+        }
+    }
+}
+
+/// The equilibria in the slice with their eigenvalues.
+fn draw_equilibria(pui: &mut egui_plot::PlotUi<'_>, an: &Analysis, ink: Color32) {
+    if an.equilibria.is_empty() {
+        return;
+    }
+    let pts: Vec<[f64; 2]> = an.equilibria.iter().map(|(p, _)| *p).collect();
+    pui.points(
+        Points::new("equilibria", pts)
+            .radius(6.0)
+            .shape(MarkerShape::Asterisk)
+            .color(ink),
+    );
+    for (p, eig) in &an.equilibria {
+        let txt = eig
+            .iter()
+            .map(|(re, im)| {
+                if *im == 0.0 {
+                    format!("{re:.2}")
+                } else {
+                    format!("{re:.2}{:+.2}i", im)
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        pui.text(
+            egui_plot::Text::new(
+                "",
+                egui_plot::PlotPoint::new(p[0], p[1]),
+                format!("  λ = {txt}"),
+            )
+            .anchor(egui::Align2::LEFT_BOTTOM),
+        );
+    }
+}
+
+/// The disturbed trajectory and the tube's balls.
+fn draw_tube(pui: &mut egui_plot::PlotUi<'_>, path: &[[f64; 2]], balls: &[Vec<[f64; 2]>]) {
+    let purple = Color32::from_rgb(140, 40, 170);
+    pui.line(
+        Line::new("disturbed x(t)", path.to_vec())
+            .color(purple)
+            .width(1.8),
+    );
+    for b in balls {
+        pui.line(
+            Line::new("disturbance tube around y(t)", b.clone())
+                .color(purple.gamma_multiply(0.6))
+                .width(1.0),
+        );
     }
 }
