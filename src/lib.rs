@@ -4,9 +4,7 @@
 //! shared by the desktop app, the browser build and the headless renderer ([`render`]);
 //! [`cli`] the command-line front end.
 
-// Numerical kernels index several arrays in lockstep; iterator chains would hide that.
-#![allow(clippy::needless_range_loop)]
-#![warn(missing_docs)]
+// Lints: the `[lints]` table in Cargo.toml.
 
 pub mod cli;
 pub mod core;

@@ -49,6 +49,22 @@ impl Playground {
     /// Draws the whole playground: editor on the left, views in the centre.
     pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         self.poll(platform);
+        self.host_events(platform);
+        self.shortcuts_ui(ui, platform);
+        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
+        self.status_bar_ui(ui);
+        self.pairs_panel_ui(ui, platform);
+        self.editor_panel_ui(ui);
+        self.side_panel_ui(ui, platform);
+        self.central_ui(ui);
+        self.publish(platform);
+        if self.busy() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// What the host delivered since the last frame: a picked file, a save's outcome; and the window title of the system on screen.
+    fn host_events(&mut self, platform: &dyn Platform) {
         if let Some((name, text)) = platform.take_picked() {
             self.open_text(&name, &text);
         }
@@ -64,8 +80,10 @@ impl Playground {
             self.model.title = sys.scenario.name.clone();
             platform.show_title(&format!("{} — contraction-lab", self.model.title));
         }
-        self.shortcuts_ui(ui, platform);
-        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
+    }
+
+    /// Progress, the map's size and time, and the status line.
+    fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {
                 if self.busy() {
@@ -88,6 +106,10 @@ impl Playground {
                 ui.label(plain(&self.model.status));
             });
         });
+    }
+
+    /// The trajectory pairs (bottom panel).
+    fn pairs_panel_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         egui::Panel::bottom("pairs")
             .resizable(true)
             .default_size(150.0)
@@ -100,6 +122,10 @@ impl Playground {
                     self.pair_action(action, platform);
                 }
             });
+    }
+
+    /// The system editor (left panel).
+    fn editor_panel_ui(&mut self, ui: &mut egui::Ui) {
         egui::Panel::left("editor")
             .resizable(true)
             .default_size(340.0)
@@ -114,20 +140,30 @@ impl Playground {
                         // input never becomes the system.
                         editor::Change::System => self.model.edit_since = Some(now),
                     }
-                    if let Some(since) = self.model.edit_since {
-                        let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-                        if enter || now - since >= EDIT_PAUSE_SECS {
-                            self.model.edit_since = None;
-                            self.rebuild();
-                        } else {
-                            ui.ctx()
-                                .request_repaint_after(std::time::Duration::from_secs_f64(
-                                    EDIT_PAUSE_SECS - (now - since),
-                                ));
-                        }
-                    }
+                    self.adopt_edit_after_pause(ui, now);
                 });
             });
+    }
+
+    /// An edit is adopted after a pause in typing (or on Enter), so that half-typed input
+    /// never becomes the system.
+    fn adopt_edit_after_pause(&mut self, ui: &egui::Ui, now: f64) {
+        if let Some(since) = self.model.edit_since {
+            let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if enter || now - since >= EDIT_PAUSE_SECS {
+                self.model.edit_since = None;
+                self.rebuild();
+            } else {
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_secs_f64(
+                        EDIT_PAUSE_SECS - (now - since),
+                    ));
+            }
+        }
+    }
+
+    /// The conditions and the design assistant (right panel).
+    fn side_panel_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         egui::Panel::right("conditions")
             .resizable(true)
             .default_size(300.0)
@@ -144,21 +180,20 @@ impl Playground {
                     }
                 });
             });
+    }
+
+    /// The tab bar and the selected view.
+    fn central_ui(&mut self, ui: &mut egui::Ui) {
         egui::CentralPanel::default().show(ui, |ui| {
             ui.horizontal(|ui| {
-                ui.selectable_value(&mut self.tab, Tab::Heatmap, "μ heatmap");
-                ui.selectable_value(&mut self.tab, Tab::Phase, "Phase portrait");
-                ui.selectable_value(&mut self.tab, Tab::Decay, "Decay |x−y|");
-                ui.selectable_value(&mut self.tab, Tab::Time, "x(t), u(t), H(t)");
+                for tab in Tab::PLOTS {
+                    ui.selectable_value(&mut self.tab, tab, tab.label());
+                }
             });
             ui.separator();
             self.model.view_size = Some(ui.available_size());
             self.view_ui(ui, self.tab);
         });
-        self.publish(platform);
-        if self.busy() {
-            ui.ctx().request_repaint();
-        }
     }
 
     /// Draws one view filling the available space (used by the tabs and the headless renderer).
@@ -245,107 +280,16 @@ impl Playground {
 
     pub(super) fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         ui.horizontal(|ui| {
-            ui.menu_button("Presets", |ui| {
-                for (stem, text) in crate::core::model::reference::SHIPPED {
-                    if let Ok(sc) = Scenario::from_toml(text)
-                        && ui.button(format!("{} ({stem})", sc.name)).clicked()
-                    {
-                        self.load(&sc);
-                        ui.close();
-                    }
-                }
-            });
-            if ui.button("Open…").clicked() && !platform.pick_scenario() {
-                self.model.status = "type a path in the field and press Open".into();
-            }
-            if ui
-                .add(
-                    egui::TextEdit::singleline(&mut self.open_path)
-                        .desired_width(140.0)
-                        .hint_text("scenario.toml"),
-                )
-                .lost_focus()
-                && ui.input(|i| i.key_pressed(egui::Key::Enter))
-                || ui
-                    .small_button("Open")
-                    .on_hover_text("open the scenario file at this path")
-                    .clicked()
-            {
-                match platform.read_scenario(&self.open_path) {
-                    Ok(text) => {
-                        let name = self.open_path.trim().to_string();
-                        self.open_text(&name, &text);
-                        if self.model.status.starts_with("opened") {
-                            self.scenario_path = Some(name);
-                        }
-                    }
-                    Err(e) => self.model.status = e,
-                }
-            }
+            ui.menu_button("Presets", |ui| self.presets_ui(ui));
+            self.open_ui(ui, platform);
             if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
                 self.save(platform, false);
             }
             if ui.button("Save as…").clicked() {
                 self.save(platform, true);
             }
-            ui.menu_button("Export", |ui| {
-                ui.label("the current view as a figure (no controls), named after the scenario");
-                if ui.button("PNG (Ctrl+E)").clicked() {
-                    self.export(platform, FigureFormat::Png);
-                    ui.close();
-                }
-                if ui.button("SVG (Ctrl+Shift+E)").clicked() {
-                    self.export(platform, FigureFormat::Svg);
-                    ui.close();
-                }
-                ui.separator();
-                if ui
-                    .button("design report (HTML)")
-                    .on_hover_text("one self-contained file: system, conditions, certificate, figures, margins, code")
-                    .clicked()
-                {
-                    self.export_report(platform);
-                    ui.close();
-                }
-                ui.separator();
-                ui.label("the switched law u(x) as a self-contained controller");
-                let mut regularised = self.controller_eps.is_some();
-                ui.horizontal(|ui| {
-                    ui.checkbox(&mut regularised, "regularised, ε =");
-                    let mut eps = self.controller_eps.unwrap_or(0.1);
-                    ui.add_enabled(
-                        regularised,
-                        egui::DragValue::new(&mut eps).speed(0.01).range(1e-9..=1e9),
-                    );
-                    self.controller_eps = regularised.then_some(eps);
-                });
-                for lang in crate::core::design::codegen::Lang::ALL {
-                    let label = match lang {
-                        crate::core::design::codegen::Lang::C => "controller in C99",
-                        crate::core::design::codegen::Lang::Python => "controller in Python",
-                        crate::core::design::codegen::Lang::Rust => "controller in Rust",
-                    };
-                    if ui.button(label).clicked() {
-                        self.export_controller(platform, lang);
-                        ui.close();
-                    }
-                }
-            });
-            let can_undo = self.model.history.can_undo(&self.editor);
-            if ui
-                .add_enabled(can_undo, egui::Button::new("Undo"))
-                .on_hover_text("Ctrl+Z")
-                .clicked()
-            {
-                self.undo();
-            }
-            if ui
-                .add_enabled(self.model.history.can_redo(), egui::Button::new("Redo"))
-                .on_hover_text("Ctrl+Shift+Z")
-                .clicked()
-            {
-                self.redo();
-            }
+            ui.menu_button("Export", |ui| self.export_menu_ui(ui, platform));
+            self.undo_redo_ui(ui);
             if ui.button("Share link").clicked() {
                 self.share(platform);
             }
@@ -354,6 +298,115 @@ impl Playground {
                 ui.label(egui::RichText::new("contraction-lab").strong());
             });
         });
+    }
+
+    /// The shipped scenarios.
+    fn presets_ui(&mut self, ui: &mut egui::Ui) {
+        for (stem, text) in crate::core::model::reference::SHIPPED {
+            if let Ok(sc) = Scenario::from_toml(text)
+                && ui.button(format!("{} ({stem})", sc.name)).clicked()
+            {
+                self.load(&sc);
+                ui.close();
+            }
+        }
+    }
+
+    /// Open… (a dialog where there is one) and the typed path.
+    fn open_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        if ui.button("Open…").clicked() && !platform.pick_scenario() {
+            self.model.status = "type a path in the field and press Open".into();
+        }
+        if ui
+            .add(
+                egui::TextEdit::singleline(&mut self.open_path)
+                    .desired_width(140.0)
+                    .hint_text("scenario.toml"),
+            )
+            .lost_focus()
+            && ui.input(|i| i.key_pressed(egui::Key::Enter))
+            || ui
+                .small_button("Open")
+                .on_hover_text("open the scenario file at this path")
+                .clicked()
+        {
+            match platform.read_scenario(&self.open_path) {
+                Ok(text) => {
+                    let name = self.open_path.trim().to_string();
+                    self.open_text(&name, &text);
+                    if self.model.status.starts_with("opened") {
+                        self.scenario_path = Some(name);
+                    }
+                }
+                Err(e) => self.model.status = e,
+            }
+        }
+    }
+
+    /// Figures, the design report and the controllers.
+    fn export_menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        ui.label("the current view as a figure (no controls), named after the scenario");
+        if ui.button("PNG (Ctrl+E)").clicked() {
+            self.export(platform, FigureFormat::Png);
+            ui.close();
+        }
+        if ui.button("SVG (Ctrl+Shift+E)").clicked() {
+            self.export(platform, FigureFormat::Svg);
+            ui.close();
+        }
+        ui.separator();
+        if ui
+            .button("design report (HTML)")
+            .on_hover_text(
+                "one self-contained file: system, conditions, certificate, figures, margins, code",
+            )
+            .clicked()
+        {
+            self.export_report(platform);
+            ui.close();
+        }
+        ui.separator();
+        ui.label("the switched law u(x) as a self-contained controller");
+        let mut regularised = self.controller_eps.is_some();
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut regularised, "regularised, ε =");
+            let mut eps = self.controller_eps.unwrap_or(0.1);
+            ui.add_enabled(
+                regularised,
+                egui::DragValue::new(&mut eps).speed(0.01).range(1e-9..=1e9),
+            );
+            self.controller_eps = regularised.then_some(eps);
+        });
+        for lang in crate::core::design::codegen::Lang::ALL {
+            let label = match lang {
+                crate::core::design::codegen::Lang::C => "controller in C99",
+                crate::core::design::codegen::Lang::Python => "controller in Python",
+                crate::core::design::codegen::Lang::Rust => "controller in Rust",
+            };
+            if ui.button(label).clicked() {
+                self.export_controller(platform, lang);
+                ui.close();
+            }
+        }
+    }
+
+    /// Undo and Redo, enabled when there is something to undo or redo.
+    fn undo_redo_ui(&mut self, ui: &mut egui::Ui) {
+        let can_undo = self.model.history.can_undo(&self.editor);
+        if ui
+            .add_enabled(can_undo, egui::Button::new("Undo"))
+            .on_hover_text("Ctrl+Z")
+            .clicked()
+        {
+            self.undo();
+        }
+        if ui
+            .add_enabled(self.model.history.can_redo(), egui::Button::new("Redo"))
+            .on_hover_text("Ctrl+Shift+Z")
+            .clicked()
+        {
+            self.redo();
+        }
     }
 
     pub(super) fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {

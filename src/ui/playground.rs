@@ -74,6 +74,20 @@ pub enum Tab {
 }
 
 impl Tab {
+    /// The plot views, in tab order.
+    pub const PLOTS: [Tab; 4] = [Tab::Heatmap, Tab::Phase, Tab::Decay, Tab::Time];
+
+    /// The tab's label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Tab::Heatmap => "μ heatmap",
+            Tab::Phase => "Phase portrait",
+            Tab::Decay => "Decay |x−y|",
+            Tab::Conditions => "Conditions",
+            Tab::Time => "x(t), u(t), H(t)",
+        }
+    }
+
     /// The file-name stem of the view.
     pub fn stem(self) -> &'static str {
         match self {

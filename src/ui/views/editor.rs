@@ -11,7 +11,7 @@ use crate::core::model::scenario::{
 };
 use crate::core::model::system::{Loop, System};
 
-/// An error attached to one field of the editor ("f[2]", "g[1][1]", "switching", …).
+/// An error attached to one field of the editor (`f[2]`, `g[1][1]`, `switching`, …).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldError {
     /// Field name; empty for errors about the whole scenario.
