@@ -644,7 +644,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
             t_end,
         } => {
             let sc = load_scenario(&scenario).map_err(bad_input)?;
-            let views = crate::render::parse_views(&views).map_err(bad_input)?;
+            let views = crate::render::parse_views(&views).map_err(|e| bad_input(e.into()))?;
             let n = sc.n();
             let x0 = x0
                 .map(|s| parse_vector(&s, n, "--x0"))
@@ -677,7 +677,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 ..Default::default()
             };
             let manifest = crate::render::render_scenario(&sc, &out, &opts)
-                .map_err(|e| CliError { code: 2, error: e })?;
+                .map_err(|e| bad_input(e.into()))?;
             print_json(&manifest);
             Ok(0)
         }
@@ -1012,8 +1012,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 .filter(|p| p.extension().is_some_and(|x| x == "toml"))
                 .collect();
             entries.sort();
-            let mut renderer =
-                crate::render::Headless::new().map_err(|e| CliError { code: 2, error: e })?;
+            let mut renderer = crate::render::Headless::new().map_err(|e| bad_input(e.into()))?;
             for path in &entries {
                 let sc = load_scenario(path).map_err(bad_input)?;
                 let stem = path
@@ -1023,7 +1022,7 @@ pub fn run(cmd: Command) -> Result<u8, CliError> {
                 let dir = out.join(stem);
                 let opts = crate::render::RenderOptions::default();
                 crate::render::render_with(&mut renderer, &sc, &dir, &opts)
-                    .map_err(|e| CliError { code: 2, error: e })?;
+                    .map_err(|e| bad_input(e.into()))?;
                 eprintln!("rendered {} -> {}", path.display(), dir.display());
             }
             eprintln!(
