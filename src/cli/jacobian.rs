@@ -1,0 +1,52 @@
+//! `jacobian`: the symbolic Jacobians of f and F±.
+
+use clap::Args;
+
+use crate::core::model::system::{Loop, System};
+
+use super::args::{Overrides, ScenarioArgs};
+use super::output::outln;
+use super::{CliError, Exit};
+
+/// Arguments of `jacobian`.
+#[derive(Debug, Args)]
+pub struct JacobianArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+}
+
+impl JacobianArgs {
+    /// Prints ∂f/∂x, F⁺ with ∂F⁺/∂x and F⁻ with ∂F⁻/∂x.
+    pub fn run(&self) -> Result<Exit, CliError> {
+        let sys = self.scenario.system(&Overrides::default())?;
+        print_matrix(&sys, "∂f/∂x:", Loop::Open)?;
+        print_field(&sys, true)?;
+        print_matrix(&sys, "∂F⁺/∂x:", Loop::Plus)?;
+        print_field(&sys, false)?;
+        print_matrix(&sys, "∂F⁻/∂x:", Loop::Minus)?;
+        Ok(Exit::Success)
+    }
+}
+
+fn print_matrix(sys: &System, title: &str, l: Loop) -> Result<(), CliError> {
+    outln!("{title}")?;
+    for (i, row) in sys.jacobian_text(l).iter().enumerate() {
+        outln!(
+            "  d/d({}) of row {}: [{}]",
+            sys.scenario.states.join(", "),
+            i + 1,
+            row.join(", ")
+        )?;
+    }
+    Ok(())
+}
+
+fn print_field(sys: &System, plus: bool) -> Result<(), CliError> {
+    let sign = if plus { "⁺" } else { "⁻" };
+    outln!(
+        "F{sign} = f + g·u{sign} = [{}]  with u{sign} = [{}]",
+        sys.field_text(plus).join(", "),
+        sys.input_text(plus).join(", ")
+    )?;
+    Ok(())
+}

@@ -1,0 +1,76 @@
+//! `map`: a μ map over the region box, as little-endian f64 values and a JSON summary.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::core::analysis::{self, Slice};
+use crate::core::model::system::{Loop, System};
+
+use super::args::{LoopArg, NormArg, Overrides, ScenarioArgs, parse_grid, save};
+use super::output::{MapSummary, print_json};
+use super::{CliError, Exit};
+
+/// Arguments of `map`.
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Grid size NX,NY.
+    #[arg(long, default_value = "256,256")]
+    grid: String,
+    /// Norm override.
+    #[arg(long)]
+    norm: Option<NormArg>,
+    /// Which Jacobian.
+    #[arg(long = "loop", value_enum, default_value_t = LoopArg::Open)]
+    loop_: LoopArg,
+    /// Where to write the values (default: nowhere, summary only).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl MapArgs {
+    /// Computes the map, writes the values (row-major) and prints the summary.
+    pub fn run(&self) -> Result<Exit, CliError> {
+        let sys = self.scenario.system(&Overrides::norm(self.norm))?;
+        let (nx, ny) = parse_grid(&self.grid)?;
+        let l = Loop::from(self.loop_);
+        let slice = region_slice(&sys);
+        let started = web_time::Instant::now();
+        let g = analysis::mu_map(&sys, l, &slice, nx, ny);
+        let elapsed_secs = started.elapsed().as_secs_f64();
+        let fraction_s_plus = if l == Loop::Open && sys.auto_switching() {
+            g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
+        } else {
+            analysis::fractions(&analysis::h_map(&sys, &slice, nx, ny)).s_plus
+        };
+        if let Some(path) = &self.out {
+            let bytes: Vec<u8> = g.values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            save(path, &bytes)?;
+        }
+        let range = g.finite_range();
+        print_json(&MapSummary {
+            nx,
+            ny,
+            min: range.map(|r| r.0),
+            max: range.map(|r| r.1),
+            fraction_s_plus,
+            undefined: g.values.iter().filter(|v| !v.is_finite()).count(),
+            elapsed_secs,
+        })?;
+        Ok(Exit::Success)
+    }
+}
+
+/// The scenario's slice, on the region box's first two states (per the contract).
+fn region_slice(sys: &System) -> Slice {
+    let mut slice = Slice::from_system(sys);
+    if sys.n >= 2 {
+        slice.ax = 0;
+        slice.ay = 1;
+        slice.x = sys.scenario.range(0);
+        slice.y = sys.scenario.range(1);
+    }
+    slice
+}
