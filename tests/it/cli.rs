@@ -258,7 +258,7 @@ fn render_writes_pngs_of_the_requested_size_and_a_manifest() {
 }
 
 #[test]
-fn render_without_an_adapter_exits_2_and_names_the_package() {
+fn render_without_an_adapter_exits_69_and_names_the_package() {
     let out = std::env::temp_dir().join(format!("cl-cli-noadapter-{}", std::process::id()));
     let o = bin()
         .args([
@@ -275,7 +275,8 @@ fn render_without_an_adapter_exits_2_and_names_the_package() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    // Its own exit reason (EX_UNAVAILABLE), not "bad input" (2): issue #13.
+    assert_eq!(o.status.code(), Some(69), "{err}");
     assert!(err.contains("mesa-vulkan-drivers"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
