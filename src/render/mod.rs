@@ -65,15 +65,11 @@ impl View {
         View::Time,
     ];
 
-    /// File stem.
+    /// File stem: the tab's, except for the certificate (the heatmap with its boxes).
     pub fn name(self) -> &'static str {
         match self {
-            View::Heatmap => "heatmap",
-            View::Phase => "phase",
-            View::Decay => "decay",
-            View::Conditions => "conditions",
             View::Certificate => "certificate",
-            View::Time => "time",
+            other => other.tab().stem(),
         }
     }
 
@@ -89,6 +85,18 @@ impl View {
     }
 }
 
+impl std::str::FromStr for View {
+    type Err = RenderError;
+
+    /// A view by its file stem.
+    fn from_str(s: &str) -> Result<Self, RenderError> {
+        View::ALL
+            .into_iter()
+            .find(|v| v.name() == s.trim())
+            .ok_or_else(|| RenderError::UnknownView(s.trim().to_string()))
+    }
+}
+
 /// Parses `heatmap,phase,decay,conditions` or `all`.
 pub fn parse_views(s: &str) -> Result<Vec<View>, RenderError> {
     if s.trim() == "all" {
@@ -96,10 +104,7 @@ pub fn parse_views(s: &str) -> Result<Vec<View>, RenderError> {
     }
     let mut out = Vec::new();
     for p in s.split(',') {
-        let v = View::ALL
-            .into_iter()
-            .find(|v| v.name() == p.trim())
-            .ok_or_else(|| RenderError::UnknownView(p.trim().to_string()))?;
+        let v: View = p.parse()?;
         if !out.contains(&v) {
             out.push(v);
         }
