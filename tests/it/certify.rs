@@ -133,7 +133,8 @@ use contraction_lab::core::analysis::check_conditions;
 use contraction_lab::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use contraction_lab::core::expr::{Graph, Scope};
 use contraction_lab::core::model::scenario::Scenario;
-use contraction_lab::core::verify::certify::{Enclosed, Enclosure, Obstacle};
+use contraction_lab::core::verify::certify::Obstacle;
+use contraction_lab::core::verify::enclosure::{Enclosed, Enclosure};
 
 fn system(toml: &str) -> System {
     System::new(&Scenario::from_toml(toml).unwrap()).unwrap()

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use crate::core::expr::{Bin, Graph, Node, NodeId, Scope, Un};
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
-use crate::core::verify::certify::mu_branches;
+use crate::core::verify::measures::mu_branches;
 
 /// A target language.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,8 +4,11 @@
 //! The measures are built as expressions — μ1 and μ∞ as the max over columns/rows of
 //! `a_jj + Σ|a_ij|` of W A W⁻¹, μ2 for n ≤ 2 by its closed form — and evaluated over boxes
 //! with outward-rounded, decorated interval arithmetic ([`crate::core::expr::interval`]); μ2 for n ≥ 3
-//! is enclosed from the interval symmetric part ([`sym_lambda_max`]: the midpoint's λmax
-//! proved by a congruence plus Weyl's bound, a Rayleigh quotient below). A box is
+//! is enclosed from the interval symmetric part ([`super::enclosure::sym_lambda_max`]: the
+//! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below). The
+//! expressions come from [`super::measures`], the enclosures from [`super::enclosure`] and
+//! the exact test of condition 3 from [`super::rank_one`]; this file judges boxes
+//! ([`Quantities`]) and runs the branch-and-bound ([`Certifier`]). A box is
 //! *certified* when, everywhere in it:
 //! - H is defined and continuous, and F⁺ (F⁻) is defined and continuous wherever the box
 //!   may meet S̄⁺ (S̄⁻), with its Jacobian defined (|·|, min, max, sat kinks are allowed: F±
@@ -35,9 +38,14 @@
 
 use web_time::Instant;
 
-use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
+use super::enclosure::{Enclosed, Enclosure, MeasureForm, max_of, measure_form};
+use super::measures::{switching_branches, weighted_covector, weighted_vector};
+use super::rank_one::{rank_one_measure, rank_one_nonpositive};
+use std::ops::Range;
+
+use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::expr::{Graph, NodeId};
-use crate::core::model::measure::{Norm, NormKind};
+use crate::core::model::measure::NormKind;
 use crate::core::model::system::System;
 
 /// Budgets and tolerances of a certification run.
@@ -188,628 +196,6 @@ pub enum CertifyError {
     },
 }
 
-/// The branches of μ(A) as expressions, μ = max over them; `exact` is false when the max
-/// is only an upper bound (Gershgorin for μ2, n ≥ 3).
-pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (Vec<NodeId>, bool) {
-    let t = transformed(graph, norm, a, n);
-    let at = |i: usize, j: usize| t[i * n + j];
-    match norm.kind {
-        NormKind::One | NormKind::Inf => {
-            let col = norm.kind == NormKind::One;
-            let branches = (0..n)
-                .map(|j| {
-                    let mut acc = at(j, j);
-                    for i in (0..n).filter(|&i| i != j) {
-                        let e = if col { at(i, j) } else { at(j, i) };
-                        let abs = graph.un(crate::core::expr::Un::Abs, e);
-                        acc = graph.add(acc, abs);
-                    }
-                    acc
-                })
-                .collect();
-            (branches, true)
-        }
-        NormKind::Two => {
-            let half = graph.constant(0.5);
-            let sym = |graph: &mut Graph, i: usize, j: usize| {
-                if i == j {
-                    at(i, i)
-                } else {
-                    let s = graph.add(at(i, j), at(j, i));
-                    graph.mul(half, s)
-                }
-            };
-            match n {
-                1 => (vec![at(0, 0)], true),
-                2 => {
-                    let (a, c) = (at(0, 0), at(1, 1));
-                    let b = sym(graph, 0, 1);
-                    let sum = graph.add(a, c);
-                    let mean = graph.mul(half, sum);
-                    let diff = graph.sub(a, c);
-                    let hd = graph.mul(half, diff);
-                    let hd2 = graph.powi(hd, 2);
-                    let b2 = graph.powi(b, 2);
-                    let r2 = graph.add(hd2, b2);
-                    let r = graph.un(crate::core::expr::Un::Sqrt, r2);
-                    (vec![graph.add(mean, r)], true)
-                }
-                _ => {
-                    let branches = (0..n)
-                        .map(|i| {
-                            let mut acc = at(i, i);
-                            for j in (0..n).filter(|&j| j != i) {
-                                let s = sym(graph, i, j);
-                                let abs = graph.un(crate::core::expr::Un::Abs, s);
-                                acc = graph.add(acc, abs);
-                            }
-                            acc
-                        })
-                        .collect();
-                    (branches, false)
-                }
-            }
-        }
-    }
-}
-
-/// H as expressions, H = max over them: the branches of μ(∂f/∂x) + c̄ for the automatic H
-/// (exact measures only), or the typed H alone. `graph` is a clone of the system's.
-pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
-    let sym = sys.symbolic();
-    match sym.switching {
-        None => {
-            let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, sys.n);
-            if !exact {
-                return Err(CertifyError::AutoH2(sys.n));
-            }
-            let cb = graph.constant(sys.c_bar);
-            for e in &mut b {
-                *e = graph.add(*e, cb);
-            }
-            Ok(b)
-        }
-        Some((h, _)) => Ok(vec![h]),
-    }
-}
-
-/// W A W⁻¹ as expressions. A diagonal W is applied as (w_i · a_ij) / w_j so that interval
-/// evaluation rounds the weights' ratio outwards.
-fn transformed(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> Vec<NodeId> {
-    if let Some(d) = norm.diagonal_weights() {
-        let mut out = Vec::with_capacity(n * n);
-        for i in 0..n {
-            for j in 0..n {
-                let e = a[i * n + j];
-                if i == j {
-                    out.push(e);
-                } else {
-                    let wi = graph.constant(d[i]);
-                    let wj = graph.constant(d[j]);
-                    let p = graph.mul(wi, e);
-                    out.push(graph.div(p, wj));
-                }
-            }
-        }
-        return out;
-    }
-    let Some((w, _)) = norm.weight() else {
-        return a.to_vec();
-    };
-    let wi = inverse_constants(graph, norm, n);
-    // T = W A, then T W⁻¹.
-    let mut wa = Vec::with_capacity(n * n);
-    for i in 0..n {
-        for j in 0..n {
-            wa.push(linear(graph, (0..n).map(|k| (w[i * n + k], a[k * n + j]))));
-        }
-    }
-    let mut out = Vec::with_capacity(n * n);
-    for i in 0..n {
-        for j in 0..n {
-            out.push(linear_nodes(
-                graph,
-                (0..n).map(|k| (wi[k * n + j], wa[i * n + k])),
-            ));
-        }
-    }
-    out
-}
-
-/// The entries of W⁻¹ for the (float) weight W as constants enclosing the exact inverse of
-/// that W: with X the float inverse and R = I − W X in interval arithmetic, ‖R‖∞ = ρ < 1
-/// gives W⁻¹ = X (I − R)⁻¹ within ‖X‖∞ ρ/(1 − ρ) of X entrywise. So the norm certified is
-/// exactly |x| = |W x|, not one whose inverse was rounded.
-fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
-    let Some((w, x)) = norm.weight() else {
-        return Vec::new();
-    };
-    let iv = Interval::point;
-    let mut rho = Interval::point(0.0);
-    let mut x_norm = Interval::point(0.0);
-    for i in 0..n {
-        let (mut row_r, mut row_x) = (Interval::point(0.0), Interval::point(0.0));
-        for j in 0..n {
-            let mut wx = Interval::point(0.0);
-            for k in 0..n {
-                wx = wx + iv(w[i * n + k]) * iv(x[k * n + j]);
-            }
-            let r = iv(if i == j { 1.0 } else { 0.0 }) - wx;
-            row_r = row_r + r.abs();
-            row_x = row_x + iv(x[i * n + j]).abs();
-        }
-        rho = rho.max(row_r);
-        x_norm = x_norm.max(row_x);
-    }
-    let radius = if rho.hi < 0.5 {
-        (x_norm * Interval::point(rho.hi) / (Interval::point(1.0) - Interval::point(rho.hi))).hi
-    } else {
-        f64::INFINITY
-    };
-    (0..n * n)
-        .map(|k| {
-            let c = x[k];
-            let exact = Interval::new((iv(c) - iv(radius)).lo, (iv(c) + iv(radius)).hi);
-            graph.enclosed_constant(c, exact)
-        })
-        .collect()
-}
-
-/// Σ c_k e_k for constant nodes c_k.
-fn linear_nodes(graph: &mut Graph, terms: impl Iterator<Item = (NodeId, NodeId)>) -> NodeId {
-    let mut acc = graph.constant(0.0);
-    for (c, e) in terms {
-        if graph.const_enclosure(c) != Some(Interval::point(0.0)) {
-            let t = graph.mul(c, e);
-            acc = graph.add(acc, t);
-        }
-    }
-    acc
-}
-
-/// Interval enclosures of a set of expressions over boxes: the natural extension
-/// intersected with the mean-value form q(B) ⊆ q(c) + Σ ∂q/∂x_i(B) (B_i − c_i), which
-/// removes most of the dependency effect on small boxes. Each output comes with its
-/// [`Decoration`] on the box. *Guards* are expressions evaluated for their values and
-/// decorations only (no gradients), e.g. F± to know that they do not jump on the box.
-#[derive(Debug, Clone)]
-pub struct Enclosure {
-    /// Outputs, then ∂output/∂x_i for every output, then the guards.
-    program: IntervalProgram,
-    /// Outputs and guards only (for the centre and for points).
-    centre: IntervalProgram,
-    n_outputs: usize,
-    n_guards: usize,
-    n: usize,
-}
-
-/// Values and decorations of an [`Enclosure`] over one box (outputs first, then guards).
-#[derive(Debug, Clone, Default)]
-pub struct Enclosed {
-    /// One interval per output, then per guard.
-    pub values: Vec<Interval>,
-    /// One decoration per output, then per guard.
-    pub decorations: Vec<Decoration>,
-    all: Vec<Interval>,
-    all_decorations: Vec<Decoration>,
-    regs: Registers,
-}
-
-impl Enclosed {
-    /// The weakest decoration over a range of outputs.
-    pub fn weakest(&self, r: std::ops::Range<usize>) -> Decoration {
-        self.decorations[r]
-            .iter()
-            .copied()
-            .min()
-            .unwrap_or(Decoration::Continuous)
-    }
-}
-
-impl Enclosure {
-    /// Compiles the outputs and their gradients (added to `graph`).
-    pub fn new(graph: &mut Graph, outputs: &[NodeId], n: usize) -> Self {
-        Self::with_guards(graph, outputs, &[], n)
-    }
-
-    /// Compiles the outputs with their gradients, and guards evaluated without.
-    pub fn with_guards(graph: &mut Graph, outputs: &[NodeId], guards: &[NodeId], n: usize) -> Self {
-        let mut all = outputs.to_vec();
-        for &o in outputs {
-            for i in 0..n {
-                all.push(graph.diff(o, i as u32));
-            }
-        }
-        all.extend(guards);
-        let plain: Vec<NodeId> = outputs.iter().chain(guards).copied().collect();
-        Self {
-            program: IntervalProgram::new(graph, &all),
-            centre: IntervalProgram::new(graph, &plain),
-            n_outputs: outputs.len(),
-            n_guards: guards.len(),
-            n,
-        }
-    }
-
-    /// Encloses every output over the box: the natural interval extension intersected with
-    /// the mean-value form around the centre where that form is valid on the box (the
-    /// output continuous there, its gradient defined: Lebourg's theorem, the interval of
-    /// the a.e. derivative covering Clarke's gradient at |·|, min, max and sat kinks).
-    pub fn enclose(&self, bx: &[Interval], e: &mut Enclosed) {
-        let (no, n, ng) = (self.n_outputs, self.n, self.n_guards);
-        let total = no * (1 + n) + ng;
-        e.all.resize(total, Interval::ENTIRE);
-        e.all_decorations.resize(total, Decoration::Undefined);
-        self.program
-            .eval_decorated(bx, &mut e.regs, &mut e.all, &mut e.all_decorations);
-        let c: Vec<Interval> = bx.iter().map(|i| Interval::point(i.mid())).collect();
-        let offsets: Vec<Interval> = bx.iter().zip(&c).map(|(b, c)| *b - *c).collect();
-        e.values.resize(no + ng, Interval::ENTIRE);
-        e.decorations.resize(no + ng, Decoration::Undefined);
-        let mut at_c = vec![Interval::ENTIRE; no + ng];
-        let mut dec_c = vec![Decoration::Undefined; no + ng];
-        self.centre
-            .eval_decorated(&c, &mut e.regs, &mut at_c, &mut dec_c);
-        for k in 0..no {
-            let mut v = e.all[k];
-            let d = e.all_decorations[k];
-            let grad = no + k * n..no + (k + 1) * n;
-            let gradient_defined = e.all_decorations[grad.clone()]
-                .iter()
-                .all(|&g| g >= Decoration::Defined);
-            if d == Decoration::Continuous && gradient_defined && dec_c[k] != Decoration::Undefined
-            {
-                let mut mv = at_c[k];
-                for (i, off) in offsets.iter().enumerate() {
-                    if off.lo == 0.0 && off.hi == 0.0 {
-                        continue;
-                    }
-                    mv = mv + e.all[grad.start + i] * *off;
-                }
-                if let Some(both) = v.intersect(mv) {
-                    v = both;
-                }
-            }
-            e.values[k] = v;
-            e.decorations[k] = d;
-        }
-        for g in 0..ng {
-            e.values[no + g] = e.all[no * (1 + n) + g];
-            e.decorations[no + g] = e.all_decorations[no * (1 + n) + g];
-        }
-    }
-
-    /// Encloses the outputs and guards at a point (rounding only).
-    pub fn at_point(&self, x: &[f64], e: &mut Enclosed) {
-        let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
-        self.over_box_plain(&bx, e);
-    }
-
-    /// The natural extension of outputs and guards over a (small) box, no gradients.
-    pub fn over_box_plain(&self, bx: &[Interval], e: &mut Enclosed) {
-        let len = self.n_outputs + self.n_guards;
-        e.values.resize(len, Interval::ENTIRE);
-        e.decorations.resize(len, Decoration::Undefined);
-        self.centre
-            .eval_decorated(bx, &mut e.regs, &mut e.values, &mut e.decorations);
-    }
-}
-
-/// How the measure of a matrix of expressions is enclosed over a box.
-#[derive(Debug, Clone)]
-enum MeasureForm {
-    /// μ is the max of these outputs (exact: μ1, μ∞, μ2 for n ≤ 2).
-    Branches(std::ops::Range<usize>),
-    /// μ2 for n ≥ 3: these outputs are the upper triangle, row by row, of the symmetric
-    /// part of W A W⁻¹; λmax is bounded by [`sym_lambda_max`].
-    Symmetric(std::ops::Range<usize>),
-}
-
-impl MeasureForm {
-    fn range(&self) -> std::ops::Range<usize> {
-        match self {
-            Self::Branches(r) | Self::Symmetric(r) => r.clone(),
-        }
-    }
-
-    fn enclose(&self, v: &[Interval], n: usize) -> Interval {
-        match self {
-            Self::Branches(r) => max_of(&v[r.clone()]),
-            Self::Symmetric(r) => sym_lambda_max(&v[r.clone()], n),
-        }
-    }
-}
-
-/// The outputs for μ(A) of a matrix of expressions in the certificate's norm.
-fn measure_form(
-    graph: &mut Graph,
-    norm: &Norm,
-    a: &[NodeId],
-    n: usize,
-    outputs: &mut Vec<NodeId>,
-) -> MeasureForm {
-    let start = outputs.len();
-    if norm.kind == NormKind::Two && n >= 3 {
-        let t = transformed(graph, norm, a, n);
-        let half = graph.constant(0.5);
-        for i in 0..n {
-            for j in i..n {
-                let e = if i == j {
-                    t[i * n + i]
-                } else {
-                    let s = graph.add(t[i * n + j], t[j * n + i]);
-                    graph.mul(half, s)
-                };
-                outputs.push(e);
-            }
-        }
-        return MeasureForm::Symmetric(start..outputs.len());
-    }
-    let (b, _) = mu_branches(graph, norm, a, n);
-    outputs.extend(b);
-    MeasureForm::Branches(start..outputs.len())
-}
-
-/// Encloses λmax of every symmetric matrix whose upper-triangle entries lie in `upper`
-/// (row by row). Upper bound: λmax(M_c) for the midpoint matrix, proved by a congruence
-/// (Vᵀ(tI − M_c)V strictly diagonally dominant with a positive diagonal in interval
-/// arithmetic ⇒ tI − M_c ≻ 0 by Sylvester's law of inertia), plus ‖R‖₂ ≤ min(‖R‖_F, ‖R‖_∞)
-/// for the radius matrix R (Weyl). Lower bound: the Rayleigh quotient of M_c's top
-/// eigenvector over the interval matrix.
-pub fn sym_lambda_max(upper: &[Interval], n: usize) -> Interval {
-    if upper.iter().any(|v| !v.is_bounded()) {
-        return Interval::ENTIRE;
-    }
-    let idx = |i: usize, j: usize| {
-        let (i, j) = if i <= j { (i, j) } else { (j, i) };
-        i * n - i * (i + 1) / 2 + j
-    };
-    let entry = |i: usize, j: usize| upper[idx(i, j)];
-    let mc = nalgebra::DMatrix::from_fn(n, n, |i, j| entry(i, j).mid());
-    let eig = nalgebra::SymmetricEigen::new(mc.clone());
-    let top = (0..n)
-        .max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
-        .unwrap_or(0);
-    let v: Vec<f64> = eig.eigenvectors.column(top).iter().copied().collect();
-    // Lower: vᵀ S v / vᵀ v ≤ λmax(S) for every S in the box.
-    let mut num = Interval::point(0.0);
-    let mut den = Interval::point(0.0);
-    for i in 0..n {
-        den = den + Interval::point(v[i]) * Interval::point(v[i]);
-        for j in 0..n {
-            num = num + Interval::point(v[i]) * entry(i, j) * Interval::point(v[j]);
-        }
-    }
-    let lower = (num / den).lo;
-    // Upper: t ≥ λmax(M_c), then the radius.
-    let t = prove_lambda_upper(&mc, &eig, eig.eigenvalues[top], n).unwrap_or_else(|| {
-        (0..n)
-            .map(|i| {
-                let mut acc = Interval::point(mc[(i, i)]);
-                for j in (0..n).filter(|&j| j != i) {
-                    acc = acc + Interval::point(mc[(i, j)]).abs();
-                }
-                acc.hi
-            })
-            .fold(f64::NEG_INFINITY, f64::max)
-    });
-    let mut frob = Interval::point(0.0);
-    let mut inf_norm = f64::NEG_INFINITY;
-    for i in 0..n {
-        let mut row = Interval::point(0.0);
-        for j in 0..n {
-            let e = entry(i, j);
-            let m = Interval::point(mc[(i, j)]);
-            let r = (e - m).abs().hi;
-            frob = frob + Interval::point(r) * Interval::point(r);
-            row = row + Interval::point(r);
-        }
-        inf_norm = inf_norm.max(row.hi);
-    }
-    let radius = frob.sqrt().hi.min(inf_norm);
-    let upper_bound = (Interval::point(t) + Interval::point(radius)).hi;
-    Interval::new(lower.min(upper_bound), upper_bound)
-}
-
-/// A float t with λmax(M) ≤ t proved, near the computed λ̂ (None when the proof fails).
-fn prove_lambda_upper(
-    m: &nalgebra::DMatrix<f64>,
-    eig: &nalgebra::SymmetricEigen<f64, nalgebra::Dyn>,
-    lambda: f64,
-    n: usize,
-) -> Option<f64> {
-    let scale = m
-        .iter()
-        .fold(0.0f64, |a, v| a.max(v.abs()))
-        .max(f64::MIN_POSITIVE);
-    let vk = |i: usize, k: usize| Interval::point(eig.eigenvectors[(i, k)]);
-    let mut eta = 16.0 * n as f64 * f64::EPSILON * scale;
-    for _ in 0..4 {
-        let t = lambda + eta;
-        // A = tI − M (intervals), C = Vᵀ A V.
-        let a = |i: usize, j: usize| {
-            let mij = Interval::point(m[(i, j)]);
-            if i == j {
-                Interval::point(t) - mij
-            } else {
-                -mij
-            }
-        };
-        let mut av = vec![Interval::point(0.0); n * n];
-        for i in 0..n {
-            for l in 0..n {
-                let mut acc = Interval::point(0.0);
-                for j in 0..n {
-                    acc = acc + a(i, j) * vk(j, l);
-                }
-                av[i * n + l] = acc;
-            }
-        }
-        let c = |k: usize, l: usize| {
-            let mut acc = Interval::point(0.0);
-            for i in 0..n {
-                acc = acc + vk(i, k) * av[i * n + l];
-            }
-            acc
-        };
-        let dominant = (0..n).all(|k| {
-            let mut off = Interval::point(0.0);
-            for l in (0..n).filter(|&l| l != k) {
-                off = off + c(k, l).abs();
-            }
-            c(k, k).lo > off.hi
-        });
-        if dominant {
-            return Some(t);
-        }
-        eta *= 64.0;
-    }
-    None
-}
-
-/// The nonzero signs an interval's values can have: +1, −1 or [−1, 1] (at 0 the term
-/// they multiply vanishes anyway).
-fn nonzero_sign(v: Interval) -> Interval {
-    if v.lo >= 0.0 {
-        Interval::point(1.0)
-    } else if v.hi <= 0.0 {
-        Interval::point(-1.0)
-    } else {
-        Interval::new(-1.0, 1.0)
-    }
-}
-
-fn is_exact_zero(v: Interval) -> bool {
-    v.lo == 0.0 && v.hi == 0.0
-}
-
-/// Proves μ(d·a bᵀ) ≤ 0 for every a, b, d in the intervals, with no slack: the rank-one
-/// measure factored so that structural zeros and strict signs settle it. μ1's column j is
-/// |b_j d|·(s(b_j) s(d) a_j + Σ_{i≠j}|a_i|), μ∞ is μ1 of the transpose, μ2 is
-/// (d bᵀa + |d|‖a‖‖b‖)/2, zero only when a ∥ −s(d) b (all 2×2 minors exactly 0). For
-/// n = 1 the measure is the product itself and must be exactly 0.
-fn rank_one_nonpositive(kind: NormKind, a: &[Interval], d: Interval, b: &[Interval]) -> bool {
-    let n = a.len();
-    if is_exact_zero(d)
-        || a.iter().all(|&v| is_exact_zero(v))
-        || b.iter().all(|&v| is_exact_zero(v))
-    {
-        return true;
-    }
-    if n == 1 {
-        return is_exact_zero(a[0] * d * b[0]);
-    }
-    let sd = nonzero_sign(d);
-    // Column sums of the matrix p qᵀ (μ1 of p qᵀ; μ∞ of a bᵀ is μ1 of b aᵀ).
-    let columns = |p: &[Interval], q: &[Interval]| {
-        (0..n).all(|j| {
-            if is_exact_zero(q[j]) {
-                return true;
-            }
-            let mut t = nonzero_sign(q[j]) * sd * p[j];
-            for i in (0..n).filter(|&i| i != j) {
-                t = t + p[i].abs();
-            }
-            t.hi <= 0.0
-        })
-    };
-    match kind {
-        NormKind::One => columns(a, b),
-        NormKind::Inf => columns(b, a),
-        NormKind::Two => {
-            let parallel =
-                (0..n).all(|i| (i + 1..n).all(|j| is_exact_zero(a[i] * b[j] - a[j] * b[i])));
-            let mut dot = Interval::point(0.0);
-            for i in 0..n {
-                dot = dot + a[i] * b[i];
-            }
-            parallel && (sd * dot).hi <= 0.0
-        }
-    }
-}
-
-/// An enclosure of μ(d·a bᵀ) by interval evaluation of the measure's formula.
-fn rank_one_measure(kind: NormKind, a: &[Interval], d: Interval, b: &[Interval]) -> Interval {
-    let n = a.len();
-    let m = |i: usize, j: usize| a[i] * d * b[j];
-    if n == 1 {
-        return m(0, 0);
-    }
-    match kind {
-        NormKind::One | NormKind::Inf => {
-            let col = kind == NormKind::One;
-            let terms: Vec<Interval> = (0..n)
-                .map(|j| {
-                    let mut t = m(j, j);
-                    for i in (0..n).filter(|&i| i != j) {
-                        t = t + if col { m(i, j) } else { m(j, i) }.abs();
-                    }
-                    t
-                })
-                .collect();
-            max_of(&terms)
-        }
-        NormKind::Two => {
-            let (mut dot, mut aa, mut bb) = (
-                Interval::point(0.0),
-                Interval::point(0.0),
-                Interval::point(0.0),
-            );
-            for i in 0..n {
-                dot = dot + a[i] * b[i];
-                aa = aa + a[i].powi(2);
-                bb = bb + b[i].powi(2);
-            }
-            (d * dot + d.abs() * (aa * bb).sqrt()) * Interval::point(0.5)
-        }
-    }
-}
-
-/// W v for a vector of expressions (the jump direction in the certified norm).
-pub(crate) fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
-    let n = v.len();
-    if let Some(d) = norm.diagonal_weights() {
-        return (0..n)
-            .map(|i| {
-                let w = graph.constant(d[i]);
-                graph.mul(w, v[i])
-            })
-            .collect();
-    }
-    let Some((w, _)) = norm.weight() else {
-        return v.to_vec();
-    };
-    (0..n)
-        .map(|i| linear(graph, (0..n).map(|k| (w[i * n + k], v[k]))))
-        .collect()
-}
-
-/// W⁻ᵀ b for a covector of expressions (∇H in the certified norm: W v bᵀ W⁻¹ = (Wv)(W⁻ᵀb)ᵀ).
-fn weighted_covector(graph: &mut Graph, norm: &Norm, b: &[NodeId]) -> Vec<NodeId> {
-    let n = b.len();
-    if let Some(d) = norm.diagonal_weights() {
-        return (0..n)
-            .map(|j| {
-                let w = graph.constant(d[j]);
-                graph.div(b[j], w)
-            })
-            .collect();
-    }
-    if norm.weight().is_none() {
-        return b.to_vec();
-    }
-    let wi = inverse_constants(graph, norm, n);
-    (0..n)
-        .map(|j| linear_nodes(graph, (0..n).map(|k| (wi[k * n + j], b[k]))))
-        .collect()
-}
-
-/// Σ c_k e_k as an expression, zero coefficients skipped.
-fn linear(graph: &mut Graph, terms: impl Iterator<Item = (f64, NodeId)>) -> NodeId {
-    let nodes: Vec<(NodeId, NodeId)> = terms.map(|(c, e)| (graph.constant(c), e)).collect();
-    linear_nodes(graph, nodes.into_iter())
-}
-
 /// Why a box was not certified (the first reason found, in this order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -906,14 +292,6 @@ struct Judgement {
     obstacle: Option<Obstacle>,
 }
 
-/// The max of several enclosures (of a measure's branches).
-pub fn max_of(v: &[Interval]) -> Interval {
-    v.iter()
-        .copied()
-        .reduce(Interval::max)
-        .unwrap_or(Interval::ENTIRE)
-}
-
 /// The branch of H that is the only one that can reach 0 on the box, if there is one: then
 /// H = H_k near Σ ∩ box (every other branch is < 0 on the box).
 fn sole_branch_at_sigma(hb: &[Interval]) -> Option<usize> {
@@ -922,93 +300,148 @@ fn sole_branch_at_sigma(hb: &[Interval]) -> Option<usize> {
     reaching.next().is_none().then_some(k)
 }
 
+/// c = c̄ − δ, checked: δ finite and ≥ 0, c > 0.
+fn certified_rate(sys: &System, delta: f64) -> Result<f64, CertifyError> {
+    if !(delta.is_finite() && delta >= 0.0) {
+        return Err(CertifyError::Delta(delta));
+    }
+    let rate = sys.c_bar - delta;
+    if rate.is_nan() || rate <= 0.0 {
+        return Err(CertifyError::Rate {
+            c_bar: sys.c_bar,
+            delta,
+        });
+    }
+    Ok(rate)
+}
+
+/// Where H's outputs are: its branches, then per branch ∇H_k (n) and W⁻ᵀ∇H_k (n).
+struct SwitchingRanges {
+    h: Range<usize>,
+    h_grad: Vec<Range<usize>>,
+    h_grad_weighted: Vec<Range<usize>>,
+}
+
+/// Appends H's branches, then per branch ∇H_k and W⁻ᵀ∇H_k; returns their output ranges.
+fn switching_outputs(
+    graph: &mut Graph,
+    sys: &System,
+    outputs: &mut Vec<NodeId>,
+) -> Result<SwitchingRanges, CertifyError> {
+    let n = sys.n;
+    let mut h_branches = switching_branches(graph, sys)?;
+    // Identical branches (hash-consed to one node) are one branch, not a tie.
+    let mut seen = std::collections::HashSet::new();
+    h_branches.retain(|e| seen.insert(*e));
+    let h = outputs.len()..outputs.len() + h_branches.len();
+    outputs.extend(&h_branches);
+    let mut h_grad = Vec::new();
+    let mut h_grad_weighted = Vec::new();
+    for &e in &h_branches {
+        let grad: Vec<NodeId> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
+        h_grad.push(outputs.len()..outputs.len() + n);
+        outputs.extend(&grad);
+        let w = weighted_covector(graph, &sys.norm, &grad);
+        h_grad_weighted.push(outputs.len()..outputs.len() + n);
+        outputs.extend(w);
+    }
+    Ok(SwitchingRanges {
+        h,
+        h_grad,
+        h_grad_weighted,
+    })
+}
+
+/// Appends the jump g(u⁺ − u⁻) = d·a in the norm's coordinates: a (n outputs) and, for one
+/// input, the scalar d = u⁺ − u⁻ so that its sign factors out (else d = 1, no output).
+fn jump_outputs(
+    graph: &mut Graph,
+    sys: &System,
+    outputs: &mut Vec<NodeId>,
+) -> (Range<usize>, Option<usize>) {
+    let (n, sym) = (sys.n, sys.symbolic());
+    let m = sym.u_plus.len();
+    let (dir, scale): (Vec<NodeId>, Option<NodeId>) = if m == 1 {
+        let col: Vec<NodeId> = (0..n).map(|r| sym.g[r][0]).collect();
+        (col, Some(graph.sub(sym.u_plus[0], sym.u_minus[0])))
+    } else {
+        let jump = (0..n)
+            .map(|r| {
+                let mut acc = graph.constant(0.0);
+                for k in 0..m {
+                    let du = graph.sub(sym.u_plus[k], sym.u_minus[k]);
+                    let t = graph.mul(sym.g[r][k], du);
+                    acc = graph.add(acc, t);
+                }
+                acc
+            })
+            .collect();
+        (jump, None)
+    };
+    let dir = weighted_vector(graph, &sys.norm, &dir);
+    let jump_dir = outputs.len()..outputs.len() + n;
+    outputs.extend(dir);
+    let jump_scale = scale.map(|d| {
+        outputs.push(d);
+        outputs.len() - 1
+    });
+    (jump_dir, jump_scale)
+}
+
+/// What the certificate states without boxes: how μ2 is bounded, condition 2 by
+/// construction, the weight's caveat, the rate and the constants' meaning.
+fn setup_notes(
+    sys: &System,
+    delta: f64,
+    plus: &MeasureForm,
+    cond2_by_construction: bool,
+) -> Vec<String> {
+    let (n, norm) = (sys.n, &sys.norm);
+    let mut notes = Vec::new();
+    if matches!(plus, MeasureForm::Symmetric(_)) {
+        notes.push(format!(
+            "μ2 for n = {n}: λmax of the midpoint matrix proved by a congruence, plus Weyl's bound for the radius (sound, tight on small boxes)"
+        ));
+    }
+    if cond2_by_construction {
+        notes.push(
+            "condition 2 holds by construction: H = μ(∂f/∂x) + c̄ and ∂F⁻/∂x = ∂f/∂x, so μ(∂F⁻/∂x) = H − c̄ ≤ −c̄ on S̄⁻".into(),
+        );
+    }
+    if norm.is_weighted() && norm.diagonal_weights().is_none() {
+        notes.push(
+            "the weight is not diagonal: the norm certified is |x| = |W x| for W as a double matrix (for a metric P, the double Cholesky factor); W⁻¹ is enclosed rigorously".into(),
+        );
+    }
+    notes.push(format!(
+        "rate c = c̄ − δ = {} on conditions 1 and 2; condition 3 is proved exactly (no slack)",
+        sys.c_bar - delta
+    ));
+    notes.push(
+        "constants are the f64 values the parser read; libm functions are widened by 4 ulps".into(),
+    );
+    notes
+}
+
 impl Quantities {
     /// Builds the measure expressions of F±, H and condition 3 for a system.
     pub fn new(sys: &System, delta: f64) -> Result<Self, CertifyError> {
-        if !(delta.is_finite() && delta >= 0.0) {
-            return Err(CertifyError::Delta(delta));
-        }
-        let rate = sys.c_bar - delta;
-        if rate.is_nan() || rate <= 0.0 {
-            return Err(CertifyError::Rate {
-                c_bar: sys.c_bar,
-                delta,
-            });
-        }
+        let rate = certified_rate(sys, delta)?;
         let n = sys.n;
         let sym = sys.symbolic();
         let mut graph = sym.graph.clone();
         let norm = &sys.norm;
-        let mut notes = Vec::new();
         let mut outputs: Vec<NodeId> = Vec::new();
-        let mut h_branches = switching_branches(&mut graph, sys)?;
-        // Identical branches (hash-consed to one node) are one branch, not a tie.
-        let mut seen = std::collections::HashSet::new();
-        h_branches.retain(|e| seen.insert(*e));
-        let h = 0..h_branches.len();
-        outputs.extend(&h_branches);
-        let mut h_grad = Vec::new();
-        let mut h_grad_weighted = Vec::new();
-        for &e in &h_branches {
-            let grad: Vec<NodeId> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
-            h_grad.push(outputs.len()..outputs.len() + n);
-            outputs.extend(&grad);
-            let w = weighted_covector(&mut graph, norm, &grad);
-            h_grad_weighted.push(outputs.len()..outputs.len() + n);
-            outputs.extend(w);
-        }
+        let SwitchingRanges {
+            h,
+            h_grad,
+            h_grad_weighted,
+        } = switching_outputs(&mut graph, sys, &mut outputs)?;
         let plus = measure_form(&mut graph, norm, sym.jac_plus, n, &mut outputs);
         let minus = measure_form(&mut graph, norm, sym.jac_minus, n, &mut outputs);
-        if matches!(plus, MeasureForm::Symmetric(_)) {
-            notes.push(format!(
-                "μ2 for n = {n}: λmax of the midpoint matrix proved by a congruence, plus Weyl's bound for the radius (sound, tight on small boxes)"
-            ));
-        }
-        // The jump g(u⁺ − u⁻): for one input, d·(g column) so that d's sign factors out.
-        let m = sym.u_plus.len();
-        let (dir, scale): (Vec<NodeId>, Option<NodeId>) = if m == 1 {
-            let col: Vec<NodeId> = (0..n).map(|r| sym.g[r][0]).collect();
-            (col, Some(graph.sub(sym.u_plus[0], sym.u_minus[0])))
-        } else {
-            let jump = (0..n)
-                .map(|r| {
-                    let mut acc = graph.constant(0.0);
-                    for k in 0..m {
-                        let du = graph.sub(sym.u_plus[k], sym.u_minus[k]);
-                        let t = graph.mul(sym.g[r][k], du);
-                        acc = graph.add(acc, t);
-                    }
-                    acc
-                })
-                .collect();
-            (jump, None)
-        };
-        let dir = weighted_vector(&mut graph, norm, &dir);
-        let jump_dir = outputs.len()..outputs.len() + n;
-        outputs.extend(dir);
-        let jump_scale = scale.map(|d| {
-            outputs.push(d);
-            outputs.len() - 1
-        });
+        let (jump_dir, jump_scale) = jump_outputs(&mut graph, sys, &mut outputs);
         let cond2_by_construction = sym.switching.is_none() && sym.jac_minus == sym.jac_open;
-        if cond2_by_construction {
-            notes.push(
-                "condition 2 holds by construction: H = μ(∂f/∂x) + c̄ and ∂F⁻/∂x = ∂f/∂x, so μ(∂F⁻/∂x) = H − c̄ ≤ −c̄ on S̄⁻".into(),
-            );
-        }
-        if norm.is_weighted() && norm.diagonal_weights().is_none() {
-            notes.push(
-                "the weight is not diagonal: the norm certified is |x| = |W x| for W as a double matrix (for a metric P, the double Cholesky factor); W⁻¹ is enclosed rigorously".into(),
-            );
-        }
-        notes.push(format!(
-            "rate c = c̄ − δ = {} on conditions 1 and 2; condition 3 is proved exactly (no slack)",
-            sys.c_bar - delta
-        ));
-        notes.push(
-            "constants are the f64 values the parser read; libm functions are widened by 4 ulps"
-                .into(),
-        );
+        let notes = setup_notes(sys, delta, &plus, cond2_by_construction);
         let no = outputs.len();
         let guards: Vec<NodeId> = sym
             .field_plus
@@ -1032,7 +465,7 @@ impl Quantities {
             },
             kind: norm.kind,
             n,
-            rate: sys.c_bar - delta,
+            rate,
             cond2_by_construction,
             notes,
         })
@@ -1109,34 +542,13 @@ impl Quantities {
             None
         };
         if meets_plus && meets_minus {
-            // The box may meet Σ: H must be C¹ there with ∇H ≠ 0, and condition 3 exact.
-            let Some(k) = sole_branch_at_sigma(hb) else {
-                return blocked(Obstacle::NonsmoothSwitching);
-            };
-            let grad = l.h_grad[k].clone();
-            if e.weakest(grad.clone()) != Decoration::Continuous {
-                return blocked(Obstacle::NonsmoothSwitching);
-            }
-            if !e.values[grad].iter().any(|g| g.excludes_zero()) {
-                return blocked(Obstacle::SingularSwitching);
-            }
-            // Condition 3 only matters on Σ ∩ box: judge it on the box narrowed to Σ by an
-            // interval Newton step along an axis where ∂H_k/∂x_i ≠ 0 (none left: no Σ here).
-            if let Some(sb) = self.narrow_to_sigma(bx, k, e, near_sigma) {
-                self.enc.enclose(&sb, near_sigma);
-                let ns = &*near_sigma;
-                let b = &ns.values[l.h_grad_weighted[k].clone()];
-                let (a, d) = self.jump(ns);
-                let jump_range =
-                    l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
-                if ns.weakest(jump_range) == Decoration::Undefined {
-                    return blocked(Obstacle::Undefined);
-                }
-                if !rank_one_nonpositive(self.kind, &a, d, b) {
-                    let ub = rank_one_measure(self.kind, &a, d, b).hi;
-                    excess = excess.max(if ub > 0.0 { ub } else { f64::MIN_POSITIVE });
+            match self.judge_at_sigma(bx, e, near_sigma) {
+                Err(o) => return blocked(o),
+                Ok(Some(cond3_excess)) => {
+                    excess = excess.max(cond3_excess);
                     obstacle = obstacle.or(Some(Obstacle::Condition3));
                 }
+                Ok(None) => {}
             }
         }
         if excess.is_nan() {
@@ -1147,6 +559,43 @@ impl Quantities {
             fails_with,
             obstacle: if excess <= 0.0 { None } else { obstacle },
         }
+    }
+
+    /// Where the box may meet Σ: H must be C¹ there with ∇H ≠ 0 (else the structural
+    /// obstacle), and condition 3 exact; Some(excess) when condition 3 is not proved.
+    fn judge_at_sigma(
+        &self,
+        bx: &[Interval],
+        e: &Enclosed,
+        near_sigma: &mut Enclosed,
+    ) -> Result<Option<f64>, Obstacle> {
+        let l = &self.layout;
+        let k = sole_branch_at_sigma(&e.values[l.h.clone()]).ok_or(Obstacle::NonsmoothSwitching)?;
+        let grad = l.h_grad[k].clone();
+        if e.weakest(grad.clone()) != Decoration::Continuous {
+            return Err(Obstacle::NonsmoothSwitching);
+        }
+        if !e.values[grad].iter().any(|g| g.excludes_zero()) {
+            return Err(Obstacle::SingularSwitching);
+        }
+        // Condition 3 only matters on Σ ∩ box: judge it on the box narrowed to Σ by an
+        // interval Newton step along an axis where ∂H_k/∂x_i ≠ 0 (none left: no Σ here).
+        let Some(sb) = self.narrow_to_sigma(bx, k, e, near_sigma) else {
+            return Ok(None);
+        };
+        self.enc.enclose(&sb, near_sigma);
+        let ns = &*near_sigma;
+        let b = &ns.values[l.h_grad_weighted[k].clone()];
+        let (a, d) = self.jump(ns);
+        let jump_range = l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
+        if ns.weakest(jump_range) == Decoration::Undefined {
+            return Err(Obstacle::Undefined);
+        }
+        if rank_one_nonpositive(self.kind, &a, d, b) {
+            return Ok(None);
+        }
+        let ub = rank_one_measure(self.kind, &a, d, b).hi;
+        Ok(Some(if ub > 0.0 { ub } else { f64::MIN_POSITIVE }))
     }
 
     /// A box holding Σ ∩ `bx`, where H = H_k is C¹ with ∂H_k/∂x_i ≠ 0 for some i (checked
@@ -1355,6 +804,16 @@ impl Quantities {
     }
 }
 
+/// How far a child of a split is from settled: a child that is settled (certified, or
+/// failing everywhere) scores best; otherwise its excess says how far it is from certified.
+fn split_score(j: &Judgement) -> f64 {
+    if j.excess <= 0.0 || j.fails_with.is_some() {
+        f64::NEG_INFINITY
+    } else {
+        j.excess
+    }
+}
+
 struct Pending {
     bx: Vec<Interval>,
     depth: u32,
@@ -1471,7 +930,29 @@ impl Certifier {
     /// Processes up to `max_boxes` boxes; returns true when the run is over (nothing left,
     /// or the budget is spent).
     pub fn step(&mut self, max_boxes: usize) -> bool {
-        // The local search's points first: a failing law is refuted at once.
+        if self.prove_candidates() {
+            return true;
+        }
+        for _ in 0..max_boxes {
+            if self.evaluated >= self.opts.max_boxes
+                || self.started.elapsed().as_secs_f64() > self.opts.time_limit_secs
+            {
+                self.exhausted = !self.queue.is_empty();
+                return true;
+            }
+            let Some(p) = self.queue.pop_front() else {
+                return true;
+            };
+            if self.process(p) {
+                return true;
+            }
+        }
+        self.queue.is_empty()
+    }
+
+    /// The local search's points first: a failing law is refuted at once. True when that
+    /// ends the run.
+    fn prove_candidates(&mut self) -> bool {
         for x in std::mem::take(&mut self.candidates) {
             self.evaluated += 1;
             if self.counterexample.is_none()
@@ -1483,147 +964,142 @@ impl Certifier {
                 }
             }
         }
-        for _ in 0..max_boxes {
-            if self.evaluated >= self.opts.max_boxes
-                || self.started.elapsed().as_secs_f64() > self.opts.time_limit_secs
-            {
-                self.exhausted = !self.queue.is_empty();
-                return true;
+        false
+    }
+
+    /// Judges one box, then closes it as a leaf or queues its best split. True when a
+    /// counterexample ends the run.
+    fn process(&mut self, mut p: Pending) -> bool {
+        let j = match p.judgement {
+            Some(j) => j,
+            None => {
+                self.evaluated += 1;
+                self.q.judge(&p.bx, &mut self.work, &mut self.near_sigma)
             }
-            let Some(mut p) = self.queue.pop_front() else {
-                return true;
+        };
+        p.judgement = Some(j);
+        if j.excess <= 0.0 {
+            self.leaf(&p, Verdict::Certified);
+            return false;
+        }
+        let centre: Vec<f64> = p.bx.iter().map(|i| i.mid()).collect();
+        let violation = self
+            .q
+            .violation_at(&centre, &mut self.work)
+            .or_else(|| self.q.sigma_violation(&p.bx, &mut self.work));
+        let violated = violation.is_some();
+        // A violation of condition 3 lives on Σ (measure zero): no sub-box fails
+        // everywhere, so like a structural obstacle it stops splitting at the floor.
+        let on_sigma = violation.as_ref().is_some_and(|c| c.condition == 3);
+        if let Some(cx) = violation
+            && self.counterexample.is_none()
+        {
+            self.counterexample = Some(cx);
+        }
+        if violated && self.opts.stop_at_counterexample {
+            self.leaf(&p, Verdict::Counterexample);
+            // Whatever is left is not looked at: it counts as undecided.
+            return true;
+        }
+        if let Some((condition, mu_lower)) = j.fails_with {
+            return self.fails_everywhere(&p, centre, condition, mu_lower);
+        }
+        if self.at_floor(&p, &j, on_sigma) {
+            let v = if violated {
+                Verdict::Counterexample
+            } else {
+                Verdict::Undecided
             };
-            let j = match p.judgement {
-                Some(j) => j,
-                None => {
-                    self.evaluated += 1;
-                    self.q.judge(&p.bx, &mut self.work, &mut self.near_sigma)
-                }
+            self.leaf(&p, v);
+            return false;
+        }
+        match self.best_split(&p) {
+            Some((a, b)) => {
+                self.queue.push_back(a);
+                self.queue.push_back(b);
+            }
+            None => self.leaf(&p, Verdict::Undecided),
+        }
+        false
+    }
+
+    /// A box proved to fail on all of it (inside S⁺ or S⁻, F continuous, every matrix of the
+    /// Jacobian's enclosure — Clarke's at kinks — above the limit): a counterexample even
+    /// where no single point could be proved. True when that ends the run.
+    fn fails_everywhere(
+        &mut self,
+        p: &Pending,
+        centre: Vec<f64>,
+        condition: u8,
+        mu_lower: f64,
+    ) -> bool {
+        self.leaf(p, Verdict::Counterexample);
+        if self.counterexample.is_some() {
+            return false;
+        }
+        self.counterexample = Some(Counterexample {
+            x: centre,
+            condition,
+            mu_lower,
+            limit: -self.q.rate,
+            h_residual: None,
+        });
+        self.opts.stop_at_counterexample
+    }
+
+    /// Whether a box is split no further: at the depth limit, with no axis to split, or
+    /// small enough while blocked by a structural obstacle (2⁻¹⁰ of C_d per axis: a jump,
+    /// an undefined point, a kink of H on Σ does not go away by splitting) or holding a
+    /// proved violation on Σ (2⁻⁶ per axis: enough to draw where Σ fails).
+    fn at_floor(&self, p: &Pending, j: &Judgement, on_sigma: bool) -> bool {
+        let structural_floor = 10 * self.axes.len() as u32;
+        let structural = j.obstacle.is_some_and(Obstacle::structural);
+        let sigma_floor = 6 * self.axes.len() as u32;
+        p.depth >= self.opts.max_depth
+            || self.axes.is_empty()
+            || (structural && p.depth >= structural_floor)
+            || (on_sigma && p.depth >= sigma_floor)
+    }
+
+    /// Tries each axis and keeps the split whose worse half is best (None: no axis can be
+    /// split in floats).
+    fn best_split(&mut self, p: &Pending) -> Option<(Pending, Pending)> {
+        let mut best: Option<((f64, f64, f64), Pending, Pending)> = None;
+        for &i in &self.axes {
+            let iv = p.bx[i];
+            let mid = iv.mid();
+            if !(mid > iv.lo && mid < iv.hi) {
+                continue;
+            }
+            let mut a = p.bx.clone();
+            let mut b = p.bx.clone();
+            a[i] = Interval::new(iv.lo, mid);
+            b[i] = Interval::new(mid, iv.hi);
+            let ja = self.q.judge(&a, &mut self.work, &mut self.near_sigma);
+            let jb = self.q.judge(&b, &mut self.work, &mut self.near_sigma);
+            let (ea, eb) = (split_score(&ja), split_score(&jb));
+            self.evaluated += 2;
+            // Lexicographic: the lower worse half, then the lower better half (a split
+            // that settles one side wins a tie), then the widest side.
+            let rel = (iv.hi - iv.lo) / self.scale[i];
+            let key = (ea.max(eb), ea.min(eb), -rel);
+            let better = |k: &(f64, f64, f64)| {
+                key.0
+                    .total_cmp(&k.0)
+                    .then(key.1.total_cmp(&k.1))
+                    .then(key.2.total_cmp(&k.2))
+                    .is_lt()
             };
-            p.judgement = Some(j);
-            if j.excess <= 0.0 {
-                self.leaf(&p, Verdict::Certified);
-                continue;
-            }
-            let centre: Vec<f64> = p.bx.iter().map(|i| i.mid()).collect();
-            let violation = self
-                .q
-                .violation_at(&centre, &mut self.work)
-                .or_else(|| self.q.sigma_violation(&p.bx, &mut self.work));
-            let violated = violation.is_some();
-            // A violation of condition 3 lives on Σ (measure zero): no sub-box fails
-            // everywhere, so like a structural obstacle it stops splitting at the floor.
-            let on_sigma = violation.as_ref().is_some_and(|c| c.condition == 3);
-            if let Some(cx) = violation
-                && self.counterexample.is_none()
-            {
-                self.counterexample = Some(cx);
-            }
-            if violated && self.opts.stop_at_counterexample {
-                self.leaf(&p, Verdict::Counterexample);
-                // Whatever is left is not looked at: it counts as undecided.
-                return true;
-            }
-            if let Some((condition, mu_lower)) = j.fails_with {
-                // Proved to fail on all of it (inside S⁺ or S⁻, F continuous, every matrix of
-                // the Jacobian's enclosure — Clarke's at kinks — above the limit): a
-                // counterexample even where no single point could be proved.
-                self.leaf(&p, Verdict::Counterexample);
-                if self.counterexample.is_none() {
-                    self.counterexample = Some(Counterexample {
-                        x: centre.clone(),
-                        condition,
-                        mu_lower,
-                        limit: -self.q.rate,
-                        h_residual: None,
-                    });
-                    if self.opts.stop_at_counterexample {
-                        return true;
-                    }
-                }
-                continue;
-            }
-            // A structural obstacle (a jump, an undefined point, a kink of H on Σ) does not
-            // go away by splitting: stop once the box is small (2⁻¹⁰ of C_d per axis).
-            let structural_floor = 10 * self.axes.len() as u32;
-            let structural = j.obstacle.is_some_and(Obstacle::structural);
-            // A box holding a proved violation on Σ is refined less (2⁻⁶ per axis): enough
-            // to draw where Σ fails.
-            let sigma_floor = 6 * self.axes.len() as u32;
-            if p.depth >= self.opts.max_depth
-                || self.axes.is_empty()
-                || (structural && p.depth >= structural_floor)
-                || (on_sigma && p.depth >= sigma_floor)
-            {
-                let v = if violated {
-                    Verdict::Counterexample
-                } else {
-                    Verdict::Undecided
+            if best.as_ref().is_none_or(|(k, _, _)| better(k)) {
+                let child = |bx, judgement| Pending {
+                    bx,
+                    depth: p.depth + 1,
+                    judgement: Some(judgement),
                 };
-                self.leaf(&p, v);
-                continue;
-            }
-            // Try each axis; keep the split whose worse half is best.
-            let mut best: Option<((f64, f64, f64), Pending, Pending)> = None;
-            for &i in &self.axes {
-                let iv = p.bx[i];
-                let mid = iv.mid();
-                if !(mid > iv.lo && mid < iv.hi) {
-                    continue;
-                }
-                let mut a = p.bx.clone();
-                let mut b = p.bx.clone();
-                a[i] = Interval::new(iv.lo, mid);
-                b[i] = Interval::new(mid, iv.hi);
-                let ja = self.q.judge(&a, &mut self.work, &mut self.near_sigma);
-                let jb = self.q.judge(&b, &mut self.work, &mut self.near_sigma);
-                // A child that is settled (certified, or failing everywhere) scores best;
-                // otherwise its excess says how far it is from being certified.
-                let score = |j: &Judgement| {
-                    if j.excess <= 0.0 || j.fails_with.is_some() {
-                        f64::NEG_INFINITY
-                    } else {
-                        j.excess
-                    }
-                };
-                let (ea, eb) = (score(&ja), score(&jb));
-                self.evaluated += 2;
-                // Lexicographic: the lower worse half, then the lower better half (a split
-                // that settles one side wins a tie), then the widest side.
-                let rel = (iv.hi - iv.lo) / self.scale[i];
-                let key = (ea.max(eb), ea.min(eb), -rel);
-                let better = |k: &(f64, f64, f64)| {
-                    key.0
-                        .total_cmp(&k.0)
-                        .then(key.1.total_cmp(&k.1))
-                        .then(key.2.total_cmp(&k.2))
-                        .is_lt()
-                };
-                if best.as_ref().is_none_or(|(k, _, _)| better(k)) {
-                    best = Some((
-                        key,
-                        Pending {
-                            bx: a,
-                            depth: p.depth + 1,
-                            judgement: Some(ja),
-                        },
-                        Pending {
-                            bx: b,
-                            depth: p.depth + 1,
-                            judgement: Some(jb),
-                        },
-                    ));
-                }
-            }
-            match best {
-                Some((_, a, b)) => {
-                    self.queue.push_back(a);
-                    self.queue.push_back(b);
-                }
-                None => self.leaf(&p, Verdict::Undecided),
+                best = Some((key, child(a, ja), child(b, jb)));
             }
         }
-        self.queue.is_empty()
+        best.map(|(_, a, b)| (a, b))
     }
 
     /// Processes boxes for about `secs` seconds of wall time (the playground's frame slice);
@@ -1785,37 +1261,4 @@ pub fn certify(sys: &System, opts: &CertifyOptions) -> Result<Certificate, Certi
     let mut c = Certifier::new(sys, opts.clone())?;
     while !c.step(4096) {}
     Ok(c.finish())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::core::model::measure::mu_plain;
-    use crate::core::model::scenario::Scenario;
-
-    fn system(toml: &str) -> System {
-        System::new(&Scenario::from_toml(toml).unwrap()).unwrap()
-    }
-
-    #[test]
-    fn symbolic_branches_match_the_numeric_measure() {
-        let sys = system(
-            r#"
-states = ["x1", "x2"]
-f = ["-4*x1 + sin(x2)", "x1*x2 - 6*x2"]
-"#,
-        );
-        for kind in [NormKind::One, NormKind::Two, NormKind::Inf] {
-            let norm = Norm::plain(kind, 2);
-            let sym = sys.symbolic();
-            let mut g = sym.graph.clone();
-            let (b, exact) = mu_branches(&mut g, &norm, sym.jac_open, 2);
-            assert!(exact);
-            for x in [[0.3, -1.2], [2.0, 0.5], [-1.0, 3.0]] {
-                let j: Vec<f64> = sym.jac_open.iter().map(|&e| g.eval(e, &x)).collect();
-                let sym_mu = b.iter().map(|&e| g.eval(e, &x)).fold(f64::MIN, f64::max);
-                approx::assert_relative_eq!(sym_mu, mu_plain(kind, &j, 2), epsilon = 1e-12);
-            }
-        }
-    }
 }

@@ -11,9 +11,9 @@ use web_time::Instant;
 
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
-use crate::core::verify::certify::{
-    Certifier, CertifyError, CertifyOptions, Enclosed, Enclosure, Verdict, max_of,
-};
+use crate::core::verify::certify::{Certifier, CertifyError, CertifyOptions, Verdict};
+use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
+use crate::core::verify::measures::switching_branches;
 
 /// A point on a face where the field provably points out of the box.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -51,7 +51,7 @@ pub fn check_invariance(
     let n = sys.n;
     let sym = sys.symbolic();
     let mut graph = sym.graph.clone();
-    let mut outputs = crate::core::verify::certify::switching_branches(&mut graph, sys)?;
+    let mut outputs = switching_branches(&mut graph, sys)?;
     let nh = outputs.len();
     outputs.extend(sym.field_plus);
     outputs.extend(sym.field_minus);

@@ -1,8 +1,13 @@
 //! Proofs on boxes: everything here either proves a claim for every point of a box with
 //! outward-rounded interval arithmetic or says why it could not.
 //!
-//! - [`certify`] — the measures as expressions, the `Enclosure`, the exact test of
-//!   condition 3 and the resumable branch-and-bound `Certifier`;
+//! - [`measures`] — the measures as expressions (`mu_branches`, the automatic H's
+//!   `switching_branches`, vectors and covectors in the weighted norm's coordinates);
+//! - [`enclosure`] — the `Enclosure` of expressions over boxes, how a measure is enclosed
+//!   from its outputs, and the λmax proof `sym_lambda_max`;
+//! - [`rank_one`] — the exact test of condition 3 on the rank-one jump;
+//! - [`certify`] — the certificate, the quantities a box is judged on and the resumable
+//!   branch-and-bound `Certifier`;
 //! - [`invariance`] — Nagumo's condition on the faces of a box and the `BoxGrower`;
 //! - [`robust`] — the disturbance tube (gain bound by enclosures) and the rate under a
 //!   mis-measured switching function.
@@ -11,5 +16,8 @@
 //! design layer, the simulator or anything outside `core` (checked by the layering test).
 
 pub mod certify;
+pub mod enclosure;
 pub mod invariance;
+pub mod measures;
+pub mod rank_one;
 pub mod robust;

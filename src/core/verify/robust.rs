@@ -17,9 +17,8 @@ use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{DisturbanceSpec, Scenario};
 use crate::core::model::system::System;
-use crate::core::verify::certify::{
-    Enclosed, Enclosure, max_of, mu_branches, switching_branches, weighted_vector,
-};
+use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
+use crate::core::verify::measures::{mu_branches, switching_branches, weighted_vector};
 
 /// Why a robustness figure could not be computed.
 #[derive(Debug, thiserror::Error)]

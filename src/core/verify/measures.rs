@@ -1,0 +1,267 @@
+//! The measures as expressions: μ1, μ∞ as the max over columns/rows of `a_jj + Σ|a_ij|`
+//! of W A W⁻¹, μ2 by its closed form for n ≤ 2 (Gershgorin's bound beyond), the automatic
+//! H's branches, and vectors and covectors in the weighted norm's coordinates. A non-diagonal
+//! weight's inverse enters as constants that enclose the exact inverse of the float W.
+
+use super::certify::CertifyError;
+use crate::core::expr::interval::Interval;
+use crate::core::expr::{Graph, NodeId};
+use crate::core::model::measure::{Norm, NormKind};
+use crate::core::model::system::System;
+
+/// The branches of μ(A) as expressions, μ = max over them; `exact` is false when the max
+/// is only an upper bound (Gershgorin for μ2, n ≥ 3).
+pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (Vec<NodeId>, bool) {
+    let t = transformed(graph, norm, a, n);
+    let at = |i: usize, j: usize| t[i * n + j];
+    match norm.kind {
+        NormKind::One | NormKind::Inf => {
+            let col = norm.kind == NormKind::One;
+            let branches = (0..n)
+                .map(|j| {
+                    let mut acc = at(j, j);
+                    for i in (0..n).filter(|&i| i != j) {
+                        let e = if col { at(i, j) } else { at(j, i) };
+                        let abs = graph.un(crate::core::expr::Un::Abs, e);
+                        acc = graph.add(acc, abs);
+                    }
+                    acc
+                })
+                .collect();
+            (branches, true)
+        }
+        NormKind::Two => {
+            let half = graph.constant(0.5);
+            let sym = |graph: &mut Graph, i: usize, j: usize| {
+                if i == j {
+                    at(i, i)
+                } else {
+                    let s = graph.add(at(i, j), at(j, i));
+                    graph.mul(half, s)
+                }
+            };
+            match n {
+                1 => (vec![at(0, 0)], true),
+                2 => {
+                    let (a, c) = (at(0, 0), at(1, 1));
+                    let b = sym(graph, 0, 1);
+                    let sum = graph.add(a, c);
+                    let mean = graph.mul(half, sum);
+                    let diff = graph.sub(a, c);
+                    let hd = graph.mul(half, diff);
+                    let hd2 = graph.powi(hd, 2);
+                    let b2 = graph.powi(b, 2);
+                    let r2 = graph.add(hd2, b2);
+                    let r = graph.un(crate::core::expr::Un::Sqrt, r2);
+                    (vec![graph.add(mean, r)], true)
+                }
+                _ => {
+                    let branches = (0..n)
+                        .map(|i| {
+                            let mut acc = at(i, i);
+                            for j in (0..n).filter(|&j| j != i) {
+                                let s = sym(graph, i, j);
+                                let abs = graph.un(crate::core::expr::Un::Abs, s);
+                                acc = graph.add(acc, abs);
+                            }
+                            acc
+                        })
+                        .collect();
+                    (branches, false)
+                }
+            }
+        }
+    }
+}
+
+/// H as expressions, H = max over them: the branches of μ(∂f/∂x) + c̄ for the automatic H
+/// (exact measures only), or the typed H alone. `graph` is a clone of the system's.
+pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
+    let sym = sys.symbolic();
+    match sym.switching {
+        None => {
+            let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, sys.n);
+            if !exact {
+                return Err(CertifyError::AutoH2(sys.n));
+            }
+            let cb = graph.constant(sys.c_bar);
+            for e in &mut b {
+                *e = graph.add(*e, cb);
+            }
+            Ok(b)
+        }
+        Some((h, _)) => Ok(vec![h]),
+    }
+}
+
+/// W A W⁻¹ as expressions. A diagonal W is applied as (w_i · a_ij) / w_j so that interval
+/// evaluation rounds the weights' ratio outwards.
+pub(super) fn transformed(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> Vec<NodeId> {
+    if let Some(d) = norm.diagonal_weights() {
+        let mut out = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                let e = a[i * n + j];
+                if i == j {
+                    out.push(e);
+                } else {
+                    let wi = graph.constant(d[i]);
+                    let wj = graph.constant(d[j]);
+                    let p = graph.mul(wi, e);
+                    out.push(graph.div(p, wj));
+                }
+            }
+        }
+        return out;
+    }
+    let Some((w, _)) = norm.weight() else {
+        return a.to_vec();
+    };
+    let wi = inverse_constants(graph, norm, n);
+    // T = W A, then T W⁻¹.
+    let mut wa = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            wa.push(linear(graph, (0..n).map(|k| (w[i * n + k], a[k * n + j]))));
+        }
+    }
+    let mut out = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            out.push(linear_nodes(
+                graph,
+                (0..n).map(|k| (wi[k * n + j], wa[i * n + k])),
+            ));
+        }
+    }
+    out
+}
+
+/// The entries of W⁻¹ for the (float) weight W as constants enclosing the exact inverse of
+/// that W: with X the float inverse and R = I − W X in interval arithmetic, ‖R‖∞ = ρ < 1
+/// gives W⁻¹ = X (I − R)⁻¹ within ‖X‖∞ ρ/(1 − ρ) of X entrywise. So the norm certified is
+/// exactly |x| = |W x|, not one whose inverse was rounded.
+fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
+    let Some((w, x)) = norm.weight() else {
+        return Vec::new();
+    };
+    let iv = Interval::point;
+    let mut rho = Interval::point(0.0);
+    let mut x_norm = Interval::point(0.0);
+    for i in 0..n {
+        let (mut row_r, mut row_x) = (Interval::point(0.0), Interval::point(0.0));
+        for j in 0..n {
+            let mut wx = Interval::point(0.0);
+            for k in 0..n {
+                wx = wx + iv(w[i * n + k]) * iv(x[k * n + j]);
+            }
+            let r = iv(if i == j { 1.0 } else { 0.0 }) - wx;
+            row_r = row_r + r.abs();
+            row_x = row_x + iv(x[i * n + j]).abs();
+        }
+        rho = rho.max(row_r);
+        x_norm = x_norm.max(row_x);
+    }
+    let radius = if rho.hi < 0.5 {
+        (x_norm * Interval::point(rho.hi) / (Interval::point(1.0) - Interval::point(rho.hi))).hi
+    } else {
+        f64::INFINITY
+    };
+    (0..n * n)
+        .map(|k| {
+            let c = x[k];
+            let exact = Interval::new((iv(c) - iv(radius)).lo, (iv(c) + iv(radius)).hi);
+            graph.enclosed_constant(c, exact)
+        })
+        .collect()
+}
+
+/// Σ c_k e_k for constant nodes c_k.
+fn linear_nodes(graph: &mut Graph, terms: impl Iterator<Item = (NodeId, NodeId)>) -> NodeId {
+    let mut acc = graph.constant(0.0);
+    for (c, e) in terms {
+        if graph.const_enclosure(c) != Some(Interval::point(0.0)) {
+            let t = graph.mul(c, e);
+            acc = graph.add(acc, t);
+        }
+    }
+    acc
+}
+
+/// W v for a vector of expressions (the jump direction in the certified norm).
+pub fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
+    let n = v.len();
+    if let Some(d) = norm.diagonal_weights() {
+        return (0..n)
+            .map(|i| {
+                let w = graph.constant(d[i]);
+                graph.mul(w, v[i])
+            })
+            .collect();
+    }
+    let Some((w, _)) = norm.weight() else {
+        return v.to_vec();
+    };
+    (0..n)
+        .map(|i| linear(graph, (0..n).map(|k| (w[i * n + k], v[k]))))
+        .collect()
+}
+
+/// W⁻ᵀ b for a covector of expressions (∇H in the certified norm: W v bᵀ W⁻¹ = (Wv)(W⁻ᵀb)ᵀ).
+pub(super) fn weighted_covector(graph: &mut Graph, norm: &Norm, b: &[NodeId]) -> Vec<NodeId> {
+    let n = b.len();
+    if let Some(d) = norm.diagonal_weights() {
+        return (0..n)
+            .map(|j| {
+                let w = graph.constant(d[j]);
+                graph.div(b[j], w)
+            })
+            .collect();
+    }
+    if norm.weight().is_none() {
+        return b.to_vec();
+    }
+    let wi = inverse_constants(graph, norm, n);
+    (0..n)
+        .map(|j| linear_nodes(graph, (0..n).map(|k| (wi[k * n + j], b[k]))))
+        .collect()
+}
+
+/// Σ c_k e_k as an expression, zero coefficients skipped.
+fn linear(graph: &mut Graph, terms: impl Iterator<Item = (f64, NodeId)>) -> NodeId {
+    let nodes: Vec<(NodeId, NodeId)> = terms.map(|(c, e)| (graph.constant(c), e)).collect();
+    linear_nodes(graph, nodes.into_iter())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::model::measure::mu_plain;
+    use crate::core::model::scenario::Scenario;
+
+    fn system(toml: &str) -> System {
+        System::new(&Scenario::from_toml(toml).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn symbolic_branches_match_the_numeric_measure() {
+        let sys = system(
+            r#"
+states = ["x1", "x2"]
+f = ["-4*x1 + sin(x2)", "x1*x2 - 6*x2"]
+"#,
+        );
+        for kind in [NormKind::One, NormKind::Two, NormKind::Inf] {
+            let norm = Norm::plain(kind, 2);
+            let sym = sys.symbolic();
+            let mut g = sym.graph.clone();
+            let (b, exact) = mu_branches(&mut g, &norm, sym.jac_open, 2);
+            assert!(exact);
+            for x in [[0.3, -1.2], [2.0, 0.5], [-1.0, 3.0]] {
+                let j: Vec<f64> = sym.jac_open.iter().map(|&e| g.eval(e, &x)).collect();
+                let sym_mu = b.iter().map(|&e| g.eval(e, &x)).fold(f64::MIN, f64::max);
+                approx::assert_relative_eq!(sym_mu, mu_plain(kind, &j, 2), epsilon = 1e-12);
+            }
+        }
+    }
+}
