@@ -4,6 +4,8 @@
 //! dispatch cost is paid once per batch and the arithmetic loops vectorise. Registers are
 //! reused after their last use to keep the working set in L1.
 
+use std::collections::HashMap;
+
 use super::graph::{Bin, Graph, Node, NodeId, Un, eval_bin, eval_un};
 
 /// Points per batch.
@@ -36,6 +38,158 @@ pub struct Program {
     outputs: Vec<u32>,
 }
 
+/// The nodes the outputs depend on.
+fn reachable(graph: &Graph, outputs: &[NodeId]) -> Vec<bool> {
+    let mut reachable = vec![false; graph.len()];
+    let mut stack: Vec<NodeId> = outputs.to_vec();
+    while let Some(id) = stack.pop() {
+        if reachable[id as usize] {
+            continue;
+        }
+        reachable[id as usize] = true;
+        match graph.node(id) {
+            Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
+            Node::Bin(_, a, b) => {
+                stack.push(a);
+                stack.push(b);
+            }
+            _ => {}
+        }
+    }
+    reachable
+}
+
+/// Register allocation in id order (children always have smaller ids than parents):
+/// registers 0..n_vars are the inputs, constants and outputs are pinned, and any other
+/// register is reused after the last use of its node.
+struct Compiler<'g> {
+    graph: &'g Graph,
+    /// The last node that uses each node.
+    last_use: Vec<usize>,
+    is_output: Vec<bool>,
+    /// The cos node of each argument whose cos is needed (sin and cos of the same argument
+    /// are computed by one fused instruction).
+    cos_of: HashMap<NodeId, usize>,
+    reg_of: Vec<u32>,
+    n_regs: usize,
+    free: Vec<u32>,
+    consts: Vec<(u32, f64)>,
+    instrs: Vec<Instr>,
+}
+
+impl<'g> Compiler<'g> {
+    fn new(graph: &'g Graph, reachable: &[bool], outputs: &[NodeId], n_vars: usize) -> Self {
+        let n = graph.len();
+        let mut last_use = vec![0usize; n];
+        let mut cos_of = HashMap::new();
+        for id in (0..n).filter(|&id| reachable[id]) {
+            match graph.node(id as NodeId) {
+                Node::Un(_, a) | Node::PowI(a, _) => last_use[a as usize] = id,
+                Node::Bin(_, a, b) => {
+                    last_use[a as usize] = id;
+                    last_use[b as usize] = id;
+                }
+                _ => {}
+            }
+            if let Node::Un(Un::Cos, a) = graph.node(id as NodeId) {
+                cos_of.insert(a, id);
+            }
+        }
+        let mut is_output = vec![false; n];
+        for &o in outputs {
+            is_output[o as usize] = true;
+        }
+        Self {
+            graph,
+            last_use,
+            is_output,
+            cos_of,
+            reg_of: vec![u32::MAX; n],
+            n_regs: n_vars,
+            free: Vec::new(),
+            consts: Vec::new(),
+            instrs: Vec::new(),
+        }
+    }
+
+    /// Gives node `id` its register, emitting its instruction.
+    fn node(&mut self, id: usize) {
+        match self.graph.node(id as NodeId) {
+            Node::Var(i) => self.reg_of[id] = i,
+            Node::Const(v) => {
+                self.reg_of[id] = self.n_regs as u32;
+                self.n_regs += 1;
+                self.consts.push((self.reg_of[id], v));
+            }
+            // Already produced by a fused sin/cos: only release its operand if due.
+            Node::Un(_, c) if self.reg_of[id] != u32::MAX => self.release(c, id),
+            Node::Un(Un::Sin, a) if self.cos_of.get(&a).is_some_and(|&cid| cid > id) => {
+                self.sin_cos(id, a, self.cos_of[&a]);
+            }
+            node => self.emit(id, node),
+        }
+    }
+
+    /// sin(a) at node `id` and cos(a) at the later node `cid`, in one instruction. The
+    /// argument stays live until the cos node.
+    fn sin_cos(&mut self, id: usize, a: NodeId, cid: usize) {
+        let dst = self.alloc();
+        let dst2 = self.alloc();
+        self.reg_of[id] = dst;
+        self.reg_of[cid] = dst2;
+        self.instrs.push(Instr {
+            op: Op::SinCos,
+            dst,
+            a: self.reg_of[a as usize],
+            b: dst2,
+        });
+    }
+
+    /// An operation node's instruction; then its operands whose last use this is are freed.
+    fn emit(&mut self, id: usize, node: Node) {
+        let reg = |x: NodeId| self.reg_of[x as usize];
+        let (op, a, b, children) = match node {
+            Node::Un(u, a) => (Op::Un(u), reg(a), 0, [Some(a), None]),
+            Node::PowI(a, k) => (Op::PowI(k), reg(a), 0, [Some(a), None]),
+            Node::Bin(bop, a, b) => (
+                Op::Bin(bop),
+                reg(a),
+                reg(b),
+                [Some(a), if a != b { Some(b) } else { None }],
+            ),
+            Node::Var(_) | Node::Const(_) => unreachable!("registered in `node`"),
+        };
+        // dst must differ from operands for the batch loops: operands are still live
+        // here, so they are not in `free` yet.
+        let dst = self.alloc();
+        self.reg_of[id] = dst;
+        self.instrs.push(Instr { op, dst, a, b });
+        for c in children.into_iter().flatten() {
+            self.release(c, id);
+        }
+    }
+
+    /// A free register, or a new one.
+    fn alloc(&mut self) -> u32 {
+        self.free.pop().unwrap_or_else(|| {
+            self.n_regs += 1;
+            (self.n_regs - 1) as u32
+        })
+    }
+
+    /// Frees operand c's register when node `id` is its last use (never inputs, constants,
+    /// outputs).
+    fn release(&mut self, c: NodeId, id: usize) {
+        let cu = c as usize;
+        if self.last_use[cu] == id
+            && !self.is_output[cu]
+            && !matches!(self.graph.node(c), Node::Var(_) | Node::Const(_))
+        {
+            self.free.push(self.reg_of[cu]);
+        }
+    }
+}
+
 /// Per-thread working memory for [`Program::eval_batch`].
 #[derive(Debug, Clone)]
 pub struct Scratch {
@@ -46,146 +200,17 @@ pub struct Scratch {
 impl Program {
     /// Compiles the given output nodes. Inputs are variables `0..n_vars`.
     pub fn compile(graph: &Graph, outputs: &[NodeId], n_vars: usize) -> Self {
-        let n = graph.len();
-        let mut reachable = vec![false; n];
-        let mut stack: Vec<NodeId> = outputs.to_vec();
-        while let Some(id) = stack.pop() {
-            if reachable[id as usize] {
-                continue;
-            }
-            reachable[id as usize] = true;
-            match graph.node(id) {
-                Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
-                Node::Bin(_, a, b) => {
-                    stack.push(a);
-                    stack.push(b);
-                }
-                _ => {}
-            }
+        let reachable = reachable(graph, outputs);
+        let mut c = Compiler::new(graph, &reachable, outputs, n_vars);
+        for id in (0..graph.len()).filter(|&id| reachable[id]) {
+            c.node(id);
         }
-        // Last use of each node (children always have smaller ids than parents).
-        let mut last_use = vec![0usize; n];
-        for id in 0..n {
-            if !reachable[id] {
-                continue;
-            }
-            match graph.node(id as NodeId) {
-                Node::Un(_, a) | Node::PowI(a, _) => last_use[a as usize] = id,
-                Node::Bin(_, a, b) => {
-                    last_use[a as usize] = id;
-                    last_use[b as usize] = id;
-                }
-                _ => {}
-            }
-        }
-        let mut is_output = vec![false; n];
-        for &o in outputs {
-            is_output[o as usize] = true;
-        }
-        // Registers 0..n_vars are the inputs; constants and outputs are pinned.
-        // sin(a) and cos(a) of the same argument are computed by one fused instruction.
-        let mut cos_of: std::collections::HashMap<NodeId, usize> = std::collections::HashMap::new();
-        for id in 0..n {
-            if reachable[id]
-                && let Node::Un(Un::Cos, a) = graph.node(id as NodeId)
-            {
-                cos_of.insert(a, id);
-            }
-        }
-        let mut reg_of = vec![u32::MAX; n];
-        let mut n_regs = n_vars;
-        let mut free: Vec<u32> = Vec::new();
-        let mut consts = Vec::new();
-        let mut instrs = Vec::new();
-        for id in 0..n {
-            if !reachable[id] {
-                continue;
-            }
-            match graph.node(id as NodeId) {
-                Node::Var(i) => {
-                    reg_of[id] = i;
-                    continue;
-                }
-                Node::Const(v) => {
-                    reg_of[id] = n_regs as u32;
-                    n_regs += 1;
-                    consts.push((reg_of[id], v));
-                    continue;
-                }
-                _ => {}
-            }
-            if reg_of[id] != u32::MAX {
-                // Already produced by a fused sin/cos; only release its operand if due.
-                if let Node::Un(_, c) = graph.node(id as NodeId) {
-                    let cu = c as usize;
-                    if last_use[cu] == id
-                        && !is_output[cu]
-                        && !matches!(graph.node(c), Node::Var(_) | Node::Const(_))
-                    {
-                        free.push(reg_of[cu]);
-                    }
-                }
-                continue;
-            }
-            if let Node::Un(Un::Sin, a) = graph.node(id as NodeId)
-                && let Some(&cid) = cos_of.get(&a)
-                && cid > id
-            {
-                let mut alloc = |free: &mut Vec<u32>| {
-                    free.pop().unwrap_or_else(|| {
-                        n_regs += 1;
-                        (n_regs - 1) as u32
-                    })
-                };
-                let dst = alloc(&mut free);
-                let dst2 = alloc(&mut free);
-                reg_of[id] = dst;
-                reg_of[cid] = dst2;
-                instrs.push(Instr {
-                    op: Op::SinCos,
-                    dst,
-                    a: reg_of[a as usize],
-                    b: dst2,
-                });
-                // The argument stays live until the cos node, which comes later.
-                continue;
-            }
-            let (op, a, b) = match graph.node(id as NodeId) {
-                Node::Un(u, a) => (Op::Un(u), reg_of[a as usize], 0),
-                Node::PowI(a, k) => (Op::PowI(k), reg_of[a as usize], 0),
-                Node::Bin(bop, a, b) => (Op::Bin(bop), reg_of[a as usize], reg_of[b as usize]),
-                _ => unreachable!(),
-            };
-            // Free operands whose last use is this node (never inputs, constants, outputs).
-            let dst = free.pop().unwrap_or_else(|| {
-                n_regs += 1;
-                (n_regs - 1) as u32
-            });
-            // dst must differ from operands for the batch loops: operands are still live
-            // here, so they are not in `free` yet.
-            reg_of[id] = dst;
-            instrs.push(Instr { op, dst, a, b });
-            let children: [Option<NodeId>; 2] = match graph.node(id as NodeId) {
-                Node::Un(_, a) | Node::PowI(a, _) => [Some(a), None],
-                Node::Bin(_, a, b) => [Some(a), if a != b { Some(b) } else { None }],
-                _ => [None, None],
-            };
-            for c in children.into_iter().flatten() {
-                let cu = c as usize;
-                if last_use[cu] == id
-                    && !is_output[cu]
-                    && !matches!(graph.node(c), Node::Var(_) | Node::Const(_))
-                {
-                    free.push(reg_of[cu]);
-                }
-            }
-        }
-        let outputs = outputs.iter().map(|&o| reg_of[o as usize]).collect();
+        let outputs = outputs.iter().map(|&o| c.reg_of[o as usize]).collect();
         Self {
             n_vars,
-            n_regs,
-            consts,
-            instrs,
+            n_regs: c.n_regs,
+            consts: c.consts,
+            instrs: c.instrs,
             outputs,
         }
     }

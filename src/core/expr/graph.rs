@@ -65,6 +65,66 @@ pub enum Bin {
     Max,
 }
 
+impl Un {
+    /// The functions a scenario can call, by name ("log" is also ln; step is internal).
+    const CALLABLE: [Un; 13] = [
+        Un::Sin,
+        Un::Cos,
+        Un::Tan,
+        Un::Exp,
+        Un::Ln,
+        Un::Sqrt,
+        Un::Abs,
+        Un::Sign,
+        Un::Tanh,
+        Un::Sinh,
+        Un::Cosh,
+        Un::Atan,
+        Un::Sat,
+    ];
+
+    /// The function's name in the expression language ("-" for the negation).
+    pub fn name(self) -> &'static str {
+        match self {
+            Un::Neg => "-",
+            Un::Sin => "sin",
+            Un::Cos => "cos",
+            Un::Tan => "tan",
+            Un::Exp => "exp",
+            Un::Ln => "ln",
+            Un::Sqrt => "sqrt",
+            Un::Abs => "abs",
+            Un::Sign => "sign",
+            Un::Tanh => "tanh",
+            Un::Sinh => "sinh",
+            Un::Cosh => "cosh",
+            Un::Atan => "atan",
+            Un::Sat => "sat",
+            Un::Step => "step",
+        }
+    }
+
+    /// The unary function a scenario calls by `name`, if it is one.
+    pub fn callable(name: &str) -> Option<Un> {
+        if name == "log" {
+            return Some(Un::Ln);
+        }
+        Self::CALLABLE.into_iter().find(|u| u.name() == name)
+    }
+}
+
+impl Bin {
+    /// The name of a binary function written as a call (atan2, min, max).
+    fn call_name(self) -> Option<&'static str> {
+        match self {
+            Bin::Atan2 => Some("atan2"),
+            Bin::Min => Some("min"),
+            Bin::Max => Some("max"),
+            _ => None,
+        }
+    }
+}
+
 /// One node of the DAG.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Node {
@@ -292,7 +352,8 @@ impl Graph {
         }
     }
 
-    /// A binary node with simplification.
+    /// A binary node with simplification: constants fold (with the enclosure of their exact
+    /// value), then each operator's identities apply.
     pub fn bin(&mut self, op: Bin, a: NodeId, b: NodeId) -> NodeId {
         let (ca, cb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ca, cb) {
@@ -300,159 +361,11 @@ impl Graph {
             return self.folded(eval_bin(op, x, y), exact);
         }
         match op {
-            Bin::Add => {
-                if ca == Some(0.0) {
-                    return b;
-                }
-                if cb == Some(0.0) {
-                    return a;
-                }
-                if let Node::Un(Un::Neg, nb) = self.node(b) {
-                    return self.sub(a, nb);
-                }
-                if let Node::Un(Un::Neg, na) = self.node(a) {
-                    return self.sub(b, na);
-                }
-                // a + (-c)*y -> a - c*y
-                if let Node::Bin(Bin::Mul, c, y) = self.node(b)
-                    && let Some(cv) = self.as_const(c)
-                    && cv < 0.0
-                {
-                    let pc = self.folded(-cv, -self.enc(c));
-                    let m = self.mul(pc, y);
-                    return self.sub(a, m);
-                }
-                // Constants to the right for readability: c + x -> x + c.
-                if ca.is_some() {
-                    return self.add(b, a);
-                }
-                if let Some(c2) = cb {
-                    // Fold (x ± c1) + c2 and keep the constant's sign readable: x - |c|.
-                    match self.node(a) {
-                        Node::Bin(Bin::Add, x, c1) if self.as_const(c1).is_some() => {
-                            let exact = self.enc(c1) + self.enc(b);
-                            let c = self.folded(self.as_const(c1).unwrap_or(0.0) + c2, exact);
-                            return self.add(x, c);
-                        }
-                        Node::Bin(Bin::Sub, x, c1) if self.as_const(c1).is_some() => {
-                            let exact = self.enc(b) - self.enc(c1);
-                            let c = self.folded(c2 - self.as_const(c1).unwrap_or(0.0), exact);
-                            return self.add(x, c);
-                        }
-                        _ => {}
-                    }
-                    if c2 < 0.0 {
-                        let c = self.folded(-c2, -self.enc(b));
-                        return self.intern(Node::Bin(Bin::Sub, a, c));
-                    }
-                    return self.intern(Node::Bin(Bin::Add, a, b));
-                }
-                let (x, y) = if ca.is_none() && cb.is_none() && a > b {
-                    (b, a)
-                } else {
-                    (a, b)
-                };
-                self.intern(Node::Bin(Bin::Add, x, y))
-            }
-            Bin::Sub => {
-                if cb == Some(0.0) {
-                    return a;
-                }
-                if ca == Some(0.0) {
-                    return self.neg(b);
-                }
-                if a == b && self.zero_folds(a) {
-                    return self.constant(0.0);
-                }
-                if let Some(c) = cb {
-                    let m = self.folded(-c, -self.enc(b));
-                    return self.add(a, m);
-                }
-                if let Node::Un(Un::Neg, nb) = self.node(b) {
-                    return self.add(a, nb);
-                }
-                self.intern(Node::Bin(Bin::Sub, a, b))
-            }
-            Bin::Mul => {
-                if (ca == Some(0.0) && self.zero_folds(b))
-                    || (cb == Some(0.0) && self.zero_folds(a))
-                {
-                    return self.constant(0.0);
-                }
-                if ca == Some(1.0) {
-                    return b;
-                }
-                if cb == Some(1.0) {
-                    return a;
-                }
-                if ca == Some(-1.0) {
-                    return self.neg(b);
-                }
-                if cb == Some(-1.0) {
-                    return self.neg(a);
-                }
-                if a == b {
-                    return self.powi(a, 2);
-                }
-                // Pull negations out: (-a)*b = -(a*b).
-                if let Node::Un(Un::Neg, na) = self.node(a) {
-                    let m = self.mul(na, b);
-                    return self.neg(m);
-                }
-                if let Node::Un(Un::Neg, nb) = self.node(b) {
-                    let m = self.mul(a, nb);
-                    return self.neg(m);
-                }
-                // Constants first: x*c -> c*x; fold c1*(c2*x).
-                if cb.is_some() {
-                    return self.mul(b, a);
-                }
-                if let Some(c1) = ca
-                    && let Node::Bin(Bin::Mul, l, r) = self.node(b)
-                    && let Some(c2) = self.as_const(l)
-                {
-                    let exact = self.enc(a) * self.enc(l);
-                    let c = self.folded(c1 * c2, exact);
-                    return self.mul(c, r);
-                }
-                let (x, y) = if ca.is_none() && a > b {
-                    (b, a)
-                } else {
-                    (a, b)
-                };
-                self.intern(Node::Bin(Bin::Mul, x, y))
-            }
-            Bin::Div => {
-                if cb == Some(1.0) {
-                    return a;
-                }
-                if ca == Some(0.0) && self.in_diff > 0 {
-                    return self.constant(0.0);
-                }
-                // x / c = (1/c)·x only when 1/c is exact (c a power of two) and c is too.
-                if let Some(c) = cb
-                    && c != 0.0
-                    && self.enc(b) == Interval::point(c)
-                    && (1.0 / c).is_finite()
-                    && (1.0 / c).mul_add(c, -1.0) == 0.0
-                {
-                    let inv = self.constant(1.0 / c);
-                    return self.mul(inv, a);
-                }
-                self.intern(Node::Bin(Bin::Div, a, b))
-            }
-            Bin::Pow => {
-                if let Some(k) = cb
-                    && k.fract() == 0.0
-                    && k.abs() <= 64.0
-                {
-                    return self.powi(a, k as i32);
-                }
-                if cb == Some(0.5) {
-                    return self.un(Un::Sqrt, a);
-                }
-                self.intern(Node::Bin(Bin::Pow, a, b))
-            }
+            Bin::Add => self.fold_add(a, b, ca, cb),
+            Bin::Sub => self.fold_sub(a, b, ca, cb),
+            Bin::Mul => self.fold_mul(a, b, ca, cb),
+            Bin::Div => self.fold_div(a, b, ca, cb),
+            Bin::Pow => self.fold_pow(a, b, cb),
             Bin::Min | Bin::Max => {
                 if a == b {
                     return a;
@@ -462,6 +375,174 @@ impl Graph {
             }
             Bin::Atan2 => self.intern(Node::Bin(op, a, b)),
         }
+    }
+
+    /// a + b: 0 identities, negations become subtractions, constants go to the right and
+    /// fold into a constant term there; otherwise the operands in id order.
+    fn fold_add(&mut self, a: NodeId, b: NodeId, ca: Option<f64>, cb: Option<f64>) -> NodeId {
+        if ca == Some(0.0) {
+            return b;
+        }
+        if cb == Some(0.0) {
+            return a;
+        }
+        if let Node::Un(Un::Neg, nb) = self.node(b) {
+            return self.sub(a, nb);
+        }
+        if let Node::Un(Un::Neg, na) = self.node(a) {
+            return self.sub(b, na);
+        }
+        // a + (-c)*y -> a - c*y
+        if let Node::Bin(Bin::Mul, c, y) = self.node(b)
+            && let Some(cv) = self.as_const(c)
+            && cv < 0.0
+        {
+            let pc = self.folded(-cv, -self.enc(c));
+            let m = self.mul(pc, y);
+            return self.sub(a, m);
+        }
+        // Constants to the right for readability: c + x -> x + c.
+        if ca.is_some() {
+            return self.add(b, a);
+        }
+        if let Some(c2) = cb {
+            return self.add_constant(a, b, c2);
+        }
+        let (x, y) = if ca.is_none() && cb.is_none() && a > b {
+            (b, a)
+        } else {
+            (a, b)
+        };
+        self.intern(Node::Bin(Bin::Add, x, y))
+    }
+
+    /// x + c for a constant c (b = c): folds (x ± c1) + c and keeps the constant's sign
+    /// readable, x − |c|.
+    fn add_constant(&mut self, a: NodeId, b: NodeId, c2: f64) -> NodeId {
+        match self.node(a) {
+            Node::Bin(Bin::Add, x, c1) if self.as_const(c1).is_some() => {
+                let exact = self.enc(c1) + self.enc(b);
+                let c = self.folded(self.as_const(c1).unwrap_or(0.0) + c2, exact);
+                return self.add(x, c);
+            }
+            Node::Bin(Bin::Sub, x, c1) if self.as_const(c1).is_some() => {
+                let exact = self.enc(b) - self.enc(c1);
+                let c = self.folded(c2 - self.as_const(c1).unwrap_or(0.0), exact);
+                return self.add(x, c);
+            }
+            _ => {}
+        }
+        if c2 < 0.0 {
+            let c = self.folded(-c2, -self.enc(b));
+            return self.intern(Node::Bin(Bin::Sub, a, c));
+        }
+        self.intern(Node::Bin(Bin::Add, a, b))
+    }
+
+    /// a − b: 0 identities, x − x = 0 where that folds, x − c = x + (−c), a − (−b) = a + b.
+    fn fold_sub(&mut self, a: NodeId, b: NodeId, ca: Option<f64>, cb: Option<f64>) -> NodeId {
+        if cb == Some(0.0) {
+            return a;
+        }
+        if ca == Some(0.0) {
+            return self.neg(b);
+        }
+        if a == b && self.zero_folds(a) {
+            return self.constant(0.0);
+        }
+        if let Some(c) = cb {
+            let m = self.folded(-c, -self.enc(b));
+            return self.add(a, m);
+        }
+        if let Node::Un(Un::Neg, nb) = self.node(b) {
+            return self.add(a, nb);
+        }
+        self.intern(Node::Bin(Bin::Sub, a, b))
+    }
+
+    /// a · b: 0, ±1 and a·a identities, negations pulled out, constants first (c1·(c2·x)
+    /// folds); otherwise the operands in id order.
+    fn fold_mul(&mut self, a: NodeId, b: NodeId, ca: Option<f64>, cb: Option<f64>) -> NodeId {
+        if (ca == Some(0.0) && self.zero_folds(b)) || (cb == Some(0.0) && self.zero_folds(a)) {
+            return self.constant(0.0);
+        }
+        if ca == Some(1.0) {
+            return b;
+        }
+        if cb == Some(1.0) {
+            return a;
+        }
+        if ca == Some(-1.0) {
+            return self.neg(b);
+        }
+        if cb == Some(-1.0) {
+            return self.neg(a);
+        }
+        if a == b {
+            return self.powi(a, 2);
+        }
+        // Pull negations out: (-a)*b = -(a*b).
+        if let Node::Un(Un::Neg, na) = self.node(a) {
+            let m = self.mul(na, b);
+            return self.neg(m);
+        }
+        if let Node::Un(Un::Neg, nb) = self.node(b) {
+            let m = self.mul(a, nb);
+            return self.neg(m);
+        }
+        // Constants first: x*c -> c*x; fold c1*(c2*x).
+        if cb.is_some() {
+            return self.mul(b, a);
+        }
+        if let Some(c1) = ca
+            && let Node::Bin(Bin::Mul, l, r) = self.node(b)
+            && let Some(c2) = self.as_const(l)
+        {
+            let exact = self.enc(a) * self.enc(l);
+            let c = self.folded(c1 * c2, exact);
+            return self.mul(c, r);
+        }
+        let (x, y) = if ca.is_none() && a > b {
+            (b, a)
+        } else {
+            (a, b)
+        };
+        self.intern(Node::Bin(Bin::Mul, x, y))
+    }
+
+    /// a / b: x/1 = x, 0/x = 0 inside derivatives, x/c = (1/c)·x where 1/c is exact.
+    fn fold_div(&mut self, a: NodeId, b: NodeId, ca: Option<f64>, cb: Option<f64>) -> NodeId {
+        if cb == Some(1.0) {
+            return a;
+        }
+        if ca == Some(0.0) && self.in_diff > 0 {
+            return self.constant(0.0);
+        }
+        // x / c = (1/c)·x only when 1/c is exact (c a power of two) and c is too.
+        if let Some(c) = cb
+            && c != 0.0
+            && self.enc(b) == Interval::point(c)
+            && (1.0 / c).is_finite()
+            && (1.0 / c).mul_add(c, -1.0) == 0.0
+        {
+            let inv = self.constant(1.0 / c);
+            return self.mul(inv, a);
+        }
+        self.intern(Node::Bin(Bin::Div, a, b))
+    }
+
+    /// a ^ b: small integer exponents become powi, ^0.5 becomes sqrt.
+    fn fold_pow(&mut self, a: NodeId, b: NodeId, cb: Option<f64>) -> NodeId {
+        if let Some(k) = cb
+            && k.fract() == 0.0
+            && k.abs() <= 64.0
+        {
+            return self.powi(a, k as i32);
+        }
+        if cb == Some(0.5) {
+            return self.un(Un::Sqrt, a);
+        }
+        self.intern(Node::Bin(Bin::Pow, a, b))
     }
 
     /// Lowers a parsed AST, resolving names against `scope`.
@@ -515,22 +596,7 @@ impl Graph {
                 for a in args {
                     ids.push(self.lower(a, scope)?);
                 }
-                let un = match name.as_str() {
-                    "sin" => Some(Un::Sin),
-                    "cos" => Some(Un::Cos),
-                    "tan" => Some(Un::Tan),
-                    "exp" => Some(Un::Exp),
-                    "ln" | "log" => Some(Un::Ln),
-                    "sqrt" => Some(Un::Sqrt),
-                    "abs" => Some(Un::Abs),
-                    "sign" => Some(Un::Sign),
-                    "tanh" => Some(Un::Tanh),
-                    "sinh" => Some(Un::Sinh),
-                    "cosh" => Some(Un::Cosh),
-                    "atan" => Some(Un::Atan),
-                    "sat" => Some(Un::Sat),
-                    _ => None,
-                };
+                let un = Un::callable(name);
                 if let Some(u) = un {
                     self.un(u, ids[0])
                 } else {
@@ -574,50 +640,7 @@ impl Graph {
                 if self.as_const(da) == Some(0.0) {
                     self.constant(0.0)
                 } else {
-                    let outer = match op {
-                        Un::Neg => self.constant(-1.0),
-                        Un::Sin => self.un(Un::Cos, a),
-                        Un::Cos => {
-                            let s = self.un(Un::Sin, a);
-                            self.neg(s)
-                        }
-                        Un::Tan => {
-                            let t = self.un(Un::Tan, a);
-                            let t2 = self.powi(t, 2);
-                            let one = self.constant(1.0);
-                            self.add(t2, one)
-                        }
-                        Un::Exp => e,
-                        Un::Ln => {
-                            let one = self.constant(1.0);
-                            self.div(one, a)
-                        }
-                        Un::Sqrt => {
-                            let half = self.constant(0.5);
-                            self.div(half, e)
-                        }
-                        Un::Abs => self.un(Un::Sign, a),
-                        Un::Sign | Un::Step => self.constant(0.0),
-                        Un::Tanh => {
-                            let t2 = self.powi(e, 2);
-                            let one = self.constant(1.0);
-                            self.sub(one, t2)
-                        }
-                        Un::Sinh => self.un(Un::Cosh, a),
-                        Un::Cosh => self.un(Un::Sinh, a),
-                        Un::Atan => {
-                            let a2 = self.powi(a, 2);
-                            let one = self.constant(1.0);
-                            let den = self.add(a2, one);
-                            self.div(one, den)
-                        }
-                        Un::Sat => {
-                            let ab = self.un(Un::Abs, a);
-                            let one = self.constant(1.0);
-                            let m = self.sub(one, ab);
-                            self.un(Un::Step, m)
-                        }
-                    };
+                    let outer = self.un_derivative(op, a, e);
                     self.mul(outer, da)
                 }
             }
@@ -631,54 +654,113 @@ impl Graph {
             Node::Bin(op, a, b) => {
                 let da = self.diff(a, var);
                 let db = self.diff(b, var);
-                match op {
-                    Bin::Add => self.add(da, db),
-                    Bin::Sub => self.sub(da, db),
-                    Bin::Mul => {
-                        let l = self.mul(da, b);
-                        let r = self.mul(a, db);
-                        self.add(l, r)
-                    }
-                    Bin::Div => {
-                        // (da*b - a*db)/b^2 = da/b - a*db/b^2
-                        let t1 = self.div(da, b);
-                        let adb = self.mul(a, db);
-                        let b2 = self.powi(b, 2);
-                        let t2 = self.div(adb, b2);
-                        self.sub(t1, t2)
-                    }
-                    Bin::Pow => {
-                        // d(a^b) = a^b * (db*ln a + b*da/a)
-                        let lna = self.un(Un::Ln, a);
-                        let t1 = self.mul(db, lna);
-                        let bda = self.mul(b, da);
-                        let t2 = self.div(bda, a);
-                        let s = self.add(t1, t2);
-                        self.mul(e, s)
-                    }
-                    Bin::Atan2 => {
-                        // atan2(y, x)' = (x dy - y dx)/(x^2 + y^2)
-                        let xdy = self.mul(b, da);
-                        let ydx = self.mul(a, db);
-                        let num = self.sub(xdy, ydx);
-                        let x2 = self.powi(b, 2);
-                        let y2 = self.powi(a, 2);
-                        let den = self.add(x2, y2);
-                        self.div(num, den)
-                    }
-                    Bin::Min | Bin::Max => {
-                        // max: da*step(a-b) + db*step(b-a); min swaps.
-                        let (hi, lo) = if op == Bin::Max { (a, b) } else { (b, a) };
-                        let d1 = self.sub(hi, lo);
-                        let s1 = self.un(Un::Step, d1);
-                        let d2 = self.sub(lo, hi);
-                        let s2 = self.un(Un::Step, d2);
-                        let (w_a, w_b) = if op == Bin::Max { (s1, s2) } else { (s2, s1) };
-                        let l = self.mul(da, w_a);
-                        let r = self.mul(db, w_b);
-                        self.add(l, r)
-                    }
-                }
+                self.bin_derivative(op, (a, da), (b, db), e)
+            }
+        }
+    }
+
+    /// f′(a) for e = f(a) a unary node (the chain rule's outer factor).
+    fn un_derivative(&mut self, op: Un, a: NodeId, e: NodeId) -> NodeId {
+        match op {
+            Un::Neg => self.constant(-1.0),
+            Un::Sin => self.un(Un::Cos, a),
+            Un::Cos => {
+                let s = self.un(Un::Sin, a);
+                self.neg(s)
+            }
+            Un::Tan => {
+                let t = self.un(Un::Tan, a);
+                let t2 = self.powi(t, 2);
+                let one = self.constant(1.0);
+                self.add(t2, one)
+            }
+            Un::Exp => e,
+            Un::Ln => {
+                let one = self.constant(1.0);
+                self.div(one, a)
+            }
+            Un::Sqrt => {
+                let half = self.constant(0.5);
+                self.div(half, e)
+            }
+            Un::Abs => self.un(Un::Sign, a),
+            Un::Sign | Un::Step => self.constant(0.0),
+            Un::Tanh => {
+                let t2 = self.powi(e, 2);
+                let one = self.constant(1.0);
+                self.sub(one, t2)
+            }
+            Un::Sinh => self.un(Un::Cosh, a),
+            Un::Cosh => self.un(Un::Sinh, a),
+            Un::Atan => {
+                let a2 = self.powi(a, 2);
+                let one = self.constant(1.0);
+                let den = self.add(a2, one);
+                self.div(one, den)
+            }
+            Un::Sat => {
+                let ab = self.un(Un::Abs, a);
+                let one = self.constant(1.0);
+                let m = self.sub(one, ab);
+                self.un(Un::Step, m)
+            }
+        }
+    }
+
+    /// d(a op b) for e = a op b, from the operands and their derivatives da, db.
+    fn bin_derivative(
+        &mut self,
+        op: Bin,
+        (a, da): (NodeId, NodeId),
+        (b, db): (NodeId, NodeId),
+        e: NodeId,
+    ) -> NodeId {
+        match op {
+            Bin::Add => self.add(da, db),
+            Bin::Sub => self.sub(da, db),
+            Bin::Mul => {
+                let l = self.mul(da, b);
+                let r = self.mul(a, db);
+                self.add(l, r)
+            }
+            Bin::Div => {
+                // (da*b - a*db)/b^2 = da/b - a*db/b^2
+                let t1 = self.div(da, b);
+                let adb = self.mul(a, db);
+                let b2 = self.powi(b, 2);
+                let t2 = self.div(adb, b2);
+                self.sub(t1, t2)
+            }
+            Bin::Pow => {
+                // d(a^b) = a^b * (db*ln a + b*da/a)
+                let lna = self.un(Un::Ln, a);
+                let t1 = self.mul(db, lna);
+                let bda = self.mul(b, da);
+                let t2 = self.div(bda, a);
+                let s = self.add(t1, t2);
+                self.mul(e, s)
+            }
+            Bin::Atan2 => {
+                // atan2(y, x)' = (x dy - y dx)/(x^2 + y^2)
+                let xdy = self.mul(b, da);
+                let ydx = self.mul(a, db);
+                let num = self.sub(xdy, ydx);
+                let x2 = self.powi(b, 2);
+                let y2 = self.powi(a, 2);
+                let den = self.add(x2, y2);
+                self.div(num, den)
+            }
+            Bin::Min | Bin::Max => {
+                // max: da*step(a-b) + db*step(b-a); min swaps.
+                let (hi, lo) = if op == Bin::Max { (a, b) } else { (b, a) };
+                let d1 = self.sub(hi, lo);
+                let s1 = self.un(Un::Step, d1);
+                let d2 = self.sub(lo, hi);
+                let s2 = self.un(Un::Step, d2);
+                let (w_a, w_b) = if op == Bin::Max { (s1, s2) } else { (s2, s1) };
+                let l = self.mul(da, w_a);
+                let r = self.mul(db, w_b);
+                self.add(l, r)
             }
         }
     }
@@ -740,24 +822,7 @@ impl Graph {
                 (2, t)
             }
             Node::Un(op, a) => {
-                let name = match op {
-                    Un::Sin => "sin",
-                    Un::Cos => "cos",
-                    Un::Tan => "tan",
-                    Un::Exp => "exp",
-                    Un::Ln => "ln",
-                    Un::Sqrt => "sqrt",
-                    Un::Abs => "abs",
-                    Un::Sign => "sign",
-                    Un::Tanh => "tanh",
-                    Un::Sinh => "sinh",
-                    Un::Cosh => "cosh",
-                    Un::Atan => "atan",
-                    Un::Sat => "sat",
-                    Un::Step => "step",
-                    Un::Neg => unreachable!("handled above"),
-                };
-                let mut t = format!("{name}(");
+                let mut t = format!("{}(", op.name());
                 self.fmt_prec(a, names, 0, &mut t);
                 t.push(')');
                 (4, t)
@@ -773,42 +838,7 @@ impl Graph {
                 }
                 (3, t)
             }
-            Node::Bin(op, a, b) => match op {
-                Bin::Add | Bin::Sub => {
-                    let mut t = String::new();
-                    self.fmt_prec(a, names, 0, &mut t);
-                    t.push_str(if op == Bin::Add { " + " } else { " - " });
-                    self.fmt_prec(b, names, 1, &mut t);
-                    (0, t)
-                }
-                Bin::Mul | Bin::Div => {
-                    let mut t = String::new();
-                    self.fmt_prec(a, names, 1, &mut t);
-                    t.push_str(if op == Bin::Mul { "*" } else { "/" });
-                    self.fmt_prec(b, names, 2, &mut t);
-                    (1, t)
-                }
-                Bin::Pow => {
-                    let mut t = String::new();
-                    self.fmt_prec(a, names, 4, &mut t);
-                    t.push('^');
-                    self.fmt_prec(b, names, 3, &mut t);
-                    (3, t)
-                }
-                Bin::Atan2 | Bin::Min | Bin::Max => {
-                    let name = match op {
-                        Bin::Atan2 => "atan2",
-                        Bin::Min => "min",
-                        _ => "max",
-                    };
-                    let mut t = format!("{name}(");
-                    self.fmt_prec(a, names, 0, &mut t);
-                    t.push_str(", ");
-                    self.fmt_prec(b, names, 0, &mut t);
-                    t.push(')');
-                    (4, t)
-                }
-            },
+            Node::Bin(op, a, b) => self.fmt_bin(op, a, b, names),
         };
         if prec < ctx || (prec == 2 && ctx == 2 && text.starts_with("--")) {
             out.push('(');
@@ -817,6 +847,32 @@ impl Graph {
         } else {
             out.push_str(&text);
         }
+    }
+
+    /// A binary node's text and precedence: infix operators with their operands'
+    /// precedences, calls for atan2, min and max.
+    fn fmt_bin(&self, op: Bin, a: NodeId, b: NodeId, names: &[String]) -> (u8, String) {
+        if let Some(name) = op.call_name() {
+            let mut t = format!("{name}(");
+            self.fmt_prec(a, names, 0, &mut t);
+            t.push_str(", ");
+            self.fmt_prec(b, names, 0, &mut t);
+            t.push(')');
+            return (4, t);
+        }
+        // (precedence, operator, left context, right context)
+        let (prec, sym, left, right) = match op {
+            Bin::Add => (0, " + ", 0, 1),
+            Bin::Sub => (0, " - ", 0, 1),
+            Bin::Mul => (1, "*", 1, 2),
+            Bin::Div => (1, "/", 1, 2),
+            _ => (3, "^", 4, 3),
+        };
+        let mut t = String::new();
+        self.fmt_prec(a, names, left, &mut t);
+        t.push_str(sym);
+        self.fmt_prec(b, names, right, &mut t);
+        (prec, t)
     }
 }
 
