@@ -223,6 +223,11 @@ fn default_switching() -> String {
 /// Names that cannot be used for states or parameters.
 const RESERVED: &[&str] = &["pi", "e"];
 
+/// The error for an invalid scenario, as a result.
+fn invalid(message: String) -> Result<(), ScenarioError> {
+    Err(ScenarioError::Invalid(message))
+}
+
 impl Scenario {
     /// Parses TOML. Unknown fields are errors that name the field and the line.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
@@ -246,74 +251,109 @@ impl Scenario {
         self.inputs.len()
     }
 
-    /// Checks dimensions, names and ranges (expressions are checked by compiling).
+    /// Checks dimensions, names and ranges (expressions are checked by compiling). The
+    /// first problem found is the error, in the order of the steps below.
     pub fn validate_shape(&self) -> Result<(), ScenarioError> {
+        self.check_sizes()?;
+        self.check_disturbance()?;
+        self.check_names()?;
+        self.check_dimensions()?;
+        self.check_params_and_region()?;
+        self.check_rate_and_norm()?;
+        self.check_view()?;
+        self.check_measure_entries()?;
+        self.check_pairs()?;
+        self.check_simulation()?;
+        self.norm()?;
+        Ok(())
+    }
+
+    /// At least one state and one input.
+    fn check_sizes(&self) -> Result<(), ScenarioError> {
         let n = self.n();
         let m = self.m();
-        let bad = |s: String| Err(ScenarioError::Invalid(s));
         if n == 0 {
-            return bad("`states` is empty: name at least one state".into());
+            return invalid("`states` is empty: name at least one state".into());
         }
         if m == 0 {
-            return bad("`inputs` is empty: name at least one input (default is [\"u\"])".into());
+            return invalid(
+                "`inputs` is empty: name at least one input (default is [\"u\"])".into(),
+            );
         }
+        Ok(())
+    }
+
+    /// `[disturbance]` names an input and has a valid bound and signal.
+    fn check_disturbance(&self) -> Result<(), ScenarioError> {
         if let Some(d) = &self.disturbance {
             if !self.inputs.contains(&d.input) {
-                return bad(format!(
+                return invalid(format!(
                     "[disturbance] input `{}` is not one of the inputs ({})",
                     d.input,
                     self.inputs.join(", ")
                 ));
             }
             if !(d.bound.is_finite() && d.bound >= 0.0) {
-                return bad(format!(
+                return invalid(format!(
                     "[disturbance] bound must be a finite number ≥ 0, not {}",
                     d.bound
                 ));
             }
             if !["random", "plus", "minus"].contains(&d.signal.as_str()) {
-                return bad(format!(
+                return invalid(format!(
                     "[disturbance] signal `{}` is not one of random, plus, minus",
                     d.signal
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// States and parameters: identifiers, not reserved, each declared once.
+    fn check_names(&self) -> Result<(), ScenarioError> {
         let mut seen = std::collections::BTreeSet::new();
         for name in self.states.iter().chain(self.params.keys()) {
             if !is_identifier(name) {
-                return bad(format!(
+                return invalid(format!(
                     "`{name}` is not a valid name (letters, digits, _; not starting with a digit)"
                 ));
             }
             if RESERVED.contains(&name.as_str())
                 || crate::core::expr::FUNCTIONS.iter().any(|(f, _)| f == name)
             {
-                return bad(format!(
+                return invalid(format!(
                     "`{name}` is reserved (a constant or function name)"
                 ));
             }
             if !seen.insert(name.clone()) {
-                return bad(format!(
+                return invalid(format!(
                     "`{name}` is declared twice (states and parameters share one namespace)"
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// f has n entries, g is n×m, u± and û have m.
+    fn check_dimensions(&self) -> Result<(), ScenarioError> {
+        let n = self.n();
+        let m = self.m();
         if self.f.len() != n {
-            return bad(format!(
+            return invalid(format!(
                 "`f` has {} entries but there are {n} states",
                 self.f.len()
             ));
         }
         if let Some(g) = &self.g {
             if g.len() != n {
-                return bad(format!(
+                return invalid(format!(
                     "`g` has {} rows but must be n×m = {n}×{m}",
                     g.len()
                 ));
             }
             for (i, row) in g.iter().enumerate() {
                 if row.len() != m {
-                    return bad(format!(
+                    return invalid(format!(
                         "`g` row {} has {} columns but must be n×m = {n}×{m}",
                         i + 1,
                         row.len()
@@ -329,96 +369,126 @@ impl Scenario {
             if let Some(v) = v
                 && v.len() != m
             {
-                return bad(format!(
+                return invalid(format!(
                     "`{field}` has {} entries but there are {m} inputs",
                     v.len()
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Parameters are finite; `[region]` names states with finite, non-empty ranges.
+    fn check_params_and_region(&self) -> Result<(), ScenarioError> {
         for (k, &v) in &self.params {
             if !v.is_finite() {
-                return bad(format!("parameter `{k}` = {v} is not finite"));
+                return invalid(format!("parameter `{k}` = {v} is not finite"));
             }
         }
         for (k, r) in &self.region {
             if !self.states.contains(k) {
-                return bad(format!(
+                return invalid(format!(
                     "[region] names `{k}`, which is not a state; the states are {}",
                     self.states.join(", ")
                 ));
             }
             if r[0].is_finite() && r[1].is_finite() && !(r[1] - r[0]).is_finite() {
-                return bad(format!(
+                return invalid(format!(
                     "[region] {k} = [{:?}, {:?}]: its width overflows a double; use a smaller range",
                     r[0], r[1]
                 ));
             }
             if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
-                return bad(format!(
+                return invalid(format!(
                     "[region] {k} = [{}, {}] is empty: need lo < hi",
                     r[0], r[1]
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// c̄ is finite and the norm is one of 1, 2, ∞.
+    fn check_rate_and_norm(&self) -> Result<(), ScenarioError> {
         if !self.measure.c_bar.is_finite() {
-            return bad("[measure] c_bar must be finite".into());
+            return invalid("[measure] c_bar must be finite".into());
         }
         if NormKind::parse(&self.measure.norm).is_none() {
-            return bad(format!(
+            return invalid(format!(
                 "[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"",
                 self.measure.norm
             ));
         }
+        Ok(())
+    }
+
+    /// `[view]` names two different states and finite fixed values.
+    fn check_view(&self) -> Result<(), ScenarioError> {
         if let Some(axes) = &self.view.axes {
             for a in axes {
                 if !self.states.contains(a) {
-                    return bad(format!("[view] axes names `{a}`, which is not a state"));
+                    return invalid(format!("[view] axes names `{a}`, which is not a state"));
                 }
             }
             if axes[0] == axes[1] {
-                return bad("[view] axes must be two different states".into());
+                return invalid("[view] axes must be two different states".into());
             }
         }
         for (k, v) in &self.view.fixed {
             if !self.states.contains(k) {
-                return bad(format!("[view] fixed names `{k}`, which is not a state"));
+                return invalid(format!("[view] fixed names `{k}`, which is not a state"));
             }
             if !v.is_finite() {
-                return bad(format!("[view] fixed {k} = {v} is not finite"));
+                return invalid(format!("[view] fixed {k} = {v} is not finite"));
             }
         }
+        Ok(())
+    }
+
+    /// The weights and the metric have finite entries.
+    fn check_measure_entries(&self) -> Result<(), ScenarioError> {
         for (what, w) in [("weights", &self.measure.weights)] {
             if let Some(w) = w
                 && let Some(v) = w.iter().find(|v| !v.is_finite())
             {
-                return bad(format!("[measure] {what} has a non-finite entry {v}"));
+                return invalid(format!("[measure] {what} has a non-finite entry {v}"));
             }
         }
         if let Some(p) = &self.measure.metric
             && let Some(v) = p.iter().flatten().find(|v| !v.is_finite())
         {
-            return bad(format!("[measure] metric has a non-finite entry {v}"));
+            return invalid(format!("[measure] metric has a non-finite entry {v}"));
         }
+        Ok(())
+    }
+
+    /// Every pair has n finite entries per state and a positive t_end.
+    fn check_pairs(&self) -> Result<(), ScenarioError> {
+        let n = self.n();
         for (i, p) in self.pairs.iter().enumerate() {
             if p.x0.len() != n || p.y0.len() != n {
-                return bad(format!("[[pairs]] #{}: x0 and y0 need {n} entries", i + 1));
+                return invalid(format!("[[pairs]] #{}: x0 and y0 need {n} entries", i + 1));
             }
             if let Some(v) = p.x0.iter().chain(&p.y0).find(|v| !v.is_finite()) {
-                return bad(format!(
+                return invalid(format!(
                     "[[pairs]] #{}: x0 and y0 must be finite, got {v}",
                     i + 1
                 ));
             }
             if !(p.t_end.is_finite() && p.t_end > 0.0) {
-                return bad(format!("[[pairs]] #{}: t_end must be positive", i + 1));
+                return invalid(format!("[[pairs]] #{}: t_end must be positive", i + 1));
             }
         }
+        Ok(())
+    }
+
+    /// `[simulation]`: rtol, atol and dt positive and finite.
+    fn check_simulation(&self) -> Result<(), ScenarioError> {
         let sim = &self.simulation;
         let positive = |v: f64| v > 0.0 && v.is_finite();
         if !(positive(sim.rtol) && positive(sim.atol) && positive(sim.dt)) {
-            return bad("[simulation] rtol, atol and dt must be positive and finite".into());
+            return invalid("[simulation] rtol, atol and dt must be positive and finite".into());
         }
-        self.norm()?;
         Ok(())
     }
 

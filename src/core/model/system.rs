@@ -59,15 +59,27 @@ pub struct System {
     u_plus: Vec<NodeId>,
     u_minus: Vec<NodeId>,
     switching: Switching,
-    prog_jac: [Program; 3],
-    prog_plus: Program,
-    prog_minus: Program,
-    prog_cont: Option<Program>,
-    prog_open: Program,
-    /// u⁺, u⁻ and û alone (the control effort needs only the input).
-    prog_inputs: [Program; 3],
-    prog_h: Program,
+    prog: Programs,
     discontinuities: Vec<Discontinuity>,
+}
+
+/// The compiled programs of a system.
+#[derive(Debug, Clone)]
+struct Programs {
+    /// ∂f/∂x, ∂F⁺/∂x, ∂F⁻/∂x.
+    jac: [Program; 3],
+    /// F⁺ then u⁺.
+    plus: Program,
+    /// F⁻ then u⁻.
+    minus: Program,
+    /// f + g û then û, with a continuous law.
+    cont: Option<Program>,
+    /// f then 0.
+    open: Program,
+    /// u⁺, u⁻ and û alone (the control effort needs only the input).
+    inputs: [Program; 3],
+    /// H's outputs (see `switching_outputs`).
+    h: Program,
 }
 
 /// A place in C_d where one of the scenario's functions may jump: Theorem 3 needs F± ∈ C¹
@@ -158,6 +170,177 @@ fn find_discontinuities(
     found
 }
 
+/// The scenario's expressions as nodes of one graph.
+struct Expressions {
+    f: Vec<NodeId>,
+    /// g, n × m (zeros when the scenario has none).
+    g: Vec<Vec<NodeId>>,
+    u_plus: Vec<NodeId>,
+    u_minus: Vec<NodeId>,
+    u_cont: Option<Vec<NodeId>>,
+    switching: Switching,
+    /// The constant 0 (an absent u± or g).
+    zero: NodeId,
+}
+
+impl Expressions {
+    /// Parses f, g, u±, û and H (with its gradient), in that order.
+    fn parse(sc: &Scenario, scope: &Scope, graph: &mut Graph) -> Result<Self, ScenarioError> {
+        let (n, m) = (sc.n(), sc.m());
+        let f: Vec<NodeId> =
+            sc.f.iter()
+                .enumerate()
+                .map(|(i, s)| parse_field(graph, scope, format!("f[{}]", i + 1), s))
+                .collect::<Result<_, _>>()?;
+        let zero = graph.constant(0.0);
+        let g: Vec<Vec<NodeId>> = match &sc.g {
+            Some(rows) => rows
+                .iter()
+                .enumerate()
+                .map(|(i, row)| {
+                    row.iter()
+                        .enumerate()
+                        .map(|(j, s)| {
+                            parse_field(graph, scope, format!("g[{}][{}]", i + 1, j + 1), s)
+                        })
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<_, _>>()?,
+            None => vec![vec![zero; m]; n],
+        };
+        let mut inputs = |field: &str, v: &Option<Vec<String>>| match v {
+            Some(v) => v
+                .iter()
+                .enumerate()
+                .map(|(k, s)| parse_field(graph, scope, format!("{field}[{}]", k + 1), s))
+                .collect::<Result<Vec<_>, _>>(),
+            None => Ok(vec![zero; m]),
+        };
+        let u_plus = inputs("u_plus", &sc.u_plus)?;
+        let u_minus = inputs("u_minus", &sc.u_minus)?;
+        let u_cont = match &sc.u_continuous {
+            Some(_) => Some(inputs("u_continuous", &sc.u_continuous)?),
+            None => None,
+        };
+        let switching = if sc.switching.trim() == "auto" {
+            Switching::Auto
+        } else {
+            let h = parse_field(graph, scope, "switching".into(), &sc.switching)?;
+            let grad = (0..n).map(|k| graph.diff(h, k as u32)).collect();
+            Switching::Expr { h, grad }
+        };
+        Ok(Self {
+            f,
+            g,
+            u_plus,
+            u_minus,
+            u_cont,
+            switching,
+            zero,
+        })
+    }
+
+    /// The scenario's fields by name (f, g, u±, a typed H), for the discontinuity check.
+    fn named_fields(&self) -> Vec<(String, NodeId)> {
+        let mut fields: Vec<(String, NodeId)> = Vec::new();
+        for (i, &e) in self.f.iter().enumerate() {
+            fields.push((format!("f[{}]", i + 1), e));
+            for (k, &gk) in self.g[i].iter().enumerate() {
+                fields.push((format!("g[{}][{}]", i + 1, k + 1), gk));
+            }
+        }
+        for (k, (&up, &um)) in self.u_plus.iter().zip(&self.u_minus).enumerate() {
+            fields.push((format!("u_plus[{}]", k + 1), up));
+            fields.push((format!("u_minus[{}]", k + 1), um));
+        }
+        if let Switching::Expr { h, .. } = &self.switching {
+            fields.push(("switching".into(), *h));
+        }
+        fields
+    }
+}
+
+/// Parses one field's expression; an error points a caret at the span.
+fn parse_field(
+    graph: &mut Graph,
+    scope: &Scope,
+    field: String,
+    src: &str,
+) -> Result<NodeId, ScenarioError> {
+    graph.parse(src, scope).map_err(|e| {
+        let start = e.span.start.min(src.len());
+        let prefix = src[..start].chars().count();
+        let width = src[start..e.span.end.clamp(start, src.len())]
+            .chars()
+            .count()
+            .max(1);
+        ScenarioError::Expr {
+            field,
+            message: e.message.clone(),
+            source_text: src.to_string(),
+            caret: format!("{}{}", " ".repeat(prefix), "^".repeat(width)),
+            span: e.span,
+        }
+    })
+}
+
+/// F = f + g u, row by row.
+fn closed_loop(graph: &mut Graph, f: &[NodeId], g: &[Vec<NodeId>], u: &[NodeId]) -> Vec<NodeId> {
+    (0..f.len())
+        .map(|i| {
+            let mut acc = f[i];
+            for (k, &uk) in u.iter().enumerate() {
+                let t = graph.mul(g[i][k], uk);
+                acc = graph.add(acc, t);
+            }
+            acc
+        })
+        .collect()
+}
+
+/// ∂field/∂x, row-major.
+fn jacobian(graph: &mut Graph, field: &[NodeId]) -> Vec<NodeId> {
+    let n = field.len();
+    let mut j = Vec::with_capacity(n * n);
+    for &fi in field {
+        for k in 0..n {
+            j.push(graph.diff(fi, k as u32));
+        }
+    }
+    j
+}
+
+/// What H's program computes: for the automatic H, J (n²) then ∂J/∂x_k for k = 0..n (n³),
+/// for ∇H along the active branch; for a typed H, H then ∇H.
+fn switching_outputs(
+    graph: &mut Graph,
+    switching: &Switching,
+    jac_open: &[NodeId],
+    n: usize,
+) -> Vec<NodeId> {
+    match switching {
+        Switching::Auto => {
+            let mut out = jac_open.to_vec();
+            for k in 0..n {
+                for &e in jac_open {
+                    out.push(graph.diff(e, k as u32));
+                }
+            }
+            out
+        }
+        Switching::Expr { h, grad } => {
+            let mut out = vec![*h];
+            out.extend(grad);
+            out
+        }
+    }
+}
+
+/// A field's outputs followed by its input's.
+fn concat(field: &[NodeId], u: &[NodeId]) -> Vec<NodeId> {
+    field.iter().chain(u).copied().collect()
+}
+
 fn loop_index(l: Loop) -> usize {
     match l {
         Loop::Open => 0,
@@ -170,8 +353,7 @@ impl System {
     /// Compiles a scenario. Expression errors name the field and the span.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
         scenario.validate_shape()?;
-        let n = scenario.n();
-        let m = scenario.m();
+        let (n, m) = (scenario.n(), scenario.m());
         let scope = Scope {
             states: scenario.states.clone(),
             params: scenario
@@ -181,151 +363,45 @@ impl System {
                 .collect(),
         };
         let mut graph = Graph::new();
-        let parse =
-            |graph: &mut Graph, field: String, src: &str| -> Result<NodeId, ScenarioError> {
-                graph.parse(src, &scope).map_err(|e| {
-                    let start = e.span.start.min(src.len());
-                    let prefix = src[..start].chars().count();
-                    let width = src[start..e.span.end.clamp(start, src.len())]
-                        .chars()
-                        .count()
-                        .max(1);
-                    ScenarioError::Expr {
-                        field,
-                        message: e.message.clone(),
-                        source_text: src.to_string(),
-                        caret: format!("{}{}", " ".repeat(prefix), "^".repeat(width)),
-                        span: e.span,
-                    }
-                })
-            };
-        let f: Vec<NodeId> = scenario
-            .f
-            .iter()
-            .enumerate()
-            .map(|(i, s)| parse(&mut graph, format!("f[{}]", i + 1), s))
-            .collect::<Result<_, _>>()?;
-        let zero = graph.constant(0.0);
-        let g: Vec<Vec<NodeId>> = match &scenario.g {
-            Some(rows) => rows
-                .iter()
-                .enumerate()
-                .map(|(i, row)| {
-                    row.iter()
-                        .enumerate()
-                        .map(|(j, s)| parse(&mut graph, format!("g[{}][{}]", i + 1, j + 1), s))
-                        .collect::<Result<Vec<_>, _>>()
-                })
-                .collect::<Result<_, _>>()?,
-            None => vec![vec![zero; m]; n],
-        };
-        let inputs = |graph: &mut Graph,
-                      field: &str,
-                      v: &Option<Vec<String>>|
-         -> Result<Vec<NodeId>, ScenarioError> {
-            match v {
-                Some(v) => v
-                    .iter()
-                    .enumerate()
-                    .map(|(k, s)| parse(graph, format!("{field}[{}]", k + 1), s))
-                    .collect(),
-                None => Ok(vec![zero; m]),
-            }
-        };
-        let u_plus = inputs(&mut graph, "u_plus", &scenario.u_plus)?;
-        let u_minus = inputs(&mut graph, "u_minus", &scenario.u_minus)?;
-        let u_cont = match &scenario.u_continuous {
-            Some(_) => Some(inputs(&mut graph, "u_continuous", &scenario.u_continuous)?),
-            None => None,
-        };
-        let switching = if scenario.switching.trim() == "auto" {
-            Switching::Auto
-        } else {
-            let h = parse(&mut graph, "switching".into(), &scenario.switching)?;
-            let grad = (0..n).map(|k| graph.diff(h, k as u32)).collect();
-            Switching::Expr { h, grad }
-        };
-        let closed = |graph: &mut Graph, u: &[NodeId]| -> Vec<NodeId> {
-            (0..n)
-                .map(|i| {
-                    let mut acc = f[i];
-                    for (k, &uk) in u.iter().enumerate() {
-                        let t = graph.mul(g[i][k], uk);
-                        acc = graph.add(acc, t);
-                    }
-                    acc
-                })
-                .collect()
-        };
-        let f_plus = closed(&mut graph, &u_plus);
-        let f_minus = closed(&mut graph, &u_minus);
-        let f_cont = u_cont.as_ref().map(|u| closed(&mut graph, u));
-        let jacobian = |graph: &mut Graph, field: &[NodeId]| -> Vec<NodeId> {
-            let mut j = Vec::with_capacity(n * n);
-            for &fi in field {
-                for k in 0..n {
-                    j.push(graph.diff(fi, k as u32));
-                }
-            }
-            j
-        };
-        let jac_open = jacobian(&mut graph, &f);
-        let jac_plus = jacobian(&mut graph, &f_plus);
-        let jac_minus = jacobian(&mut graph, &f_minus);
-        let h_outputs: Vec<NodeId> = match &switching {
-            Switching::Auto => {
-                // J (n²) then ∂J/∂x_k for k = 0..n (n³), for ∇H along the active branch.
-                let mut out = jac_open.clone();
-                for k in 0..n {
-                    for &e in &jac_open {
-                        out.push(graph.diff(e, k as u32));
-                    }
-                }
-                out
-            }
-            Switching::Expr { h, grad } => {
-                let mut out = vec![*h];
-                out.extend(grad);
-                out
-            }
-        };
-        let rhs_outputs = |field: &[NodeId], u: &[NodeId]| -> Vec<NodeId> {
-            field.iter().chain(u).copied().collect()
-        };
-        let prog_jac = [
-            Program::compile(&graph, &jac_open, n),
-            Program::compile(&graph, &jac_plus, n),
-            Program::compile(&graph, &jac_minus, n),
+        let e = Expressions::parse(scenario, &scope, &mut graph)?;
+        let f_plus = closed_loop(&mut graph, &e.f, &e.g, &e.u_plus);
+        let f_minus = closed_loop(&mut graph, &e.f, &e.g, &e.u_minus);
+        let f_cont = e
+            .u_cont
+            .as_ref()
+            .map(|u| closed_loop(&mut graph, &e.f, &e.g, u));
+        let jac = [
+            jacobian(&mut graph, &e.f),
+            jacobian(&mut graph, &f_plus),
+            jacobian(&mut graph, &f_minus),
         ];
-        let prog_plus = Program::compile(&graph, &rhs_outputs(&f_plus, &u_plus), n);
-        let prog_minus = Program::compile(&graph, &rhs_outputs(&f_minus, &u_minus), n);
-        let prog_cont = match (&f_cont, &u_cont) {
-            (Some(fc), Some(uc)) => Some(Program::compile(&graph, &rhs_outputs(fc, uc), n)),
-            _ => None,
+        let h_outputs = switching_outputs(&mut graph, &e.switching, &jac[0], n);
+        let prog = Programs {
+            jac: [
+                Program::compile(&graph, &jac[0], n),
+                Program::compile(&graph, &jac[1], n),
+                Program::compile(&graph, &jac[2], n),
+            ],
+            plus: Program::compile(&graph, &concat(&f_plus, &e.u_plus), n),
+            minus: Program::compile(&graph, &concat(&f_minus, &e.u_minus), n),
+            cont: match (&f_cont, &e.u_cont) {
+                (Some(fc), Some(uc)) => Some(Program::compile(&graph, &concat(fc, uc), n)),
+                _ => None,
+            },
+            open: Program::compile(&graph, &concat(&e.f, &vec![e.zero; m]), n),
+            inputs: [
+                Program::compile(&graph, &e.u_plus, n),
+                Program::compile(&graph, &e.u_minus, n),
+                Program::compile(&graph, e.u_cont.as_deref().unwrap_or(&e.u_plus), n),
+            ],
+            h: Program::compile(&graph, &h_outputs, n),
         };
-        let prog_open = Program::compile(&graph, &rhs_outputs(&f, &vec![zero; m]), n);
-        let prog_inputs = [
-            Program::compile(&graph, &u_plus, n),
-            Program::compile(&graph, &u_minus, n),
-            Program::compile(&graph, u_cont.as_deref().unwrap_or(&u_plus), n),
-        ];
-        let prog_h = Program::compile(&graph, &h_outputs, n);
-        let mut fields: Vec<(String, NodeId)> = Vec::new();
-        for (i, &e) in f.iter().enumerate() {
-            fields.push((format!("f[{}]", i + 1), e));
-            for (k, &gk) in g[i].iter().enumerate() {
-                fields.push((format!("g[{}][{}]", i + 1, k + 1), gk));
-            }
-        }
-        for (k, (&up, &um)) in u_plus.iter().zip(&u_minus).enumerate() {
-            fields.push((format!("u_plus[{}]", k + 1), up));
-            fields.push((format!("u_minus[{}]", k + 1), um));
-        }
-        if let Switching::Expr { h, .. } = &switching {
-            fields.push(("switching".into(), *h));
-        }
-        let discontinuities =
-            find_discontinuities(&graph, &fields, &scenario.region_box(), &scenario.states);
+        let discontinuities = find_discontinuities(
+            &graph,
+            &e.named_fields(),
+            &scenario.region_box(),
+            &scenario.states,
+        );
         Ok(Self {
             norm: scenario.norm()?,
             c_bar: scenario.measure.c_bar,
@@ -334,20 +410,14 @@ impl System {
             m,
             graph,
             scope,
-            g,
-            jac: [jac_open, jac_plus, jac_minus],
+            g: e.g,
+            jac,
             f_plus,
             f_minus,
-            u_plus,
-            u_minus,
-            switching,
-            prog_jac,
-            prog_plus,
-            prog_minus,
-            prog_cont,
-            prog_open,
-            prog_inputs,
-            prog_h,
+            u_plus: e.u_plus,
+            u_minus: e.u_minus,
+            switching: e.switching,
+            prog,
             discontinuities,
         })
     }
@@ -359,7 +429,7 @@ impl System {
 
     /// The compiled Jacobian program of a loop (n² outputs, row-major).
     pub fn jacobian_program(&self, l: Loop) -> &Program {
-        &self.prog_jac[loop_index(l)]
+        &self.prog.jac[loop_index(l)]
     }
 
     /// Whether H is the paper's automatic choice μ(∂f/∂x) + c̄.
@@ -369,7 +439,7 @@ impl System {
 
     /// Whether a continuous comparison law û is given.
     pub fn has_continuous_law(&self) -> bool {
-        self.prog_cont.is_some()
+        self.prog.cont.is_some()
     }
 
     /// The symbolic Jacobian of a loop, printed, row by row.
@@ -421,22 +491,22 @@ impl System {
         Evaluator {
             sys: self,
             s_jac: [
-                self.prog_jac[0].scratch(),
-                self.prog_jac[1].scratch(),
-                self.prog_jac[2].scratch(),
+                self.prog.jac[0].scratch(),
+                self.prog.jac[1].scratch(),
+                self.prog.jac[2].scratch(),
             ],
-            s_plus: self.prog_plus.scratch(),
-            s_minus: self.prog_minus.scratch(),
-            s_cont: self.prog_cont.as_ref().map(Program::scratch),
-            s_open: self.prog_open.scratch(),
+            s_plus: self.prog.plus.scratch(),
+            s_minus: self.prog.minus.scratch(),
+            s_cont: self.prog.cont.as_ref().map(Program::scratch),
+            s_open: self.prog.open.scratch(),
             s_inputs: [
-                self.prog_inputs[0].scratch(),
-                self.prog_inputs[1].scratch(),
-                self.prog_inputs[2].scratch(),
+                self.prog.inputs[0].scratch(),
+                self.prog.inputs[1].scratch(),
+                self.prog.inputs[2].scratch(),
             ],
-            s_h: self.prog_h.scratch(),
+            s_h: self.prog.h.scratch(),
             buf: vec![0.0; self.n + self.m],
-            hbuf: vec![0.0; self.prog_h.n_outputs()],
+            hbuf: vec![0.0; self.prog.h.n_outputs()],
         }
     }
 }
@@ -515,15 +585,15 @@ impl Evaluator<'_> {
         let n = self.sys.n;
         let m = self.sys.m;
         let (p, s) = match which {
-            Field::Plus => (&self.sys.prog_plus, &mut self.s_plus),
-            Field::Minus => (&self.sys.prog_minus, &mut self.s_minus),
+            Field::Plus => (&self.sys.prog.plus, &mut self.s_plus),
+            Field::Minus => (&self.sys.prog.minus, &mut self.s_minus),
             // Without a û in the scenario, the comparison law is u⁺ applied everywhere (the
             // paper's Discussion).
-            Field::Continuous => match (&self.sys.prog_cont, &mut self.s_cont) {
+            Field::Continuous => match (&self.sys.prog.cont, &mut self.s_cont) {
                 (Some(p), Some(s)) => (p, s),
-                _ => (&self.sys.prog_plus, &mut self.s_plus),
+                _ => (&self.sys.prog.plus, &mut self.s_plus),
             },
-            Field::Open => (&self.sys.prog_open, &mut self.s_open),
+            Field::Open => (&self.sys.prog.open, &mut self.s_open),
         };
         p.eval_point(s, x, &mut self.buf);
         dx[..n].copy_from_slice(&self.buf[..n]);
@@ -541,13 +611,13 @@ impl Evaluator<'_> {
                 return;
             }
         };
-        self.sys.prog_inputs[k].eval_point(&mut self.s_inputs[k], x, u);
+        self.sys.prog.inputs[k].eval_point(&mut self.s_inputs[k], x, u);
     }
 
     /// The Jacobian of a loop at x (row-major n×n).
     pub fn jacobian(&mut self, l: Loop, x: &[f64], out: &mut [f64]) {
         let i = loop_index(l);
-        self.sys.prog_jac[i].eval_point(&mut self.s_jac[i], x, out);
+        self.sys.prog.jac[i].eval_point(&mut self.s_jac[i], x, out);
     }
 
     /// μ of the Jacobian of a loop at x.
@@ -572,7 +642,7 @@ impl Evaluator<'_> {
                 }
             }
             Switching::Expr { .. } => {
-                self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+                self.sys.prog.h.eval_point(&mut self.s_h, x, &mut self.hbuf);
                 SwitchingValue {
                     h: self.hbuf[0],
                     branch: None,
@@ -588,14 +658,14 @@ impl Evaluator<'_> {
             Switching::Auto => {
                 let mut j = [0.0f64; 64];
                 if n * n <= 64 {
-                    self.sys.prog_jac[0].eval_point(&mut self.s_jac[0], x, &mut j[..n * n]);
+                    self.sys.prog.jac[0].eval_point(&mut self.s_jac[0], x, &mut j[..n * n]);
                     self.sys.norm.mu(&j[..n * n], n) + self.sys.c_bar
                 } else {
                     self.h(x).h
                 }
             }
             Switching::Expr { .. } => {
-                self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+                self.sys.prog.h.eval_point(&mut self.s_h, x, &mut self.hbuf);
                 self.hbuf[0]
             }
         }
@@ -605,7 +675,7 @@ impl Evaluator<'_> {
     /// ambiguous there (H not differentiable, gradient one-sided).
     pub fn grad_h(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
         let n = self.sys.n;
-        self.sys.prog_h.eval_point(&mut self.s_h, x, &mut self.hbuf);
+        self.sys.prog.h.eval_point(&mut self.s_h, x, &mut self.hbuf);
         match &self.sys.switching {
             Switching::Auto => {
                 let (j, dj) = self.hbuf.split_at(n * n);
