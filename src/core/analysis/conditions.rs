@@ -143,166 +143,38 @@ fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
 /// Checks the three conditions of Theorem 3 on a grid over C_d (states without a range are
 /// held at their `[view] fixed` value) and at Σ points found by bisection on grid edges.
 pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
-    let n = sys.n;
     let axes = grid_axes(sys, grid);
-    let dims: Vec<usize> = axes.iter().map(Vec::len).collect();
-    let total: usize = dims.iter().product();
-    let c_bar = sys.c_bar;
-    let tol = 1e-9 * c_bar.abs().max(1.0);
-    let index_to_state = |mut idx: usize| -> (Vec<f64>, Vec<usize>) {
-        let mut x = vec![0.0; n];
-        let mut ix = vec![0; n];
-        for i in 0..n {
-            ix[i] = idx % dims[i];
-            idx /= dims[i];
-            x[i] = axes[i][ix[i]];
-        }
-        (x, ix)
-    };
     // Pass 1: grid points. Also collect Σ crossings along each axis edge.
-    let chunk = 4096;
-    let nchunks = total.div_ceil(chunk);
-    let results: Vec<(Acc, Acc, Vec<Vec<f64>>, f64)> = (0..nchunks)
-        .into_par_iter()
-        .map(|c| {
-            let mut ev = sys.evaluator();
-            let mut a1 = Acc::new();
-            let mut a2 = Acc::new();
-            let mut sigma = Vec::new();
-            let mut h_max = 0.0f64;
-            let mut j = vec![0.0; n * n];
-            for idx in c * chunk..((c + 1) * chunk).min(total) {
-                let (x, ix) = index_to_state(idx);
-                let h = ev.h_value(&x);
-                if h.is_finite() {
-                    h_max = h_max.max(h.abs());
-                }
-                let scale = 1.0;
-                let region = classify(h, scale);
-                if matches!(region, Region::SPlus | Region::Sigma | Region::Undefined) {
-                    ev.jacobian(Loop::Plus, &x, &mut j);
-                    let v = if region == Region::Undefined {
-                        f64::NAN
-                    } else {
-                        sys.norm.mu(&j, n)
-                    };
-                    a1.push(v, &x);
-                }
-                if matches!(region, Region::SMinus | Region::Sigma | Region::Undefined) {
-                    ev.jacobian(Loop::Minus, &x, &mut j);
-                    let v = if region == Region::Undefined {
-                        f64::NAN
-                    } else {
-                        sys.norm.mu(&j, n)
-                    };
-                    a2.push(v, &x);
-                }
-                if region == Region::Sigma {
-                    sigma.push(x.clone());
-                }
-                if !h.is_finite() {
-                    continue;
-                }
-                // Edges to the next point along each sampled axis.
-                for i in 0..n {
-                    if ix[i] + 1 >= dims[i] {
-                        continue;
-                    }
-                    let mut y = x.clone();
-                    y[i] = axes[i][ix[i] + 1];
-                    if let Some(p) = sigma_on_edge(&mut ev, &x, &y, h) {
-                        sigma.push(p);
-                    }
-                }
-            }
-            (a1, a2, sigma, h_max)
-        })
-        .collect();
-    let mut a1 = Acc::new();
-    let mut a2 = Acc::new();
-    let mut sigma = Vec::new();
-    let mut h_max = 0.0f64;
-    for (x1, x2, s, hm) in results {
-        a1 = a1.merge(x1);
-        a2 = a2.merge(x2);
-        sigma.extend(s);
-        h_max = h_max.max(hm);
-    }
+    let pass = grid_pass(sys, &axes);
     let diameter = axes
         .iter()
         .map(|a| (a[a.len() - 1] - a[0]).powi(2))
         .sum::<f64>()
         .sqrt()
         .max(f64::MIN_POSITIVE);
-    let singular_grad = 1e-8 * h_max.max(1.0) / diameter;
+    let singular_grad = 1e-8 * pass.h_max.max(1.0) / diameter;
     // Pass 2: Σ points count for both closures, and condition 3.
-    let sigma_results: Vec<SigmaAcc> = sigma
+    let mut acc = SigmaAcc {
+        plus: pass.plus,
+        minus: pass.minus,
+        ..SigmaAcc::new()
+    };
+    let sigma_results: Vec<SigmaAcc> = pass
+        .sigma
         .par_chunks(256)
-        .map(|pts| {
-            let mut ev = sys.evaluator();
-            let (mut b1, mut b2, mut b3) = (Acc::new(), Acc::new(), Acc::new());
-            let mut ambiguous = 0;
-            let mut worst_rel = 0.0f64;
-            let mut singular: (usize, Option<Vec<f64>>) = (0, None);
-            let mut j = vec![0.0; n * n];
-            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            let mut u = vec![0.0; sys.m];
-            let mut grad = vec![0.0; n];
-            let mut outer = vec![0.0; n * n];
-            for x in pts {
-                ev.jacobian(Loop::Plus, x, &mut j);
-                b1.push(sys.norm.mu(&j, n), x);
-                ev.jacobian(Loop::Minus, x, &mut j);
-                b2.push(sys.norm.mu(&j, n), x);
-                ev.field(Field::Plus, x, &mut fp, &mut u);
-                ev.field(Field::Minus, x, &mut fm, &mut u);
-                if ev.grad_h(x, &mut grad) {
-                    ambiguous += 1;
-                }
-                let grad_norm = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if grad_norm <= singular_grad {
-                    singular.0 += 1;
-                    singular.1.get_or_insert_with(|| x.clone());
-                }
-                for r in 0..n {
-                    for c in 0..n {
-                        outer[r * n + c] = (fp[r] - fm[r]) * grad[c];
-                    }
-                }
-                let mu3 = sys.norm.mu(&outer, n);
-                let scale = sys.norm.induced_norm(&outer, n).max(1e-300);
-                // The value reported is |μ| itself; the test is relative to the size of the
-                // jump matrix, so that it is scale-free.
-                if mu3.is_finite() {
-                    b3.push(mu3.abs(), x);
-                    worst_rel = worst_rel.max(mu3.abs() / scale.max(1.0));
-                } else {
-                    b3.push(f64::NAN, x);
-                }
-            }
-            SigmaAcc {
-                plus: b1,
-                minus: b2,
-                cond3: b3,
-                worst_rel,
-                ambiguous,
-                singular,
-            }
-        })
+        .map(|pts| sigma_chunk(sys, pts, singular_grad))
         .collect();
-    let mut a3 = Acc::new();
-    let mut ambiguous = 0;
-    let mut worst_rel = 0.0f64;
-    let (mut singular_sigma_points, mut singular_at) = (0, None);
     for r in sigma_results {
-        a1 = a1.merge(r.plus);
-        a2 = a2.merge(r.minus);
-        a3 = a3.merge(r.cond3);
-        ambiguous += r.ambiguous;
-        worst_rel = worst_rel.max(r.worst_rel);
-        singular_sigma_points += r.singular.0;
-        singular_at = singular_at.or(r.singular.1);
+        acc = acc.merge(r);
     }
+    report(sys, &axes, acc)
+}
+
+/// The report from the merged accumulators.
+fn report(sys: &System, axes: &[Vec<f64>], acc: SigmaAcc) -> ConditionsReport {
+    let c_bar = sys.c_bar;
+    let tol = 1e-9 * c_bar.abs().max(1.0);
+    let (a1, a2, a3) = (acc.plus, acc.minus, acc.cond3);
     let c1 = a1.at.as_ref().map(|_| -a1.worst);
     let c2 = a2.at.as_ref().map(|_| -a2.worst);
     let rate = match (c1, c2) {
@@ -314,7 +186,9 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
     let r1 = a1.result(1, -c_bar, |w| w <= -c_bar + tol);
     let r2 = a2.result(2, -c_bar, |w| w <= -c_bar + tol);
     // Condition 3 is judged relative to the jump's size (worst_rel), |μ| itself is reported.
+    let worst_rel = acc.worst_rel;
     let r3 = a3.result(3, 0.0, |_| worst_rel <= 1e-9);
+    let (singular_sigma_points, singular_at) = acc.singular;
     let discontinuities = sys.discontinuities().to_vec();
     ConditionsReport {
         holds: r1.holds
@@ -326,12 +200,115 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
         conditions: vec![r1, r2, r3],
         norm: sys.norm.kind.as_str().to_string(),
         c_bar,
-        grid: dims.iter().copied().max().unwrap_or(0),
+        grid: axes.iter().map(Vec::len).max().unwrap_or(0),
         sigma_points,
-        ambiguous_branch_points: ambiguous,
+        ambiguous_branch_points: acc.ambiguous,
         singular_sigma_points,
         singular_at,
         discontinuities,
+    }
+}
+
+/// What the grid points contribute: conditions 1 and 2 where H ≥ 0 (≤ 0), the Σ points
+/// located on grid edges, and max |H|.
+struct GridPass {
+    plus: Acc,
+    minus: Acc,
+    sigma: Vec<Vec<f64>>,
+    h_max: f64,
+}
+
+/// Pass 1 over all grid points, in chunks on all cores, merged in order.
+fn grid_pass(sys: &System, axes: &[Vec<f64>]) -> GridPass {
+    let total: usize = axes.iter().map(Vec::len).product();
+    let chunk = 4096;
+    let nchunks = total.div_ceil(chunk);
+    let results: Vec<GridPass> = (0..nchunks)
+        .into_par_iter()
+        .map(|c| grid_chunk(sys, axes, c * chunk..((c + 1) * chunk).min(total)))
+        .collect();
+    let mut pass = GridPass {
+        plus: Acc::new(),
+        minus: Acc::new(),
+        sigma: Vec::new(),
+        h_max: 0.0,
+    };
+    for r in results {
+        pass.plus = pass.plus.merge(r.plus);
+        pass.minus = pass.minus.merge(r.minus);
+        pass.sigma.extend(r.sigma);
+        pass.h_max = pass.h_max.max(r.h_max);
+    }
+    pass
+}
+
+/// The grid point with linear index `idx` (first axis fastest), and its multi-index.
+fn grid_point(axes: &[Vec<f64>], mut idx: usize) -> (Vec<f64>, Vec<usize>) {
+    let n = axes.len();
+    let mut x = vec![0.0; n];
+    let mut ix = vec![0; n];
+    for i in 0..n {
+        ix[i] = idx % axes[i].len();
+        idx /= axes[i].len();
+        x[i] = axes[i][ix[i]];
+    }
+    (x, ix)
+}
+
+/// Pass 1 over the grid points `range`.
+fn grid_chunk(sys: &System, axes: &[Vec<f64>], range: std::ops::Range<usize>) -> GridPass {
+    let n = sys.n;
+    let mut ev = sys.evaluator();
+    let mut a1 = Acc::new();
+    let mut a2 = Acc::new();
+    let mut sigma = Vec::new();
+    let mut h_max = 0.0f64;
+    let mut j = vec![0.0; n * n];
+    for idx in range {
+        let (x, ix) = grid_point(axes, idx);
+        let h = ev.h_value(&x);
+        if h.is_finite() {
+            h_max = h_max.max(h.abs());
+        }
+        let scale = 1.0;
+        let region = classify(h, scale);
+        for (acc, side, l) in [
+            (&mut a1, Region::SPlus, Loop::Plus),
+            (&mut a2, Region::SMinus, Loop::Minus),
+        ] {
+            if matches!(region, Region::Sigma | Region::Undefined) || region == side {
+                ev.jacobian(l, &x, &mut j);
+                let v = if region == Region::Undefined {
+                    f64::NAN
+                } else {
+                    sys.norm.mu(&j, n)
+                };
+                acc.push(v, &x);
+            }
+        }
+        if region == Region::Sigma {
+            sigma.push(x.clone());
+        }
+        if !h.is_finite() {
+            continue;
+        }
+        // Edges to the next point along each sampled axis.
+        for i in 0..n {
+            if ix[i] + 1 >= axes[i].len() {
+                continue;
+            }
+            let mut y = x.clone();
+            y[i] = axes[i][ix[i] + 1];
+            if let Some(p) = sigma_on_edge(&mut ev, &x, &y, h) {
+                sigma.push(p);
+            }
+        }
+    }
+    GridPass {
+        plus: a1,
+        minus: a2,
+        sigma,
+        h_max,
     }
 }
 
@@ -344,4 +321,76 @@ struct SigmaAcc {
     worst_rel: f64,
     ambiguous: usize,
     singular: (usize, Option<Vec<f64>>),
+}
+
+impl SigmaAcc {
+    fn new() -> Self {
+        Self {
+            plus: Acc::new(),
+            minus: Acc::new(),
+            cond3: Acc::new(),
+            worst_rel: 0.0,
+            ambiguous: 0,
+            singular: (0, None),
+        }
+    }
+
+    fn merge(self, o: SigmaAcc) -> SigmaAcc {
+        SigmaAcc {
+            plus: self.plus.merge(o.plus),
+            minus: self.minus.merge(o.minus),
+            cond3: self.cond3.merge(o.cond3),
+            worst_rel: self.worst_rel.max(o.worst_rel),
+            ambiguous: self.ambiguous + o.ambiguous,
+            singular: (
+                self.singular.0 + o.singular.0,
+                self.singular.1.or(o.singular.1),
+            ),
+        }
+    }
+}
+
+/// Pass 2 over some Σ points: conditions 1 and 2 there, ∇H (ambiguous branches, vanishing
+/// gradient) and condition 3's μ(g(u⁺ − u⁻)∇Hᵀ).
+fn sigma_chunk(sys: &System, pts: &[Vec<f64>], singular_grad: f64) -> SigmaAcc {
+    let n = sys.n;
+    let mut ev = sys.evaluator();
+    let mut acc = SigmaAcc::new();
+    let mut j = vec![0.0; n * n];
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    let mut u = vec![0.0; sys.m];
+    let mut grad = vec![0.0; n];
+    let mut outer = vec![0.0; n * n];
+    for x in pts {
+        ev.jacobian(Loop::Plus, x, &mut j);
+        acc.plus.push(sys.norm.mu(&j, n), x);
+        ev.jacobian(Loop::Minus, x, &mut j);
+        acc.minus.push(sys.norm.mu(&j, n), x);
+        ev.field(Field::Plus, x, &mut fp, &mut u);
+        ev.field(Field::Minus, x, &mut fm, &mut u);
+        if ev.grad_h(x, &mut grad) {
+            acc.ambiguous += 1;
+        }
+        let grad_norm = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if grad_norm <= singular_grad {
+            acc.singular.0 += 1;
+            acc.singular.1.get_or_insert_with(|| x.clone());
+        }
+        for r in 0..n {
+            for c in 0..n {
+                outer[r * n + c] = (fp[r] - fm[r]) * grad[c];
+            }
+        }
+        let mu3 = sys.norm.mu(&outer, n);
+        let scale = sys.norm.induced_norm(&outer, n).max(1e-300);
+        // The value reported is |μ| itself; the test is relative to the size of the
+        // jump matrix, so that it is scale-free.
+        if mu3.is_finite() {
+            acc.cond3.push(mu3.abs(), x);
+            acc.worst_rel = acc.worst_rel.max(mu3.abs() / scale.max(1.0));
+        } else {
+            acc.cond3.push(f64::NAN, x);
+        }
+    }
+    acc
 }

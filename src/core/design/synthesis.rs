@@ -22,7 +22,7 @@ use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, var
 
 use crate::core::analysis::{self, ConditionsReport, sample_regions};
 use crate::core::design::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
-use crate::core::expr::{Graph, NodeId, Program};
+use crate::core::expr::{Graph, NodeId, Program, Scratch};
 use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
@@ -890,244 +890,336 @@ pub fn with_u_plus(sc: &Scenario, u_plus: &[String]) -> Scenario {
 /// certificate.
 pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, SynthesisError> {
     let sys = System::new(sc)?;
-    let design = Design::new(&sys, opts)?;
-    let m = design.m;
-    let p = design.p();
-    let mut scratch = design.program.scratch();
-    let mut buf = vec![0.0; design.program.n_outputs()];
-    let mut warnings = Vec::new();
+    let mut run = Refinement::new(sc, &sys, opts)?;
+    loop {
+        run.rounds += 1;
+        if run.rows.is_empty() {
+            // No point of S̄⁺ in C_d: u⁺ is never used.
+            run.warnings
+                .push("S̄⁺ ∩ C_d has no sampled point: u⁺ = 0 is enough".into());
+            run.theta = vec![0.0; run.design.p()];
+            break;
+        }
+        let (th, eff) = solve_lp(&run.design, &run.rows, opts).map_err(|e| run.explained(e))?;
+        let (th, bad) = run.rounded(th);
+        run.theta = th;
+        run.effort = eff;
+        let again = if bad.is_empty() {
+            // The grid holds: certify, and refine on a proved counterexample.
+            run.refine_on_certificate()?
+        } else {
+            run.refine_on_grid(&bad)
+        };
+        if !again {
+            break;
+        }
+    }
+    run.finish()
+}
 
-    let mut rows: Vec<PointRows> = Vec::new();
-    let mut seen: HashSet<Vec<u64>> = HashSet::new();
-    let mut push_rows = |rows: &mut Vec<PointRows>, r: PointRows| -> bool {
-        if seen.insert(bits_key(&r)) {
-            rows.push(r);
+/// The state of the solve–check–refine loop: the LP's rows (each point once), the check
+/// grid's rows (built once: θ only enters through their affine entries), the current θ.
+struct Refinement<'a> {
+    sc: &'a Scenario,
+    sys: &'a System,
+    opts: &'a SynthesisOptions,
+    design: Design<'a>,
+    scratch: Scratch,
+    buf: Vec<f64>,
+    rows: Vec<PointRows>,
+    seen: HashSet<Vec<u64>>,
+    fine_rows: Vec<PointRows>,
+    /// The check's tolerance on a constraint's excess.
+    tol: f64,
+    theta: Vec<f64>,
+    effort: f64,
+    rounds: usize,
+    certificate: Option<Certificate>,
+    warnings: Vec<String>,
+}
+
+impl<'a> Refinement<'a> {
+    /// The design, the first LP's rows and the check grid's rows.
+    fn new(
+        sc: &'a Scenario,
+        sys: &'a System,
+        opts: &'a SynthesisOptions,
+    ) -> Result<Self, SynthesisError> {
+        let design = Design::new(sys, opts)?;
+        let mut run = Self {
+            sc,
+            sys,
+            opts,
+            scratch: design.program.scratch(),
+            buf: vec![0.0; design.program.n_outputs()],
+            theta: vec![0.0; design.p()],
+            design,
+            rows: Vec::new(),
+            seen: HashSet::new(),
+            fine_rows: Vec::new(),
+            tol: 1e-9 * sys.c_bar.abs().max(1.0),
+            effort: 0.0,
+            rounds: 0,
+            certificate: None,
+            warnings: Vec::new(),
+        };
+        // The first LP stays small (the simplex is the cost): at most ~300 grid points, 17²
+        // in 2-D, 6³ in 3-D; refinement adds what the check grid finds, 256 points a round.
+        let coarse = sample_regions(sys, opts.grid, 300.0);
+        for x in &coarse.plus {
+            let r = run.rows_at(x, None);
+            run.push_rows(r);
+        }
+        for (x, grad) in &coarse.sigma {
+            let r = run.rows_at(x, Some(grad));
+            run.push_rows(r);
+        }
+        let fine = sample_regions(sys, opts.verify_grid, 6.0e4);
+        let mut fine_rows = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
+        for x in &fine.plus {
+            fine_rows.push(run.rows_at(x, None));
+        }
+        for (x, g) in &fine.sigma {
+            fine_rows.push(run.rows_at(x, Some(g)));
+        }
+        run.fine_rows = fine_rows;
+        Ok(run)
+    }
+
+    /// A point's rows (with ∇H at a point of Σ).
+    fn rows_at(&mut self, x: &[f64], grad: Option<&[f64]>) -> PointRows {
+        self.design
+            .rows_at(x, &mut self.scratch, &mut self.buf, grad)
+    }
+
+    /// Adds a point's rows to the LP unless the point is there already.
+    fn push_rows(&mut self, r: PointRows) -> bool {
+        if self.seen.insert(bits_key(&r)) {
+            self.rows.push(r);
             true
         } else {
             false
         }
-    };
-    // The first LP stays small (the simplex is the cost): at most ~300 grid points, 17² in
-    // 2-D, 6³ in 3-D; refinement adds what the check grid finds, 256 points a round.
-    let coarse = sample_regions(&sys, opts.grid, 300.0);
-    for x in &coarse.plus {
-        let r = design.rows_at(x, &mut scratch, &mut buf, None);
-        push_rows(&mut rows, r);
     }
-    for (x, grad) in &coarse.sigma {
-        let r = design.rows_at(x, &mut scratch, &mut buf, Some(grad));
-        push_rows(&mut rows, r);
-    }
-    // The check grid's rows, computed once (θ only enters through the affine entries).
-    let fine = sample_regions(&sys, opts.verify_grid, 6.0e4);
-    let mut fine_rows: Vec<PointRows> = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
-    for x in &fine.plus {
-        fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, None));
-    }
-    for (x, g) in &fine.sigma {
-        fine_rows.push(design.rows_at(x, &mut scratch, &mut buf, Some(g)));
-    }
-    let tol = 1e-9 * sys.c_bar.abs().max(1.0);
 
-    let mut theta = vec![0.0; p];
-    let mut effort = 0.0;
-    let mut rounds = 0;
-    let mut certificate = None;
-    let infeasible = |e: SynthesisError, rows: &[PointRows]| match e {
-        SynthesisError::Infeasible { .. } => SynthesisError::Infeasible {
-            basis: opts.basis.to_string(),
-            reason: explain_infeasible(&design, rows, opts),
-            hint: if matches!(opts.basis, Basis::Monomials(d) if d < 3) {
-                "; try a richer basis, e.g. monomials:3, or a smaller C_d".into()
-            } else {
-                "; try another basis or a smaller C_d".into()
+    /// An infeasible LP explained: which condition cannot be met where, and what to try.
+    fn explained(&self, e: SynthesisError) -> SynthesisError {
+        let opts = self.opts;
+        match e {
+            SynthesisError::Infeasible { .. } => SynthesisError::Infeasible {
+                basis: opts.basis.to_string(),
+                reason: explain_infeasible(&self.design, &self.rows, opts),
+                hint: if matches!(opts.basis, Basis::Monomials(d) if d < 3) {
+                    "; try a richer basis, e.g. monomials:3, or a smaller C_d".into()
+                } else {
+                    "; try another basis or a smaller C_d".into()
+                },
             },
-        },
-        other => other,
-    };
-    loop {
-        rounds += 1;
-        if rows.is_empty() {
-            // No point of S̄⁺ in C_d: u⁺ is never used.
-            warnings.push("S̄⁺ ∩ C_d has no sampled point: u⁺ = 0 is enough".into());
-            theta = vec![0.0; p];
-            break;
+            other => other,
         }
-        let (th, eff) = solve_lp(&design, &rows, opts).map_err(|e| infeasible(e, &rows))?;
-        let violations = |set: &[PointRows], t: &[f64]| -> Vec<(f64, usize)> {
-            let mut v: Vec<(f64, usize)> = set
-                .iter()
-                .enumerate()
-                .filter_map(|(i, r)| {
-                    let excess = r
-                        .constraints
-                        .iter()
-                        .map(|c| {
-                            if c.equality {
-                                c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
-                            } else {
-                                design.mu_of(&c.a, t) - c.limit
-                            }
-                        })
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    (excess > tol).then_some((excess, i))
-                })
-                .collect();
-            v.sort_by(|a, b| b.0.total_cmp(&a.0));
-            v
-        };
-        let worst = |t: &[f64]| violations(&fine_rows, t);
-        // The effort of a θ on the LP's own points, to compare roundings with the optimum.
-        let effort_of = |t: &[f64]| -> f64 {
-            match opts.objective {
-                Objective::SumAbs => t.iter().map(|v| v.abs()).sum(),
-                Objective::MaxAbs => rows
+    }
+
+    /// The points of `set` where θ = t violates a constraint by more than the tolerance, as
+    /// (excess, index), worst first.
+    fn violations(&self, set: &[PointRows], t: &[f64]) -> Vec<(f64, usize)> {
+        let mut v: Vec<(f64, usize)> = set
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let excess = r
+                    .constraints
                     .iter()
-                    .filter(|r| !r.sigma)
-                    .flat_map(|r| r.inputs.iter().map(|l| l.value(t).abs()))
-                    .fold(0.0, f64::max),
-            }
-        };
-        let optimum = effort_of(&th);
-        // The shortest decimal rounding of θ that still passes the check grid at (nearly)
-        // the optimal effort.
-        let (th, bad) = (1..=15)
+                    .map(|c| {
+                        if c.equality {
+                            c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
+                        } else {
+                            self.design.mu_of(&c.a, t) - c.limit
+                        }
+                    })
+                    .fold(f64::NEG_INFINITY, f64::max);
+                (excess > self.tol).then_some((excess, i))
+            })
+            .collect();
+        v.sort_by(|a, b| b.0.total_cmp(&a.0));
+        v
+    }
+
+    /// The effort of a θ on the LP's own points, to compare roundings with the optimum.
+    fn effort_of(&self, t: &[f64]) -> f64 {
+        match self.opts.objective {
+            Objective::SumAbs => t.iter().map(|v| v.abs()).sum(),
+            Objective::MaxAbs => self
+                .rows
+                .iter()
+                .filter(|r| !r.sigma)
+                .flat_map(|r| r.inputs.iter().map(|l| l.value(t).abs()))
+                .fold(0.0, f64::max),
+        }
+    }
+
+    /// The shortest decimal rounding of the LP's θ that still passes the check grid at
+    /// (nearly) the optimal effort, or θ itself; with the check grid's violations.
+    fn rounded(&self, th: Vec<f64>) -> (Vec<f64>, Vec<(f64, usize)>) {
+        let optimum = self.effort_of(&th);
+        (1..=15)
             .map(|d| round_significant(&th, d))
             .find_map(|t| {
-                if effort_of(&t) > optimum * (1.0 + 1e-6) + 1e-12 {
+                if self.effort_of(&t) > optimum * (1.0 + 1e-6) + 1e-12 {
                     return None;
                 }
                 // Not worse than the LP on its own points (certificate points among them).
-                if !violations(&rows, &t).is_empty() {
+                if !self.violations(&self.rows, &t).is_empty() {
                     return None;
                 }
-                let b = worst(&t);
+                let b = self.violations(&self.fine_rows, &t);
                 b.is_empty().then_some((t, b))
             })
             .unwrap_or_else(|| {
-                let b = worst(&th);
+                let b = self.violations(&self.fine_rows, &th);
                 (th.iter().map(|v| v + 0.0).collect(), b)
-            });
-        theta = th;
-        effort = eff;
-        if !bad.is_empty() {
-            if rounds >= opts.max_rounds {
-                warnings.push(format!(
-                    "{} check-grid points still violate the conditions after {rounds} rounds",
-                    bad.len()
-                ));
-                break;
-            }
-            let mut added = 0;
-            // The check grid's rows are already built: they join the LP as they are.
-            for &(_, i) in bad.iter().take(256) {
-                if push_rows(&mut rows, fine_rows[i].clone()) {
-                    added += 1;
-                }
-            }
-            if added == 0 {
-                warnings.push(
-                    "the check grid's violations are already in the LP (solver tolerance)".into(),
-                );
-                break;
-            }
-            continue;
+            })
+    }
+
+    /// The check grid's violated points join the LP (up to 256, worst first); false when
+    /// the rounds are spent or nothing new could be added.
+    fn refine_on_grid(&mut self, bad: &[(f64, usize)]) -> bool {
+        if self.rounds >= self.opts.max_rounds {
+            self.warnings.push(format!(
+                "{} check-grid points still violate the conditions after {} rounds",
+                bad.len(),
+                self.rounds
+            ));
+            return false;
         }
-        // The grid holds: certify, and refine on a proved counterexample.
-        let Some(copts) = &opts.certify else { break };
-        let text = law_text(&sys, &design.basis, &theta, m);
-        let cand = System::new(&with_u_plus(sc, &text))?;
-        match certify::certify(&cand, copts) {
-            Ok(cert) => {
-                let cx = cert.counterexample.clone();
-                certificate = Some(cert);
-                match cx {
-                    Some(cx) if cx.condition != 2 && rounds < opts.max_rounds => {
-                        // Condition 1: the point joins S̄⁺'s rows; condition 3: Σ's, with
-                        // ∇H there (H does not depend on u⁺).
-                        let grad = (cx.condition == 3).then(|| {
-                            let mut g = vec![0.0; sys.n];
-                            sys.evaluator().grad_h(&cx.x, &mut g);
-                            g
-                        });
-                        let r = design.rows_at(&cx.x, &mut scratch, &mut buf, grad.as_deref());
-                        if !push_rows(&mut rows, r) {
-                            break;
-                        }
-                        certificate = None;
-                    }
-                    _ => break,
-                }
+        let mut added = 0;
+        // The check grid's rows are already built: they join the LP as they are.
+        for &(_, i) in bad.iter().take(256) {
+            if self.push_rows(self.fine_rows[i].clone()) {
+                added += 1;
             }
+        }
+        if added == 0 {
+            self.warnings.push(
+                "the check grid's violations are already in the LP (solver tolerance)".into(),
+            );
+            return false;
+        }
+        true
+    }
+
+    /// Certifies the current law; a proved counterexample of condition 1 or 3 joins the
+    /// LP (true: solve again). False when there is nothing to refine on.
+    fn refine_on_certificate(&mut self) -> Result<bool, SynthesisError> {
+        let Some(copts) = &self.opts.certify else {
+            return Ok(false);
+        };
+        let text = law_text(self.sys, &self.design.basis, &self.theta, self.design.m);
+        let cand = System::new(&with_u_plus(self.sc, &text))?;
+        let cert = match certify::certify(&cand, copts) {
+            Ok(cert) => cert,
             Err(e) => {
-                warnings.push(format!("not certified: {e}"));
-                break;
+                self.warnings.push(format!("not certified: {e}"));
+                return Ok(false);
             }
+        };
+        let cx = cert.counterexample.clone();
+        self.certificate = Some(cert);
+        let Some(cx) = cx.filter(|cx| cx.condition != 2 && self.rounds < self.opts.max_rounds)
+        else {
+            return Ok(false);
+        };
+        // Condition 1: the point joins S̄⁺'s rows; condition 3: Σ's, with ∇H there (H does
+        // not depend on u⁺).
+        let grad = (cx.condition == 3).then(|| {
+            let mut g = vec![0.0; self.sys.n];
+            self.sys.evaluator().grad_h(&cx.x, &mut g);
+            g
+        });
+        let r = self.rows_at(&cx.x, grad.as_deref());
+        if !self.push_rows(r) {
+            return Ok(false);
         }
+        self.certificate = None;
+        Ok(true)
     }
-    let u_plus = law_text(&sys, &design.basis, &theta, m);
-    let final_sys = System::new(&with_u_plus(sc, &u_plus))?;
-    // The same budget as the check grid (check_conditions alone would go to 4e6 points).
-    let d = final_sys
-        .scenario
-        .region_box()
-        .iter()
-        .filter(|r| r[1] > r[0])
-        .count()
-        .max(1);
-    let per = opts
-        .verify_grid
-        .min(6.0e4f64.powf(1.0 / d as f64).floor() as usize)
-        .max(2);
-    if per < opts.verify_grid {
-        warnings.push(format!(
-            "the check grid was capped at {per} points per axis (at most 6e4 points in {d}-D), not the {} asked for",
-            opts.verify_grid
-        ));
+
+    /// The final law checked on the check grid's budget and certified (unless the last
+    /// round's certificate stands).
+    fn finish(mut self) -> Result<Synthesis, SynthesisError> {
+        let m = self.design.m;
+        let u_plus = law_text(self.sys, &self.design.basis, &self.theta, m);
+        let final_sys = System::new(&with_u_plus(self.sc, &u_plus))?;
+        let check = self.final_check(&final_sys);
+        if self.certificate.is_none()
+            && !self.rows.is_empty()
+            && let Some(copts) = &self.opts.certify
+            && let Ok(cert) = certify::certify(&final_sys, copts)
+        {
+            self.certificate = Some(cert);
+        }
+        let certificate = self.certificate;
+        let holds = check.holds
+            && certificate
+                .as_ref()
+                .is_none_or(|c| c.verdict == certify::Verdict::Certified);
+        if check.holds && !holds {
+            self.warnings.push(format!(
+                "the law holds on the check grid but the certificate says {}: it is not reported as holding",
+                certificate.as_ref().map_or("nothing", |c| c.verdict.as_str())
+            ));
+        }
+        let k = self.design.k;
+        Ok(Synthesis {
+            holds,
+            u_plus,
+            basis: self.design.basis.clone(),
+            theta: (0..m)
+                .map(|j| self.theta[j * k..(j + 1) * k].to_vec())
+                .collect(),
+            objective: self.opts.objective,
+            effort: self.effort,
+            rounds: self.rounds,
+            constraint_points: self.rows.len(),
+            sigma_points: self.rows.iter().filter(|r| r.sigma).count(),
+            check,
+            certificate,
+            warnings: self.warnings,
+        })
     }
-    let check = analysis::check_conditions(&final_sys, per);
-    if let Some(c2) = check.conditions.get(1)
-        && !c2.holds
-    {
-        warnings.push(format!(
-            "condition 2 fails (worst μ(∂F⁻/∂x) = {:.4} at {:?}): u⁺ cannot fix S̄⁻; change u⁻, c̄ or C_d",
-            c2.worst.unwrap_or(f64::NAN),
-            c2.at.clone().unwrap_or_default()
-        ));
+
+    /// The conditions of the final law on a grid with the check grid's budget
+    /// (check_conditions alone would go to 4e6 points); warns where condition 2 fails.
+    fn final_check(&mut self, final_sys: &System) -> ConditionsReport {
+        let opts = self.opts;
+        let d = final_sys
+            .scenario
+            .region_box()
+            .iter()
+            .filter(|r| r[1] > r[0])
+            .count()
+            .max(1);
+        let per = opts
+            .verify_grid
+            .min(6.0e4f64.powf(1.0 / d as f64).floor() as usize)
+            .max(2);
+        if per < opts.verify_grid {
+            self.warnings.push(format!(
+                "the check grid was capped at {per} points per axis (at most 6e4 points in {d}-D), not the {} asked for",
+                opts.verify_grid
+            ));
+        }
+        let check = analysis::check_conditions(final_sys, per);
+        if let Some(c2) = check.conditions.get(1)
+            && !c2.holds
+        {
+            self.warnings.push(format!(
+                "condition 2 fails (worst μ(∂F⁻/∂x) = {:.4} at {:?}): u⁺ cannot fix S̄⁻; change u⁻, c̄ or C_d",
+                c2.worst.unwrap_or(f64::NAN),
+                c2.at.clone().unwrap_or_default()
+            ));
+        }
+        check
     }
-    if certificate.is_none()
-        && !rows.is_empty()
-        && let Some(copts) = &opts.certify
-        && let Ok(cert) = certify::certify(&final_sys, copts)
-    {
-        certificate = Some(cert);
-    }
-    let holds = check.holds
-        && certificate
-            .as_ref()
-            .is_none_or(|c| c.verdict == certify::Verdict::Certified);
-    if check.holds && !holds {
-        warnings.push(format!(
-            "the law holds on the check grid but the certificate says {}: it is not reported as holding",
-            certificate.as_ref().map_or("nothing", |c| c.verdict.as_str())
-        ));
-    }
-    Ok(Synthesis {
-        holds,
-        u_plus,
-        basis: design.basis.clone(),
-        theta: (0..m)
-            .map(|j| theta[j * design.k..(j + 1) * design.k].to_vec())
-            .collect(),
-        objective: opts.objective,
-        effort,
-        rounds,
-        constraint_points: rows.len(),
-        sigma_points: rows.iter().filter(|r| r.sigma).count(),
-        check,
-        certificate,
-        warnings,
-    })
 }
 
 #[cfg(test)]

@@ -48,113 +48,180 @@ pub fn check_invariance(
     max_depth: u32,
     time_limit_secs: f64,
 ) -> Result<Invariance, CertifyError> {
-    let n = sys.n;
-    let sym = sys.symbolic();
-    let mut graph = sym.graph.clone();
-    let mut outputs = switching_branches(&mut graph, sys)?;
-    let nh = outputs.len();
-    outputs.extend(sym.field_plus);
-    outputs.extend(sym.field_minus);
-    let enc = Enclosure::new(&mut graph, &outputs, n);
-    let mut e = Enclosed::default();
-    let started = Instant::now();
-    let mut evaluated = 0;
-    let mut undecided = false;
-    let fixed_states = (0..n)
+    let mut faces = FaceSearch::new(sys, region, max_depth, time_limit_secs)?;
+    let fixed_states = (0..sys.n)
         .filter(|&i| region[i][1] <= region[i][0])
         .map(|i| sys.scenario.states[i].clone())
         .collect();
-    for i in (0..n).filter(|&i| region[i][1] > region[i][0]) {
+    for i in (0..sys.n).filter(|&i| region[i][1] > region[i][0]) {
         for (side, value, sign) in [("lower", region[i][0], 1.0), ("upper", region[i][1], -1.0)] {
-            let mut face: Vec<Interval> =
-                region.iter().map(|r| Interval::new(r[0], r[1])).collect();
-            face[i] = Interval::point(value);
-            let mut queue = std::collections::VecDeque::from([(face, 0u32)]);
-            while let Some((bx, depth)) = queue.pop_front() {
-                if started.elapsed().as_secs_f64() > time_limit_secs {
-                    undecided = true;
-                    break;
-                }
-                evaluated += 1;
-                enc.enclose(&bx, &mut e);
-                let out = &e.values;
-                let h = max_of(&out[..nh]);
-                let fp = out[nh + i];
-                let fm = out[nh + n + i];
-                // sign · F_i ≥ 0 is inward.
-                let inward = |f: Interval| if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
-                let ok = (h.hi < 0.0 || inward(fp)) && (h.lo > 0.0 || inward(fm));
-                if ok {
-                    continue;
-                }
-                // A proved outward point at the centre?
-                let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
-                enc.at_point(&c, &mut e);
-                let out = &e.values;
-                let hc = max_of(&out[..nh]);
-                let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
-                let (fpc, fmc) = (out[nh + i], out[nh + n + i]);
-                // Outward at a point where the field is continuous: it is outward nearby,
-                // so a trajectory from there leaves the box.
-                let continuous = |k: usize| {
-                    e.weakest(0..nh) == Decoration::Continuous
-                        && e.decorations[k] == Decoration::Continuous
-                };
-                let bad = if hc.lo > 0.0 && outward(fpc) && continuous(nh + i) {
-                    Some(fpc)
-                } else if hc.hi < 0.0 && outward(fmc) && continuous(nh + n + i) {
-                    Some(fmc)
-                } else {
-                    None
-                };
-                if let Some(f) = bad {
-                    return Ok(Invariance {
-                        verdict: Verdict::Counterexample,
-                        outward: Some(Outward {
-                            x: c,
-                            state: sys.scenario.states[i].clone(),
-                            side,
-                            f_i: [f.lo, f.hi],
-                        }),
-                        evaluated,
-                        fixed_states,
-                    });
-                }
-                if depth >= max_depth {
-                    undecided = true;
-                    continue;
-                }
-                // Split the widest free side of the face.
-                let k = (0..n)
-                    .filter(|&k| k != i && bx[k].hi > bx[k].lo)
-                    .max_by(|&a, &b| {
-                        let wa = bx[a].width() / (region[a][1] - region[a][0]);
-                        let wb = bx[b].width() / (region[b][1] - region[b][0]);
-                        wa.total_cmp(&wb)
-                    });
-                let Some(k) = k else {
-                    undecided = true;
-                    continue;
-                };
-                let mid = bx[k].mid();
-                let (mut a, mut b) = (bx.clone(), bx);
-                a[k] = Interval::new(a[k].lo, mid);
-                b[k] = Interval::new(mid, b[k].hi);
-                queue.push_back((a, depth + 1));
-                queue.push_back((b, depth + 1));
+            if let Some(outward) = faces.face(i, side, value, sign) {
+                return Ok(Invariance {
+                    verdict: Verdict::Counterexample,
+                    outward: Some(outward),
+                    evaluated: faces.evaluated,
+                    fixed_states,
+                });
             }
         }
     }
     Ok(Invariance {
-        verdict: if undecided {
+        verdict: if faces.undecided {
             Verdict::Undecided
         } else {
             Verdict::Certified
         },
         outward: None,
-        evaluated,
+        evaluated: faces.evaluated,
         fixed_states,
     })
+}
+
+/// The branch-and-bound over the faces of a box: H's branches, then F⁺ and F⁻, enclosed
+/// over face boxes (split along their widest free side) until each points inward.
+struct FaceSearch<'a> {
+    sys: &'a System,
+    region: &'a [[f64; 2]],
+    enc: Enclosure,
+    e: Enclosed,
+    /// Number of H's branches (the outputs before F⁺ and F⁻).
+    nh: usize,
+    max_depth: u32,
+    time_limit_secs: f64,
+    started: Instant,
+    /// Face boxes evaluated.
+    evaluated: usize,
+    /// Whether some face box was left undecided (depth, time, nothing to split).
+    undecided: bool,
+}
+
+impl<'a> FaceSearch<'a> {
+    fn new(
+        sys: &'a System,
+        region: &'a [[f64; 2]],
+        max_depth: u32,
+        time_limit_secs: f64,
+    ) -> Result<Self, CertifyError> {
+        let sym = sys.symbolic();
+        let mut graph = sym.graph.clone();
+        let mut outputs = switching_branches(&mut graph, sys)?;
+        let nh = outputs.len();
+        outputs.extend(sym.field_plus);
+        outputs.extend(sym.field_minus);
+        Ok(Self {
+            sys,
+            region,
+            enc: Enclosure::new(&mut graph, &outputs, sys.n),
+            e: Enclosed::default(),
+            nh,
+            max_depth,
+            time_limit_secs,
+            started: Instant::now(),
+            evaluated: 0,
+            undecided: false,
+        })
+    }
+
+    /// Checks the face x_i = value (sign +1 on the lower face, −1 on the upper: sign · F_i ≥ 0
+    /// is inward); a proved outward point ends the search.
+    fn face(&mut self, i: usize, side: &'static str, value: f64, sign: f64) -> Option<Outward> {
+        let mut face: Vec<Interval> = self
+            .region
+            .iter()
+            .map(|r| Interval::new(r[0], r[1]))
+            .collect();
+        face[i] = Interval::point(value);
+        let mut queue = std::collections::VecDeque::from([(face, 0u32)]);
+        while let Some((bx, depth)) = queue.pop_front() {
+            if self.started.elapsed().as_secs_f64() > self.time_limit_secs {
+                self.undecided = true;
+                break;
+            }
+            self.evaluated += 1;
+            if self.inward_on(&bx, i, sign) {
+                continue;
+            }
+            if let Some(outward) = self.outward_at_centre(&bx, i, side, sign) {
+                return Some(outward);
+            }
+            if depth >= self.max_depth {
+                self.undecided = true;
+                continue;
+            }
+            match self.split(bx, i) {
+                Some((a, b)) => {
+                    queue.push_back((a, depth + 1));
+                    queue.push_back((b, depth + 1));
+                }
+                None => self.undecided = true,
+            }
+        }
+        None
+    }
+
+    /// Whether the active field provably points inward on the whole face box: F⁺ where H
+    /// may be ≥ 0, F⁻ where it may be ≤ 0.
+    fn inward_on(&mut self, bx: &[Interval], i: usize, sign: f64) -> bool {
+        let (n, nh) = (self.sys.n, self.nh);
+        self.enc.enclose(bx, &mut self.e);
+        let out = &self.e.values;
+        let h = max_of(&out[..nh]);
+        let fp = out[nh + i];
+        let fm = out[nh + n + i];
+        let inward = |f: Interval| if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
+        (h.hi < 0.0 || inward(fp)) && (h.lo > 0.0 || inward(fm))
+    }
+
+    /// A proved outward point at the box's centre: outward at a point where the field is
+    /// continuous is outward nearby, so a trajectory from there leaves the box.
+    fn outward_at_centre(
+        &mut self,
+        bx: &[Interval],
+        i: usize,
+        side: &'static str,
+        sign: f64,
+    ) -> Option<Outward> {
+        let (n, nh) = (self.sys.n, self.nh);
+        let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
+        self.enc.at_point(&c, &mut self.e);
+        let e = &self.e;
+        let hc = max_of(&e.values[..nh]);
+        let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
+        let (fpc, fmc) = (e.values[nh + i], e.values[nh + n + i]);
+        let continuous = |k: usize| {
+            e.weakest(0..nh) == Decoration::Continuous && e.decorations[k] == Decoration::Continuous
+        };
+        let f = if hc.lo > 0.0 && outward(fpc) && continuous(nh + i) {
+            fpc
+        } else if hc.hi < 0.0 && outward(fmc) && continuous(nh + n + i) {
+            fmc
+        } else {
+            return None;
+        };
+        Some(Outward {
+            x: c,
+            state: self.sys.scenario.states[i].clone(),
+            side,
+            f_i: [f.lo, f.hi],
+        })
+    }
+
+    /// Splits the widest free side (relative to C_d) of a face box of face i.
+    fn split(&self, bx: Vec<Interval>, i: usize) -> Option<(Vec<Interval>, Vec<Interval>)> {
+        let region = self.region;
+        let k = (0..self.sys.n)
+            .filter(|&k| k != i && bx[k].hi > bx[k].lo)
+            .max_by(|&a, &b| {
+                let wa = bx[a].width() / (region[a][1] - region[a][0]);
+                let wb = bx[b].width() / (region[b][1] - region[b][0]);
+                wa.total_cmp(&wb)
+            })?;
+        let mid = bx[k].mid();
+        let (mut a, mut b) = (bx.clone(), bx);
+        a[k] = Interval::new(a[k].lo, mid);
+        b[k] = Interval::new(mid, b[k].hi);
+        Some((a, b))
+    }
 }
 
 /// The largest box p ± r·s (s = half the sides of C_d) on which the conditions are
