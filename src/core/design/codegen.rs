@@ -219,7 +219,26 @@ impl Law {
 
 /// The syntax of one language.
 trait Syntax {
-    fn literal(&self, v: f64) -> String;
+    /// NaN, +∞ and −∞ (parenthesised where a sign needs it).
+    fn non_finite(&self) -> [&'static str; 3];
+    /// A finite number from its digits, `float_literal`'s.
+    fn number(&self, digits: String) -> String {
+        digits
+    }
+    /// A float literal; a negative one is in parentheses, so that an operator never meets
+    /// two signs and a method call applies to the number, not its negation.
+    fn literal(&self, v: f64) -> String {
+        let [nan, inf, neg_inf] = self.non_finite();
+        if v.is_nan() {
+            nan.into()
+        } else if v.is_infinite() {
+            String::from(if v > 0.0 { inf } else { neg_inf })
+        } else if v < 0.0 {
+            format!("({})", self.number(float_literal(v)))
+        } else {
+            self.number(float_literal(v))
+        }
+    }
     fn state(&self, i: usize) -> String;
     fn param(&self, name: &str) -> String;
     fn un(&self, op: Un, a: &str) -> String;
@@ -243,20 +262,8 @@ struct Python;
 struct Rust;
 
 impl Syntax for C {
-    fn literal(&self, v: f64) -> String {
-        if v.is_nan() {
-            "NAN".into()
-        } else if v.is_infinite() {
-            if v > 0.0 {
-                "INFINITY".into()
-            } else {
-                "(-INFINITY)".into()
-            }
-        } else if v < 0.0 {
-            format!("({})", float_literal(v))
-        } else {
-            float_literal(v)
-        }
+    fn non_finite(&self) -> [&'static str; 3] {
+        ["NAN", "INFINITY", "(-INFINITY)"]
     }
     fn state(&self, i: usize) -> String {
         format!("x[{i}]")
@@ -305,20 +312,8 @@ impl Syntax for C {
 }
 
 impl Syntax for Python {
-    fn literal(&self, v: f64) -> String {
-        if v.is_nan() {
-            "math.nan".into()
-        } else if v.is_infinite() {
-            if v > 0.0 {
-                "math.inf".into()
-            } else {
-                "(-math.inf)".into()
-            }
-        } else if v < 0.0 {
-            format!("({})", float_literal(v))
-        } else {
-            float_literal(v)
-        }
+    fn non_finite(&self) -> [&'static str; 3] {
+        ["math.nan", "math.inf", "(-math.inf)"]
     }
     fn state(&self, i: usize) -> String {
         format!("x{i}")
@@ -367,21 +362,11 @@ impl Syntax for Python {
 }
 
 impl Syntax for Rust {
-    fn literal(&self, v: f64) -> String {
-        if v.is_nan() {
-            "f64::NAN".into()
-        } else if v.is_infinite() {
-            if v > 0.0 {
-                "f64::INFINITY".into()
-            } else {
-                "f64::NEG_INFINITY".into()
-            }
-        } else if v < 0.0 {
-            // In parentheses, so that a method call applies to the number, not its negation.
-            format!("({}_f64)", float_literal(v))
-        } else {
-            format!("{}_f64", float_literal(v))
-        }
+    fn non_finite(&self) -> [&'static str; 3] {
+        ["f64::NAN", "f64::INFINITY", "f64::NEG_INFINITY"]
+    }
+    fn number(&self, digits: String) -> String {
+        format!("{digits}_f64")
     }
     fn state(&self, i: usize) -> String {
         format!("x[{i}]")
@@ -395,22 +380,8 @@ impl Syntax for Rust {
             Un::Sign => format!("cl_sign({a})"),
             Un::Sat => format!("cl_sat({a})"),
             Un::Step => format!("cl_step({a})"),
-            _ => {
-                let m = match op {
-                    Un::Sin => "sin",
-                    Un::Cos => "cos",
-                    Un::Tan => "tan",
-                    Un::Exp => "exp",
-                    Un::Ln => "ln",
-                    Un::Sqrt => "sqrt",
-                    Un::Abs => "abs",
-                    Un::Tanh => "tanh",
-                    Un::Sinh => "sinh",
-                    Un::Cosh => "cosh",
-                    _ => "atan",
-                };
-                format!("{a}.{m}()")
-            }
+            // f64's methods carry the expression language's names.
+            _ => format!("{a}.{}()", op.name()),
         }
     }
     fn bin(&self, op: Bin, a: &str, b: &str) -> String {

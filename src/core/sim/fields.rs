@@ -80,12 +80,7 @@ impl<'a> Fields<'a> {
                 let (sp, sm) = self.sigmas(x);
                 let den = sm - sp;
                 let alpha = if den.abs() > 0.0 { sm / den } else { 0.5 };
-                for i in 0..self.n {
-                    dx[i] = alpha * self.fp[i] + (1.0 - alpha) * self.fm[i];
-                }
-                for k in 0..self.m {
-                    u[k] = alpha * self.up[k] + (1.0 - alpha) * self.um[k];
-                }
+                self.blend((alpha, 1.0 - alpha), dx, u);
             }
             (Mode::Smooth, Method::OpenLoop) => self.field(Field::Open, x, dx, u),
             (Mode::Smooth, Method::Continuous) => self.field(Field::Continuous, x, dx, u),
@@ -93,15 +88,20 @@ impl<'a> Fields<'a> {
                 let h = self.ev.h_value(x);
                 let phi = transition(h / eps);
                 self.both(x);
-                let (wp, wm) = (0.5 * (1.0 + phi), 0.5 * (1.0 - phi));
-                for i in 0..self.n {
-                    dx[i] = wp * self.fp[i] + wm * self.fm[i];
-                }
-                for k in 0..self.m {
-                    u[k] = wp * self.up[k] + wm * self.um[k];
-                }
+                self.blend((0.5 * (1.0 + phi), 0.5 * (1.0 - phi)), dx, u);
             }
             (Mode::Smooth, Method::Filippov) => self.field(Field::Minus, x, dx, u),
+        }
+    }
+
+    /// dx = wp F⁺ + wm F⁻ and u = wp u⁺ + wm u⁻ from the buffers (the Filippov combination
+    /// while sliding, the regularised blend).
+    fn blend(&self, (wp, wm): (f64, f64), dx: &mut [f64], u: &mut [f64]) {
+        for i in 0..self.n {
+            dx[i] = wp * self.fp[i] + wm * self.fm[i];
+        }
+        for k in 0..self.m {
+            u[k] = wp * self.up[k] + wm * self.um[k];
         }
     }
 

@@ -142,8 +142,16 @@ impl<'a, T: Tableau> Simulation<'a, T> {
 
     /// Hairer's initial step in the initial mode.
     fn initial_step(&mut self) -> f64 {
-        let (mode, method) = (self.mode, self.opts.method);
         let (rtol, atol, h_max) = (self.opts.rtol, self.opts.atol, self.h_max);
+        let (rk, mut f, x) = self.stepper();
+        rk.initial_step(&mut f, x, rtol, atol, h_max)
+    }
+
+    /// The stepper, the current mode's right-hand side and the state, borrowed together.
+    // The closure's type cannot be named, so it cannot go behind a type alias.
+    #[allow(clippy::type_complexity)]
+    fn stepper(&mut self) -> (&mut RungeKutta<T>, impl FnMut(&[f64], &mut [f64]), &[f64]) {
+        let (mode, method) = (self.mode, self.opts.method);
         let Self {
             fields,
             rk,
@@ -151,8 +159,8 @@ impl<'a, T: Tableau> Simulation<'a, T> {
             x,
             ..
         } = self;
-        let mut f = |y: &[f64], dy: &mut [f64]| fields.rhs(mode, method, y, dy, u_buf);
-        rk.initial_step(&mut f, x, rtol, atol, h_max)
+        let f = move |y: &[f64], dy: &mut [f64]| fields.rhs(mode, method, y, dy, u_buf);
+        (rk, f, x)
     }
 
     /// The sample at t = 0.
@@ -241,30 +249,15 @@ impl<'a, T: Tableau> Simulation<'a, T> {
 
     /// Tries a step of size h in the current mode.
     fn attempt(&mut self, h: f64) -> Attempt {
-        let (mode, method) = (self.mode, self.opts.method);
         let (rtol, atol) = (self.opts.rtol, self.opts.atol);
-        let Self {
-            fields,
-            rk,
-            u_buf,
-            x,
-            ..
-        } = self;
-        let mut f = |y: &[f64], dy: &mut [f64]| fields.rhs(mode, method, y, dy, u_buf);
+        let (rk, mut f, x) = self.stepper();
         rk.try_step(&mut f, x, h, rtol, atol)
     }
 
     /// Accepts the attempted step of size h (builds its dense output).
     fn accept(&mut self, h: f64) {
-        let (mode, method, t) = (self.mode, self.opts.method, self.t);
-        let Self {
-            fields,
-            rk,
-            u_buf,
-            x,
-            ..
-        } = self;
-        let mut f = |y: &[f64], dy: &mut [f64]| fields.rhs(mode, method, y, dy, u_buf);
+        let t = self.t;
+        let (rk, mut f, x) = self.stepper();
         rk.accept(&mut f, t, x, h);
     }
 

@@ -3,7 +3,7 @@
 //! outputs ([`MeasureForm`]), and λmax of an interval symmetric matrix ([`sym_lambda_max`]:
 //! the midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
 
-use super::measures::{mu_branches, transformed};
+use super::measures::{mu_branches, symmetric_entry, transformed};
 use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use crate::core::expr::{Graph, NodeId};
 use crate::core::model::measure::{Norm, NormKind};
@@ -183,13 +183,7 @@ pub(super) fn measure_form(
         let half = graph.constant(0.5);
         for i in 0..n {
             for j in i..n {
-                let e = if i == j {
-                    t[i * n + i]
-                } else {
-                    let s = graph.add(t[i * n + j], t[j * n + i]);
-                    graph.mul(half, s)
-                };
-                outputs.push(e);
+                outputs.push(symmetric_entry(graph, &t, n, half, i, j));
             }
         }
         return MeasureForm::Symmetric(start..outputs.len());

@@ -5,7 +5,7 @@
 
 use super::certify::CertifyError;
 use crate::core::expr::interval::Interval;
-use crate::core::expr::{Graph, NodeId};
+use crate::core::expr::{Graph, NodeId, Un};
 use crate::core::model::measure::{Norm, NormKind};
 use crate::core::model::system::System;
 
@@ -19,32 +19,26 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
             let col = norm.kind == NormKind::One;
             let branches = (0..n)
                 .map(|j| {
-                    let mut acc = at(j, j);
-                    for i in (0..n).filter(|&i| i != j) {
-                        let e = if col { at(i, j) } else { at(j, i) };
-                        let abs = graph.un(crate::core::expr::Un::Abs, e);
-                        acc = graph.add(acc, abs);
-                    }
-                    acc
+                    disc_end(
+                        graph,
+                        n,
+                        j,
+                        at(j, j),
+                        |_, i| {
+                            if col { at(i, j) } else { at(j, i) }
+                        },
+                    )
                 })
                 .collect();
             (branches, true)
         }
         NormKind::Two => {
             let half = graph.constant(0.5);
-            let sym = |graph: &mut Graph, i: usize, j: usize| {
-                if i == j {
-                    at(i, i)
-                } else {
-                    let s = graph.add(at(i, j), at(j, i));
-                    graph.mul(half, s)
-                }
-            };
             match n {
                 1 => (vec![at(0, 0)], true),
                 2 => {
                     let (a, c) = (at(0, 0), at(1, 1));
-                    let b = sym(graph, 0, 1);
+                    let b = symmetric_entry(graph, &t, n, half, 0, 1);
                     let sum = graph.add(a, c);
                     let mean = graph.mul(half, sum);
                     let diff = graph.sub(a, c);
@@ -52,25 +46,57 @@ pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (V
                     let hd2 = graph.powi(hd, 2);
                     let b2 = graph.powi(b, 2);
                     let r2 = graph.add(hd2, b2);
-                    let r = graph.un(crate::core::expr::Un::Sqrt, r2);
+                    let r = graph.un(Un::Sqrt, r2);
                     (vec![graph.add(mean, r)], true)
                 }
                 _ => {
                     let branches = (0..n)
                         .map(|i| {
-                            let mut acc = at(i, i);
-                            for j in (0..n).filter(|&j| j != i) {
-                                let s = sym(graph, i, j);
-                                let abs = graph.un(crate::core::expr::Un::Abs, s);
-                                acc = graph.add(acc, abs);
-                            }
-                            acc
+                            disc_end(graph, n, i, at(i, i), |graph, j| {
+                                symmetric_entry(graph, &t, n, half, i, j)
+                            })
                         })
                         .collect();
                     (branches, false)
                 }
             }
         }
+    }
+}
+
+/// d + Σ_{k≠i} |e_k| for the diagonal entry d of row (or column) i: the right end of a
+/// Gershgorin disc, which for μ1's columns and μ∞'s rows is the measure's branch itself.
+fn disc_end(
+    graph: &mut Graph,
+    n: usize,
+    i: usize,
+    diag: NodeId,
+    mut off: impl FnMut(&mut Graph, usize) -> NodeId,
+) -> NodeId {
+    let mut acc = diag;
+    for k in (0..n).filter(|&k| k != i) {
+        let e = off(graph, k);
+        let abs = graph.un(Un::Abs, e);
+        acc = graph.add(acc, abs);
+    }
+    acc
+}
+
+/// Entry (i, j) of the symmetric part (T + Tᵀ)/2 of an n×n matrix of expressions (`half`
+/// is the constant 0.5).
+pub(super) fn symmetric_entry(
+    graph: &mut Graph,
+    t: &[NodeId],
+    n: usize,
+    half: NodeId,
+    i: usize,
+    j: usize,
+) -> NodeId {
+    if i == j {
+        t[i * n + i]
+    } else {
+        let s = graph.add(t[i * n + j], t[j * n + i]);
+        graph.mul(half, s)
     }
 }
 
