@@ -377,8 +377,8 @@ fn powi(a: f64, k: i32) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::graph::Scope;
     use super::*;
+    use crate::core::expr::Scope;
 
     #[test]
     fn batch_matches_point_and_reference() {

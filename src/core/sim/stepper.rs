@@ -10,12 +10,12 @@ pub type Row = Vec<(usize, f64)>;
 /// new point (first same as last); the stages after it exist for the dense output only.
 #[derive(Debug, Clone)]
 pub struct Coefficients {
-    /// Per stage s: its state is y + h Σ a[s][j] k_j (the FSAL stage's row is unused).
+    /// Per stage s: its state is y + h Σ_j a_sj k_j (the FSAL stage's row is unused).
     pub a: Vec<Row>,
     /// Weights of the solution that is propagated: y_new = y + h Σ b_j k_j.
     pub b: Row,
     /// Hairer's dense-output rows after the first four (which every pair shares):
-    /// r[4 + l] = h Σ dense[l]_j k_j.
+    /// r_(4+l) = h Σ_j d_lj k_j.
     pub dense: Vec<Row>,
 }
 
@@ -59,7 +59,7 @@ impl Stages {
         &mut self.k[s * self.n..(s + 1) * self.n]
     }
 
-    /// Σ_j c_j k_j[i] over a sparse row, summed in the row's order.
+    /// Σ_j c_j k_j,i (component i) over a sparse row, summed in the row's order.
     pub fn dot(&self, row: &[(usize, f64)], i: usize) -> f64 {
         let mut acc = 0.0;
         for &(j, c) in row {
