@@ -268,7 +268,7 @@ fn design_benchmarks() {
     ];
     for (name, sc, basis, objective) in cases {
         let opts = SynthesisOptions {
-            basis: Basis::parse(basis).unwrap(),
+            basis: basis.parse::<Basis>().unwrap(),
             objective,
             certify: None,
             ..Default::default()

@@ -71,7 +71,7 @@ impl Overrides {
     /// `--write` writes back.
     pub fn apply(&self, sc: &mut Scenario) -> Result<(), CliError> {
         if let Some(k) = self.norm {
-            sc.measure.norm = NormKind::from(k).as_str().to_string();
+            sc.measure.norm = NormKind::from(k);
         }
         if let Some(c) = self.c_bar {
             if !c.is_finite() {

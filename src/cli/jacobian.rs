@@ -20,9 +20,9 @@ impl JacobianArgs {
     pub fn run(&self) -> Result<Exit, CliError> {
         let sys = self.scenario.system(&Overrides::default())?;
         print_matrix(&sys, "∂f/∂x:", Loop::Open)?;
-        print_field(&sys, true)?;
+        print_field(&sys, Loop::Plus)?;
         print_matrix(&sys, "∂F⁺/∂x:", Loop::Plus)?;
-        print_field(&sys, false)?;
+        print_field(&sys, Loop::Minus)?;
         print_matrix(&sys, "∂F⁻/∂x:", Loop::Minus)?;
         Ok(Exit::Success)
     }
@@ -41,12 +41,12 @@ fn print_matrix(sys: &System, title: &str, l: Loop) -> Result<(), CliError> {
     Ok(())
 }
 
-fn print_field(sys: &System, plus: bool) -> Result<(), CliError> {
-    let sign = if plus { "⁺" } else { "⁻" };
+fn print_field(sys: &System, side: Loop) -> Result<(), CliError> {
+    let sign = if side == Loop::Plus { "⁺" } else { "⁻" };
     outln!(
         "F{sign} = f + g·u{sign} = [{}]  with u{sign} = [{}]",
-        sys.field_text(plus).join(", "),
-        sys.input_text(plus).join(", ")
+        sys.field_text(side).join(", "),
+        sys.input_text(side).join(", ")
     )?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `metric`: a metric P (n = 2) for the 2-norm |x|_P with the scenario's u±, maximising the
 //! rate; `--write` puts P into `[measure] metric`.
 
+use crate::core::model::measure::NormKind;
 use clap::Args;
 
 use crate::core::design::metric::{MetricError, search_metric};
@@ -50,7 +51,7 @@ impl MetricArgs {
             _ => print_json(&r)?,
         }
         if self.write {
-            sc.measure.norm = "2".into();
+            sc.measure.norm = NormKind::Two;
             sc.measure.weights = None;
             sc.measure.metric = Some(r.p.iter().map(|row| row.to_vec()).collect());
             self.scenario.write_back(&sc)?;

@@ -85,7 +85,9 @@ impl SynthesizeArgs {
 
     /// The synthesis options, validated.
     fn options(&self) -> Result<synthesis::SynthesisOptions, CliError> {
-        let basis = synthesis::Basis::parse(&self.basis)
+        let basis = self
+            .basis
+            .parse::<synthesis::Basis>()
             .map_err(|e| CliError::Arg(format!("--basis: {e}")))?;
         require(
             (2..=2001).contains(&self.grid) && (2..=4001).contains(&self.verify_grid),

@@ -246,7 +246,7 @@ impl Playground {
                 return;
             }
         };
-        let basis = match Basis::parse(&self.design.basis) {
+        let basis = match self.design.basis.parse::<Basis>() {
             Ok(b) => b,
             Err(e) => {
                 self.model.design.synthesis = Some(Err(format!("basis: {e}")));

@@ -2,6 +2,7 @@
 //! Python run with python3, the Rust compiled with rustc, and each evaluates u(x) at a
 //! thousand random points of C_d (both sides of Σ) to 1e-12 relative of the tool's value.
 
+use contraction_lab::core::model::measure::NormKind;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -225,7 +226,7 @@ fn every_shipped_scenario_that_has_a_closed_form_h_agrees() {
         let sc = shipped(stem);
         if codegen::controller(&sc, Lang::C, &ControllerOptions::default()).is_err() {
             // Only the automatic μ2 H for n ≥ 3 has no closed form.
-            assert!(sc.n() >= 3 && sc.measure.norm == "2", "{stem}");
+            assert!(sc.n() >= 3 && sc.measure.norm == NormKind::Two, "{stem}");
             continue;
         }
         // Some have Σ outside C_d (all of it S⁻, e.g. the weighted-norm example).
@@ -313,10 +314,10 @@ fn nan_and_infinity_follow_the_tool() {
 #[test]
 fn bad_requests_are_refused_with_a_reason() {
     let mut sc = shipped("example1");
-    sc.measure.norm = "2".into();
+    sc.measure.norm = NormKind::Two;
     let three = {
         let mut s = shipped("three_state");
-        s.measure.norm = "2".into();
+        s.measure.norm = NormKind::Two;
         s
     };
     assert!(codegen::controller(&sc, Lang::C, &ControllerOptions::default()).is_ok());

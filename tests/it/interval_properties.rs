@@ -279,7 +279,7 @@ proptest! {
     fn random_systems_get_only_true_verdicts(text in random_scenario()) {
         let Ok(sc) = Scenario::from_toml(&text) else { return Ok(()); };
         let Ok(sys) = System::new(&sc) else { return Ok(()); };
-        let norm = sc.measure.norm.clone();
+        let norm = sc.measure.norm.as_str();
         let opts = CertifyOptions { max_depth: 30, time_limit_secs: 0.5, max_boxes: 40_000, ..Default::default() };
         let Ok(cert) = certify(&sys, &opts) else { return Ok(()); };
         if std::env::var_os("SHOW_VERDICTS").is_some() {
@@ -327,8 +327,8 @@ proptest! {
                                 ev.field(fld, &y, &mut fb, &mut u);
                                 let v = [x[0] - y[0], x[1] - y[1]];
                                 let du = [fa[0] - fb[0], fa[1] - fb[1]];
-                                let d = norm_derivative(&norm, &v, &du);
-                                let scale = norm_of(&norm, &v);
+                                let d = norm_derivative(norm, &v, &du);
+                                let scale = norm_of(norm, &v);
                                 prop_assert!(d <= (-cert.rate + 1e-6) * scale + 1e-9,
                                     "F jumps or expands between {x:?} and {y:?}: {d} > {}\n{text}", -cert.rate * scale);
                             }

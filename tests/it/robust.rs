@@ -58,7 +58,7 @@ fn the_gain_bound_is_above_every_sampled_column_norm() {
     let mut sc = shipped("example1");
     sc.g = Some(vec![vec!["sin(x1)".into()], vec!["x2/3".into()]]);
     for norm in ["1", "2", "inf"] {
-        sc.measure.norm = norm.into();
+        sc.measure.norm = norm.parse().unwrap();
         let sys = System::new(&sc).unwrap();
         let g = robust::gain_bound(&sys, 0);
         let mut sampled = 0.0f64;

@@ -2,12 +2,13 @@
 
 use approx::assert_relative_eq;
 use contraction_lab::core::design::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+use contraction_lab::core::model::measure::NormKind;
 use contraction_lab::core::model::reference::shipped;
 use contraction_lab::core::verify::certify::Verdict;
 
 fn opts(basis: &str, objective: Objective) -> SynthesisOptions {
     SynthesisOptions {
-        basis: Basis::parse(basis).unwrap(),
+        basis: basis.parse::<Basis>().unwrap(),
         objective,
         ..Default::default()
     }
@@ -114,7 +115,7 @@ x2 = [-1.0, 3.0]
 fn two_norm_with_three_states_says_it_needs_an_sdp() {
     let sc = shipped("three_state");
     let mut sc2 = sc.clone();
-    sc2.measure.norm = "2".into();
+    sc2.measure.norm = NormKind::Two;
     let e = synthesize(&sc2, &opts("monomials:1", Objective::MaxAbs)).unwrap_err();
     assert!(e.to_string().contains("SDP"), "{e}");
 }

@@ -3,6 +3,7 @@
 
 use super::grid::lerp;
 use super::sigma::{Region, classify, sigma_on_edge};
+use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Field, Loop, System};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -38,7 +39,7 @@ pub struct ConditionsReport {
     /// Conditions 1, 2, 3.
     pub conditions: Vec<ConditionResult>,
     /// Norm used.
-    pub norm: String,
+    pub norm: NormKind,
     /// The desired rate c̄.
     pub c_bar: f64,
     /// Grid points per axis.
@@ -198,7 +199,7 @@ fn report(sys: &System, axes: &[Vec<f64>], acc: SigmaAcc) -> ConditionsReport {
             && discontinuities.is_empty(),
         rate,
         conditions: vec![r1, r2, r3],
-        norm: sys.norm.kind.as_str().to_string(),
+        norm: sys.norm.kind,
         c_bar,
         grid: axes.iter().map(Vec::len).max().unwrap_or(0),
         sigma_points,

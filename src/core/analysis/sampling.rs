@@ -2,6 +2,7 @@
 
 use super::grid::lerp;
 use super::sigma::{Region, classify, sigma_on_edge};
+use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Loop, System};
 use serde::Serialize;
 
@@ -11,7 +12,7 @@ pub struct PointReport {
     /// The point.
     pub point: Vec<f64>,
     /// "1", "2" or "inf".
-    pub norm: String,
+    pub norm: NormKind,
     /// μ(∂f/∂x).
     pub mu_open_loop: f64,
     /// μ(∂F⁺/∂x).
@@ -50,7 +51,7 @@ pub fn measure_at(sys: &System, x: &[f64]) -> PointReport {
     let hv = ev.h(x);
     PointReport {
         point: x.to_vec(),
-        norm: sys.norm.kind.as_str().to_string(),
+        norm: sys.norm.kind,
         mu_open_loop: mus[0],
         mu_plus: mus[1],
         mu_minus: mus[2],

@@ -15,6 +15,7 @@
 use crate::core::analysis::{ConditionsReport, check_conditions, sample_regions};
 use crate::core::design::cone::{AffineRow, ConeProgram};
 use crate::core::model::measure::Norm;
+use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::{Field, Loop, System};
 
@@ -141,7 +142,7 @@ pub fn search_metric(sc: &Scenario, grid: usize) -> Result<MetricSearch, MetricE
         return Err(MetricError::Dimension(sc.n()));
     }
     let mut sc = sc.clone();
-    sc.measure.norm = "2".into();
+    sc.measure.norm = NormKind::Two;
     sc.measure.weights = None;
     let c_bar = sc.measure.c_bar;
     let mut rounds = 0;

@@ -37,10 +37,12 @@ pub enum Basis {
     Functions(Vec<String>),
 }
 
-impl Basis {
-    /// Parses `monomials:D` (or `poly:D`) or a comma-separated list of expressions (commas
-    /// inside parentheses belong to the expression).
-    pub fn parse(s: &str) -> Result<Self, String> {
+impl std::str::FromStr for Basis {
+    type Err = String;
+
+    /// `monomials:D` (or `poly:D`) or a comma-separated list of expressions (commas inside
+    /// parentheses belong to the expression).
+    fn from_str(s: &str) -> Result<Self, String> {
         let t = s.trim();
         for prefix in ["monomials", "poly"] {
             if let Some(rest) = t.strip_prefix(prefix) {
@@ -81,7 +83,9 @@ impl Basis {
         }
         Ok(Self::Functions(terms))
     }
+}
 
+impl Basis {
     /// The basis functions as expression text.
     pub fn terms(&self, states: &[String], sampled: &[usize]) -> Vec<String> {
         match self {
@@ -155,16 +159,20 @@ pub enum Objective {
     SumAbs,
 }
 
-impl Objective {
-    /// Parses "max-abs" / "sum-abs".
-    pub fn parse(s: &str) -> Option<Self> {
+impl std::str::FromStr for Objective {
+    type Err = String;
+
+    /// "max-abs" (also "max", "peak") or "sum-abs" (also "l1", "sum").
+    fn from_str(s: &str) -> Result<Self, String> {
         match s.trim() {
-            "max-abs" | "max" | "peak" => Some(Self::MaxAbs),
-            "sum-abs" | "l1" | "sum" => Some(Self::SumAbs),
-            _ => None,
+            "max-abs" | "max" | "peak" => Ok(Self::MaxAbs),
+            "sum-abs" | "l1" | "sum" => Ok(Self::SumAbs),
+            other => Err(format!("`{other}`: use max-abs or sum-abs")),
         }
     }
+}
 
+impl Objective {
     /// "max-abs" or "sum-abs".
     pub fn as_str(self) -> &'static str {
         match self {
@@ -275,7 +283,7 @@ pub struct Synthesis {
     pub u_plus: Vec<String>,
     /// The basis functions.
     pub basis: Vec<String>,
-    /// θ[j][k]: coefficient of φ_k in input j.
+    /// `θ[j][k]`: coefficient of φ_k in input j.
     pub theta: Vec<Vec<f64>>,
     /// The objective minimised.
     pub objective: Objective,
@@ -1228,16 +1236,16 @@ mod tests {
 
     #[test]
     fn basis_parses_monomials_and_functions() {
-        assert_eq!(Basis::parse("monomials:3"), Ok(Basis::Monomials(3)));
+        assert_eq!("monomials:3".parse::<Basis>(), Ok(Basis::Monomials(3)));
         assert_eq!(
-            Basis::parse("x2, atan2(x1, x2) ,x1^2"),
+            "x2, atan2(x1, x2) ,x1^2".parse::<Basis>(),
             Ok(Basis::Functions(vec![
                 "x2".into(),
                 "atan2(x1, x2)".into(),
                 "x1^2".into()
             ]))
         );
-        assert!(Basis::parse("x1,,x2").is_err());
+        assert!("x1,,x2".parse::<Basis>().is_err());
         let names = vec!["x1".to_string(), "x2".to_string()];
         assert_eq!(
             Basis::Monomials(2).terms(&names, &[0, 1]),

@@ -190,7 +190,7 @@ impl<'g> Compiler<'g> {
     }
 }
 
-/// Per-thread working memory for [`Program::eval_batch`].
+/// Per-thread working memory for [`Program::run_batch`] and [`Program::eval_point`].
 #[derive(Debug, Clone)]
 pub struct Scratch {
     regs: Vec<f64>,
@@ -293,6 +293,9 @@ impl Program {
     }
 
     /// Runs the program over the first `len ≤ BATCH` points of the loaded inputs.
+    // The crate's only unsafe code: register windows of one buffer borrowed side by side
+    // (the hot loop of every map; see the SAFETY notes).
+    #[allow(unsafe_code)]
     pub fn run_batch(&self, scratch: &mut Scratch, len: usize) {
         self.ensure_batch(scratch);
         let len = len.min(BATCH);

@@ -10,11 +10,14 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// Which p-norm underlies the measure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+/// Which p-norm underlies the measure. Written "1", "2" or "inf" (also "∞", "infinity")
+/// in scenarios, JSON and sessions.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "String")]
 pub enum NormKind {
     /// |x|₁, measure = max column sum with the diagonal taken signed.
     #[serde(rename = "1")]
+    #[default]
     One,
     /// |x|₂, measure = λmax of the symmetric part.
     #[serde(rename = "2")]
@@ -24,17 +27,39 @@ pub enum NormKind {
     Inf,
 }
 
-impl NormKind {
-    /// Parses "1", "2", "inf".
-    pub fn parse(s: &str) -> Option<Self> {
+/// A norm name that is not "1", "2" or "inf".
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("norm = \"{0}\": use \"1\", \"2\" or \"inf\"")]
+pub struct UnknownNorm(pub String);
+
+impl std::str::FromStr for NormKind {
+    type Err = UnknownNorm;
+
+    fn from_str(s: &str) -> Result<Self, UnknownNorm> {
         match s.trim() {
-            "1" => Some(Self::One),
-            "2" => Some(Self::Two),
-            "inf" | "∞" | "infinity" => Some(Self::Inf),
-            _ => None,
+            "1" => Ok(Self::One),
+            "2" => Ok(Self::Two),
+            "inf" | "∞" | "infinity" => Ok(Self::Inf),
+            other => Err(UnknownNorm(other.to_string())),
         }
     }
+}
 
+impl TryFrom<String> for NormKind {
+    type Error = UnknownNorm;
+
+    fn try_from(s: String) -> Result<Self, UnknownNorm> {
+        s.parse()
+    }
+}
+
+impl std::fmt::Display for NormKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl NormKind {
     /// "1", "2" or "inf".
     pub fn as_str(self) -> &'static str {
         match self {

@@ -39,8 +39,8 @@ pub enum ScenarioError {
 #[serde(deny_unknown_fields)]
 pub struct MeasureSpec {
     /// "1", "2" or "inf".
-    #[serde(default = "default_norm")]
-    pub norm: String,
+    #[serde(default)]
+    pub norm: NormKind,
     /// Diagonal weights W for weighted norms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights: Option<Vec<f64>>,
@@ -52,9 +52,6 @@ pub struct MeasureSpec {
     pub c_bar: f64,
 }
 
-fn default_norm() -> String {
-    "1".into()
-}
 fn default_c_bar() -> f64 {
     1.0
 }
@@ -62,7 +59,7 @@ fn default_c_bar() -> f64 {
 impl Default for MeasureSpec {
     fn default() -> Self {
         Self {
-            norm: default_norm(),
+            norm: NormKind::One,
             weights: None,
             metric: None,
             c_bar: default_c_bar(),
@@ -408,16 +405,10 @@ impl Scenario {
         Ok(())
     }
 
-    /// c̄ is finite and the norm is one of 1, 2, ∞.
+    /// c̄ is finite (the norm is one of 1, 2, ∞ by its type).
     fn check_rate_and_norm(&self) -> Result<(), ScenarioError> {
         if !self.measure.c_bar.is_finite() {
             return invalid("[measure] c_bar must be finite".into());
-        }
-        if NormKind::parse(&self.measure.norm).is_none() {
-            return invalid(format!(
-                "[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"",
-                self.measure.norm
-            ));
         }
         Ok(())
     }
@@ -494,13 +485,7 @@ impl Scenario {
 
     /// The norm described by `[measure]`.
     pub fn norm(&self) -> Result<Norm, ScenarioError> {
-        let kind = NormKind::parse(&self.measure.norm).ok_or_else(|| {
-            ScenarioError::Invalid(format!(
-                "[measure] norm = \"{}\": use \"1\", \"2\" or \"inf\"",
-                self.measure.norm
-            ))
-        })?;
-        self.norm_of_kind(kind)
+        self.norm_of_kind(self.measure.norm)
     }
 
     /// The scenario's weights/metric applied to another p (for `--norm` overrides).

@@ -16,14 +16,16 @@ pub enum Loop {
     Minus,
 }
 
-impl Loop {
-    /// Parses "open", "plus", "minus".
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "open" => Some(Self::Open),
-            "plus" => Some(Self::Plus),
-            "minus" => Some(Self::Minus),
-            _ => None,
+impl std::str::FromStr for Loop {
+    type Err = String;
+
+    /// "open", "plus" or "minus".
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "open" => Ok(Self::Open),
+            "plus" => Ok(Self::Plus),
+            "minus" => Ok(Self::Minus),
+            other => Err(format!("`{other}`: use open, plus or minus")),
         }
     }
 }
@@ -54,6 +56,7 @@ pub struct System {
     scope: Scope,
     g: Vec<Vec<NodeId>>,
     jac: [Vec<NodeId>; 3],
+    f: Vec<NodeId>,
     f_plus: Vec<NodeId>,
     f_minus: Vec<NodeId>,
     u_plus: Vec<NodeId>,
@@ -412,6 +415,7 @@ impl System {
             scope,
             g: e.g,
             jac,
+            f: e.f,
             f_plus,
             f_minus,
             u_plus: e.u_plus,
@@ -451,17 +455,27 @@ impl System {
             .collect()
     }
 
-    /// F± printed.
-    pub fn field_text(&self, plus: bool) -> Vec<String> {
-        let names = &self.scenario.states;
-        let v = if plus { &self.f_plus } else { &self.f_minus };
-        v.iter().map(|&e| self.graph.display(e, names)).collect()
+    /// f (open loop) or F± printed.
+    pub fn field_text(&self, l: Loop) -> Vec<String> {
+        let v = match l {
+            Loop::Open => &self.f,
+            Loop::Plus => &self.f_plus,
+            Loop::Minus => &self.f_minus,
+        };
+        self.display_all(v)
     }
 
-    /// u± printed.
-    pub fn input_text(&self, plus: bool) -> Vec<String> {
+    /// u± printed (the open loop has no input: empty).
+    pub fn input_text(&self, l: Loop) -> Vec<String> {
+        match l {
+            Loop::Open => Vec::new(),
+            Loop::Plus => self.display_all(&self.u_plus),
+            Loop::Minus => self.display_all(&self.u_minus),
+        }
+    }
+
+    fn display_all(&self, v: &[NodeId]) -> Vec<String> {
         let names = &self.scenario.states;
-        let v = if plus { &self.u_plus } else { &self.u_minus };
         v.iter().map(|&e| self.graph.display(e, names)).collect()
     }
 

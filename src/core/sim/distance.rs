@@ -1,5 +1,6 @@
 //! The distance between two simulated trajectories and Theorem 1's bound K e^{−ct}|x₀ − y₀|.
 
+use crate::core::model::measure::NormKind;
 use serde::Serialize;
 
 use super::Trajectory;
@@ -13,7 +14,7 @@ pub struct Distance {
     /// |x(t) − y(t)| in the scenario's norm.
     pub value: Vec<f64>,
     /// Norm name.
-    pub norm: String,
+    pub norm: NormKind,
 }
 
 /// The bound K e^{−ct}|x0 − y0| and the first time it is violated.
@@ -79,7 +80,7 @@ pub fn distance_and_bound(
         Distance {
             t,
             value,
-            norm: norm.kind.as_str().to_string(),
+            norm: norm.kind,
         },
         Bound {
             k: 1.0,

@@ -1,6 +1,7 @@
 //! The decay plot: log₁₀|x(t) − y(t)| against the bound K e^{−ct}|x₀ − y₀|, with the first
 //! violation marked and the fitted rate printed; open loop beside the switched closed loop.
 
+use crate::core::model::measure::NormKind;
 use egui::Color32;
 use egui_plot::{Legend, Line, LineStyle, Plot, VLine};
 
@@ -45,10 +46,10 @@ impl DecayView {
         let (dist, bound) = &pair.closed;
         let norm = format!(
             "|·|{}",
-            match dist.norm.as_str() {
-                "1" => "₁",
-                "2" => "₂",
-                _ => "∞",
+            match dist.norm {
+                NormKind::One => "₁",
+                NormKind::Two => "₂",
+                NormKind::Inf => "∞",
             }
         );
         let title = format!(

@@ -184,8 +184,7 @@ impl SystemEditor {
                     },
                 })
                 .collect(),
-            norm: crate::core::model::measure::NormKind::parse(&sc.measure.norm)
-                .unwrap_or(NormKind::One),
+            norm: sc.measure.norm,
             weighting,
             weights,
             metric,
@@ -263,7 +262,7 @@ impl SystemEditor {
                 .map(|p| (p.name.clone(), p.value))
                 .collect(),
             measure: MeasureSpec {
-                norm: self.norm.as_str().into(),
+                norm: self.norm,
                 weights: measure_weights,
                 metric: measure_metric,
                 c_bar: self.c_bar,
