@@ -1,7 +1,8 @@
 //! The command-line front end. This folder holds:
 //!
-//! - this file: [`Cli`], the [`Command`] list and its dispatcher, the exit codes ([`Exit`])
-//!   and the one error type ([`CliError`]), printed once with its chain of causes;
+//! - this file: [`Cli`], the [`Command`] list and its dispatcher, the exit codes ([`Exit`]),
+//!   the one error type ([`CliError`], with [`FileError`]), printed once with its chain of
+//!   causes, and the entry point ([`main_with_args`], [`finish`]);
 //! - [`args`]: the argument groups several subcommands share (the scenario, the norm and c̄
 //!   overrides, a pair's start), the value enums and the parsers of vectors and grids;
 //! - [`output`]: standard output (a closed pipe ends the run quietly) and every JSON document
@@ -70,8 +71,8 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Render the views to PNG headless (wgpu offscreen).
     Render(render::RenderArgs),
-    /// Design u⁺ = Σ θ_k φ_k by linear programming (μ1/μ∞), check it on a finer grid and
-    /// certify it; exit 0 when the law holds on the grid, 1 when no law was found.
+    /// Design u⁺ = Σ θ_k φ_k by linear (μ1/μ∞) or cone (μ2, metrics; n = 2) programming,
+    /// check it on a finer grid and certify it; exit 0 when the law holds on the grid, 1 when no law was found.
     Synthesize(synthesize::SynthesizeArgs),
     /// Write the switched law u(x) as a self-contained controller in C, Python or Rust
     /// (the certificate's verdict and the date in its header).

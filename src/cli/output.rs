@@ -14,9 +14,9 @@ use crate::core::sim::{Bound, Distance, Trajectory};
 use crate::core::verify::certify::{Certificate, LeafBox};
 use crate::core::verify::invariance::Invariance;
 use crate::core::verify::robust::MeasurementMargin;
-use crate::ui::views::pairs::DisturbedPair;
+use crate::ui::pairs::DisturbedPair;
 
-pub use crate::render::CertificateSummary;
+use crate::render::CertificateSummary;
 
 use super::{CliError, FileError};
 

@@ -12,7 +12,7 @@ use super::{CliError, Exit};
 
 /// Arguments of `synthesize`.
 #[derive(Debug, Args)]
-#[command(mut_arg("norm", |a| a.help("Norm override (1 or inf)")))]
+#[command(mut_arg("norm", |a| a.help("Norm override (1, 2 or inf)")))]
 pub struct SynthesizeArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,

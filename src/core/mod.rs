@@ -1,6 +1,7 @@
 //! The pure math core: no egui, eframe or wgpu here (checked by `tests/it/layering.rs`).
 //!
-//! One folder per layer, bottom up; each imports only the layers before it:
+//! One folder per layer, bottom up; each imports only layers listed before it, with the
+//! exceptions said below the list:
 //!
 //! 1. [`expr`] — the expression language: parse, graph (symbolic ∂), compile (points),
 //!    interval (boxes);
@@ -8,7 +9,7 @@
 //!    scenarios;
 //! 3. [`analysis`] — maps over a 2-D slice, Σ, the S⁺/S⁻ classification and the three
 //!    conditions on a grid of C_d (sampling: evidence, never a proof);
-//! 4. [`sim`] — the event-driven Filippov simulator (`Simulation`, DOPRI5, DOP853);
+//! 4. [`sim`] — the event-driven Filippov simulator (`simulate`, DOPRI5, DOP853);
 //! 5. [`verify`] — proofs on boxes: the certificate, forward invariance, robustness;
 //! 6. [`design`] — synthesis of u⁺, weights, metrics, and code generation.
 //!

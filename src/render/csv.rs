@@ -4,7 +4,7 @@ use crate::core::analysis::{ConditionsReport, lerp};
 use crate::core::verify::certify::Certificate;
 use crate::ui::Playground;
 use crate::ui::compute::Analysis;
-use crate::ui::views::pairs::PairResult;
+use crate::ui::pairs::PairResult;
 
 use super::View;
 
@@ -30,7 +30,7 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
         View::Phase | View::Time => pg
             .model
             .pair()
-            .map_or(String::new(), crate::ui::views::pairs::trajectory_csv),
+            .map_or(String::new(), crate::ui::pairs::trajectory_csv),
         View::Decay => pg.model.pair().map_or(String::new(), decay_csv),
         View::Conditions => conditions_csv(&an.conditions),
     }

@@ -9,7 +9,7 @@ use crate::ui::views::design::DesignAction;
 use crate::ui::{Playground, Synchronous};
 
 use super::manifest::MANIFEST;
-use super::{Format, Headless, Manifest, RenderError, RenderOptions, View, encode_png};
+use super::{Format, Headless, Manifest, RenderError, RenderOptions, View};
 
 /// Renders a scenario's views into `out` with a fresh adapter.
 pub fn render_scenario(
@@ -111,7 +111,10 @@ fn write_view(
     let (file, bytes) = match opts.format {
         Format::Png => {
             let (rgba, size) = h.rasterize(&fig)?;
-            (format!("{}.png", view.name()), encode_png(&rgba, size)?)
+            (
+                format!("{}.png", view.name()),
+                crate::ui::export::encode_png(&rgba, size).map_err(RenderError::Png)?,
+            )
         }
         Format::Svg => (format!("{}.svg", view.name()), fig.to_svg().into_bytes()),
     };

@@ -228,8 +228,3 @@ impl Readback {
         Ok(rgba)
     }
 }
-
-/// Encodes RGBA8 pixels as PNG.
-pub fn encode_png(rgba: &[u8], size: [u32; 2]) -> Result<Vec<u8>, RenderError> {
-    crate::ui::export::encode_png(rgba, size).map_err(RenderError::Png)
-}

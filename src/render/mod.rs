@@ -3,7 +3,8 @@
 //! display server. Runs on any wgpu adapter, including lavapipe (Debian
 //! `mesa-vulkan-drivers`) on a CPU-only machine.
 //!
-//! - this file: the vocabulary ([`View`], [`Format`], [`RenderOptions`], [`RenderError`]);
+//! - this file: the vocabulary ([`View`], [`Format`], [`RenderOptions`], [`parse_views`],
+//!   [`RenderError`]);
 //! - [`gpu`]: the offscreen device, [`Headless`]: a figure uploaded, drawn, read back;
 //! - [`figures`]: a scenario's figure set ([`render_scenario`], [`render_with`]);
 //! - [`csv`]: the data behind each view ([`view_data_csv`]);
@@ -20,7 +21,7 @@ use serde::Serialize;
 
 pub use csv::view_data_csv;
 pub use figures::{render_scenario, render_with};
-pub use gpu::{Headless, encode_png};
+pub use gpu::Headless;
 pub use manifest::{BoxCounts, CertificateSummary, Manifest};
 
 use crate::ui::Tab;

@@ -4,10 +4,11 @@
 
 use std::sync::Arc;
 
-use super::background::{Background, FRAME_BUDGET_SECS, Once, poll_slot};
+use super::background::{Background, Once};
+use super::compute::{GrowJob, SynthesisRun};
 use super::report;
 use super::text::sanitize;
-use super::views::design::{DesignAction, GrowJob, SynthesisRun};
+use super::views::design::DesignAction;
 use super::views::{editor, heatmap, pairs};
 use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
 use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions, synthesize};
@@ -30,7 +31,7 @@ impl Playground {
 
     /// Replaces every kept pair by one from x0 and y0 (the headless renderer's pair).
     pub fn keep_only_pair(&mut self, x0: &[f64], y0: &[f64]) {
-        self.model.pairs = pairs::Pairs::default();
+        self.model.pairs = crate::ui::pairs::Pairs::default();
         self.add_pair(x0, y0, false);
     }
 
@@ -52,7 +53,7 @@ impl Playground {
         if self.model.pairs.add(r) {
             self.model.status.push_str(&format!(
                 " (at most {} pairs are kept: the oldest was dropped)",
-                pairs::Pairs::MAX
+                crate::ui::pairs::Pairs::MAX
             ));
         }
     }
@@ -83,37 +84,12 @@ impl Playground {
                     sanitize(&p.result.system.scenario.name),
                     id + 1
                 );
-                let csv = pairs::trajectory_csv(&p.result);
+                let csv = crate::ui::pairs::trajectory_csv(&p.result);
                 self.save_file(
                     platform,
                     SaveRequest::new(name, "text/csv", csv.into_bytes()),
                 );
             }
-        }
-    }
-
-    /// Advances the design assistant: a slice of the box search and of the certifier, a
-    /// finished synthesis.
-    pub(super) fn poll_design(&mut self, platform: &dyn Platform) {
-        let design = &mut self.model.design;
-        if let Some(found) = poll_slot(&mut design.grower, FRAME_BUDGET_SECS) {
-            platform.report(
-                "largest-box",
-                &serde_json::to_string(&found.region).unwrap_or_default(),
-            );
-            design.largest = Some(Ok(found));
-        }
-        if let Some(cert) = poll_slot(&mut design.certifier, FRAME_BUDGET_SECS) {
-            self.certificate_done(cert);
-        }
-        let started_for = self
-            .model
-            .design
-            .synthesis_job
-            .as_ref()
-            .map(Background::tag);
-        if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, FRAME_BUDGET_SECS) {
-            self.synthesis_done(r, started_for.unwrap_or_default(), platform);
         }
     }
 
@@ -130,7 +106,7 @@ impl Playground {
         }
     }
 
-    fn certificate_done(&mut self, cert: Certificate) {
+    pub(super) fn certificate_done(&mut self, cert: Certificate) {
         self.model.status = format!(
             "certificate: {} ({} certified, {} undecided boxes)",
             cert.verdict.as_str(),
@@ -447,7 +423,7 @@ impl Playground {
     pub fn load(&mut self, sc: &Scenario) {
         self.editor = editor::SystemEditor::from_scenario(sc);
         self.model.requested = None;
-        self.model.pairs = pairs::Pairs::default();
+        self.model.pairs = crate::ui::pairs::Pairs::default();
         self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();

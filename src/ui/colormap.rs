@@ -49,6 +49,29 @@ pub fn scale_for(values: &[f64]) -> f64 {
     if *v > 0.0 { *v } else { 1.0 }
 }
 
+/// The colours of the pair at a list position: (x, y).
+pub fn colours(index: usize) -> (Color32, Color32) {
+    const PALETTE: [(Color32, Color32); 4] = [
+        (
+            Color32::from_rgb(20, 90, 200),
+            Color32::from_rgb(200, 60, 20),
+        ),
+        (
+            Color32::from_rgb(0, 140, 140),
+            Color32::from_rgb(190, 0, 140),
+        ),
+        (
+            Color32::from_rgb(90, 60, 190),
+            Color32::from_rgb(170, 120, 0),
+        ),
+        (
+            Color32::from_rgb(40, 140, 40),
+            Color32::from_rgb(140, 70, 40),
+        ),
+    ];
+    PALETTE[index % PALETTE.len()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,10 +1,15 @@
-//! Background analysis for the views: μ maps, H, Σ, nullclines, equilibria and the
-//! conditions, computed in steps so that it can run on a worker thread (native) or a few
-//! rows per frame (web) with the same code.
+//! The background jobs ([`Job`]s for a [`Background`](super::background::Background)): the
+//! analysis of the system on screen (μ maps row by row, then H, Σ, nullclines, equilibria
+//! and the conditions) as [`AnalysisJob`], and the design assistant's — the certifier, the
+//! largest-box search ([`GrowJob`]) and the synthesis ([`SynthesisRun`]). Each runs on a
+//! worker thread natively or in slices per frame on the web, with the same code.
 
 use std::sync::Arc;
 
 use super::background::Job;
+use crate::core::design::synthesis::Synthesis;
+use crate::core::verify::certify::{Certificate, Certifier};
+use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
 use crate::core::model::system::{Evaluator, Field, Loop, System};
@@ -389,4 +394,52 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
         }
     }
     found
+}
+
+/// The synthesis as a closure for [`Once`](super::background::Once).
+pub type SynthesisRun = Box<dyn FnOnce() -> Result<Synthesis, String> + Send>;
+
+/// The largest-box search as a [`Job`].
+pub struct GrowJob {
+    grower: BoxGrower,
+    found: Option<LargestBox>,
+}
+
+impl GrowJob {
+    /// The job of a started search.
+    pub fn new(grower: BoxGrower) -> Self {
+        Self {
+            grower,
+            found: None,
+        }
+    }
+}
+
+impl Job for GrowJob {
+    type Output = LargestBox;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        if self.found.is_none() {
+            self.found = self.grower.step_for(budget_secs);
+        }
+        self.found.is_some()
+    }
+
+    fn finish(mut self) -> LargestBox {
+        while !self.advance(f64::INFINITY) {}
+        self.found.expect("advance said done")
+    }
+}
+
+/// The certifier advances in slices and can be stopped for what it proved so far.
+impl Job for Certifier {
+    type Output = Certificate;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        self.step_for(budget_secs)
+    }
+
+    fn finish(self) -> Certificate {
+        Certifier::finish(self)
+    }
 }

@@ -6,12 +6,15 @@
 //!   live [`Model`] (the system on screen, its analysis, the jobs), rebuilt on every edit;
 //! - [`layout`] — the frame: panels, tabs, menus and shortcuts;
 //! - [`actions`] — what the user asks for: pairs, design, files, undo;
-//! - [`views`] — the panels, one file each;
+//! - [`views`] — the panels, one file each; [`pairs`] — the kept trajectory pairs, simulated
+//!   for the system on screen;
 //! - [`background`] — [`Background`](background::Background), the one type for work that
-//!   outlives a frame, and [`compute`] — the analysis as such a job;
+//!   outlives a frame, and [`compute`] — the jobs it runs (the analysis, the certifier, the
+//!   box search, the synthesis);
 //! - [`platform`] — what the host provides ([`Platform`]: threads, files, links, reports);
 //! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
-//!   (undo/redo), [`plotctl`] (zoom and limits), [`colormap`], [`text`] (number
+//!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
+//!   colours), [`text`] (number
 //!   formatting), [`link`] (the scenario in a URL), [`app`] (the eframe app).
 
 pub mod actions;
@@ -23,6 +26,7 @@ pub mod export;
 pub mod history;
 pub mod layout;
 pub mod link;
+pub mod pairs;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
@@ -32,7 +36,7 @@ pub mod views;
 
 pub use layout::{ink, stale_marker};
 pub use link::{decode_scenario, encode_scenario};
+pub use pairs::{PairResult, simulate_pair};
 pub use platform::{NoPlatform, Platform, SaveRequest, Synchronous};
 pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Tab};
 pub use text::{number, number_short, plain};
-pub use views::pairs::{PairResult, simulate_pair};

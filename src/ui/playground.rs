@@ -128,7 +128,7 @@ pub struct Model {
     /// The latest finished analysis.
     pub analysis: Option<Arc<Analysis>>,
     /// The kept trajectory pairs.
-    pub pairs: pairs::Pairs,
+    pub pairs: crate::ui::pairs::Pairs,
     /// Status line for the user.
     pub status: String,
     /// The scenario name last shown as the title.
@@ -313,6 +313,31 @@ impl Playground {
     fn poll_analysis(&mut self, budget_secs: f64) {
         if let Some(a) = poll_slot(&mut self.model.analysis_job, budget_secs) {
             self.model.analysis = Some(Arc::new(a));
+        }
+    }
+
+    /// Advances the design assistant: a slice of the box search and of the certifier, a
+    /// finished synthesis.
+    pub(super) fn poll_design(&mut self, platform: &dyn Platform) {
+        let design = &mut self.model.design;
+        if let Some(found) = poll_slot(&mut design.grower, FRAME_BUDGET_SECS) {
+            platform.report(
+                "largest-box",
+                &serde_json::to_string(&found.region).unwrap_or_default(),
+            );
+            design.largest = Some(Ok(found));
+        }
+        if let Some(cert) = poll_slot(&mut design.certifier, FRAME_BUDGET_SECS) {
+            self.certificate_done(cert);
+        }
+        let started_for = self
+            .model
+            .design
+            .synthesis_job
+            .as_ref()
+            .map(Background::tag);
+        if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, FRAME_BUDGET_SECS) {
+            self.synthesis_done(r, started_for.unwrap_or_default(), platform);
         }
     }
 

@@ -89,3 +89,14 @@ impl PlotState {
         }
     }
 }
+
+/// The closed polyline of an axis-aligned rectangle.
+pub fn rectangle(x: [f64; 2], y: [f64; 2]) -> Vec<[f64; 2]> {
+    vec![
+        [x[0], y[0]],
+        [x[1], y[0]],
+        [x[1], y[1]],
+        [x[0], y[1]],
+        [x[0], y[0]],
+    ]
+}

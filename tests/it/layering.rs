@@ -1,5 +1,6 @@
-//! The pure math core must not depend on the UI or GPU stacks; the UI views must not touch
-//! wgpu directly. This test reads the sources and fails on a forbidden import.
+//! The pure math core must not depend on the UI or GPU stacks, and its folders import only
+//! the layers below them; the ui layer must not touch wgpu, the renderer or the CLI. This
+//! test reads the sources and fails on a forbidden import.
 
 use std::path::Path;
 
@@ -82,14 +83,14 @@ fn core_folders_import_only_lower_layers() {
 }
 
 #[test]
-fn views_do_not_touch_wgpu_or_the_cli() {
+fn ui_does_not_touch_wgpu_the_renderer_or_the_cli() {
     let bad = offenders(
         "src/ui",
         &["wgpu", "egui_wgpu", "crate::cli", "crate::render"],
     );
     assert!(
         bad.is_empty(),
-        "views go through egui only:\n{}",
+        "the ui layer goes through egui only:\n{}",
         bad.join("\n")
     );
 }

@@ -93,7 +93,7 @@ pub fn mu_map(sys: &System, l: Loop, slice: &Slice, nx: usize, ny: usize) -> Gri
     }
 }
 
-/// Computes one row of [`mu_map`] (exposed so that wasm can spread rows over frames).
+/// Computes one row of [`mu_map`] (exposed for `AnalysisJob`, which computes rows in slices).
 #[allow(clippy::too_many_arguments)]
 pub fn mu_row(
     sys: &System,

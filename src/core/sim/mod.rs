@@ -7,6 +7,8 @@
 //! not unique there). Sliding ends where σ⁺ or σ⁻ reaches 0. The regularised system f_ε of
 //! Sotomayor–Teixeira is a second mode.
 //!
+//! - this file: [`Method`], [`SimOptions`], [`Trajectory`], [`Event`]/[`EventKind`],
+//!   [`Termination`], [`Stats`], [`Mode`], [`simulate`] and [`transition`];
 //! - [`stepper`] — the one Runge–Kutta stepper (stages, step-size factor, first same as
 //!   last, Hairer's dense output) over a [`stepper::Tableau`];
 //! - [`dopri5`], [`dop853`] — the two Dormand–Prince tableaus with their error estimators;

@@ -107,7 +107,7 @@ impl DecayView {
                 for (k, pts) in others {
                     pui.line(
                         Line::new(format!("pair #{}", k + 1), pts)
-                            .color(super::pairs::colours(k).0)
+                            .color(crate::ui::colormap::colours(k).0)
                             .width(1.2),
                     );
                 }
@@ -222,7 +222,7 @@ fn bound_points(dist: &Distance, bound: &Bound) -> Vec<[f64; 2]> {
 }
 
 /// What the disturbance tube says, in one line.
-pub fn disturbance_summary(d: &super::pairs::DisturbedPair) -> String {
+pub fn disturbance_summary(d: &crate::ui::pairs::DisturbedPair) -> String {
     let verdict = match (d.outside_at, d.left_cd_at) {
         (Some(t), _) => format!("OUTSIDE the tube at t = {} s", crate::ui::number_short(t)),
         (None, Some(t)) => format!(

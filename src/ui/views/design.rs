@@ -6,9 +6,10 @@ use std::sync::Arc;
 use crate::core::design::synthesis::{Objective, Synthesis};
 use crate::core::design::weights::WeightSearch;
 use crate::core::verify::certify::{Certificate, Certifier, Verdict};
-use crate::core::verify::invariance::{BoxGrower, LargestBox};
+use crate::core::verify::invariance::LargestBox;
 
-use crate::ui::background::{Background, Job, Once};
+use crate::ui::background::{Background, Once};
+use crate::ui::compute::{GrowJob, SynthesisRun};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
@@ -113,54 +114,6 @@ impl DesignState {
     }
 }
 
-/// The synthesis as a closure for [`Once`].
-pub type SynthesisRun = Box<dyn FnOnce() -> Result<Synthesis, String> + Send>;
-
-/// The largest-box search as a [`Job`].
-pub struct GrowJob {
-    grower: BoxGrower,
-    found: Option<LargestBox>,
-}
-
-impl GrowJob {
-    /// The job of a started search.
-    pub fn new(grower: BoxGrower) -> Self {
-        Self {
-            grower,
-            found: None,
-        }
-    }
-}
-
-impl Job for GrowJob {
-    type Output = LargestBox;
-
-    fn advance(&mut self, budget_secs: f64) -> bool {
-        if self.found.is_none() {
-            self.found = self.grower.step_for(budget_secs);
-        }
-        self.found.is_some()
-    }
-
-    fn finish(mut self) -> LargestBox {
-        while !self.advance(f64::INFINITY) {}
-        self.found.expect("advance said done")
-    }
-}
-
-/// The certifier advances in slices and can be stopped for what it proved so far.
-impl Job for Certifier {
-    type Output = Certificate;
-
-    fn advance(&mut self, budget_secs: f64) -> bool {
-        self.step_for(budget_secs)
-    }
-
-    fn finish(self) -> Certificate {
-        Certifier::finish(self)
-    }
-}
-
 /// One section of the panel.
 type SectionUi = fn(&mut DesignView, &mut egui::Ui, &DesignState) -> Option<DesignAction>;
 
@@ -186,7 +139,7 @@ impl DesignView {
     /// The basis, the effort objective, Synthesize and its outcome.
     fn synthesis_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
         let mut action = None;
-        ui.label("u+ = sum of theta_k phi_k, by LP (norms 1 and inf)");
+        ui.label("u+ = sum of theta_k phi_k, by LP (norms 1, inf) or cones (2-norm, metrics; n = 2)");
         ui.horizontal(|ui| {
             let l = ui.label("basis");
             ui.add(
@@ -220,7 +173,7 @@ impl DesignView {
         if state.synthesis_job.is_some() {
             ui.horizontal(|ui| {
                 ui.spinner();
-                ui.label("solving the LP…");
+                ui.label("solving…");
             });
         }
         match &state.synthesis {

@@ -11,7 +11,7 @@ use crate::core::model::system::{Loop, System};
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
 use crate::ui::compute::Analysis;
-use crate::ui::plotctl::PlotState;
+use crate::ui::plotctl::{PlotState, rectangle};
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -88,7 +88,7 @@ impl Default for HeatmapView {
 }
 
 /// The subscript of a norm's μ.
-pub fn mu_name(sys: &System) -> String {
+fn mu_name(sys: &System) -> String {
     format!(
         "μ{}",
         match sys.norm.kind.as_str() {
@@ -609,17 +609,6 @@ struct Overlay {
 
 /// The counterexample marker: bright, so that it reads on the purple of failing boxes.
 pub const COUNTEREXAMPLE: egui::Color32 = egui::Color32::from_rgb(255, 235, 0);
-
-/// The closed polyline of an axis-aligned rectangle.
-pub fn rectangle(x: [f64; 2], y: [f64; 2]) -> Vec<[f64; 2]> {
-    vec![
-        [x[0], y[0]],
-        [x[1], y[0]],
-        [x[1], y[1]],
-        [x[0], y[1]],
-        [x[0], y[0]],
-    ]
-}
 
 /// S+ red, S- blue, Σ itself (exactly −c̄) white, undefined magenta.
 fn two_colour(v: f64) -> egui::Color32 {

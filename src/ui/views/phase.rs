@@ -191,7 +191,7 @@ impl PhaseView {
                     draw_tube(pui, path, balls);
                 }
                 for (k, pr) in &pairs {
-                    let (cx, cy) = super::pairs::colours(*k);
+                    let (cx, cy) = crate::ui::colormap::colours(*k);
                     let tag = if *k == 0 {
                         String::new()
                     } else {
@@ -236,7 +236,7 @@ fn ball(kind: &crate::core::model::measure::NormKind, c: [f64; 2], r: f64) -> Ve
             [c[0], c[1] - r],
             [c[0] + r, c[1]],
         ],
-        NormKind::Inf => super::heatmap::rectangle([c[0] - r, c[0] + r], [c[1] - r, c[1] + r]),
+        NormKind::Inf => crate::ui::plotctl::rectangle([c[0] - r, c[0] + r], [c[1] - r, c[1] + r]),
         NormKind::Two => (0..=48)
             .map(|k| {
                 let a = std::f64::consts::TAU * k as f64 / 48.0;

@@ -7,9 +7,10 @@ use std::sync::Arc;
 use egui::Color32;
 use egui_plot::{HLine, Legend, Line, LineStyle, Plot, VLine};
 
-use super::pairs::{PairResult, colours};
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::ui::Model;
+use crate::ui::PairResult;
+use crate::ui::colormap::colours;
 
 /// Sliding, as in the phase portrait.
 const SLIDING: Color32 = Color32::from_rgb(255, 140, 0);
