@@ -139,7 +139,9 @@ impl DesignView {
     /// The basis, the effort objective, Synthesize and its outcome.
     fn synthesis_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
         let mut action = None;
-        ui.label("u+ = sum of theta_k phi_k, by LP (norms 1, inf) or cones (2-norm, metrics; n = 2)");
+        ui.label(
+            "u+ = sum of theta_k phi_k, by LP (norms 1, inf) or cones (2-norm, metrics; n = 2)",
+        );
         ui.horizontal(|ui| {
             let l = ui.label("basis");
             ui.add(
