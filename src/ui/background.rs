@@ -87,6 +87,8 @@ enum Place<J: Job> {
     Here(J),
     /// On a worker thread; the answer arrives through the channel.
     Thread(mpsc::Receiver<J::Output>),
+    /// Its result has been taken.
+    Spent,
 }
 
 impl<J: Job> Background<J> {
@@ -133,7 +135,7 @@ impl<J: Job> Background<J> {
     pub fn job(&self) -> Option<&J> {
         match &self.place {
             Place::Here(job) => Some(job),
-            Place::Thread(_) => None,
+            Place::Thread(_) | Place::Spent => None,
         }
     }
 
@@ -158,6 +160,7 @@ impl<J: Job> Background<J> {
                 Err(mpsc::TryRecvError::Empty) => Poll::Pending,
                 Err(mpsc::TryRecvError::Disconnected) => Poll::Lost,
             },
+            Place::Spent => Poll::Lost,
         }
     }
 
@@ -166,16 +169,14 @@ impl<J: Job> Background<J> {
     pub fn stop(self) -> Option<J::Output> {
         match self.place {
             Place::Here(job) => Some(job.finish()),
-            Place::Thread(_) => None,
+            Place::Thread(_) | Place::Spent => None,
         }
     }
 
     fn take_finished(&mut self) -> Poll<J::Output> {
-        let (tx, rx) = mpsc::channel();
-        drop(tx);
-        match std::mem::replace(&mut self.place, Place::Thread(rx)) {
+        match std::mem::replace(&mut self.place, Place::Spent) {
             Place::Here(job) => Poll::Ready(job.finish()),
-            Place::Thread(_) => Poll::Lost,
+            Place::Thread(_) | Place::Spent => Poll::Lost,
         }
     }
 }

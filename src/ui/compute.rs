@@ -116,11 +116,6 @@ impl AnalysisJob {
         }
     }
 
-    /// Which request this job answers.
-    pub fn generation(&self) -> u64 {
-        self.generation
-    }
-
     /// Maps rows until `budget_secs` has passed: the whole map at once on all cores when
     /// the budget is unbounded, else four rows at a time (the web's in-frame path).
     fn map_rows(&mut self, budget_secs: f64) {
