@@ -188,13 +188,19 @@ fn main() {
             slice.clone(),
             512,
             512,
-            161,
         );
-        job.advance(f64::INFINITY);
+        while !job.advance(f64::INFINITY) {}
         black_box(job.finish());
     });
     println!(
-        "| 512² analysis after an edit (3 μ maps, H, Σ, nullclines, equilibria, conditions on 161²) | {:.1} ms | | |",
+        "| 512² analysis after an edit (3 μ maps, H, Σ, nullclines, equilibria) | {:.1} ms | | |",
+        t * 1e3
+    );
+    let t = best(5, || {
+        black_box(contraction_lab::core::analysis::check_conditions(&sys, 161));
+    });
+    println!(
+        "| conditions over C_d after an edit (161² grid and Σ points) | {:.1} ms | | |",
         t * 1e3
     );
     let t = best(5, || {

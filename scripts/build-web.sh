@@ -9,6 +9,6 @@ dir=$profile; [ "$profile" = dev ] && dir=debug
 rm -rf dist && mkdir -p dist
 wasm-bindgen --target web --no-typescript --out-dir dist --out-name contraction-lab \
   "target/wasm32-unknown-unknown/$dir/contraction-lab.wasm"
-cp web/index.html dist/
+cp web/index.html web/worker.js dist/
 ls -l dist
 echo "wasm size: $(stat -c %s dist/contraction-lab_bg.wasm) bytes"

@@ -128,6 +128,9 @@ mod native {
 }
 
 #[cfg(target_arch = "wasm32")]
+mod web_workers;
+
+#[cfg(target_arch = "wasm32")]
 fn main() {
     use eframe::wasm_bindgen::JsCast as _;
     eframe::WebLogger::init(log::LevelFilter::Warn).ok();
@@ -143,6 +146,7 @@ fn main() {
             log::error!("no canvas with id the_canvas_id");
             return;
         };
+        web_workers::start();
         let initial = web::scenario_from_url();
         let start = eframe::WebRunner::new()
             .start(
@@ -173,7 +177,9 @@ mod web {
     use contraction_lab::ui::{Platform, SaveRequest, decode_scenario, encode_scenario};
     use eframe::wasm_bindgen::JsCast as _;
 
-    /// No threads: jobs advance a few rows per frame. Links in the URL hash, files as downloads.
+    /// No threads: the analysis goes to the web workers ([`crate::web_workers`]) once they
+    /// have started, other jobs advance a slice per frame. Links in the URL hash, files as
+    /// downloads.
     pub struct WebPlatform;
 
     /// A panic anywhere shows its message over the canvas with a reload button (and in the
@@ -271,6 +277,17 @@ mod web {
     impl Platform for WebPlatform {
         fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
             false
+        }
+
+        fn workers(&self) -> usize {
+            crate::web_workers::workers()
+        }
+
+        fn post(
+            &self,
+            request: &contraction_lab::ui::remote::Request,
+        ) -> Option<Box<dyn contraction_lab::ui::remote::Reply>> {
+            crate::web_workers::post(request)
         }
 
         fn share(&self, scenario_toml: &str) -> Option<String> {

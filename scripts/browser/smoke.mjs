@@ -46,6 +46,59 @@ async function stats(page, png) {
   }, png.toString("base64"));
 }
 
+// Installed in every page before its scripts: records the longest gap between animation
+// frames (from the fourth frame after the app started: the first frames build the font
+// atlas and compile shaders), and every change of a data-* attribute on <body> with its
+// time since navigation (performance.now()), so that the test can time "navigation → first
+// heatmap" and "edit → updated heatmap" from what the panels publish.
+function recorder() {
+  const t = { maxGap: 0, frames: 0, log: [] };
+  window.__perf = t;
+  let last = null, afterStart = 0;
+  const tick = (now) => {
+    if (!document.getElementById("loading") && document.body) afterStart++;
+    if (afterStart > 3 && last !== null && now - last > t.maxGap) t.maxGap = now - last;
+    if (afterStart > 3) t.frames++;
+    last = now;
+    requestAnimationFrame(tick);
+  };
+  requestAnimationFrame(tick);
+  t.reset = () => { t.maxGap = 0; t.frames = 0; last = null; };
+  new MutationObserver((records) => {
+    for (const r of records) {
+      if (r.target === document.body && r.attributeName && r.attributeName.startsWith("data-")) {
+        t.log.push([performance.now(), r.attributeName.slice(5), document.body.getAttribute(r.attributeName)]);
+      }
+    }
+  }).observe(document.documentElement, { attributes: true, subtree: true });
+}
+
+// The longest frame may not pass this (ms); the issue's goal is 50 ms, the test fails at 100.
+const FRAME_LIMIT_MS = 100;
+const figures = {};
+function frameCheck(what, gap) {
+  figures[`longest frame: ${what} (ms)`] = Math.round(gap);
+  console.log(`${what}: longest frame ${gap.toFixed(0)} ms`);
+  if (gap > FRAME_LIMIT_MS) fail(`${what}: a frame took ${gap.toFixed(0)} ms (limit ${FRAME_LIMIT_MS} ms)`);
+}
+const perf = (page) => page.evaluate(() => ({ maxGap: window.__perf.maxGap, frames: window.__perf.frames, log: window.__perf.log }));
+const resetFrames = (page) => page.evaluate(() => window.__perf.reset());
+// The first time (ms since navigation) at or after `from` that data-KEY took a value `ok` accepts.
+function firstAt(log, key, ok, from = 0) {
+  const hit = log.find(([t, k, v]) => t >= from && k === key && ok(v));
+  return hit ? hit[0] : null;
+}
+// Waits until data-KEY has a value `ok` accepts after `from` and returns its time.
+async function waitFor(page, key, ok, from, what, timeout = 60000) {
+  const started = Date.now();
+  while (Date.now() - started < timeout) {
+    const t = firstAt((await perf(page)).log, key, ok, from);
+    if (t !== null) return t;
+    await sleep(50);
+  }
+  fail(`${what}: data-${key} never settled (${JSON.stringify(await page.evaluate(() => ({ ...document.body.dataset })))})`);
+}
+
 function differingFraction(a, b) {
   let diff = 0;
   for (let i = 0; i + 3 < Math.min(a.length, b.length); i += 4) {
@@ -64,7 +117,12 @@ try {
     args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
       "--disable-component-update", "--disable-sync"],
   });
-  const page = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+  const newPage = async (viewport = { width: 1400, height: 860 }) => {
+    const p = await browser.newPage({ viewport });
+    await p.addInitScript(recorder);
+    return p;
+  };
+  const page = await newPage();
   const logs = [];
   page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
   page.on("pageerror", (e) => logs.push(`pageerror: ${e}`));
@@ -73,12 +131,48 @@ try {
     .catch(() => fail("the app did not start: " + logs.join("\n")));
   await page.waitForFunction(() => document.title.includes("Example 1"), null, { timeout: 60000 })
     .catch(() => fail(`the default scenario did not show (title: ${logs.join("\n")})`));
-  await sleep(4000);
+  {
+    // Speed: navigation → first heatmap and → conditions of Example 1, its frames meanwhile.
+    const heatmap = await waitFor(page, "analysis", (v) => v.startsWith("2 states, Example 1"), 0, "Example 1");
+    const conditions = await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", 0, "Example 1");
+    figures["Example 1: navigation → first heatmap (ms)"] = Math.round(heatmap);
+    figures["Example 1: navigation → conditions (ms)"] = Math.round(conditions);
+    console.log(`Example 1: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
+    frameCheck("Example 1 loading and analysed", (await perf(page)).maxGap);
+  }
+  await sleep(3000);
   const shotA = await page.screenshot();
   writeFileSync(join(out, "browser-default.png"), shotA);
   const a = await stats(page, shotA);
   console.log(`default view: luminance sd ${a.sd.toFixed(1)}, ${a.colours} colours`);
   if (a.sd < 10 || a.colours < 50) fail(`the canvas looks blank (sd ${a.sd}, ${a.colours} colours)`);
+
+  // An edit of f (through the URL hash, which opens the edited scenario as the editor's
+  // adoption does, without the typing pause): adoption → updated heatmap, over three edits.
+  {
+    const ex1text = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
+    const times = [];
+    await resetFrames(page);
+    for (const k of [5, 7, 6]) {
+      const edited = ex1text.replace('"x2^2 - 6*x2"', `"x2^2 - ${k}*x2"`);
+      const before = (await perf(page)).log.length;
+      await page.evaluate((h) => { location.hash = h; }, "#scenario=" + encodeURIComponent(edited));
+      let adopted = null, drawn = null;
+      const started = Date.now();
+      while (Date.now() - started < 30000 && drawn === null) {
+        const log = (await perf(page)).log.slice(before);
+        adopted = firstAt(log, "system-generation", () => true);
+        if (adopted !== null) drawn = firstAt(log, "analysis", (v) => v.startsWith("2 states, Example 1"), adopted);
+        await sleep(30);
+      }
+      if (drawn === null) fail(`the edit f2 = x2^2 - ${k}*x2 never showed its heatmap`);
+      times.push(drawn - adopted);
+      await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
+    }
+    figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
+    console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
+    frameCheck("three edits of f", (await perf(page)).maxGap);
+  }
 
   // Interaction: focus the canvas and switch to the phase portrait (Alt+2).
   await page.mouse.click(700, 845);
@@ -125,6 +219,7 @@ try {
   // and nothing panics.
   const truth = () => page.evaluate(() => ({ ...document.body.dataset }));
   const presets = [["three_state", 3], ["example1", 2], ["three_state", 3], ["damped_pendulum", 2]];
+  await resetFrames(page);
   for (const [stem, n] of presets) {
     await page.evaluate((s) => { location.hash = "#preset=" + s; }, stem);
     const started = Date.now();
@@ -150,6 +245,9 @@ try {
     if (!settled) fail(`#preset=${stem}: the panels never showed the ${n}-state system (${JSON.stringify(await truth())})`);
     console.log(`#preset=${stem}: ${settled.analysis}; conditions ${settled.conditions}; pair ${settled.pair} (${Date.now() - started} ms)`);
   }
+  await page.waitForFunction(() => ["holds", "fails"].includes(document.body.dataset.conditions), null, { timeout: 60000 })
+    .catch(() => fail("the last preset's conditions were never checked"));
+  frameCheck("switching presets 3→2→3→2 states", (await perf(page)).maxGap);
   writeFileSync(join(out, "browser-presets.png"), await page.screenshot());
 
   // The design report (written by `contraction-lab report` before this test) opens from
@@ -168,9 +266,28 @@ try {
   console.log(`design report: ${imgs.length} figures drawn offline (${imgs.map((i) => i.w).join(", ")} px wide)`);
   await rp.close();
 
+  // A 3-state, 2-norm system with the automatic H on C_d = [-3, 3]³ through a shared link:
+  // navigation → first heatmap and → conditions, and its frames meanwhile.
+  {
+    const three = readFileSync(resolve(dist, "../assets/scenarios/three_state.toml"), "utf8")
+      .replace('norm = "inf"', 'norm = "2"')
+      .replace(/x1 = \[[^\]]*\]\nx2 = \[[^\]]*\]\nx3 = \[[^\]]*\]/, "x1 = [-3.0, 3.0]\nx2 = [-3.0, 3.0]\nx3 = [-3.0, 3.0]");
+    if (!three.includes('norm = "2"') || !three.includes("x3 = [-3.0, 3.0]")) fail("could not make the 3-state 2-norm link");
+    const p3 = await newPage();
+    await p3.goto(base + "#scenario=" + encodeURIComponent(three), { waitUntil: "load" });
+    const heatmap = await waitFor(p3, "analysis", (v) => v.startsWith("3 states"), 0, "the 3-state link");
+    const conditions = await waitFor(p3, "conditions", (v) => v === "holds" || v === "fails", 0, "the 3-state link");
+    figures["3-state 2-norm link: navigation → first heatmap (ms)"] = Math.round(heatmap);
+    figures["3-state 2-norm link: navigation → conditions (ms)"] = Math.round(conditions);
+    console.log(`3-state 2-norm link: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
+    frameCheck("the 3-state link loading and analysed", (await perf(p3)).maxGap);
+    writeFileSync(join(out, "browser-three-state-2norm.png"), await p3.screenshot());
+    await p3.close();
+  }
+
   // A shared link opens its scenario.
   const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");
-  const page2 = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+  const page2 = await newPage();
   await page2.goto(base + "#scenario=" + encodeURIComponent(toml), { waitUntil: "load" });
   await page2.waitForFunction(() => document.title.includes("Van der Pol"), null, { timeout: 90000 })
     .catch(() => fail("the shared link did not open its scenario"));
@@ -186,7 +303,7 @@ try {
   // a counterexample. Outcomes are published as data-* attributes on <body>.
   const ex1 = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
   const design = async (uPlus, key, name) => {
-    const p = await browser.newPage({ viewport: { width: 1400, height: 860 } });
+    const p = await newPage();
     const plogs = [];
     p.on("pageerror", (e) => plogs.push(`pageerror: ${e}`));
     const text = ex1.replace('u_plus = ["-10*x2"]', `u_plus = ["${uPlus}"]`);
@@ -195,10 +312,12 @@ try {
       .catch(() => fail(`${name}: the scenario did not open`));
     await sleep(2000);
     await p.mouse.click(700, 845);
+    await resetFrames(p);
     await p.keyboard.press(key);
     await p.waitForFunction(() => ["certified", "counterexample", "undecided"].includes(document.body.dataset.certificate),
       null, { timeout: 90000 })
       .catch(async () => fail(`${name}: no certificate (synthesis: ${await p.evaluate(() => document.body.dataset.synthesis)}) ${plogs.join("\n")}`));
+    frameCheck(name, (await perf(p)).maxGap);
     await sleep(1500);
     const shot = await p.screenshot();
     writeFileSync(join(out, `browser-${name}.png`), shot);
@@ -213,6 +332,8 @@ try {
   const weak = await design("-5*x2", "Alt+KeyC", "certify-weak-gain");
   console.log(`Alt+C on u+ = -5*x2: ${weak.certificate}`);
   if (weak.certificate !== "counterexample") fail(`u+ = -5*x2 should have a counterexample, got ${weak.certificate}`);
+  writeFileSync(join(out, "browser-figures.json"), JSON.stringify(figures, null, 2) + "\n");
+  console.log(`figures: ${JSON.stringify(figures)}`);
   console.log("browser smoke test passed");
 } finally {
   if (browser) await browser.close();

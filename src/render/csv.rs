@@ -32,7 +32,11 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
             .pair()
             .map_or(String::new(), crate::ui::pairs::trajectory_csv),
         View::Decay => pg.model.pair().map_or(String::new(), decay_csv),
-        View::Conditions => conditions_csv(&an.conditions),
+        View::Conditions => pg
+            .model
+            .conditions
+            .as_ref()
+            .map_or(String::new(), |c| conditions_csv(&c.report)),
     }
 }
 

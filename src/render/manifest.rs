@@ -47,14 +47,18 @@ impl Manifest {
         opts: &RenderOptions,
     ) -> Result<Self, RenderError> {
         let sys = pg.model.system.as_ref().ok_or(RenderError::NotAnalysed)?;
-        let an = pg.model.analysis.as_ref().ok_or(RenderError::NotAnalysed)?;
+        let checked = pg
+            .model
+            .conditions
+            .as_ref()
+            .ok_or(RenderError::NotAnalysed)?;
         files.push(MANIFEST.into());
         let px = |points: u32| (points as f32 * opts.scale).round() as u32;
         Ok(Self {
             scenario: sc.name.clone(),
             norm: sys.norm.kind.as_str().into(),
             c_bar: sys.c_bar,
-            conditions: an.conditions.clone(),
+            conditions: checked.report.clone(),
             files,
             backend: h.backend.clone(),
             adapter: h.adapter_name.clone(),

@@ -4,14 +4,14 @@
 
 use std::sync::Arc;
 
-use super::background::{Background, Once};
-use super::compute::{GrowJob, SynthesisRun};
+use super::background::Background;
+use super::compute::{GrowJob, SynthesisJob};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
 use super::views::{editor, heatmap, pairs};
 use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
-use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions, synthesize};
+use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
 use crate::core::verify::certify::{Certificate, Certifier, CertifyOptions, Verdict};
@@ -236,11 +236,11 @@ impl Playground {
             certify: None,
             ..Default::default()
         };
-        let run: SynthesisRun = Box::new(move || synthesize(&sc, &opts).map_err(|e| e.to_string()));
         let tag = self.model.system_generation;
-        self.model.design.synthesis_job = Some(Background::spawn(Once::new(run), tag, platform));
-        // A synchronous platform has already answered, and without threads (web) the LP
-        // runs in this frame; a thread answers later.
+        let job = SynthesisJob::new(sc, opts);
+        self.model.design.synthesis_job = Some(Background::spawn_remote(job, tag, platform));
+        // A synchronous platform has already answered, and without threads or workers the
+        // LP runs in this frame; a thread or a worker answers later.
         self.poll_design(platform);
     }
 

@@ -5,16 +5,23 @@
 //! done, [`Job::finish`] turns it into its result. A [`Background`] runs a job on a worker
 //! thread where the platform has threads ([`Background::spawn`]) and otherwise, or when the
 //! job must stay at hand (the certifier can be stopped for a partial answer), advances it a
-//! slice per frame on the UI thread ([`Background::in_frames`]). Either way the UI polls it
-//! once per frame with [`Background::poll`].
+//! slice per frame on the UI thread ([`Background::in_frames`]). A job whose parts another
+//! instance of the program can compute ([`Remote`]: the web build's workers) is sent there
+//! by [`Background::spawn_remote`]; when every answer is in, or a worker fails, it goes on
+//! here. Either way the UI polls it once per frame with [`Background::poll`].
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 
 use super::platform::Platform;
+use super::remote::{Remote, RemoteError, Reply};
 
 /// The UI thread's share of a frame for in-frame work (s).
 pub const FRAME_BUDGET_SECS: f64 = 0.008;
+
+/// How long a worker thread advances a job before it looks whether the job was dropped (s).
+const THREAD_SLICE_SECS: f64 = 0.05;
 
 /// A resumable computation.
 pub trait Job: Send + 'static {
@@ -29,38 +36,6 @@ pub trait Job: Send + 'static {
     /// Fraction done in [0, 1], where the job knows it.
     fn progress(&self) -> Option<f32> {
         None
-    }
-}
-
-/// A closure run to completion as a job (the synthesis: one LP or cone program chain).
-pub struct Once<T, F: FnOnce() -> T> {
-    run: Option<F>,
-    out: Option<T>,
-}
-
-impl<T, F: FnOnce() -> T> Once<T, F> {
-    /// The job that calls `run`.
-    pub fn new(run: F) -> Self {
-        Self {
-            run: Some(run),
-            out: None,
-        }
-    }
-}
-
-impl<T: Send + 'static, F: FnOnce() -> T + Send + 'static> Job for Once<T, F> {
-    type Output = T;
-
-    fn advance(&mut self, _budget_secs: f64) -> bool {
-        if let Some(run) = self.run.take() {
-            self.out = Some(run());
-        }
-        true
-    }
-
-    fn finish(mut self) -> T {
-        self.advance(f64::INFINITY);
-        self.out.expect("advance stores the output")
     }
 }
 
@@ -85,10 +60,64 @@ pub struct Background<J: Job> {
 enum Place<J: Job> {
     /// Advanced here, a slice per frame.
     Here(J),
-    /// On a worker thread; the answer arrives through the channel.
-    Thread(mpsc::Receiver<J::Output>),
+    /// On a worker thread; the answer arrives through the channel. Dropping the flag's
+    /// owner ([`Cancel`]) tells the worker to stop at its next slice.
+    Thread {
+        /// Where the answer arrives.
+        answer: mpsc::Receiver<J::Output>,
+        /// Held for its drop.
+        _cancel: Cancel,
+    },
+    /// In parts on workers (web); once every answer is in, the job goes on here.
+    Remote(Parts<J>),
     /// Its result has been taken.
     Spent,
+}
+
+/// A job whose parts workers compute, with the answers on their way.
+struct Parts<J: Job> {
+    job: J,
+    replies: Vec<Option<Box<dyn Reply>>>,
+    absorb: fn(&mut J, usize, &[u8]) -> Result<(), RemoteError>,
+}
+
+/// Where a job with parts on workers stands.
+enum Collected {
+    /// Some answers are still on their way.
+    Waiting,
+    /// Every answer is in.
+    All,
+    /// A worker failed or answered nonsense: the job goes on here.
+    Failed(RemoteError),
+}
+
+impl<J: Job> Parts<J> {
+    /// Takes in the answers that have arrived.
+    fn collect(&mut self) -> Collected {
+        for (part, slot) in self.replies.iter_mut().enumerate() {
+            let Some(reply) = slot else { continue };
+            match reply.take() {
+                None => {}
+                Some(Ok(bytes)) => {
+                    *slot = None;
+                    if let Err(e) = (self.absorb)(&mut self.job, part, &bytes) {
+                        return Collected::Failed(e);
+                    }
+                }
+                Some(Err(e)) => return Collected::Failed(RemoteError::Worker(e)),
+            }
+        }
+        if self.replies.iter().all(Option::is_none) {
+            Collected::All
+        } else {
+            Collected::Waiting
+        }
+    }
+
+    fn progress(&self) -> f32 {
+        let done = self.replies.iter().filter(|r| r.is_none()).count();
+        done as f32 / self.replies.len().max(1) as f32
+    }
 }
 
 impl<J: Job> Background<J> {
@@ -100,9 +129,15 @@ impl<J: Job> Background<J> {
         let slot = Arc::new(Mutex::new(Some(job)));
         let (tx, rx) = mpsc::channel();
         let worker = Arc::clone(&slot);
+        let cancel = Cancel::default();
+        let cancelled = Arc::clone(&cancel.0);
         let spawned = platform.spawn(Box::new(move || {
             if let Some(mut job) = worker.lock().ok().and_then(|mut s| s.take()) {
-                while !job.advance(f64::INFINITY) {}
+                while !job.advance(THREAD_SLICE_SECS) {
+                    if cancelled.load(Ordering::Relaxed) {
+                        return;
+                    }
+                }
                 let _ = tx.send(job.finish());
             }
         }));
@@ -113,9 +148,40 @@ impl<J: Job> Background<J> {
         };
         let place = match here {
             Some(job) => Place::Here(job),
-            None => Place::Thread(rx),
+            None => Place::Thread {
+                answer: rx,
+                _cancel: cancel,
+            },
         };
         Self { tag, place }
+    }
+
+    /// Sends the job's parts to the platform's workers where it has any (web), else as
+    /// [`spawn`](Self::spawn). A worker that fails hands the job back to this thread.
+    pub fn spawn_remote(mut job: J, tag: u64, platform: &dyn Platform) -> Self
+    where
+        J: Remote,
+    {
+        let workers = platform.workers();
+        if workers == 0 {
+            return Self::spawn(job, tag, platform);
+        }
+        let requests = job.requests(workers);
+        let replies: Option<Vec<_>> = requests
+            .iter()
+            .map(|r| platform.post(r).map(Some))
+            .collect();
+        match replies {
+            Some(replies) if !replies.is_empty() => Self {
+                tag,
+                place: Place::Remote(Parts {
+                    job,
+                    replies,
+                    absorb: <J as Remote>::absorb,
+                }),
+            },
+            _ => Self::spawn(job, tag, platform),
+        }
     }
 
     /// Advances the job a slice per frame on this thread.
@@ -135,13 +201,17 @@ impl<J: Job> Background<J> {
     pub fn job(&self) -> Option<&J> {
         match &self.place {
             Place::Here(job) => Some(job),
-            Place::Thread(_) | Place::Spent => None,
+            Place::Thread { .. } | Place::Remote(_) | Place::Spent => None,
         }
     }
 
-    /// Fraction done, for a job on this thread that knows it.
+    /// Fraction done, for a job on this thread that knows it (on workers: the share of
+    /// parts answered).
     pub fn progress(&self) -> Option<f32> {
-        self.job().and_then(Job::progress)
+        match &self.place {
+            Place::Remote(parts) => Some(parts.progress()),
+            _ => self.job().and_then(Job::progress),
+        }
     }
 
     /// Advances an in-frame job by `budget_secs` or looks for a worker's answer. After
@@ -155,12 +225,31 @@ impl<J: Job> Background<J> {
                     Poll::Pending
                 }
             }
-            Place::Thread(rx) => match rx.try_recv() {
+            Place::Thread { answer, .. } => match answer.try_recv() {
                 Ok(out) => Poll::Ready(out),
                 Err(mpsc::TryRecvError::Empty) => Poll::Pending,
                 Err(mpsc::TryRecvError::Disconnected) => Poll::Lost,
             },
+            Place::Remote(parts) => match parts.collect() {
+                Collected::Waiting => Poll::Pending,
+                Collected::All => {
+                    self.bring_home();
+                    self.poll(budget_secs)
+                }
+                Collected::Failed(e) => {
+                    log::warn!("{e}; going on without workers");
+                    self.bring_home();
+                    Poll::Pending
+                }
+            },
             Place::Spent => Poll::Lost,
+        }
+    }
+
+    /// A job whose parts were on workers goes on here.
+    fn bring_home(&mut self) {
+        if let Place::Remote(parts) = std::mem::replace(&mut self.place, Place::Spent) {
+            self.place = Place::Here(parts.job);
         }
     }
 
@@ -169,15 +258,27 @@ impl<J: Job> Background<J> {
     pub fn stop(self) -> Option<J::Output> {
         match self.place {
             Place::Here(job) => Some(job.finish()),
-            Place::Thread(_) | Place::Spent => None,
+            Place::Remote(parts) => Some(parts.job.finish()),
+            Place::Thread { .. } | Place::Spent => None,
         }
     }
 
     fn take_finished(&mut self) -> Poll<J::Output> {
         match std::mem::replace(&mut self.place, Place::Spent) {
             Place::Here(job) => Poll::Ready(job.finish()),
-            Place::Thread(_) | Place::Spent => Poll::Lost,
+            Place::Thread { .. } | Place::Remote(_) | Place::Spent => Poll::Lost,
         }
+    }
+}
+
+/// The stop flag of a job on a worker thread, raised when the [`Background`] that owns it
+/// is dropped (a result nobody will read is not worth computing).
+#[derive(Default)]
+struct Cancel(Arc<AtomicBool>);
+
+impl Drop for Cancel {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
     }
 }
 
@@ -237,6 +338,53 @@ mod tests {
             "it ran on the 'worker'"
         );
         assert_eq!(poll_slot(&mut slot, 0.0), Some(5));
+    }
+
+    /// Runs jobs on real threads.
+    struct Threads;
+
+    impl Platform for Threads {
+        fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+            std::thread::spawn(job);
+            true
+        }
+    }
+
+    /// Never done; counts its slices where the test can see them.
+    struct Endless(Arc<std::sync::atomic::AtomicUsize>);
+
+    impl Job for Endless {
+        type Output = ();
+        fn advance(&mut self, budget_secs: f64) -> bool {
+            std::thread::sleep(std::time::Duration::from_secs_f64(budget_secs.min(0.001)));
+            self.0.fetch_add(1, Ordering::Relaxed);
+            false
+        }
+        fn finish(self) {}
+    }
+
+    #[test]
+    fn dropping_a_background_stops_its_worker_thread() {
+        let slices = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let bg = Background::spawn(Endless(Arc::clone(&slices)), 0, &Threads);
+        let wait_for_slices = |more: usize| {
+            let from = slices.load(Ordering::Relaxed);
+            let start = std::time::Instant::now();
+            while slices.load(Ordering::Relaxed) < from + more {
+                assert!(
+                    start.elapsed().as_secs() < 10,
+                    "the worker does not advance"
+                );
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        };
+        wait_for_slices(3);
+        drop(bg);
+        // At most the slice in progress finishes after the drop.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let after = slices.load(Ordering::Relaxed);
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        assert_eq!(slices.load(Ordering::Relaxed), after, "the worker stopped");
     }
 
     #[test]

@@ -1,23 +1,28 @@
 //! The background jobs ([`Job`]s for a [`Background`](super::background::Background)): the
 //! analysis of the system on screen (μ maps row by row, then H, Σ, nullclines, equilibria
 //! and the conditions) as [`AnalysisJob`], and the design assistant's — the certifier, the
-//! largest-box search ([`GrowJob`]) and the synthesis ([`SynthesisRun`]). Each runs on a
-//! worker thread natively or in slices per frame on the web, with the same code.
+//! largest-box search ([`GrowJob`]) and the synthesis ([`SynthesisJob`]). Each runs on a
+//! worker thread natively; on the web the analysis, the conditions and the synthesis go to
+//! web workers ([`Remote`]) and everything else runs in slices per frame, with the same code.
 
 use std::sync::Arc;
 
 use super::background::Job;
-use crate::core::design::synthesis::Synthesis;
+use super::remote::{self, Remote, RemoteError, Request};
+use crate::core::design::synthesis::{Synthesis, SynthesisOptions, synthesize};
+use crate::core::model::scenario::Scenario;
 use crate::core::verify::certify::{Certificate, Certifier};
 use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
-use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
+use crate::core::analysis::{self, ConditionsCheck, ConditionsReport, Grid, Slice};
 use crate::core::model::system::{Evaluator, Field, Loop, System};
+use rayon::prelude::*;
 
 /// An equilibrium in the plotted plane with the eigenvalues (re, im) of its Jacobian.
 pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
 
-/// Everything the views draw that is expensive to compute.
+/// Everything the plane views draw that is expensive to compute (the conditions over the
+/// whole C_d are a job of their own, [`ConditionsJob`]: they do not change with the window).
 #[derive(Debug, Clone)]
 pub struct Analysis {
     /// Request counter this answers.
@@ -43,12 +48,19 @@ pub struct Analysis {
     pub nullclines: [Vec<Vec<[f64; 2]>>; 2],
     /// Equilibria of the closed loop in the slice, with Jacobian eigenvalues (re, im).
     pub equilibria: Vec<Equilibrium>,
-    /// The three conditions over C_d.
-    pub conditions: ConditionsReport,
     /// Fraction of the window in S+.
     pub fraction_s_plus: f64,
     /// Compute time of the maps (s).
     pub map_secs: f64,
+}
+
+/// The three conditions of Theorem 3 over C_d, for the system they were checked for.
+#[derive(Debug, Clone)]
+pub struct Checked {
+    /// The system checked.
+    pub system: Arc<System>,
+    /// The check's report.
+    pub report: ConditionsReport,
 }
 
 /// What a plot's bounds are relative to: the plotted axes and C_d's ranges on them. When
@@ -75,92 +87,183 @@ impl PlotFrame {
     }
 }
 
-/// A step-wise analysis job.
+/// The analysis of a window as a job in stages, each resumable or a few milliseconds
+/// long: the μ maps (and a typed H) row by row, then Σ and its classes, the nullclines row
+/// by row, the equilibria.
 pub struct AnalysisJob {
     sys: Arc<System>,
     generation: u64,
     slice: Slice,
     nx: usize,
     ny: usize,
-    conditions_grid: usize,
     row: usize,
     open: Vec<f64>,
     plus: Vec<f64>,
     minus: Vec<f64>,
+    /// A typed H, row by row (the automatic H is μ + c̄ of the open loop).
+    h: Vec<f64>,
+    plane: Option<Plane>,
+    nullclines: Option<Nullclines>,
+    equilibria: Option<Vec<Equilibrium>>,
     map_secs: f64,
+    /// The bands of rows sent to workers, and when.
+    bands: Vec<[usize; 2]>,
+    bands_left: usize,
+    sent: Option<web_time::Instant>,
+}
+
+/// What the finished maps give: H, Σ and its classes, the S⁺ fraction.
+struct Plane {
+    h: Grid,
+    sigma: Vec<Vec<[f64; 2]>>,
+    sigma_kind: Vec<Vec<SigmaKind>>,
+    fraction_s_plus: f64,
+}
+
+/// The nullclines' grid of the two plotted closed-loop components, row by row.
+struct Nullclines {
+    nx: usize,
+    ny: usize,
+    row: usize,
+    comp: [Vec<f64>; 2],
+    lines: Option<[Vec<Vec<[f64; 2]>>; 2]>,
+}
+
+/// Rows per step: a frame's share on the web's single thread, enough for every core on
+/// a worker thread (whose slices are long).
+fn rows_per_step(budget_secs: f64) -> usize {
+    if budget_secs >= 0.02 {
+        8 * rayon::current_num_threads()
+    } else {
+        4
+    }
 }
 
 impl AnalysisJob {
     /// A job for a system over a slice at nx×ny.
-    pub fn new(
-        sys: Arc<System>,
-        generation: u64,
-        slice: Slice,
-        nx: usize,
-        ny: usize,
-        conditions_grid: usize,
-    ) -> Self {
+    pub fn new(sys: Arc<System>, generation: u64, slice: Slice, nx: usize, ny: usize) -> Self {
         let len = nx * ny;
+        let h = if sys.auto_switching() {
+            Vec::new()
+        } else {
+            vec![0.0; len]
+        };
         Self {
             sys,
             generation,
             slice,
             nx,
             ny,
-            conditions_grid,
             row: 0,
             open: vec![0.0; len],
             plus: vec![0.0; len],
             minus: vec![0.0; len],
+            h,
+            plane: None,
+            nullclines: None,
+            equilibria: None,
             map_secs: 0.0,
+            bands: Vec::new(),
+            bands_left: 0,
+            sent: None,
         }
     }
 
-    /// Maps rows until `budget_secs` has passed: the whole map at once on all cores when
-    /// the budget is unbounded, else four rows at a time (the web's in-frame path).
+    /// Maps a block of rows (in parallel where there are cores).
     fn map_rows(&mut self, budget_secs: f64) {
         let start = web_time::Instant::now();
-        let sys = Arc::clone(&self.sys);
         let (nx, ny) = (self.nx, self.ny);
+        let end = (self.row + rows_per_step(budget_secs)).min(ny);
+        let span = self.row * nx..end * nx;
+        let (sys, slice, first) = (self.sys.as_ref(), &self.slice, self.row);
+        let typed_h = !self.h.is_empty();
         let loops = [Loop::Open, Loop::Plus, Loop::Minus];
-        if budget_secs.is_infinite() && self.row == 0 {
-            let [open, plus, minus] =
-                loops.map(|l| analysis::mu_map(&sys, l, &self.slice, nx, ny).values);
-            (self.open, self.plus, self.minus) = (open, plus, minus);
-            self.row = ny;
+        let outs = [&mut self.open, &mut self.plus, &mut self.minus];
+        for (l, out) in loops.into_iter().zip(outs) {
+            out[span.clone()]
+                .par_chunks_mut(nx.max(1))
+                .enumerate()
+                .for_each_init(
+                    || sys.jacobian_program(l).scratch(),
+                    |scratch, (k, row)| {
+                        analysis::mu_row(sys, l, slice, nx, ny, first + k, scratch, row);
+                    },
+                );
         }
-        let mut scratch = loops.map(|l| sys.jacobian_program(l).scratch());
-        while self.row < ny {
-            for _ in 0..4 {
-                if self.row >= ny {
-                    break;
-                }
-                let r = self.row;
-                let span = r * nx..(r + 1) * nx;
-                let outs = [&mut self.open, &mut self.plus, &mut self.minus];
-                for ((l, s), out) in loops.iter().zip(&mut scratch).zip(outs) {
-                    let row = &mut out[span.clone()];
-                    analysis::mu_row(&sys, *l, &self.slice, nx, ny, r, s, row);
-                }
-                self.row += 1;
-            }
-            if start.elapsed().as_secs_f64() > budget_secs {
-                break;
-            }
+        if typed_h {
+            self.h[span]
+                .par_chunks_mut(nx.max(1))
+                .enumerate()
+                .for_each(|(k, row)| analysis::h_row(sys, slice, nx, ny, first + k, row));
         }
+        self.row = end;
         self.map_secs += start.elapsed().as_secs_f64();
+    }
+
+    fn grid(&self, values: Vec<f64>) -> Grid {
+        Grid {
+            nx: self.nx,
+            ny: self.ny,
+            values,
+            slice: self.slice.clone(),
+        }
+    }
+
+    /// H, Σ and its classes from the finished maps.
+    fn plane(&self) -> Plane {
+        let sys = self.sys.as_ref();
+        let h = if self.h.is_empty() {
+            let mut values = self.open.clone();
+            for v in &mut values {
+                *v += sys.c_bar;
+            }
+            self.grid(values)
+        } else {
+            self.grid(self.h.clone())
+        };
+        let sigma = analysis::sigma_polylines(&h);
+        let sigma_kind = classify_sigma(sys, &self.slice, &sigma);
+        let fraction_s_plus = analysis::fractions(&h).s_plus;
+        Plane {
+            h,
+            sigma,
+            sigma_kind,
+            fraction_s_plus,
+        }
+    }
+
+    /// One step of the next unfinished stage; true when all are done.
+    fn step(&mut self, budget_secs: f64) -> bool {
+        if self.row < self.ny {
+            self.map_rows(budget_secs);
+        } else if self.plane.is_none() {
+            self.plane = Some(self.plane());
+        } else if self.nullclines.as_ref().is_none_or(|n| n.lines.is_none()) {
+            let (sys, slice) = (self.sys.as_ref(), &self.slice);
+            let (nx, ny) = (self.nx, self.ny);
+            self.nullclines
+                .get_or_insert_with(|| Nullclines::new(nx, ny))
+                .step(sys, slice, rows_per_step(budget_secs));
+        } else if self.equilibria.is_none() {
+            self.equilibria = Some(equilibria(&self.sys, &self.slice));
+        }
+        self.equilibria.is_some()
     }
 }
 
 impl Job for AnalysisJob {
     type Output = Analysis;
 
-    /// The map is the part done in slices; Σ, the nullclines, the equilibria and the
-    /// conditions follow in [`finish`](Job::finish).
     fn advance(&mut self, budget_secs: f64) -> bool {
         let start = web_time::Instant::now();
-        self.map_rows(budget_secs);
-        self.row >= self.ny && start.elapsed().as_secs_f64() <= budget_secs
+        loop {
+            if self.step(budget_secs) {
+                return true;
+            }
+            if start.elapsed().as_secs_f64() > budget_secs {
+                return false;
+            }
+        }
     }
 
     fn progress(&self) -> Option<f32> {
@@ -168,43 +271,206 @@ impl Job for AnalysisJob {
     }
 
     fn finish(mut self) -> Analysis {
-        if self.row < self.ny {
-            self.map_rows(f64::INFINITY);
-        }
-        let sys = self.sys.as_ref();
-        let (nx, ny) = (self.nx, self.ny);
-        let grid = |values: Vec<f64>| Grid {
-            nx,
-            ny,
-            values,
-            slice: self.slice.clone(),
-        };
-        let mu_open = grid(std::mem::take(&mut self.open));
-        let mu_plus = grid(std::mem::take(&mut self.plus));
-        let mu_minus = grid(std::mem::take(&mut self.minus));
-        let h = h_grid(sys, &mu_open);
-        let sigma = analysis::sigma_polylines(&h);
-        let sigma_kind = classify_sigma(sys, &self.slice, &sigma);
-        let fraction_s_plus = analysis::fractions(&h).s_plus;
-        let nullclines = nullclines(sys, &self.slice, &h);
-        let equilibria = equilibria(sys, &self.slice);
-        let conditions = analysis::check_conditions(sys, self.conditions_grid);
+        while !self.advance(f64::INFINITY) {}
+        let plane = self.plane.take().expect("advance made the plane");
+        let nullclines = self
+            .nullclines
+            .take()
+            .and_then(|n| n.lines)
+            .expect("advance traced the nullclines");
+        let open = std::mem::take(&mut self.open);
+        let plus = std::mem::take(&mut self.plus);
+        let minus = std::mem::take(&mut self.minus);
         Analysis {
             generation: self.generation,
             system: Arc::clone(&self.sys),
             slice: self.slice.clone(),
-            mu_open,
-            mu_plus,
-            mu_minus,
-            h,
-            sigma,
-            sigma_kind,
+            mu_open: self.grid(open),
+            mu_plus: self.grid(plus),
+            mu_minus: self.grid(minus),
+            h: plane.h,
+            sigma: plane.sigma,
+            sigma_kind: plane.sigma_kind,
             nullclines,
-            equilibria,
-            conditions,
-            fraction_s_plus,
+            equilibria: self.equilibria.take().unwrap_or_default(),
+            fraction_s_plus: plane.fraction_s_plus,
             map_secs: self.map_secs,
         }
+    }
+}
+
+/// The maps in bands of rows, one per worker; Σ, the nullclines and the equilibria follow
+/// here once every band is in (a few frames).
+impl Remote for AnalysisJob {
+    fn requests(&mut self, workers: usize) -> Vec<Request> {
+        if self.row > 0 {
+            return Vec::new();
+        }
+        self.bands = remote::bands(self.ny, workers);
+        self.bands_left = self.bands.len();
+        self.sent = Some(web_time::Instant::now());
+        self.bands
+            .iter()
+            .map(|&rows| Request::MapRows {
+                scenario: self.sys.scenario.clone(),
+                slice: self.slice.clone(),
+                nx: self.nx,
+                ny: self.ny,
+                rows,
+            })
+            .collect()
+    }
+
+    fn absorb(&mut self, part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        let [first, end] = *self
+            .bands
+            .get(part)
+            .ok_or_else(|| RemoteError::Malformed(format!("no band {part}")))?;
+        let len = (end - first) * self.nx;
+        let typed_h = !self.h.is_empty();
+        let maps = if typed_h { 4 } else { 3 };
+        let values = remote::f64s(reply, len * maps).ok_or_else(|| {
+            RemoteError::Malformed(format!(
+                "{} bytes for {maps} maps of {len} points",
+                reply.len()
+            ))
+        })?;
+        let span = first * self.nx..end * self.nx;
+        let outs = [&mut self.open, &mut self.plus, &mut self.minus, &mut self.h];
+        for (out, band) in outs.into_iter().zip(values.chunks_exact(len.max(1))) {
+            out[span.clone()].copy_from_slice(band);
+        }
+        self.bands_left -= 1;
+        if self.bands_left == 0 {
+            self.row = self.ny;
+            self.map_secs = self.sent.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        }
+        Ok(())
+    }
+}
+
+impl Nullclines {
+    /// At most 160×160 points (the lines need no more than the eye sees).
+    fn new(nx: usize, ny: usize) -> Self {
+        let (nx, ny) = (nx.min(160), ny.min(160));
+        Self {
+            nx,
+            ny,
+            row: 0,
+            comp: [vec![0.0; nx * ny], vec![0.0; nx * ny]],
+            lines: None,
+        }
+    }
+
+    /// Samples up to `rows` rows, or traces the lines once all are sampled.
+    fn step(&mut self, sys: &System, slice: &Slice, rows: usize) {
+        let (nx, ny) = (self.nx, self.ny);
+        if self.row >= ny {
+            let [c0, c1] = std::mem::take(&mut self.comp);
+            let g = |values| Grid {
+                nx,
+                ny,
+                values,
+                slice: slice.clone(),
+            };
+            self.lines = Some([
+                analysis::sigma_polylines(&g(c0)),
+                analysis::sigma_polylines(&g(c1)),
+            ]);
+            return;
+        }
+        let mut ev = sys.evaluator();
+        let n = sys.n;
+        let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
+        let end = (self.row + rows).min(ny);
+        for iy in self.row..end {
+            for ix in 0..nx {
+                let x = slice.state_at(ix, iy, nx, ny);
+                closed_field(&mut ev, &x, &mut dx, &mut u);
+                self.comp[0][iy * nx + ix] = dx[slice.ax];
+                self.comp[1][iy * nx + ix] = dx[slice.ay];
+            }
+        }
+        self.row = end;
+    }
+}
+
+/// The conditions of Theorem 3 over C_d for one system, resumable
+/// ([`ConditionsCheck`] in chunks).
+pub struct ConditionsJob {
+    sys: Arc<System>,
+    grid: usize,
+    check: ConditionsCheck,
+    /// A worker's report.
+    answered: Option<ConditionsReport>,
+}
+
+impl ConditionsJob {
+    /// The check of `sys` on a grid of at most ~2e5 points (161² in 2-D, 58³ in 3-D, 21⁴
+    /// in 4-D), so that it stays interactive.
+    pub fn new(sys: Arc<System>) -> Self {
+        let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
+        let check = ConditionsCheck::new(&sys, grid);
+        Self {
+            sys,
+            grid,
+            check,
+            answered: None,
+        }
+    }
+}
+
+impl Job for ConditionsJob {
+    type Output = Checked;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        if self.answered.is_some() {
+            return true;
+        }
+        let start = web_time::Instant::now();
+        let chunks = if budget_secs >= 0.02 {
+            2 * rayon::current_num_threads()
+        } else {
+            1
+        };
+        loop {
+            if self.check.advance(&self.sys, chunks) {
+                return true;
+            }
+            if start.elapsed().as_secs_f64() > budget_secs {
+                return false;
+            }
+        }
+    }
+
+    fn progress(&self) -> Option<f32> {
+        Some(self.check.progress())
+    }
+
+    fn finish(self) -> Checked {
+        let report = match self.answered {
+            Some(report) => report,
+            None => self.check.finish(&self.sys),
+        };
+        Checked {
+            report,
+            system: self.sys,
+        }
+    }
+}
+
+/// The whole check on one worker.
+impl Remote for ConditionsJob {
+    fn requests(&mut self, _workers: usize) -> Vec<Request> {
+        vec![Request::Conditions {
+            scenario: self.sys.scenario.clone(),
+            grid: self.grid,
+        }]
+    }
+
+    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        self.answered = Some(remote::conditions_report(reply)?);
+        Ok(())
     }
 }
 
@@ -301,33 +567,6 @@ pub fn closed_field(
     ev.field(if h > 0.0 { Field::Plus } else { Field::Minus }, x, dx, u);
 }
 
-fn nullclines(sys: &System, slice: &Slice, h: &Grid) -> [Vec<Vec<[f64; 2]>>; 2] {
-    let (nx, ny) = (h.nx.min(160), h.ny.min(160));
-    let mut ev = sys.evaluator();
-    let n = sys.n;
-    let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
-    let mut comp = [vec![0.0; nx * ny], vec![0.0; nx * ny]];
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let x = slice.state_at(ix, iy, nx, ny);
-            closed_field(&mut ev, &x, &mut dx, &mut u);
-            comp[0][iy * nx + ix] = dx[slice.ax];
-            comp[1][iy * nx + ix] = dx[slice.ay];
-        }
-    }
-    let [c0, c1] = comp;
-    let g = |values| Grid {
-        nx,
-        ny,
-        values,
-        slice: slice.clone(),
-    };
-    [
-        analysis::sigma_polylines(&g(c0)),
-        analysis::sigma_polylines(&g(c1)),
-    ]
-}
-
 /// Equilibria of the closed loop in the plotted plane, by Newton from a grid of seeds.
 fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
     let n = sys.n;
@@ -391,8 +630,57 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
     found
 }
 
-/// The synthesis as a closure for [`Once`](super::background::Once).
-pub type SynthesisRun = Box<dyn FnOnce() -> Result<Synthesis, String> + Send>;
+/// The synthesis as a job: one LP (or cone program) chain, not resumable, so it runs at
+/// once where it is advanced — a worker thread natively, a web worker in the browser
+/// (where the page's thread must not wait for it).
+pub struct SynthesisJob {
+    scenario: Scenario,
+    options: SynthesisOptions,
+    out: Option<Result<Synthesis, String>>,
+}
+
+impl SynthesisJob {
+    /// The synthesis of a law for `scenario`.
+    pub fn new(scenario: Scenario, options: SynthesisOptions) -> Self {
+        Self {
+            scenario,
+            options,
+            out: None,
+        }
+    }
+}
+
+impl Job for SynthesisJob {
+    type Output = Result<Synthesis, String>;
+
+    fn advance(&mut self, _budget_secs: f64) -> bool {
+        if self.out.is_none() {
+            self.out = Some(synthesize(&self.scenario, &self.options).map_err(|e| e.to_string()));
+        }
+        true
+    }
+
+    fn finish(mut self) -> Self::Output {
+        self.advance(f64::INFINITY);
+        self.out.take().expect("advance stores the outcome")
+    }
+}
+
+impl Remote for SynthesisJob {
+    fn requests(&mut self, _workers: usize) -> Vec<Request> {
+        vec![Request::Synthesis {
+            scenario: self.scenario.clone(),
+            options: self.options.clone(),
+        }]
+    }
+
+    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        let out =
+            serde_json::from_slice(reply).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+        self.out = Some(out);
+        Ok(())
+    }
+}
 
 /// The largest-box search as a [`Job`].
 pub struct GrowJob {

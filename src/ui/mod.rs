@@ -30,6 +30,7 @@ pub mod pairs;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
+pub mod remote;
 pub mod report;
 pub mod text;
 pub mod views;

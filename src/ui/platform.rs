@@ -1,11 +1,22 @@
 //! What the host platform provides: threads natively, URL and storage on the web, files
 //! to save, the headless renderer's synchronous stand-in.
 
+use super::remote::{Reply, Request};
+
 /// What the host platform provides (threads natively, URL and storage on the web).
 pub trait Platform {
     /// Runs a job on another thread; returns false where threads are unavailable (web), in
     /// which case the playground advances jobs a few rows per frame.
     fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool;
+    /// How many workers (other instances of this program: Web Workers) take
+    /// [`Request`]s now; 0 where there are none or none has started yet.
+    fn workers(&self) -> usize {
+        0
+    }
+    /// Sends a request to the least busy worker; its answer arrives through the handle.
+    fn post(&self, _request: &Request) -> Option<Box<dyn Reply>> {
+        None
+    }
     /// Publishes a shareable link for the scenario (web: the URL hash). Returns the link.
     fn share(&self, _scenario_toml: &str) -> Option<String> {
         None

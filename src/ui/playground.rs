@@ -6,13 +6,17 @@
 use std::sync::Arc;
 
 use super::background::{Background, FRAME_BUDGET_SECS, poll_slot};
-use super::compute::{Analysis, AnalysisJob};
+use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
 use super::{compute, history};
 use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
+
+/// The frame time (s) the analysis and the conditions check may take together on the UI
+/// thread (web): the check gets what the analysis leaves of it.
+const CONDITIONS_SHARE_SECS: f64 = 0.012;
 
 /// How long the editor waits after the last keystroke before the edit becomes the system.
 pub const EDIT_PAUSE_SECS: f64 = 0.35;
@@ -127,6 +131,8 @@ pub struct Model {
     pub system: Option<Arc<System>>,
     /// The latest finished analysis.
     pub analysis: Option<Arc<Analysis>>,
+    /// The latest finished check of the conditions over C_d.
+    pub conditions: Option<Arc<Checked>>,
     /// The kept trajectory pairs.
     pub pairs: crate::ui::pairs::Pairs,
     /// Status line for the user.
@@ -144,6 +150,11 @@ pub struct Model {
     pub(super) requested: Option<(Slice, usize, usize)>,
     /// The analysis of the requested window, while it runs.
     pub(super) analysis_job: Option<Background<AnalysisJob>>,
+    /// The conditions check of the system on screen, while it runs (tagged with its
+    /// system generation).
+    pub(super) conditions_job: Option<Background<ConditionsJob>>,
+    /// The system generation the running analysis is for.
+    pub(super) analysis_job_system: u64,
     pub(super) pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
@@ -279,14 +290,19 @@ impl Playground {
         }
     }
 
-    /// Starts or advances background work; call once per frame.
+    /// Starts or advances background work; call once per frame. Work done on this thread
+    /// (the web's) shares one frame budget: the analysis of the window first, then the
+    /// conditions check with what is left.
     pub fn poll(&mut self, platform: &dyn Platform) {
+        let frame = web_time::Instant::now();
         self.adopt_wanted_window();
         self.poll_design(platform);
         self.poll_analysis(FRAME_BUDGET_SECS);
         if self.model.pending && self.model.analysis_job.is_none() {
             self.start_analysis(platform);
         }
+        let left = CONDITIONS_SHARE_SECS - frame.elapsed().as_secs_f64();
+        self.poll_conditions(platform, left.max(0.0));
     }
 
     /// A window a view asked for becomes the request, unless it is the one requested.
@@ -308,11 +324,48 @@ impl Playground {
         }
     }
 
-    /// Advances the analysis in frames, or takes a worker's answer. An older answer is
-    /// still better than none; a newer request stays pending until this one is done.
+    /// Advances the analysis in frames, or takes a worker's answer. An older answer for
+    /// the same system is still better than none (a newer window stays pending until it is
+    /// done); the analysis of a system that was replaced is dropped at once.
     fn poll_analysis(&mut self, budget_secs: f64) {
+        let stale = self.model.analysis_job.is_some()
+            && self.model.analysis_job_system != self.model.system_generation;
+        if stale {
+            self.model.analysis_job = None;
+        }
         if let Some(a) = poll_slot(&mut self.model.analysis_job, budget_secs) {
             self.model.analysis = Some(Arc::new(a));
+        }
+    }
+
+    /// Advances the conditions check of the system on screen, or starts it; a check of a
+    /// replaced system is dropped at once.
+    fn poll_conditions(&mut self, platform: &dyn Platform, budget_secs: f64) {
+        let generation = self.model.system_generation;
+        let job = &mut self.model.conditions_job;
+        if job.as_ref().is_some_and(|bg| bg.tag() != generation) {
+            *job = None;
+        }
+        if let Some(checked) = poll_slot(job, budget_secs) {
+            self.model.conditions = Some(Arc::new(checked));
+        }
+        let Some(sys) = self.model.system.clone() else {
+            return;
+        };
+        let current = self
+            .model
+            .conditions
+            .as_ref()
+            .is_some_and(|c| Arc::ptr_eq(&c.system, &sys));
+        if current || self.model.conditions_job.is_some() {
+            return;
+        }
+        let bg = Background::spawn_remote(ConditionsJob::new(sys), generation, platform);
+        let on_worker = bg.job().is_none();
+        self.model.conditions_job = Some(bg);
+        if on_worker {
+            // A synchronous platform (headless rendering) has already answered.
+            self.poll_conditions(platform, 0.0);
         }
     }
 
@@ -355,12 +408,10 @@ impl Playground {
             Slice::from_system(&sys)
         };
         self.model.pending = false;
-        // At most ~2e5 grid points, so that the check stays interactive (also on the web,
-        // where it runs in one frame): 161² in 2-D, 58³ in 3-D, 21⁴ in 4-D.
-        let grid = (2.0e5f64.powf(1.0 / sys.n as f64).floor() as usize).clamp(3, 161);
         let generation = self.model.generation;
-        let job = AnalysisJob::new(sys, generation, slice, nx, ny, grid);
-        let bg = Background::spawn(job, generation, platform);
+        let job = AnalysisJob::new(sys, generation, slice, nx, ny);
+        self.model.analysis_job_system = self.model.system_generation;
+        let bg = Background::spawn_remote(job, generation, platform);
         let on_worker = bg.job().is_none();
         self.model.analysis_job = Some(bg);
         if on_worker {
@@ -386,13 +437,15 @@ impl Playground {
             ("states", m.system.as_ref().map_or(0, |s| s.n).to_string()),
             ("system-generation", m.system_generation.to_string()),
         ];
-        let (analysis, conditions) = match &m.analysis {
-            None => ("none".to_string(), "none".to_string()),
-            Some(a) if !current(&a.system) => ("updating".into(), "updating".into()),
-            Some(a) => (
-                format!("{} states, {}", a.system.n, a.system.scenario.name),
-                if a.conditions.holds { "holds" } else { "fails" }.into(),
-            ),
+        let analysis = match &m.analysis {
+            None => "none".to_string(),
+            Some(a) if !current(&a.system) => "updating".into(),
+            Some(a) => format!("{} states, {}", a.system.n, a.system.scenario.name),
+        };
+        let conditions = match &m.conditions {
+            None => "none".to_string(),
+            Some(c) if !current(&c.system) => "updating".into(),
+            Some(c) => if c.report.holds { "holds" } else { "fails" }.into(),
         };
         out.push(("analysis", analysis));
         out.push(("conditions", conditions));
@@ -440,13 +493,24 @@ impl Playground {
 
     /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
     pub fn busy(&self) -> bool {
-        self.model.analysis_job.is_some() || self.model.pending || self.model.design.busy()
+        self.model.analysis_job.is_some()
+            || self.model.conditions_job.is_some()
+            || self.model.pending
+            || self.model.design.busy()
     }
 
-    /// Progress of the in-frame job (web), if any.
+    /// Progress of the in-frame analysis (web), if any.
     pub fn progress(&self) -> Option<f32> {
         self.model
             .analysis_job
+            .as_ref()
+            .and_then(Background::progress)
+    }
+
+    /// Progress of the in-frame conditions check (web), if any.
+    pub fn conditions_progress(&self) -> Option<f32> {
+        self.model
+            .conditions_job
             .as_ref()
             .and_then(Background::progress)
     }
@@ -490,17 +554,138 @@ mod tests {
         let mut pg = Playground::default();
         assert!(pg.model.analysis.is_none());
         let mut frames = 0;
-        while pg.model.analysis.is_none() && frames < 10_000 {
+        while pg.busy() && frames < 100_000 {
             pg.poll(&NoPlatform);
             frames += 1;
         }
-        assert!(frames > 1, "the job was split over frames");
-        assert!(
-            pg.model
-                .analysis
-                .as_ref()
-                .is_some_and(|a| a.conditions.holds)
+        assert!(frames > 1, "the jobs were split over frames");
+        assert!(pg.model.analysis.is_some());
+        let checked = pg
+            .model
+            .conditions
+            .as_ref()
+            .expect("the conditions were checked");
+        assert!(checked.report.holds);
+        let direct = crate::core::analysis::check_conditions(&checked.system, 161);
+        assert_eq!(
+            checked.report, direct,
+            "in slices, the same report as in one go"
         );
-        assert!(!pg.busy());
+    }
+
+    /// Workers that answer at once, in this process, with the workers' own code.
+    struct InProcessWorkers;
+
+    struct Answered(Option<Result<Vec<u8>, String>>);
+
+    impl crate::ui::remote::Reply for Answered {
+        fn take(&mut self) -> Option<Result<Vec<u8>, String>> {
+            self.0.take()
+        }
+    }
+
+    impl Platform for InProcessWorkers {
+        fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+            false
+        }
+        fn workers(&self) -> usize {
+            3
+        }
+        fn post(
+            &self,
+            request: &crate::ui::remote::Request,
+        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+            // Through JSON, as a worker receives it.
+            let json = serde_json::to_string(request).ok()?;
+            Some(Box::new(Answered(Some(crate::ui::remote::serve_json(
+                &json,
+            )))))
+        }
+    }
+
+    /// Runs the playground's background work to the end on a platform.
+    fn settle(pg: &mut Playground, platform: &dyn Platform) {
+        for _ in 0..100_000 {
+            if !pg.busy() {
+                return;
+            }
+            pg.poll(platform);
+        }
+        panic!("the background work did not finish");
+    }
+
+    #[test]
+    fn workers_give_the_analysis_and_conditions_of_this_thread_bit_for_bit() {
+        for stem in ["example1", "three_state", "van_der_pol"] {
+            let sc = crate::core::model::reference::shipped(stem);
+            let (mut here, mut remote) = (
+                Playground::with_scenario(&sc),
+                Playground::with_scenario(&sc),
+            );
+            settle(&mut here, &NoPlatform);
+            settle(&mut remote, &InProcessWorkers);
+            let (a, b) = (here.model.analysis.unwrap(), remote.model.analysis.unwrap());
+            let bits = |g: &crate::core::analysis::Grid| {
+                g.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            };
+            for (x, y) in [
+                (&a.mu_open, &b.mu_open),
+                (&a.mu_plus, &b.mu_plus),
+                (&a.mu_minus, &b.mu_minus),
+                (&a.h, &b.h),
+            ] {
+                assert_eq!(bits(x), bits(y), "{stem}: a map differs");
+            }
+            assert_eq!(a.sigma, b.sigma, "{stem}");
+            assert_eq!(a.nullclines, b.nullclines, "{stem}");
+            let (c, d) = (
+                here.model.conditions.unwrap(),
+                remote.model.conditions.unwrap(),
+            );
+            assert_eq!(c.report, d.report, "{stem}: the conditions differ");
+        }
+    }
+
+    #[test]
+    fn a_failing_worker_hands_the_job_back_to_this_thread() {
+        struct Broken;
+        impl Platform for Broken {
+            fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+                false
+            }
+            fn workers(&self) -> usize {
+                2
+            }
+            fn post(
+                &self,
+                _request: &crate::ui::remote::Request,
+            ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+                Some(Box::new(Answered(Some(Err("trapped".into())))))
+            }
+        }
+        let mut pg = Playground::default();
+        settle(&mut pg, &Broken);
+        assert!(pg.model.analysis.is_some());
+        assert!(pg.model.conditions.as_ref().is_some_and(|c| c.report.holds));
+    }
+
+    #[test]
+    fn an_edit_drops_the_running_check_of_the_replaced_system() {
+        let mut pg = Playground::default();
+        pg.poll(&NoPlatform);
+        assert!(pg.model.conditions_job.is_some(), "the check started");
+        let old = pg.model.system.clone().unwrap();
+        pg.set_c_bar(0.7);
+        pg.poll(&NoPlatform);
+        let tag = pg.model.conditions_job.as_ref().map(Background::tag);
+        assert_eq!(
+            tag,
+            Some(pg.model.system_generation),
+            "the running check is the new system's"
+        );
+        settle(&mut pg, &NoPlatform);
+        let checked = pg.model.conditions.as_ref().unwrap();
+        assert!(!Arc::ptr_eq(&checked.system, &old));
+        assert_eq!(checked.report.c_bar, 0.7);
     }
 }

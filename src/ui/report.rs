@@ -52,12 +52,17 @@ fn vector(v: &[f64]) -> String {
 /// after `poll`). Runs the certificate when the playground has none for this system.
 pub fn html(pg: &mut Playground, budget: ReportBudget) -> Result<String, String> {
     let sys = pg.model.system.clone().ok_or("no system compiles")?;
-    let an = pg
-        .model
+    pg.model
         .analysis
         .clone()
         .filter(|a| std::sync::Arc::ptr_eq(&a.system, &sys))
         .ok_or("the analysis of this system is still running")?;
+    let checked = pg
+        .model
+        .conditions
+        .clone()
+        .filter(|c| std::sync::Arc::ptr_eq(&c.system, &sys))
+        .ok_or("the conditions of this system are still being checked")?;
     let sc = &sys.scenario;
     let certificate: Certificate = match &pg.model.design.certificate {
         Some(c) => (**c).clone(),
@@ -85,7 +90,7 @@ pub fn html(pg: &mut Playground, budget: ReportBudget) -> Result<String, String>
         codegen::today_utc()
     );
     system_section(&mut out, &sys);
-    conditions_section(&mut out, &an.conditions);
+    conditions_section(&mut out, &checked.report);
     certificate_section(&mut out, &certificate);
     // The figures: the certificate's boxes over the heatmap, then the views.
     let shared = std::sync::Arc::new(certificate.clone());

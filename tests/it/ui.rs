@@ -37,7 +37,7 @@ fn switching_the_norm_to_infinity_breaks_condition_3() {
         contraction_lab::core::model::measure::NormKind::Inf
     );
     h.get_by_label("a condition fails");
-    let report = &h.state().model.analysis.as_ref().unwrap().conditions;
+    let report = &h.state().model.conditions.as_ref().unwrap().report;
     assert!(!report.conditions[2].holds);
 }
 

@@ -6,10 +6,10 @@ use super::sigma::{Region, classify, sigma_on_edge};
 use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Field, Loop, System};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One condition's outcome.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ConditionResult {
     /// 1, 2 or 3.
     pub id: u8,
@@ -30,7 +30,7 @@ pub struct ConditionResult {
 }
 
 /// The three conditions of Theorem 3 over C_d.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ConditionsReport {
     /// All three hold.
     pub holds: bool,
@@ -57,6 +57,7 @@ pub struct ConditionsReport {
     pub discontinuities: Vec<crate::core::model::system::Discontinuity>,
 }
 
+#[derive(Debug)]
 struct Acc {
     worst: f64,
     at: Option<Vec<f64>>,
@@ -144,31 +145,115 @@ fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
 /// Checks the three conditions of Theorem 3 on a grid over C_d (states without a range are
 /// held at their `[view] fixed` value) and at Σ points found by bisection on grid edges.
 pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
-    let axes = grid_axes(sys, grid);
-    // Pass 1: grid points. Also collect Σ crossings along each axis edge.
-    let pass = grid_pass(sys, &axes);
-    let diameter = axes
-        .iter()
-        .map(|a| (a[a.len() - 1] - a[0]).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
-    let singular_grad = 1e-8 * pass.h_max.max(1.0) / diameter;
-    // Pass 2: Σ points count for both closures, and condition 3.
-    let mut acc = SigmaAcc {
-        plus: pass.plus,
-        minus: pass.minus,
-        ..SigmaAcc::new()
-    };
-    let sigma_results: Vec<SigmaAcc> = pass
-        .sigma
-        .par_chunks(256)
-        .map(|pts| sigma_chunk(sys, pts, singular_grad))
-        .collect();
-    for r in sigma_results {
-        acc = acc.merge(r);
+    let mut check = ConditionsCheck::new(sys, grid);
+    while !check.advance(sys, usize::MAX) {}
+    check.finish(sys)
+}
+
+/// Grid points per chunk of pass 1, Σ points per chunk of pass 2.
+const GRID_CHUNK: usize = 4096;
+const SIGMA_CHUNK: usize = 256;
+
+/// The conditions check as resumable work, for callers that must not block (the UI
+/// thread of the web build): pass 1 over the grid points, then pass 2 over the Σ points
+/// pass 1 located, both in chunks merged in order, so that any sequence of
+/// [`advance`](Self::advance) calls yields the report [`check_conditions`] gives.
+#[derive(Debug)]
+pub struct ConditionsCheck {
+    axes: Vec<Vec<f64>>,
+    total: usize,
+    /// The next grid point of pass 1 (== `total` when pass 1 is done).
+    next_point: usize,
+    pass: GridPass,
+    /// The next Σ point of pass 2.
+    next_sigma: usize,
+    acc: Option<SigmaAcc>,
+}
+
+impl ConditionsCheck {
+    /// The check of `sys` on a grid of `grid` points per sampled axis (fewer when the
+    /// product would pass 4e6 points).
+    pub fn new(sys: &System, grid: usize) -> Self {
+        let axes = grid_axes(sys, grid);
+        let total = axes.iter().map(Vec::len).product();
+        Self {
+            axes,
+            total,
+            next_point: 0,
+            pass: GridPass::empty(),
+            next_sigma: 0,
+            acc: None,
+        }
     }
-    report(sys, &axes, acc)
+
+    /// Works through up to `chunks` chunks (in parallel where there are cores, merged in
+    /// order); true when [`finish`](Self::finish) may be called. `sys` must be the system
+    /// the check was made for.
+    pub fn advance(&mut self, sys: &System, chunks: usize) -> bool {
+        if self.next_point < self.total {
+            let starts: Vec<usize> = (self.next_point..self.total)
+                .step_by(GRID_CHUNK)
+                .take(chunks)
+                .collect();
+            let axes = &self.axes;
+            let total = self.total;
+            let results: Vec<GridPass> = starts
+                .par_iter()
+                .map(|&s| grid_chunk(sys, axes, s..(s + GRID_CHUNK).min(total)))
+                .collect();
+            for r in results {
+                self.pass.absorb(r);
+            }
+            self.next_point = starts
+                .last()
+                .map_or(total, |&s| (s + GRID_CHUNK).min(total));
+            return false;
+        }
+        let singular_grad = self.singular_grad();
+        let acc = self.acc.get_or_insert_with(|| SigmaAcc {
+            plus: std::mem::replace(&mut self.pass.plus, Acc::new()),
+            minus: std::mem::replace(&mut self.pass.minus, Acc::new()),
+            ..SigmaAcc::new()
+        });
+        let rest = &self.pass.sigma[self.next_sigma..];
+        let take = rest.len().min(chunks.saturating_mul(SIGMA_CHUNK));
+        let results: Vec<SigmaAcc> = rest[..take]
+            .par_chunks(SIGMA_CHUNK)
+            .map(|pts| sigma_chunk(sys, pts, singular_grad))
+            .collect();
+        for r in results {
+            *acc = std::mem::replace(acc, SigmaAcc::new()).merge(r);
+        }
+        self.next_sigma += take;
+        self.next_sigma >= self.pass.sigma.len()
+    }
+
+    /// Fraction of the points (grid and Σ) checked so far.
+    pub fn progress(&self) -> f32 {
+        let sigma = self.pass.sigma.len();
+        let done = self.next_point + self.next_sigma;
+        // Σ points are few beside the grid until pass 1 has found them all.
+        done as f32 / (self.total + sigma).max(1) as f32
+    }
+
+    /// The report; call after [`advance`](Self::advance) said done.
+    pub fn finish(mut self, sys: &System) -> ConditionsReport {
+        while !self.advance(sys, usize::MAX) {}
+        let acc = self.acc.take().unwrap_or_else(SigmaAcc::new);
+        report(sys, &self.axes, acc)
+    }
+
+    /// |∇H| below which a Σ point counts as singular, relative to max |H| and diam C_d.
+    fn singular_grad(&self) -> f64 {
+        let diameter = self
+            .axes
+            .iter()
+            .map(|a| (a[a.len() - 1] - a[0]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
+        1e-8 * self.pass.h_max.max(1.0) / diameter
+    }
 }
 
 /// The report from the merged accumulators.
@@ -212,6 +297,7 @@ fn report(sys: &System, axes: &[Vec<f64>], acc: SigmaAcc) -> ConditionsReport {
 
 /// What the grid points contribute: conditions 1 and 2 where H ≥ 0 (≤ 0), the Σ points
 /// located on grid edges, and max |H|.
+#[derive(Debug)]
 struct GridPass {
     plus: Acc,
     minus: Acc,
@@ -219,28 +305,25 @@ struct GridPass {
     h_max: f64,
 }
 
-/// Pass 1 over all grid points, in chunks on all cores, merged in order.
-fn grid_pass(sys: &System, axes: &[Vec<f64>]) -> GridPass {
-    let total: usize = axes.iter().map(Vec::len).product();
-    let chunk = 4096;
-    let nchunks = total.div_ceil(chunk);
-    let results: Vec<GridPass> = (0..nchunks)
-        .into_par_iter()
-        .map(|c| grid_chunk(sys, axes, c * chunk..((c + 1) * chunk).min(total)))
-        .collect();
-    let mut pass = GridPass {
-        plus: Acc::new(),
-        minus: Acc::new(),
-        sigma: Vec::new(),
-        h_max: 0.0,
-    };
-    for r in results {
-        pass.plus = pass.plus.merge(r.plus);
-        pass.minus = pass.minus.merge(r.minus);
-        pass.sigma.extend(r.sigma);
-        pass.h_max = pass.h_max.max(r.h_max);
+impl GridPass {
+    fn empty() -> Self {
+        Self {
+            plus: Acc::new(),
+            minus: Acc::new(),
+            sigma: Vec::new(),
+            h_max: 0.0,
+        }
     }
-    pass
+
+    /// Merges the next chunk's contribution (chunks in order).
+    fn absorb(&mut self, r: GridPass) {
+        let plus = std::mem::replace(&mut self.plus, Acc::new());
+        self.plus = plus.merge(r.plus);
+        let minus = std::mem::replace(&mut self.minus, Acc::new());
+        self.minus = minus.merge(r.minus);
+        self.sigma.extend(r.sigma);
+        self.h_max = self.h_max.max(r.h_max);
+    }
 }
 
 /// The grid point with linear index `idx` (first axis fastest), and its multi-index.
@@ -314,6 +397,7 @@ fn grid_chunk(sys: &System, axes: &[Vec<f64>], range: std::ops::Range<usize>) ->
 }
 
 /// What one chunk of Σ points contributes to the conditions.
+#[derive(Debug)]
 struct SigmaAcc {
     plus: Acc,
     minus: Acc,

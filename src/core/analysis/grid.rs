@@ -7,7 +7,7 @@ use crate::core::model::system::{Loop, System};
 use rayon::prelude::*;
 
 /// A 2-D slice of state space: two plotted states, the rest fixed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Slice {
     /// State index on the horizontal axis.
     pub ax: usize,
@@ -190,16 +190,19 @@ pub fn h_map(sys: &System, slice: &Slice, nx: usize, ny: usize) -> Grid {
     values
         .par_chunks_mut(nx.max(1))
         .enumerate()
-        .for_each(|(iy, row)| {
-            let mut ev = sys.evaluator();
-            for (ix, v) in row.iter_mut().enumerate() {
-                *v = ev.h_value(&slice.state_at(ix, iy, nx, ny));
-            }
-        });
+        .for_each(|(iy, row)| h_row(sys, slice, nx, ny, iy, row));
     Grid {
         nx,
         ny,
         values,
         slice: slice.clone(),
+    }
+}
+
+/// One row of a typed H over the slice (the automatic H is μ + c̄: see [`h_map`]).
+pub fn h_row(sys: &System, slice: &Slice, nx: usize, ny: usize, iy: usize, row: &mut [f64]) {
+    let mut ev = sys.evaluator();
+    for (ix, v) in row.iter_mut().enumerate() {
+        *v = ev.h_value(&slice.state_at(ix, iy, nx, ny));
     }
 }

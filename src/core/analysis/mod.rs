@@ -14,8 +14,8 @@ pub mod grid;
 pub mod sampling;
 pub mod sigma;
 
-pub use conditions::{ConditionResult, ConditionsReport, check_conditions};
-pub use grid::{Grid, Slice, h_map, lerp, mu_map, mu_row};
+pub use conditions::{ConditionResult, ConditionsCheck, ConditionsReport, check_conditions};
+pub use grid::{Grid, Slice, h_map, h_row, lerp, mu_map, mu_row};
 pub use sampling::{PointReport, RegionSamples, measure_at, sample_regions};
 pub use sigma::{
     Fractions, Region, bisect_sigma, classify, fractions, sigma_on_edge, sigma_polylines,

@@ -273,8 +273,9 @@ pub enum SynthesisError {
     Solver(String),
 }
 
-/// The law found, with its checks.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// The law found, with its checks (read back, e.g. from a web worker, without its
+/// certificate: the playground certifies a law itself).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Synthesis {
     /// The law holds: the check grid says so and, when a certificate was asked for, it is
     /// certified on C_d.
@@ -298,6 +299,7 @@ pub struct Synthesis {
     /// The three conditions of the result on the verification grid.
     pub check: ConditionsReport,
     /// The interval certificate of the result, when asked for.
+    #[serde(skip_deserializing)]
     pub certificate: Option<Certificate>,
     /// Things the user should know (condition 2 failing, a round budget spent).
     pub warnings: Vec<String>,

@@ -87,7 +87,7 @@ struct Programs {
 
 /// A place in C_d where one of the scenario's functions may jump: Theorem 3 needs F± ∈ C¹
 /// and H smooth, so nothing is certified across it.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Discontinuity {
     /// The field: `f[1]`, `g[2][1]`, `u_plus[1]`, `u_minus[1]` or `switching`.
     pub field: String,

@@ -20,12 +20,21 @@ impl ConditionsView {
     /// Draws the panel; returns a worst point to jump to when the user asks.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
         ui.heading("Theorem 3 on C_d");
-        let Some(an) = &model.analysis else {
-            ui.spinner();
+        let running = model.conditions_job.as_ref().map(|bg| bg.progress());
+        if let Some(progress) = running {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                match progress {
+                    Some(p) => ui.label(format!("checking C_d… {:.0}%", 100.0 * p)),
+                    None => ui.label("checking C_d…"),
+                };
+            });
+        }
+        let Some(checked) = &model.conditions else {
             return None;
         };
-        crate::ui::stale_marker(ui, model, &an.system);
-        let r = &an.conditions;
+        crate::ui::stale_marker(ui, model, &checked.system);
+        let r = &checked.report;
         let ok = egui::Color32::from_rgb(0, 140, 60);
         let bad = ui.visuals().error_fg_color;
         let verdict = if r.holds {

@@ -191,9 +191,10 @@ fn disturbed_ui(
 ) -> Option<(LogPoints, LogPoints)> {
     pair.disturbed.as_ref().map(|d| {
         ui.label(crate::ui::plain(&disturbance_summary(d)));
-        let fails = model.analysis.as_ref().is_some_and(|a| {
-            std::sync::Arc::ptr_eq(&a.system, &pair.system) && !a.conditions.holds
-        });
+        let fails = model
+            .conditions
+            .as_ref()
+            .is_some_and(|c| std::sync::Arc::ptr_eq(&c.system, &pair.system) && !c.report.holds);
         if fails {
             ui.colored_label(
                 ui.visuals().warn_fg_color,

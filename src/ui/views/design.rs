@@ -8,8 +8,8 @@ use crate::core::design::weights::WeightSearch;
 use crate::core::verify::certify::{Certificate, Certifier, Verdict};
 use crate::core::verify::invariance::LargestBox;
 
-use crate::ui::background::{Background, Once};
-use crate::ui::compute::{GrowJob, SynthesisRun};
+use crate::ui::background::Background;
+use crate::ui::compute::{GrowJob, SynthesisJob};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
@@ -75,7 +75,7 @@ pub struct DesignState {
     pub synthesis: Option<Result<Synthesis, String>>,
     /// A running synthesis, tagged with the system generation it was started for: a
     /// result for an older system is not applied.
-    pub synthesis_job: Option<Background<Once<Result<Synthesis, String>, SynthesisRun>>>,
+    pub synthesis_job: Option<Background<SynthesisJob>>,
     /// The last weight search.
     pub weights: Option<Result<WeightSearch, String>>,
     /// A running largest-box search, advanced a slice per frame.

@@ -1,0 +1,179 @@
+//! The web build's workers: Web Workers that run this same wasm module (compiled once by
+//! the page, `web/index.html`, and handed to each worker) and answer the UI's
+//! [`Request`]s with [`serve_json`], so that the maps and the conditions check use every
+//! core while the page's thread only draws. Plain module workers, no shared memory: it
+//! works from any static server, without cross-origin isolation headers. Where workers
+//! cannot start, [`workers`] stays 0 and the jobs run in slices per frame.
+
+use std::cell::RefCell;
+use std::collections::{HashMap, HashSet};
+
+use contraction_lab::ui::remote::{Reply, Request, serve_json};
+use eframe::wasm_bindgen::JsCast as _;
+use eframe::wasm_bindgen::prelude::*;
+
+/// The worker's entry point (called by `web/worker.js`): a JSON [`Request`] in, the
+/// answer's bytes out (a `Uint8Array` that the worker transfers back).
+#[wasm_bindgen]
+pub fn worker_serve(request: &str) -> Result<Vec<u8>, JsValue> {
+    serve_json(request).map_err(|e| JsValue::from_str(&e))
+}
+
+/// One worker and what it is doing.
+struct Slot {
+    worker: web_sys::Worker,
+    /// It has instantiated the module and takes requests.
+    ready: bool,
+    /// It failed once (a trap leaves a wasm instance unusable): no more requests.
+    dead: bool,
+    in_flight: usize,
+    _on_message: Closure<dyn FnMut(web_sys::MessageEvent)>,
+}
+
+/// The workers and the answers that arrived.
+#[derive(Default)]
+struct Pool {
+    slots: Vec<Slot>,
+    next_id: u64,
+    /// Requests whose answer someone waits for.
+    waiting: HashSet<u64>,
+    replies: HashMap<u64, Result<Vec<u8>, String>>,
+}
+
+thread_local! {
+    static POOL: RefCell<Pool> = RefCell::new(Pool::default());
+}
+
+/// Starts one worker per core the browser reports (at most 8), each given the module the
+/// page compiled (`globalThis.contractionLabModule`); without it, no workers.
+pub fn start() {
+    let Some(window) = web_sys::window() else {
+        return;
+    };
+    let module = js_sys::Reflect::get(&js_sys::global(), &"contractionLabModule".into())
+        .ok()
+        .filter(|m| m.is_instance_of::<js_sys::WebAssembly::Module>());
+    let Some(module) = module else {
+        log::warn!("no compiled module on the page: the analysis runs in frames");
+        return;
+    };
+    let cores = window.navigator().hardware_concurrency();
+    let count = if cores.is_finite() {
+        (cores as usize).clamp(1, 8)
+    } else {
+        2
+    };
+    for index in 0..count {
+        match spawn(index, &module) {
+            Ok(slot) => POOL.with(|p| p.borrow_mut().slots.push(slot)),
+            Err(e) => {
+                log::warn!("a web worker could not start ({e:?}): the analysis runs in frames");
+                break;
+            }
+        }
+    }
+}
+
+fn spawn(index: usize, module: &JsValue) -> Result<Slot, JsValue> {
+    let options = web_sys::WorkerOptions::new();
+    options.set_type(web_sys::WorkerType::Module);
+    let worker = web_sys::Worker::new_with_options("./worker.js", &options)?;
+    let on_message =
+        Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
+            on_message(index, &event.data())
+        });
+    worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+    let init = js_sys::Object::new();
+    js_sys::Reflect::set(&init, &"module".into(), module)?;
+    worker.post_message(&init)?;
+    Ok(Slot {
+        worker,
+        ready: false,
+        dead: false,
+        in_flight: 0,
+        _on_message: on_message,
+    })
+}
+
+/// A message from worker `index`: `{ready}`, `{id, bytes}` or `{id, error}`.
+fn on_message(index: usize, data: &JsValue) {
+    let get = |key: &str| js_sys::Reflect::get(data, &key.into()).ok();
+    POOL.with(|p| {
+        let mut pool = p.borrow_mut();
+        let Some(slot) = pool.slots.get_mut(index) else {
+            return;
+        };
+        if get("ready").is_some_and(|v| v.is_truthy()) {
+            slot.ready = true;
+            return;
+        }
+        let Some(id) = get("id").and_then(|v| v.as_f64()).map(|v| v as u64) else {
+            return;
+        };
+        slot.in_flight = slot.in_flight.saturating_sub(1);
+        let reply = match get("bytes").filter(|b| b.is_instance_of::<js_sys::Uint8Array>()) {
+            Some(bytes) => Ok(js_sys::Uint8Array::new(&bytes).to_vec()),
+            None => {
+                slot.dead = true;
+                Err(get("error")
+                    .and_then(|e| e.as_string())
+                    .unwrap_or_else(|| "no answer".into()))
+            }
+        };
+        if pool.waiting.remove(&id) {
+            pool.replies.insert(id, reply);
+        }
+    });
+}
+
+/// Workers that take requests now.
+pub fn workers() -> usize {
+    POOL.with(|p| {
+        p.borrow()
+            .slots
+            .iter()
+            .filter(|s| s.ready && !s.dead)
+            .count()
+    })
+}
+
+/// Sends a request to the least busy worker.
+pub fn post(request: &Request) -> Option<Box<dyn Reply>> {
+    let json = serde_json::to_string(request).ok()?;
+    POOL.with(|p| {
+        let mut pool = p.borrow_mut();
+        let id = pool.next_id;
+        let slot = pool
+            .slots
+            .iter_mut()
+            .filter(|s| s.ready && !s.dead)
+            .min_by_key(|s| s.in_flight)?;
+        let message = js_sys::Object::new();
+        js_sys::Reflect::set(&message, &"id".into(), &JsValue::from_f64(id as f64)).ok()?;
+        js_sys::Reflect::set(&message, &"request".into(), &json.into()).ok()?;
+        slot.worker.post_message(&message).ok()?;
+        slot.in_flight += 1;
+        pool.next_id += 1;
+        pool.waiting.insert(id);
+        Some(Box::new(WebReply(id)) as Box<dyn Reply>)
+    })
+}
+
+/// An answer on its way; dropped, nobody waits for it and it is discarded on arrival.
+struct WebReply(u64);
+
+impl Reply for WebReply {
+    fn take(&mut self) -> Option<Result<Vec<u8>, String>> {
+        POOL.with(|p| p.borrow_mut().replies.remove(&self.0))
+    }
+}
+
+impl Drop for WebReply {
+    fn drop(&mut self) {
+        POOL.with(|p| {
+            let mut pool = p.borrow_mut();
+            pool.waiting.remove(&self.0);
+            pool.replies.remove(&self.0);
+        });
+    }
+}

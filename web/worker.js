@@ -1,0 +1,20 @@
+// A web worker of contraction-lab: the same wasm module as the page (handed over compiled,
+// in the first message), answering the page's requests (src/ui/remote.rs) with bytes that
+// are transferred back, not copied. See src/web_workers.rs for the page's side.
+import init, { worker_serve } from "./contraction-lab.js";
+
+let ready = null;
+self.onmessage = async (event) => {
+  const message = event.data;
+  if (message.module) {
+    ready = init({ module_or_path: message.module }).then(() => self.postMessage({ ready: true }));
+    return;
+  }
+  await ready;
+  try {
+    const bytes = worker_serve(message.request);
+    self.postMessage({ id: message.id, bytes }, [bytes.buffer]);
+  } catch (error) {
+    self.postMessage({ id: message.id, error: String(error) });
+  }
+};
