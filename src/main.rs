@@ -151,7 +151,10 @@ fn main() {
         let start = eframe::WebRunner::new()
             .start(
                 canvas,
-                eframe::WebOptions::default(),
+                eframe::WebOptions {
+                    dithering: false,
+                    ..Default::default()
+                },
                 Box::new(move |cc| {
                     Ok(Box::new(contraction_lab::ui::app::App::new(
                         cc,

@@ -19,15 +19,47 @@ pub fn worker_serve(request: &str) -> Result<Vec<u8>, JsValue> {
     serve_json(request).map_err(|e| JsValue::from_str(&e))
 }
 
-/// One worker and what it is doing.
+/// Runs the analysis and the conditions check of two shipped scenarios (2 and 3 states) on
+/// small grids, once, when a worker has started (`web/worker.js`). V8 first runs wasm with
+/// its baseline compiler and optimises a function once it has been called often enough;
+/// without this, the first real request (a 512² map) runs several times slower than the
+/// next ones.
+#[wasm_bindgen]
+pub fn worker_warm_up() {
+    use contraction_lab::core::analysis::Slice;
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::system::System;
+    for stem in ["example1", "three_state"] {
+        let scenario = shipped(stem);
+        let Ok(sys) = System::new(&scenario) else {
+            continue;
+        };
+        let slice = Slice::from_system(&sys);
+        for request in [
+            Request::Analysis {
+                scenario: scenario.clone(),
+                slice,
+                nx: 96,
+                ny: 96,
+            },
+            Request::Conditions { scenario, grid: 9 },
+        ] {
+            let _ = contraction_lab::ui::remote::serve(&request);
+        }
+    }
+}
+
+/// One worker and what it is doing. Requests may be posted before it has instantiated
+/// the module: the browser queues them and the worker answers them in order once it has.
 struct Slot {
     worker: web_sys::Worker,
-    /// It has instantiated the module and takes requests.
-    ready: bool,
-    /// It failed once (a trap leaves a wasm instance unusable): no more requests.
+    /// It failed (a trap leaves a wasm instance unusable, a script that does not load
+    /// fires `error`): no more requests; those in flight are answered with the failure.
     dead: bool,
-    in_flight: usize,
+    /// The requests it has not answered yet.
+    in_flight: Vec<u64>,
     _on_message: Closure<dyn FnMut(web_sys::MessageEvent)>,
+    _on_error: Closure<dyn FnMut(web_sys::Event)>,
 }
 
 /// The workers and the answers that arrived.
@@ -44,7 +76,8 @@ thread_local! {
     static POOL: RefCell<Pool> = RefCell::new(Pool::default());
 }
 
-/// Starts one worker per core the browser reports (at most 8), each given the module the
+/// Starts one worker per core the browser reports but one (which the page's thread and the
+/// browser's compositor keep; at least one worker, at most 8), each given the module the
 /// page compiled (`globalThis.contractionLabModule`); without it, no workers.
 pub fn start() {
     let Some(window) = web_sys::window() else {
@@ -58,10 +91,10 @@ pub fn start() {
         return;
     };
     let cores = window.navigator().hardware_concurrency();
-    let count = if cores.is_finite() {
-        (cores as usize).clamp(1, 8)
+    let count = if cores.is_finite() && cores >= 1.0 {
+        (cores as usize - 1).clamp(1, 8)
     } else {
-        2
+        1
     };
     for index in 0..count {
         match spawn(index, &module) {
@@ -83,58 +116,73 @@ fn spawn(index: usize, module: &JsValue) -> Result<Slot, JsValue> {
             on_message(index, &event.data())
         });
     worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+    let on_error = Closure::<dyn FnMut(web_sys::Event)>::new(move |_event: web_sys::Event| {
+        fail(index, "the worker could not run");
+    });
+    worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
     let init = js_sys::Object::new();
     js_sys::Reflect::set(&init, &"module".into(), module)?;
     worker.post_message(&init)?;
     Ok(Slot {
         worker,
-        ready: false,
         dead: false,
-        in_flight: 0,
+        in_flight: Vec::new(),
         _on_message: on_message,
+        _on_error: on_error,
     })
 }
 
-/// A message from worker `index`: `{ready}`, `{id, bytes}` or `{id, error}`.
-fn on_message(index: usize, data: &JsValue) {
-    let get = |key: &str| js_sys::Reflect::get(data, &key.into()).ok();
+/// Worker `index` is dead: what it had in flight is answered with `why`.
+fn fail(index: usize, why: &str) {
     POOL.with(|p| {
         let mut pool = p.borrow_mut();
         let Some(slot) = pool.slots.get_mut(index) else {
             return;
         };
-        if get("ready").is_some_and(|v| v.is_truthy()) {
-            slot.ready = true;
-            return;
-        }
-        let Some(id) = get("id").and_then(|v| v.as_f64()).map(|v| v as u64) else {
-            return;
-        };
-        slot.in_flight = slot.in_flight.saturating_sub(1);
-        let reply = match get("bytes").filter(|b| b.is_instance_of::<js_sys::Uint8Array>()) {
-            Some(bytes) => Ok(js_sys::Uint8Array::new(&bytes).to_vec()),
-            None => {
-                slot.dead = true;
-                Err(get("error")
-                    .and_then(|e| e.as_string())
-                    .unwrap_or_else(|| "no answer".into()))
+        slot.dead = true;
+        let lost = std::mem::take(&mut slot.in_flight);
+        for id in lost {
+            if pool.waiting.remove(&id) {
+                pool.replies.insert(id, Err(why.to_string()));
             }
-        };
-        if pool.waiting.remove(&id) {
-            pool.replies.insert(id, reply);
         }
     });
 }
 
-/// Workers that take requests now.
-pub fn workers() -> usize {
+/// A message from worker `index`: `{ready}`, `{id, bytes}` or `{id, error}` (after
+/// which the worker is not used again).
+fn on_message(index: usize, data: &JsValue) {
+    let get = |key: &str| js_sys::Reflect::get(data, &key.into()).ok();
+    if get("ready").is_some_and(|v| v.is_truthy()) {
+        return;
+    }
+    let Some(id) = get("id").and_then(|v| v.as_f64()).map(|v| v as u64) else {
+        return;
+    };
+    let bytes = get("bytes").filter(|b| b.is_instance_of::<js_sys::Uint8Array>());
+    let Some(bytes) = bytes else {
+        let why = get("error").and_then(|e| e.as_string());
+        fail(
+            index,
+            &why.unwrap_or_else(|| "the worker gave no answer".into()),
+        );
+        return;
+    };
     POOL.with(|p| {
-        p.borrow()
-            .slots
-            .iter()
-            .filter(|s| s.ready && !s.dead)
-            .count()
-    })
+        let mut pool = p.borrow_mut();
+        if let Some(slot) = pool.slots.get_mut(index) {
+            slot.in_flight.retain(|&i| i != id);
+        }
+        if pool.waiting.remove(&id) {
+            pool.replies
+                .insert(id, Ok(js_sys::Uint8Array::new(&bytes).to_vec()));
+        }
+    });
+}
+
+/// Workers that take requests (started, not failed).
+pub fn workers() -> usize {
+    POOL.with(|p| p.borrow().slots.iter().filter(|s| !s.dead).count())
 }
 
 /// Sends a request to the least busy worker.
@@ -146,13 +194,13 @@ pub fn post(request: &Request) -> Option<Box<dyn Reply>> {
         let slot = pool
             .slots
             .iter_mut()
-            .filter(|s| s.ready && !s.dead)
-            .min_by_key(|s| s.in_flight)?;
+            .filter(|s| !s.dead)
+            .min_by_key(|s| s.in_flight.len())?;
         let message = js_sys::Object::new();
         js_sys::Reflect::set(&message, &"id".into(), &JsValue::from_f64(id as f64)).ok()?;
         js_sys::Reflect::set(&message, &"request".into(), &json.into()).ok()?;
         slot.worker.post_message(&message).ok()?;
-        slot.in_flight += 1;
+        slot.in_flight.push(id);
         pool.next_id += 1;
         pool.waiting.insert(id);
         Some(Box::new(WebReply(id)) as Box<dyn Reply>)

@@ -46,42 +46,60 @@ async function stats(page, png) {
   }, png.toString("base64"));
 }
 
-// Installed in every page before its scripts: records the longest gap between animation
-// frames (from the fourth frame after the app started: the first frames build the font
-// atlas and compile shaders), and every change of a data-* attribute on <body> with its
+// Installed in every page before its scripts: records, from the fourth frame after the app
+// started (the first frames build the font atlas and compile shaders), the longest frame
+// of the app — the time its requestAnimationFrame callback (egui's frame: input, layout,
+// the background work's share, painting commands) held the page's thread — and the longest
+// gap between animation frames; and every change of a data-* attribute on <body> with its
 // time since navigation (performance.now()), so that the test can time "navigation → first
 // heatmap" and "edit → updated heatmap" from what the panels publish.
 function recorder() {
-  const t = { maxGap: 0, frames: 0, log: [] };
+  const t = { maxGap: 0, maxFrame: 0, frames: 0, log: [], long: [] };
   window.__perf = t;
   let last = null, afterStart = 0;
+  const counting = () => afterStart > 3;
   const tick = (now) => {
     if (!document.getElementById("loading") && document.body) afterStart++;
-    if (afterStart > 3 && last !== null && now - last > t.maxGap) t.maxGap = now - last;
-    if (afterStart > 3) t.frames++;
+    if (counting() && last !== null && now - last > t.maxGap) t.maxGap = now - last;
+    if (counting()) t.frames++;
     last = now;
     requestAnimationFrame(tick);
   };
+  const raf = window.requestAnimationFrame.bind(window);
+  window.requestAnimationFrame = (callback) => raf((now) => {
+    const start = performance.now();
+    callback(now);
+    const took = performance.now() - start;
+    if (counting() && took > t.maxFrame) t.maxFrame = took;
+    if (counting() && took > 50) t.long.push([Math.round(start), Math.round(took)]);
+  });
   requestAnimationFrame(tick);
-  t.reset = () => { t.maxGap = 0; t.frames = 0; last = null; };
+  t.reset = () => { t.maxGap = 0; t.maxFrame = 0; t.frames = 0; t.long = []; last = null; };
   new MutationObserver((records) => {
     for (const r of records) {
       if (r.target === document.body && r.attributeName && r.attributeName.startsWith("data-")) {
         t.log.push([performance.now(), r.attributeName.slice(5), document.body.getAttribute(r.attributeName)]);
       }
     }
-  }).observe(document.documentElement, { attributes: true, subtree: true });
+  }).observe(document, { attributes: true, subtree: true });
 }
 
-// The longest frame may not pass this (ms); the issue's goal is 50 ms, the test fails at 100.
+// The app's longest frame may not pass this (ms); the goal is 50 ms, the test fails at 100.
+// The gap between animation frames is recorded beside it, not held to the limit: with no
+// GPU, Chromium rasters WebGL with SwiftShader, which on this 2-core machine takes ~300 ms
+// per 1400×860 frame of the idle app (a trace shows the page waiting in readPixels for
+// SwiftShader's queue), so the gap times the software rasterizer, not the app.
 const FRAME_LIMIT_MS = 100;
+const SPEED_VIEWPORT = { width: 700, height: 430 };
 const figures = {};
-function frameCheck(what, gap) {
-  figures[`longest frame: ${what} (ms)`] = Math.round(gap);
-  console.log(`${what}: longest frame ${gap.toFixed(0)} ms`);
-  if (gap > FRAME_LIMIT_MS) fail(`${what}: a frame took ${gap.toFixed(0)} ms (limit ${FRAME_LIMIT_MS} ms)`);
+function frameCheck(what, p) {
+  figures[`longest frame: ${what} (ms)`] = Math.round(p.maxFrame);
+  figures[`longest gap between animation frames: ${what} (ms)`] = Math.round(p.maxGap);
+  console.log(`${what}: longest frame ${p.maxFrame.toFixed(0)} ms over ${p.frames} frames (longest gap between frames ${p.maxGap.toFixed(0)} ms)`);
+  if (p.long.length) console.log(`  frames over 50 ms [start, length]: ${JSON.stringify(p.long.slice(0, 20))}; data-* changes: ${JSON.stringify(p.log.map(([t, k, v]) => [Math.round(t), k, v.slice(0, 30)]).slice(-40))}`);
+  if (p.maxFrame > FRAME_LIMIT_MS) fail(`${what}: a frame took ${p.maxFrame.toFixed(0)} ms (limit ${FRAME_LIMIT_MS} ms)`);
 }
-const perf = (page) => page.evaluate(() => ({ maxGap: window.__perf.maxGap, frames: window.__perf.frames, log: window.__perf.log }));
+const perf = (page) => page.evaluate(() => ({ maxGap: window.__perf.maxGap, maxFrame: window.__perf.maxFrame, frames: window.__perf.frames, log: window.__perf.log, long: window.__perf.long }));
 const resetFrames = (page) => page.evaluate(() => window.__perf.reset());
 // The first time (ms since navigation) at or after `from` that data-KEY took a value `ok` accepts.
 function firstAt(log, key, ok, from = 0) {
@@ -122,6 +140,50 @@ try {
     await p.addInitScript(recorder);
     return p;
   };
+  // Speed, in a page of 700×430 px, where SwiftShader rasters a frame of the idle app in
+  // ~17 ms, so that what is timed is the app (at 1400×860 a frame takes it ~300 ms; see
+  // FRAME_LIMIT_MS).
+  {
+    const page = await newPage(SPEED_VIEWPORT);
+    await page.goto(base, { waitUntil: "load" });
+    {
+      // Speed: navigation → first heatmap and → conditions of Example 1, its frames meanwhile.
+      const heatmap = await waitFor(page, "analysis", (v) => v.startsWith("2 states, Example 1"), 0, "Example 1");
+      const conditions = await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", 0, "Example 1");
+      figures["Example 1: navigation → first heatmap (ms)"] = Math.round(heatmap);
+      figures["Example 1: navigation → conditions (ms)"] = Math.round(conditions);
+      console.log(`Example 1: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
+      frameCheck("Example 1 loading and analysed", await perf(page));
+    }
+    // An edit of f (through the URL hash, which opens the edited scenario as the editor's
+    // adoption does, without the typing pause): adoption → updated heatmap, over three edits.
+    {
+      const ex1text = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
+      const times = [];
+      await resetFrames(page);
+      for (const k of [5, 7, 6]) {
+        const edited = ex1text.replace('"x2^2 - 6*x2"', `"x2^2 - ${k}*x2"`);
+        const before = (await perf(page)).log.length;
+        await page.evaluate((h) => { location.hash = h; }, "#scenario=" + encodeURIComponent(edited));
+        let adopted = null, drawn = null;
+        const started = Date.now();
+        while (Date.now() - started < 30000 && drawn === null) {
+          const log = (await perf(page)).log.slice(before);
+          adopted = firstAt(log, "system-generation", () => true);
+          if (adopted !== null) drawn = firstAt(log, "analysis", (v) => v.startsWith("2 states, Example 1"), adopted);
+          await sleep(30);
+        }
+        if (drawn === null) fail(`the edit f2 = x2^2 - ${k}*x2 never showed its heatmap`);
+        times.push(drawn - adopted);
+        await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
+      }
+      figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
+      console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
+      frameCheck("three edits of f", await perf(page));
+    }
+    await page.close();
+  }
+
   const page = await newPage();
   const logs = [];
   page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
@@ -131,48 +193,12 @@ try {
     .catch(() => fail("the app did not start: " + logs.join("\n")));
   await page.waitForFunction(() => document.title.includes("Example 1"), null, { timeout: 60000 })
     .catch(() => fail(`the default scenario did not show (title: ${logs.join("\n")})`));
-  {
-    // Speed: navigation → first heatmap and → conditions of Example 1, its frames meanwhile.
-    const heatmap = await waitFor(page, "analysis", (v) => v.startsWith("2 states, Example 1"), 0, "Example 1");
-    const conditions = await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", 0, "Example 1");
-    figures["Example 1: navigation → first heatmap (ms)"] = Math.round(heatmap);
-    figures["Example 1: navigation → conditions (ms)"] = Math.round(conditions);
-    console.log(`Example 1: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
-    frameCheck("Example 1 loading and analysed", (await perf(page)).maxGap);
-  }
   await sleep(3000);
   const shotA = await page.screenshot();
   writeFileSync(join(out, "browser-default.png"), shotA);
   const a = await stats(page, shotA);
   console.log(`default view: luminance sd ${a.sd.toFixed(1)}, ${a.colours} colours`);
   if (a.sd < 10 || a.colours < 50) fail(`the canvas looks blank (sd ${a.sd}, ${a.colours} colours)`);
-
-  // An edit of f (through the URL hash, which opens the edited scenario as the editor's
-  // adoption does, without the typing pause): adoption → updated heatmap, over three edits.
-  {
-    const ex1text = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
-    const times = [];
-    await resetFrames(page);
-    for (const k of [5, 7, 6]) {
-      const edited = ex1text.replace('"x2^2 - 6*x2"', `"x2^2 - ${k}*x2"`);
-      const before = (await perf(page)).log.length;
-      await page.evaluate((h) => { location.hash = h; }, "#scenario=" + encodeURIComponent(edited));
-      let adopted = null, drawn = null;
-      const started = Date.now();
-      while (Date.now() - started < 30000 && drawn === null) {
-        const log = (await perf(page)).log.slice(before);
-        adopted = firstAt(log, "system-generation", () => true);
-        if (adopted !== null) drawn = firstAt(log, "analysis", (v) => v.startsWith("2 states, Example 1"), adopted);
-        await sleep(30);
-      }
-      if (drawn === null) fail(`the edit f2 = x2^2 - ${k}*x2 never showed its heatmap`);
-      times.push(drawn - adopted);
-      await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
-    }
-    figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
-    console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
-    frameCheck("three edits of f", (await perf(page)).maxGap);
-  }
 
   // Interaction: focus the canvas and switch to the phase portrait (Alt+2).
   await page.mouse.click(700, 845);
@@ -247,7 +273,7 @@ try {
   }
   await page.waitForFunction(() => ["holds", "fails"].includes(document.body.dataset.conditions), null, { timeout: 60000 })
     .catch(() => fail("the last preset's conditions were never checked"));
-  frameCheck("switching presets 3→2→3→2 states", (await perf(page)).maxGap);
+  frameCheck("switching presets 3→2→3→2 states", await perf(page));
   writeFileSync(join(out, "browser-presets.png"), await page.screenshot());
 
   // The design report (written by `contraction-lab report` before this test) opens from
@@ -273,14 +299,14 @@ try {
       .replace('norm = "inf"', 'norm = "2"')
       .replace(/x1 = \[[^\]]*\]\nx2 = \[[^\]]*\]\nx3 = \[[^\]]*\]/, "x1 = [-3.0, 3.0]\nx2 = [-3.0, 3.0]\nx3 = [-3.0, 3.0]");
     if (!three.includes('norm = "2"') || !three.includes("x3 = [-3.0, 3.0]")) fail("could not make the 3-state 2-norm link");
-    const p3 = await newPage();
+    const p3 = await newPage(SPEED_VIEWPORT);
     await p3.goto(base + "#scenario=" + encodeURIComponent(three), { waitUntil: "load" });
     const heatmap = await waitFor(p3, "analysis", (v) => v.startsWith("3 states"), 0, "the 3-state link");
     const conditions = await waitFor(p3, "conditions", (v) => v === "holds" || v === "fails", 0, "the 3-state link");
     figures["3-state 2-norm link: navigation → first heatmap (ms)"] = Math.round(heatmap);
     figures["3-state 2-norm link: navigation → conditions (ms)"] = Math.round(conditions);
     console.log(`3-state 2-norm link: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
-    frameCheck("the 3-state link loading and analysed", (await perf(p3)).maxGap);
+    frameCheck("the 3-state link loading and analysed", await perf(p3));
     writeFileSync(join(out, "browser-three-state-2norm.png"), await p3.screenshot());
     await p3.close();
   }
@@ -317,7 +343,7 @@ try {
     await p.waitForFunction(() => ["certified", "counterexample", "undecided"].includes(document.body.dataset.certificate),
       null, { timeout: 90000 })
       .catch(async () => fail(`${name}: no certificate (synthesis: ${await p.evaluate(() => document.body.dataset.synthesis)}) ${plogs.join("\n")}`));
-    frameCheck(name, (await perf(p)).maxGap);
+    frameCheck(name, await perf(p));
     await sleep(1500);
     const shot = await p.screenshot();
     writeFileSync(join(out, `browser-${name}.png`), shot);

@@ -232,9 +232,11 @@ impl<J: Job> Background<J> {
             },
             Place::Remote(parts) => match parts.collect() {
                 Collected::Waiting => Poll::Pending,
+                // The answers were read in this frame; the job finishes in the next (a
+                // frame that reads megabytes of maps should not also draw them).
                 Collected::All => {
                     self.bring_home();
-                    self.poll(budget_secs)
+                    Poll::Pending
                 }
                 Collected::Failed(e) => {
                     log::warn!("{e}; going on without workers");

@@ -106,10 +106,9 @@ pub struct AnalysisJob {
     nullclines: Option<Nullclines>,
     equilibria: Option<Vec<Equilibrium>>,
     map_secs: f64,
-    /// The bands of rows sent to workers, and when.
-    bands: Vec<[usize; 2]>,
-    bands_left: usize,
+    /// When the job was sent to a worker, and the worker's analysis.
     sent: Option<web_time::Instant>,
+    answered: Option<Analysis>,
 }
 
 /// What the finished maps give: H, Σ and its classes, the S⁺ fraction.
@@ -163,9 +162,8 @@ impl AnalysisJob {
             nullclines: None,
             equilibria: None,
             map_secs: 0.0,
-            bands: Vec::new(),
-            bands_left: 0,
             sent: None,
+            answered: None,
         }
     }
 
@@ -255,6 +253,9 @@ impl Job for AnalysisJob {
     type Output = Analysis;
 
     fn advance(&mut self, budget_secs: f64) -> bool {
+        if self.answered.is_some() {
+            return true;
+        }
         let start = web_time::Instant::now();
         loop {
             if self.step(budget_secs) {
@@ -271,6 +272,9 @@ impl Job for AnalysisJob {
     }
 
     fn finish(mut self) -> Analysis {
+        if let Some(answered) = self.answered.take() {
+            return answered;
+        }
         while !self.advance(f64::INFINITY) {}
         let plane = self.plane.take().expect("advance made the plane");
         let nullclines = self
@@ -299,52 +303,31 @@ impl Job for AnalysisJob {
     }
 }
 
-/// The maps in bands of rows, one per worker; Σ, the nullclines and the equilibria follow
-/// here once every band is in (a few frames).
+/// The whole analysis on one worker (the conditions go to another): a job in frames
+/// would get a few milliseconds of each frame, a worker has a core.
 impl Remote for AnalysisJob {
-    fn requests(&mut self, workers: usize) -> Vec<Request> {
+    fn requests(&mut self, _workers: usize) -> Vec<Request> {
         if self.row > 0 {
             return Vec::new();
         }
-        self.bands = remote::bands(self.ny, workers);
-        self.bands_left = self.bands.len();
         self.sent = Some(web_time::Instant::now());
-        self.bands
-            .iter()
-            .map(|&rows| Request::MapRows {
-                scenario: self.sys.scenario.clone(),
-                slice: self.slice.clone(),
-                nx: self.nx,
-                ny: self.ny,
-                rows,
-            })
-            .collect()
+        vec![Request::Analysis {
+            scenario: self.sys.scenario.clone(),
+            slice: self.slice.clone(),
+            nx: self.nx,
+            ny: self.ny,
+        }]
     }
 
-    fn absorb(&mut self, part: usize, reply: &[u8]) -> Result<(), RemoteError> {
-        let [first, end] = *self
-            .bands
-            .get(part)
-            .ok_or_else(|| RemoteError::Malformed(format!("no band {part}")))?;
-        let len = (end - first) * self.nx;
-        let typed_h = !self.h.is_empty();
-        let maps = if typed_h { 4 } else { 3 };
-        let values = remote::f64s(reply, len * maps).ok_or_else(|| {
-            RemoteError::Malformed(format!(
-                "{} bytes for {maps} maps of {len} points",
-                reply.len()
-            ))
-        })?;
-        let span = first * self.nx..end * self.nx;
-        let outs = [&mut self.open, &mut self.plus, &mut self.minus, &mut self.h];
-        for (out, band) in outs.into_iter().zip(values.chunks_exact(len.max(1))) {
-            out[span.clone()].copy_from_slice(band);
-        }
-        self.bands_left -= 1;
-        if self.bands_left == 0 {
-            self.row = self.ny;
-            self.map_secs = self.sent.map_or(0.0, |t| t.elapsed().as_secs_f64());
-        }
+    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        let mut answered =
+            remote::decode_analysis(reply, &self.sys, &self.slice, self.nx, self.ny)?;
+        answered.generation = self.generation;
+        // What the user waited for: from the request to the answer.
+        answered.map_secs = self
+            .sent
+            .map_or(answered.map_secs, |t| t.elapsed().as_secs_f64());
+        self.answered = Some(answered);
         Ok(())
     }
 }
@@ -475,7 +458,7 @@ impl Remote for ConditionsJob {
 }
 
 /// What the flow does at a point of Σ, from σ± = ∇H·F± (F⁺ acts where H > 0).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum SigmaKind {
     /// σ⁺σ⁻ > 0: both fields point the same way across Σ.
     Crossing,

@@ -48,8 +48,10 @@ pub(super) fn theme_ui(ui: &mut egui::Ui) {
 impl Playground {
     /// Draws the whole playground: editor on the left, views in the centre.
     pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        self.poll(platform);
+        // What the host delivered first, so that a scenario it opened is analysed from
+        // this frame on.
         self.host_events(platform);
+        self.poll(platform);
         self.shortcuts_ui(ui, platform);
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, platform));
         self.status_bar_ui(ui);

@@ -338,8 +338,8 @@ impl Playground {
         }
     }
 
-    /// Advances the conditions check of the system on screen, or starts it; a check of a
-    /// replaced system is dropped at once.
+    /// Advances the conditions check of the system on screen, or starts it after the
+    /// window's analysis; a check of a replaced system is dropped at once.
     fn poll_conditions(&mut self, platform: &dyn Platform, budget_secs: f64) {
         let generation = self.model.system_generation;
         let job = &mut self.model.conditions_job;
@@ -357,7 +357,9 @@ impl Playground {
             .conditions
             .as_ref()
             .is_some_and(|c| Arc::ptr_eq(&c.system, &sys));
-        if current || self.model.conditions_job.is_some() {
+        // The check starts once the window's analysis is in: on a single worker (or core)
+        // it would otherwise delay the heatmap and compete with the frame that adopts it.
+        if current || self.model.conditions_job.is_some() || self.model.analysis_job.is_some() {
             return;
         }
         let bg = Background::spawn_remote(ConditionsJob::new(sys), generation, platform);
@@ -672,16 +674,24 @@ mod tests {
     #[test]
     fn an_edit_drops_the_running_check_of_the_replaced_system() {
         let mut pg = Playground::default();
-        pg.poll(&NoPlatform);
+        for _ in 0..10_000 {
+            pg.poll(&NoPlatform);
+            if pg.model.conditions_job.is_some() {
+                break;
+            }
+        }
+        assert!(
+            pg.model.analysis.is_some(),
+            "the check starts after the analysis"
+        );
         assert!(pg.model.conditions_job.is_some(), "the check started");
         let old = pg.model.system.clone().unwrap();
         pg.set_c_bar(0.7);
         pg.poll(&NoPlatform);
         let tag = pg.model.conditions_job.as_ref().map(Background::tag);
-        assert_eq!(
-            tag,
-            Some(pg.model.system_generation),
-            "the running check is the new system's"
+        assert!(
+            tag.is_none_or(|t| t == pg.model.system_generation),
+            "the replaced system's check is gone"
         );
         settle(&mut pg, &NoPlatform);
         let checked = pg.model.conditions.as_ref().unwrap();

@@ -4,33 +4,34 @@
 //! in ([`Remote::absorb`]). Natively the same functions run in the tests (a platform that
 //! serves requests in-process), so the protocol is checked without a browser.
 //!
-//! Maps travel as little-endian f64 rows (a typed array on the web, transferred, not
-//! copied); the conditions report as JSON (floats round-trip exactly).
+//! Maps travel as little-endian f64s (a typed array on the web, transferred, not copied),
+//! curves and reports as JSON (floats round-trip exactly).
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use super::background::Job;
-use crate::core::analysis::{self, ConditionsReport, Slice};
+use super::compute::{Analysis, AnalysisJob, Equilibrium, SigmaKind};
+use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
 use crate::core::design::synthesis::{SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
-use crate::core::model::system::{Loop, System};
+use crate::core::model::system::System;
 
 /// A part of a job for a worker.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Request {
-    /// Rows `rows[0]..rows[1]` of the μ maps of the open loop, F⁺ and F⁻ and, for a typed
-    /// switching function, of H, over `slice` at `nx`×`ny`.
-    MapRows {
+    /// The analysis of a window: the μ maps of the open loop, F⁺ and F⁻, H, Σ and its
+    /// classes, the nullclines and the equilibria over `slice` at `nx`×`ny`.
+    Analysis {
         /// The system, as its scenario.
         scenario: Scenario,
         /// The window.
         slice: Slice,
         /// Columns.
         nx: usize,
-        /// Rows of the whole map.
+        /// Rows.
         ny: usize,
-        /// The band of rows of this part.
-        rows: [usize; 2],
     },
     /// The conditions of Theorem 3 over C_d on `grid` points per sampled axis.
     Conditions {
@@ -77,19 +78,23 @@ pub trait Reply {
 /// Computes a request (in a worker).
 pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
     match request {
-        Request::MapRows {
+        Request::Analysis {
             scenario,
             slice,
             nx,
             ny,
-            rows,
         } => {
-            let sys = System::new(scenario).map_err(|e| e.to_string())?;
-            let (nx, ny) = (*nx, *ny);
-            if rows[0] > rows[1] || rows[1] > ny || slice.base.len() != sys.n {
-                return Err(format!("rows {rows:?} of a map of {ny} rows"));
+            let sys = Arc::new(System::new(scenario).map_err(|e| e.to_string())?);
+            if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
+                return Err(format!(
+                    "a window of {} states for {} states",
+                    slice.base.len(),
+                    sys.n
+                ));
             }
-            Ok(map_rows(&sys, slice, nx, ny, rows[0]..rows[1]))
+            let mut job = AnalysisJob::new(sys, 0, slice.clone(), *nx, *ny);
+            while !job.advance(f64::INFINITY) {}
+            Ok(encode_analysis(&job.finish()))
         }
         Request::Conditions { scenario, grid } => {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;
@@ -109,54 +114,106 @@ pub fn serve_json(request: &str) -> Result<Vec<u8>, String> {
     serve(&request)
 }
 
-/// The maps a [`Request::MapRows`] asks for, as the bytes of its answer: the band of each
-/// map in turn (open, plus, minus, then a typed H), rows in order.
-fn map_rows(
-    sys: &System,
-    slice: &Slice,
-    nx: usize,
-    ny: usize,
-    rows: std::ops::Range<usize>,
-) -> Vec<u8> {
-    let len = rows.len() * nx;
-    let mut out = Vec::with_capacity(len * 8 * 4);
-    let mut band = vec![0.0; len];
-    for l in [Loop::Open, Loop::Plus, Loop::Minus] {
-        let mut scratch = sys.jacobian_program(l).scratch();
-        for (k, row) in band.chunks_mut(nx.max(1)).enumerate() {
-            analysis::mu_row(sys, l, slice, nx, ny, rows.start + k, &mut scratch, row);
-        }
-        out.extend(band.iter().flat_map(|v| v.to_le_bytes()));
-    }
-    if !sys.auto_switching() {
-        for (k, row) in band.chunks_mut(nx.max(1)).enumerate() {
-            analysis::h_row(sys, slice, nx, ny, rows.start + k, row);
-        }
-        out.extend(band.iter().flat_map(|v| v.to_le_bytes()));
+/// What of an [`Analysis`] is not a map, as JSON beside the maps' bytes.
+#[derive(Serialize, Deserialize)]
+struct Curves {
+    sigma: Vec<Vec<[f64; 2]>>,
+    sigma_kind: Vec<Vec<SigmaKind>>,
+    nullclines: [Vec<Vec<[f64; 2]>>; 2],
+    equilibria: Vec<Equilibrium>,
+    fraction_s_plus: f64,
+    map_secs: f64,
+}
+
+/// An analysis as bytes: the JSON of its curves (length first, u64 LE), then the four maps
+/// (open, plus, minus, H) as f64 LE.
+pub fn encode_analysis(a: &Analysis) -> Vec<u8> {
+    let curves = Curves {
+        sigma: a.sigma.clone(),
+        sigma_kind: a.sigma_kind.clone(),
+        nullclines: a.nullclines.clone(),
+        equilibria: a.equilibria.clone(),
+        fraction_s_plus: a.fraction_s_plus,
+        map_secs: a.map_secs,
+    };
+    let json = serde_json::to_vec(&curves).unwrap_or_default();
+    let maps = [&a.mu_open, &a.mu_plus, &a.mu_minus, &a.h];
+    let mut out =
+        Vec::with_capacity(8 + json.len() + maps.iter().map(|g| g.values.len() * 8).sum::<usize>());
+    out.extend((json.len() as u64).to_le_bytes());
+    out.extend(json);
+    for g in maps {
+        out.extend(g.values.iter().flat_map(|v| v.to_le_bytes()));
     }
     out
 }
 
-/// f64s from little-endian bytes; None when the length is not `count` values.
-pub fn f64s(bytes: &[u8], count: usize) -> Option<Vec<f64>> {
-    (bytes.len() == count * 8).then(|| {
-        bytes
-            .chunks_exact(8)
-            .map(|b| f64::from_le_bytes(b.try_into().expect("chunks of 8")))
-            .collect()
+/// The analysis in a worker's answer, for the system and window it was asked for.
+pub fn decode_analysis(
+    bytes: &[u8],
+    sys: &Arc<System>,
+    slice: &Slice,
+    nx: usize,
+    ny: usize,
+) -> Result<Analysis, RemoteError> {
+    let malformed = |what: &str| RemoteError::Malformed(what.to_string());
+    let (head, rest) = bytes
+        .split_at_checked(8)
+        .ok_or_else(|| malformed("no header"))?;
+    let json_len = u64::from_le_bytes(head.try_into().expect("8 bytes")) as usize;
+    let (json, maps) = rest
+        .split_at_checked(json_len)
+        .ok_or_else(|| malformed("short curves"))?;
+    let curves: Curves =
+        serde_json::from_slice(json).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+    let len = nx * ny;
+    if maps.len() != 4 * len * 8 {
+        return Err(malformed("the maps have the wrong size"));
+    }
+    let mut grids = maps.chunks_exact((len * 8).max(1)).map(|bytes| Grid {
+        nx,
+        ny,
+        values: f64s(bytes, nx),
+        slice: slice.clone(),
+    });
+    let mut grid = || grids.next().ok_or_else(|| malformed("a map is missing"));
+    Ok(Analysis {
+        generation: 0,
+        system: Arc::clone(sys),
+        slice: slice.clone(),
+        mu_open: grid()?,
+        mu_plus: grid()?,
+        mu_minus: grid()?,
+        h: grid()?,
+        sigma: curves.sigma,
+        sigma_kind: curves.sigma_kind,
+        nullclines: curves.nullclines,
+        equilibria: curves.equilibria,
+        fraction_s_plus: curves.fraction_s_plus,
+        map_secs: curves.map_secs,
     })
+}
+
+/// f64s from little-endian bytes (a whole number of them), read `per_call` at a time:
+/// V8 optimises a wasm function once it has been called often, so one call per row is
+/// several times faster in the browser than one loop over a whole map.
+fn f64s(bytes: &[u8], per_call: usize) -> Vec<f64> {
+    #[inline(never)]
+    fn read(bytes: &[u8], out: &mut Vec<f64>) {
+        out.extend(
+            bytes
+                .chunks_exact(8)
+                .map(|b| f64::from_le_bytes(b.try_into().expect("chunks of 8"))),
+        );
+    }
+    let mut out = Vec::with_capacity(bytes.len() / 8);
+    for chunk in bytes.chunks((per_call * 8).max(8)) {
+        read(chunk, &mut out);
+    }
+    out
 }
 
 /// The conditions report in a worker's answer.
 pub fn conditions_report(bytes: &[u8]) -> Result<ConditionsReport, RemoteError> {
     serde_json::from_slice(bytes).map_err(|e| RemoteError::Malformed(e.to_string()))
-}
-
-/// `ny` rows split into up to `parts` bands of about equal size.
-pub fn bands(ny: usize, parts: usize) -> Vec<[usize; 2]> {
-    let parts = parts.clamp(1, ny.max(1));
-    (0..parts)
-        .map(|p| [p * ny / parts, (p + 1) * ny / parts])
-        .filter(|[a, b]| b > a)
-        .collect()
 }

@@ -127,6 +127,35 @@ fn shifted_values(
     }
 }
 
+/// The finite range `acc` widened by a row's values.
+///
+/// This and [`colour_row`] are called once per row on purpose: V8 runs a wasm function in
+/// its baseline compiler until it has been called often enough to be optimised, so a loop
+/// over a whole map inside one call stays several times slower in the browser.
+#[inline(never)]
+fn finite_range((mut lo, mut hi): (f64, f64), row: &[f64]) -> (f64, f64) {
+    for &v in row.iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    (lo, hi)
+}
+
+/// A row of the map's colours, appended to `out`.
+#[inline(never)]
+fn colour_row(
+    row: &[f64],
+    two: bool,
+    table: &colormap::DivergingTable,
+    out: &mut Vec<egui::Color32>,
+) {
+    if two {
+        out.extend(row.iter().map(|&v| two_colour(v)));
+    } else {
+        out.extend(row.iter().map(|&v| table.colour(v)));
+    }
+}
+
 impl HeatmapView {
     /// Drops cached textures (the headless renderer draws each figure in a new context).
     pub fn forget_textures(&mut self) {
@@ -310,24 +339,16 @@ impl HeatmapView {
             c,
         );
         self.scale = scale;
-        let finite = vals.iter().copied().filter(|v| v.is_finite());
-        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+        let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
+        let rows = || vals.chunks(nx.max(1));
+        let (lo, hi) = rows().fold((f64::INFINITY, f64::NEG_INFINITY), finite_range);
         // A constant map would be one flat colour: say so instead of leaving a blank.
         self.constant = (lo == hi).then_some(lo - c);
-        let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
         let mut pixels = Vec::with_capacity(nx * ny);
         // Texture rows go top to bottom; grid rows bottom (ymin) to top.
-        for iy in (0..ny).rev() {
-            for ix in 0..nx {
-                let v = vals[iy * nx + ix];
-                pixels.push(if self.two_colour {
-                    two_colour(v)
-                } else {
-                    diverging(v, scale)
-                });
-            }
+        let table = colormap::DivergingTable::new(scale);
+        for row in rows().rev() {
+            colour_row(row, self.two_colour, &table, &mut pixels);
         }
         let img = egui::ColorImage::new([nx, ny], pixels);
         match &mut self.texture {
