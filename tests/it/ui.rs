@@ -726,19 +726,33 @@ fn editing_while_the_analysis_runs_marks_every_older_panel_updating() {
             "{edit}: the heatmap and the conditions panel are marked while the job runs"
         );
         let mut settled = false;
-        for _ in 0..80 {
+        for _ in 0..400 {
             h.run_steps(1);
             let pg = h.state();
             let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();
             let sys = pg.model.system.as_ref().unwrap();
             assert_eq!(sys.scenario.f[1], edit);
-            match pg.model.analysis.as_ref() {
-                Some(a) if std::sync::Arc::ptr_eq(&a.system, sys) => {
-                    assert_ne!(truth["conditions"], "updating");
-                    settled = true;
-                    break;
-                }
-                _ => assert_eq!(truth["conditions"], "updating", "{edit}"),
+            // The analysis and the conditions arrive one after the other; until each is
+            // the edited system's, its panel says "updating".
+            let analysis_current = pg
+                .model
+                .analysis
+                .as_ref()
+                .is_some_and(|a| std::sync::Arc::ptr_eq(&a.system, sys));
+            let conditions_current = pg
+                .model
+                .conditions
+                .as_ref()
+                .is_some_and(|c| std::sync::Arc::ptr_eq(&c.system, sys));
+            assert_eq!(truth["analysis"] == "updating", !analysis_current, "{edit}");
+            assert_eq!(
+                truth["conditions"] == "updating",
+                !conditions_current,
+                "{edit}"
+            );
+            if analysis_current && conditions_current {
+                settled = true;
+                break;
             }
             if let Some(p) = pg.model.pair() {
                 assert!(
