@@ -241,7 +241,7 @@ impl Playground {
         self.model.design.synthesis_job = Some(Background::spawn_remote(job, tag, platform));
         // A synchronous platform has already answered, and without threads or workers the
         // LP runs in this frame; a thread or a worker answers later.
-        self.poll_design(platform);
+        self.poll_design(platform, super::background::FRAME_BUDGET_SECS);
     }
 
     /// Applies a finished synthesis started for system generation `started_for`.

@@ -20,6 +20,9 @@ use super::remote::{Remote, RemoteError, Reply};
 /// The UI thread's share of a frame for in-frame work (s).
 pub const FRAME_BUDGET_SECS: f64 = 0.008;
 
+/// An answer this large (a 512² analysis is 8 MB) is read in one frame and used in the next.
+const LARGE_ANSWER_BYTES: usize = 1 << 20;
+
 /// How long a worker thread advances a job before it looks whether the job was dropped (s).
 const THREAD_SLICE_SECS: f64 = 0.05;
 
@@ -85,8 +88,8 @@ struct Parts<J: Job> {
 enum Collected {
     /// Some answers are still on their way.
     Waiting,
-    /// Every answer is in.
-    All,
+    /// Every answer is in; this many bytes were read now.
+    All(usize),
     /// A worker failed or answered nonsense: the job goes on here.
     Failed(RemoteError),
 }
@@ -94,12 +97,14 @@ enum Collected {
 impl<J: Job> Parts<J> {
     /// Takes in the answers that have arrived.
     fn collect(&mut self) -> Collected {
+        let mut read = 0;
         for (part, slot) in self.replies.iter_mut().enumerate() {
             let Some(reply) = slot else { continue };
             match reply.take() {
                 None => {}
                 Some(Ok(bytes)) => {
                     *slot = None;
+                    read += bytes.len();
                     if let Err(e) = (self.absorb)(&mut self.job, part, &bytes) {
                         return Collected::Failed(e);
                     }
@@ -108,7 +113,7 @@ impl<J: Job> Parts<J> {
             }
         }
         if self.replies.iter().all(Option::is_none) {
-            Collected::All
+            Collected::All(read)
         } else {
             Collected::Waiting
         }
@@ -214,10 +219,12 @@ impl<J: Job> Background<J> {
         }
     }
 
-    /// Advances an in-frame job by `budget_secs` or looks for a worker's answer. After
-    /// `Ready` or `Lost` the background is spent: drop it.
+    /// Advances an in-frame job by `budget_secs` (not at all when it is 0: the frame's share
+    /// is spent) or looks for a worker's answer. After `Ready` or `Lost` the background is
+    /// spent: drop it.
     pub fn poll(&mut self, budget_secs: f64) -> Poll<J::Output> {
         match &mut self.place {
+            Place::Here(_) if budget_secs <= 0.0 => Poll::Pending,
             Place::Here(job) => {
                 if job.advance(budget_secs) {
                     self.take_finished()
@@ -232,11 +239,15 @@ impl<J: Job> Background<J> {
             },
             Place::Remote(parts) => match parts.collect() {
                 Collected::Waiting => Poll::Pending,
-                // The answers were read in this frame; the job finishes in the next (a
-                // frame that reads megabytes of maps should not also draw them).
-                Collected::All => {
+                // A frame that read megabytes of maps does not also draw them: the job
+                // finishes in the next; a small answer at once.
+                Collected::All(read) => {
                     self.bring_home();
-                    Poll::Pending
+                    if read > LARGE_ANSWER_BYTES {
+                        Poll::Pending
+                    } else {
+                        self.poll(budget_secs)
+                    }
                 }
                 Collected::Failed(e) => {
                     log::warn!("{e}; going on without workers");

@@ -128,14 +128,10 @@ struct Nullclines {
     lines: Option<[Vec<Vec<[f64; 2]>>; 2]>,
 }
 
-/// Rows per step: a frame's share on the web's single thread, enough for every core on
-/// a worker thread (whose slices are long).
+/// Rows per step: a frame's share on the web's single thread; all of them on a worker
+/// thread, whose slices are long (a whole 512² map takes ~13 ms on two cores).
 fn rows_per_step(budget_secs: f64) -> usize {
-    if budget_secs >= 0.02 {
-        8 * rayon::current_num_threads()
-    } else {
-        4
-    }
+    if budget_secs >= 0.02 { usize::MAX } else { 4 }
 }
 
 impl AnalysisJob {
@@ -171,7 +167,7 @@ impl AnalysisJob {
     fn map_rows(&mut self, budget_secs: f64) {
         let start = web_time::Instant::now();
         let (nx, ny) = (self.nx, self.ny);
-        let end = (self.row + rows_per_step(budget_secs)).min(ny);
+        let end = self.row.saturating_add(rows_per_step(budget_secs)).min(ny);
         let span = self.row * nx..end * nx;
         let (sys, slice, first) = (self.sys.as_ref(), &self.slice, self.row);
         let typed_h = !self.h.is_empty();
@@ -365,7 +361,7 @@ impl Nullclines {
         let mut ev = sys.evaluator();
         let n = sys.n;
         let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
-        let end = (self.row + rows).min(ny);
+        let end = self.row.saturating_add(rows).min(ny);
         for iy in self.row..end {
             for ix in 0..nx {
                 let x = slice.state_at(ix, iy, nx, ny);

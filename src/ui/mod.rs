@@ -9,9 +9,11 @@
 //! - [`views`] — the panels, one file each; [`pairs`] — the kept trajectory pairs, simulated
 //!   for the system on screen;
 //! - [`background`] — [`Background`](background::Background), the one type for work that
-//!   outlives a frame, and [`compute`] — the jobs it runs (the analysis, the certifier, the
-//!   box search, the synthesis);
-//! - [`platform`] — what the host provides ([`Platform`]: threads, files, links, reports);
+//!   outlives a frame, and [`compute`] — the jobs it runs (the analysis, the conditions
+//!   check, the certifier, the box search, the synthesis); [`remote`] — the requests and
+//!   answers of the jobs the web build's workers run;
+//! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
+//!   reports);
 //! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number

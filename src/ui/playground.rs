@@ -14,9 +14,13 @@ use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
 
-/// The frame time (s) the analysis and the conditions check may take together on the UI
-/// thread (web): the check gets what the analysis leaves of it.
-const CONDITIONS_SHARE_SECS: f64 = 0.012;
+/// The frame time (s) the background work may take together on the UI thread (web): the
+/// analysis first, then the conditions check and the design assistant's jobs with what is
+/// left (nothing, in the frame that read a large answer from a worker).
+const IN_FRAME_SHARE_SECS: f64 = 0.012;
+
+/// Points per axis of the first map where workers compute it (see `start_analysis`).
+const FIRST_MAP_POINTS: usize = 192;
 
 /// How long the editor waits after the last keystroke before the edit becomes the system.
 pub const EDIT_PAUSE_SECS: f64 = 0.35;
@@ -296,13 +300,13 @@ impl Playground {
     pub fn poll(&mut self, platform: &dyn Platform) {
         let frame = web_time::Instant::now();
         self.adopt_wanted_window();
-        self.poll_design(platform);
         self.poll_analysis(FRAME_BUDGET_SECS);
         if self.model.pending && self.model.analysis_job.is_none() {
             self.start_analysis(platform);
         }
-        let left = CONDITIONS_SHARE_SECS - frame.elapsed().as_secs_f64();
-        self.poll_conditions(platform, left.max(0.0));
+        let left = || (IN_FRAME_SHARE_SECS - frame.elapsed().as_secs_f64()).max(0.0);
+        self.poll_conditions(platform, left());
+        self.poll_design(platform, left());
     }
 
     /// A window a view asked for becomes the request, unless it is the one requested.
@@ -373,16 +377,16 @@ impl Playground {
 
     /// Advances the design assistant: a slice of the box search and of the certifier, a
     /// finished synthesis.
-    pub(super) fn poll_design(&mut self, platform: &dyn Platform) {
+    pub(super) fn poll_design(&mut self, platform: &dyn Platform, budget_secs: f64) {
         let design = &mut self.model.design;
-        if let Some(found) = poll_slot(&mut design.grower, FRAME_BUDGET_SECS) {
+        if let Some(found) = poll_slot(&mut design.grower, budget_secs) {
             platform.report(
                 "largest-box",
                 &serde_json::to_string(&found.region).unwrap_or_default(),
             );
             design.largest = Some(Ok(found));
         }
-        if let Some(cert) = poll_slot(&mut design.certifier, FRAME_BUDGET_SECS) {
+        if let Some(cert) = poll_slot(&mut design.certifier, budget_secs) {
             self.certificate_done(cert);
         }
         let started_for = self
@@ -391,7 +395,7 @@ impl Playground {
             .synthesis_job
             .as_ref()
             .map(Background::tag);
-        if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, FRAME_BUDGET_SECS) {
+        if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, budget_secs) {
             self.synthesis_done(r, started_for.unwrap_or_default(), platform);
         }
     }
@@ -410,6 +414,15 @@ impl Playground {
             Slice::from_system(&sys)
         };
         self.model.pending = false;
+        // With workers (the web), the very first map is coarse: it is on screen sooner and
+        // the frame that draws it is cheap; the heatmap then asks for its own resolution.
+        let (nx, ny) = if platform.workers() > 0 && self.model.analysis.is_none() {
+            let coarse = (nx.min(FIRST_MAP_POINTS), ny.min(FIRST_MAP_POINTS));
+            self.model.requested = Some((slice.clone(), coarse.0, coarse.1));
+            coarse
+        } else {
+            (nx, ny)
+        };
         let generation = self.model.generation;
         let job = AnalysisJob::new(sys, generation, slice, nx, ny);
         self.model.analysis_job_system = self.model.system_generation;
@@ -626,6 +639,25 @@ mod tests {
             );
             settle(&mut here, &NoPlatform);
             settle(&mut remote, &InProcessWorkers);
+            let first = remote.model.analysis.as_ref().unwrap();
+            assert_eq!(
+                (first.mu_open.nx, first.mu_open.ny),
+                (FIRST_MAP_POINTS, FIRST_MAP_POINTS),
+                "{stem}: with workers the first map is coarse"
+            );
+            // c̄ changed without recompiling: the worker rebuilds the system from its
+            // scenario, which carries the new c̄.
+            here.set_c_bar(0.9);
+            remote.set_c_bar(0.9);
+            settle(&mut here, &NoPlatform);
+            settle(&mut remote, &InProcessWorkers);
+            // The same window at the same resolution on both.
+            for pg in [&mut here, &mut remote] {
+                let (slice, _, _) = pg.model.requested.clone().unwrap();
+                pg.request(slice, 320, 240);
+            }
+            settle(&mut here, &NoPlatform);
+            settle(&mut remote, &InProcessWorkers);
             let (a, b) = (here.model.analysis.unwrap(), remote.model.analysis.unwrap());
             let bits = |g: &crate::core::analysis::Grid| {
                 g.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -636,7 +668,8 @@ mod tests {
                 (&a.mu_minus, &b.mu_minus),
                 (&a.h, &b.h),
             ] {
-                assert_eq!(bits(x), bits(y), "{stem}: a map differs");
+                assert_eq!((x.nx, x.ny), (320, 240));
+                assert!(bits(x) == bits(y), "{stem}: a map differs");
             }
             assert_eq!(a.sigma, b.sigma, "{stem}");
             assert_eq!(a.nullclines, b.nullclines, "{stem}");

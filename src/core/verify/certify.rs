@@ -1107,7 +1107,9 @@ impl Certifier {
     pub fn step_for(&mut self, secs: f64) -> bool {
         let t0 = Instant::now();
         loop {
-            if self.step(64) {
+            // 16 boxes between looks at the clock: a slice of a frame on the web stays short
+            // even where a box costs a millisecond.
+            if self.step(16) {
                 return true;
             }
             if t0.elapsed().as_secs_f64() >= secs {
