@@ -86,7 +86,7 @@ function recorder() {
 
 // The app's longest frame (after start-up, see `perf`) may not pass this (ms). The goal is
 // 50 ms and the issue's limit 100 ms; on this 2-core machine the frame that adopts a 512²
-// map of a 3-state preset took 51–92 ms in ten runs (and a first adoption 116 ms once in
+// map of a 3-state preset took 51–107 ms in eleven runs (and a first adoption 116 ms once in
 // CI, before start-up was excluded), so the test fails at 150 ms until that frame is
 // cheaper; the figures are recorded either way.
 // The gap between animation frames is recorded beside it, not held to the limit: with no
