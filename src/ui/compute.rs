@@ -207,11 +207,7 @@ impl AnalysisJob {
     fn plane(&self) -> Plane {
         let sys = self.sys.as_ref();
         let h = if self.h.is_empty() {
-            let mut values = self.open.clone();
-            for v in &mut values {
-                *v += sys.c_bar;
-            }
-            self.grid(values)
+            h_grid(sys, self.grid(self.open.clone()))
         } else {
             self.grid(self.h.clone())
         };
@@ -497,9 +493,9 @@ fn plane_jacobian(
 }
 
 /// H on the grid of `mu_open` (μ + c_bar when automatic, the typed H otherwise).
-pub fn h_grid(sys: &System, mu_open: &Grid) -> Grid {
+pub fn h_grid(sys: &System, mu_open: Grid) -> Grid {
     if sys.auto_switching() {
-        let mut g = mu_open.clone();
+        let mut g = mu_open;
         for v in &mut g.values {
             *v += sys.c_bar;
         }

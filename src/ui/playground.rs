@@ -280,7 +280,7 @@ impl Playground {
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
                 a2.system = Arc::clone(&s);
-                a2.h = compute::h_grid(&s, &a2.mu_open);
+                a2.h = compute::h_grid(&s, a2.mu_open.clone());
                 a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
                 a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
                 a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
