@@ -366,15 +366,32 @@ fn synthesize_write_updates_the_scenario_and_the_result_certifies() {
 
 #[test]
 fn synthesize_two_norm_limits_and_bad_bases() {
-    // μ2 in n = 3 is an SDP this build does not solve: bad input, said plainly.
-    let (code, _, err) = run(&[
+    // μ2 in n = 3 is an LMI solved by cutting planes; with the automatic H no law is
+    // certified (∇H is not along g, so condition 3 asks u⁺ = 0 on the curved Σ, and the
+    // certifier has no closed form of λmax for n = 3): exit 1, with the reason said.
+    let (code, out, err) = run(&[
         "synthesize",
         "assets/scenarios/three_state.toml",
         "--norm",
         "2",
     ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("SDP"), "{err}");
+    assert_eq!(code, 1, "{out}{err}");
+    let said = format!("{out}{err}");
+    assert!(
+        said.contains("type an H") || said.contains("type H") || said.contains("infeasible"),
+        "{said}"
+    );
+    // With H typed (∇H ∥ g) the same system gets a certified 2-norm law.
+    let (code, out, err) = run(&[
+        "synthesize",
+        "assets/scenarios/three_state_two_norm.toml",
+        "--basis",
+        "monomials:1",
+        "--margin",
+        "0.05",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("certified"), "{out}");
     // μ2 in n = 2 is a cone program; for Example 1 condition 3 (μ2 of g u⁺ ∇Hᵀ is
     // |u⁺|(√5 − 2) > 0 unless u⁺ = 0 on Σ) and condition 1 conflict: infeasible, exit 1.
     let (code, _, err) = run(&["synthesize", EX1, "--norm", "2", "--basis", "x2"]);

@@ -1,7 +1,9 @@
 //! LP synthesis of u⁺: the paper's two designs come out by themselves.
 
 use approx::assert_relative_eq;
-use contraction_lab::core::design::synthesis::{Basis, Objective, SynthesisOptions, synthesize};
+use contraction_lab::core::design::synthesis::{
+    Basis, Objective, SynthesisError, SynthesisOptions, synthesize,
+};
 use contraction_lab::core::model::measure::NormKind;
 use contraction_lab::core::model::reference::shipped;
 use contraction_lab::core::verify::certify::Verdict;
@@ -111,13 +113,131 @@ x2 = [-1.0, 3.0]
     assert!(s.check.holds, "{:?}", s.check);
 }
 
+/// The largest θ with λmax(sym(A) + θ e_n e_nᵀ) ≤ −c̄, by bisection on nalgebra's
+/// symmetric eigenvalues (λmax is nondecreasing in θ): the reference for the LMI solver.
+fn bisected_gain(a: &nalgebra::DMatrix<f64>, c_bar: f64) -> f64 {
+    let n = a.nrows();
+    let lmax = |theta: f64| {
+        let mut s = (a + a.transpose()) * 0.5;
+        s[(n - 1, n - 1)] += theta;
+        nalgebra::SymmetricEigen::new(s).eigenvalues.max()
+    };
+    let (mut lo, mut hi) = (-1e4, 1e4);
+    assert!(lmax(lo) <= -c_bar && lmax(hi) > -c_bar);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if lmax(mid) <= -c_bar {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    lo
+}
+
 #[test]
-fn two_norm_with_three_states_says_it_needs_an_sdp() {
-    let sc = shipped("three_state");
-    let mut sc2 = sc.clone();
-    sc2.measure.norm = NormKind::Two;
-    let e = synthesize(&sc2, &opts("monomials:1", Objective::MaxAbs)).unwrap_err();
-    assert!(e.to_string().contains("SDP"), "{e}");
+fn two_norm_synthesis_for_three_and_four_states_matches_a_bisection() {
+    // f = A x with A coupled (μ2(A) > 0), g = e_n, u⁺ = θ·x_n: ∂F⁺/∂x = A + θ e_n e_nᵀ, a
+    // 3×3 / 4×4 matrix inequality solved by cutting planes; the smallest |θ| is the largest
+    // θ ≤ 0 with λmax = −c̄, which a bisection on eigenvalues finds independently.
+    let cases: [(&[&str], &str); 2] = [
+        (
+            &[
+                "-1*x1 + 2*x2 + 0.5*x3",
+                "-3*x1 - 2*x2 + 1*x3",
+                "0.7*x1 + 1.5*x2 + 1*x3",
+            ],
+            "x1, x2, x3",
+        ),
+        (
+            &[
+                "-2*x1 + 1*x2 + 0*x3 + 0.5*x4",
+                "1*x1 - 2*x2 + 2*x3 - 1*x4",
+                "0.5*x1 - 2*x2 - 3*x3 + 1*x4",
+                "1*x1 + 0.5*x2 - 1*x3 + 2*x4",
+            ],
+            "x1, x2, x3, x4",
+        ),
+    ];
+    for (f, states) in cases {
+        let n = f.len();
+        let names: Vec<String> = states.split(", ").map(String::from).collect();
+        let mut g = vec![vec!["0".to_string()]; n];
+        g[n - 1][0] = "1".into();
+        let toml = format!(
+            "states = {names:?}\nf = {f:?}\ng = {g:?}\nswitching = \"1\"\n[measure]\nnorm = \"2\"\nc_bar = 0.5\n[region]\n{}",
+            names
+                .iter()
+                .map(|s| format!("{s} = [-1.0, 1.0]\n"))
+                .collect::<String>()
+        );
+        let sc = contraction_lab::core::model::scenario::Scenario::from_toml(&toml).unwrap();
+        let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+        let mut j = vec![0.0; n * n];
+        sys.evaluator().jacobian(
+            contraction_lab::core::model::system::Loop::Open,
+            &vec![0.0; n],
+            &mut j,
+        );
+        let a = nalgebra::DMatrix::from_row_slice(n, n, &j);
+        let reference = bisected_gain(&a, 0.5);
+        let last = names[n - 1].clone();
+        let s = synthesize(&sc, &opts(&last, Objective::SumAbs)).unwrap();
+        eprintln!("n = {n}: {:?} vs {reference}", s.theta);
+        assert!(
+            s.theta[0][0] <= reference + 1e-9,
+            "{} > {reference}",
+            s.theta[0][0]
+        );
+        assert_relative_eq!(s.theta[0][0], reference, max_relative = 1e-5);
+        assert!(s.check.holds, "{:?}", s.check);
+        assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+    }
+}
+
+#[test]
+fn the_three_state_scenario_gets_a_certified_two_norm_design() {
+    // The shipped 2-norm variant (H = x3 − 0.5 typed, so ∇H ∥ g): its law is what this
+    // synthesis returns, and it is certified on the whole 3-D box.
+    let sc = shipped("three_state_two_norm");
+    let mut o = opts("monomials:1", Objective::MaxAbs);
+    o.margin = 0.05;
+    let s = synthesize(&sc, &o).unwrap();
+    eprintln!(
+        "{:?} rounds {} warnings {:?}",
+        s.u_plus, s.rounds, s.warnings
+    );
+    assert!(s.check.holds, "{:?}", s.check);
+    assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+    assert!(s.holds);
+    assert_eq!(s.u_plus, sc.u_plus.unwrap());
+    // With the automatic H, ∇H is not along g on Σ, so condition 3 asks u⁺ = 0 at every Σ
+    // point: no affine law does that on the curved Σ (infeasible), and a quadratic one that
+    // holds on the grid cannot be certified (no closed form of λmax for n = 3): never
+    // "holds".
+    let mut auto = shipped("three_state");
+    auto.measure.norm = NormKind::Two;
+    let e = synthesize(&auto, &opts("monomials:1", Objective::MaxAbs)).unwrap_err();
+    assert!(e.to_string().contains("condition 3"), "{e}");
+    match synthesize(&auto, &opts("monomials:2", Objective::MaxAbs)) {
+        Ok(s) => {
+            assert!(!s.holds, "{:?}", s.warnings);
+            assert!(
+                s.warnings.iter().any(|w| w.contains("type H")),
+                "{:?}",
+                s.warnings
+            );
+        }
+        // Infeasible, or the cone solver giving up on the ~300 equalities u⁺(x_σ) = 0: no
+        // law, never a false one.
+        Err(e) => assert!(
+            matches!(
+                e,
+                SynthesisError::Infeasible { .. } | SynthesisError::Solver(_)
+            ),
+            "{e}"
+        ),
+    }
 }
 
 #[test]

@@ -35,7 +35,7 @@ pub enum ConeFailure {
 }
 
 /// Rows of s = b − A x with s in a product of cones, in the order they were added.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 pub struct ConeProgram {
     ti: Vec<usize>,
     tj: Vec<usize>,
@@ -95,22 +95,32 @@ impl ConeProgram {
         self.cones.push(SecondOrderConeT(3));
     }
 
-    /// Minimises q·x over `n_vars` variables.
-    pub fn minimise(mut self, n_vars: usize, q: &[f64]) -> Result<Vec<f64>, ConeFailure> {
-        let zero = std::mem::take(&mut self.zero);
+    /// first ≥ ‖(rest)‖: a second-order cone of dimension `rows.len()`.
+    pub fn soc(&mut self, rows: &[AffineRow]) {
+        for r in rows {
+            self.row(r);
+        }
+        self.cones.push(SecondOrderConeT(rows.len()));
+    }
+
+    /// Minimises q·x over `n_vars` variables (the program stays as it is: cutting planes
+    /// solve it again with more rows).
+    pub fn minimise(&self, n_vars: usize, q: &[f64]) -> Result<Vec<f64>, ConeFailure> {
+        let mut p = self.clone();
+        let zero = std::mem::take(&mut p.zero);
         if !zero.is_empty() {
             for r in &zero {
-                self.row(r);
+                p.row(r);
             }
-            self.cones.push(ZeroConeT(zero.len()));
+            p.cones.push(ZeroConeT(zero.len()));
         }
-        let a = CscMatrix::new_from_triplets(self.b.len(), n_vars, self.ti, self.tj, self.tv);
-        let p = CscMatrix::<f64>::zeros((n_vars, n_vars));
+        let a = CscMatrix::new_from_triplets(p.b.len(), n_vars, p.ti, p.tj, p.tv);
+        let pq = CscMatrix::<f64>::zeros((n_vars, n_vars));
         let settings = DefaultSettings {
             verbose: false,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p, q, &a, &self.b, &self.cones, settings)
+        let mut solver = DefaultSolver::new(&pq, q, &a, &p.b, &p.cones, settings)
             .map_err(|e| ConeFailure::Solver(format!("{e:?}")))?;
         solver.solve();
         match solver.solution.status {

@@ -12,6 +12,7 @@
 
 pub mod codegen;
 pub mod cone;
+pub mod lmi;
 pub mod metric;
 pub mod synthesis;
 pub mod weights;

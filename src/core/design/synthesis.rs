@@ -21,7 +21,8 @@ use std::collections::HashSet;
 use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, variable};
 
 use crate::core::analysis::{self, ConditionsReport, sample_regions};
-use crate::core::design::cone::{AffineRow, ConeFailure, ConeProgram, combine, scale};
+use crate::core::design::cone::{AffineRow, ConeProgram, combine, scale};
+use crate::core::design::lmi::{self, LmiFailure, LmiOptions, SymAffine};
 use crate::core::expr::{Graph, NodeId, Program, Scratch};
 use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{Scenario, ScenarioError};
@@ -240,11 +241,6 @@ pub enum SynthesisError {
         /// The parse error.
         message: String,
     },
-    /// μ2 (or a metric) in n ≥ 3 needs a semidefinite program.
-    #[error(
-        "for the 2-norm (or a metric P) condition 1 is a matrix inequality: for n = 2 it is a second-order cone and is solved here, for n = {0} it is an SDP, which needs a BLAS-backed solver (clarabel's sdp feature) that this build does not carry; use the 1 or ∞ norm"
-    )]
-    Norm(usize),
     /// Too many coefficients for an interactive LP.
     #[error(
         "the basis gives {0} coefficients (inputs × functions); at most {MAX_COEFFICIENTS} — use a lower degree or fewer functions"
@@ -360,9 +356,6 @@ struct PointRows {
 
 impl<'a> Design<'a> {
     fn new(sys: &'a System, opts: &SynthesisOptions) -> Result<Self, SynthesisError> {
-        if sys.norm.kind == NormKind::Two && sys.n > 2 {
-            return Err(SynthesisError::Norm(sys.n));
-        }
         if !(opts.margin.is_finite() && opts.margin >= 0.0) {
             return Err(SynthesisError::Margin(opts.margin));
         }
@@ -684,10 +677,13 @@ fn solve_lp(
     }
 }
 
-/// The μ2 (or metric) case, n ≤ 2, as a second-order cone program for clarabel.
+/// The μ2 (or metric) case as a cone program for clarabel.
 ///
-/// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0, a 2×2 matrix inequality whose
-/// entries are affine in θ ([`ConeProgram::nsd2`]; n = 1: the scalar B − ℓ ≤ 0).
+/// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0, a matrix inequality whose
+/// entries are affine in θ: for n = 2 a second-order cone ([`ConeProgram::nsd2`]; n = 1:
+/// the scalar B − ℓ ≤ 0), for n ≥ 3 an LMI solved by cutting planes ([`lmi::minimise`]).
+/// Condition 3 at a point of Σ is μ2(a bᵀ) = (aᵀb + |a||b|)/2 ≤ 0 for the rank-one jump,
+/// i.e. |a| ≤ −aᵀb/|b|: one second-order cone of dimension n + 1, exact for every n ≥ 3.
 /// Variables: θ, then the effort's auxiliaries.
 fn solve_socp(
     design: &Design<'_>,
@@ -696,34 +692,143 @@ fn solve_socp(
 ) -> Result<(Vec<f64>, f64), SynthesisError> {
     let p = design.p();
     let n = design.n;
-    // Auxiliaries: the peak t (max-abs) or s_k ≥ |θ_k| (sum-abs).
-    let n_aux = match opts.objective {
-        Objective::MaxAbs => 1,
-        Objective::SumAbs => p,
+    // The program's limits already include the check's slack: accept λmax ≤ 0 exactly.
+    let lmi_opts = LmiOptions {
+        tolerance: 0.0,
+        tighten: 1e-7 * (design.sys.c_bar.abs() + design.margin).max(1.0),
+        ..LmiOptions::default()
     };
-    let nv = p + n_aux;
+    // First with condition 3 aimed a hair inside (the certificate proves it exactly); if
+    // that has no answer, the exact program decides (so "infeasible" is about it alone).
+    let mut outcome = None;
+    for inset in [1e-7, 0.0] {
+        let (mut cp, lmis, pinned) = condition_cones(design, rows, inset);
+        let (nv, q_obj) = effort_rows(&mut cp, rows, opts, p);
+        let r = lmi::minimise(&cp, &lmis, nv, &q_obj, &lmi_opts).map(|sol| {
+            let eff = q_obj.iter().zip(&sol.x).map(|(a, b)| a * b).sum();
+            (sol.x[..p].to_vec(), eff)
+        });
+        let done = r.is_ok();
+        outcome = Some((r, pinned));
+        if done {
+            break;
+        }
+    }
+    let (r, pinned_points) = outcome.expect("two attempts");
+    r.map_err(|e| match e {
+        LmiFailure::Infeasible => SynthesisError::Infeasible {
+            basis: String::new(),
+            reason: String::new(),
+            hint: String::new(),
+        },
+        LmiFailure::NotConverged { worst } => SynthesisError::Solver(format!(
+            "the cutting planes for the {n}×{n} matrix inequalities stopped with λmax {worst:.3e} above the limit (the law is borderline: try a margin)"
+        )),
+        LmiFailure::Solver(e) if pinned_points > 0 => SynthesisError::Solver(format!(
+            "{e}; at {pinned_points} Σ point(s) ∇H is not along g, so condition 3 asks u⁺ = u⁻ there (μ2 of a rank-one a bᵀ is 0 only for a = −t b): type an H whose gradient is along g on Σ"
+        )),
+        LmiFailure::Solver(e) => SynthesisError::Solver(e),
+    })
+}
+
+/// Conditions 1 and 3 at every point as rows, cones and (n ≥ 3) LMIs in θ; condition 3 on
+/// the rank-one jump aimed `inset` (relative to its scale) inside. Also: how many Σ points
+/// pin u⁺ − u⁻ to 0 (∇H not along g there).
+fn condition_cones(
+    design: &Design<'_>,
+    rows: &[PointRows],
+    inset: f64,
+) -> (ConeProgram, Vec<SymAffine>, usize) {
+    let n = design.n;
     let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
     let minus = |l: &Lin, limit: f64| -> AffineRow {
         let (c, k) = affine(l);
         (c, k - limit)
     };
     let mut cp = ConeProgram::new();
+    let mut lmis = Vec::new();
+    let mut pinned_points = 0usize;
     for r in rows {
         for mc in &r.constraints {
             let e = |i: usize, j: usize| &mc.a[i * n + j];
+            let limit = mc.limit + mc.slack;
             if mc.equality {
                 cp.zero(affine(e(0, 0)));
             } else if n == 1 {
                 // ℓ − B ≥ 0.
-                cp.nonneg(&[scale(-1.0, &minus(e(0, 0), mc.limit + mc.slack))]);
-            } else {
+                cp.nonneg(&[scale(-1.0, &minus(e(0, 0), limit))]);
+            } else if n == 2 {
                 let s12 = combine(0.5, &affine(e(0, 1)), 0.5, &affine(e(1, 0)));
-                let limit = mc.limit + mc.slack;
                 cp.nsd2(&minus(e(0, 0), limit), &s12, &minus(e(1, 1), limit));
+            } else if let Some((b, scale_m)) = (r.sigma && mc.limit == 0.0)
+                .then(|| rank_one_row(&mc.a, n))
+                .flatten()
+            {
+                let a: Vec<AffineRow> = (0..n)
+                    .map(|i| {
+                        (0..n).fold((Vec::new(), 0.0), |acc, c| {
+                            combine(1.0, &acc, b[c], &affine(e(i, c)))
+                        })
+                    })
+                    .collect();
+                pinned_points += usize::from(rank_one_jump(&mut cp, &a, &b, scale_m, inset));
+            } else {
+                lmis.push(SymAffine::from_fn(n, |i, j| {
+                    let s = combine(0.5, &affine(e(i, j)), 0.5, &affine(e(j, i)));
+                    if i == j { (s.0, s.1 - limit) } else { s }
+                }));
             }
         }
     }
-    // Coefficient bounds B ± θ ≥ 0.
+    (cp, lmis, pinned_points)
+}
+
+/// μ2(a' b̂ᵀ) ≤ 0 for a'(θ) = M(θ) b̂ (= |b| a(θ)): ‖a'‖ ≤ −a'·b̂, which holds iff the
+/// part of a' across b̂ is 0 and a'·b̂ ≤ 0 — equalities and one inequality, exact (a cone
+/// with no interior would be numerically fragile). The inequality is aimed `inset`·scale
+/// inside where θ moves it. True when an equality pins a' (∇H not along g).
+fn rank_one_jump(
+    cp: &mut ConeProgram,
+    a: &[AffineRow],
+    b: &[f64],
+    scale_m: f64,
+    inset: f64,
+) -> bool {
+    let along = a.iter().zip(b).fold((Vec::new(), 0.0), |acc, (ai, bi)| {
+        combine(1.0, &acc, *bi, ai)
+    });
+    let mut pinned = false;
+    for (ai, bi) in a.iter().zip(b) {
+        let across = negligible_dropped(combine(1.0, ai, -bi, &along), scale_m);
+        if !across.0.is_empty() || across.1 != 0.0 {
+            cp.zero(across);
+            pinned = true;
+        }
+    }
+    let along = negligible_dropped(along, scale_m);
+    let inset = if along.0.is_empty() {
+        0.0
+    } else {
+        inset * scale_m.max(1.0)
+    };
+    cp.nonneg(&[(scale(-1.0, &along).0, -along.1 - inset)]);
+    pinned
+}
+
+/// The effort's auxiliaries and rows (the peak t for max-abs, s_k ≥ |θ_k| for sum-abs)
+/// and the bounds |θ| ≤ B: the number of variables and the objective.
+fn effort_rows(
+    cp: &mut ConeProgram,
+    rows: &[PointRows],
+    opts: &SynthesisOptions,
+    p: usize,
+) -> (usize, Vec<f64>) {
+    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    let n_aux = match opts.objective {
+        Objective::MaxAbs => 1,
+        Objective::SumAbs => p,
+    };
+    let nv = p + n_aux;
     let bound = opts.coefficient_bound;
     for q in 0..p {
         cp.nonneg(&[(vec![(q, -1.0)], bound), (vec![(q, 1.0)], bound)]);
@@ -756,18 +861,68 @@ fn solve_socp(
             }
         }
     }
-    match cp.minimise(nv, &q_obj) {
-        Ok(x) => {
-            let eff = q_obj.iter().zip(&x).map(|(a, b)| a * b).sum();
-            Ok((x[..p].to_vec(), eff))
+    (nv, q_obj)
+}
+
+/// The row with coefficients (and constant) below 1e-12 of `scale` set to 0: what is left
+/// of an exactly cancelling combination after rounding.
+fn negligible_dropped(r: AffineRow, scale: f64) -> AffineRow {
+    let eps = 1e-12 * scale;
+    let mut merged: Vec<(usize, f64)> = Vec::new();
+    let mut c = r.0;
+    c.sort_by_key(|&(j, _)| j);
+    for (j, v) in c {
+        match merged.last_mut() {
+            Some((k, w)) if *k == j => *w += v,
+            _ => merged.push((j, v)),
         }
-        Err(ConeFailure::Infeasible) => Err(SynthesisError::Infeasible {
-            basis: String::new(),
-            reason: String::new(),
-            hint: String::new(),
-        }),
-        Err(ConeFailure::Solver(e)) => Err(SynthesisError::Solver(e)),
     }
+    let c = merged.into_iter().filter(|(_, v)| v.abs() > eps).collect();
+    (c, if r.1.abs() > eps { r.1 } else { 0.0 })
+}
+
+/// b̂ with every row of every coefficient matrix of M(θ) a multiple of b̂ (M = a(θ) bᵀ, a
+/// rank-one jump with a fixed right factor), and the largest such row's norm (M's scale);
+/// None when M is not of that form.
+fn rank_one_row(m: &[Lin], n: usize) -> Option<(Vec<f64>, f64)> {
+    let p = m[0].c.len();
+    let coefficient = |q: usize, i: usize, c: usize| {
+        let l = &m[i * n + c];
+        if q == p { l.k } else { l.c[q] }
+    };
+    let row = |q: usize, i: usize| -> Vec<f64> { (0..n).map(|c| coefficient(q, i, c)).collect() };
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut best = (0.0, Vec::new());
+    for q in 0..=p {
+        for i in 0..n {
+            let r = row(q, i);
+            let nr = norm(&r);
+            if nr > best.0 {
+                best = (nr, r);
+            }
+        }
+    }
+    let (nb, b) = best;
+    if nb == 0.0 || !nb.is_finite() {
+        return None;
+    }
+    let b: Vec<f64> = b.iter().map(|v| v / nb).collect();
+    for q in 0..=p {
+        for i in 0..n {
+            let r = row(q, i);
+            let along: f64 = r.iter().zip(&b).map(|(x, y)| x * y).sum();
+            let off = r
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - along * y).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if off > 1e-12 * nb {
+                return None;
+            }
+        }
+    }
+    Some((b, nb))
 }
 
 /// Names the constraint an infeasible LP cannot meet: a branch no coefficient can move that
@@ -1039,15 +1194,26 @@ impl<'a> Refinement<'a> {
                 let excess = r
                     .constraints
                     .iter()
-                    .map(|c| {
-                        if c.equality {
+                    .filter_map(|c| {
+                        let excess = if c.equality {
                             c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
                         } else {
                             self.design.mu_of(&c.a, t) - c.limit
-                        }
+                        };
+                        // Condition 3 (no slack: the certificate proves it exactly) is
+                        // judged a thousand times tighter than condition 1: only the
+                        // Σ points' own bisection error (~1e-16 relative) is forgiven.
+                        let tolerance = if c.slack == 0.0 && !c.equality {
+                            1e-3 * self.tol
+                        } else {
+                            self.tol
+                        };
+                        (excess > tolerance).then_some(excess)
                     })
-                    .fold(f64::NEG_INFINITY, f64::max);
-                (excess > self.tol).then_some((excess, i))
+                    .fold(None, |worst: Option<f64>, e| {
+                        Some(worst.map_or(e, |w| w.max(e)))
+                    })?;
+                Some((excess, i))
             })
             .collect();
         v.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -1168,10 +1334,14 @@ impl<'a> Refinement<'a> {
             self.certificate = Some(cert);
         }
         let certificate = self.certificate;
+        // A certificate asked for and not given (the certifier refused the system) is not a
+        // certified law: only an empty S̄⁺ ∩ C_d needs none.
+        let asked = self.opts.certify.is_some() && !self.rows.is_empty();
         let holds = check.holds
-            && certificate
-                .as_ref()
-                .is_none_or(|c| c.verdict == certify::Verdict::Certified);
+            && match &certificate {
+                Some(c) => c.verdict == certify::Verdict::Certified,
+                None => !asked,
+            };
         if check.holds && !holds {
             self.warnings.push(format!(
                 "the law holds on the check grid but the certificate says {}: it is not reported as holding",

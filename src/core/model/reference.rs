@@ -34,6 +34,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
         include_str!("../../../assets/scenarios/three_state.toml"),
     ),
     (
+        "three_state_two_norm",
+        include_str!("../../../assets/scenarios/three_state_two_norm.toml"),
+    ),
+    (
         "weighted_norm",
         include_str!("../../../assets/scenarios/weighted_norm.toml"),
     ),
