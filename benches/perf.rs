@@ -291,4 +291,56 @@ fn design_benchmarks() {
         };
         println!("| {name} | {:.1} ms | {r} |", t * 1e3);
     }
+    beyond_the_plane();
+}
+
+/// n = 3 and 4 in the 2-norm: LMIs by cutting planes, the μ2 enclosure for n ≥ 3.
+fn beyond_the_plane() {
+    use contraction_lab::core::design::synthesis::{SynthesisOptions, synthesize};
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::verify::certify::{CertifyOptions, certify};
+    for stem in ["cstr_consecutive", "cstr_jacketed", "three_state_two_norm"] {
+        let sc = shipped(stem);
+        let sys = System::new(&sc).unwrap();
+        let mut cert = None;
+        let t = best(2, || {
+            cert = Some(certify(&sys, &CertifyOptions::default()).unwrap())
+        });
+        let c = cert.unwrap();
+        println!(
+            "| certify {stem} (n = {}, mu2) on C_d | {:.0} ms | {} ({} boxes evaluated) |",
+            sys.n,
+            t * 1e3,
+            c.verdict.as_str(),
+            c.evaluated
+        );
+    }
+    for stem in ["cstr_consecutive", "cstr_jacketed"] {
+        let sc = shipped(stem);
+        for certified in [false, true] {
+            let mut opts = SynthesisOptions::default();
+            if !certified {
+                opts.certify = None;
+            }
+            let mut out = None;
+            let t = best(1, || out = Some(synthesize(&sc, &opts)));
+            let r = match out.unwrap() {
+                Ok(s) => format!(
+                    "{} coefficients, {} rounds, {}",
+                    s.theta.iter().map(Vec::len).sum::<usize>(),
+                    s.rounds,
+                    s.certificate
+                        .as_ref()
+                        .map_or("not certified (none asked)", |c| c.verdict.as_str())
+                ),
+                Err(e) => format!("error: {e}"),
+            };
+            println!(
+                "| synthesize {stem} (n = {}, mu2, monomials:2){} | {:.0} ms | {r} |",
+                sc.n(),
+                if certified { " + certificate" } else { "" },
+                t * 1e3
+            );
+        }
+    }
 }

@@ -605,3 +605,38 @@ fn the_three_state_scenario_has_a_report_too() {
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("pub fn controller(x: &amp;[f64; 3]) -&gt; [f64; 1]"));
 }
+
+#[test]
+fn the_reactor_pairs_stay_under_the_bound_and_their_laws_certify() {
+    for (path, n) in [
+        ("assets/scenarios/cstr_consecutive.toml", 3),
+        ("assets/scenarios/cstr_jacketed.toml", 4),
+    ] {
+        let (code, out, err) = run(&["simulate", path]);
+        assert_eq!(code, 0, "{path}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let trajs = v["trajectories"].as_array().unwrap();
+        assert_eq!(trajs.len(), 2, "{path}");
+        for t in trajs {
+            assert_eq!(t["termination"]["kind"], "completed", "{path}");
+            assert_eq!(t["initial"].as_array().unwrap().len(), n);
+        }
+        // The hot start reaches Σ (crossing it, or sliding on it for a while): the cooling
+        // switches off.
+        assert!(
+            !trajs[0]["events"].as_array().unwrap().is_empty(),
+            "{path}: {}",
+            trajs[0]["events"]
+        );
+        assert_eq!(v["distance"]["norm"], "2");
+        assert!(
+            v["bound"]["violated_at"].is_null(),
+            "{path}: {}",
+            v["bound"]
+        );
+        let (code, out, err) = run(&["certify", path]);
+        assert_eq!(code, 0, "{path}: {out}{err}");
+        assert!(out.contains("certified on"), "{out}");
+        assert!(out.contains("forward invariant"), "{out}");
+    }
+}

@@ -180,18 +180,26 @@ fn two_norm_synthesis_for_three_and_four_states_matches_a_bisection() {
             &mut j,
         );
         let a = nalgebra::DMatrix::from_row_slice(n, n, &j);
-        let reference = bisected_gain(&a, 0.5);
+        // The cutting planes aim δ = 1e-3·c̄ inside and stop once the limit holds: the gain
+        // lies between the bisected gains for c̄ and c̄ + δ.
+        let (reference, tightened) = (bisected_gain(&a, 0.5), bisected_gain(&a, 0.5005));
         let last = names[n - 1].clone();
-        let s = synthesize(&sc, &opts(&last, Objective::SumAbs)).unwrap();
-        eprintln!("n = {n}: {:?} vs {reference}", s.theta);
+        let mut o = opts(&last, Objective::SumAbs);
+        o.certify = None;
+        let s = synthesize(&sc, &o).unwrap();
+        let theta = s.theta[0][0];
+        eprintln!("n = {n}: {theta} in [{tightened}, {reference}]");
+        assert!(theta <= reference + 1e-9, "{theta} > {reference}");
         assert!(
-            s.theta[0][0] <= reference + 1e-9,
-            "{} > {reference}",
-            s.theta[0][0]
+            theta >= tightened - 1e-6 * tightened.abs(),
+            "{theta} < {tightened}"
         );
-        assert_relative_eq!(s.theta[0][0], reference, max_relative = 1e-5);
         assert!(s.check.holds, "{:?}", s.check);
+        // Designed to be certified, the law gets the first margin step (2% of c̄) and is.
+        let s = synthesize(&sc, &opts(&last, Objective::SumAbs)).unwrap();
+        assert!(s.theta[0][0] <= bisected_gain(&a, 0.51) + 1e-9);
         assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+        assert!(s.holds);
     }
 }
 
@@ -223,7 +231,9 @@ fn the_three_state_scenario_gets_a_certified_two_norm_design() {
         Ok(s) => {
             assert!(!s.holds, "{:?}", s.warnings);
             assert!(
-                s.warnings.iter().any(|w| w.contains("type H")),
+                s.warnings
+                    .iter()
+                    .any(|w| w.contains("type H") || w.contains("type an H")),
                 "{:?}",
                 s.warnings
             );
@@ -393,4 +403,30 @@ fn the_margin_is_designed_for() {
     assert_relative_eq!(s.theta[0][0], -10.5, epsilon = 1e-6);
     o.margin = -1.0;
     assert!(synthesize(&shipped("example1"), &o).is_err());
+}
+
+#[test]
+fn the_reactor_scenarios_for_three_and_four_states_ship_the_assistants_certified_laws() {
+    // n = 3: the law shipped is what the default synthesis (monomials:2, peak effort, the
+    // certificate asked for) returns, certified on the whole box.
+    let sc = shipped("cstr_consecutive");
+    let s = synthesize(&sc, &SynthesisOptions::default()).unwrap();
+    eprintln!(
+        "{:?} rounds {} warnings {:?}",
+        s.u_plus, s.rounds, s.warnings
+    );
+    assert!(s.holds, "{:?}", s.warnings);
+    assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
+    assert_eq!(s.u_plus, sc.u_plus.clone().unwrap());
+    // n = 4 (15 coefficients): designing it again is a benchmark (`cargo bench`); here the
+    // shipped law is certified and its pair stays under K e^{−ct}|x₀ − y₀|.
+    for stem in ["cstr_consecutive", "cstr_jacketed"] {
+        let sys = contraction_lab::core::model::system::System::new(&shipped(stem)).unwrap();
+        let cert = contraction_lab::core::verify::certify::certify(
+            &sys,
+            &contraction_lab::core::verify::certify::CertifyOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(cert.verdict, Verdict::Certified, "{stem}: {:?}", cert.notes);
+    }
 }

@@ -4,8 +4,8 @@
 //! A 1×1 LMI is a linear row and a 2×2 one a second-order cone ([`ConeProgram::nsd2`]):
 //! those are added as they are, exactly. For n ≥ 3 the program starts from the necessary
 //! conditions that every 2×2 principal submatrix is ⪯ 0, is solved by clarabel, and wherever
-//! S(x*) still has an eigenvalue above the target the cut Vᵀ S(x) V ⪯ 0 joins it, V the
-//! two top eigenvectors of S(x*) (again a 2×2 cone). Every cut is implied by S ⪯ 0, so
+//! S(x*) still has an eigenvalue above the target the cuts Vᵀ S(x) V ⪯ 0 join it, V the
+//! top eigenvector of S(x*) with the second, and with the third (again 2×2 cones). Every cut is implied by S ⪯ 0, so
 //! every program solved is a relaxation of the true one: when a relaxation is infeasible,
 //! so are the LMIs.
 //!
@@ -141,15 +141,17 @@ pub enum LmiFailure {
     Solver(String),
 }
 
-/// λmax of S and its two top eigenvectors (the second is 0 for n = 1).
-fn top_pair(s: DMatrix<f64>) -> (f64, Vec<f64>, Vec<f64>) {
+/// λmax of S and its eigenvectors, largest eigenvalue first.
+fn eigen_sorted(s: DMatrix<f64>) -> (f64, Vec<Vec<f64>>) {
     let n = s.nrows();
     let eig = SymmetricEigen::new(s);
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let col = |k: usize| eig.eigenvectors.column(order[k]).iter().copied().collect();
-    let second = if n > 1 { col(1) } else { vec![0.0; n] };
-    (eig.eigenvalues[order[0]], col(0), second)
+    let vectors = order
+        .iter()
+        .map(|&k| eig.eigenvectors.column(k).iter().copied().collect())
+        .collect();
+    (eig.eigenvalues[order[0]], vectors)
 }
 
 /// Minimises q·x subject to `base` (rows and cones) and S_i(x) ⪯ 0 for every LMI.
@@ -175,20 +177,20 @@ pub fn minimise(
             _ => large.push(s),
         }
     }
-    // (LMI, its cuts' compressions) — the principal blocks are cuts with unit vectors.
+    // (LMI, its cuts' compressions). The first cuts: each diagonal entry ≤ 0 (rows), and
+    // the compressions on the top eigenvectors of S at the origin of the variables (the
+    // 2×2 principal blocks would be n(n−1)/2 cones an LMI, mostly idle).
     let mut cuts: Vec<(usize, [AffineRow; 3])> = Vec::new();
+    let origin = vec![0.0; n_vars];
     for (l, s) in large.iter().enumerate() {
-        for i in 0..s.n {
-            for j in i + 1..s.n {
-                cuts.push((
-                    l,
-                    [
-                        s.entry(i, i).clone(),
-                        s.entry(i, j).clone(),
-                        s.entry(j, j).clone(),
-                    ],
-                ));
-            }
+        exact.nonneg(
+            &(0..s.n)
+                .map(|i| scale(-1.0, s.entry(i, i)))
+                .collect::<Vec<_>>(),
+        );
+        let (_, v) = eigen_sorted(s.value(&origin));
+        for other in v.iter().skip(1).take(2) {
+            cuts.push((l, s.compressed(&v[0], other, n_vars)));
         }
     }
     let principal = cuts.len();
@@ -224,10 +226,14 @@ pub fn minimise(
         let mut worst = f64::NEG_INFINITY;
         let mut fresh = Vec::new();
         for (l, s) in large.iter().enumerate() {
-            let (lmax, a, b) = top_pair(s.value(&x));
+            let (lmax, v) = eigen_sorted(s.value(&x));
             worst = worst.max(lmax);
             if lmax + delta > 0.0 {
-                fresh.push((l, s.compressed(&a, &b, n_vars)));
+                // The top eigenvector paired with each of the next two: both compressions
+                // are implied by S ⪯ 0, and two cuts a round roughly halve the rounds.
+                for other in v.iter().skip(1).take(2) {
+                    fresh.push((l, s.compressed(&v[0], other, n_vars)));
+                }
             }
         }
         // The exact part holds to the solver's accuracy; the large LMIs to the tolerance.

@@ -335,6 +335,10 @@ struct Design<'a> {
     margin: f64,
     /// The check's tolerance on condition 1 (1e-9·max(|c̄|, 1)).
     tolerance: f64,
+    /// How far inside condition 3's rank-one jump is aimed (relative to its scale; n ≥ 3,
+    /// μ2): 1e-3 at first, ×10 after each proved counterexample of condition 3, since the
+    /// least effort puts u⁺ − u⁻ right at 0 along Σ and it bulges above between points.
+    sigma_inset: f64,
     n: usize,
     m: usize,
     k: usize,
@@ -406,6 +410,7 @@ impl<'a> Design<'a> {
             sys,
             margin: opts.margin,
             tolerance: 1e-9 * sys.c_bar.abs().max(1.0),
+            sigma_inset: 1e-3,
             n,
             m,
             k,
@@ -509,6 +514,27 @@ impl<'a> Design<'a> {
         // The entries are already transformed by W: the plain measure of the same kind.
         crate::core::model::measure::mu_plain(self.sys.norm.kind, &vals, n)
     }
+}
+
+/// How the margin warnings begin (one is kept: the last).
+const MARGIN_SAID: &str = "the certificate cannot prove a law right at";
+
+/// The first margin of a design meant to certify: 2% of max(|c̄|, 0.05).
+fn margin_step(sys: &System) -> f64 {
+    0.02 * sys.c_bar.abs().max(0.05)
+}
+
+/// The largest Σ_entries Σ_θ |c| over a point's constraints: how fast its μ can move per
+/// unit change of the largest |Δθ|.
+fn sensitivity(r: &PointRows) -> f64 {
+    r.constraints
+        .iter()
+        .map(|c| {
+            c.a.iter()
+                .map(|l| l.c.iter().map(|v| v.abs()).sum::<f64>())
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Rounds coefficient noise from symbolic simplification to exact zeros.
@@ -695,13 +721,15 @@ fn solve_socp(
     // The program's limits already include the check's slack: accept λmax ≤ 0 exactly.
     let lmi_opts = LmiOptions {
         tolerance: 0.0,
-        tighten: 1e-7 * (design.sys.c_bar.abs() + design.margin).max(1.0),
+        // Aim 1e-3 of the rate inside: the cutting planes then stop after a few rounds,
+        // and a law that tight would not certify anyway (see `raise_margin`).
+        tighten: 1e-3 * (design.sys.c_bar.abs() + design.margin).max(1e-2),
         ..LmiOptions::default()
     };
     // First with condition 3 aimed a hair inside (the certificate proves it exactly); if
     // that has no answer, the exact program decides (so "infeasible" is about it alone).
     let mut outcome = None;
-    for inset in [1e-7, 0.0] {
+    for inset in [design.sigma_inset, 0.0] {
         let (mut cp, lmis, pinned) = condition_cones(design, rows, inset);
         let (nv, q_obj) = effort_rows(&mut cp, rows, opts, p);
         let r = lmi::minimise(&cp, &lmis, nv, &q_obj, &lmi_opts).map(|sol| {
@@ -764,13 +792,7 @@ fn condition_cones(
                 .then(|| rank_one_row(&mc.a, n))
                 .flatten()
             {
-                let a: Vec<AffineRow> = (0..n)
-                    .map(|i| {
-                        (0..n).fold((Vec::new(), 0.0), |acc, c| {
-                            combine(1.0, &acc, b[c], &affine(e(i, c)))
-                        })
-                    })
-                    .collect();
+                let a = jump_vector(&mc.a, n, &b);
                 pinned_points += usize::from(rank_one_jump(&mut cp, &a, &b, scale_m, inset));
             } else {
                 lmis.push(SymAffine::from_fn(n, |i, j| {
@@ -794,18 +816,11 @@ fn rank_one_jump(
     scale_m: f64,
     inset: f64,
 ) -> bool {
-    let along = a.iter().zip(b).fold((Vec::new(), 0.0), |acc, (ai, bi)| {
-        combine(1.0, &acc, *bi, ai)
-    });
-    let mut pinned = false;
-    for (ai, bi) in a.iter().zip(b) {
-        let across = negligible_dropped(combine(1.0, ai, -bi, &along), scale_m);
-        if !across.0.is_empty() || across.1 != 0.0 {
-            cp.zero(across);
-            pinned = true;
-        }
+    let (along, across) = split_along(a, b, scale_m);
+    let pinned = !across.is_empty();
+    for r in across {
+        cp.zero(r);
     }
-    let along = negligible_dropped(along, scale_m);
     let inset = if along.0.is_empty() {
         0.0
     } else {
@@ -813,6 +828,55 @@ fn rank_one_jump(
     };
     cp.nonneg(&[(scale(-1.0, &along).0, -along.1 - inset)]);
     pinned
+}
+
+/// a'·b̂ and the components of a' − (a'·b̂) b̂ that are not identically 0 (negligible
+/// coefficients dropped).
+fn split_along(a: &[AffineRow], b: &[f64], scale_m: f64) -> (AffineRow, Vec<AffineRow>) {
+    let along = a.iter().zip(b).fold((Vec::new(), 0.0), |acc, (ai, bi)| {
+        combine(1.0, &acc, *bi, ai)
+    });
+    let across = a
+        .iter()
+        .zip(b)
+        .map(|(ai, bi)| negligible_dropped(combine(1.0, ai, -bi, &along), scale_m))
+        .filter(|r| !r.0.is_empty() || r.1 != 0.0)
+        .collect();
+    (negligible_dropped(along, scale_m), across)
+}
+
+/// a'(θ) = M(θ) b̂ for a rank-one jump M = a bᵀ with b̂ = b/|b|.
+fn jump_vector(m: &[Lin], n: usize, b: &[f64]) -> Vec<AffineRow> {
+    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    (0..n)
+        .map(|i| {
+            (0..n).fold((Vec::new(), 0.0), |acc, c| {
+                combine(1.0, &acc, b[c], &affine(&m[i * n + c]))
+            })
+        })
+        .collect()
+}
+
+/// How many Σ points of the program have ∇H not along g (condition 3 then pins
+/// u⁺ − u⁻ to 0 there; only the rank-one μ2 path for n ≥ 3 says so).
+fn pinned_sigma_points(design: &Design<'_>, rows: &[PointRows]) -> usize {
+    let n = design.n;
+    if design.sys.norm.kind != NormKind::Two || n < 3 {
+        return 0;
+    }
+    rows.iter()
+        .filter(|r| r.sigma)
+        .filter(|r| {
+            r.constraints.iter().any(|mc| {
+                mc.limit == 0.0
+                    && rank_one_row(&mc.a, n).is_some_and(|(b, scale_m)| {
+                        !split_along(&jump_vector(&mc.a, n, &b), &b, scale_m)
+                            .1
+                            .is_empty()
+                    })
+            })
+        })
+        .count()
 }
 
 /// The effort's auxiliaries and rows (the peak t for max-abs, s_k ≥ |θ_k| for sum-abs)
@@ -1110,7 +1174,16 @@ impl<'a> Refinement<'a> {
         sys: &'a System,
         opts: &'a SynthesisOptions,
     ) -> Result<Self, SynthesisError> {
-        let design = Design::new(sys, opts)?;
+        let mut design = Design::new(sys, opts)?;
+        // μ2 for n ≥ 3 is proved by an enclosure that is never tight at equality: a law
+        // meant to be certified starts with the first margin step (see `raise_margin`).
+        let preset = opts.certify.is_some()
+            && opts.margin == 0.0
+            && sys.norm.kind == NormKind::Two
+            && sys.n >= 3;
+        if preset {
+            design.margin = margin_step(sys);
+        }
         let mut run = Self {
             sc,
             sys,
@@ -1148,6 +1221,12 @@ impl<'a> Refinement<'a> {
             fine_rows.push(run.rows_at(x, Some(g)));
         }
         run.fine_rows = fine_rows;
+        if preset {
+            run.warnings.push(format!(
+                "{MARGIN_SAID} μ(∂F⁺/∂x) = −c̄ (μ2, n ≥ 3): designed with a margin of {} instead",
+                run.design.margin
+            ));
+        }
         Ok(run)
     }
 
@@ -1184,36 +1263,53 @@ impl<'a> Refinement<'a> {
         }
     }
 
+    /// How far θ = t is from violating the point's constraints: the largest excess over
+    /// its tolerance (> 0: violated; NaN where μ is undefined, never a violation). Also the
+    /// excess itself.
+    fn row_slack(&self, r: &PointRows, t: &[f64]) -> (f64, f64) {
+        r.constraints
+            .iter()
+            .map(|c| {
+                let excess = if c.equality {
+                    c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
+                } else {
+                    self.design.mu_of(&c.a, t) - c.limit
+                };
+                // Condition 3 (no slack: the certificate proves it exactly) is judged a
+                // thousand times tighter than condition 1: only the Σ points' own
+                // bisection error (~1e-16 relative) is forgiven.
+                let tolerance = if c.slack == 0.0 && !c.equality {
+                    1e-3 * self.tol
+                } else {
+                    self.tol
+                };
+                (excess - tolerance, excess)
+            })
+            .fold(
+                (f64::NEG_INFINITY, f64::NEG_INFINITY),
+                |(s, e), (s2, e2)| {
+                    if s2 > s { (s2, e2) } else { (s, e) }
+                },
+            )
+    }
+
     /// The points of `set` where θ = t violates a constraint by more than the tolerance, as
     /// (excess, index), worst first.
     fn violations(&self, set: &[PointRows], t: &[f64]) -> Vec<(f64, usize)> {
-        let mut v: Vec<(f64, usize)> = set
-            .iter()
-            .enumerate()
-            .filter_map(|(i, r)| {
-                let excess = r
-                    .constraints
-                    .iter()
-                    .filter_map(|c| {
-                        let excess = if c.equality {
-                            c.a.iter().map(|l| l.value(t).abs()).fold(0.0, f64::max)
-                        } else {
-                            self.design.mu_of(&c.a, t) - c.limit
-                        };
-                        // Condition 3 (no slack: the certificate proves it exactly) is
-                        // judged a thousand times tighter than condition 1: only the
-                        // Σ points' own bisection error (~1e-16 relative) is forgiven.
-                        let tolerance = if c.slack == 0.0 && !c.equality {
-                            1e-3 * self.tol
-                        } else {
-                            self.tol
-                        };
-                        (excess > tolerance).then_some(excess)
-                    })
-                    .fold(None, |worst: Option<f64>, e| {
-                        Some(worst.map_or(e, |w| w.max(e)))
-                    })?;
-                Some((excess, i))
+        self.violations_among(set, t, 0..set.len())
+    }
+
+    /// [`Self::violations`] over the given indices of `set` only.
+    fn violations_among(
+        &self,
+        set: &[PointRows],
+        t: &[f64],
+        among: impl Iterator<Item = usize>,
+    ) -> Vec<(f64, usize)> {
+        let mut v: Vec<(f64, usize)> = among
+            .filter_map(|i| {
+                let (slack, excess) = self.row_slack(&set[i], t);
+                (slack > 0.0).then_some((excess, i))
             })
             .collect();
         v.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -1237,6 +1333,15 @@ impl<'a> Refinement<'a> {
     /// (nearly) the optimal effort, or θ itself; with the check grid's violations.
     fn rounded(&self, th: Vec<f64>) -> (Vec<f64>, Vec<(f64, usize)>) {
         let optimum = self.effort_of(&th);
+        // A rounding moves each entry of a point's matrices by at most ‖Δθ‖∞ Σ|c|, and μ
+        // (any of the three) by at most the sum of the entries' moves: points that far
+        // from violating at θ need no second look.
+        let fine_slack: Vec<f64> = self
+            .fine_rows
+            .iter()
+            .map(|r| self.row_slack(r, &th).0)
+            .collect();
+        let gain: Vec<f64> = self.fine_rows.iter().map(sensitivity).collect();
         (1..=15)
             .map(|d| round_significant(&th, d))
             .find_map(|t| {
@@ -1247,7 +1352,16 @@ impl<'a> Refinement<'a> {
                 if !self.violations(&self.rows, &t).is_empty() {
                     return None;
                 }
-                let b = self.violations(&self.fine_rows, &t);
+                let dt = t
+                    .iter()
+                    .zip(&th)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                let near = (0..self.fine_rows.len()).filter(|&i| {
+                    let bound = fine_slack[i] + dt * gain[i];
+                    bound > 0.0 || bound.is_nan()
+                });
+                let b = self.violations_among(&self.fine_rows, &t, near);
                 b.is_empty().then_some((t, b))
             })
             .unwrap_or_else(|| {
@@ -1299,11 +1413,25 @@ impl<'a> Refinement<'a> {
             }
         };
         let cx = cert.counterexample.clone();
+        let tight = cert.verdict == certify::Verdict::Undecided
+            && cert
+                .obstacles
+                .iter()
+                .any(|(o, _)| *o == certify::Obstacle::Margin);
         self.certificate = Some(cert);
+        if tight && cx.is_none() && self.rounds < self.opts.max_rounds && self.raise_margin() {
+            self.certificate = None;
+            return Ok(true);
+        }
         let Some(cx) = cx.filter(|cx| cx.condition != 2 && self.rounds < self.opts.max_rounds)
         else {
             return Ok(false);
         };
+        // A jump right at 0 along Σ: aim further inside from now on.
+        let deeper = cx.condition == 3 && self.design.sigma_inset < 1e-1;
+        if deeper {
+            self.design.sigma_inset *= 10.0;
+        }
         // Condition 1: the point joins S̄⁺'s rows; condition 3: Σ's, with ∇H there (H does
         // not depend on u⁺).
         let grad = (cx.condition == 3).then(|| {
@@ -1312,11 +1440,35 @@ impl<'a> Refinement<'a> {
             g
         });
         let r = self.rows_at(&cx.x, grad.as_deref());
-        if !self.push_rows(r) {
+        if !self.push_rows(r) && !deeper {
             return Ok(false);
         }
         self.certificate = None;
         Ok(true)
+    }
+
+    /// The least-effort law meets condition 1 with equality at its binding points, where
+    /// no enclosure can prove it: design for μ(∂F⁺/∂x) ≤ −c̄ − margin instead, the margin
+    /// 2% of max(|c̄|, 0.05) at first and doubled each time, up to 16% (false: at the cap).
+    /// Every row's condition-1 limit moves with it.
+    fn raise_margin(&mut self) -> bool {
+        let step = margin_step(self.sys);
+        let old = self.design.margin;
+        let new = if old < step { step } else { 2.0 * old };
+        if new > 8.0 * step + 1e-12 {
+            return false;
+        }
+        self.design.margin = new;
+        for r in self.rows.iter_mut().chain(self.fine_rows.iter_mut()) {
+            // Condition 1 is each point's first constraint.
+            r.constraints[0].limit -= new - old;
+        }
+        self.seen = self.rows.iter().map(bits_key).collect();
+        self.warnings.retain(|w| !w.starts_with(MARGIN_SAID));
+        self.warnings.push(format!(
+            "{MARGIN_SAID} μ(∂F⁺/∂x) = −c̄ where it binds: designed with a margin of {new} instead"
+        ));
+        true
     }
 
     /// The final law checked on the check grid's budget and certified (unless the last
@@ -1326,6 +1478,12 @@ impl<'a> Refinement<'a> {
         let u_plus = law_text(self.sys, &self.design.basis, &self.theta, m);
         let final_sys = System::new(&with_u_plus(self.sc, &u_plus))?;
         let check = self.final_check(&final_sys);
+        let pinned = pinned_sigma_points(&self.design, &self.rows);
+        if pinned > 0 && !check.holds {
+            self.warnings.push(format!(
+                "at {pinned} Σ point(s) ∇H is not along g, so condition 3 asks u⁺ = u⁻ there (μ2 of a rank-one a bᵀ is 0 only for a = −t b): type an H whose gradient is along g on Σ"
+            ));
+        }
         if self.certificate.is_none()
             && !self.rows.is_empty()
             && let Some(copts) = &self.opts.certify

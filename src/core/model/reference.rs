@@ -38,6 +38,14 @@ pub const SHIPPED: &[(&str, &str)] = &[
         include_str!("../../../assets/scenarios/three_state_two_norm.toml"),
     ),
     (
+        "cstr_consecutive",
+        include_str!("../../../assets/scenarios/cstr_consecutive.toml"),
+    ),
+    (
+        "cstr_jacketed",
+        include_str!("../../../assets/scenarios/cstr_jacketed.toml"),
+    ),
+    (
         "weighted_norm",
         include_str!("../../../assets/scenarios/weighted_norm.toml"),
     ),
