@@ -341,20 +341,22 @@ try {
   // which certifies the result; then certify the weak gain u+ = -5*x2 (Alt+C), which has
   // a counterexample. Outcomes are published as data-* attributes on <body>.
   const ex1 = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
-  const design = async (uPlus, key, name) => {
-    const p = await newPage();
+  const design = async (uPlus, key, name, source = ex1, title = "Example 1", viewport = undefined) => {
+    const p = await newPage(viewport);
+    const size = p.viewportSize();
     const plogs = [];
     p.on("pageerror", (e) => plogs.push(`pageerror: ${e}`));
-    const text = ex1.replace('u_plus = ["-10*x2"]', `u_plus = ["${uPlus}"]`);
+    const text = source.replace(/^u_plus = \[.*\]$/m, `u_plus = ["${uPlus}"]`);
+    if (!text.includes(`u_plus = ["${uPlus}"]`)) fail(`${name}: could not set u_plus`);
     await p.goto(base + "#scenario=" + encodeURIComponent(text), { waitUntil: "load" });
-    await p.waitForFunction(() => document.title.includes("Example 1"), null, { timeout: 90000 })
+    await p.waitForFunction((t) => document.title.includes(t), title, { timeout: 90000 })
       .catch(() => fail(`${name}: the scenario did not open`));
     await sleep(2000);
-    await p.mouse.click(700, 845);
+    await p.mouse.click(size.width / 2, size.height - 15);
     await resetFrames(p);
     await p.keyboard.press(key);
     await p.waitForFunction(() => ["certified", "counterexample", "undecided"].includes(document.body.dataset.certificate),
-      null, { timeout: 90000 })
+      null, { timeout: 240000 })
       .catch(async () => fail(`${name}: no certificate (synthesis: ${await p.evaluate(() => document.body.dataset.synthesis)}) ${plogs.join("\n")}`));
     frameCheck(name, await perf(p));
     await sleep(1500);

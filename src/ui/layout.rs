@@ -128,9 +128,12 @@ impl Playground {
 
     /// The system editor (left panel).
     fn editor_panel_ui(&mut self, ui: &mut egui::Ui) {
+        // Never more than 45% of the window, whatever a field holds.
+        let widest = (0.45 * ui.available_width()).max(200.0);
         egui::Panel::left("editor")
             .resizable(true)
-            .default_size(340.0)
+            .default_size(340.0_f32.min(widest))
+            .max_size(widest)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let change = self.editor.ui(ui, self.model.system.as_deref());

@@ -41,7 +41,7 @@ pub struct MetricSearch {
 pub enum MetricError {
     /// Only n = 2 (n = 1 has no metric to choose).
     #[error(
-        "the metric search is for n = 2 (a 2×2 LMI is a second-order cone); n = {0} needs an SDP"
+        "the metric search is for n = 2 (a 2×2 LMI is a second-order cone); for n = {0} it is not built yet (the synthesis solves n ≥ 3 LMIs by cutting planes, the metric search does not use them)"
     )]
     Dimension(usize),
     /// No P works even for c = c_min.

@@ -1,8 +1,9 @@
 //! The design assistant: from a plant to a certified law, and from a law to code.
 //!
-//! - [`synthesis`] — u⁺ = Σθ_kφ_k by LP (μ1/μ∞) or second-order cones (μ2/metrics, n = 2),
-//!   refined on a check grid and on the certificate's counterexamples;
+//! - [`synthesis`] — u⁺ = Σθ_kφ_k by LP (μ1/μ∞), second-order cones (μ2/metrics, n = 2) or
+//!   LMIs (μ2, n ≥ 3), refined on a check grid and on the certificate's counterexamples;
 //! - [`cone`] — small conic programs for clarabel, row by row;
+//! - [`lmi`] — linear matrix inequalities of any size by cutting planes on those cones;
 //! - [`weights`] — diagonal weights by compass search on log-weights;
 //! - [`metric`] — a metric P for n = 2 by bisection on the rate over cone programs;
 //! - [`codegen`] — the switched law as C99 / Python / Rust source.

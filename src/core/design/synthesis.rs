@@ -14,7 +14,8 @@
 //! checked on a finer grid, violated points are added, and the LP is solved again; once the
 //! grid holds, the interval certificate ([`crate::core::verify::certify`]) may add a proved
 //! counterexample the same way. Condition 2 does not depend on u⁺: it is reported, not
-//! designed.
+//! designed. In the 2-norm condition 1 is a matrix inequality: a second-order cone for
+//! n = 2, an LMI for n ≥ 3 ([`super::lmi`]); condition 3's rank-one jump is linear.
 
 use std::collections::HashSet;
 
@@ -995,15 +996,16 @@ fn rank_one_row(m: &[Lin], n: usize) -> Option<(Vec<f64>, f64)> {
 fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisOptions) -> String {
     let n = design.n;
     let columns = design.sys.norm.kind == NormKind::One;
-    let what = |sigma_row: bool, k: usize| {
-        if sigma_row && k > 0 {
+    // Condition 1 carries the check's slack, condition 3 none.
+    let what = |sigma_row: bool, mc: &MatrixConstraint| {
+        if sigma_row && mc.slack == 0.0 {
             "condition 3 (μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 on Σ)"
         } else {
             "condition 1 (μ(∂F⁺/∂x) ≤ −c̄)"
         }
     };
     for r in rows {
-        for (k, mc) in r.constraints.iter().enumerate() {
+        for mc in &r.constraints {
             if mc.equality || design.sys.norm.kind == NormKind::Two {
                 continue;
             }
@@ -1026,7 +1028,7 @@ fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisO
                 if fixed > mc.limit + mc.slack.max(1e-9 * mc.limit.abs().max(1.0)) {
                     return format!(
                         "{} fails at x = {:?}: its {} {} is {fixed} > {} and no coefficient of the basis changes it",
-                        what(r.sigma, k),
+                        what(r.sigma, mc),
                         r.x,
                         if columns { "column" } else { "row" },
                         b + 1,
@@ -1042,7 +1044,11 @@ fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisO
         {
             return format!(
                 "{} cannot be met at x = {:?} by any u⁺ in the span",
-                what(r.sigma, r.constraints.len() - 1),
+                r.constraints
+                    .last()
+                    .map_or("condition 1 (μ(∂F⁺/∂x) ≤ −c̄)", |mc| what(
+                        r.sigma, mc
+                    )),
                 r.x
             );
         }
@@ -1460,8 +1466,10 @@ impl<'a> Refinement<'a> {
         }
         self.design.margin = new;
         for r in self.rows.iter_mut().chain(self.fine_rows.iter_mut()) {
-            // Condition 1 is each point's first constraint.
-            r.constraints[0].limit -= new - old;
+            // Condition 1 is the constraint with the check's slack (condition 3 has none).
+            for c in r.constraints.iter_mut().filter(|c| c.slack > 0.0) {
+                c.limit -= new - old;
+            }
         }
         self.seen = self.rows.iter().map(bits_key).collect();
         self.warnings.retain(|w| !w.starts_with(MARGIN_SAID));

@@ -642,18 +642,24 @@ fn join(v: &[f64]) -> String {
 
 fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
     ui.label(egui::RichText::new(title).strong());
-    // Columns aligned and spaced, so that entries of neighbouring columns never run together.
-    egui::Grid::new(title)
-        .striped(true)
-        .spacing([18.0, 3.0])
-        .min_col_width(36.0)
+    // Columns aligned and spaced, so that entries of neighbouring columns never run together;
+    // scrolled sideways, so that a long law (a 15-term u⁺ in 4 states) never widens the panel
+    // over the views.
+    egui::ScrollArea::horizontal()
+        .id_salt(title)
         .show(ui, |ui| {
-            for row in m {
-                for e in row {
-                    ui.monospace(e);
-                }
-                ui.end_row();
-            }
+            egui::Grid::new(title)
+                .striped(true)
+                .spacing([18.0, 3.0])
+                .min_col_width(36.0)
+                .show(ui, |ui| {
+                    for row in m {
+                        for e in row {
+                            ui.monospace(e);
+                        }
+                        ui.end_row();
+                    }
+                });
         });
 }
 

@@ -269,10 +269,18 @@ impl HeatmapView {
         } else {
             format!("{mu}(∂f/∂x), open loop")
         };
-        let title = format!(
-            "{what}: blue below −c_bar = {} (S-), red above (S+)",
-            crate::ui::number(-sys.c_bar)
-        );
+        // With a typed H the colours say where the measure contracts, S± are H's sides.
+        let title = if sys.auto_switching() {
+            format!(
+                "{what}: blue below −c_bar = {} (S-), red above (S+)",
+                crate::ui::number(-sys.c_bar)
+            )
+        } else {
+            format!(
+                "{what}: blue below −c_bar = {}, red above; S± are the sides of the typed H, Σ is H = 0",
+                crate::ui::number(-sys.c_bar)
+            )
+        };
         if figure {
             ui.strong(title);
             return;
@@ -520,12 +528,14 @@ impl HeatmapView {
                     }
                 }
                 if self.show_sigma {
+                    // The automatic H is μ + c̄; a typed H has its own zero set.
+                    let name = if sys.auto_switching() {
+                        "Σ (μ = −c_bar)"
+                    } else {
+                        "Σ (H = 0)"
+                    };
                     for line in &an.sigma {
-                        pui.line(
-                            Line::new("Σ (μ = −c_bar)", line.clone())
-                                .color(ink)
-                                .width(2.5),
-                        );
+                        pui.line(Line::new(name, line.clone()).color(ink).width(2.5));
                     }
                 }
                 if self.show_cd {
@@ -735,7 +745,7 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
     let label = |v: f64| crate::ui::number_short(v - c_bar);
     text(
         egui::pos2(rect.min.x + 2.0, rect.min.y + 8.0),
-        "μ  (S+ red)".into(),
+        "μ  (red above)".into(),
     );
     if two {
         text(
@@ -764,7 +774,7 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
     );
     text(
         egui::pos2(rect.min.x + 2.0, bar.max.y + 12.0),
-        "S- blue".into(),
+        "blue below".into(),
     );
     painter.rect_filled(
         egui::Rect::from_min_size(
