@@ -3,7 +3,8 @@
 //!
 //! A 1×1 LMI is a linear row and a 2×2 one a second-order cone ([`ConeProgram::nsd2`]):
 //! those are added as they are, exactly. For n ≥ 3 the program starts from the necessary
-//! conditions that every 2×2 principal submatrix is ⪯ 0, is solved by clarabel, and wherever
+//! conditions that every diagonal entry is ≤ 0 and the cuts below at the variables' origin,
+//! is solved by clarabel, and wherever
 //! S(x*) still has an eigenvalue above the target the cuts Vᵀ S(x) V ⪯ 0 join it, V the
 //! top eigenvector of S(x*) with the second, and with the third (again 2×2 cones). Every cut is implied by S ⪯ 0, so
 //! every program solved is a relaxation of the true one: when a relaxation is infeasible,
@@ -154,6 +155,19 @@ fn eigen_sorted(s: DMatrix<f64>) -> (f64, Vec<Vec<f64>>) {
     (eig.eigenvalues[order[0]], vectors)
 }
 
+/// λmax(S(x)) and the cuts there: the compressions on the top eigenvector paired with each
+/// of the next two (both implied by S ⪯ 0; two cuts a round roughly halve the rounds).
+fn eigen_cuts(s: &SymAffine, x: &[f64], n_vars: usize) -> (f64, Vec<[AffineRow; 3]>) {
+    let (lmax, v) = eigen_sorted(s.value(x));
+    let cuts = v
+        .iter()
+        .skip(1)
+        .take(2)
+        .map(|other| s.compressed(&v[0], other, n_vars))
+        .collect();
+    (lmax, cuts)
+}
+
 /// Minimises q·x subject to `base` (rows and cones) and S_i(x) ⪯ 0 for every LMI.
 pub fn minimise(
     base: &ConeProgram,
@@ -166,7 +180,7 @@ pub fn minimise(
         ConeFailure::Infeasible => LmiFailure::Infeasible,
         ConeFailure::Solver(s) => LmiFailure::Solver(s),
     };
-    // The exact part: small LMIs as rows and cones; the principal 2×2 blocks of the rest.
+    // The exact part: small LMIs as rows and cones.
     let mut exact = base.clone();
     let mut large = Vec::new();
     for s in lmis {
@@ -177,29 +191,26 @@ pub fn minimise(
             _ => large.push(s),
         }
     }
-    // (LMI, its cuts' compressions). The first cuts: each diagonal entry ≤ 0 (rows), and
-    // the compressions on the top eigenvectors of S at the origin of the variables (the
-    // 2×2 principal blocks would be n(n−1)/2 cones an LMI, mostly idle).
-    let mut cuts: Vec<(usize, [AffineRow; 3])> = Vec::new();
+    // The first cuts: each diagonal entry ≤ 0 (rows), and the eigenvector cuts at the
+    // origin of the variables (the 2×2 principal blocks would be n(n−1)/2 cones an LMI,
+    // mostly idle).
+    let mut cuts: Vec<[AffineRow; 3]> = Vec::new();
     let origin = vec![0.0; n_vars];
-    for (l, s) in large.iter().enumerate() {
+    for s in &large {
         exact.nonneg(
             &(0..s.n)
                 .map(|i| scale(-1.0, s.entry(i, i)))
                 .collect::<Vec<_>>(),
         );
-        let (_, v) = eigen_sorted(s.value(&origin));
-        for other in v.iter().skip(1).take(2) {
-            cuts.push((l, s.compressed(&v[0], other, n_vars)));
-        }
+        cuts.extend(eigen_cuts(s, &origin, n_vars).1);
     }
-    let principal = cuts.len();
+    let initial = cuts.len();
     let mut delta = if large.is_empty() { 0.0 } else { opts.tighten };
     let mut rounds = 0;
     loop {
         rounds += 1;
         let mut cp = exact.clone();
-        for (_, [s11, s12, s22]) in &cuts {
+        for [s11, s12, s22] in &cuts {
             cp.nsd2(&shifted(s11, delta), s12, &shifted(s22, delta));
         }
         let x = match cp.minimise(n_vars, q) {
@@ -213,7 +224,7 @@ pub fn minimise(
                     continue;
                 }
                 let mut relaxed = exact.clone();
-                for (_, [s11, s12, s22]) in &cuts {
+                for [s11, s12, s22] in &cuts {
                     relaxed.nsd2(s11, s12, s22);
                 }
                 return match relaxed.minimise(n_vars, q) {
@@ -225,15 +236,11 @@ pub fn minimise(
         };
         let mut worst = f64::NEG_INFINITY;
         let mut fresh = Vec::new();
-        for (l, s) in large.iter().enumerate() {
-            let (lmax, v) = eigen_sorted(s.value(&x));
+        for s in &large {
+            let (lmax, new) = eigen_cuts(s, &x, n_vars);
             worst = worst.max(lmax);
             if lmax + delta > 0.0 {
-                // The top eigenvector paired with each of the next two: both compressions
-                // are implied by S ⪯ 0, and two cuts a round roughly halve the rounds.
-                for other in v.iter().skip(1).take(2) {
-                    fresh.push((l, s.compressed(&v[0], other, n_vars)));
-                }
+                fresh.extend(new);
             }
         }
         // The exact part holds to the solver's accuracy; the large LMIs to the tolerance.
@@ -241,8 +248,8 @@ pub fn minimise(
             return Ok(LmiSolution {
                 x,
                 rounds,
-                cuts: cuts.len() - principal,
-                worst: worst.max(f64::NEG_INFINITY),
+                cuts: cuts.len() - initial,
+                worst,
             });
         }
         if rounds >= opts.max_rounds {

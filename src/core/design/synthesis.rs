@@ -310,6 +310,10 @@ struct Lin {
 }
 
 impl Lin {
+    /// As a sparse row of the cone programs.
+    fn affine(&self) -> AffineRow {
+        (self.c.iter().copied().enumerate().collect(), self.k)
+    }
     fn depends(&self) -> bool {
         self.c.iter().any(|v| *v != 0.0)
     }
@@ -709,8 +713,8 @@ fn solve_lp(
 /// μ2(B) ≤ ℓ for B = W A(θ) W⁻¹ is S = (B + Bᵀ)/2 − ℓ I ⪯ 0, a matrix inequality whose
 /// entries are affine in θ: for n = 2 a second-order cone ([`ConeProgram::nsd2`]; n = 1:
 /// the scalar B − ℓ ≤ 0), for n ≥ 3 an LMI solved by cutting planes ([`lmi::minimise`]).
-/// Condition 3 at a point of Σ is μ2(a bᵀ) = (aᵀb + |a||b|)/2 ≤ 0 for the rank-one jump,
-/// i.e. |a| ≤ −aᵀb/|b|: one second-order cone of dimension n + 1, exact for every n ≥ 3.
+/// Condition 3 at a point of Σ (n ≥ 3) is μ2(a bᵀ) = (aᵀb + |a||b|)/2 ≤ 0 for the rank-one
+/// jump, i.e. a along −b: linear equalities and one inequality ([`rank_one_jump`]).
 /// Variables: θ, then the effort's auxiliaries.
 fn solve_socp(
     design: &Design<'_>,
@@ -769,7 +773,7 @@ fn condition_cones(
     inset: f64,
 ) -> (ConeProgram, Vec<SymAffine>, usize) {
     let n = design.n;
-    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    let affine = Lin::affine;
     let minus = |l: &Lin, limit: f64| -> AffineRow {
         let (c, k) = affine(l);
         (c, k - limit)
@@ -848,7 +852,7 @@ fn split_along(a: &[AffineRow], b: &[f64], scale_m: f64) -> (AffineRow, Vec<Affi
 
 /// a'(θ) = M(θ) b̂ for a rank-one jump M = a bᵀ with b̂ = b/|b|.
 fn jump_vector(m: &[Lin], n: usize, b: &[f64]) -> Vec<AffineRow> {
-    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    let affine = Lin::affine;
     (0..n)
         .map(|i| {
             (0..n).fold((Vec::new(), 0.0), |acc, c| {
@@ -888,7 +892,7 @@ fn effort_rows(
     opts: &SynthesisOptions,
     p: usize,
 ) -> (usize, Vec<f64>) {
-    let affine = |l: &Lin| -> AffineRow { (l.c.iter().copied().enumerate().collect(), l.k) };
+    let affine = Lin::affine;
     let n_aux = match opts.objective {
         Objective::MaxAbs => 1,
         Objective::SumAbs => p,
