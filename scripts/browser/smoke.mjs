@@ -354,17 +354,23 @@ try {
     await sleep(2000);
     await p.mouse.click(size.width / 2, size.height - 15);
     await resetFrames(p);
+    const pressed = await p.evaluate(() => performance.now());
     await p.keyboard.press(key);
     await p.waitForFunction(() => ["certified", "counterexample", "undecided"].includes(document.body.dataset.certificate),
       null, { timeout: 240000 })
       .catch(async () => fail(`${name}: no certificate (synthesis: ${await p.evaluate(() => document.body.dataset.synthesis)}) ${plogs.join("\n")}`));
-    frameCheck(name, await perf(p));
+    const timing = await perf(p);
+    frameCheck(name, timing);
+    // Seconds from the key to the law on screen and to the certificate's verdict.
+    const since = (t) => (t === null ? null : (t - pressed) / 1000);
+    const law = since(firstAt(timing.log, "synthesis", () => true, pressed));
+    const verdict = since(firstAt(timing.log, "certificate", (v) => v !== "running" && v !== "none", pressed));
     await sleep(1500);
     const shot = await p.screenshot();
     writeFileSync(join(out, `browser-${name}.png`), shot);
     const r = await p.evaluate(() => ({ ...document.body.dataset }));
     await p.close();
-    return r;
+    return { ...r, law_s: law, verdict_s: verdict };
   };
   const synth = await design("0", "Alt+KeyS", "synthesize");
   console.log(`Alt+S: u+ = ${synth.synthesis}, certificate ${synth.certificate}`);
@@ -373,6 +379,19 @@ try {
   const weak = await design("-5*x2", "Alt+KeyC", "certify-weak-gain");
   console.log(`Alt+C on u+ = -5*x2: ${weak.certificate}`);
   if (weak.certificate !== "counterexample") fail(`u+ = -5*x2 should have a counterexample, got ${weak.certificate}`);
+  // n = 3 and 4 in the browser: the reactors from u+ = 0; Alt+S designs a 2-norm law on a
+  // worker (LMIs by cutting planes, refined on the certificate: the CLI's law), and the
+  // certificate (on a worker too) proves it.
+  for (const [stem, n, title] of [["cstr_consecutive", 3, "consecutive reactions"], ["cstr_jacketed", 4, "Jacketed CSTR"]]) {
+    const source = readFileSync(resolve(dist, `../assets/scenarios/${stem}.toml`), "utf8");
+    const r = await design("0", "Alt+KeyS", `synthesize-n${n}`, source, title);
+    figures[`n = ${n} reactor: Alt+S → law on screen (s)`] = r.law_s;
+    figures[`n = ${n} reactor: Alt+S → certificate (s)`] = r.verdict_s;
+    console.log(`n = ${n} Alt+S: u+ = ${r.synthesis}; law after ${r.law_s} s, certificate ${r.certificate} after ${r.verdict_s} s`);
+    if (!r.synthesis || r.synthesis.startsWith("error")) fail(`n = ${n} synthesis failed in the browser: ${r.synthesis}`);
+    if (r.certificate !== "certified") fail(`the n = ${n} law was not certified in the browser: ${r.certificate}`);
+    if (r.states !== String(n)) fail(`the n = ${n} page shows ${r.states} states`);
+  }
   writeFileSync(join(out, "browser-figures.json"), JSON.stringify(figures, null, 2) + "\n");
   console.log(`figures: ${JSON.stringify(figures)}`);
   console.log("browser smoke test passed");

@@ -4,7 +4,6 @@
 use clap::Args;
 
 use crate::core::design::synthesis::{self, Synthesis, SynthesisError};
-use crate::core::verify::certify::CertifyOptions;
 
 use super::args::{ObjectiveArg, Overrides, ScenarioArgs, SynthFormat, require};
 use super::output::{SynthesisJson, UPlusToml, out, outln, print_json};
@@ -102,10 +101,7 @@ impl SynthesizeArgs {
             grid: self.grid,
             verify_grid: self.verify_grid,
             margin: self.margin,
-            certify: (!self.no_certify).then(|| CertifyOptions {
-                time_limit_secs: 5.0,
-                ..Default::default()
-            }),
+            certify: (!self.no_certify).then(synthesis::refinement_certificate),
             ..Default::default()
         })
     }

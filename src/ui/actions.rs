@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::background::Background;
-use super::compute::{GrowJob, SynthesisJob};
+use super::compute::{CertifyJob, GrowJob, SynthesisJob};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
@@ -14,7 +14,7 @@ use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pa
 use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
-use crate::core::verify::certify::{Certificate, Certifier, CertifyOptions, Verdict};
+use crate::core::verify::certify::{Certificate, CertifyOptions, Verdict};
 use crate::core::verify::invariance::BoxGrower;
 
 impl Playground {
@@ -129,7 +129,7 @@ impl Playground {
             }
             DesignAction::ApplyWeights => self.apply_weights(),
             DesignAction::GrowBox => self.start_box_search(),
-            DesignAction::Certify => self.start_certificate(),
+            DesignAction::Certify => self.start_certificate(platform),
             DesignAction::Synthesize => self.start_synthesis(platform),
         }
     }
@@ -232,8 +232,9 @@ impl Playground {
         let opts = SynthesisOptions {
             basis,
             objective: self.design.objective,
-            // The playground certifies afterwards, a slice per frame.
-            certify: None,
+            // Refined on the certificate's counterexamples as the CLI's `synthesize` is (a
+            // budget in boxes: the same law on every platform); the playground then
+            // certifies the law with the design panel's settings and draws the boxes.
             ..Default::default()
         };
         let tag = self.model.system_generation;
@@ -269,15 +270,17 @@ impl Playground {
                 // Recompiles, re-analyses and re-runs the pair with the new law.
                 self.rebuild();
                 self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
-                self.start_certificate();
+                self.start_certificate(platform);
             }
             Err(e) => self.model.status = format!("synthesis failed: {e}"),
         }
         self.model.design.synthesis = Some(r);
     }
 
-    /// Starts the certifier over C_d, a slice per frame (Stop keeps what it proved).
-    pub(super) fn start_certificate(&mut self) {
+    /// Starts the certifier over C_d: on a web worker where the platform has them (at full
+    /// speed, however slowly the page draws), else a slice per frame (Stop keeps what it
+    /// proved).
+    pub(super) fn start_certificate(&mut self, platform: &dyn Platform) {
         let Some(sys) = self.model.system.clone() else {
             return;
         };
@@ -288,10 +291,15 @@ impl Playground {
             stop_at_counterexample: false,
             ..Default::default()
         };
-        match Certifier::new(&sys, opts) {
-            Ok(c) => {
+        match CertifyJob::new(&sys, opts) {
+            Ok(job) => {
                 let tag = self.model.system_generation;
-                self.model.design.certifier = Some(Background::in_frames(c, tag));
+                let bg = if platform.workers() > 0 {
+                    Background::spawn_remote(job, tag, platform)
+                } else {
+                    Background::in_frames(job, tag)
+                };
+                self.model.design.certifier = Some(bg);
                 self.model.design.certificate = None;
                 self.model.design.generation += 1;
             }

@@ -1,9 +1,11 @@
 //! The background jobs ([`Job`]s for a [`Background`](super::background::Background)): the
 //! analysis of the system on screen (μ maps row by row, then H, Σ, nullclines, equilibria
-//! and the conditions) as [`AnalysisJob`], and the design assistant's — the certifier, the
-//! largest-box search ([`GrowJob`]) and the synthesis ([`SynthesisJob`]). Each runs on a
-//! worker thread natively; on the web the analysis, the conditions and the synthesis go to
-//! web workers ([`Remote`]) and everything else runs in slices per frame, with the same code.
+//! and the conditions) as [`AnalysisJob`], and the design assistant's — the certificate
+//! ([`CertifyJob`]), the largest-box search ([`GrowJob`]) and the synthesis
+//! ([`SynthesisJob`]). Each runs on a worker thread natively (the certificate in slices per
+//! frame, so that Stop keeps what it proved); on the web the analysis, the conditions, the
+//! certificate and the synthesis go to web workers ([`Remote`]) and the box search runs in
+//! slices per frame, with the same code.
 
 use std::sync::Arc;
 
@@ -11,7 +13,7 @@ use super::background::Job;
 use super::remote::{self, Remote, RemoteError, Request};
 use crate::core::design::synthesis::{Synthesis, SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
-use crate::core::verify::certify::{Certificate, Certifier};
+use crate::core::verify::certify::{Certificate, Certifier, CertifyError, CertifyOptions};
 use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
 use crate::core::analysis::{self, ConditionsCheck, ConditionsReport, Grid, Slice};
@@ -689,15 +691,57 @@ impl Job for GrowJob {
     }
 }
 
-/// The certifier advances in slices and can be stopped for what it proved so far.
-impl Job for Certifier {
+/// The certificate over C_d as a job: the certifier advances here in slices (and can be
+/// stopped for what it proved so far), or the whole run goes to a web worker, which runs it
+/// at full speed and answers with the certificate.
+pub struct CertifyJob {
+    certifier: Certifier,
+    scenario: Scenario,
+    options: CertifyOptions,
+    answer: Option<Certificate>,
+}
+
+impl CertifyJob {
+    /// The certificate of `sys` with `options`.
+    pub fn new(sys: &System, options: CertifyOptions) -> Result<Self, CertifyError> {
+        Ok(Self {
+            certifier: Certifier::new(sys, options.clone())?,
+            scenario: sys.scenario.clone(),
+            options,
+            answer: None,
+        })
+    }
+
+    /// Boxes evaluated so far here (0 while a worker has the run).
+    pub fn evaluated(&self) -> usize {
+        self.certifier.evaluated()
+    }
+}
+
+impl Job for CertifyJob {
     type Output = Certificate;
 
     fn advance(&mut self, budget_secs: f64) -> bool {
-        self.step_for(budget_secs)
+        self.answer.is_some() || self.certifier.step_for(budget_secs)
     }
 
     fn finish(self) -> Certificate {
-        Certifier::finish(self)
+        self.answer.unwrap_or_else(|| self.certifier.finish())
+    }
+}
+
+impl Remote for CertifyJob {
+    fn requests(&mut self, _workers: usize) -> Vec<Request> {
+        vec![Request::Certify {
+            scenario: self.scenario.clone(),
+            options: self.options.clone(),
+        }]
+    }
+
+    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        let out: Result<Certificate, String> =
+            serde_json::from_slice(reply).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+        self.answer = Some(out.map_err(RemoteError::Worker)?);
+        Ok(())
     }
 }

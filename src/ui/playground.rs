@@ -562,6 +562,7 @@ impl From<ScenarioError> for editor::FieldError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::verify::certify::Verdict;
     use crate::ui::NoPlatform;
 
     #[test]
@@ -678,6 +679,44 @@ mod tests {
                 remote.model.conditions.unwrap(),
             );
             assert_eq!(c.report, d.report, "{stem}: the conditions differ");
+        }
+    }
+
+    #[test]
+    fn a_worker_proves_the_certificate_this_thread_proves() {
+        use crate::ui::views::design::DesignAction;
+        // A certified 3-state design, and a gain too weak for Example 1 (a counterexample).
+        let weak = {
+            let mut sc = crate::core::model::reference::shipped("example1");
+            sc.u_plus = Some(vec!["-5*x2".into()]);
+            sc
+        };
+        for sc in [
+            crate::core::model::reference::shipped("three_state_two_norm"),
+            weak,
+        ] {
+            let certify = |platform: &dyn Platform| {
+                let mut pg = Playground::with_scenario(&sc);
+                settle(&mut pg, platform);
+                pg.design_action(DesignAction::Certify, platform);
+                let on_worker = pg
+                    .model
+                    .design
+                    .certifier
+                    .as_ref()
+                    .is_some_and(|bg| bg.job().is_none());
+                settle(&mut pg, platform);
+                let cert = pg.model.design.certificate.clone().expect("a certificate");
+                (on_worker, cert)
+            };
+            let (here_on_worker, here) = certify(&NoPlatform);
+            let (remote_on_worker, remote) = certify(&InProcessWorkers);
+            assert!(!here_on_worker && remote_on_worker, "{}", sc.name);
+            assert_ne!(here.verdict, Verdict::Undecided, "{}", sc.name);
+            assert_eq!(here.verdict, remote.verdict, "{}", sc.name);
+            assert_eq!(here.boxes, remote.boxes, "{}: the same leaves", sc.name);
+            assert_eq!(here.counterexample, remote.counterexample, "{}", sc.name);
+            assert_eq!(here.obstacles, remote.obstacles, "{}", sc.name);
         }
     }
 

@@ -1,7 +1,8 @@
 //! Work another instance of this program does for the UI: the web build's workers (Web
 //! Workers running the same wasm). A [`Request`] names a part of a job by plain data,
 //! [`serve`] computes it in the worker and answers with bytes, and the job takes the answer
-//! in ([`Remote::absorb`]). Natively the same functions run in the tests (a platform that
+//! in ([`Remote::absorb`]): the analysis of a window, the conditions over C_d, the
+//! certificate and the synthesis. Natively the same functions run in the tests (a platform that
 //! serves requests in-process), so the protocol is checked without a browser.
 //!
 //! Maps travel as little-endian f64s (a typed array on the web, transferred, not copied),
@@ -17,6 +18,7 @@ use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
 use crate::core::design::synthesis::{SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
+use crate::core::verify::certify::{CertifyOptions, certify};
 
 /// A part of a job for a worker.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +41,13 @@ pub enum Request {
         scenario: Scenario,
         /// Points per axis.
         grid: usize,
+    },
+    /// The certificate over C_d (answered as the JSON of its `Result<Certificate, String>`).
+    Certify {
+        /// The system, as its scenario.
+        scenario: Scenario,
+        /// The certifier's settings (its time budget runs in the worker).
+        options: CertifyOptions,
     },
     /// A synthesis of u⁺ (answered as the JSON of its `Result<Synthesis, String>`).
     Synthesis {
@@ -100,6 +109,11 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;
             let report = analysis::check_conditions(&sys, *grid);
             serde_json::to_vec(&report).map_err(|e| e.to_string())
+        }
+        Request::Certify { scenario, options } => {
+            let sys = System::new(scenario).map_err(|e| e.to_string())?;
+            let out = certify(&sys, options).map_err(|e| e.to_string());
+            serde_json::to_vec(&out).map_err(|e| e.to_string())
         }
         Request::Synthesis { scenario, options } => {
             let out = synthesize(scenario, options).map_err(|e| e.to_string());

@@ -217,11 +217,22 @@ impl Default for SynthesisOptions {
             max_rounds: 8,
             coefficient_bound: 1e6,
             margin: 0.0,
-            certify: Some(CertifyOptions {
-                time_limit_secs: 5.0,
-                ..Default::default()
-            }),
+            certify: Some(refinement_certificate()),
         }
+    }
+}
+
+/// Boxes the certificate of each candidate law may evaluate (about 4 s natively).
+pub const REFINEMENT_BOXES: usize = 60_000;
+
+/// The certificate a synthesis refines on: its budget is in boxes, not seconds, so that every
+/// platform gets the same law (the browser's wasm is slower, and a certificate cut short
+/// there finds no counterexample to refine on); the clock is only a guard.
+pub fn refinement_certificate() -> CertifyOptions {
+    CertifyOptions {
+        max_boxes: REFINEMENT_BOXES,
+        time_limit_secs: 120.0,
+        ..Default::default()
     }
 }
 

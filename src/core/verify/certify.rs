@@ -101,7 +101,7 @@ impl Verdict {
 }
 
 /// A leaf box of the branch-and-bound.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LeafBox {
     /// Lower corner.
     pub lo: Vec<f64>,
@@ -114,7 +114,7 @@ pub struct LeafBox {
 }
 
 /// A point where a condition provably fails.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Counterexample {
     /// The state.
     pub x: Vec<f64>,
@@ -130,7 +130,7 @@ pub struct Counterexample {
 }
 
 /// The outcome of a certification run.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Certificate {
     /// Certified if every leaf is, counterexample if one was found, undecided otherwise.
     pub verdict: Verdict,
@@ -197,7 +197,9 @@ pub enum CertifyError {
 }
 
 /// Why a box was not certified (the first reason found, in this order).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Obstacle {
     /// f, g, u± or H may be undefined somewhere on the box (a division by 0, a logarithm
@@ -219,7 +221,7 @@ pub enum Obstacle {
 impl Obstacle {
     /// Whether splitting the box cannot be expected to remove it (a structural cause at a
     /// point or surface inside the box, not a coarse bound).
-    fn structural(self) -> bool {
+    pub(super) fn structural(self) -> bool {
         matches!(
             self,
             Self::Undefined | Self::Jump | Self::NonsmoothSwitching | Self::SingularSwitching
@@ -281,15 +283,15 @@ pub struct Quantities {
 
 /// The judgement of one box.
 #[derive(Debug, Clone, Copy)]
-struct Judgement {
+pub(super) struct Judgement {
     /// Largest excess over a needed limit (≤ 0 when the box is certified; +∞ when a
     /// structural obstacle stands).
-    excess: f64,
+    pub(super) excess: f64,
     /// Condition 1 or 2 provably fails on the whole box: which, and the proved lower bound
     /// of μ over it.
-    fails_with: Option<(u8, f64)>,
+    pub(super) fails_with: Option<(u8, f64)>,
     /// Why it is not certified.
-    obstacle: Option<Obstacle>,
+    pub(super) obstacle: Option<Obstacle>,
 }
 
 /// The branch of H that is the only one that can reach 0 on the box, if there is one: then
@@ -486,7 +488,12 @@ impl Quantities {
         (a, d)
     }
 
-    fn judge(&self, bx: &[Interval], e: &mut Enclosed, near_sigma: &mut Enclosed) -> Judgement {
+    pub(super) fn judge(
+        &self,
+        bx: &[Interval],
+        e: &mut Enclosed,
+        near_sigma: &mut Enclosed,
+    ) -> Judgement {
         self.enc.enclose(bx, e);
         let l = &self.layout;
         let blocked = |o: Obstacle| Judgement {

@@ -5,11 +5,11 @@ use std::sync::Arc;
 
 use crate::core::design::synthesis::{Objective, Synthesis};
 use crate::core::design::weights::WeightSearch;
-use crate::core::verify::certify::{Certificate, Certifier, Verdict};
+use crate::core::verify::certify::{Certificate, Verdict};
 use crate::core::verify::invariance::LargestBox;
 
 use crate::ui::background::Background;
-use crate::ui::compute::{GrowJob, SynthesisJob};
+use crate::ui::compute::{CertifyJob, GrowJob, SynthesisJob};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
@@ -66,7 +66,7 @@ pub enum DesignAction {
 #[derive(Default)]
 pub struct DesignState {
     /// A running certification, advanced a slice per frame.
-    pub certifier: Option<Background<Certifier>>,
+    pub certifier: Option<Background<CertifyJob>>,
     /// The last finished certificate.
     pub certificate: Option<Arc<Certificate>>,
     /// Bumped whenever `certificate` changes (the heatmap re-rasterises its overlay).
@@ -231,9 +231,10 @@ impl DesignView {
                     action = Some(DesignAction::Stop);
                 }
                 ui.spinner();
-                if let Some(c) = state.certifier.as_ref().and_then(Background::job) {
-                    ui.label(format!("{} boxes…", c.evaluated()));
-                }
+                match state.certifier.as_ref().and_then(Background::job) {
+                    Some(c) => ui.label(format!("{} boxes…", c.evaluated())),
+                    None => ui.label("on a worker…"),
+                };
             } else if ui
                 .button("Certify")
                 .on_hover_text("interval branch-and-bound over C_d")
