@@ -316,6 +316,47 @@ fn beyond_the_plane() {
         );
     }
     for stem in ["cstr_consecutive", "cstr_jacketed"] {
+        let sys = std::sync::Arc::new(System::new(&shipped(stem)).unwrap());
+        let slice = Slice::from_system(&sys);
+        let samples = contraction_lab::core::analysis::Hidden::for_window(
+            &sys,
+            &slice,
+            256 * 256,
+            contraction_lab::ui::projection::PROJECTION_STATES,
+        );
+        let t_map = best(2, || {
+            black_box(contraction_lab::core::analysis::project(
+                &sys,
+                &slice,
+                256,
+                256,
+                contraction_lab::ui::projection::PROJECTION_STATES,
+            ));
+        });
+        let mut worst = None;
+        let t_job = best(1, || {
+            use contraction_lab::ui::background::Job;
+            let mut job = contraction_lab::ui::projection::ProjectionJob::new(
+                std::sync::Arc::clone(&sys),
+                slice.clone(),
+                256,
+                256,
+            );
+            while !job.advance(f64::INFINITY) {}
+            worst = Some(job.finish());
+        });
+        let w = worst.unwrap();
+        println!(
+            "| worst over the hidden states, {stem} (n = {}) at 256² ({} samples per point) | {:.0} ms, with the guard {:.0} ms | {} of {} guard cells proved |",
+            sys.n,
+            samples.len(),
+            t_map * 1e3,
+            t_job * 1e3,
+            w.proved_cells(),
+            w.proved.len()
+        );
+    }
+    for stem in ["cstr_consecutive", "cstr_jacketed"] {
         let sc = shipped(stem);
         for certified in [false, true] {
             let mut opts = SynthesisOptions::default();

@@ -341,7 +341,7 @@ try {
   // which certifies the result; then certify the weak gain u+ = -5*x2 (Alt+C), which has
   // a counterexample. Outcomes are published as data-* attributes on <body>.
   const ex1 = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
-  const design = async (uPlus, key, name, source = ex1, title = "Example 1", viewport = undefined) => {
+  const design = async (uPlus, key, name, source = ex1, title = "Example 1", viewport = undefined, after = null) => {
     const p = await newPage(viewport);
     const size = p.viewportSize();
     const plogs = [];
@@ -368,9 +368,10 @@ try {
     await sleep(1500);
     const shot = await p.screenshot();
     writeFileSync(join(out, `browser-${name}.png`), shot);
+    const extra = after ? await after(p) : {};
     const r = await p.evaluate(() => ({ ...document.body.dataset }));
     await p.close();
-    return { ...r, law_s: law, verdict_s: verdict };
+    return { ...r, ...extra, law_s: law, verdict_s: verdict };
   };
   const synth = await design("0", "Alt+KeyS", "synthesize");
   console.log(`Alt+S: u+ = ${synth.synthesis}, certificate ${synth.certificate}`);
@@ -384,7 +385,23 @@ try {
   // certificate (on a worker too) proves it.
   for (const [stem, n, title] of [["cstr_consecutive", 3, "consecutive reactions"], ["cstr_jacketed", 4, "Jacketed CSTR"]]) {
     const source = readFileSync(resolve(dist, `../assets/scenarios/${stem}.toml`), "utf8");
-    const r = await design("0", "Alt+KeyS", `synthesize-n${n}`, source, title);
+    // On the 3-state page, Alt+W then shows the worst over the hidden state (on a worker).
+    const worst = async (p) => {
+      await resetFrames(p);
+      const from = await p.evaluate(() => performance.now());
+      await p.keyboard.press("Alt+KeyW");
+      const t = await waitFor(p, "projection", (v) => v.includes("cells proved"), from, "the worst over the hidden states", 120000);
+      frameCheck(`worst over the hidden states (n = ${n})`, await perf(p));
+      await sleep(1000);
+      writeFileSync(join(out, `browser-worst-n${n}.png`), await p.screenshot());
+      return { worst_s: (t - from) / 1000 };
+    };
+    const r = await design("0", "Alt+KeyS", `synthesize-n${n}`, source, title, undefined, n === 3 ? worst : null);
+    if (n === 3) {
+      figures["n = 3 reactor: Alt+W → worst over the hidden state drawn (s)"] = r.worst_s;
+      console.log(`n = 3 worst over the hidden state: ${r.projection} after ${r.worst_s} s`);
+      if (!/^0 of \d+ points break/.test(r.projection)) fail(`the certified n = 3 law breaks a condition in the projection: ${r.projection}`);
+    }
     figures[`n = ${n} reactor: Alt+S → law on screen (s)`] = r.law_s;
     figures[`n = ${n} reactor: Alt+S → certificate (s)`] = r.verdict_s;
     console.log(`n = ${n} Alt+S: u+ = ${r.synthesis}; law after ${r.law_s} s, certificate ${r.certificate} after ${r.verdict_s} s`);

@@ -8,8 +8,9 @@ use crate::core::analysis::{self, Slice};
 use crate::core::model::system::{Loop, System};
 
 use super::args::{LoopArg, NormArg, Overrides, ScenarioArgs, parse_grid, save};
-use super::output::{MapSummary, print_json};
+use super::output::{MapSummary, WorstSummary, print_json};
 use super::{CliError, Exit};
+use crate::ui::projection::PROJECTION_STATES;
 
 /// Arguments of `map`.
 #[derive(Debug, Args)]
@@ -28,6 +29,11 @@ pub struct MapArgs {
     /// Where to write the values (default: nowhere, summary only).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// For n > 2: at each point the worst μ over the other states' ranges in C_d (sampled;
+    /// the plus and minus loops over S̄⁺ and S̄⁻ only, −∞ where no sample is there), as the
+    /// heatmap's "worst over hidden states" mode.
+    #[arg(long = "worst-over-hidden")]
+    worst_over_hidden: bool,
 }
 
 impl MapArgs {
@@ -38,7 +44,29 @@ impl MapArgs {
         let l = Loop::from(self.loop_);
         let slice = region_slice(&sys);
         let started = web_time::Instant::now();
-        let g = analysis::mu_map(&sys, l, &slice, nx, ny);
+        let (g, worst) = if self.worst_over_hidden {
+            let p = analysis::project(&sys, &slice, nx, ny, PROJECTION_STATES);
+            let summary = WorstSummary {
+                states: p
+                    .hidden
+                    .axes
+                    .iter()
+                    .map(|&i| sys.scenario.states[i].clone())
+                    .collect(),
+                per_axis: p.hidden.per_axis,
+                breaking: (0..nx * ny)
+                    .filter(|&i| p.breaks(i, sys.c_bar).contains(&true))
+                    .count(),
+            };
+            let g = match l {
+                Loop::Open => p.open,
+                Loop::Plus => p.plus,
+                Loop::Minus => p.minus,
+            };
+            (g, Some(summary))
+        } else {
+            (analysis::mu_map(&sys, l, &slice, nx, ny), None)
+        };
         let elapsed_secs = started.elapsed().as_secs_f64();
         let fraction_s_plus = if l == Loop::Open && sys.auto_switching() {
             g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
@@ -56,8 +84,14 @@ impl MapArgs {
             min: range.map(|r| r.0),
             max: range.map(|r| r.1),
             fraction_s_plus,
-            undefined: g.values.iter().filter(|v| !v.is_finite()).count(),
+            // A worst map's −∞ is "no sample on that side", not undefined.
+            undefined: g
+                .values
+                .iter()
+                .filter(|v| v.is_nan() || (worst.is_none() && v.is_infinite()))
+                .count(),
             elapsed_secs,
+            worst_over_hidden: worst,
         })?;
         Ok(Exit::Success)
     }

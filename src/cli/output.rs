@@ -102,6 +102,21 @@ pub struct MapSummary {
     pub undefined: usize,
     /// Time to compute the map.
     pub elapsed_secs: f64,
+    /// With `--worst-over-hidden`: the hidden states, how they were sampled, and where a
+    /// sample breaks condition 1 or 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_over_hidden: Option<WorstSummary>,
+}
+
+/// The hidden states of a worst-over-hidden map.
+#[derive(Debug, Serialize)]
+pub struct WorstSummary {
+    /// The hidden states' names.
+    pub states: Vec<String>,
+    /// Samples per hidden state (its range in C_d, the ends included).
+    pub per_axis: usize,
+    /// Points where some hidden sample breaks condition 1 (μ(∂F⁺/∂x) > −c̄ on S̄⁺) or 2.
+    pub breaking: usize,
 }
 
 /// What `simulate --format json` prints: the trajectories and, for pairs, |x − y| against

@@ -267,10 +267,11 @@ impl Playground {
         match &r {
             Ok(s) => {
                 self.editor.u_plus = s.u_plus.clone();
-                // Recompiles, re-analyses and re-runs the pair with the new law.
+                // Recompiles, re-analyses and re-runs the pair with the new law; the
+                // certificate follows the new map (see `poll_design`).
                 self.rebuild();
                 self.model.status = format!("synthesized u+ = {}", s.u_plus.join(", "));
-                self.start_certificate(platform);
+                self.model.design.certify_when_analysed = Some(self.model.system_generation);
             }
             Err(e) => self.model.status = format!("synthesis failed: {e}"),
         }

@@ -430,6 +430,10 @@ impl Playground {
         if redo {
             self.redo();
         }
+        let worst = ui.input_mut(|i| i.consume_key(egui::Modifiers::ALT, egui::Key::W));
+        if worst {
+            self.heatmap.worst_hidden = !self.heatmap.worst_hidden;
+        }
         let (svg, save, export, k1, k2, k3, k4, synth, cert) = ui.input_mut(|i| {
             (
                 i.consume_key(

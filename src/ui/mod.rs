@@ -10,7 +10,8 @@
 //!   for the system on screen;
 //! - [`background`] — [`Background`](background::Background), the one type for work that
 //!   outlives a frame, and [`compute`] — the jobs it runs (the analysis, the conditions
-//!   check, the certifier, the box search, the synthesis); [`remote`] — the requests and
+//!   check, the certifier, the box search, the synthesis), [`projection`] — the heatmap's
+//!   worst over the hidden states (sampled, with the interval guard); [`remote`] — the requests and
 //!   answers of the jobs the web build's workers run;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
 //!   reports);
@@ -32,6 +33,7 @@ pub mod pairs;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
+pub mod projection;
 pub mod remote;
 pub mod report;
 pub mod text;

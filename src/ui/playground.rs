@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use super::background::{Background, FRAME_BUDGET_SECS, poll_slot};
 use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
+use super::projection::{ProjectionJob, Worst};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
 use super::{compute, history};
@@ -162,6 +163,14 @@ pub struct Model {
     pub(super) pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
+    /// Set each frame by the heatmap while it shows the worst over the hidden states: the
+    /// window and resolution it wants that projection for.
+    pub want_projection: Option<(Slice, usize, usize)>,
+    /// The latest finished worst-over-hidden projection.
+    pub projection: Option<Arc<Worst>>,
+    /// The projection in progress (tagged with its system generation) and its window.
+    pub(super) projection_job: Option<Background<ProjectionJob>>,
+    pub(super) projection_job_window: Option<Slice>,
     /// Synthesis and certification in progress and their results.
     pub design: design::DesignState,
     /// Undo/redo of adopted edits.
@@ -306,7 +315,59 @@ impl Playground {
         }
         let left = || (IN_FRAME_SHARE_SECS - frame.elapsed().as_secs_f64()).max(0.0);
         self.poll_conditions(platform, left());
+        self.poll_projection(platform, left());
         self.poll_design(platform, left());
+    }
+
+    /// Advances the worst-over-hidden projection the heatmap asked for this frame, or starts
+    /// it once the window's analysis is in; one for a replaced system or another window is
+    /// dropped at once.
+    fn poll_projection(&mut self, platform: &dyn Platform, budget_secs: f64) {
+        let wanted = self.model.want_projection.take();
+        let generation = self.model.system_generation;
+        let fits = |slice: &Slice| {
+            wanted
+                .as_ref()
+                .is_some_and(|(w, _, _)| same_window(w, slice))
+        };
+        let stale = self
+            .model
+            .projection_job
+            .as_ref()
+            .is_some_and(|bg| bg.tag() != generation)
+            || self
+                .model
+                .projection_job_window
+                .as_ref()
+                .is_some_and(|w| wanted.is_some() && !fits(w));
+        if stale {
+            self.model.projection_job = None;
+        }
+        if let Some(w) = poll_slot(&mut self.model.projection_job, budget_secs) {
+            self.model.projection = Some(Arc::new(w));
+        }
+        let (Some(sys), Some((slice, nx, ny))) = (self.model.system.clone(), wanted.clone()) else {
+            return;
+        };
+        let current = self
+            .model
+            .projection
+            .as_ref()
+            .is_some_and(|p| Arc::ptr_eq(&p.system, &sys) && fits(&p.projection.slice));
+        let analysed = self
+            .model
+            .analysis
+            .as_ref()
+            .is_some_and(|a| Arc::ptr_eq(&a.system, &sys));
+        if current || self.model.projection_job.is_some() || !analysed || sys.n < 3 {
+            return;
+        }
+        if slice.base.len() != sys.n {
+            return;
+        }
+        self.model.projection_job_window = Some(slice.clone());
+        let job = ProjectionJob::new(sys, slice, nx, ny);
+        self.model.projection_job = Some(Background::spawn_remote(job, generation, platform));
     }
 
     /// A window a view asked for becomes the request, unless it is the one requested.
@@ -388,6 +449,19 @@ impl Playground {
         }
         if let Some(cert) = poll_slot(&mut design.certifier, budget_secs) {
             self.certificate_done(cert);
+        }
+        let analysed = |m: &Model| {
+            m.analysis
+                .as_ref()
+                .is_some_and(|a| m.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, &a.system)))
+        };
+        if let Some(generation) = self.model.design.certify_when_analysed
+            && (generation != self.model.system_generation || analysed(&self.model))
+        {
+            self.model.design.certify_when_analysed = None;
+            if generation == self.model.system_generation {
+                self.start_certificate(platform);
+            }
         }
         let started_for = self
             .model
@@ -479,15 +553,29 @@ impl Playground {
             ),
         };
         out.push(("pair", pair));
-        let certificate = if m.design.certifier.is_some() {
-            "running".to_string()
-        } else {
-            m.design
-                .certificate
-                .as_ref()
-                .map_or("none".into(), |c| c.verdict.as_str().to_string())
-        };
+        let certificate =
+            if m.design.certifier.is_some() || m.design.certify_when_analysed.is_some() {
+                "running".to_string()
+            } else {
+                m.design
+                    .certificate
+                    .as_ref()
+                    .map_or("none".into(), |c| c.verdict.as_str().to_string())
+            };
         out.push(("certificate", certificate));
+        let projection = match &m.projection {
+            _ if m.projection_job.is_some() => "running".to_string(),
+            None => "none".into(),
+            Some(w) if !current(&w.system) => "updating".into(),
+            Some(w) => format!(
+                "{} of {} points break condition 1 or 2, {} of {} cells proved",
+                w.breaking(),
+                w.projection.open.values.len(),
+                w.proved_cells(),
+                w.proved.len()
+            ),
+        };
+        out.push(("projection", projection));
         out
     }
 
@@ -509,6 +597,7 @@ impl Playground {
     /// Whether background work is in flight (the UI shows a spinner and keeps repainting).
     pub fn busy(&self) -> bool {
         self.model.analysis_job.is_some()
+            || self.model.projection_job.is_some()
             || self.model.conditions_job.is_some()
             || self.model.pending
             || self.model.design.busy()
@@ -534,6 +623,11 @@ impl Playground {
 pub(super) fn close(a: [f64; 2], b: [f64; 2]) -> bool {
     let w = (a[1] - a[0]).abs().max(1e-300);
     (a[0] - b[0]).abs() < 1e-3 * w && (a[1] - b[1]).abs() < 1e-3 * w
+}
+
+/// The same plotted plane and ranges (the hidden states' values aside).
+pub(super) fn same_window(a: &Slice, b: &Slice) -> bool {
+    a.ax == b.ax && a.ay == b.ay && close(a.x, b.x) && close(a.y, b.y)
 }
 
 /// A scenario error tied to an editor field.
@@ -718,6 +812,41 @@ mod tests {
             assert_eq!(here.counterexample, remote.counterexample, "{}", sc.name);
             assert_eq!(here.obstacles, remote.obstacles, "{}", sc.name);
         }
+    }
+
+    #[test]
+    fn a_worker_gives_the_worst_over_the_hidden_states_of_this_thread() {
+        let sc = crate::core::model::reference::shipped("cstr_consecutive");
+        let project = |platform: &dyn Platform| {
+            let mut pg = Playground::with_scenario(&sc);
+            settle(&mut pg, platform);
+            let slice = pg.model.analysis.as_ref().unwrap().slice.clone();
+            for _ in 0..100_000 {
+                // The heatmap asks for it every frame it shows it.
+                pg.model.want_projection = Some((slice.clone(), 48, 40));
+                pg.poll(platform);
+                if pg.model.projection.is_some() && !pg.busy() {
+                    break;
+                }
+            }
+            let w = pg.model.projection.clone().expect("a projection");
+            assert!(Arc::ptr_eq(&w.system, pg.model.system.as_ref().unwrap()));
+            w
+        };
+        let (here, remote) = (project(&NoPlatform), project(&InProcessWorkers));
+        let bits = |g: &crate::core::analysis::Grid| {
+            g.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        };
+        let (a, b) = (&here.projection, &remote.projection);
+        assert_eq!((a.open.nx, a.open.ny), (48, 40));
+        assert!(bits(&a.open) == bits(&b.open) && bits(&a.plus) == bits(&b.plus));
+        assert!(bits(&a.minus) == bits(&b.minus));
+        assert_eq!((&a.open_at, &a.closed_at), (&b.open_at, &b.closed_at));
+        assert_eq!(here.proved, remote.proved);
+        assert!(
+            here.proved_cells() > 0,
+            "the certified law has proved cells"
+        );
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! Workers running the same wasm). A [`Request`] names a part of a job by plain data,
 //! [`serve`] computes it in the worker and answers with bytes, and the job takes the answer
 //! in ([`Remote::absorb`]): the analysis of a window, the conditions over C_d, the
-//! certificate and the synthesis. Natively the same functions run in the tests (a platform that
+//! worst over the hidden states, the certificate and the synthesis. Natively the same functions run in the tests (a platform that
 //! serves requests in-process), so the protocol is checked without a browser.
 //!
 //! Maps travel as little-endian f64s (a typed array on the web, transferred, not copied),
@@ -41,6 +41,18 @@ pub enum Request {
         scenario: Scenario,
         /// Points per axis.
         grid: usize,
+    },
+    /// The worst over the hidden states of a window (n > 2) and its guard (answered as
+    /// [`projection::encode`](super::projection::encode)'s bytes).
+    Projection {
+        /// The system, as its scenario.
+        scenario: Scenario,
+        /// The window.
+        slice: Slice,
+        /// Columns.
+        nx: usize,
+        /// Rows.
+        ny: usize,
     },
     /// The certificate over C_d (answered as the JSON of its `Result<Certificate, String>`).
     Certify {
@@ -109,6 +121,19 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;
             let report = analysis::check_conditions(&sys, *grid);
             serde_json::to_vec(&report).map_err(|e| e.to_string())
+        }
+        Request::Projection {
+            scenario,
+            slice,
+            nx,
+            ny,
+        } => {
+            let sys = Arc::new(System::new(scenario).map_err(|e| e.to_string())?);
+            if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
+                return Err("a window of another number of states".into());
+            }
+            let job = super::projection::ProjectionJob::new(sys, slice.clone(), *nx, *ny);
+            Ok(super::projection::encode(&job.finish()))
         }
         Request::Certify { scenario, options } => {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;

@@ -640,3 +640,63 @@ fn the_reactor_pairs_stay_under_the_bound_and_their_laws_certify() {
         assert!(out.contains("forward invariant"), "{out}");
     }
 }
+
+#[test]
+fn map_worst_over_hidden_says_where_a_hidden_state_breaks_condition_1() {
+    // The consecutive-reaction reactor's law, and the same law at half strength, on the
+    // (x1, x2) plane: the hidden temperature x3 decides.
+    let sc = contraction_lab::core::model::reference::shipped("cstr_consecutive");
+    let law = sc.u_plus.clone().unwrap()[0].clone();
+    let shipped = std::fs::read_to_string("assets/scenarios/cstr_consecutive.toml").unwrap();
+    let weak = shipped.replace(&law, &format!("0.5*({law})"));
+    assert_ne!(weak, shipped);
+    let mut breaking = Vec::new();
+    for (name, text) in [("full.toml", shipped), ("weak.toml", weak)] {
+        let path = temp_scenario(name, &text);
+        let out_file = path.with_extension("bin");
+        let (code, out, err) = run(&[
+            "map",
+            path.to_str().unwrap(),
+            "--grid",
+            "40,30",
+            "--loop",
+            "plus",
+            "--worst-over-hidden",
+            "--out",
+            out_file.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let w = &v["worst_over_hidden"];
+        assert_eq!(w["states"], serde_json::json!(["x3"]));
+        // The values are the library's projection, bit for bit.
+        let sys = contraction_lab::core::model::system::System::new(
+            &contraction_lab::core::model::scenario::Scenario::from_toml(&text).unwrap(),
+        )
+        .unwrap();
+        let mut slice = contraction_lab::core::analysis::Slice::from_system(&sys);
+        (slice.ax, slice.ay, slice.x, slice.y) =
+            (0, 1, sys.scenario.range(0), sys.scenario.range(1));
+        let p = contraction_lab::core::analysis::project(
+            &sys,
+            &slice,
+            40,
+            30,
+            contraction_lab::ui::projection::PROJECTION_STATES,
+        );
+        assert_eq!(w["per_axis"], p.hidden.per_axis);
+        let bytes = std::fs::read(&out_file).unwrap();
+        let vals: Vec<u64> = bytes
+            .chunks(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let lib: Vec<u64> = p.plus.values.iter().map(|v| v.to_bits()).collect();
+        assert!(vals == lib, "{name}: the CLI's map is the library's");
+        breaking.push(w["breaking"].as_u64().unwrap());
+    }
+    assert_eq!(breaking[0], 0, "the certified law breaks nothing");
+    assert!(
+        breaking[1] > 0,
+        "the weaker law breaks condition 1 somewhere"
+    );
+}

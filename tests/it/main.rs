@@ -7,6 +7,7 @@ mod codegen;
 mod interval_properties;
 mod layering;
 mod paper_examples;
+mod projection;
 mod properties;
 mod render;
 mod robust;

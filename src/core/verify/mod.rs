@@ -8,6 +8,8 @@
 //! - [`rank_one`] — the exact test of condition 3 on the rank-one jump;
 //! - [`certify`] — the certificate, the quantities a box is judged on and the resumable
 //!   branch-and-bound `Certifier`;
+//! - [`guard`] — whether the conditions hold on one box, by bisection within a budget (the
+//!   projection map's proof for every hidden state);
 //! - [`invariance`] — Nagumo's condition on the faces of a box and the `BoxGrower`;
 //! - [`robust`] — the disturbance tube (gain bound by enclosures) and the rate under a
 //!   mis-measured switching function.
@@ -17,6 +19,7 @@
 
 pub mod certify;
 pub mod enclosure;
+pub mod guard;
 pub mod invariance;
 pub mod measures;
 pub mod rank_one;

@@ -65,8 +65,11 @@ pub enum DesignAction {
 /// Live design state (not persisted).
 #[derive(Default)]
 pub struct DesignState {
-    /// A running certification, advanced a slice per frame.
+    /// A running certification (on a web worker, or a slice per frame).
     pub certifier: Option<Background<CertifyJob>>,
+    /// A synthesized law's certificate waits for the analysis of that law (system
+    /// generation): with one worker, the map of the system on screen comes first.
+    pub certify_when_analysed: Option<u64>,
     /// The last finished certificate.
     pub certificate: Option<Arc<Certificate>>,
     /// Bumped whenever `certificate` changes (the heatmap re-rasterises its overlay).
@@ -89,7 +92,10 @@ pub struct DesignState {
 impl DesignState {
     /// Whether something is running.
     pub fn busy(&self) -> bool {
-        self.certifier.is_some() || self.synthesis_job.is_some() || self.grower.is_some()
+        self.certifier.is_some()
+            || self.certify_when_analysed.is_some()
+            || self.synthesis_job.is_some()
+            || self.grower.is_some()
     }
 
     /// Forgets every result (a new scenario was loaded): the law, weights, boxes and
@@ -105,6 +111,7 @@ impl DesignState {
     /// Drops results that belong to another system (an edit: the certificate, the boxes).
     pub fn invalidate(&mut self) {
         self.certifier = None;
+        self.certify_when_analysed = None;
         self.grower = None;
         self.largest = None;
         self.margin = None;

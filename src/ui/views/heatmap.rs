@@ -6,12 +6,13 @@ use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint,
 
 use std::sync::Arc;
 
-use crate::core::analysis::{Grid, PointReport, Slice, h_map, measure_at, mu_map};
+use crate::core::analysis::{Grid, PointReport, Projection, Slice, h_map, measure_at, mu_map};
 use crate::core::model::system::{Loop, System};
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
 use crate::ui::compute::Analysis;
 use crate::ui::plotctl::{PlotState, rectangle};
+use crate::ui::projection::Worst;
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -38,6 +39,11 @@ pub struct HeatmapView {
     pub two_colour: bool,
     /// The colour range.
     pub range: ColourRange,
+    /// For n > 2: at each point the worst over the hidden states in C_d (sampled, with the
+    /// interval guard), instead of the slice at their fixed values.
+    pub worst_hidden: bool,
+    #[serde(skip)]
+    worst_texture: Option<(egui::TextureHandle, usize)>,
     #[serde(skip)]
     boxes_texture: Option<(egui::TextureHandle, u64)>,
     #[serde(skip)]
@@ -74,6 +80,8 @@ impl Default for HeatmapView {
             show_boxes: true,
             two_colour: false,
             range: ColourRange::OverCd,
+            worst_hidden: false,
+            worst_texture: None,
             boxes_texture: None,
             texture: None,
             cd_scale: None,
@@ -127,6 +135,16 @@ fn shifted_values(
     }
 }
 
+/// The plotted values μ + c̄ of a projection: the worst over the hidden samples of the open
+/// loop, or of the closed loop (F⁺ on S̄⁺, F⁻ on S̄⁻).
+fn worst_values(p: &Projection, closed: bool, c: f64) -> Vec<f64> {
+    if closed {
+        (0..p.open.values.len()).map(|i| p.closed(i) + c).collect()
+    } else {
+        p.open.values.iter().map(|v| v + c).collect()
+    }
+}
+
 /// The finite range `acc` widened by a row's values.
 ///
 /// This and [`colour_row`] are called once per row on purpose: V8 runs a wasm function in
@@ -161,6 +179,64 @@ impl HeatmapView {
     pub fn forget_textures(&mut self) {
         self.texture = None;
         self.boxes_texture = None;
+        self.worst_texture = None;
+    }
+
+    /// In the worst-over-hidden mode, asks for the projection of the window on screen and
+    /// returns it once it is for this system and window (the slice is drawn meanwhile).
+    fn worst(&self, model: &mut Model, an: &Analysis) -> Option<Arc<Worst>> {
+        if !self.worst_hidden || an.system.n < 3 {
+            return None;
+        }
+        let current = model
+            .system
+            .as_ref()
+            .is_some_and(|s| Arc::ptr_eq(s, &an.system));
+        if current {
+            let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
+            model.want_projection = Some((an.slice.clone(), nx, ny));
+        }
+        model
+            .projection
+            .as_ref()
+            .filter(|w| {
+                Arc::ptr_eq(&w.system, &an.system)
+                    && crate::ui::playground::same_window(&w.projection.slice, &an.slice)
+            })
+            .cloned()
+    }
+
+    /// The projection's verdicts as a translucent image over the window: purple where a
+    /// hidden sample breaks condition 1 or 2, green where the guard proved all three for
+    /// every hidden state (each pixel at its cell of the guard's grid).
+    fn worst_overlay(&mut self, ctx: &egui::Context, w: &Arc<Worst>) -> egui::TextureId {
+        let key = Arc::as_ptr(w) as usize;
+        if let Some((t, k)) = &self.worst_texture
+            && *k == key
+        {
+            return t.id();
+        }
+        let p = &w.projection;
+        let (nx, ny) = (p.open.nx, p.open.ny);
+        let mut pixels = Vec::with_capacity(nx * ny);
+        for iy in (0..ny).rev() {
+            for ix in 0..nx {
+                let i = iy * nx + ix;
+                let proved = w.proved_at(ix, iy);
+                pixels.push(if p.breaks(i, w.system.c_bar).contains(&true) {
+                    egui::Color32::from_rgba_unmultiplied(110, 30, 190, 150)
+                } else if proved {
+                    egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70)
+                } else {
+                    egui::Color32::TRANSPARENT
+                });
+            }
+        }
+        let img = egui::ColorImage::new([nx, ny], pixels);
+        let t = ctx.load_texture("worst-over-hidden", img, egui::TextureOptions::NEAREST);
+        let id = t.id();
+        self.worst_texture = Some((t, key));
+        id
     }
 
     /// Centres the view on a state (from the conditions panel) and marks it.
@@ -207,8 +283,22 @@ impl HeatmapView {
                 crate::ui::number(v)
             ));
         }
-        self.colour(ui.ctx(), &an);
-        let overlay = self.overlay(ui.ctx(), model, &sys, an.slice.ax, an.slice.ay);
+        let worst = self.worst(model, &an);
+        if self.worst_hidden && sys.n > 2 && worst.is_none() && !figure {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("computing the worst over the hidden states… (the slice meanwhile)");
+            });
+        }
+        self.colour(ui.ctx(), &an, worst.as_ref());
+        let worst_tex = worst.as_ref().map(|w| self.worst_overlay(ui.ctx(), w));
+        // The projection's own verdicts replace the certificate's boxes (both are the worst
+        // over the hidden states; one at a time reads).
+        let overlay = if worst_tex.is_some() {
+            None
+        } else {
+            self.overlay(ui.ctx(), model, &sys, an.slice.ax, an.slice.ay)
+        };
         let Some((tex, _)) = &self.texture else {
             return;
         };
@@ -233,7 +323,12 @@ impl HeatmapView {
                 (avail.x - bar_w - 8.0).max(100.0),
                 (avail.y - hover_h).max(100.0),
             );
-            drawn = Some(self.plot_ui(ui, model, &an, tex_id, overlay, set, plot_size));
+            let layers = Layers {
+                map: tex_id,
+                certificate: overlay,
+                worst: worst_tex,
+            };
+            drawn = Some(self.plot_ui(ui, model, &an, layers, set, plot_size));
             colour_bar_ui(
                 ui,
                 self.scale,
@@ -251,7 +346,7 @@ impl HeatmapView {
         }
         self.plot.shown(bounds);
         self.want_window(model, &an, bounds, px);
-        self.hover_ui(ui, &an, hovered);
+        self.hover_ui(ui, &an, worst.as_deref(), hovered);
     }
 
     /// The title (what the colours mean) and, interactively, the controls.
@@ -268,6 +363,11 @@ impl HeatmapView {
             format!("{mu}(∂F±/∂x), closed loop")
         } else {
             format!("{mu}(∂f/∂x), open loop")
+        };
+        let what = if self.worst_hidden && sys.n > 2 {
+            format!("worst over the hidden states in C_d of {what}")
+        } else {
+            what
         };
         // With a typed H the colours say where the measure contracts, S± are H's sides.
         let title = if sys.auto_switching() {
@@ -288,6 +388,10 @@ impl HeatmapView {
         ui.strong(title);
         ui.horizontal_wrapped(|ui| {
             ui.checkbox(&mut self.closed_loop, "closed loop");
+            if sys.n > 2 {
+                ui.checkbox(&mut self.worst_hidden, "worst over hidden states")
+                    .on_hover_text("Alt+W. At each point the worst μ over the other states' range in C_d (sampled; green cells proved for every hidden state by interval arithmetic, purple where a hidden state breaks condition 1 or 2)");
+            }
             ui.checkbox(&mut self.show_sigma, "Σ");
             ui.checkbox(&mut self.show_cd, "C_d");
             if model.design.certificate.is_some() {
@@ -321,15 +425,28 @@ impl HeatmapView {
     }
 
     /// (Re)colours the texture when the data, the loop, c̄ or the range changed.
-    fn colour(&mut self, ctx: &egui::Context, an: &Arc<Analysis>) {
+    fn colour(&mut self, ctx: &egui::Context, an: &Arc<Analysis>, worst: Option<&Arc<Worst>>) {
         let sys = &an.system;
         let c = sys.c_bar;
-        let scale = match self.range {
-            ColourRange::Locked(s) => s,
-            ColourRange::OverCd => self.cd_scale(an),
+        let vals = match worst {
+            Some(w) => worst_values(&w.projection, self.closed_loop, c),
+            None => shifted_values(
+                &an.mu_open,
+                &an.mu_plus,
+                &an.mu_minus,
+                &an.h,
+                self.closed_loop,
+                c,
+            ),
+        };
+        let scale = match (self.range, worst) {
+            (ColourRange::Locked(s), _) => s,
+            // The worst over C_d's hidden states has its own range.
+            (ColourRange::OverCd, Some(_)) => colormap::scale_for(&vals),
+            (ColourRange::OverCd, None) => self.cd_scale(an),
         };
         let key = (
-            Arc::as_ptr(an) as usize,
+            worst.map_or(Arc::as_ptr(an) as usize, |w| Arc::as_ptr(w) as usize),
             self.closed_loop,
             c.to_bits(),
             scale.to_bits(),
@@ -338,16 +455,10 @@ impl HeatmapView {
         if self.texture.as_ref().is_some_and(|(_, k)| *k == key) {
             return;
         }
-        let vals = shifted_values(
-            &an.mu_open,
-            &an.mu_plus,
-            &an.mu_minus,
-            &an.h,
-            self.closed_loop,
-            c,
-        );
         self.scale = scale;
-        let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
+        let (nx, ny) = worst.map_or((an.mu_open.nx, an.mu_open.ny), |w| {
+            (w.projection.open.nx, w.projection.open.ny)
+        });
         let rows = || vals.chunks(nx.max(1));
         let (lo, hi) = rows().fold((f64::INFINITY, f64::NEG_INFINITY), finite_range);
         // A constant map would be one flat colour: say so instead of leaving a blank.
@@ -462,8 +573,7 @@ impl HeatmapView {
         ui: &mut egui::Ui,
         model: &Model,
         an: &Analysis,
-        tex_id: egui::TextureId,
-        overlay: Option<Overlay>,
+        layers: Layers,
         set: Option<PlotBounds>,
         size: egui::Vec2,
     ) -> (Option<PlotPoint>, PlotBounds, egui::Vec2) {
@@ -471,6 +581,11 @@ impl HeatmapView {
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
         let slice = &an.slice;
+        let Layers {
+            map: tex_id,
+            certificate: overlay,
+            worst,
+        } = layers;
         let ink = crate::ui::ink(ui.visuals());
         let largest = model
             .design
@@ -499,6 +614,14 @@ impl HeatmapView {
                     (slice.y[1] - slice.y[0]) as f32,
                 );
                 pui.image(PlotImage::new("μ map", tex_id, centre, size));
+                if let Some(t) = worst {
+                    pui.image(PlotImage::new(
+                        "hidden states: purple breaks 1 or 2, green proved",
+                        t,
+                        centre,
+                        size,
+                    ));
+                }
                 if let Some(rect) = overlay.as_ref().and_then(|o| o.largest.clone()).or(largest) {
                     pui.line(
                         Line::new("largest certified box", rect)
@@ -586,7 +709,16 @@ impl HeatmapView {
     }
 
     /// The readout under the plot: μ, H, the region and the active branch at the pointer.
-    fn hover_ui(&mut self, ui: &mut egui::Ui, an: &Analysis, hovered: Option<PlotPoint>) {
+    fn hover_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        an: &Analysis,
+        worst: Option<&Worst>,
+        hovered: Option<PlotPoint>,
+    ) {
+        if let (Some(w), Some(p)) = (worst, hovered) {
+            ui.label(egui::RichText::new(worst_readout(w, p)).monospace().small());
+        }
         let sys = &an.system;
         let names = &sys.scenario.states;
         let (ax, ay) = (an.slice.ax, an.slice.ay);
@@ -626,6 +758,63 @@ impl HeatmapView {
         };
         ui.label(egui::RichText::new(text).monospace().small());
     }
+}
+
+/// The worst-over-hidden readout at a point: the worst μ of the open and the closed loop and
+/// the hidden states where they are reached, which condition a hidden state breaks, and
+/// whether the guard proved the point's cell.
+fn worst_readout(w: &Worst, at: PlotPoint) -> String {
+    let p = &w.projection;
+    let sys = &w.system;
+    let (nx, ny) = (p.open.nx, p.open.ny);
+    let index = |v: f64, r: [f64; 2], n: usize| {
+        let t = (v - r[0]) / (r[1] - r[0]);
+        ((t * (n - 1) as f64).round().max(0.0) as usize).min(n - 1)
+    };
+    let (ix, iy) = (index(at.x, p.slice.x, nx), index(at.y, p.slice.y, ny));
+    let i = iy * nx + ix;
+    let names = &sys.scenario.states;
+    let hidden_at = |k: u32| {
+        p.hidden
+            .axes
+            .iter()
+            .zip(p.hidden.values(k as usize))
+            .map(|(&a, v)| format!("{} = {v:.3}", names[a]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let broken: Vec<&str> = p
+        .breaks(i, sys.c_bar)
+        .iter()
+        .zip(["1", "2"])
+        .filter_map(|(b, c)| b.then_some(c))
+        .collect();
+    let proved = w.proved_at(ix, iy);
+    format!(
+        "worst over {} hidden samples: μ = {:.4} at {}; closed loop μ = {:.4} at {}; {}{}",
+        p.hidden.len(),
+        p.open.values[i],
+        hidden_at(p.open_at[i]),
+        p.closed(i),
+        hidden_at(p.closed_at[i]),
+        if broken.is_empty() {
+            "no sample breaks condition 1 or 2".to_string()
+        } else {
+            format!("a hidden state breaks condition {}", broken.join(" and "))
+        },
+        if proved {
+            "; the cell is proved for every hidden state"
+        } else {
+            ""
+        }
+    )
+}
+
+/// The images of the plot: the map, the certificate's and the projection's verdicts.
+struct Layers {
+    map: egui::TextureId,
+    certificate: Option<Overlay>,
+    worst: Option<egui::TextureId>,
 }
 
 /// What the certificate adds to the map.

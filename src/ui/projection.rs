@@ -1,0 +1,308 @@
+//! The heatmap's "worst over the hidden states" mode as a background job: the sampled
+//! [`Projection`] of the window (rows in slices), then the interval [`Guard`] on a coarse
+//! grid of cells, each cell × the hidden states' ranges in C_d. On the web the whole job is
+//! one worker's request, answered as bytes.
+
+use std::sync::Arc;
+
+use super::background::Job;
+use super::remote::{Remote, RemoteError, Request};
+use crate::core::analysis::projection::{Hidden, Projection, WorstRow, assemble, worst_row};
+use crate::core::analysis::{Grid, Slice};
+use crate::core::model::system::System;
+use crate::core::verify::guard::Guard;
+
+/// States evaluated by one projection (a 256² map of a 3-state system: 30 hidden samples).
+pub const PROJECTION_STATES: usize = 2_000_000;
+/// The projection's resolution at most, per axis.
+pub const PROJECTION_POINTS: usize = 256;
+/// The guard's cells per axis.
+pub const GUARD_CELLS: usize = 32;
+/// Judgements per cell at most.
+const GUARD_BOXES: usize = 32;
+
+/// A finished projection and what the guard proved.
+#[derive(Debug, Clone)]
+pub struct Worst {
+    /// The system it was computed for.
+    pub system: Arc<System>,
+    /// The sampled maps.
+    pub projection: Projection,
+    /// Per guard cell (row-major, y outer, [`GUARD_CELLS`] per axis): all three conditions
+    /// proved for every point of the cell and every hidden state in C_d. Empty when the
+    /// certifier cannot judge this system (its reason in `guard_error`).
+    pub proved: Vec<bool>,
+    /// Why there is no guard.
+    pub guard_error: Option<String>,
+}
+
+impl Worst {
+    /// Points where some hidden sample breaks condition 1 or 2.
+    pub fn breaking(&self) -> usize {
+        let p = &self.projection;
+        (0..p.open.values.len())
+            .filter(|&i| p.breaks(i, self.system.c_bar).contains(&true))
+            .count()
+    }
+
+    /// Cells the guard proved.
+    pub fn proved_cells(&self) -> usize {
+        self.proved.iter().filter(|&&b| b).count()
+    }
+
+    /// The guard cell (along one axis) that holds point `i` of a map of `n` points per axis
+    /// (the points span the window, its ends included).
+    pub fn cell_of(i: usize, n: usize) -> usize {
+        (i * GUARD_CELLS / n.saturating_sub(1).max(1)).min(GUARD_CELLS - 1)
+    }
+
+    /// Whether the guard proved the cell of map point (ix, iy).
+    pub fn proved_at(&self, ix: usize, iy: usize) -> bool {
+        let p = &self.projection;
+        let (cx, cy) = (Self::cell_of(ix, p.open.nx), Self::cell_of(iy, p.open.ny));
+        self.proved.get(cy * GUARD_CELLS + cx) == Some(&true)
+    }
+
+    /// The cell's box: its part of the window × the hidden states' ranges in C_d.
+    pub fn cell_box(sys: &System, slice: &Slice, cx: usize, cy: usize) -> Vec<[f64; 2]> {
+        let mut region = sys.scenario.region_box();
+        let part = |r: [f64; 2], i: usize| {
+            let w = (r[1] - r[0]) / GUARD_CELLS as f64;
+            [r[0] + w * i as f64, r[0] + w * (i + 1) as f64]
+        };
+        region[slice.ax] = part(slice.x, cx);
+        region[slice.ay] = part(slice.y, cy);
+        region
+    }
+}
+
+/// The projection and its guard as a resumable job.
+pub struct ProjectionJob {
+    sys: Arc<System>,
+    slice: Slice,
+    nx: usize,
+    ny: usize,
+    hidden: Hidden,
+    rows: Vec<WorstRow>,
+    guard: Option<Result<Guard, String>>,
+    proved: Vec<bool>,
+    answered: Option<Worst>,
+}
+
+impl ProjectionJob {
+    /// The projection of `slice` at `nx`×`ny` (at most [`PROJECTION_POINTS`] per axis).
+    pub fn new(sys: Arc<System>, slice: Slice, nx: usize, ny: usize) -> Self {
+        let (nx, ny) = (
+            nx.clamp(2, PROJECTION_POINTS),
+            ny.clamp(2, PROJECTION_POINTS),
+        );
+        let hidden = Hidden::for_window(&sys, &slice, nx * ny, PROJECTION_STATES);
+        Self {
+            sys,
+            slice,
+            nx,
+            ny,
+            hidden,
+            rows: Vec::new(),
+            guard: None,
+            proved: Vec::new(),
+            answered: None,
+        }
+    }
+
+    /// The window it is for.
+    pub fn slice(&self) -> &Slice {
+        &self.slice
+    }
+
+    /// One unit of the next unfinished stage: a block of rows (on all cores natively), the
+    /// guard's set-up, or a row of cells. True when all are done.
+    fn step(&mut self) -> bool {
+        use rayon::prelude::*;
+        let cells = GUARD_CELLS * GUARD_CELLS;
+        if self.rows.len() < self.ny {
+            let from = self.rows.len();
+            let to = (from + 4).min(self.ny);
+            let (sys, slice, hidden) = (&self.sys, &self.slice, &self.hidden);
+            let (nx, ny) = (self.nx, self.ny);
+            let block: Vec<WorstRow> = (from..to)
+                .into_par_iter()
+                .map(|iy| worst_row(sys, slice, hidden, (nx, ny), iy))
+                .collect();
+            self.rows.extend(block);
+            return false;
+        }
+        let guard = self
+            .guard
+            .get_or_insert_with(|| Guard::new(&self.sys, 1e-6).map_err(|e| e.to_string()));
+        let Ok(guard) = guard else {
+            return true;
+        };
+        if self.proved.len() < cells {
+            let cy = self.proved.len() / GUARD_CELLS;
+            let (sys, slice) = (&self.sys, &self.slice);
+            let row: Vec<bool> = (0..GUARD_CELLS)
+                .into_par_iter()
+                .map_init(
+                    || guard.clone(),
+                    |g, cx| g.proves(&Worst::cell_box(sys, slice, cx, cy), GUARD_BOXES),
+                )
+                .collect();
+            self.proved.extend(row);
+        }
+        self.proved.len() == cells
+    }
+}
+
+impl Job for ProjectionJob {
+    type Output = Worst;
+
+    fn advance(&mut self, budget_secs: f64) -> bool {
+        if self.answered.is_some() {
+            return true;
+        }
+        let start = web_time::Instant::now();
+        loop {
+            if self.step() {
+                return true;
+            }
+            if start.elapsed().as_secs_f64() > budget_secs {
+                return false;
+            }
+        }
+    }
+
+    fn progress(&self) -> Option<f32> {
+        let cells = (GUARD_CELLS * GUARD_CELLS) as f32;
+        Some((self.rows.len() as f32 + self.proved.len() as f32 / cells) / (self.ny as f32 + 1.0))
+    }
+
+    fn finish(mut self) -> Worst {
+        if let Some(answered) = self.answered.take() {
+            return answered;
+        }
+        while !self.advance(f64::INFINITY) {}
+        let guard_error = match &self.guard {
+            Some(Err(e)) => Some(e.clone()),
+            _ => None,
+        };
+        Worst {
+            projection: assemble(&self.slice, self.hidden, self.nx, self.rows),
+            system: self.sys,
+            proved: self.proved,
+            guard_error,
+        }
+    }
+}
+
+impl Remote for ProjectionJob {
+    fn requests(&mut self, _workers: usize) -> Vec<Request> {
+        vec![Request::Projection {
+            scenario: self.sys.scenario.clone(),
+            slice: self.slice.clone(),
+            nx: self.nx,
+            ny: self.ny,
+        }]
+    }
+
+    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        self.answered = Some(decode(
+            reply,
+            &self.sys,
+            &self.slice,
+            self.hidden.clone(),
+            (self.nx, self.ny),
+        )?);
+        Ok(())
+    }
+}
+
+/// What of a [`Worst`] is not a map, as JSON beside the maps' bytes.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Head {
+    nx: usize,
+    ny: usize,
+    proved: Vec<bool>,
+    guard_error: Option<String>,
+}
+
+/// A worst-over-hidden answer as bytes: the JSON head (length first, u64 LE), then the maps
+/// open, plus, minus and the two sample indices per point, as f64 LE.
+pub fn encode(w: &Worst) -> Vec<u8> {
+    let p = &w.projection;
+    let head = Head {
+        nx: p.open.nx,
+        ny: p.open.ny,
+        proved: w.proved.clone(),
+        guard_error: w.guard_error.clone(),
+    };
+    let json = serde_json::to_vec(&head).unwrap_or_default();
+    let mut out = Vec::new();
+    out.extend((json.len() as u64).to_le_bytes());
+    out.extend(json);
+    for g in [&p.open, &p.plus, &p.minus] {
+        out.extend(g.values.iter().flat_map(|v| v.to_le_bytes()));
+    }
+    for at in [&p.open_at, &p.closed_at] {
+        out.extend(at.iter().flat_map(|&k| f64::from(k).to_le_bytes()));
+    }
+    out
+}
+
+/// The answer of a worker, for the system, window and samples it was asked for.
+fn decode(
+    bytes: &[u8],
+    sys: &Arc<System>,
+    slice: &Slice,
+    hidden: Hidden,
+    (nx, ny): (usize, usize),
+) -> Result<Worst, RemoteError> {
+    let malformed = |what: &str| RemoteError::Malformed(what.to_string());
+    let (len, rest) = bytes
+        .split_at_checked(8)
+        .ok_or_else(|| malformed("no header"))?;
+    let len = u64::from_le_bytes(len.try_into().expect("8 bytes")) as usize;
+    let (json, maps) = rest
+        .split_at_checked(len)
+        .ok_or_else(|| malformed("short head"))?;
+    let head: Head =
+        serde_json::from_slice(json).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+    if (head.nx, head.ny) != (nx, ny) {
+        return Err(malformed("a map of another size"));
+    }
+    let points = head.nx * head.ny;
+    if maps.len() != 5 * points * 8 {
+        return Err(malformed("the maps have the wrong size"));
+    }
+    let mut values = maps.chunks_exact((points * 8).max(1)).map(|b| {
+        b.chunks_exact(8)
+            .map(|v| f64::from_le_bytes(v.try_into().expect("chunks of 8")))
+            .collect::<Vec<f64>>()
+    });
+    let mut next = || values.next().ok_or_else(|| malformed("a map is missing"));
+    let grid = |values| Grid {
+        nx: head.nx,
+        ny: head.ny,
+        values,
+        slice: slice.clone(),
+    };
+    let (open, plus, minus) = (grid(next()?), grid(next()?), grid(next()?));
+    let index = |v: Vec<f64>| v.into_iter().map(|k| k as u32).collect();
+    let (open_at, closed_at) = (index(next()?), index(next()?));
+    let undefined = open.values.iter().filter(|v| v.is_nan()).count();
+    Ok(Worst {
+        system: Arc::clone(sys),
+        projection: Projection {
+            slice: slice.clone(),
+            hidden,
+            open,
+            plus,
+            minus,
+            open_at,
+            closed_at,
+            undefined,
+        },
+        proved: head.proved,
+        guard_error: head.guard_error,
+    })
+}
