@@ -206,6 +206,25 @@ impl PhaseView {
             return None;
         }
         self.plot.shown(*resp.transform.bounds());
+        if let Some(p) = resp.inner.filter(|_| resp.response.hovered()) {
+            let b = resp.transform.bounds();
+            let traj = pairs.iter().flat_map(|(k, pr)| {
+                let tag = if *k == 0 {
+                    String::new()
+                } else {
+                    format!(" #{}", k + 1)
+                };
+                [(format!("x(t){tag}"), &pr.x), (format!("y(t){tag}"), &pr.y)]
+            });
+            let scale = [b.width().max(1e-300), b.height().max(1e-300)];
+            if let Some((name, i, tr)) = nearest_sample(traj, (ax, ay), [p.x, p.y], scale) {
+                ui.label(
+                    egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
+                        .monospace()
+                        .small(),
+                );
+            }
+        }
         if let Some(pr) = model.pair().filter(|p| Arc::ptr_eq(&p.system, &sys)) {
             ui.label(crate::ui::plain(&format!(
                 "selected pair: x: {} · y: {}",
@@ -222,6 +241,49 @@ impl PhaseView {
         }
         None
     }
+}
+
+/// The trajectory sample nearest to `at` in the plotted plane (distances relative to the
+/// plot's `scale`), if one is within 3% of it: the trajectory's name, the sample's index and
+/// the trajectory.
+fn nearest_sample<'a>(
+    trajectories: impl Iterator<Item = (String, &'a Trajectory)>,
+    (ax, ay): (usize, usize),
+    at: [f64; 2],
+    scale: [f64; 2],
+) -> Option<(String, usize, &'a Trajectory)> {
+    let mut best: Option<(f64, String, usize, &Trajectory)> = None;
+    for (name, tr) in trajectories {
+        for (i, s) in tr.states.iter().enumerate() {
+            let d = ((s[ax] - at[0]) / scale[0]).hypot((s[ay] - at[1]) / scale[1]);
+            if d < 0.03 && best.as_ref().is_none_or(|b| d < b.0) {
+                best = Some((d, name.clone(), i, tr));
+            }
+        }
+    }
+    best.map(|(_, name, i, tr)| (name, i, tr))
+}
+
+/// What the hover says about a trajectory sample: its time, the plotted states and the
+/// states off the slice (a trajectory of n > 2 states is drawn as its projection).
+fn sample_readout(
+    name: &str,
+    tr: &Trajectory,
+    i: usize,
+    names: &[String],
+    (ax, ay): (usize, usize),
+) -> String {
+    let s = &tr.states[i];
+    let value = |k: usize| format!("{} = {:.4}", names[k], s[k]);
+    let off: Vec<String> = (0..s.len())
+        .filter(|&k| k != ax && k != ay)
+        .map(value)
+        .collect();
+    let mut text = format!("{name} at t = {:.4}: {}, {}", tr.t[i], value(ax), value(ay));
+    if !off.is_empty() {
+        text += &format!("; off the slice: {}", off.join(", "));
+    }
+    text
 }
 
 /// The boundary of the ball of radius r around c in the plotted plane: a diamond (1-norm),
@@ -413,5 +475,34 @@ fn draw_tube(pui: &mut egui_plot::PlotUi<'_>, path: &[[f64; 2]], balls: &[Vec<[f
                 .color(purple.gamma_multiply(0.6))
                 .width(1.0),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hover_reads_the_off_slice_states_of_the_nearest_sample() {
+        let sc = crate::core::model::reference::shipped("cstr_consecutive");
+        let sys = Arc::new(System::new(&sc).unwrap());
+        let pr = crate::ui::simulate_pair(&sys, [&[0.2, 0.3, 2.5], &[0.6, 1.0, 1.0]], 2.0, false);
+        let (ax, ay) = (0, 2);
+        let i = pr.x.states.len() / 2;
+        let s = pr.x.states[i].clone();
+        let traj = [("x(t)".to_string(), &pr.x), ("y(t)".to_string(), &pr.y)];
+        let at = [s[ax] + 1e-4, s[ay]];
+        let (name, j, tr) =
+            nearest_sample(traj.iter().cloned(), (ax, ay), at, [1.0, 3.0]).expect("a sample");
+        assert_eq!(name, "x(t)");
+        let d = |k: usize| (tr.states[k][ax] - at[0]).hypot((tr.states[k][ay] - at[1]) / 3.0);
+        assert!(d(j) <= d(i), "the nearest sample");
+        let text = sample_readout(&name, tr, j, &sc.states, (ax, ay));
+        assert!(
+            text.contains(&format!("off the slice: x2 = {:.4}", tr.states[j][1])),
+            "{text}"
+        );
+        // Far from every trajectory: nothing.
+        assert!(nearest_sample(traj.iter().cloned(), (ax, ay), [50.0, 50.0], [1.0, 3.0]).is_none());
     }
 }
