@@ -358,6 +358,30 @@ fn beyond_the_plane() {
     }
     for stem in ["cstr_consecutive", "cstr_jacketed"] {
         let sc = shipped(stem);
+        let mut found = None;
+        let t = best(1, || {
+            found = Some(contraction_lab::core::design::metric::search_metric(
+                &sc, 41,
+            ))
+        });
+        let r = match found.unwrap() {
+            Ok(m) => format!(
+                "rate {:.4} on {:?} S+/S-/Σ samples, κ = {:.2}, check {}",
+                m.rate,
+                m.points,
+                m.condition,
+                if m.check.holds { "holds" } else { "fails" }
+            ),
+            Err(e) => format!("error: {e}"),
+        };
+        println!(
+            "| metric search {stem} (n = {}, cutting-plane LMIs) | {:.0} ms | {r} |",
+            sc.n(),
+            t * 1e3
+        );
+    }
+    for stem in ["cstr_consecutive", "cstr_jacketed"] {
+        let sc = shipped(stem);
         for certified in [false, true] {
             let mut opts = SynthesisOptions::default();
             if !certified {

@@ -1,4 +1,4 @@
-//! `metric`: a metric P (n = 2) for the 2-norm |x|_P with the scenario's u±, maximising the
+//! `metric`: a metric P (any n ≥ 2) for the 2-norm |x|_P with the scenario's u±, maximising the
 //! rate; `--write` puts P into `[measure] metric`.
 
 use crate::core::model::measure::NormKind;

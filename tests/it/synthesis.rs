@@ -430,3 +430,30 @@ fn the_reactor_scenarios_for_three_and_four_states_ship_the_assistants_certified
         assert_eq!(cert.verdict, Verdict::Certified, "{stem}: {:?}", cert.notes);
     }
 }
+
+#[test]
+fn a_three_state_metric_search_gives_a_metric_the_certificate_proves_at_a_higher_rate() {
+    use contraction_lab::core::design::metric::search_metric;
+    use contraction_lab::core::model::system::System;
+    use contraction_lab::core::verify::certify::{CertifyOptions, certify};
+    // The reactor's law in the identity metric contracts at about 0.51 (c̄ = 0.5); a metric
+    // found on a 5³ sampling does better, and the certificate proves it on all of C_d.
+    let mut sc = shipped("cstr_consecutive");
+    let r = search_metric(&sc, 5).unwrap();
+    assert!(r.check.holds, "{r:?}");
+    assert!(r.rate > 0.6, "{r:?}");
+    // Σ's equalities: P g is along ∇H = e3, exactly (the certificate needs the zeros).
+    assert_eq!(
+        (r.p[0][2], r.p[1][2], r.p[2][0], r.p[2][1]),
+        (0.0, 0.0, 0.0, 0.0)
+    );
+    sc.measure.norm = NormKind::Two;
+    sc.measure.metric = Some(r.p.clone());
+    sc.measure.c_bar = 0.6;
+    let cert = certify(&System::new(&sc).unwrap(), &CertifyOptions::default()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{:?}", cert.notes);
+    // The identity metric does not reach 0.6.
+    sc.measure.metric = None;
+    let plain = certify(&System::new(&sc).unwrap(), &CertifyOptions::default()).unwrap();
+    assert_ne!(plain.verdict, Verdict::Certified);
+}

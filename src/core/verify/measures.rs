@@ -193,13 +193,40 @@ fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
     } else {
         f64::INFINITY
     };
+    let reach = reachable(w, n);
     (0..n * n)
         .map(|k| {
+            if !reach[k] {
+                // Exactly zero in the exact inverse (see `reachable`).
+                return graph.constant(0.0);
+            }
             let c = x[k];
             let exact = Interval::new((iv(c) - iv(radius)).lo, (iv(c) + iv(radius)).hi);
             graph.enclosed_constant(c, exact)
         })
         .collect()
+}
+
+/// Which entries (i, j) of W⁻¹ may be nonzero: by Cayley–Hamilton W⁻¹ is a polynomial in W
+/// of degree n − 1, so (W⁻¹)_ij = 0 exactly unless j = i or j is reachable from i along
+/// nonzero entries of W (i → k where W_ik ≠ 0). A triangular or block-diagonal W (the
+/// Cholesky factor of a metric with a decoupled state) keeps its exact zeros, which the
+/// exact test of condition 3 needs.
+fn reachable(w: &[f64], n: usize) -> Vec<bool> {
+    let mut r: Vec<bool> = (0..n * n).map(|k| k / n == k % n || w[k] != 0.0).collect();
+    // Warshall's transitive closure.
+    for m in 0..n {
+        for i in 0..n {
+            if r[i * n + m] {
+                for j in 0..n {
+                    if r[m * n + j] {
+                        r[i * n + j] = true;
+                    }
+                }
+            }
+        }
+    }
+    r
 }
 
 /// Σ c_k e_k for constant nodes c_k.
@@ -267,6 +294,40 @@ mod tests {
 
     fn system(toml: &str) -> System {
         System::new(&Scenario::from_toml(toml).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn structural_zeros_of_the_inverse_weight_are_exact() {
+        // A metric with x3 decoupled: its Cholesky factor is block diagonal, and so is the
+        // exact inverse; the enclosure must keep those zeros exactly (and enclose the rest).
+        let p = vec![
+            vec![2.6, -1.4, 0.0],
+            vec![-1.4, 3.0, 0.0],
+            vec![0.0, 0.0, 1.3],
+        ];
+        let norm = Norm::metric(&p).unwrap();
+        let (w, x) = norm.weight().unwrap();
+        let mut g = Graph::new();
+        let wi = inverse_constants(&mut g, &norm, 3);
+        for k in 0..9 {
+            let e = g.const_enclosure(wi[k]).unwrap();
+            let (i, j) = (k / 3, k % 3);
+            // W is the upper-triangular Cholesky factor: below its diagonal, and off the
+            // blocks, the inverse is exactly 0.
+            if (i != j && (i == 2 || j == 2)) || i > j {
+                assert_eq!(e, Interval::point(0.0), "entry {k}");
+            } else {
+                assert!(
+                    e.lo <= x[k] && x[k] <= e.hi && e.hi > e.lo,
+                    "entry {k}: {e:?}"
+                );
+            }
+        }
+        // The reachability rule: an upper-triangular W has an upper-triangular inverse.
+        let r = reachable(&[1.0, 2.0, 3.0, 0.0, 4.0, 5.0, 0.0, 0.0, 6.0], 3);
+        assert_eq!(r, [true, true, true, false, true, true, false, false, true]);
+        // And a full W a full one.
+        assert!(reachable(w, 3)[0..2].iter().all(|&b| b));
     }
 
     #[test]
