@@ -5,12 +5,13 @@
 use std::sync::Arc;
 
 use super::background::Background;
-use super::compute::{CertifyJob, GrowJob, SynthesisJob};
+use super::compute::{CertifyJob, GrowJob, MetricJob, SynthesisJob};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
 use super::views::{editor, heatmap, pairs};
 use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
+use crate::core::design::metric::MetricSearch;
 use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
@@ -128,6 +129,8 @@ impl Playground {
                 });
             }
             DesignAction::ApplyWeights => self.apply_weights(),
+            DesignAction::Metric => self.start_metric(platform),
+            DesignAction::ApplyMetric => self.apply_metric(),
             DesignAction::GrowBox => self.start_box_search(),
             DesignAction::Certify => self.start_certificate(platform),
             DesignAction::Synthesize => self.start_synthesis(platform),
@@ -156,6 +159,40 @@ impl Playground {
                 .map(|v| format!("{:.6}", v))
                 .collect::<Vec<_>>()
                 .join(", ");
+            self.rebuild();
+        }
+    }
+
+    /// Starts the metric search for the system in the editor, on a worker.
+    fn start_metric(&mut self, platform: &dyn Platform) {
+        match self.editor.to_scenario() {
+            Ok(sc) => {
+                let tag = self.model.system_generation;
+                let job = MetricJob::metric(sc, 41);
+                self.model.design.metric_job = Some(Background::spawn_remote(job, tag, platform));
+                self.model.design.metric = None;
+            }
+            Err(e) => self.model.design.metric = Some(Err(format!("fix the system first: {e}"))),
+        }
+    }
+
+    /// Applies a finished metric search started for system generation `started_for`.
+    pub(super) fn metric_done(&mut self, r: Result<MetricSearch, String>, started_for: u64) {
+        if started_for != self.model.system_generation {
+            self.model.status =
+                "a metric search finished for a system that has changed since; it was discarded"
+                    .into();
+            return;
+        }
+        self.model.design.metric = Some(r);
+    }
+
+    /// Puts the metric found into the norm (the 2-norm with P).
+    fn apply_metric(&mut self) {
+        if let Some(Ok(m)) = &self.model.design.metric {
+            self.editor.norm = crate::core::model::measure::NormKind::Two;
+            self.editor.weighting = editor::Weighting::Metric;
+            self.editor.metric = crate::ui::views::design::metric_text(&m.p);
             self.rebuild();
         }
     }
@@ -238,7 +275,7 @@ impl Playground {
             ..Default::default()
         };
         let tag = self.model.system_generation;
-        let job = SynthesisJob::new(sc, opts);
+        let job = SynthesisJob::synthesis(sc, opts);
         self.model.design.synthesis_job = Some(Background::spawn_remote(job, tag, platform));
         // A synchronous platform has already answered, and without threads or workers the
         // LP runs in this frame; a thread or a worker answers later.

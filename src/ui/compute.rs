@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use super::background::Job;
 use super::remote::{self, Remote, RemoteError, Request};
+use crate::core::design::metric::{MetricSearch, search_metric};
 use crate::core::design::synthesis::{Synthesis, SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
 use crate::core::verify::certify::{Certificate, Certifier, CertifyError, CertifyOptions};
@@ -607,32 +608,60 @@ fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
     found
 }
 
-/// The synthesis as a job: one LP (or cone program) chain, not resumable, so it runs at
-/// once where it is advanced — a worker thread natively, a web worker in the browser
-/// (where the page's thread must not wait for it).
-pub struct SynthesisJob {
-    scenario: Scenario,
-    options: SynthesisOptions,
-    out: Option<Result<Synthesis, String>>,
+/// A computation that is not resumable (one LP or cone-program chain), so it runs whole
+/// where it is advanced — a worker thread natively, a web worker in the browser (where the
+/// page's thread must not wait for it): the synthesis and the metric search.
+pub struct OneShot<T> {
+    request: Request,
+    compute: Option<Box<dyn FnOnce() -> Result<T, String> + Send>>,
+    out: Option<Result<T, String>>,
 }
 
-impl SynthesisJob {
+/// The synthesis of a law.
+pub type SynthesisJob = OneShot<Synthesis>;
+/// The metric search.
+pub type MetricJob = OneShot<MetricSearch>;
+
+impl OneShot<Synthesis> {
     /// The synthesis of a law for `scenario`.
-    pub fn new(scenario: Scenario, options: SynthesisOptions) -> Self {
+    pub fn synthesis(scenario: Scenario, options: SynthesisOptions) -> Self {
         Self {
-            scenario,
-            options,
+            request: Request::Synthesis {
+                scenario: scenario.clone(),
+                options: options.clone(),
+            },
+            compute: Some(Box::new(move || {
+                synthesize(&scenario, &options).map_err(|e| e.to_string())
+            })),
             out: None,
         }
     }
 }
 
-impl Job for SynthesisJob {
-    type Output = Result<Synthesis, String>;
+impl OneShot<MetricSearch> {
+    /// The metric search for `scenario` on `grid` points per axis.
+    pub fn metric(scenario: Scenario, grid: usize) -> Self {
+        Self {
+            request: Request::Metric {
+                scenario: scenario.clone(),
+                grid,
+            },
+            compute: Some(Box::new(move || {
+                search_metric(&scenario, grid).map_err(|e| e.to_string())
+            })),
+            out: None,
+        }
+    }
+}
+
+impl<T: Send + serde::de::DeserializeOwned + 'static> Job for OneShot<T> {
+    type Output = Result<T, String>;
 
     fn advance(&mut self, _budget_secs: f64) -> bool {
-        if self.out.is_none() {
-            self.out = Some(synthesize(&self.scenario, &self.options).map_err(|e| e.to_string()));
+        if self.out.is_none()
+            && let Some(compute) = self.compute.take()
+        {
+            self.out = Some(compute());
         }
         true
     }
@@ -643,12 +672,9 @@ impl Job for SynthesisJob {
     }
 }
 
-impl Remote for SynthesisJob {
+impl<T: Send + serde::de::DeserializeOwned + 'static> Remote for OneShot<T> {
     fn requests(&mut self, _workers: usize) -> Vec<Request> {
-        vec![Request::Synthesis {
-            scenario: self.scenario.clone(),
-            options: self.options.clone(),
-        }]
+        vec![self.request.clone()]
     }
 
     fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {

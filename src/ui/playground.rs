@@ -472,6 +472,10 @@ impl Playground {
         if let Some(r) = poll_slot(&mut self.model.design.synthesis_job, budget_secs) {
             self.synthesis_done(r, started_for.unwrap_or_default(), platform);
         }
+        let started_for = self.model.design.metric_job.as_ref().map(Background::tag);
+        if let Some(r) = poll_slot(&mut self.model.design.metric_job, budget_secs) {
+            self.metric_done(r, started_for.unwrap_or_default());
+        }
     }
 
     /// Starts the analysis of the requested window, on a worker where there are threads.
@@ -846,6 +850,37 @@ mod tests {
         assert!(
             here.proved_cells() > 0,
             "the certified law has proved cells"
+        );
+    }
+
+    #[test]
+    fn the_metric_search_runs_on_a_worker_and_apply_puts_p_into_the_norm() {
+        use crate::ui::views::design::DesignAction;
+        let sc = crate::core::model::reference::shipped("three_state_two_norm");
+        let search = |platform: &dyn Platform| {
+            let mut pg = Playground::with_scenario(&sc);
+            settle(&mut pg, platform);
+            pg.design_action(DesignAction::Metric, platform);
+            settle(&mut pg, platform);
+            let m = pg
+                .model
+                .design
+                .metric
+                .clone()
+                .expect("a result")
+                .expect("a metric");
+            (pg, m)
+        };
+        let (_, here) = search(&NoPlatform);
+        let (mut pg, remote) = search(&InProcessWorkers);
+        assert_eq!(here, remote, "the worker's metric is this thread's");
+        assert!(remote.check.holds, "{remote:?}");
+        pg.design_action(DesignAction::ApplyMetric, &InProcessWorkers);
+        let sys = pg.model.system.clone().unwrap();
+        assert_eq!(sys.scenario.measure.metric.as_ref(), Some(&remote.p));
+        assert_eq!(
+            sys.scenario.measure.norm,
+            crate::core::model::measure::NormKind::Two
         );
     }
 

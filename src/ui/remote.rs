@@ -2,7 +2,7 @@
 //! Workers running the same wasm). A [`Request`] names a part of a job by plain data,
 //! [`serve`] computes it in the worker and answers with bytes, and the job takes the answer
 //! in ([`Remote::absorb`]): the analysis of a window, the conditions over C_d, the
-//! worst over the hidden states, the certificate and the synthesis. Natively the same functions run in the tests (a platform that
+//! worst over the hidden states, the certificate, the synthesis and the metric search. Natively the same functions run in the tests (a platform that
 //! serves requests in-process), so the protocol is checked without a browser.
 //!
 //! Maps travel as little-endian f64s (a typed array on the web, transferred, not copied),
@@ -15,6 +15,7 @@ use std::sync::Arc;
 use super::background::Job;
 use super::compute::{Analysis, AnalysisJob, Equilibrium, SigmaKind};
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
+use crate::core::design::metric::search_metric;
 use crate::core::design::synthesis::{SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
@@ -60,6 +61,13 @@ pub enum Request {
         scenario: Scenario,
         /// The certifier's settings (its time budget runs in the worker).
         options: CertifyOptions,
+    },
+    /// A metric search (answered as the JSON of its `Result<MetricSearch, String>`).
+    Metric {
+        /// The system, as its scenario.
+        scenario: Scenario,
+        /// Points per axis.
+        grid: usize,
     },
     /// A synthesis of u⁺ (answered as the JSON of its `Result<Synthesis, String>`).
     Synthesis {
@@ -138,6 +146,10 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
         Request::Certify { scenario, options } => {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;
             let out = certify(&sys, options).map_err(|e| e.to_string());
+            serde_json::to_vec(&out).map_err(|e| e.to_string())
+        }
+        Request::Metric { scenario, grid } => {
+            let out = search_metric(scenario, *grid).map_err(|e| e.to_string());
             serde_json::to_vec(&out).map_err(|e| e.to_string())
         }
         Request::Synthesis { scenario, options } => {

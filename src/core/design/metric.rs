@@ -26,7 +26,7 @@ use crate::core::model::scenario::Scenario;
 use crate::core::model::system::{Field, Loop, System};
 
 /// What the metric search found.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MetricSearch {
     /// P, n×n, rows.
     pub p: Vec<Vec<f64>>,

@@ -8,8 +8,9 @@ use crate::core::design::weights::WeightSearch;
 use crate::core::verify::certify::{Certificate, Verdict};
 use crate::core::verify::invariance::LargestBox;
 
+use crate::core::design::metric::MetricSearch;
 use crate::ui::background::Background;
-use crate::ui::compute::{CertifyJob, GrowJob, SynthesisJob};
+use crate::ui::compute::{CertifyJob, GrowJob, MetricJob, SynthesisJob};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).
@@ -56,6 +57,10 @@ pub enum DesignAction {
     Weights,
     /// Put the weights found into the norm.
     ApplyWeights,
+    /// Search a metric P for the 2-norm (any n).
+    Metric,
+    /// Put the metric found into the norm.
+    ApplyMetric,
     /// Grow the largest certified box around the typed point.
     GrowBox,
     /// Prove the rate under measurement errors of H.
@@ -81,6 +86,10 @@ pub struct DesignState {
     pub synthesis_job: Option<Background<SynthesisJob>>,
     /// The last weight search.
     pub weights: Option<Result<WeightSearch, String>>,
+    /// A running metric search, tagged with its system generation.
+    pub metric_job: Option<Background<MetricJob>>,
+    /// The last metric search.
+    pub metric: Option<Result<MetricSearch, String>>,
     /// A running largest-box search, advanced a slice per frame.
     pub grower: Option<Background<GrowJob>>,
     /// The last largest box, or why there is none.
@@ -93,6 +102,7 @@ impl DesignState {
     /// Whether something is running.
     pub fn busy(&self) -> bool {
         self.certifier.is_some()
+            || self.metric_job.is_some()
             || self.certify_when_analysed.is_some()
             || self.synthesis_job.is_some()
             || self.grower.is_some()
@@ -105,6 +115,8 @@ impl DesignState {
         self.synthesis = None;
         self.synthesis_job = None;
         self.weights = None;
+        self.metric = None;
+        self.metric_job = None;
         self.generation += 1;
     }
 
@@ -122,6 +134,19 @@ impl DesignState {
 }
 
 /// One section of the panel.
+/// P as the editor's metric field reads it: rows separated by `;`.
+pub fn metric_text(p: &[Vec<f64>]) -> String {
+    p.iter()
+        .map(|r| {
+            r.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 type SectionUi = fn(&mut DesignView, &mut egui::Ui, &DesignState) -> Option<DesignAction>;
 
 impl DesignView {
@@ -130,10 +155,11 @@ impl DesignView {
         let state = &model.design;
         ui.heading("Design assistant");
         let mut action = self.synthesis_ui(ui, state);
-        let sections: [SectionUi; 4] = [
+        let sections: [SectionUi; 5] = [
             Self::certificate_section_ui,
             Self::box_ui,
             Self::weights_ui,
+            Self::metric_ui,
             Self::margin_ui,
         ];
         for section in sections {
@@ -355,6 +381,43 @@ impl DesignView {
                     100.0 * w.fraction_before,
                     100.0 * w.fraction_after,
                     crate::ui::number_short(w.area_gained)
+                ));
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().error_fg_color, plain(e));
+            }
+            None => {}
+        }
+        action
+    }
+
+    /// The metric search for the 2-norm and Apply.
+    fn metric_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
+        let mut action = None;
+        ui.strong("Metric P (2-norm)");
+        ui.horizontal(|ui| {
+            if state.metric_job.is_some() {
+                ui.spinner();
+                ui.label("searching…");
+            } else if ui
+                .button("Search metric")
+                .on_hover_text("P with I ⪯ P ⪯ κI maximising the rate of the current u± on samples of C_d (bisection over LMIs; cutting planes for n ≥ 3)")
+                .clicked()
+            {
+                action = Some(DesignAction::Metric);
+            }
+            if matches!(state.metric, Some(Ok(_))) && ui.button("Apply").clicked() {
+                action = Some(DesignAction::ApplyMetric);
+            }
+        });
+        match &state.metric {
+            Some(Ok(m)) => {
+                ui.label(format!(
+                    "P = [{}]: rate {} on the samples (κ = {}); the check with it {}",
+                    metric_text(&m.p),
+                    crate::ui::number_short(m.rate),
+                    crate::ui::number_short(m.condition),
+                    if m.check.holds { "holds" } else { "fails" }
                 ));
             }
             Some(Err(e)) => {
