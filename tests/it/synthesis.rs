@@ -456,4 +456,24 @@ fn a_three_state_metric_search_gives_a_metric_the_certificate_proves_at_a_higher
     sc.measure.metric = None;
     let plain = certify(&System::new(&sc).unwrap(), &CertifyOptions::default()).unwrap();
     assert_ne!(plain.verdict, Verdict::Certified);
+    // A law designed from u⁺ = 0 in that metric (at the shipped c̄ = 0.5) is certified and
+    // needs less peak effort than the shipped law designed in the identity metric.
+    let shipped_effort = {
+        let s = synthesize(&shipped("cstr_consecutive"), &SynthesisOptions::default()).unwrap();
+        s.effort
+    };
+    sc.measure.metric = Some(r.p.clone());
+    sc.measure.c_bar = 0.5;
+    sc.u_plus = Some(vec!["0".into()]);
+    let s = synthesize(&sc, &SynthesisOptions::default()).unwrap();
+    assert!(s.holds, "{:?}", s.warnings);
+    assert_eq!(
+        s.certificate.as_ref().map(|c| c.verdict),
+        Some(Verdict::Certified)
+    );
+    assert!(
+        s.effort < 0.95 * shipped_effort,
+        "{} vs {shipped_effort}",
+        s.effort
+    );
 }
