@@ -31,7 +31,7 @@ impl MetricArgs {
     pub fn run(&self) -> Result<Exit, CliError> {
         let mut sc = self.scenario.load()?;
         let r = search_metric(&sc, self.grid).map_err(|e| match e {
-            MetricError::Infeasible(_) => CliError::NoMetric(e),
+            MetricError::Infeasible(_) | MetricError::NotDefinite => CliError::NoMetric(e),
             _ => CliError::Metric(e),
         })?;
         match self.format {

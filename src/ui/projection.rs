@@ -66,9 +66,16 @@ impl Worst {
     /// The cell's box: its part of the window × the hidden states' ranges in C_d.
     pub fn cell_box(sys: &System, slice: &Slice, cx: usize, cy: usize) -> Vec<[f64; 2]> {
         let mut region = sys.scenario.region_box();
+        // The last cell reaches a little past the window's end: the map's last point,
+        // r0 + (n − 1)·(r1 − r0)/(n − 1) in floating point, may round a few ulps above r1.
         let part = |r: [f64; 2], i: usize| {
             let w = (r[1] - r[0]) / GUARD_CELLS as f64;
-            [r[0] + w * i as f64, r[0] + w * (i + 1) as f64]
+            let hi = if i + 1 == GUARD_CELLS {
+                r[1] + 1e-12 * (r[1] - r[0]).abs()
+            } else {
+                r[0] + w * (i + 1) as f64
+            };
+            [r[0] + w * i as f64, hi]
         };
         region[slice.ax] = part(slice.x, cx);
         region[slice.ay] = part(slice.y, cy);

@@ -19,14 +19,19 @@ pub struct Hidden {
     pub per_axis: usize,
     /// The ranges in C_d, per hidden axis.
     pub ranges: Vec<[f64; 2]>,
+    /// The hidden states C_d fixes (a degenerate range): each at its value.
+    pub fixed: Vec<(usize, f64)>,
 }
 
 impl Hidden {
     /// The states of `sys` that `slice` does not plot, sampled so that a map of `points`
     /// points evaluates about `budget` states (at least 3 per axis, at most 65).
     pub fn for_window(sys: &System, slice: &Slice, points: usize, budget: usize) -> Self {
+        // C_d as the certifier and the conditions check have it: a state without a range
+        // (not plotted by the scenario's view) sits at its fixed value, like the slice.
+        let region = sys.scenario.region_box();
         let axes: Vec<usize> = (0..sys.n)
-            .filter(|&i| i != slice.ax && i != slice.ay)
+            .filter(|&i| i != slice.ax && i != slice.ay && region[i][1] > region[i][0])
             .collect();
         let per_sample = (budget / points.max(1)).max(1) as f64;
         let per_axis = if axes.is_empty() {
@@ -34,11 +39,16 @@ impl Hidden {
         } else {
             (per_sample.powf(1.0 / axes.len() as f64).floor() as usize).clamp(3, 65)
         };
-        let ranges = axes.iter().map(|&i| sys.scenario.range(i)).collect();
+        let ranges = axes.iter().map(|&i| region[i]).collect();
+        let fixed = (0..sys.n)
+            .filter(|&i| i != slice.ax && i != slice.ay && region[i][1] <= region[i][0])
+            .map(|i| (i, region[i][0]))
+            .collect();
         Self {
             axes,
             per_axis,
             ranges,
+            fixed,
         }
     }
 
@@ -67,6 +77,9 @@ impl Hidden {
     /// The slice of the window with the hidden states at sample `k`.
     fn slice(&self, window: &Slice, k: usize) -> Slice {
         let mut s = window.clone();
+        for &(axis, v) in &self.fixed {
+            s.base[axis] = v;
+        }
         for (&axis, v) in self.axes.iter().zip(self.values(k)) {
             s.base[axis] = v;
         }

@@ -30,7 +30,8 @@ use crate::core::model::system::{Field, Loop, System};
 pub struct MetricSearch {
     /// P, n×n, rows.
     pub p: Vec<Vec<f64>>,
-    /// The rate proved on the samples.
+    /// The rate of the P written on the samples (of the last round's regions): the
+    /// bisection's rate, or less where P's rounding costs some.
     pub rate: f64,
     /// κ with I ⪯ P ⪯ κ I.
     pub condition: f64,
@@ -56,6 +57,9 @@ pub enum MetricError {
         "no metric P satisfies condition 3 on Σ: μ_P(g(u⁺−u⁻)∇Hᵀ) = 0 for a rank-one jump needs P·g(u⁺−u⁻) parallel to −∇H at every point of Σ (conditions 1 and 2 alone are feasible)"
     )]
     Sigma,
+    /// The P found is not numerically positive definite (κ at its bound).
+    #[error("the metric found is not positive definite in floating point (κ too large)")]
+    NotDefinite,
     /// The scenario does not compile.
     #[error("{0}")]
     Scenario(String),
@@ -309,9 +313,17 @@ pub fn search_metric(sc: &Scenario, grid: usize) -> Result<MetricSearch, MetricE
             (rate, p, kappa) = (backoff, p2, k2);
         }
         let pm = p_rows(n, &p);
-        if Norm::metric(&pm).is_err() {
-            return Err(MetricError::Infeasible(rate));
-        }
+        let Ok(norm) = Norm::metric(&pm) else {
+            return Err(MetricError::NotDefinite);
+        };
+        // The rate said is the one of the P written (its zeros set), on the samples.
+        let written = s
+            .plus
+            .iter()
+            .chain(&s.minus)
+            .map(|a| -norm.mu(a, n))
+            .fold(f64::INFINITY, f64::min);
+        let rate = rate.min(written);
         let prev = sc.measure.metric.clone();
         sc.measure.metric = Some(pm.clone());
         best = Some((

@@ -193,7 +193,12 @@ fn inverse_constants(graph: &mut Graph, norm: &Norm, n: usize) -> Vec<NodeId> {
     } else {
         f64::INFINITY
     };
-    let reach = reachable(w, n);
+    // The exact zeros need W invertible, which ρ < 1/2 proves.
+    let reach = if radius.is_finite() {
+        reachable(w, n)
+    } else {
+        vec![true; n * n]
+    };
     (0..n * n)
         .map(|k| {
             if !reach[k] {

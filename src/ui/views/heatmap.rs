@@ -43,7 +43,7 @@ pub struct HeatmapView {
     /// interval guard), instead of the slice at their fixed values.
     pub worst_hidden: bool,
     #[serde(skip)]
-    worst_texture: Option<(egui::TextureHandle, usize)>,
+    worst_texture: Option<([egui::TextureHandle; 2], usize)>,
     #[serde(skip)]
     boxes_texture: Option<(egui::TextureHandle, u64)>,
     #[serde(skip)]
@@ -206,37 +206,64 @@ impl HeatmapView {
             .cloned()
     }
 
-    /// The projection's verdicts as a translucent image over the window: purple where a
-    /// hidden sample breaks condition 1 or 2, green where the guard proved all three for
-    /// every hidden state (each pixel at its cell of the guard's grid).
-    fn worst_overlay(&mut self, ctx: &egui::Context, w: &Arc<Worst>) -> egui::TextureId {
+    /// The projection's verdicts as two translucent images over the window it was computed
+    /// for: purple where a hidden sample breaks condition 1 or 2 (a pixel per map point),
+    /// green on the guard's cells that are proved for every hidden state (a pixel per cell,
+    /// so the green is exactly the boxes proved).
+    fn worst_overlay(&mut self, ctx: &egui::Context, w: &Arc<Worst>) -> WorstLayer {
         let key = Arc::as_ptr(w) as usize;
+        let window = (w.projection.slice.x, w.projection.slice.y);
         if let Some((t, k)) = &self.worst_texture
             && *k == key
         {
-            return t.id();
+            return WorstLayer {
+                breaks: t[0].id(),
+                proved: t[1].id(),
+                window,
+            };
         }
         let p = &w.projection;
         let (nx, ny) = (p.open.nx, p.open.ny);
-        let mut pixels = Vec::with_capacity(nx * ny);
+        let purple = egui::Color32::from_rgba_unmultiplied(110, 30, 190, 150);
+        let green = egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70);
+        let mut breaks = Vec::with_capacity(nx * ny);
         for iy in (0..ny).rev() {
             for ix in 0..nx {
-                let i = iy * nx + ix;
-                let proved = w.proved_at(ix, iy);
-                pixels.push(if p.breaks(i, w.system.c_bar).contains(&true) {
-                    egui::Color32::from_rgba_unmultiplied(110, 30, 190, 150)
-                } else if proved {
-                    egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70)
+                let broken = p.breaks(iy * nx + ix, w.system.c_bar).contains(&true);
+                breaks.push(if broken {
+                    purple
                 } else {
                     egui::Color32::TRANSPARENT
                 });
             }
         }
-        let img = egui::ColorImage::new([nx, ny], pixels);
-        let t = ctx.load_texture("worst-over-hidden", img, egui::TextureOptions::NEAREST);
-        let id = t.id();
+        let cells = crate::ui::projection::GUARD_CELLS;
+        let mut proved = Vec::with_capacity(cells * cells);
+        for cy in (0..cells).rev() {
+            for cx in 0..cells {
+                let ok = w.proved.get(cy * cells + cx) == Some(&true);
+                proved.push(if ok {
+                    green
+                } else {
+                    egui::Color32::TRANSPARENT
+                });
+            }
+        }
+        let load = |name: &str, size: [usize; 2], px: Vec<egui::Color32>| {
+            let img = egui::ColorImage::new(size, px);
+            ctx.load_texture(name, img, egui::TextureOptions::NEAREST)
+        };
+        let t = [
+            load("worst-breaks", [nx, ny], breaks),
+            load("worst-proved", [cells, cells], proved),
+        ];
+        let layer = WorstLayer {
+            breaks: t[0].id(),
+            proved: t[1].id(),
+            window,
+        };
         self.worst_texture = Some((t, key));
-        id
+        layer
     }
 
     /// Centres the view on a state (from the conditions panel) and marks it.
@@ -614,12 +641,21 @@ impl HeatmapView {
                     (slice.y[1] - slice.y[0]) as f32,
                 );
                 pui.image(PlotImage::new("μ map", tex_id, centre, size));
-                if let Some(t) = worst {
+                if let Some(w) = &worst {
+                    let ([x0, x1], [y0, y1]) = w.window;
+                    let c = PlotPoint::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+                    let sz = egui::vec2((x1 - x0) as f32, (y1 - y0) as f32);
                     pui.image(PlotImage::new(
-                        "hidden states: purple breaks 1 or 2, green proved",
-                        t,
-                        centre,
-                        size,
+                        "a hidden state breaks condition 1 or 2",
+                        w.breaks,
+                        c,
+                        sz,
+                    ));
+                    pui.image(PlotImage::new(
+                        "proved for every hidden state",
+                        w.proved,
+                        c,
+                        sz,
                     ));
                 }
                 if let Some(rect) = overlay.as_ref().and_then(|o| o.largest.clone()).or(largest) {
@@ -767,11 +803,15 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
     let p = &w.projection;
     let sys = &w.system;
     let (nx, ny) = (p.open.nx, p.open.ny);
-    let index = |v: f64, r: [f64; 2], n: usize| {
-        let t = (v - r[0]) / (r[1] - r[0]);
-        ((t * (n - 1) as f64).round().max(0.0) as usize).min(n - 1)
-    };
-    let (ix, iy) = (index(at.x, p.slice.x, nx), index(at.y, p.slice.y, ny));
+    let (tx, ty) = (
+        (at.x - p.slice.x[0]) / (p.slice.x[1] - p.slice.x[0]),
+        (at.y - p.slice.y[0]) / (p.slice.y[1] - p.slice.y[0]),
+    );
+    if !((0.0..=1.0).contains(&tx) && (0.0..=1.0).contains(&ty)) {
+        return "outside the window of the worst-over-hidden map".into();
+    }
+    let index = |t: f64, n: usize| ((t * (n - 1) as f64).round() as usize).min(n - 1);
+    let (ix, iy) = (index(tx, nx), index(ty, ny));
     let i = iy * nx + ix;
     let names = &sys.scenario.states;
     let hidden_at = |k: u32| {
@@ -789,7 +829,10 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
         .zip(["1", "2"])
         .filter_map(|(b, c)| b.then_some(c))
         .collect();
-    let proved = w.proved_at(ix, iy);
+    // The cell under the pointer itself (not its nearest map point's).
+    let cells = crate::ui::projection::GUARD_CELLS;
+    let cell = |t: f64| ((t * cells as f64).floor() as usize).min(cells - 1);
+    let proved = w.proved.get(cell(ty) * cells + cell(tx)) == Some(&true);
     format!(
         "worst over {} hidden samples: μ = {:.4} at {}; closed loop μ = {:.4} at {}; {}{}",
         p.hidden.len(),
@@ -803,7 +846,7 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
             format!("a hidden state breaks condition {}", broken.join(" and "))
         },
         if proved {
-            "; the cell is proved for every hidden state"
+            "; the pointer's cell is proved for every hidden state"
         } else {
             ""
         }
@@ -814,7 +857,14 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
 struct Layers {
     map: egui::TextureId,
     certificate: Option<Overlay>,
-    worst: Option<egui::TextureId>,
+    worst: Option<WorstLayer>,
+}
+
+/// The projection's two verdict images and the window they cover.
+struct WorstLayer {
+    breaks: egui::TextureId,
+    proved: egui::TextureId,
+    window: ([f64; 2], [f64; 2]),
 }
 
 /// What the certificate adds to the map.
