@@ -409,6 +409,28 @@ try {
     if (r.certificate !== "certified") fail(`the n = ${n} law was not certified in the browser: ${r.certificate}`);
     if (r.states !== String(n)) fail(`the n = ${n} page shows ${r.states} states`);
   }
+  // The projection mode for a weaker law: half the reactor's cooling. The slice's (x1, x3)
+  // plane hides x2; Alt+W shows where some hidden x2 breaks condition 1.
+  {
+    const source = readFileSync(resolve(dist, "../assets/scenarios/cstr_consecutive.toml"), "utf8");
+    const law = source.match(/^u_plus = \["(.*)"\]$/m)[1];
+    const weak = source.replace(/^u_plus = \[.*\]$/m, `u_plus = ["0.5*(${law})"]`);
+    const p = await newPage();
+    await p.goto(base + "#scenario=" + encodeURIComponent(weak), { waitUntil: "load" });
+    await waitFor(p, "analysis", (v) => v.startsWith("3 states"), 0, "the weak reactor", 90000);
+    await p.mouse.click(p.viewportSize().width / 2, p.viewportSize().height - 15);
+    const from = await p.evaluate(() => performance.now());
+    await p.keyboard.press("Alt+KeyW");
+    await waitFor(p, "projection", (v) => v.includes("cells proved"), from, "the weak law's projection", 120000);
+    await sleep(1000);
+    writeFileSync(join(out, "browser-worst-weak.png"), await p.screenshot());
+    const d = await p.evaluate(() => ({ ...document.body.dataset }));
+    await p.close();
+    console.log(`weak law, worst over the hidden state: ${d.projection}; conditions ${d.conditions}`);
+    const broken = Number((d.projection.match(/^(\d+) of/) || [])[1]);
+    if (!(broken > 0)) fail(`the weaker law should break a condition for some hidden state: ${d.projection}`);
+    if (d.conditions !== "fails") fail(`the weaker law's conditions should fail, got ${d.conditions}`);
+  }
   writeFileSync(join(out, "browser-figures.json"), JSON.stringify(figures, null, 2) + "\n");
   console.log(`figures: ${JSON.stringify(figures)}`);
   console.log("browser smoke test passed");
