@@ -407,6 +407,9 @@ try {
     console.log(`n = ${n} Alt+S: u+ = ${r.synthesis}; law after ${r.law_s} s, certificate ${r.certificate} after ${r.verdict_s} s`);
     if (!r.synthesis || r.synthesis.startsWith("error")) fail(`n = ${n} synthesis failed in the browser: ${r.synthesis}`);
     if (r.certificate !== "certified") fail(`the n = ${n} law was not certified in the browser: ${r.certificate}`);
+    // The shipped law is what the CLI's default synthesis writes: the browser finds the same.
+    const shipped = source.match(/^u_plus = \["(.*)"\]$/m)[1];
+    if (r.synthesis !== shipped) fail(`the browser's n = ${n} law differs from the CLI's: ${r.synthesis} vs ${shipped}`);
     if (r.states !== String(n)) fail(`the n = ${n} page shows ${r.states} states`);
   }
   // The projection mode for a weaker law: half the reactor's cooling. The slice's (x1, x3)

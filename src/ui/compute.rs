@@ -1,11 +1,11 @@
 //! The background jobs ([`Job`]s for a [`Background`](super::background::Background)): the
 //! analysis of the system on screen (μ maps row by row, then H, Σ, nullclines, equilibria
 //! and the conditions) as [`AnalysisJob`], and the design assistant's — the certificate
-//! ([`CertifyJob`]), the largest-box search ([`GrowJob`]) and the synthesis
-//! ([`SynthesisJob`]). Each runs on a worker thread natively (the certificate in slices per
-//! frame, so that Stop keeps what it proved); on the web the analysis, the conditions, the
-//! certificate and the synthesis go to web workers ([`Remote`]) and the box search runs in
-//! slices per frame, with the same code.
+//! ([`CertifyJob`]), the largest-box search ([`GrowJob`]), the synthesis and the metric
+//! search ([`OneShot`]). Each runs on a worker thread natively (the certificate in slices
+//! per frame, so that Stop keeps what it proved); on the web the analysis, the conditions,
+//! the certificate, the synthesis and the metric search go to web workers ([`Remote`]) and
+//! the box search runs in slices per frame, with the same code.
 
 use std::sync::Arc;
 

@@ -494,6 +494,8 @@ impl Playground {
         self.model.pending = false;
         // With workers (the web), the very first map is coarse: it is on screen sooner and
         // the frame that draws it is cheap; the heatmap then asks for its own resolution.
+        // (After an edit a coarse map first was tried: 200–244 ms instead of 212–262 ms, the
+        // full map then at 412–461 ms: the latency of an edit is not the map's size.)
         let (nx, ny) = if platform.workers() > 0 && self.model.analysis.is_none() {
             let coarse = (nx.min(FIRST_MAP_POINTS), ny.min(FIRST_MAP_POINTS));
             self.model.requested = Some((slice.clone(), coarse.0, coarse.1));
@@ -533,7 +535,10 @@ impl Playground {
         let analysis = match &m.analysis {
             None => "none".to_string(),
             Some(a) if !current(&a.system) => "updating".into(),
-            Some(a) => format!("{} states, {}", a.system.n, a.system.scenario.name),
+            Some(a) => format!(
+                "{} states, {}, {}×{}",
+                a.system.n, a.system.scenario.name, a.mu_open.nx, a.mu_open.ny
+            ),
         };
         let conditions = match &m.conditions {
             None => "none".to_string(),

@@ -1,9 +1,10 @@
 //! Work another instance of this program does for the UI: the web build's workers (Web
 //! Workers running the same wasm). A [`Request`] names a part of a job by plain data,
 //! [`serve`] computes it in the worker and answers with bytes, and the job takes the answer
-//! in ([`Remote::absorb`]): the analysis of a window, the conditions over C_d, the
-//! worst over the hidden states, the certificate, the synthesis and the metric search. Natively the same functions run in the tests (a platform that
-//! serves requests in-process), so the protocol is checked without a browser.
+//! in ([`Remote::absorb`]): the analysis of a window, the conditions over C_d, the worst
+//! over the hidden states, the certificate, the synthesis and the metric search. Natively
+//! the same functions run in the tests (a platform that serves requests in-process), so the
+//! protocol is checked without a browser.
 //!
 //! Maps travel as little-endian f64s (a typed array on the web, transferred, not copied),
 //! curves and reports as JSON (floats round-trip exactly).
