@@ -173,7 +173,7 @@ impl DesignView {
     fn synthesis_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
         let mut action = None;
         ui.label(
-            "u+ = sum of theta_k phi_k, by LP (norms 1, inf), cones (2-norm, metrics; n = 2) or cutting-plane LMIs (2-norm, n >= 3: type H along g)",
+            "u+ = sum of theta_k phi_k, by LP (norms 1, inf), cones (2-norm, metrics; n = 2) or cutting-plane LMIs (2-norm, metrics; n >= 3: type H along g)",
         );
         ui.horizontal(|ui| {
             let l = ui.label("basis");
