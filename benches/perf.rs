@@ -213,7 +213,65 @@ fn main() {
         t * 1e3
     );
 
+    gpu_benchmarks();
     design_benchmarks();
+}
+
+/// The μ map on whatever wgpu adapter there is (lavapipe, a CPU rasteriser, on the CI
+/// machine): the first map of a system (the pipeline built), then best of 5 of the same and
+/// of a parameter's new value (the same pipeline), 512², maps and image read back.
+fn gpu_benchmarks() {
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::render::{GpuMap, MapStyle};
+    let Ok(mut gpu) = GpuMap::new() else {
+        println!("\n(no wgpu adapter: no GPU map figures)");
+        return;
+    };
+    println!();
+    println!(
+        "| μ map on the GPU ({}, {}), 512², read back | first (pipeline built) | again | a parameter's new value |",
+        gpu.adapter_name, gpu.backend
+    );
+    println!("|---|---|---|---|");
+    let style = MapStyle {
+        closed: true,
+        scale: 1.0,
+    };
+    for name in ["van_der_pol", "cstr_consecutive", "cstr_jacketed"] {
+        let sc = shipped(name);
+        let sys = System::new(&sc).unwrap();
+        let slice = Slice::from_system(&sys);
+        let built = gpu.pipelines_built();
+        let t0 = Instant::now();
+        gpu.map(&sys, &slice, 512, 512, style).unwrap();
+        let first = t0.elapsed().as_secs_f64();
+        let again = best(5, || {
+            black_box(gpu.map(&sys, &slice, 512, 512, style).unwrap());
+        });
+        // A slider's step: the parameters' values (c̄ where there are none), not the text.
+        let mut edited = sc.clone();
+        if edited.params.is_empty() {
+            edited.measure.c_bar *= 1.1;
+        }
+        edited.params.values_mut().for_each(|v| *v *= 1.1);
+        let edited = System::new(&edited).unwrap();
+        let param = best(5, || {
+            black_box(gpu.map(&edited, &slice, 512, 512, style).unwrap());
+        });
+        assert_eq!(
+            gpu.pipelines_built(),
+            built + 1,
+            "a parameter's value keeps the pipeline"
+        );
+        println!(
+            "| {name} (n = {}, {}) | {:.1} ms | {:.1} ms | {:.1} ms |",
+            sys.n,
+            sys.norm.kind.as_str(),
+            first * 1e3,
+            again * 1e3,
+            param * 1e3
+        );
+    }
 }
 
 fn design_benchmarks() {

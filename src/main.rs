@@ -20,9 +20,10 @@ fn main() -> std::process::ExitCode {
         "contraction-lab",
         options,
         Box::new(|cc| {
+            let platform = native::NativePlatform::new(cc.wgpu_render_state.as_ref());
             Ok(Box::new(contraction_lab::ui::app::App::new(
                 cc,
-                Box::new(native::NativePlatform),
+                Box::new(platform),
                 None,
             )))
         }),
@@ -38,10 +39,39 @@ fn main() -> std::process::ExitCode {
 
 #[cfg(not(target_arch = "wasm32"))]
 mod native {
-    use contraction_lab::ui::{Platform, SaveRequest};
+    use std::sync::{Arc, Mutex};
 
-    /// Threads for background work, native file dialogs (XDG portal), files by path.
-    pub struct NativePlatform;
+    use contraction_lab::render::{GpuMap, MapStyle, ScreenMap};
+    use contraction_lab::ui::{GpuHeatmapRequest, Platform, SaveRequest};
+
+    /// Threads for background work, native file dialogs (XDG portal), files by path, and
+    /// the window's wgpu device for the heatmap's preview of an edit.
+    pub struct NativePlatform {
+        gpu: Option<Gpu>,
+    }
+
+    /// eframe's device and renderer, and the map drawn with them.
+    struct Gpu {
+        map: Mutex<ScreenMap>,
+        renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+        name: String,
+    }
+
+    impl NativePlatform {
+        /// With the window's wgpu state (None: no GPU preview).
+        pub fn new(state: Option<&egui_wgpu::RenderState>) -> Self {
+            let gpu = state.map(|s| {
+                let info = s.adapter.get_info();
+                let map = GpuMap::on_device(s.device.clone(), s.queue.clone(), &info);
+                Gpu {
+                    name: format!("{} ({:?})", info.name, info.backend),
+                    map: Mutex::new(ScreenMap::new(map)),
+                    renderer: Arc::clone(&s.renderer),
+                }
+            });
+            Self { gpu }
+        }
+    }
 
     /// A scenario file picked in the native dialog, once read.
     static PICKED: std::sync::Mutex<Option<(String, String)>> = std::sync::Mutex::new(None);
@@ -123,6 +153,27 @@ mod native {
 
         fn take_picked(&self) -> Option<(String, String)> {
             PICKED.lock().ok().and_then(|mut slot| slot.take())
+        }
+
+        fn gpu_heatmap(
+            &self,
+            r: &GpuHeatmapRequest<'_>,
+        ) -> Option<Result<egui::TextureId, String>> {
+            let gpu = self.gpu.as_ref()?;
+            let mut map = gpu.map.lock().ok()?;
+            let style = MapStyle {
+                closed: r.closed,
+                scale: r.scale,
+            };
+            let mut renderer = gpu.renderer.write();
+            Some(
+                map.draw(&mut renderer, r.system, r.slice, r.nx, r.ny, style)
+                    .map_err(|e| contraction_lab::cli::CliError::from(e).chain()),
+            )
+        }
+
+        fn gpu_name(&self) -> Option<String> {
+            self.gpu.as_ref().map(|g| g.name.clone())
         }
     }
 }

@@ -10,6 +10,7 @@ use crate::core::model::system::{Loop, System};
 use super::args::{LoopArg, NormArg, Overrides, ScenarioArgs, parse_grid, save};
 use super::output::{MapSummary, WorstSummary, print_json};
 use super::{CliError, Exit};
+use crate::render::{GpuMap, MapStyle};
 use crate::ui::projection::PROJECTION_STATES;
 
 /// Arguments of `map`.
@@ -34,6 +35,11 @@ pub struct MapArgs {
     /// heatmap's "worst over hidden states" mode.
     #[arg(long = "worst-over-hidden")]
     worst_over_hidden: bool,
+    /// Compute the map on the GPU (any wgpu adapter, lavapipe included) by the shader
+    /// generated from the system's Jacobians, in f32 (see `analysis::wgsl` for the
+    /// tolerance against the default f64 map).
+    #[arg(long, conflicts_with = "worst_over_hidden")]
+    gpu: bool,
 }
 
 impl MapArgs {
@@ -44,7 +50,32 @@ impl MapArgs {
         let l = Loop::from(self.loop_);
         let slice = region_slice(&sys);
         let started = web_time::Instant::now();
-        let (g, worst) = if self.worst_over_hidden {
+        let mut device = None;
+        let mut gpu_s_plus = None;
+        let (g, worst) = if self.gpu {
+            let mut gpu = GpuMap::new()?;
+            let style = MapStyle {
+                closed: false,
+                scale: 1.0,
+            };
+            let maps = gpu.map(&sys, &slice, nx, ny, style)?;
+            device = Some(format!("{} ({})", gpu.adapter_name, gpu.backend));
+            let s_plus = maps.h.iter().filter(|&&h| h > 0.0).count();
+            gpu_s_plus = Some(s_plus as f64 / (nx * ny) as f64);
+            let values = match l {
+                Loop::Open => maps.open,
+                Loop::Plus => maps.plus,
+                Loop::Minus => maps.minus,
+            };
+            let values = values.into_iter().map(f64::from).collect();
+            let g = analysis::Grid {
+                nx,
+                ny,
+                values,
+                slice: slice.clone(),
+            };
+            (g, None)
+        } else if self.worst_over_hidden {
             let p = analysis::project(&sys, &slice, nx, ny, PROJECTION_STATES);
             let summary = WorstSummary {
                 states: p
@@ -68,7 +99,9 @@ impl MapArgs {
             (analysis::mu_map(&sys, l, &slice, nx, ny), None)
         };
         let elapsed_secs = started.elapsed().as_secs_f64();
-        let fraction_s_plus = if l == Loop::Open && sys.auto_switching() {
+        let fraction_s_plus = if let Some(f) = gpu_s_plus {
+            f
+        } else if l == Loop::Open && sys.auto_switching() {
             g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
         } else {
             analysis::fractions(&analysis::h_map(&sys, &slice, nx, ny)).s_plus
@@ -92,6 +125,7 @@ impl MapArgs {
                 .count(),
             elapsed_secs,
             worst_over_hidden: worst,
+            device,
         })?;
         Ok(Exit::Success)
     }

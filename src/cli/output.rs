@@ -106,6 +106,9 @@ pub struct MapSummary {
     /// sample breaks condition 1 or 2.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_over_hidden: Option<WorstSummary>,
+    /// With `--gpu`: the adapter and backend that computed it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device: Option<String>,
 }
 
 /// The hidden states of a worst-over-hidden map.

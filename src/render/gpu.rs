@@ -36,19 +36,27 @@ fn request_adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter, RenderErr
     .map_err(RenderError::NoAdapter)
 }
 
+/// A device and queue on any adapter (see [`request_adapter`]), and the adapter's info.
+pub(super) fn open_device(
+    label: &str,
+) -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), RenderError> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = request_adapter(&instance)?;
+    let info = adapter.get_info();
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some(label),
+        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+        ..Default::default()
+    }))
+    .map_err(RenderError::Device)?;
+    Ok((device, queue, info))
+}
+
 impl Headless {
     /// Finds an adapter (any backend, software ones included) and sets up the renderer.
     pub fn new() -> Result<Self, RenderError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = request_adapter(&instance)?;
-        let info = adapter.get_info();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("contraction-lab headless"),
-            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
-            ..Default::default()
-        }))
-        .map_err(RenderError::Device)?;
+        let (device, queue, info) = open_device("contraction-lab headless")?;
         let renderer =
             egui_wgpu::Renderer::new(&device, FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
         Ok(Self {
@@ -158,7 +166,7 @@ fn extent(width: u32, height: u32) -> wgpu::Extent3d {
 }
 
 /// A buffer the drawn texture is copied into, rows padded to wgpu's 256-byte alignment.
-struct Readback {
+pub(super) struct Readback {
     buffer: wgpu::Buffer,
     /// Bytes per padded row.
     padded: u32,
@@ -167,7 +175,7 @@ struct Readback {
 }
 
 impl Readback {
-    fn new(device: &wgpu::Device, w: u32, h: u32) -> Self {
+    pub(super) fn new(device: &wgpu::Device, w: u32, h: u32) -> Self {
         let padded = (w * 4).div_ceil(256) * 256;
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -184,7 +192,7 @@ impl Readback {
     }
 
     /// Records the copy of `texture` into the buffer.
-    fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture) {
+    pub(super) fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture) {
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture,
@@ -205,26 +213,37 @@ impl Readback {
     }
 
     /// Waits for the submitted copy and returns the pixels without the row padding.
-    fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
-        let slice = self.buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(RenderError::Poll)?;
-        rx.recv()
-            .map_err(RenderError::Cancelled)?
-            .map_err(RenderError::Map)?;
-        let data = slice.get_mapped_range().map_err(RenderError::Mapped)?;
+    pub(super) fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
+        let data = read_buffer(device, &self.buffer)?;
         let row_bytes = (self.w * 4) as usize;
         let mut rgba = Vec::with_capacity(row_bytes * self.h as usize);
         for row in data.chunks(self.padded as usize).take(self.h as usize) {
             rgba.extend_from_slice(&row[..row_bytes]);
         }
-        drop(data);
-        self.buffer.unmap();
         Ok(rgba)
     }
+}
+
+/// Waits for the submitted copies into `buffer` (MAP_READ) and returns its bytes.
+pub(super) fn read_buffer(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+) -> Result<Vec<u8>, RenderError> {
+    let slice = buffer.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(RenderError::Poll)?;
+    rx.recv()
+        .map_err(RenderError::Cancelled)?
+        .map_err(RenderError::Map)?;
+    let bytes = slice
+        .get_mapped_range()
+        .map_err(RenderError::Mapped)?
+        .to_vec();
+    buffer.unmap();
+    Ok(bytes)
 }

@@ -6,6 +6,8 @@
 //! - this file: the vocabulary ([`View`], [`Format`], [`RenderOptions`], [`parse_views`],
 //!   [`RenderError`]);
 //! - [`gpu`]: the offscreen device, [`Headless`]: a figure uploaded, drawn, read back;
+//! - [`gpu_map`]: the μ heatmap computed and coloured by a generated compute shader
+//!   ([`GpuMap`]);
 //! - [`figures`]: a scenario's figure set ([`render_scenario`], [`render_with`]);
 //! - [`csv`]: the data behind each view ([`view_data_csv`]);
 //! - [`manifest`]: `manifest.json` and the [`CertificateSummary`] the CLI prints too.
@@ -13,6 +15,7 @@
 pub mod csv;
 pub mod figures;
 pub mod gpu;
+pub mod gpu_map;
 pub mod manifest;
 
 use std::path::PathBuf;
@@ -22,6 +25,7 @@ use serde::Serialize;
 pub use csv::view_data_csv;
 pub use figures::{render_scenario, render_with};
 pub use gpu::Headless;
+pub use gpu_map::{GpuMap, GpuMaps, MapStyle, ScreenMap};
 pub use manifest::{BoxCounts, CertificateSummary, Manifest};
 
 use crate::ui::Tab;
@@ -186,6 +190,12 @@ pub enum RenderError {
     /// The mapped readback buffer could not be read.
     #[error("reading the readback buffer")]
     Mapped(#[source] wgpu::MapRangeError),
+    /// The system has no GPU map (the CPU map is the one to use).
+    #[error("no GPU map for this system")]
+    NoGpuMap(#[source] crate::core::analysis::wgsl::ShaderError),
+    /// The generated shader did not validate (a bug: the CPU map is the one to use).
+    #[error("the generated μ map shader did not validate: {0}")]
+    Shader(String),
     /// PNG encoding failed.
     #[error("encoding PNG: {0}")]
     Png(String),

@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use super::views::{design, editor, pairs};
 use super::{EDIT_PAUSE_SECS, export};
-use super::{FigureFormat, Model, Platform, Playground, Tab, plain};
+use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
+use crate::core::analysis::Slice;
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
 
@@ -57,6 +58,7 @@ impl Playground {
         self.status_bar_ui(ui);
         self.pairs_panel_ui(ui, platform);
         self.editor_panel_ui(ui);
+        self.preview_edit(platform);
         self.side_panel_ui(ui, platform);
         self.central_ui(ui);
         self.publish(platform);
@@ -143,7 +145,10 @@ impl Playground {
                         editor::Change::CBar(c) => self.set_c_bar(c),
                         // Adopted after a pause in typing (or on Enter), so that half-typed
                         // input never becomes the system.
-                        editor::Change::System => self.model.edit_since = Some(now),
+                        editor::Change::System => {
+                            self.model.edit_since = Some(now);
+                            self.model.preview_due = true;
+                        }
                     }
                     self.adopt_edit_after_pause(ui, now);
                 });
@@ -165,6 +170,53 @@ impl Playground {
                     ));
             }
         }
+    }
+
+    /// While an edit waits to be adopted, the host's GPU draws its heatmap (where it has
+    /// one), so that a dragged slider moves the map at once; an edit that does not compile,
+    /// or a host without a GPU, shows the last map.
+    fn preview_edit(&mut self, platform: &dyn Platform) {
+        if self.model.edit_since.is_none() || !self.model.preview_due {
+            return;
+        }
+        self.model.preview_due = false;
+        let Some(sys) = self
+            .editor
+            .to_scenario()
+            .ok()
+            .and_then(|sc| System::new(&sc).ok())
+        else {
+            self.model.preview = None;
+            return;
+        };
+        let (slice, nx, ny) = match &self.model.requested {
+            Some((s, nx, ny)) if s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n => {
+                (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny)
+            }
+            _ => (Slice::from_system(&sys), 512, 512),
+        };
+        let request = GpuHeatmapRequest {
+            system: &sys,
+            slice: &slice,
+            nx,
+            ny,
+            closed: self.heatmap.closed_loop,
+            scale: self.heatmap.scale(),
+        };
+        self.model.preview = match platform.gpu_heatmap(&request) {
+            Some(Ok(texture)) => Some(Preview {
+                texture,
+                closed: request.closed,
+                system: Arc::new(sys),
+                slice,
+                gpu: platform.gpu_name().unwrap_or_else(|| "the GPU".into()),
+            }),
+            Some(Err(e)) => {
+                self.model.status = format!("no GPU preview of the edit: {e}");
+                None
+            }
+            None => None,
+        };
     }
 
     /// The conditions and the design assistant (right panel).

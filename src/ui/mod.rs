@@ -42,6 +42,6 @@ pub mod views;
 pub use layout::{ink, stale_marker};
 pub use link::{decode_scenario, encode_scenario};
 pub use pairs::{PairResult, simulate_pair};
-pub use platform::{NoPlatform, Platform, SaveRequest, Synchronous};
-pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Tab};
+pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
+pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Preview, Tab};
 pub use text::{number, number_short, plain};

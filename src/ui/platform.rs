@@ -2,6 +2,26 @@
 //! to save, the headless renderer's synchronous stand-in.
 
 use super::remote::{Reply, Request};
+use crate::core::analysis::Slice;
+use crate::core::model::system::System;
+
+/// A heatmap for the host's GPU to draw: μ + c̄ of the open (or closed) loop of `system`
+/// over an nx×ny grid of `slice`, coloured as the heatmap with the symmetric `scale`.
+#[derive(Debug, Clone, Copy)]
+pub struct GpuHeatmapRequest<'a> {
+    /// The system (an edit not adopted yet, in the preview).
+    pub system: &'a System,
+    /// The window and the hidden states' values.
+    pub slice: &'a Slice,
+    /// Columns.
+    pub nx: usize,
+    /// Rows.
+    pub ny: usize,
+    /// The closed loop (F⁺ where H > 0, F⁻ elsewhere) instead of the open loop.
+    pub closed: bool,
+    /// The colour map's scale.
+    pub scale: f64,
+}
 
 /// What the host platform provides (threads natively, URL and storage on the web).
 pub trait Platform {
@@ -48,6 +68,19 @@ pub trait Platform {
     /// Reads a scenario file by path (native).
     fn read_scenario(&self, _path: &str) -> Result<String, String> {
         Err("opening files by path is not available here".into())
+    }
+    /// Draws a heatmap on the host's GPU into a texture egui can show, where there is one
+    /// (the desktop's wgpu device); None where there is not. The heatmap previews an edit
+    /// with it while the edit waits to be adopted (a slider being dragged).
+    fn gpu_heatmap(
+        &self,
+        _request: &GpuHeatmapRequest<'_>,
+    ) -> Option<Result<egui::TextureId, String>> {
+        None
+    }
+    /// The GPU that [`Self::gpu_heatmap`] draws on, in words.
+    fn gpu_name(&self) -> Option<String> {
+        None
     }
 }
 

@@ -129,6 +129,22 @@ pub enum FigureFormat {
     Svg,
 }
 
+/// The host GPU's heatmap of an edit that waits to be adopted (a slider being dragged):
+/// what the heatmap shows until the edit's own analysis replaces it.
+#[derive(Debug, Clone)]
+pub struct Preview {
+    /// The image, a texture of the host's.
+    pub texture: egui::TextureId,
+    /// The edited system it is the map of.
+    pub system: Arc<System>,
+    /// Its window.
+    pub slice: Slice,
+    /// Whether it shows the closed loop.
+    pub closed: bool,
+    /// The GPU, in words.
+    pub gpu: String,
+}
+
 /// Live, non-persistent state: the last good system, its analysis and running jobs.
 #[derive(Default)]
 pub struct Model {
@@ -149,6 +165,11 @@ pub struct Model {
     pub system_generation: u64,
     /// When the editor was last changed, while that edit waits to be adopted.
     pub(super) edit_since: Option<f64>,
+    /// Whether the pending edit changed since its preview was drawn.
+    pub(super) preview_due: bool,
+    /// The heatmap of the pending edit drawn by the host's GPU (see `Platform::gpu_heatmap`),
+    /// shown until the edit is adopted.
+    pub preview: Option<Preview>,
     /// What was last published through `Platform::report` (only changes are sent).
     pub(super) published: std::collections::BTreeMap<&'static str, String>,
     pub(super) generation: u64,
@@ -234,6 +255,9 @@ impl Playground {
     /// Re-reads the editor: on success the new system replaces the old one and analysis is
     /// requested; on failure the error stays on the field and the old views stay.
     pub fn rebuild(&mut self) {
+        // The edit is adopted (or refused): its preview goes.
+        self.model.preview = None;
+        self.model.preview_due = false;
         match self
             .editor
             .to_scenario()
@@ -546,6 +570,13 @@ impl Playground {
             Some(c) => if c.report.holds { "holds" } else { "fails" }.into(),
         };
         out.push(("analysis", analysis));
+        let preview = m.preview.as_ref().map_or("none".to_string(), |p| {
+            format!(
+                "{} states, {}, on {}",
+                p.system.n, p.system.scenario.name, p.gpu
+            )
+        });
+        out.push(("heatmap-preview", preview));
         out.push(("conditions", conditions));
         out.push(("pairs", m.pairs.list.len().to_string()));
         let pair = match m.pair() {

@@ -4,6 +4,7 @@
 mod certify;
 mod cli;
 mod codegen;
+mod gpu_map;
 mod interval_properties;
 mod layering;
 mod paper_examples;

@@ -5,7 +5,8 @@
 //! - [`sigma`] — S⁺/S⁻/Σ classification, area fractions, Σ polylines and Σ points;
 //! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
 //! - [`sampling`] — the report at one point and region-sorted samples of C_d;
-//! - [`projection`] — for n > 2, the worst μ over the hidden states at each point of a plane.
+//! - [`projection`] — for n > 2, the worst μ over the hidden states at each point of a plane;
+//! - [`wgsl`] — the same maps as a generated compute shader (f32, for the GPU heatmap).
 //!
 //! Imports [`crate::core::expr`] and [`crate::core::model`] only; never `design`, `verify`
 //! or `sim` (checked by the layering test).
@@ -15,6 +16,7 @@ pub mod grid;
 pub mod projection;
 pub mod sampling;
 pub mod sigma;
+pub mod wgsl;
 
 pub use conditions::{ConditionResult, ConditionsCheck, ConditionsReport, check_conditions};
 pub use grid::{Grid, Slice, h_map, h_row, lerp, mu_map, mu_row};

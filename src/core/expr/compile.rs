@@ -39,7 +39,7 @@ pub struct Program {
 }
 
 /// The nodes the outputs depend on.
-fn reachable(graph: &Graph, outputs: &[NodeId]) -> Vec<bool> {
+pub(super) fn reachable(graph: &Graph, outputs: &[NodeId]) -> Vec<bool> {
     let mut reachable = vec![false; graph.len()];
     let mut stack: Vec<NodeId> = outputs.to_vec();
     while let Some(id) = stack.pop() {

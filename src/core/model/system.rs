@@ -446,6 +446,24 @@ impl System {
         self.prog.cont.is_some()
     }
 
+    /// The DAG all of the system's expressions live in.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// The nodes of a loop's Jacobian (n², row-major) in [`System::graph`].
+    pub fn jacobian_nodes(&self, l: Loop) -> &[NodeId] {
+        &self.jac[loop_index(l)]
+    }
+
+    /// A typed H's node in [`System::graph`] (None for the automatic H).
+    pub fn typed_h(&self) -> Option<NodeId> {
+        match &self.switching {
+            Switching::Auto => None,
+            Switching::Expr { h, .. } => Some(*h),
+        }
+    }
+
     /// The symbolic Jacobian of a loop, printed, row by row.
     pub fn jacobian_text(&self, l: Loop) -> Vec<Vec<String>> {
         let names = &self.scenario.states;

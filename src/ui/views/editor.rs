@@ -498,12 +498,13 @@ impl SystemEditor {
             ui.label("Parameters");
             for p in &mut self.params {
                 ui.horizontal(|ui| {
-                    ui.label(&p.name);
+                    let name = ui.label(&p.name);
                     sys_changed |= ui
                         .add(
                             egui::Slider::new(&mut p.value, p.range[0]..=p.range[1])
                                 .clamping(egui::SliderClamping::Never),
                         )
+                        .labelled_by(name.id)
                         .changed();
                 });
             }
@@ -548,15 +549,21 @@ impl SystemEditor {
         match self.weighting {
             Weighting::Diagonal => {
                 ui.horizontal(|ui| {
-                    ui.label("W = diag(");
-                    sys_changed |= ui.text_edit_singleline(&mut self.weights).changed();
+                    let name = ui.label("W = diag(");
+                    sys_changed |= ui
+                        .text_edit_singleline(&mut self.weights)
+                        .labelled_by(name.id)
+                        .changed();
                     ui.label(")");
                 });
             }
             Weighting::Metric => {
                 ui.horizontal(|ui| {
-                    ui.label("P rows (a, b; c, d)");
-                    sys_changed |= ui.text_edit_singleline(&mut self.metric).changed();
+                    let name = ui.label("P rows (a, b; c, d)");
+                    sys_changed |= ui
+                        .text_edit_singleline(&mut self.metric)
+                        .labelled_by(name.id)
+                        .changed();
                 });
             }
             Weighting::None => {}

@@ -287,6 +287,10 @@ impl HeatmapView {
     }
 
     fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) {
+        if let Some(p) = model.preview.as_ref().filter(|_| !figure) {
+            self.preview_ui(ui, p);
+            return;
+        }
         let Some(an) = model.analysis.clone() else {
             ui.spinner();
             ui.label("computing the first map…");
@@ -374,6 +378,60 @@ impl HeatmapView {
         self.plot.shown(bounds);
         self.want_window(model, &an, bounds, px);
         self.hover_ui(ui, &an, worst.as_deref(), hovered);
+    }
+
+    /// The host GPU's map of an edit that waits to be adopted: the image alone over the last
+    /// bounds (the adopted system's Σ, boxes and readout would not be this system's), until
+    /// the edit's own analysis replaces it.
+    fn preview_ui(&mut self, ui: &mut egui::Ui, p: &crate::ui::Preview) {
+        let sys = &p.system;
+        let (ax, ay) = (p.slice.ax, p.slice.ay);
+        let what = if p.closed {
+            format!("{}(∂F±/∂x), closed loop", mu_name(sys))
+        } else {
+            format!("{}(∂f/∂x), open loop", mu_name(sys))
+        };
+        ui.strong(format!(
+            "preview of the edit, drawn by {} in f32: {what}, blue below −c_bar = {}; the analysis follows when you pause",
+            p.gpu,
+            crate::ui::number(-sys.c_bar)
+        ));
+        let home =
+            PlotBounds::from_min_max([p.slice.x[0], p.slice.y[0]], [p.slice.x[1], p.slice.y[1]]);
+        let bounds = self.plot.last().unwrap_or(home);
+        let bar_w = 104.0;
+        let avail = ui.available_size();
+        let plot_size = egui::vec2(
+            (avail.x - bar_w - 8.0).max(100.0),
+            (avail.y - 22.0).max(100.0),
+        );
+        let names = &sys.scenario.states;
+        ui.horizontal(|ui| {
+            Plot::new("heatmap")
+                .width(plot_size.x)
+                .height(plot_size.y)
+                .x_axis_label(names[ax].clone())
+                .y_axis_label(names[ay].clone())
+                .show_grid(false)
+                .show(ui, |pui| {
+                    pui.set_plot_bounds(bounds);
+                    let centre = PlotPoint::new(
+                        0.5 * (p.slice.x[0] + p.slice.x[1]),
+                        0.5 * (p.slice.y[0] + p.slice.y[1]),
+                    );
+                    let size = egui::vec2(
+                        (p.slice.x[1] - p.slice.x[0]) as f32,
+                        (p.slice.y[1] - p.slice.y[0]) as f32,
+                    );
+                    pui.image(PlotImage::new(
+                        "μ map (GPU preview)",
+                        p.texture,
+                        centre,
+                        size,
+                    ));
+                });
+            colour_bar_ui(ui, self.scale, sys.c_bar, false, bar_w, plot_size.y);
+        });
     }
 
     /// The title (what the colours mean) and, interactively, the controls.

@@ -1,0 +1,420 @@
+//! The heatmap as a compute shader, generated for one system and one slice's axes: at each
+//! point of an nx×ny grid, μ of ∂f/∂x, ∂F⁺/∂x and ∂F⁻/∂x (the system's own symbolic
+//! Jacobians, through [`crate::core::expr::wgsl`]), H, and the colour of the shown value
+//! μ + c̄ (the open or the closed loop) in the heatmap's diverging map. The host
+//! (`render::gpu_map`) runs it; the CPU map ([`super::mu_map`]) stays the reference.
+//!
+//! Everything is f32. μ1 and μ∞ are the column and row sums for any n; μ2 has its closed
+//! forms for n ≤ 3 (the 3×3 one trigonometric) and cyclic Jacobi rotations of the symmetric
+//! part beyond (at most [`JACOBI_SWEEPS`] sweeps, each quadratically convergent); a weight W enters
+//! as W A W⁻¹ with W's entries as constants. Against the f64 map, a point's μ agrees within
+//! [`GPU_TOLERANCE`] × (1 + the largest absolute row sum of the weighted Jacobians there):
+//! f32 rounding, WGSL's accuracy for its built-ins (sin and cos to 2⁻¹¹ absolute on
+//! [−π, π]) and acos near a double eigenvalue (√ε_f32 ≈ 3.5·10⁻⁴) all fit inside it. Points
+//! where the f64 value is not finite may differ (WGSL lets implementations assume no NaN).
+//!
+//! Bindings (group 0): 0, the [`MapUniforms`]; 1, the f32 inputs `[the expressions'
+//! constants | base (n) | xs (nx) | ys (ny)]` ([`map_inputs`]; the constants are inputs, not
+//! text, so a parameter's new value needs no new pipeline); 2, the output maps `[open | plus | minus | H]`, each nx·ny,
+//! row-major with y outer, as [`super::Grid`]; 3, an `rgba8unorm` storage texture, its
+//! first row the top of the window (the largest y), as the heatmap's image.
+
+use std::fmt::Write;
+
+use super::grid::{Slice, lerp};
+use crate::core::expr::wgsl::{self, HELPERS};
+use crate::core::model::measure::NormKind;
+use crate::core::model::system::{Loop, System};
+
+/// Side of the shader's square workgroup.
+pub const WORKGROUP: u32 = 8;
+
+/// The documented agreement of the GPU map with the f64 one, relative to 1 + the largest
+/// absolute row sum of the (weighted) Jacobians at the point.
+pub const GPU_TOLERANCE: f64 = 1e-3;
+
+/// Sweeps of the Jacobi eigenvalue iteration for μ2 with n ≥ 4 (it stops earlier once the
+/// off-diagonal part is zero in f32).
+pub const JACOBI_SWEEPS: u32 = 12;
+
+/// Why a system has no GPU map (the CPU one is used).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShaderError {
+    /// The slice's axes are not states of the system.
+    #[error("the slice's axes ({ax}, {ay}) are not states of a {n}-state system")]
+    Axes {
+        /// Horizontal axis.
+        ax: usize,
+        /// Vertical axis.
+        ay: usize,
+        /// States.
+        n: usize,
+    },
+}
+
+/// A generated shader and what it was generated for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapShader {
+    /// The WGSL source (entry point `main`).
+    pub source: String,
+    /// Number of states.
+    pub n: usize,
+    /// The values of the expressions' constants (the first inputs).
+    pub constants: Vec<f64>,
+}
+
+/// The uniforms of one dispatch (32 bytes, all 4-byte fields).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapUniforms {
+    /// Columns.
+    pub nx: u32,
+    /// Rows.
+    pub ny: u32,
+    /// c̄, added to the shown μ and to the automatic H.
+    pub c_bar: f32,
+    /// 1 / the colour map's scale.
+    pub inv_scale: f32,
+    /// Whether the closed loop (F⁺ where H > 0, F⁻ elsewhere) is shown.
+    pub closed: bool,
+}
+
+impl MapUniforms {
+    /// The bytes of the uniform buffer.
+    pub fn to_bytes(self) -> [u8; 32] {
+        let words = [
+            self.nx,
+            self.ny,
+            self.c_bar.to_bits(),
+            self.inv_scale.to_bits(),
+            u32::from(self.closed),
+            0,
+            0,
+            0,
+        ];
+        let mut out = [0u8; 32];
+        for (chunk, w) in out.chunks_exact_mut(4).zip(words) {
+            chunk.copy_from_slice(&w.to_le_bytes());
+        }
+        out
+    }
+}
+
+/// The input buffer: the shader's constants, the slice's base state, then its grid's x and
+/// y coordinates (computed in f64 as the CPU map's), all rounded to f32.
+pub fn map_inputs(shader: &MapShader, slice: &Slice, nx: usize, ny: usize) -> Vec<f32> {
+    let constants = shader.constants.iter().map(|&c| c as f32);
+    let base = slice.base.iter().map(|&b| b as f32);
+    let xs = (0..nx).map(|i| lerp(slice.x, i, nx) as f32);
+    let ys = (0..ny).map(|i| lerp(slice.y, i, ny) as f32);
+    constants.chain(base).chain(xs).chain(ys).collect()
+}
+
+/// The shader of `sys` over a slice with the axes of `slice`.
+pub fn map_shader(sys: &System, slice: &Slice) -> Result<MapShader, ShaderError> {
+    let n = sys.n;
+    if slice.ax >= n || slice.ay >= n {
+        return Err(ShaderError::Axes {
+            ax: slice.ax,
+            ay: slice.ay,
+            n,
+        });
+    }
+    let loops = [Loop::Open, Loop::Plus, Loop::Minus];
+    let mut roots: Vec<_> = loops
+        .iter()
+        .flat_map(|&l| sys.jacobian_nodes(l).iter().copied())
+        .collect();
+    roots.extend(sys.typed_h());
+    let var = |i: u32| format!("x[{i}]");
+    let constant = |k: usize| format!("inputs[{k}u]");
+    let names = wgsl::Names {
+        var: &var,
+        constant: Some(&constant),
+    };
+    let emitted = wgsl::emit(sys.graph(), &roots, &names, "    ");
+    let mut src = prelude(sys, emitted.constants.len());
+    src.push_str(HELPERS);
+    src.push_str(&measure(sys));
+    src.push_str(COLOUR);
+    src.push_str(&entry(sys, slice, &emitted));
+    Ok(MapShader {
+        source: src,
+        n,
+        constants: emitted.constants,
+    })
+}
+
+/// Constants, bindings and the finiteness tests.
+fn prelude(sys: &System, n_constants: usize) -> String {
+    let n = sys.n;
+    format!(
+        r#"const N: u32 = {n}u;
+const NC: u32 = {n_constants}u;
+const NN: u32 = {nn}u;
+const JACOBI_SWEEPS: u32 = {JACOBI_SWEEPS}u;
+
+struct Uniforms {{
+    nx: u32,
+    ny: u32,
+    c_bar: f32,
+    inv_scale: f32,
+    closed: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}}
+
+@group(0) @binding(0) var<uniform> win: Uniforms;
+@group(0) @binding(1) var<storage, read> inputs: array<f32>;
+@group(0) @binding(2) var<storage, read_write> maps: array<f32>;
+@group(0) @binding(3) var image: texture_storage_2d<rgba8unorm, write>;
+
+fn is_nan_(v: f32) -> bool {{ return (bitcast<u32>(v) & 0x7fffffffu) > 0x7f800000u; }}
+fn finite_(v: f32) -> bool {{ return (bitcast<u32>(v) & 0x7f800000u) != 0x7f800000u; }}
+fn nan_() -> f32 {{ return bitcast<f32>(0x7fc00000u); }}
+fn max_nan_(a: f32, b: f32) -> f32 {{
+    if (is_nan_(a) || is_nan_(b)) {{ return nan_(); }}
+    return max(a, b);
+}}
+"#,
+        nn = n * n
+    )
+}
+
+/// `transform_` (W A W⁻¹, or A itself) and `mu_` for the system's norm.
+fn measure(sys: &System) -> String {
+    let n = sys.n;
+    let mut s = String::new();
+    match sys.norm.weight() {
+        Some((w, wi)) => {
+            let list = |m: &[f64]| {
+                m.iter()
+                    .map(|&v| wgsl::literal(v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let _ = write!(
+                s,
+                r#"
+const W_: array<f32, NN> = array<f32, NN>({w});
+const WI_: array<f32, NN> = array<f32, NN>({wi});
+fn transform_(a: array<f32, NN>) -> array<f32, NN> {{
+    var m = a;
+    var w = W_;
+    var wi = WI_;
+    var t: array<f32, NN>;
+    var b: array<f32, NN>;
+    for (var i = 0u; i < N; i++) {{
+        for (var j = 0u; j < N; j++) {{
+            var acc = 0.0;
+            for (var k = 0u; k < N; k++) {{ acc = acc + w[i * N + k] * m[k * N + j]; }}
+            t[i * N + j] = acc;
+        }}
+    }}
+    for (var i = 0u; i < N; i++) {{
+        for (var j = 0u; j < N; j++) {{
+            var acc = 0.0;
+            for (var k = 0u; k < N; k++) {{ acc = acc + t[i * N + k] * wi[k * N + j]; }}
+            b[i * N + j] = acc;
+        }}
+    }}
+    return b;
+}}
+"#,
+                w = list(w),
+                wi = list(wi)
+            );
+        }
+        None => s.push_str("\nfn transform_(a: array<f32, NN>) -> array<f32, NN> { return a; }\n"),
+    }
+    s.push_str(match (sys.norm.kind, n) {
+        (NormKind::One, _) => MU_SUMS_COLUMNS,
+        (NormKind::Inf, _) => MU_SUMS_ROWS,
+        (NormKind::Two, 1) => "fn mu_(a: array<f32, NN>) -> f32 { var m = a; return m[0]; }\n",
+        (NormKind::Two, 2) => MU2_2,
+        (NormKind::Two, 3) => MU2_3,
+        (NormKind::Two, _) => MU2_JACOBI,
+    });
+    s
+}
+
+/// μ1: the largest of the columns' a_jj + Σ_{i≠j} |a_ij|.
+const MU_SUMS_COLUMNS: &str = r#"
+fn mu_(a: array<f32, NN>) -> f32 {
+    var m = a;
+    var best = bitcast<f32>(0xff800000u);
+    for (var j = 0u; j < N; j++) {
+        var s = m[j * N + j];
+        for (var i = 0u; i < N; i++) { if (i != j) { s = s + abs(m[i * N + j]); } }
+        best = max_nan_(best, s);
+    }
+    return best;
+}
+"#;
+
+/// μ∞: the largest of the rows' a_ii + Σ_{j≠i} |a_ij|.
+const MU_SUMS_ROWS: &str = r#"
+fn mu_(a: array<f32, NN>) -> f32 {
+    var m = a;
+    var best = bitcast<f32>(0xff800000u);
+    for (var i = 0u; i < N; i++) {
+        var s = m[i * N + i];
+        for (var j = 0u; j < N; j++) { if (i != j) { s = s + abs(m[i * N + j]); } }
+        best = max_nan_(best, s);
+    }
+    return best;
+}
+"#;
+
+/// μ2 for n = 2: the mean of the diagonal plus the half-spread's hypotenuse.
+const MU2_2: &str = r#"
+fn mu_(a: array<f32, NN>) -> f32 {
+    var m = a;
+    let mean = 0.5 * (m[0] + m[3]);
+    let d = 0.5 * (m[0] - m[3]);
+    let o = 0.5 * (m[1] + m[2]);
+    return mean + sqrt(d * d + o * o);
+}
+"#;
+
+/// μ2 for n = 3: the top eigenvalue of the symmetric part, trigonometrically (as the CPU's
+/// closed form, without its switch to the eigen-solver near a double eigenvalue).
+const MU2_3: &str = r#"
+fn mu_(a: array<f32, NN>) -> f32 {
+    var m = a;
+    let a11 = m[0];
+    let a22 = m[4];
+    let a33 = m[8];
+    let a12 = 0.5 * (m[1] + m[3]);
+    let a13 = 0.5 * (m[2] + m[6]);
+    let a23 = 0.5 * (m[5] + m[7]);
+    let p1 = a12 * a12 + a13 * a13 + a23 * a23;
+    let q = (a11 + a22 + a33) / 3.0;
+    if (!finite_(p1) || !finite_(q)) { return nan_(); }
+    let p2 = (a11 - q) * (a11 - q) + (a22 - q) * (a22 - q) + (a33 - q) * (a33 - q) + 2.0 * p1;
+    if (p2 <= 0.0) { return q; }
+    let p = sqrt(p2 / 6.0);
+    let b11 = (a11 - q) / p;
+    let b22 = (a22 - q) / p;
+    let b33 = (a33 - q) / p;
+    let b12 = a12 / p;
+    let b13 = a13 / p;
+    let b23 = a23 / p;
+    let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13)
+        + b13 * (b12 * b23 - b22 * b13);
+    let r = clamp(det / 2.0, -1.0, 1.0);
+    return q + 2.0 * p * cos(acos(r) / 3.0);
+}
+"#;
+
+/// μ2 for n ≥ 4: the largest diagonal entry once cyclic Jacobi rotations have made the
+/// symmetric part diagonal (Numerical Recipes' rotation, t = tan θ the smaller root).
+const MU2_JACOBI: &str = r#"
+fn mu_(a: array<f32, NN>) -> f32 {
+    var m = a;
+    var s: array<f32, NN>;
+    for (var i = 0u; i < N; i++) {
+        for (var j = 0u; j < N; j++) {
+            let v = 0.5 * (m[i * N + j] + m[j * N + i]);
+            if (!finite_(v)) { return nan_(); }
+            s[i * N + j] = v;
+        }
+    }
+    for (var sweep = 0u; sweep < JACOBI_SWEEPS; sweep++) {
+        var off = 0.0;
+        for (var p = 0u; p < N; p++) {
+            for (var q = p + 1u; q < N; q++) { off = off + abs(s[p * N + q]); }
+        }
+        if (off == 0.0) { break; }
+        for (var p = 0u; p < N; p++) {
+            for (var q = p + 1u; q < N; q++) {
+                let apq = s[p * N + q];
+                if (apq == 0.0) { continue; }
+                let theta = (s[q * N + q] - s[p * N + p]) / (2.0 * apq);
+                let sg = select(-1.0, 1.0, theta >= 0.0);
+                let t = sg / (abs(theta) + sqrt(theta * theta + 1.0));
+                let c = 1.0 / sqrt(t * t + 1.0);
+                let sn = t * c;
+                for (var k = 0u; k < N; k++) {
+                    let skp = s[k * N + p];
+                    let skq = s[k * N + q];
+                    s[k * N + p] = c * skp - sn * skq;
+                    s[k * N + q] = sn * skp + c * skq;
+                }
+                for (var k = 0u; k < N; k++) {
+                    let spk = s[p * N + k];
+                    let sqk = s[q * N + k];
+                    s[p * N + k] = c * spk - sn * sqk;
+                    s[q * N + k] = sn * spk + c * sqk;
+                }
+            }
+        }
+    }
+    var best = s[0];
+    for (var i = 1u; i < N; i++) { best = max(best, s[i * N + i]); }
+    return best;
+}
+"#;
+
+/// The heatmap's diverging map (as `ui::colormap::diverging`: blue below −c̄, white at it,
+/// red above, magenta where undefined; channels truncated to 8 bits as there).
+const COLOUR: &str = r#"
+fn colour_(v: f32) -> vec4<f32> {
+    if (!finite_(v)) { return vec4<f32>(1.0, 0.0, 1.0, 1.0); }
+    let t = clamp(v * win.inv_scale, -1.0, 1.0);
+    let w = select(pow(abs(t), 0.8), 0.0, t == 0.0);
+    let end = select(vec3<f32>(178.0, 24.0, 43.0), vec3<f32>(33.0, 102.0, 172.0), t < 0.0);
+    let c = vec3<f32>(247.0) + (end - vec3<f32>(247.0)) * w;
+    return vec4<f32>(floor(c) / 255.0, 1.0);
+}
+"#;
+
+/// The entry point: the point's state, the Jacobians, the measures, the maps and the colour.
+fn entry(sys: &System, slice: &Slice, e: &wgsl::Emitted) -> String {
+    let n = sys.n;
+    let nn = n * n;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"
+@compute @workgroup_size({WORKGROUP}, {WORKGROUP})
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
+    if (id.x >= win.nx || id.y >= win.ny) {{ return; }}
+    var x: array<f32, N>;
+    for (var k = 0u; k < N; k++) {{ x[k] = inputs[NC + k]; }}
+    x[{ax}] = inputs[NC + N + id.x];
+"#,
+        ax = slice.ax
+    );
+    if slice.ay != slice.ax {
+        let _ = writeln!(s, "    x[{}] = inputs[NC + N + win.nx + id.y];", slice.ay);
+    }
+    s.push_str(&e.body);
+    let _ = writeln!(s, "    var a: array<f32, NN>;");
+    for (k, name) in ["open", "plus", "minus"].iter().enumerate() {
+        for (i, out) in e.outputs[k * nn..(k + 1) * nn].iter().enumerate() {
+            let _ = writeln!(s, "    a[{i}] = {out};");
+        }
+        let _ = writeln!(s, "    let mu_{name} = mu_(transform_(a));");
+    }
+    match e.outputs.get(3 * nn) {
+        Some(h) => {
+            let _ = writeln!(s, "    let h = {h};");
+        }
+        None => s.push_str("    let h = mu_open + win.c_bar;\n"),
+    }
+    s.push_str(
+        r#"    let size = win.nx * win.ny;
+    let i = id.y * win.nx + id.x;
+    maps[i] = mu_open;
+    maps[size + i] = mu_plus;
+    maps[2u * size + i] = mu_minus;
+    maps[3u * size + i] = h;
+    let closed = select(mu_minus, mu_plus, h > 0.0);
+    let shown = select(mu_open, closed, win.closed != 0u) + win.c_bar;
+    textureStore(image, vec2<u32>(id.x, win.ny - 1u - id.y), colour_(shown));
+}
+"#,
+    );
+    s
+}
