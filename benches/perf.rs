@@ -248,12 +248,18 @@ fn gpu_benchmarks() {
         let again = best(5, || {
             black_box(gpu.map(&sys, &slice, 512, 512, style).unwrap());
         });
-        // A slider's step: the parameters' values (c̄ where there are none), not the text.
+        // A slider's step: the parameters' values (c̄ where there are none), not the text
+        // (a parameter at 0 or 1 is folded away by the identities, so moving it off them
+        // changes the text once: those stay).
         let mut edited = sc.clone();
         if edited.params.is_empty() {
             edited.measure.c_bar *= 1.1;
         }
-        edited.params.values_mut().for_each(|v| *v *= 1.1);
+        edited
+            .params
+            .values_mut()
+            .filter(|v| **v != 0.0 && **v != 1.0)
+            .for_each(|v| *v *= 1.1);
         let edited = System::new(&edited).unwrap();
         let param = best(5, || {
             black_box(gpu.map(&edited, &slice, 512, 512, style).unwrap());

@@ -33,9 +33,14 @@ pub const WORKGROUP: u32 = 8;
 /// absolute row sum of the (weighted) Jacobians at the point.
 pub const GPU_TOLERANCE: f64 = 1e-3;
 
-/// Sweeps of the Jacobi eigenvalue iteration for μ2 with n ≥ 4 (it stops earlier once the
-/// off-diagonal part is zero in f32).
+/// Sweeps of the Jacobi eigenvalue iteration for μ2 with n ≥ 4, at most: it stops once the
+/// off-diagonal part's absolute sum is [`JACOBI_STOP`] of the whole's (then every diagonal
+/// entry is within that of an eigenvalue, by Weyl's inequality), usually after 3 or 4.
 pub const JACOBI_SWEEPS: u32 = 12;
+
+/// The Jacobi iteration's stopping threshold, relative to Σ|s_ij| (far inside
+/// [`GPU_TOLERANCE`]).
+pub const JACOBI_STOP: f32 = 1e-6;
 
 /// Why a system has no GPU map (the CPU one is used).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -152,6 +157,7 @@ fn prelude(sys: &System, n_constants: usize) -> String {
 const NC: u32 = {n_constants}u;
 const NN: u32 = {nn}u;
 const JACOBI_SWEEPS: u32 = {JACOBI_SWEEPS}u;
+const JACOBI_STOP: f32 = {JACOBI_STOP:e};
 
 struct Uniforms {{
     nx: u32,
@@ -186,45 +192,7 @@ fn measure(sys: &System) -> String {
     let n = sys.n;
     let mut s = String::new();
     match sys.norm.weight() {
-        Some((w, wi)) => {
-            let list = |m: &[f64]| {
-                m.iter()
-                    .map(|&v| wgsl::literal(v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            let _ = write!(
-                s,
-                r#"
-const W_: array<f32, NN> = array<f32, NN>({w});
-const WI_: array<f32, NN> = array<f32, NN>({wi});
-fn transform_(a: array<f32, NN>) -> array<f32, NN> {{
-    var m = a;
-    var w = W_;
-    var wi = WI_;
-    var t: array<f32, NN>;
-    var b: array<f32, NN>;
-    for (var i = 0u; i < N; i++) {{
-        for (var j = 0u; j < N; j++) {{
-            var acc = 0.0;
-            for (var k = 0u; k < N; k++) {{ acc = acc + w[i * N + k] * m[k * N + j]; }}
-            t[i * N + j] = acc;
-        }}
-    }}
-    for (var i = 0u; i < N; i++) {{
-        for (var j = 0u; j < N; j++) {{
-            var acc = 0.0;
-            for (var k = 0u; k < N; k++) {{ acc = acc + t[i * N + k] * wi[k * N + j]; }}
-            b[i * N + j] = acc;
-        }}
-    }}
-    return b;
-}}
-"#,
-                w = list(w),
-                wi = list(wi)
-            );
-        }
+        Some((w, wi)) => s.push_str(&transform(w, wi, n)),
         None => s.push_str("\nfn transform_(a: array<f32, NN>) -> array<f32, NN> { return a; }\n"),
     }
     s.push_str(match (sys.norm.kind, n) {
@@ -235,6 +203,57 @@ fn transform_(a: array<f32, NN>) -> array<f32, NN> {{
         (NormKind::Two, 3) => MU2_3,
         (NormKind::Two, _) => MU2_JACOBI,
     });
+    s
+}
+
+/// `transform_`: W A W⁻¹ written out with W's and W⁻¹'s entries as literals, their zeros
+/// left out (a metric's W is triangular, a diagonal one diagonal).
+fn transform(w: &[f64], wi: &[f64], n: usize) -> String {
+    // Σ_k l(i, k) r(k, j), the zero terms of the literal side dropped.
+    let product = |left: &dyn Fn(usize, usize) -> String,
+                   right: &dyn Fn(usize, usize) -> String,
+                   i: usize,
+                   j: usize| {
+        let terms: Vec<String> = (0..n)
+            .filter_map(|k| {
+                let (l, r) = (left(i, k), right(k, j));
+                (l != "0e0f" && r != "0e0f").then(|| format!("{l} * {r}"))
+            })
+            .collect();
+        if terms.is_empty() {
+            "0.0".to_string()
+        } else {
+            terms.join(" + ")
+        }
+    };
+    let mut s = String::from(
+        "\nfn transform_(a: array<f32, NN>) -> array<f32, NN> {\n    var m = a;\n    var t: array<f32, NN>;\n    var b: array<f32, NN>;\n",
+    );
+    let w_lit = |i: usize, k: usize| wgsl::literal(w[i * n + k]);
+    let wi_lit = |k: usize, j: usize| wgsl::literal(wi[k * n + j]);
+    let a_ref = |k: usize, j: usize| format!("m[{}]", k * n + j);
+    let t_ref = |i: usize, k: usize| format!("t[{}]", i * n + k);
+    for i in 0..n {
+        for j in 0..n {
+            let _ = writeln!(
+                s,
+                "    t[{}] = {};",
+                i * n + j,
+                product(&w_lit, &a_ref, i, j)
+            );
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let _ = writeln!(
+                s,
+                "    b[{}] = {};",
+                i * n + j,
+                product(&t_ref, &wi_lit, i, j)
+            );
+        }
+    }
+    s.push_str("    return b;\n}\n");
     s
 }
 
@@ -313,11 +332,13 @@ const MU2_JACOBI: &str = r#"
 fn mu_(a: array<f32, NN>) -> f32 {
     var m = a;
     var s: array<f32, NN>;
+    var size = 0.0;
     for (var i = 0u; i < N; i++) {
         for (var j = 0u; j < N; j++) {
             let v = 0.5 * (m[i * N + j] + m[j * N + i]);
             if (!finite_(v)) { return nan_(); }
             s[i * N + j] = v;
+            size = size + abs(v);
         }
     }
     for (var sweep = 0u; sweep < JACOBI_SWEEPS; sweep++) {
@@ -325,7 +346,8 @@ fn mu_(a: array<f32, NN>) -> f32 {
         for (var p = 0u; p < N; p++) {
             for (var q = p + 1u; q < N; q++) { off = off + abs(s[p * N + q]); }
         }
-        if (off == 0.0) { break; }
+        // Weyl: the diagonal is then within `off` of the eigenvalues.
+        if (off <= JACOBI_STOP * size) { break; }
         for (var p = 0u; p < N; p++) {
             for (var q = p + 1u; q < N; q++) {
                 let apq = s[p * N + q];
