@@ -207,6 +207,7 @@ fn main() {
                     ..Default::default()
                 },
                 Box::new(move |cc| {
+                    web_workers::wake_on_reply(cc.egui_ctx.clone());
                     Ok(Box::new(contraction_lab::ui::app::App::new(
                         cc,
                         Box::new(web::WebPlatform),
@@ -335,6 +336,10 @@ mod web {
 
         fn workers(&self) -> usize {
             crate::web_workers::workers()
+        }
+
+        fn wakes_on_reply(&self) -> bool {
+            crate::web_workers::workers() > 0
         }
 
         fn post(

@@ -74,6 +74,14 @@ struct Pool {
 
 thread_local! {
     static POOL: RefCell<Pool> = RefCell::new(Pool::default());
+    /// The app's egui context, which a reply asks for a frame.
+    static WAKE: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+}
+
+/// From now on a reply asks `ctx` for a frame at once (the playground then need not repaint
+/// while it waits; see `Platform::wakes_on_reply`).
+pub fn wake_on_reply(ctx: egui::Context) {
+    WAKE.with(|w| *w.borrow_mut() = Some(ctx));
 }
 
 /// Starts one worker per core the browser reports but one (which the page's thread and the
@@ -147,6 +155,7 @@ fn fail(index: usize, why: &str) {
             }
         }
     });
+    wake();
 }
 
 /// A message from worker `index`: `{ready}`, `{id, bytes}` or `{id, error}` (after
@@ -176,6 +185,16 @@ fn on_message(index: usize, data: &JsValue) {
         if pool.waiting.remove(&id) {
             pool.replies
                 .insert(id, Ok(js_sys::Uint8Array::new(&bytes).to_vec()));
+        }
+    });
+    wake();
+}
+
+/// Asks the app for a frame (a reply or a failure is there to be taken).
+fn wake() {
+    WAKE.with(|w| {
+        if let Some(ctx) = w.borrow().as_ref() {
+            ctx.request_repaint();
         }
     });
 }

@@ -84,16 +84,12 @@ function recorder() {
   }).observe(document, { attributes: true, subtree: true });
 }
 
-// The app's longest frame (after start-up, see `perf`) may not pass this (ms). The goal is
-// 50 ms and the issue's limit 100 ms; on this 2-core machine the frame that adopts a 512²
-// map of a 3-state preset took 51–107 ms in eleven runs (and a first adoption 116 ms once in
-// CI, before start-up was excluded), so the test fails at 150 ms until that frame is
-// cheaper; the figures are recorded either way.
-// The gap between animation frames is recorded beside it, not held to the limit: with no
-// GPU, Chromium rasters WebGL with SwiftShader, which on this 2-core machine takes ~300 ms
-// per 1400×860 frame of the idle app (a trace shows the page waiting in readPixels for
-// SwiftShader's queue), so the gap times the software rasterizer, not the app.
-const FRAME_LIMIT_MS = 150;
+// The app's longest frame (after start-up, see `perf`) may not pass this (ms): the issue's
+// limit (its goal is 50 ms). The frame that adopts a 512² map of a 3-state preset took up to
+// 107 ms here (124 ms once for 4 states) while the page painted continuously during the
+// workers' computing; since it waits for their replies without painting, the longest
+// frames were 39–70 ms.
+const FRAME_LIMIT_MS = 100;
 const SPEED_VIEWPORT = { width: 700, height: 430 };
 const figures = {};
 function frameCheck(what, p) {
@@ -188,6 +184,10 @@ try {
         }
         if (drawn === null) fail(`the edit f2 = x2^2 - ${k}*x2 never showed its heatmap`);
         times.push(drawn - adopted);
+        const log = (await perf(page)).log.slice(before);
+        const timing = log.filter(([t, key]) => key === "analysis-timing" && t >= adopted).map(([t, , v]) => `${Math.round(t - adopted)} ms: ${v}`);
+        const frames = await page.evaluate(([a, d]) => window.__perf.all.filter(([s]) => s >= a - 100 && s <= d + 20).map(([s, t]) => [Math.round(s - a), Math.round(t)]), [adopted, drawn]);
+        console.log(`  edit ${k}: adopted → drawn ${Math.round(drawn - adopted)} ms (${timing.join("; ")}); app frames [start after adoption, length] ${JSON.stringify(frames)}`);
         await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
       }
       figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
@@ -195,6 +195,12 @@ try {
       frameCheck("three edits of f", await perf(page));
     }
     await page.close();
+  }
+  // A developer's shortcut: SMOKE_SPEED_ONLY=1 stops after the speed figures.
+  if (process.env.SMOKE_SPEED_ONLY) {
+    console.log(JSON.stringify(figures, null, 1));
+    await browser.close();
+    process.exit(0);
   }
 
   const page = await newPage();

@@ -20,8 +20,11 @@ use super::remote::{Remote, RemoteError, Reply};
 /// The UI thread's share of a frame for in-frame work (s).
 pub const FRAME_BUDGET_SECS: f64 = 0.008;
 
-/// An answer this large (a 512² analysis is 8 MB) is read in one frame and used in the next.
-const LARGE_ANSWER_BYTES: usize = 1 << 20;
+/// Reading answers for longer than this (s) leaves their use to the next frame, so that one
+/// frame does not both decode megabytes of maps and draw them. Reading a 512² analysis
+/// (8 MB) takes 2–5 ms in the browser, so it is used in the frame that read it: waiting a
+/// frame cost ~100 ms there, where a software rasterizer paces the frames.
+const LONG_READ_SECS: f64 = 0.010;
 
 /// How long a worker thread advances a job before it looks whether the job was dropped (s).
 const THREAD_SLICE_SECS: f64 = 0.05;
@@ -88,8 +91,8 @@ struct Parts<J: Job> {
 enum Collected {
     /// Some answers are still on their way.
     Waiting,
-    /// Every answer is in; this many bytes were read now.
-    All(usize),
+    /// Every answer is in.
+    All,
     /// A worker failed or answered nonsense: the job goes on here.
     Failed(RemoteError),
 }
@@ -97,14 +100,12 @@ enum Collected {
 impl<J: Job> Parts<J> {
     /// Takes in the answers that have arrived.
     fn collect(&mut self) -> Collected {
-        let mut read = 0;
         for (part, slot) in self.replies.iter_mut().enumerate() {
             let Some(reply) = slot else { continue };
             match reply.take() {
                 None => {}
                 Some(Ok(bytes)) => {
                     *slot = None;
-                    read += bytes.len();
                     if let Err(e) = (self.absorb)(&mut self.job, part, &bytes) {
                         return Collected::Failed(e);
                     }
@@ -113,7 +114,7 @@ impl<J: Job> Parts<J> {
             }
         }
         if self.replies.iter().all(Option::is_none) {
-            Collected::All(read)
+            Collected::All
         } else {
             Collected::Waiting
         }
@@ -202,6 +203,11 @@ impl<J: Job> Background<J> {
         self.tag
     }
 
+    /// Whether its parts are on workers (nothing advances it in frames until they answer).
+    pub fn on_workers(&self) -> bool {
+        matches!(self.place, Place::Remote(_))
+    }
+
     /// The job, while it runs on this thread.
     pub fn job(&self) -> Option<&J> {
         match &self.place {
@@ -237,19 +243,19 @@ impl<J: Job> Background<J> {
                 Err(mpsc::TryRecvError::Empty) => Poll::Pending,
                 Err(mpsc::TryRecvError::Disconnected) => Poll::Lost,
             },
-            Place::Remote(parts) => match parts.collect() {
-                Collected::Waiting => Poll::Pending,
-                // A frame that read megabytes of maps does not also draw them: the job
-                // finishes in the next; a small answer at once.
-                Collected::All(read) => {
+            Place::Remote(parts) => match (web_time::Instant::now(), parts.collect()) {
+                (_, Collected::Waiting) => Poll::Pending,
+                // A frame that read answers for long does not also finish the job with them:
+                // that is the next frame's; a quick read is used at once.
+                (reading, Collected::All) => {
                     self.bring_home();
-                    if read > LARGE_ANSWER_BYTES {
+                    if reading.elapsed().as_secs_f64() > LONG_READ_SECS {
                         Poll::Pending
                     } else {
                         self.poll(budget_secs)
                     }
                 }
-                Collected::Failed(e) => {
+                (_, Collected::Failed(e)) => {
                     log::warn!("{e}; going on without workers");
                     self.bring_home();
                     Poll::Pending

@@ -53,8 +53,12 @@ pub struct Analysis {
     pub equilibria: Vec<Equilibrium>,
     /// Fraction of the window in S+.
     pub fraction_s_plus: f64,
-    /// Compute time of the maps (s).
+    /// Compute time of the maps (s); for a worker's answer, from the request to the answer.
     pub map_secs: f64,
+    /// For a worker's answer: the worker's own time for the whole analysis (s).
+    pub worker_secs: Option<f64>,
+    /// For a worker's answer: the time this thread took to decode it (s).
+    pub decode_secs: f64,
 }
 
 /// The three conditions of Theorem 3 over C_d, for the system they were checked for.
@@ -294,6 +298,8 @@ impl Job for AnalysisJob {
             equilibria: self.equilibria.take().unwrap_or_default(),
             fraction_s_plus: plane.fraction_s_plus,
             map_secs: self.map_secs,
+            worker_secs: None,
+            decode_secs: 0.0,
         }
     }
 }
@@ -315,8 +321,10 @@ impl Remote for AnalysisJob {
     }
 
     fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+        let decoding = web_time::Instant::now();
         let mut answered =
             remote::decode_analysis(reply, &self.sys, &self.slice, self.nx, self.ny)?;
+        answered.decode_secs = decoding.elapsed().as_secs_f64();
         answered.generation = self.generation;
         // What the user waited for: from the request to the answer.
         answered.map_secs = self

@@ -11,6 +11,9 @@ use crate::core::analysis::Slice;
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
 
+/// How often the busy marks move while only workers compute (s).
+const BUSY_TICK_SECS: f64 = 0.25;
+
 /// The colour of lines and markers that must read on the background (Σ, equilibria,
 /// crossings): black on the light theme, white on the dark one.
 pub fn ink(visuals: &egui::Visuals) -> egui::Color32 {
@@ -31,6 +34,33 @@ pub fn stale_marker(ui: &mut egui::Ui, model: &Model, shown: &Arc<System>) {
             "updating… (this panel still shows the previous system)",
         );
     }
+}
+
+/// A busy indicator (egui's spinner's arc) that asks for no frames itself: the playground's
+/// repaint policy does (every frame while work advances here or on threads, a few a second
+/// while only workers compute and their replies wake the page).
+pub fn working(ui: &mut egui::Ui) {
+    let size = ui.style().spacing.interact_size.y;
+    let (rect, response) = ui.allocate_exact_size(egui::vec2(size, size), egui::Sense::hover());
+    response.widget_info(|| egui::WidgetInfo::new(egui::accesskit::Role::ProgressIndicator));
+    if !ui.is_rect_visible(rect) {
+        return;
+    }
+    let colour = ui.visuals().strong_text_color();
+    let radius = rect.height() * 0.5 - 2.0;
+    let n_points = (radius.round() as u32).clamp(8, 128);
+    let time = ui.input(|i| i.time);
+    let start = time * std::f64::consts::TAU;
+    let end = start + 240f64.to_radians() * time.sin();
+    let points: Vec<egui::Pos2> = (0..n_points)
+        .map(|i| {
+            let angle = start + (end - start) * i as f64 / n_points as f64;
+            let (sin, cos) = angle.sin_cos();
+            rect.center() + radius * egui::vec2(cos as f32, sin as f32)
+        })
+        .collect();
+    ui.painter()
+        .add(egui::Shape::line(points, egui::Stroke::new(3.0, colour)));
 }
 
 /// Theme switch (System follows the OS), with labels the default font can draw.
@@ -63,7 +93,15 @@ impl Playground {
         self.central_ui(ui);
         self.publish(platform);
         if self.busy() {
-            ui.ctx().request_repaint();
+            // While only workers compute and their replies wake the page, frames would
+            // only animate the busy marks: a few a second do (with a software rasterizer
+            // each painted frame costs ~100 ms, which delayed the reply's frame).
+            if self.waiting_on_workers_only() && platform.wakes_on_reply() {
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_secs_f64(BUSY_TICK_SECS));
+            } else {
+                ui.ctx().request_repaint();
+            }
         }
     }
 
@@ -91,7 +129,7 @@ impl Playground {
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {
                 if self.busy() {
-                    ui.spinner();
+                    working(ui);
                     match self.progress() {
                         Some(p) => ui.label(format!("computing… {:.0}%", 100.0 * p)),
                         None => ui.label("computing…"),

@@ -39,7 +39,7 @@ pub mod report;
 pub mod text;
 pub mod views;
 
-pub use layout::{ink, stale_marker};
+pub use layout::{ink, stale_marker, working};
 pub use link::{decode_scenario, encode_scenario};
 pub use pairs::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};

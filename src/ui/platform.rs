@@ -33,6 +33,11 @@ pub trait Platform {
     fn workers(&self) -> usize {
         0
     }
+    /// Whether a worker's reply asks for a frame by itself (web: it wakes egui), so that the
+    /// playground need not repaint continuously while only workers compute.
+    fn wakes_on_reply(&self) -> bool {
+        false
+    }
     /// Sends a request to the least busy worker; its answer arrives through the handle.
     fn post(&self, _request: &Request) -> Option<Box<dyn Reply>> {
         None

@@ -570,6 +570,18 @@ impl Playground {
             Some(c) => if c.report.holds { "holds" } else { "fails" }.into(),
         };
         out.push(("analysis", analysis));
+        // Where a worker's analysis spent its time (the browser test prints it).
+        let timing = m.analysis.as_ref().and_then(|a| {
+            a.worker_secs.map(|w| {
+                format!(
+                    "answer {:.0} ms after the request, {:.0} ms of it in the worker; decoded in {:.0} ms",
+                    a.map_secs * 1e3,
+                    w * 1e3,
+                    a.decode_secs * 1e3
+                )
+            })
+        });
+        out.push(("analysis-timing", timing.unwrap_or_default()));
         let preview = m.preview.as_ref().map_or("none".to_string(), |p| {
             format!(
                 "{} states, {}, on {}",
@@ -641,6 +653,20 @@ impl Playground {
             || self.model.conditions_job.is_some()
             || self.model.pending
             || self.model.design.busy()
+    }
+
+    /// Whether all work in flight is on workers: no analysis to start, no design job, and
+    /// every analysis, conditions and projection job waiting for a worker's reply.
+    pub fn waiting_on_workers_only(&self) -> bool {
+        fn remote<J: crate::ui::background::Job>(bg: &Option<Background<J>>) -> bool {
+            bg.as_ref().is_none_or(Background::on_workers)
+        }
+        let m = &self.model;
+        !m.pending
+            && !m.design.busy()
+            && remote(&m.analysis_job)
+            && remote(&m.conditions_job)
+            && remote(&m.projection_job)
     }
 
     /// Progress of the in-frame analysis (web), if any.

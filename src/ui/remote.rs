@@ -114,6 +114,7 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             nx,
             ny,
         } => {
+            let started = web_time::Instant::now();
             let sys = Arc::new(System::new(scenario).map_err(|e| e.to_string())?);
             if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
                 return Err(format!(
@@ -124,7 +125,9 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             }
             let mut job = AnalysisJob::new(sys, 0, slice.clone(), *nx, *ny);
             while !job.advance(f64::INFINITY) {}
-            Ok(encode_analysis(&job.finish()))
+            let mut analysis = job.finish();
+            analysis.worker_secs = Some(started.elapsed().as_secs_f64());
+            Ok(encode_analysis(&analysis))
         }
         Request::Conditions { scenario, grid } => {
             let sys = System::new(scenario).map_err(|e| e.to_string())?;
@@ -175,6 +178,8 @@ struct Curves {
     equilibria: Vec<Equilibrium>,
     fraction_s_plus: f64,
     map_secs: f64,
+    #[serde(default)]
+    worker_secs: Option<f64>,
 }
 
 /// An analysis as bytes: the JSON of its curves (length first, u64 LE), then the four maps
@@ -187,6 +192,7 @@ pub fn encode_analysis(a: &Analysis) -> Vec<u8> {
         equilibria: a.equilibria.clone(),
         fraction_s_plus: a.fraction_s_plus,
         map_secs: a.map_secs,
+        worker_secs: a.worker_secs,
     };
     let json = serde_json::to_vec(&curves).unwrap_or_default();
     let maps = [&a.mu_open, &a.mu_plus, &a.mu_minus, &a.h];
@@ -243,6 +249,8 @@ pub fn decode_analysis(
         equilibria: curves.equilibria,
         fraction_s_plus: curves.fraction_s_plus,
         map_secs: curves.map_secs,
+        worker_secs: curves.worker_secs,
+        decode_secs: 0.0,
     })
 }
 

@@ -23,7 +23,7 @@ impl ConditionsView {
         let running = model.conditions_job.as_ref().map(|bg| bg.progress());
         if let Some(progress) = running {
             ui.horizontal(|ui| {
-                ui.spinner();
+                crate::ui::working(ui);
                 match progress {
                     Some(p) => ui.label(format!("checking C_d… {:.0}%", 100.0 * p)),
                     None => ui.label("checking C_d…"),

@@ -207,7 +207,7 @@ impl DesignView {
         });
         if state.synthesis_job.is_some() {
             ui.horizontal(|ui| {
-                ui.spinner();
+                crate::ui::working(ui);
                 ui.label("solving…");
             });
         }
@@ -263,7 +263,7 @@ impl DesignView {
                 if ui.button("Stop").clicked() {
                     action = Some(DesignAction::Stop);
                 }
-                ui.spinner();
+                crate::ui::working(ui);
                 match state.certifier.as_ref().and_then(Background::job) {
                     Some(c) => ui.label(format!("{} boxes…", c.evaluated())),
                     None => ui.label("on a worker…"),
@@ -295,7 +295,7 @@ impl DesignView {
             )
             .labelled_by(l.id);
             if state.grower.is_some() {
-                ui.spinner();
+                crate::ui::working(ui);
             } else if ui
                 .button("Grow box")
                 .on_hover_text("largest box around the point where the conditions are certified")
@@ -397,7 +397,7 @@ impl DesignView {
         ui.strong("Metric P (2-norm)");
         ui.horizontal(|ui| {
             if state.metric_job.is_some() {
-                ui.spinner();
+                crate::ui::working(ui);
                 ui.label("searching…");
             } else if ui
                 .button("Search metric")

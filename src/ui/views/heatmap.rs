@@ -292,7 +292,7 @@ impl HeatmapView {
             return;
         }
         let Some(an) = model.analysis.clone() else {
-            ui.spinner();
+            crate::ui::working(ui);
             ui.label("computing the first map…");
             return;
         };
@@ -317,7 +317,7 @@ impl HeatmapView {
         let worst = self.worst(model, &an);
         if self.worst_hidden && sys.n > 2 && worst.is_none() && !figure {
             ui.horizontal(|ui| {
-                ui.spinner();
+                crate::ui::working(ui);
                 ui.label("computing the worst over the hidden states… (the slice meanwhile)");
             });
         }

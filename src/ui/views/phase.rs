@@ -129,7 +129,7 @@ impl PhaseView {
 
     fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) -> Option<Vec<f64>> {
         let Some(an) = model.analysis.clone() else {
-            ui.spinner();
+            crate::ui::working(ui);
             return None;
         };
         let sys = Arc::clone(&an.system);
