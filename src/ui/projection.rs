@@ -6,7 +6,7 @@
 use std::sync::Arc;
 
 use super::background::Job;
-use super::remote::{Remote, RemoteError, Request};
+use super::remote::{self, Remote, RemoteError, Request};
 use crate::core::analysis::projection::{Hidden, Projection, WorstRow, assemble, worst_row};
 use crate::core::analysis::{Grid, Slice};
 use crate::core::model::system::System;
@@ -243,17 +243,16 @@ pub fn encode(w: &Worst) -> Vec<u8> {
         proved: w.proved.clone(),
         guard_error: w.guard_error.clone(),
     };
-    let json = serde_json::to_vec(&head).unwrap_or_default();
-    let mut out = Vec::new();
-    out.extend((json.len() as u64).to_le_bytes());
-    out.extend(json);
-    for g in [&p.open, &p.plus, &p.minus] {
-        out.extend(g.values.iter().flat_map(|v| v.to_le_bytes()));
-    }
-    for at in [&p.open_at, &p.closed_at] {
-        out.extend(at.iter().flat_map(|&k| f64::from(k).to_le_bytes()));
-    }
-    out
+    let index = |at: &[u32]| at.iter().map(|&k| f64::from(k)).collect::<Vec<f64>>();
+    let (open_at, closed_at) = (index(&p.open_at), index(&p.closed_at));
+    let maps = [
+        p.open.values.as_slice(),
+        &p.plus.values,
+        &p.minus.values,
+        &open_at,
+        &closed_at,
+    ];
+    remote::frame(&head, &maps)
 }
 
 /// The answer of a worker, for the system, window and samples it was asked for.
@@ -265,31 +264,15 @@ fn decode(
     (nx, ny): (usize, usize),
 ) -> Result<Worst, RemoteError> {
     let malformed = |what: &str| RemoteError::Malformed(what.to_string());
-    let (len, rest) = bytes
-        .split_at_checked(8)
-        .ok_or_else(|| malformed("no header"))?;
-    let len = u64::from_le_bytes(len.try_into().expect("8 bytes")) as usize;
-    let (json, maps) = rest
-        .split_at_checked(len)
-        .ok_or_else(|| malformed("short head"))?;
-    let head: Head =
-        serde_json::from_slice(json).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+    let (head, maps): (Head, _) = remote::unframe(bytes, 5, nx * ny, nx)?;
     if (head.nx, head.ny) != (nx, ny) {
         return Err(malformed("a map of another size"));
     }
-    let points = head.nx * head.ny;
-    if maps.len() != 5 * points * 8 {
-        return Err(malformed("the maps have the wrong size"));
-    }
-    let mut values = maps.chunks_exact((points * 8).max(1)).map(|b| {
-        b.chunks_exact(8)
-            .map(|v| f64::from_le_bytes(v.try_into().expect("chunks of 8")))
-            .collect::<Vec<f64>>()
-    });
+    let mut values = maps.into_iter();
     let mut next = || values.next().ok_or_else(|| malformed("a map is missing"));
     let grid = |values| Grid {
-        nx: head.nx,
-        ny: head.ny,
+        nx,
+        ny,
         values,
         slice: slice.clone(),
     };

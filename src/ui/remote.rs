@@ -115,14 +115,7 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             ny,
         } => {
             let started = web_time::Instant::now();
-            let sys = Arc::new(System::new(scenario).map_err(|e| e.to_string())?);
-            if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
-                return Err(format!(
-                    "a window of {} states for {} states",
-                    slice.base.len(),
-                    sys.n
-                ));
-            }
+            let sys = window_system(scenario, slice)?;
             let mut job = AnalysisJob::new(sys, 0, slice.clone(), *nx, *ny);
             while !job.advance(f64::INFINITY) {}
             let mut analysis = job.finish();
@@ -140,10 +133,7 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             nx,
             ny,
         } => {
-            let sys = Arc::new(System::new(scenario).map_err(|e| e.to_string())?);
-            if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
-                return Err("a window of another number of states".into());
-            }
+            let sys = window_system(scenario, slice)?;
             let job = super::projection::ProjectionJob::new(sys, slice.clone(), *nx, *ny);
             Ok(super::projection::encode(&job.finish()))
         }
@@ -161,6 +151,19 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             serde_json::to_vec(&out).map_err(|e| e.to_string())
         }
     }
+}
+
+/// The system of a request for a window, which must be a window of its states.
+fn window_system(scenario: &Scenario, slice: &Slice) -> Result<Arc<System>, String> {
+    let sys = System::new(scenario).map_err(|e| e.to_string())?;
+    if slice.base.len() != sys.n || slice.ax >= sys.n || slice.ay >= sys.n {
+        return Err(format!(
+            "a window of {} states for {} states",
+            slice.base.len(),
+            sys.n
+        ));
+    }
+    Ok(Arc::new(sys))
 }
 
 /// [`serve`] for a request as JSON (the worker's entry point).
@@ -194,16 +197,52 @@ pub fn encode_analysis(a: &Analysis) -> Vec<u8> {
         map_secs: a.map_secs,
         worker_secs: a.worker_secs,
     };
-    let json = serde_json::to_vec(&curves).unwrap_or_default();
-    let maps = [&a.mu_open, &a.mu_plus, &a.mu_minus, &a.h];
-    let mut out =
-        Vec::with_capacity(8 + json.len() + maps.iter().map(|g| g.values.len() * 8).sum::<usize>());
+    let maps = [&a.mu_open, &a.mu_plus, &a.mu_minus, &a.h].map(|g| g.values.as_slice());
+    frame(&curves, &maps)
+}
+
+/// An answer's bytes: the head as JSON (its length first, u64 LE), then each map's values
+/// as f64 LE.
+pub fn frame<H: Serialize>(head: &H, maps: &[&[f64]]) -> Vec<u8> {
+    let json = serde_json::to_vec(head).unwrap_or_default();
+    let values: usize = maps.iter().map(|m| m.len()).sum();
+    let mut out = Vec::with_capacity(8 + json.len() + 8 * values);
     out.extend((json.len() as u64).to_le_bytes());
     out.extend(json);
-    for g in maps {
-        out.extend(g.values.iter().flat_map(|v| v.to_le_bytes()));
+    for m in maps {
+        out.extend(m.iter().flat_map(|v| v.to_le_bytes()));
     }
     out
+}
+
+/// The head and the `count` maps of `len` values each of an answer [`frame`] wrote (each map
+/// read `per_call` values at a time: see [`f64s`]); an answer of another shape is malformed.
+pub fn unframe<H: serde::de::DeserializeOwned>(
+    bytes: &[u8],
+    count: usize,
+    len: usize,
+    per_call: usize,
+) -> Result<(H, Vec<Vec<f64>>), RemoteError> {
+    let malformed = |what: &str| RemoteError::Malformed(what.to_string());
+    let (head_len, rest) = bytes
+        .split_at_checked(8)
+        .ok_or_else(|| malformed("no header"))?;
+    let head_len = u64::from_le_bytes(head_len.try_into().expect("8 bytes")) as usize;
+    let (json, maps) = rest
+        .split_at_checked(head_len)
+        .ok_or_else(|| malformed("a short head"))?;
+    let head = serde_json::from_slice(json).map_err(|e| RemoteError::Malformed(e.to_string()))?;
+    if maps.len() != count * len * 8 {
+        return Err(malformed("the maps have the wrong size"));
+    }
+    let maps = maps
+        .chunks_exact((len * 8).max(1))
+        .map(|b| f64s(b, per_call))
+        .collect::<Vec<_>>();
+    if maps.len() != count {
+        return Err(malformed("a map is missing"));
+    }
+    Ok((head, maps))
 }
 
 /// The analysis in a worker's answer, for the system and window it was asked for.
@@ -214,27 +253,18 @@ pub fn decode_analysis(
     nx: usize,
     ny: usize,
 ) -> Result<Analysis, RemoteError> {
-    let malformed = |what: &str| RemoteError::Malformed(what.to_string());
-    let (head, rest) = bytes
-        .split_at_checked(8)
-        .ok_or_else(|| malformed("no header"))?;
-    let json_len = u64::from_le_bytes(head.try_into().expect("8 bytes")) as usize;
-    let (json, maps) = rest
-        .split_at_checked(json_len)
-        .ok_or_else(|| malformed("short curves"))?;
-    let curves: Curves =
-        serde_json::from_slice(json).map_err(|e| RemoteError::Malformed(e.to_string()))?;
-    let len = nx * ny;
-    if maps.len() != 4 * len * 8 {
-        return Err(malformed("the maps have the wrong size"));
-    }
-    let mut grids = maps.chunks_exact((len * 8).max(1)).map(|bytes| Grid {
+    let (curves, maps): (Curves, _) = unframe(bytes, 4, nx * ny, nx)?;
+    let mut grids = maps.into_iter().map(|values| Grid {
         nx,
         ny,
-        values: f64s(bytes, nx),
+        values,
         slice: slice.clone(),
     });
-    let mut grid = || grids.next().ok_or_else(|| malformed("a map is missing"));
+    let mut grid = || {
+        grids
+            .next()
+            .ok_or_else(|| RemoteError::Malformed("a map is missing".into()))
+    };
     Ok(Analysis {
         generation: 0,
         system: Arc::clone(sys),
