@@ -49,8 +49,10 @@ async function stats(page, png) {
 // Installed in every page before its scripts: records, from the fourth frame after the app
 // started (the first frames build the font atlas and compile shaders), the longest frame
 // of the app — the time its requestAnimationFrame callback (egui's frame: input, layout,
-// the background work's share, painting commands) held the page's thread — and the longest
-// gap between animation frames; and every change of a data-* attribute on <body> with its
+// the background work's share, painting commands) held the page's thread — the longest
+// gap between animation frames and the main thread's long tasks (the Long Tasks API: the
+// app's frame and the browser's rendering of it, which SwiftShader's raster dominates); and
+// every change of a data-* attribute on <body> with its
 // time since navigation (performance.now()), so that the test can time "navigation → first
 // heatmap" and "edit → updated heatmap" from what the panels publish.
 function recorder() {
@@ -74,7 +76,13 @@ function recorder() {
     if (counting() && took > 50) t.long.push([Math.round(start), Math.round(took)]);
   });
   requestAnimationFrame(tick);
-  t.reset = () => { t.maxGap = 0; t.frames = 0; t.long = []; t.all = []; last = null; };
+  t.tasks = [];
+  try {
+    new PerformanceObserver((list) => {
+      for (const e of list.getEntries()) t.tasks.push([e.startTime, e.duration]);
+    }).observe({ type: "longtask", buffered: true });
+  } catch (_) { /* no Long Tasks API: the frames are still timed */ }
+  t.reset = () => { t.maxGap = 0; t.frames = 0; t.long = []; t.all = []; t.tasks = []; last = null; };
   new MutationObserver((records) => {
     for (const r of records) {
       if (r.target === document.body && r.attributeName && r.attributeName.startsWith("data-")) {
@@ -87,15 +95,16 @@ function recorder() {
 // The app's longest frame (after start-up, see `perf`) may not pass this (ms): the issue's
 // limit (its goal is 50 ms). The frame that adopts a 512² map of a 3-state preset took up to
 // 107 ms here (124 ms once for 4 states) while the page painted continuously during the
-// workers' computing; since it waits for their replies without painting, the longest
-// frames were 39–70 ms.
+// workers' computing; since it waits for their replies painting only a few frames a second
+// (a reply wakes it), the longest frame of a step was 9–44 ms in five full runs.
 const FRAME_LIMIT_MS = 100;
 const SPEED_VIEWPORT = { width: 700, height: 430 };
 const figures = {};
 function frameCheck(what, p) {
   figures[`longest frame: ${what} (ms)`] = Math.round(p.maxFrame);
   figures[`longest gap between animation frames: ${what} (ms)`] = Math.round(p.maxGap);
-  console.log(`${what}: longest frame ${p.maxFrame.toFixed(0)} ms over ${p.frames} frames (longest gap between frames ${p.maxGap.toFixed(0)} ms)`);
+  figures[`longest main-thread task: ${what} (ms)`] = Math.round(p.maxTask);
+  console.log(`${what}: longest frame ${p.maxFrame.toFixed(0)} ms over ${p.frames} frames (longest gap between frames ${p.maxGap.toFixed(0)} ms); longest main-thread task ${p.maxTask.toFixed(0)} ms; tasks over 50 ms ${JSON.stringify(p.tasks.slice(0, 12))}`);
   if (p.long.length) console.log(`  frames over 50 ms [start, length]: ${JSON.stringify(p.long.slice(0, 20))}; data-* changes: ${JSON.stringify(p.log.map(([t, k, v]) => [Math.round(t), k, v.slice(0, 30)]).slice(-40))}`);
   if (p.maxFrame > FRAME_LIMIT_MS) fail(`${what}: a frame took ${p.maxFrame.toFixed(0)} ms (limit ${FRAME_LIMIT_MS} ms)`);
 }
@@ -107,7 +116,9 @@ const perf = (page) => page.evaluate(() => {
   const shown = t.log.find(([, k, v]) => k === "analysis" && /^\d+ states/.test(v));
   const after = shown ? shown[0] : Infinity;
   const maxFrame = t.all.filter(([start]) => start > after).reduce((m, [, took]) => Math.max(m, took), 0);
-  return { maxGap: t.maxGap, maxFrame, frames: t.frames, log: t.log, long: t.long };
+  const tasks = t.tasks.filter(([start]) => start > after);
+  const maxTask = tasks.reduce((m, [, took]) => Math.max(m, took), 0);
+  return { maxGap: t.maxGap, maxFrame, maxTask, tasks: tasks.map(([s, d]) => [Math.round(s), Math.round(d)]), frames: t.frames, log: t.log, long: t.long };
 });
 const resetFrames = (page) => page.evaluate(() => window.__perf.reset());
 // The first time (ms since navigation) at or after `from` that data-KEY took a value `ok` accepts.
@@ -193,6 +204,17 @@ try {
       figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
       console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
       frameCheck("three edits of f", await perf(page));
+    }
+    // The rasterizer's share of a main-thread task: the pointer moved over the heatmap (each
+    // move repaints the readout) while nothing is computed. Software WebGL (SwiftShader)
+    // makes these tasks long; the app's own frame in them is what FRAME_LIMIT_MS bounds.
+    {
+      await resetFrames(page);
+      for (let i = 0; i < 20; i++) {
+        await page.mouse.move(SPEED_VIEWPORT.width / 2 + 3 * i, SPEED_VIEWPORT.height / 2 + (i % 5));
+        await sleep(100);
+      }
+      frameCheck("hovering the heatmap, nothing computed", await perf(page));
     }
     await page.close();
   }
@@ -368,7 +390,7 @@ try {
     const timing = await perf(p);
     frameCheck(name, timing);
     // Seconds from the key to the law on screen and to the certificate's verdict.
-    const since = (t) => (t === null ? null : (t - pressed) / 1000);
+    const since = (t) => (t === null ? null : Math.round(t - pressed) / 1000);
     const law = since(firstAt(timing.log, "synthesis", () => true, pressed));
     const verdict = since(firstAt(timing.log, "certificate", (v) => v !== "running" && v !== "none", pressed));
     await sleep(1500);
@@ -400,7 +422,7 @@ try {
       frameCheck(`worst over the hidden states (n = ${n})`, await perf(p));
       await sleep(1000);
       writeFileSync(join(out, `browser-worst-n${n}.png`), await p.screenshot());
-      return { worst_s: (t - from) / 1000 };
+      return { worst_s: Math.round(t - from) / 1000 };
     };
     const r = await design("0", "Alt+KeyS", `synthesize-n${n}`, source, title, undefined, n === 3 ? worst : null);
     if (n === 3) {
