@@ -49,15 +49,29 @@ pub fn worker_warm_up() {
     }
 }
 
+/// A request dropped while a worker has been on it this long is not waited for: the worker
+/// is stopped and a fresh one takes its other requests (a wasm call cannot be interrupted,
+/// and a synthesis or a certificate may hold a worker for seconds after an edit made it
+/// stale; a fresh worker is ready in ~0.2 s).
+const RESTART_AFTER_SECS: f64 = 0.25;
+
 /// One worker and what it is doing. Requests may be posted before it has instantiated
-/// the module: the browser queues them and the worker answers them in order once it has.
+/// the module: it queues them and answers them in order once it has.
 struct Slot {
     worker: web_sys::Worker,
+    /// Which worker of this slot it is (a restart makes a new one): messages of an earlier
+    /// one are ignored.
+    generation: u64,
     /// It failed (a trap leaves a wasm instance unusable, a script that does not load
     /// fires `error`): no more requests; those in flight are answered with the failure.
     dead: bool,
-    /// The requests it has not answered yet.
-    in_flight: Vec<u64>,
+    /// It has instantiated the module (it then serves `in_flight` in order).
+    ready: bool,
+    /// The requests it has not answered yet, in the order it serves them, with their JSON
+    /// (for a fresh worker after a restart).
+    in_flight: Vec<(u64, String)>,
+    /// Since when it has been on the first of `in_flight` (`performance.now()`, seconds).
+    head_since: f64,
     _on_message: Closure<dyn FnMut(web_sys::MessageEvent)>,
     _on_error: Closure<dyn FnMut(web_sys::Event)>,
 }
@@ -65,17 +79,101 @@ struct Slot {
 /// The workers and the answers that arrived.
 #[derive(Default)]
 struct Pool {
+    /// The compiled module every worker instantiates.
+    module: Option<JsValue>,
     slots: Vec<Slot>,
     next_id: u64,
     /// Requests whose answer someone waits for.
     waiting: HashSet<u64>,
     replies: HashMap<u64, Result<Vec<u8>, String>>,
+    /// Requests answered, those cancelled before a worker started them and the workers
+    /// stopped on a stale request (published as `data-workers`).
+    answered: u64,
+    cancelled: u64,
+    restarted: u64,
+}
+
+impl Pool {
+    /// The counts on `<body>`, for the browser test: `data-workers`.
+    fn publish(&self) {
+        let live = self.slots.iter().filter(|s| !s.dead).count();
+        let text = format!(
+            "{live} workers, {} answered, {} cancelled before they started, {} restarted on a stale request",
+            self.answered, self.cancelled, self.restarted
+        );
+        if let Some(body) = web_sys::window()
+            .and_then(|w| w.document())
+            .and_then(|d| d.body())
+        {
+            let _ = body.set_attribute("data-workers", &text);
+        }
+    }
+
+    /// Stops the worker of slot `index` if the request it is on is one nobody waits for
+    /// and has held it [`RESTART_AFTER_SECS`]; a fresh worker takes the requests still
+    /// waited for.
+    fn restart_if_stale(&mut self, index: usize) {
+        let Some(module) = self.module.clone() else {
+            return;
+        };
+        let Some(slot) = self.slots.get_mut(index) else {
+            return;
+        };
+        let stale = slot
+            .in_flight
+            .first()
+            .is_some_and(|(id, _)| !self.waiting.contains(id));
+        if slot.dead || !slot.ready || !stale || now_secs() - slot.head_since < RESTART_AFTER_SECS {
+            return;
+        }
+        slot.worker.set_onmessage(None);
+        slot.worker.set_onerror(None);
+        slot.worker.terminate();
+        let waiting = &self.waiting;
+        let kept: Vec<(u64, String)> = std::mem::take(&mut slot.in_flight)
+            .into_iter()
+            .filter(|(id, _)| waiting.contains(id))
+            .collect();
+        let generation = slot.generation + 1;
+        match spawn(index, generation, &module) {
+            Ok(mut fresh) => {
+                for (id, json) in kept {
+                    if send(&fresh.worker, id, &json).is_some() {
+                        fresh.in_flight.push((id, json));
+                    } else if self.waiting.remove(&id) {
+                        self.replies
+                            .insert(id, Err("a fresh worker took no request".into()));
+                    }
+                }
+                self.slots[index] = fresh;
+            }
+            Err(e) => {
+                let slot = &mut self.slots[index];
+                slot.dead = true;
+                for (id, _) in kept {
+                    if self.waiting.remove(&id) {
+                        self.replies
+                            .insert(id, Err(format!("no fresh worker: {e:?}")));
+                    }
+                }
+            }
+        }
+        self.restarted += 1;
+        self.publish();
+    }
 }
 
 thread_local! {
     static POOL: RefCell<Pool> = RefCell::new(Pool::default());
     /// The app's egui context, which a reply asks for a frame.
     static WAKE: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+}
+
+/// The page's clock in seconds.
+fn now_secs() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.now() / 1e3)
 }
 
 /// From now on a reply asks `ctx` for a frame at once (the playground then need not repaint
@@ -86,7 +184,8 @@ pub fn wake_on_reply(ctx: egui::Context) {
 
 /// Starts one worker per core the browser reports but one (which the page's thread and the
 /// browser's compositor keep; at least one worker, at most 8), each given the module the
-/// page compiled (`globalThis.contractionLabModule`); without it, no workers.
+/// page compiled (`globalThis.contractionLabModule`); without it, no workers. The first is
+/// the one the page started while the module compiled ([`early_worker`]), where it did.
 pub fn start() {
     let Some(window) = web_sys::window() else {
         return;
@@ -104,8 +203,13 @@ pub fn start() {
     } else {
         1
     };
+    POOL.with(|p| p.borrow_mut().module = Some(module.clone()));
     for index in 0..count {
-        match spawn(index, &module) {
+        let started = match (index, early_worker()) {
+            (0, Some(early)) => adopt(early, index, 0, &module),
+            _ => spawn(index, 0, &module),
+        };
+        match started {
             Ok(slot) => POOL.with(|p| p.borrow_mut().slots.push(slot)),
             Err(e) => {
                 log::warn!("a web worker could not start ({e:?}): the analysis runs in frames");
@@ -115,17 +219,29 @@ pub fn start() {
     }
 }
 
-fn spawn(index: usize, module: &JsValue) -> Result<Slot, JsValue> {
+/// A new worker for slot `index`.
+fn spawn(index: usize, generation: u64, module: &JsValue) -> Result<Slot, JsValue> {
     let options = web_sys::WorkerOptions::new();
     options.set_type(web_sys::WorkerType::Module);
     let worker = web_sys::Worker::new_with_options("./worker.js", &options)?;
+    adopt((worker, false), index, generation, module)
+}
+
+/// Slot `index` for `worker` (`failed`: its script did not load): its messages go to
+/// [`on_message`] and it is sent the module.
+fn adopt(
+    (worker, failed): (web_sys::Worker, bool),
+    index: usize,
+    generation: u64,
+    module: &JsValue,
+) -> Result<Slot, JsValue> {
     let on_message =
         Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
-            on_message(index, &event.data())
+            on_message(index, generation, &event.data())
         });
     worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
     let on_error = Closure::<dyn FnMut(web_sys::Event)>::new(move |_event: web_sys::Event| {
-        fail(index, "the worker could not run");
+        fail(index, generation, "the worker could not run");
     });
     worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
     let init = js_sys::Object::new();
@@ -133,59 +249,133 @@ fn spawn(index: usize, module: &JsValue) -> Result<Slot, JsValue> {
     worker.post_message(&init)?;
     Ok(Slot {
         worker,
-        dead: false,
+        generation,
+        dead: failed,
+        ready: false,
         in_flight: Vec::new(),
+        head_since: now_secs(),
         _on_message: on_message,
         _on_error: on_error,
     })
 }
 
-/// Worker `index` is dead: what it had in flight is answered with `why`.
-fn fail(index: usize, why: &str) {
+/// The worker the page started before the module was compiled
+/// (`globalThis.contractionLabFirstWorker`, taken once), and whether its script already
+/// failed to load.
+fn early_worker() -> Option<(web_sys::Worker, bool)> {
+    let global = js_sys::global();
+    let key = JsValue::from_str("contractionLabFirstWorker");
+    let worker = js_sys::Reflect::get(&global, &key)
+        .ok()?
+        .dyn_into::<web_sys::Worker>()
+        .ok()?;
+    let _ = js_sys::Reflect::set(&global, &key, &JsValue::UNDEFINED);
+    let failed =
+        js_sys::Reflect::get(&worker, &"contractionLabFailed".into()).is_ok_and(|v| v.is_truthy());
+    Some((worker, failed))
+}
+
+/// Posts request `id` (its JSON) to `worker`.
+fn send(worker: &web_sys::Worker, id: u64, json: &str) -> Option<()> {
+    let message = js_sys::Object::new();
+    js_sys::Reflect::set(&message, &"id".into(), &JsValue::from_f64(id as f64)).ok()?;
+    js_sys::Reflect::set(&message, &"request".into(), &json.into()).ok()?;
+    worker.post_message(&message).ok()
+}
+
+/// Runs `f` on slot `index` if its worker is still `generation`.
+fn with_slot(index: usize, generation: u64, f: impl FnOnce(&mut Pool, usize)) {
     POOL.with(|p| {
         let mut pool = p.borrow_mut();
-        let Some(slot) = pool.slots.get_mut(index) else {
-            return;
-        };
+        if pool
+            .slots
+            .get(index)
+            .is_some_and(|s| s.generation == generation)
+        {
+            f(&mut pool, index);
+        }
+    });
+}
+
+/// Worker `index` is dead: what it had in flight is answered with `why`.
+fn fail(index: usize, generation: u64, why: &str) {
+    with_slot(index, generation, |pool, index| {
+        let slot = &mut pool.slots[index];
         slot.dead = true;
         let lost = std::mem::take(&mut slot.in_flight);
-        for id in lost {
+        for (id, _) in lost {
             if pool.waiting.remove(&id) {
                 pool.replies.insert(id, Err(why.to_string()));
             }
         }
+        pool.publish();
     });
     wake();
 }
 
-/// A message from worker `index`: `{ready}`, `{id, bytes}` or `{id, error}` (after
-/// which the worker is not used again).
-fn on_message(index: usize, data: &JsValue) {
+/// Request `id` left slot `index`'s queue (answered or cancelled): the next one starts now.
+fn finished(pool: &mut Pool, index: usize, id: u64) {
+    let slot = &mut pool.slots[index];
+    let was_head = slot.in_flight.first().is_some_and(|(i, _)| *i == id);
+    slot.in_flight.retain(|(i, _)| *i != id);
+    if was_head {
+        slot.head_since = now_secs();
+    }
+}
+
+/// A message from worker `index`: `{ready}`, `{id, bytes}`, `{id, cancelled}` (see
+/// [`WebReply`]'s drop), or `{id, error}` and `{failed}` (after which the worker is not used
+/// again).
+fn on_message(index: usize, generation: u64, data: &JsValue) {
     let get = |key: &str| js_sys::Reflect::get(data, &key.into()).ok();
     if get("ready").is_some_and(|v| v.is_truthy()) {
+        with_slot(index, generation, |pool, index| {
+            let slot = &mut pool.slots[index];
+            slot.ready = true;
+            slot.head_since = now_secs();
+            pool.publish();
+            pool.restart_if_stale(index);
+        });
+        return;
+    }
+    if let Some(why) = get("failed").and_then(|v| v.as_string()) {
+        fail(
+            index,
+            generation,
+            &format!("the worker could not start: {why}"),
+        );
         return;
     }
     let Some(id) = get("id").and_then(|v| v.as_f64()).map(|v| v as u64) else {
         return;
     };
+    if get("cancelled").is_some_and(|v| v.is_truthy()) {
+        with_slot(index, generation, |pool, index| {
+            finished(pool, index, id);
+            pool.cancelled += 1;
+            pool.publish();
+        });
+        return;
+    }
     let bytes = get("bytes").filter(|b| b.is_instance_of::<js_sys::Uint8Array>());
     let Some(bytes) = bytes else {
         let why = get("error").and_then(|e| e.as_string());
         fail(
             index,
+            generation,
             &why.unwrap_or_else(|| "the worker gave no answer".into()),
         );
         return;
     };
-    POOL.with(|p| {
-        let mut pool = p.borrow_mut();
-        if let Some(slot) = pool.slots.get_mut(index) {
-            slot.in_flight.retain(|&i| i != id);
-        }
+    with_slot(index, generation, |pool, index| {
+        finished(pool, index, id);
         if pool.waiting.remove(&id) {
             pool.replies
                 .insert(id, Ok(js_sys::Uint8Array::new(&bytes).to_vec()));
         }
+        pool.answered += 1;
+        pool.publish();
+        pool.restart_if_stale(index);
     });
     wake();
 }
@@ -204,34 +394,47 @@ pub fn workers() -> usize {
     POOL.with(|p| p.borrow().slots.iter().filter(|s| !s.dead).count())
 }
 
-/// Sends a request to the least busy worker.
+/// Sends a request to the least busy worker (a worker held by a stale request is first
+/// restarted, see [`RESTART_AFTER_SECS`]).
 pub fn post(request: &Request) -> Option<Box<dyn Reply>> {
     let json = serde_json::to_string(request).ok()?;
     POOL.with(|p| {
         let mut pool = p.borrow_mut();
+        for index in 0..pool.slots.len() {
+            pool.restart_if_stale(index);
+        }
         let id = pool.next_id;
         let slot = pool
             .slots
             .iter_mut()
             .filter(|s| !s.dead)
             .min_by_key(|s| s.in_flight.len())?;
-        let message = js_sys::Object::new();
-        js_sys::Reflect::set(&message, &"id".into(), &JsValue::from_f64(id as f64)).ok()?;
-        js_sys::Reflect::set(&message, &"request".into(), &json.into()).ok()?;
-        slot.worker.post_message(&message).ok()?;
-        slot.in_flight.push(id);
+        send(&slot.worker, id, &json)?;
+        if slot.in_flight.is_empty() {
+            slot.head_since = now_secs();
+        }
+        slot.in_flight.push((id, json));
         pool.next_id += 1;
         pool.waiting.insert(id);
         Some(Box::new(WebReply(id)) as Box<dyn Reply>)
     })
 }
 
-/// An answer on its way; dropped, nobody waits for it and it is discarded on arrival.
+/// An answer on its way; dropped, nobody waits for it: the worker is told to skip the
+/// request if it has not started it, a worker that has been on it [`RESTART_AFTER_SECS`]
+/// is restarted (checked again whenever a request is posted, taken or answered), and an
+/// answer that comes is discarded on arrival.
 struct WebReply(u64);
 
 impl Reply for WebReply {
     fn take(&mut self) -> Option<Result<Vec<u8>, String>> {
-        POOL.with(|p| p.borrow_mut().replies.remove(&self.0))
+        POOL.with(|p| {
+            let mut pool = p.borrow_mut();
+            for index in 0..pool.slots.len() {
+                pool.restart_if_stale(index);
+            }
+            pool.replies.remove(&self.0)
+        })
     }
 }
 
@@ -241,6 +444,18 @@ impl Drop for WebReply {
             let mut pool = p.borrow_mut();
             pool.waiting.remove(&self.0);
             pool.replies.remove(&self.0);
+            let id = self.0;
+            let Some(index) = pool
+                .slots
+                .iter()
+                .position(|s| !s.dead && s.in_flight.iter().any(|(i, _)| *i == id))
+            else {
+                return;
+            };
+            let message = js_sys::Object::new();
+            let _ = js_sys::Reflect::set(&message, &"cancel".into(), &JsValue::from_f64(id as f64));
+            let _ = pool.slots[index].worker.post_message(&message);
+            pool.restart_if_stale(index);
         });
     }
 }

@@ -61,7 +61,9 @@ function recorder() {
   let last = null, afterStart = 0;
   const counting = () => afterStart > 3;
   const tick = (now) => {
-    if (!document.getElementById("loading") && document.body) afterStart++;
+    if (!document.getElementById("loading") && document.body) {
+      if (afterStart++ === 0) t.firstFrame = now;
+    }
     if (counting() && last !== null && now - last > t.maxGap) t.maxGap = now - last;
     if (counting()) t.frames++;
     last = now;
@@ -172,7 +174,14 @@ try {
       const conditions = await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", 0, "Example 1");
       figures["Example 1: navigation → first heatmap (ms)"] = Math.round(heatmap);
       figures["Example 1: navigation → conditions (ms)"] = Math.round(conditions);
-      console.log(`Example 1: first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
+      const load = await page.evaluate(() => ({
+        first: window.__perf.firstFrame,
+        wasm: performance.getEntriesByType("resource").find((e) => e.name.endsWith(".wasm"))?.responseEnd,
+      }));
+      if (process.env.SMOKE_LOG) console.log(JSON.stringify((await perf(page)).log.map(([t, k, v]) => [Math.round(t), k, v.slice(0, 60)])));
+      figures["Example 1: navigation → the wasm fetched (ms)"] = Math.round(load.wasm);
+      figures["Example 1: navigation → first frame (ms)"] = Math.round(load.first);
+      console.log(`Example 1: wasm fetched ${load.wasm.toFixed(0)} ms, first frame ${load.first.toFixed(0)} ms, first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
       frameCheck("Example 1 loading and analysed", await perf(page));
     }
     // An edit of f (through the URL hash, which opens the edited scenario as the editor's
@@ -204,6 +213,7 @@ try {
       figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
       console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
       frameCheck("three edits of f", await perf(page));
+      console.log(`workers after the edits: ${await page.evaluate(() => document.body.dataset.workers)}`);
     }
     // The rasterizer's share of a main-thread task: the pointer moved over the heatmap (each
     // move repaints the readout) while nothing is computed. Software WebGL (SwiftShader)
@@ -315,6 +325,7 @@ try {
   await page.waitForFunction(() => ["holds", "fails"].includes(document.body.dataset.conditions), null, { timeout: 60000 })
     .catch(() => fail("the last preset's conditions were never checked"));
   frameCheck("switching presets 3→2→3→2 states", await perf(page));
+  console.log(`workers after the presets: ${await page.evaluate(() => document.body.dataset.workers)}`);
   writeFileSync(join(out, "browser-presets.png"), await page.screenshot());
 
   // The design report (written by `contraction-lab report` before this test) opens from
@@ -461,6 +472,39 @@ try {
     const broken = Number((d.projection.match(/^(\d+) of/) || [])[1]);
     if (!(broken > 0)) fail(`the weaker law should break a condition for some hidden state: ${d.projection}`);
     if (d.conditions !== "fails") fail(`the weaker law's conditions should fail, got ${d.conditions}`);
+  }
+  // An edit cancels stale work at once: another preset while the n = 4 synthesis (seconds
+  // of one worker call) runs. The worker on the stale synthesis is stopped and a fresh one
+  // analyses the new system, whose panels then come in about the time of a first load
+  // instead of after the synthesis.
+  {
+    const source = readFileSync(resolve(dist, "../assets/scenarios/cstr_jacketed.toml"), "utf8");
+    const p = await newPage(SPEED_VIEWPORT);
+    await p.goto(base + "#scenario=" + encodeURIComponent(source.replace(/^u_plus = \[.*\]$/m, 'u_plus = ["0"]')), { waitUntil: "load" });
+    await waitFor(p, "conditions", (v) => v === "holds" || v === "fails", 0, "the n = 4 reactor", 90000);
+    await p.mouse.click(SPEED_VIEWPORT.width / 2, SPEED_VIEWPORT.height - 15);
+    await p.keyboard.press("Alt+KeyS");
+    await sleep(1500);
+    const still = await p.evaluate(() => document.body.dataset.synthesis ?? "");
+    const from = await p.evaluate(() => { location.hash = "#preset=example1"; return performance.now(); });
+    let shown = null;
+    const started = Date.now();
+    while (Date.now() - started < 30000 && shown === null) {
+      await p.mouse.move(SPEED_VIEWPORT.width / 2 + Math.random() * 20, SPEED_VIEWPORT.height / 2);
+      await sleep(50);
+      const log = (await perf(p)).log;
+      shown = firstAt(log, "conditions", (v) => v === "holds" || v === "fails", from);
+      if (shown !== null && (await p.evaluate(() => document.body.dataset.states)) !== "2") shown = null;
+    }
+    const d = await p.evaluate(() => ({ ...document.body.dataset }));
+    await p.close();
+    if (shown === null) fail(`the preset after a running synthesis never showed its conditions (${JSON.stringify(d)})`);
+    const secs = Math.round(shown - from) / 1000;
+    figures["a preset while the n = 4 synthesis runs → its conditions (s)"] = secs;
+    console.log(`a preset during the n = 4 synthesis (synthesis then: "${still.slice(0, 40)}"): conditions after ${secs} s; ${d.workers}`);
+    if (!d.analysis.startsWith("2 states, Example 1")) fail(`after the switch the heatmap shows ${d.analysis}`);
+    if (!/[1-9]\d* restarted/.test(d.workers ?? "")) fail(`no worker was stopped on the stale synthesis: ${d.workers}`);
+    if (secs > 3) fail(`the preset's conditions came ${secs} s after the switch (the stale synthesis was waited for)`);
   }
   writeFileSync(join(out, "browser-figures.json"), JSON.stringify(figures, null, 2) + "\n");
   console.log(`figures: ${JSON.stringify(figures)}`);
