@@ -98,7 +98,7 @@ function recorder() {
 // limit (its goal is 50 ms). The frame that adopts a 512² map of a 3-state preset took up to
 // 107 ms here (124 ms once for 4 states) while the page painted continuously during the
 // workers' computing; since it waits for their replies painting only a few frames a second
-// (a reply wakes it), the longest frame of a step was 9–44 ms in five full runs.
+// (a reply wakes it), the longest frame of a step was 6–44 ms in nine full runs.
 const FRAME_LIMIT_MS = 100;
 const SPEED_VIEWPORT = { width: 700, height: 430 };
 const figures = {};
@@ -178,6 +178,7 @@ try {
         first: window.__perf.firstFrame,
         wasm: performance.getEntriesByType("resource").find((e) => e.name.endsWith(".wasm"))?.responseEnd,
       }));
+      // A developer's shortcut: SMOKE_LOG=1 prints every data-* change of the first load.
       if (process.env.SMOKE_LOG) console.log(JSON.stringify((await perf(page)).log.map(([t, k, v]) => [Math.round(t), k, v.slice(0, 60)])));
       figures["Example 1: navigation → the wasm fetched (ms)"] = Math.round(load.wasm);
       figures["Example 1: navigation → first frame (ms)"] = Math.round(load.first);
