@@ -216,7 +216,8 @@ pub fn frame<H: Serialize>(head: &H, maps: &[&[f64]]) -> Vec<u8> {
 }
 
 /// The head and the `count` maps of `len` values each of an answer [`frame`] wrote (each map
-/// read `per_call` values at a time: see [`f64s`]); an answer of another shape is malformed.
+/// read `per_call` values per call, which V8 optimises sooner than one loop over a whole map);
+/// an answer of another shape is malformed.
 pub fn unframe<H: serde::de::DeserializeOwned>(
     bytes: &[u8],
     count: usize,
