@@ -63,14 +63,29 @@ pub fn working(ui: &mut egui::Ui) {
         .add(egui::Shape::line(points, egui::Stroke::new(3.0, colour)));
 }
 
-/// Theme switch (System follows the OS), with labels the default font can draw.
+/// Theme switch (System follows the OS), with labels the default font can draw; it reads
+/// "theme: System Light Dark" in a left-to-right layout and in a right-to-left one.
 pub(super) fn theme_ui(ui: &mut egui::Ui) {
     let mut pref = ui.ctx().options(|o| o.theme_preference);
     let before = pref;
-    ui.selectable_value(&mut pref, egui::ThemePreference::Dark, "Dark");
-    ui.selectable_value(&mut pref, egui::ThemePreference::Light, "Light");
-    ui.selectable_value(&mut pref, egui::ThemePreference::System, "System");
-    ui.label("theme:");
+    let rtl = ui.layout().main_dir() == egui::Direction::RightToLeft;
+    if !rtl {
+        ui.label("theme:");
+    }
+    let mut choices = [
+        (egui::ThemePreference::System, "System"),
+        (egui::ThemePreference::Light, "Light"),
+        (egui::ThemePreference::Dark, "Dark"),
+    ];
+    if rtl {
+        choices.reverse();
+    }
+    for (value, text) in choices {
+        ui.selectable_value(&mut pref, value, text);
+    }
+    if rtl {
+        ui.label("theme:");
+    }
     if pref != before {
         ui.ctx().set_theme(pref);
     }
@@ -373,8 +388,11 @@ impl Playground {
         fig
     }
 
+    /// The menu bar. Its buttons wrap onto a second row in a narrow window, and the title
+    /// and theme switch sit at the right end where the row has room for them (their width
+    /// of the last frame), else on a row of their own, never drawn over the buttons.
     pub(super) fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.menu_button("Presets", |ui| self.presets_ui(ui));
             self.open_ui(ui, platform);
             if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
@@ -388,10 +406,25 @@ impl Playground {
             if ui.button("Share link").clicked() {
                 self.share(platform);
             }
-            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                theme_ui(ui);
-                ui.label(egui::RichText::new("contraction-lab").strong());
-            });
+            let id = ui.scope_id().with("title and theme width");
+            let needed = ui.data(|d| d.get_temp::<f32>(id)).unwrap_or(0.0);
+            let width = if ui.available_width() >= needed {
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    theme_ui(ui);
+                    ui.label(egui::RichText::new("contraction-lab").strong());
+                    ui.min_rect().width()
+                })
+                .inner
+            } else {
+                ui.end_row();
+                ui.horizontal(|ui| {
+                    ui.label(egui::RichText::new("contraction-lab").strong());
+                    theme_ui(ui);
+                    ui.min_rect().width()
+                })
+                .inner
+            };
+            ui.data_mut(|d| d.insert_temp(id, width));
         });
     }
 

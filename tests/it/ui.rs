@@ -915,3 +915,47 @@ fn the_hover_readout_is_only_for_points_on_the_map() {
     assert_eq!(h.query_all_by_label_contains("-> S").count(), 0);
     h.get_by_label_contains("hover the map");
 }
+
+/// In a window as narrow as the browser test's speed page, the menu bar's buttons wrap and
+/// its title and theme switch are not drawn over them; in a wide one all are on one row.
+#[test]
+fn the_menu_bar_never_draws_its_title_over_its_buttons() {
+    for (width, one_row) in [(500.0, false), (700.0, false), (1400.0, true)] {
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(width, 430.0))
+            .build_ui_state(
+                |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+                Playground::default(),
+            );
+        h.run_steps(4);
+        let title = h.get_by_label("contraction-lab").rect();
+        let theme = h.get_by_label("Dark").rect();
+        assert!(
+            title.max.x <= width && theme.max.x <= width,
+            "{width}: off the window"
+        );
+        for button in [
+            "Presets",
+            "Open…",
+            "Save scenario",
+            "Save as…",
+            "Export",
+            "Share link",
+        ] {
+            let b = h.get_by_label(button).rect();
+            for (what, r) in [("title", title), ("theme", theme)] {
+                assert!(
+                    !b.intersects(r),
+                    "{width} px: the {what} {r:?} is drawn over {button} {b:?}"
+                );
+            }
+        }
+        if one_row {
+            let presets = h.get_by_label("Presets").rect();
+            assert!(
+                title.min.y < presets.max.y && theme.min.y < presets.max.y,
+                "{width} px: the title {title:?} and theme {theme:?} left the buttons' row"
+            );
+        }
+    }
+}
