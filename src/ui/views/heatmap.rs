@@ -335,7 +335,6 @@ impl HeatmapView {
         };
         let tex_id = tex.id();
         let hover_h = if figure { 0.0 } else { 22.0 };
-        let bar_w = 104.0;
         let avail = ui.available_size();
         let mut set = self.plot.bounds(&an, home, figure);
         if let Some(j) = self.jump.take() {
@@ -350,10 +349,7 @@ impl HeatmapView {
         }
         let mut drawn = None;
         ui.horizontal(|ui| {
-            let plot_size = egui::vec2(
-                (avail.x - bar_w - 8.0).max(100.0),
-                (avail.y - hover_h).max(100.0),
-            );
+            let plot_size = plot_size(avail, hover_h);
             let layers = Layers {
                 map: tex_id,
                 certificate: overlay,
@@ -365,7 +361,7 @@ impl HeatmapView {
                 self.scale,
                 sys.c_bar,
                 self.two_colour,
-                bar_w,
+                BAR_WIDTH,
                 plot_size.y,
             );
         });
@@ -399,12 +395,7 @@ impl HeatmapView {
         let home =
             PlotBounds::from_min_max([p.slice.x[0], p.slice.y[0]], [p.slice.x[1], p.slice.y[1]]);
         let bounds = self.plot.last().unwrap_or(home);
-        let bar_w = 104.0;
-        let avail = ui.available_size();
-        let plot_size = egui::vec2(
-            (avail.x - bar_w - 8.0).max(100.0),
-            (avail.y - 22.0).max(100.0),
-        );
+        let plot_size = plot_size(ui.available_size(), 22.0);
         let names = &sys.scenario.states;
         ui.horizontal(|ui| {
             Plot::new("heatmap")
@@ -415,22 +406,14 @@ impl HeatmapView {
                 .show_grid(false)
                 .show(ui, |pui| {
                     pui.set_plot_bounds(bounds);
-                    let centre = PlotPoint::new(
-                        0.5 * (p.slice.x[0] + p.slice.x[1]),
-                        0.5 * (p.slice.y[0] + p.slice.y[1]),
-                    );
-                    let size = egui::vec2(
-                        (p.slice.x[1] - p.slice.x[0]) as f32,
-                        (p.slice.y[1] - p.slice.y[0]) as f32,
-                    );
-                    pui.image(PlotImage::new(
+                    pui.image(window_image(
                         "μ map (GPU preview)",
                         p.texture,
-                        centre,
-                        size,
+                        p.slice.x,
+                        p.slice.y,
                     ));
                 });
-            colour_bar_ui(ui, self.scale, sys.c_bar, false, bar_w, plot_size.y);
+            colour_bar_ui(ui, self.scale, sys.c_bar, false, BAR_WIDTH, plot_size.y);
         });
     }
 
@@ -690,30 +673,20 @@ impl HeatmapView {
                 if let Some(b) = set {
                     pui.set_plot_bounds(b);
                 }
-                let centre = PlotPoint::new(
-                    0.5 * (slice.x[0] + slice.x[1]),
-                    0.5 * (slice.y[0] + slice.y[1]),
-                );
-                let size = egui::vec2(
-                    (slice.x[1] - slice.x[0]) as f32,
-                    (slice.y[1] - slice.y[0]) as f32,
-                );
-                pui.image(PlotImage::new("μ map", tex_id, centre, size));
+                pui.image(window_image("μ map", tex_id, slice.x, slice.y));
                 if let Some(w) = &worst {
-                    let ([x0, x1], [y0, y1]) = w.window;
-                    let c = PlotPoint::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
-                    let sz = egui::vec2((x1 - x0) as f32, (y1 - y0) as f32);
-                    pui.image(PlotImage::new(
+                    let (x, y) = w.window;
+                    pui.image(window_image(
                         "a hidden state breaks condition 1 or 2",
                         w.breaks,
-                        c,
-                        sz,
+                        x,
+                        y,
                     ));
-                    pui.image(PlotImage::new(
+                    pui.image(window_image(
                         "proved for every hidden state",
                         w.proved,
-                        c,
-                        sz,
+                        x,
+                        y,
                     ));
                 }
                 if let Some(rect) = overlay.as_ref().and_then(|o| o.largest.clone()).or(largest) {
@@ -725,9 +698,7 @@ impl HeatmapView {
                     );
                 }
                 if let Some(o) = &overlay {
-                    let c = PlotPoint::new(0.5 * (o.rx[0] + o.rx[1]), 0.5 * (o.ry[0] + o.ry[1]));
-                    let sz = egui::vec2((o.rx[1] - o.rx[0]) as f32, (o.ry[1] - o.ry[0]) as f32);
-                    pui.image(PlotImage::new("certificate boxes", o.texture, c, sz));
+                    pui.image(window_image("certificate boxes", o.texture, o.rx, o.ry));
                     for r in &o.outlines {
                         pui.line(
                             Line::new("certificate boxes", r.clone())
@@ -1002,6 +973,27 @@ pub fn boxes_image(
 
 /// A vertical colour bar for v = μ + c_bar ∈ [−s, s] (labelled in μ) with the −c_bar level
 /// (v = 0) marked; in two-colour mode, the two regions.
+/// The colour bar's width beside the plot (points).
+const BAR_WIDTH: f32 = 104.0;
+
+/// The plot's size in `avail`, beside the colour bar and above `below` points (the readout).
+fn plot_size(avail: egui::Vec2, below: f32) -> egui::Vec2 {
+    egui::vec2(
+        (avail.x - BAR_WIDTH - 8.0).max(100.0),
+        (avail.y - below).max(100.0),
+    )
+}
+
+/// `texture` drawn over the window `x` × `y` of the plot.
+fn window_image(name: &str, texture: egui::TextureId, x: [f64; 2], y: [f64; 2]) -> PlotImage {
+    PlotImage::new(
+        name,
+        texture,
+        PlotPoint::new(0.5 * (x[0] + x[1]), 0.5 * (y[0] + y[1])),
+        egui::vec2((x[1] - x[0]) as f32, (y[1] - y[0]) as f32),
+    )
+}
+
 fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f32, height: f32) {
     let (rect, _) = ui.allocate_exact_size(egui::vec2(width, height), egui::Sense::hover());
     let painter = ui.painter_at(rect);
