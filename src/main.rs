@@ -37,39 +37,72 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-#[cfg(not(target_arch = "wasm32"))]
-mod native {
+/// The heatmap's preview of an edit, drawn by the GPU on the window's own wgpu device and
+/// renderer: the desktop's adapter, or WebGL2 in the browser.
+mod gpu_preview {
     use std::sync::{Arc, Mutex};
 
     use contraction_lab::render::{GpuMap, MapStyle, ScreenMap};
-    use contraction_lab::ui::{GpuHeatmapRequest, Platform, SaveRequest};
-
-    /// Threads for background work, native file dialogs (XDG portal), files by path, and
-    /// the window's wgpu device for the heatmap's preview of an edit.
-    pub struct NativePlatform {
-        gpu: Option<Gpu>,
-    }
+    use contraction_lab::ui::GpuHeatmapRequest;
 
     /// eframe's device and renderer, and the map drawn with them.
-    struct Gpu {
+    pub struct GpuPreview {
         map: Mutex<ScreenMap>,
         renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
         name: String,
     }
 
+    impl GpuPreview {
+        /// On the window's wgpu state.
+        pub fn new(state: &egui_wgpu::RenderState) -> Self {
+            let info = state.adapter.get_info();
+            let map = GpuMap::on_device(state.device.clone(), state.queue.clone(), &info);
+            Self {
+                name: format!("{} ({:?})", info.name, info.backend),
+                map: Mutex::new(ScreenMap::new(map)),
+                renderer: Arc::clone(&state.renderer),
+            }
+        }
+
+        /// Draws the requested map into the kept texture (see `Platform::gpu_heatmap`).
+        pub fn draw(&self, r: &GpuHeatmapRequest<'_>) -> Option<Result<egui::TextureId, String>> {
+            let mut map = self.map.lock().ok()?;
+            let style = MapStyle {
+                closed: r.closed,
+                scale: r.scale,
+            };
+            let mut renderer = self.renderer.write();
+            Some(
+                map.draw(&mut renderer, r.system, r.slice, r.nx, r.ny, style)
+                    .map_err(|e| contraction_lab::cli::CliError::from(e).chain()),
+            )
+        }
+
+        /// The adapter and its backend, in words.
+        pub fn name(&self) -> String {
+            self.name.clone()
+        }
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+mod native {
+    use contraction_lab::ui::{GpuHeatmapRequest, Platform, SaveRequest};
+
+    use crate::gpu_preview::GpuPreview;
+
+    /// Threads for background work, native file dialogs (XDG portal), files by path, and
+    /// the window's wgpu device for the heatmap's preview of an edit.
+    pub struct NativePlatform {
+        gpu: Option<GpuPreview>,
+    }
+
     impl NativePlatform {
         /// With the window's wgpu state (None: no GPU preview).
         pub fn new(state: Option<&egui_wgpu::RenderState>) -> Self {
-            let gpu = state.map(|s| {
-                let info = s.adapter.get_info();
-                let map = GpuMap::on_device(s.device.clone(), s.queue.clone(), &info);
-                Gpu {
-                    name: format!("{} ({:?})", info.name, info.backend),
-                    map: Mutex::new(ScreenMap::new(map)),
-                    renderer: Arc::clone(&s.renderer),
-                }
-            });
-            Self { gpu }
+            Self {
+                gpu: state.map(GpuPreview::new),
+            }
         }
     }
 
@@ -159,21 +192,11 @@ mod native {
             &self,
             r: &GpuHeatmapRequest<'_>,
         ) -> Option<Result<egui::TextureId, String>> {
-            let gpu = self.gpu.as_ref()?;
-            let mut map = gpu.map.lock().ok()?;
-            let style = MapStyle {
-                closed: r.closed,
-                scale: r.scale,
-            };
-            let mut renderer = gpu.renderer.write();
-            Some(
-                map.draw(&mut renderer, r.system, r.slice, r.nx, r.ny, style)
-                    .map_err(|e| contraction_lab::cli::CliError::from(e).chain()),
-            )
+            self.gpu.as_ref()?.draw(r)
         }
 
         fn gpu_name(&self) -> Option<String> {
-            self.gpu.as_ref().map(|g| g.name.clone())
+            self.gpu.as_ref().map(GpuPreview::name)
         }
     }
 }
@@ -210,7 +233,7 @@ fn main() {
                     web_workers::wake_on_reply(cc.egui_ctx.clone());
                     Ok(Box::new(contraction_lab::ui::app::App::new(
                         cc,
-                        Box::new(web::WebPlatform),
+                        Box::new(web::WebPlatform::new(cc.wgpu_render_state.as_ref())),
                         initial,
                     )))
                 }),
@@ -229,13 +252,28 @@ fn main() {
 #[cfg(target_arch = "wasm32")]
 mod web {
     use contraction_lab::core::model::scenario::Scenario;
-    use contraction_lab::ui::{Platform, SaveRequest, decode_scenario, encode_scenario};
+    use contraction_lab::ui::{
+        GpuHeatmapRequest, Platform, SaveRequest, decode_scenario, encode_scenario,
+    };
     use eframe::wasm_bindgen::JsCast as _;
+
+    use crate::gpu_preview::GpuPreview;
 
     /// No threads: the analysis goes to the web workers ([`crate::web_workers`]) once they
     /// have started, other jobs advance a slice per frame. Links in the URL hash, files as
-    /// downloads.
-    pub struct WebPlatform;
+    /// downloads; the heatmap's preview of an edit on the page's WebGL2 (or WebGPU) device.
+    pub struct WebPlatform {
+        gpu: Option<GpuPreview>,
+    }
+
+    impl WebPlatform {
+        /// With the canvas's wgpu state (None: no GPU preview).
+        pub fn new(state: Option<&egui_wgpu::RenderState>) -> Self {
+            Self {
+                gpu: state.map(GpuPreview::new),
+            }
+        }
+    }
 
     /// A panic anywhere shows its message over the canvas with a reload button (and in the
     /// console, and as `data-panic` on `<body>`), instead of a frozen page.
@@ -330,6 +368,17 @@ mod web {
     }
 
     impl Platform for WebPlatform {
+        fn gpu_heatmap(
+            &self,
+            r: &GpuHeatmapRequest<'_>,
+        ) -> Option<Result<egui::TextureId, String>> {
+            self.gpu.as_ref()?.draw(r)
+        }
+
+        fn gpu_name(&self) -> Option<String> {
+            self.gpu.as_ref().map(GpuPreview::name)
+        }
+
         fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
             false
         }

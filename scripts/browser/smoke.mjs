@@ -139,6 +139,35 @@ async function waitFor(page, key, ok, from, what, timeout = 60000) {
   fail(`${what}: data-${key} never settled (${JSON.stringify(await page.evaluate(() => ({ ...document.body.dataset })))})`);
 }
 
+// Two screenshots of the same size compared pixel by pixel in the page: the fraction whose
+// largest channel difference exceeds 8 levels, the largest difference, and the first's
+// luminance spread.
+async function pixelDiff(page, pngA, pngB) {
+  return await page.evaluate(async ([a64, b64]) => {
+    const pixels = async (b64) => {
+      const img = new Image();
+      img.src = "data:image/png;base64," + b64;
+      await img.decode();
+      const c = document.createElement("canvas");
+      c.width = img.width; c.height = img.height;
+      const ctx = c.getContext("2d");
+      ctx.drawImage(img, 0, 0);
+      return ctx.getImageData(0, 0, c.width, c.height).data;
+    };
+    const [a, b] = [await pixels(a64), await pixels(b64)];
+    let differ = 0, largest = 0, sum = 0, sum2 = 0;
+    for (let i = 0; i < a.length; i += 4) {
+      const m = Math.max(Math.abs(a[i] - b[i]), Math.abs(a[i + 1] - b[i + 1]), Math.abs(a[i + 2] - b[i + 2]));
+      largest = Math.max(largest, m);
+      if (m > 8) differ++;
+      const l = 0.299 * a[i] + 0.587 * a[i + 1] + 0.114 * a[i + 2];
+      sum += l; sum2 += l * l;
+    }
+    const n = a.length / 4, mean = sum / n;
+    return { pixels: n, fraction: differ / n, largest, sd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
+  }, [pngA.toString("base64"), pngB.toString("base64")]);
+}
+
 function differingFraction(a, b) {
   let diff = 0;
   for (let i = 0; i + 3 < Math.min(a.length, b.length); i += 4) {
@@ -376,6 +405,48 @@ try {
   const c = await stats(page2, shotC);
   if (c.sd < 10) fail("the shared-link view looks blank");
   console.log(`shared link: title "${await page2.title()}", luminance sd ${c.sd.toFixed(1)}`);
+
+  // The μ map on the page's GPU (WebGL2 here: SwiftShader): the mu slider held by the
+  // pointer is previewed by the generated shader and adopted on release. The preview and
+  // the CPU map that follows (the same mu and colour scale, Σ and C_d hidden) must be the
+  // same picture, and
+  // no frame of the drag may stall.
+  {
+    const truth2 = () => page2.evaluate(() => ({ ...document.body.dataset }));
+    await page2.waitForFunction(() => (document.body.dataset.analysis ?? "").startsWith("2 states, Van der Pol"), null, { timeout: 60000 });
+    // Σ and C_d off, the colour scale locked (a new μ range would rescale the CPU map).
+    for (const [x, y] of [[447, 93], [481, 93], [622, 93]]) await page2.mouse.click(x, y);
+    await sleep(1500);
+    const before = await truth2();
+    // The mu slider's handle in the left panel at 1400×860 (browser-shared-link.png).
+    const [hx, hy] = [85, 478];
+    await resetFrames(page2);
+    await page2.mouse.move(hx, hy);
+    await page2.mouse.down();
+    for (let i = 1; i <= 5; i++) { await page2.mouse.move(hx + 4 * i, hy); await sleep(60); }
+    const previewed = await waitFor(page2, "heatmap-preview", (v) => v.startsWith("2 states, Van der Pol oscillator, on "), 0, "the GPU preview of the held slider", 20000);
+    await sleep(1000); // past the typing pause: held, so not adopted
+    const held = await truth2();
+    if (held.systemGeneration !== before.systemGeneration) fail(`the held slider's edit was adopted (generation ${before.systemGeneration} → ${held.systemGeneration})`);
+    const clip = { x: 560, y: 150, width: 300, height: 440 };
+    const shotP = await page2.screenshot({ clip });
+    const still = await truth2();
+    if (still.heatmapPreview !== held.heatmapPreview || still.systemGeneration !== held.systemGeneration) fail("the preview went away during its screenshot");
+    await page2.mouse.up();
+    await waitFor(page2, "analysis", (v) => v.startsWith("2 states, Van der Pol"), previewed, "the released slider's analysis");
+    await page2.waitForFunction((g) => document.body.dataset.systemGeneration !== g && document.body.dataset.heatmapPreview === "none", held.systemGeneration, { timeout: 30000 })
+      .catch(() => fail("the released slider's edit was not adopted"));
+    await sleep(1500);
+    const shotM = await page2.screenshot({ clip });
+    writeFileSync(join(out, "browser-gpu-preview.png"), shotP);
+    writeFileSync(join(out, "browser-gpu-preview-cpu-map.png"), shotM);
+    const d = await pixelDiff(page2, shotP, shotM);
+    figures["GPU preview against the CPU map: pixels differing by > 8 levels (%)"] = Number((100 * d.fraction).toFixed(2));
+    console.log(`GPU preview (${held.heatmapPreview}): ${(100 * d.fraction).toFixed(2)}% of ${d.pixels} pixels differ from the CPU map by more than 8 levels (largest difference ${d.largest}); luminance sd ${d.sd.toFixed(1)}`);
+    if (d.sd < 10) fail("the GPU preview looks blank");
+    if (d.fraction > 0.02) fail(`the GPU preview is not the CPU map: ${(100 * d.fraction).toFixed(1)}% of its pixels differ`);
+    frameCheck("dragging the mu slider, previewed on the GPU", await perf(page2));
+  }
 
   // The design assistant runs in wasm: synthesize u+ for Example 1 from u+ = 0 (Alt+S),
   // which certifies the result; then certify the weak gain u+ = -5*x2 (Alt+C), which has

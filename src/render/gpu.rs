@@ -43,14 +43,37 @@ pub(super) fn open_device(
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = request_adapter(&instance)?;
-    let info = adapter.get_info();
+    let limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
+    device_on(&adapter, label, limits)
+}
+
+/// A device on an OpenGL (ES) adapter held to WebGL2's limits: what the browser's wgpu gets
+/// where there is no WebGPU, for checking natively what runs there.
+pub(super) fn open_webgl2_like_device(
+    label: &str,
+) -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), RenderError> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: wgpu::Backends::GL,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    });
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
+        .map_err(RenderError::NoAdapter)?;
+    let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());
+    device_on(&adapter, label, limits)
+}
+
+fn device_on(
+    adapter: &wgpu::Adapter,
+    label: &str,
+    limits: wgpu::Limits,
+) -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), RenderError> {
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some(label),
-        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+        required_limits: limits,
         ..Default::default()
     }))
     .map_err(RenderError::Device)?;
-    Ok((device, queue, info))
+    Ok((device, queue, adapter.get_info()))
 }
 
 impl Headless {
@@ -170,13 +193,21 @@ pub(super) struct Readback {
     buffer: wgpu::Buffer,
     /// Bytes per padded row.
     padded: u32,
+    /// Bytes per texel.
+    texel: u32,
     w: u32,
     h: u32,
 }
 
 impl Readback {
+    /// For a w×h texture of 4-byte texels (RGBA8).
     pub(super) fn new(device: &wgpu::Device, w: u32, h: u32) -> Self {
-        let padded = (w * 4).div_ceil(256) * 256;
+        Self::with_texel(device, w, h, 4)
+    }
+
+    /// For a w×h texture of `texel`-byte texels.
+    pub(super) fn with_texel(device: &wgpu::Device, w: u32, h: u32, texel: u32) -> Self {
+        let padded = (w * texel).div_ceil(256) * 256;
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: (padded * h) as u64,
@@ -186,6 +217,7 @@ impl Readback {
         Self {
             buffer,
             padded,
+            texel,
             w,
             h,
         }
@@ -215,7 +247,7 @@ impl Readback {
     /// Waits for the submitted copy and returns the pixels without the row padding.
     pub(super) fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
         let data = read_buffer(device, &self.buffer)?;
-        let row_bytes = (self.w * 4) as usize;
+        let row_bytes = (self.w * self.texel) as usize;
         let mut rgba = Vec::with_capacity(row_bytes * self.h as usize);
         for row in data.chunks(self.padded as usize).take(self.h as usize) {
             rgba.extend_from_slice(&row[..row_bytes]);

@@ -1,18 +1,19 @@
-//! The μ heatmap on the GPU: the shader `analysis::wgsl` generates for a system, run as one
-//! compute dispatch over the grid, its maps (open, plus, minus, H) and its coloured image
-//! read back. The pipeline is kept while the shader's text is the same (a new system, norm
-//! or pair of axes compiles a new one; a new window, base state, parameter value or colour
-//! scale does not). [`GpuMap`] reads the result back (the CLI, the tests); [`ScreenMap`]
-//! leaves the image on the GPU for the app's egui renderer to draw.
+//! The μ heatmap on the GPU: the fragment shader `analysis::wgsl` generates for a system,
+//! drawn as one triangle over a target of the grid's size, its coloured image and (read
+//! back) its maps (open, plus, minus, H). The pipeline is kept while the shader's text is
+//! the same (a new system, norm or pair of axes compiles a new one; a new window, base
+//! state, parameter value or colour scale does not). [`GpuMap`] reads the result back (the
+//! CLI, the tests); [`ScreenMap`] leaves the image on the GPU for the app's egui renderer
+//! to draw. It needs nothing beyond WebGL2: one uniform buffer and colour targets.
 
 use wgpu::util::DeviceExt;
 
 use crate::core::analysis::Slice;
-use crate::core::analysis::wgsl::{MapUniforms, WORKGROUP, map_inputs, map_shader};
+use crate::core::analysis::wgsl::{MapUniforms, Outputs, map_shader, map_uniforms};
 use crate::core::model::system::System;
 
 use super::RenderError;
-use super::gpu::{Readback, open_device, read_buffer};
+use super::gpu::{Readback, open_device, open_webgl2_like_device};
 
 /// How the image is coloured.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,7 +49,7 @@ pub struct GpuMap {
     device: wgpu::Device,
     queue: wgpu::Queue,
     /// The shader text the pipeline was built from, and the pipeline.
-    pipeline: Option<(String, wgpu::ComputePipeline)>,
+    pipeline: Option<(String, wgpu::RenderPipeline)>,
     /// Pipelines built so far.
     built: usize,
     /// Adapter name.
@@ -61,14 +62,14 @@ impl GpuMap {
     /// Any adapter (software ones included), as the headless renderer's.
     pub fn new() -> Result<Self, RenderError> {
         let (device, queue, info) = open_device("contraction-lab μ map")?;
-        Ok(Self {
-            device,
-            queue,
-            pipeline: None,
-            built: 0,
-            adapter_name: info.name,
-            backend: format!("{:?}", info.backend),
-        })
+        Ok(Self::on_device(device, queue, &info))
+    }
+
+    /// An OpenGL (ES) adapter held to WebGL2's limits, to check natively the path the
+    /// browser takes (Mesa's llvmpipe through EGL in CI).
+    pub fn webgl2_like() -> Result<Self, RenderError> {
+        let (device, queue, info) = open_webgl2_like_device("contraction-lab μ map (GL)")?;
+        Ok(Self::on_device(device, queue, &info))
     }
 
     /// How many pipelines were built (a new one per new shader text).
@@ -101,55 +102,61 @@ impl GpuMap {
         ny: usize,
         style: MapStyle,
     ) -> Result<GpuMaps, RenderError> {
-        let image = self.image(nx, ny)?;
+        let image = self.target(nx, ny, COLOUR)?;
+        let maps = self.target(nx, ny, MAPS)?;
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("μ map"),
             });
-        let maps = self.encode(sys, slice, style, &image, &mut encoder)?;
-        let size = nx * ny;
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("μ maps readback"),
-            size: maps.size(),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        encoder.copy_buffer_to_buffer(&maps, 0, &staging, 0, maps.size());
-        let readback = Readback::new(&self.device, nx as u32, ny as u32);
-        readback.copy_from(&mut encoder, &image);
+        self.encode(sys, slice, style, &image, Some(&maps), &mut encoder)?;
+        let (w, h) = (nx as u32, ny as u32);
+        let colours = Readback::new(&self.device, w, h);
+        colours.copy_from(&mut encoder, &image);
+        let values = Readback::with_texel(&self.device, w, h, 16);
+        values.copy_from(&mut encoder, &maps);
         self.queue.submit(std::iter::once(encoder.finish()));
-        let rgba = readback.read(&self.device)?;
-        let values = read_f32(&self.device, &staging)?;
-        let part = |k: usize| values[k * size..(k + 1) * size].to_vec();
+        let rgba = colours.read(&self.device)?;
+        let bits = values.read(&self.device)?;
+        // The maps' texels are (open, plus, minus, H) a pixel, rows from the window's top;
+        // GpuMaps has one map after another, rows from its bottom.
+        let mut parts: [Vec<f32>; 4] = std::array::from_fn(|_| Vec::with_capacity(nx * ny));
+        for iy in 0..ny {
+            let row = &bits[(ny - 1 - iy) * nx * 16..(ny - iy) * nx * 16];
+            for texel in row.chunks_exact(16) {
+                for (k, part) in parts.iter_mut().enumerate() {
+                    let b = &texel[4 * k..4 * k + 4];
+                    part.push(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                }
+            }
+        }
+        let [open, plus, minus, h] = parts;
         Ok(GpuMaps {
             nx,
             ny,
-            open: part(0),
-            plus: part(1),
-            minus: part(2),
-            h: part(3),
+            open,
+            plus,
+            minus,
+            h,
             rgba,
         })
     }
 
-    /// An nx×ny image the shader can write (`Rgba8Unorm`) and egui can sample as sRGB (the
-    /// bytes are sRGB-encoded, as egui's own textures).
-    fn image(&self, nx: usize, ny: usize) -> Result<wgpu::Texture, RenderError> {
-        let limits = self.device.limits();
-        let max = limits.max_texture_dimension_2d;
+    /// An nx×ny target of `format` that can be drawn into, copied out and (the colour)
+    /// sampled by egui.
+    fn target(
+        &self,
+        nx: usize,
+        ny: usize,
+        format: wgpu::TextureFormat,
+    ) -> Result<wgpu::Texture, RenderError> {
+        let max = self.device.limits().max_texture_dimension_2d;
         let (w, h) = (nx as u32, ny as u32);
-        let map_bytes = (4 * nx * ny * 4) as u64;
-        if nx == 0
-            || ny == 0
-            || w > max
-            || h > max
-            || map_bytes > limits.max_storage_buffer_binding_size
-        {
+        if nx == 0 || ny == 0 || w > max || h > max {
             return Err(RenderError::TooLarge { w, h, max });
         }
         Ok(self.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("μ map image"),
+            label: Some("μ map target"),
             size: wgpu::Extent3d {
                 width: w,
                 height: h,
@@ -158,28 +165,39 @@ impl GpuMap {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::STORAGE_BINDING
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[wgpu::TextureFormat::Rgba8UnormSrgb],
+            view_formats: &[],
         }))
     }
 
-    /// Records the dispatch that fills `image` (its size is the grid's) and returns the
-    /// buffer of the maps it writes.
+    /// Records the draw that fills `image` (its size is the grid's) and, if given, `maps`.
     fn encode(
         &mut self,
         sys: &System,
         slice: &Slice,
         style: MapStyle,
         image: &wgpu::Texture,
+        maps: Option<&wgpu::Texture>,
         encoder: &mut wgpu::CommandEncoder,
-    ) -> Result<wgpu::Buffer, RenderError> {
+    ) -> Result<(), RenderError> {
         let (w, h) = (image.width(), image.height());
-        let (nx, ny) = (w as usize, h as usize);
-        let shader = map_shader(sys, slice).map_err(RenderError::NoGpuMap)?;
-        let pipeline = self.pipeline(&shader.source)?;
+        let outputs = if maps.is_some() {
+            Outputs::Maps
+        } else {
+            Outputs::Colour
+        };
+        let shader = map_shader(sys, slice, outputs).map_err(RenderError::NoGpuMap)?;
+        let max = self.device.limits().max_uniform_buffer_binding_size;
+        if shader.uniform_bytes() as u64 > max {
+            return Err(RenderError::TooManyValues {
+                bytes: shader.uniform_bytes(),
+                max,
+            });
+        }
+        let pipeline = self.pipeline(&shader.source, outputs)?;
         let uniforms = MapUniforms {
             nx: w,
             ny: h,
@@ -190,49 +208,53 @@ impl GpuMap {
         let device = &self.device;
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("μ map uniforms"),
-            contents: &uniforms.to_bytes(),
+            contents: &map_uniforms(&shader, uniforms, slice),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let inputs: Vec<u8> = map_inputs(&shader, slice, nx, ny)
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        let inputs = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("μ map inputs"),
-            contents: &inputs,
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let maps = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("μ maps"),
-            size: (4 * nx * ny * 4) as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let view = image.create_view(&wgpu::TextureViewDescriptor::default());
         let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("μ map"),
             layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                entry(0, uniform.as_entire_binding()),
-                entry(1, inputs.as_entire_binding()),
-                entry(2, maps.as_entire_binding()),
-                entry(3, wgpu::BindingResource::TextureView(&view)),
-            ],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            }],
         });
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        let views: Vec<wgpu::TextureView> = std::iter::once(image)
+            .chain(maps)
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()))
+            .collect();
+        let attachments: Vec<_> = views
+            .iter()
+            .map(|view| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })
+            })
+            .collect();
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("μ map"),
-            timestamp_writes: None,
+            color_attachments: &attachments,
+            ..Default::default()
         });
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP), 1);
-        drop(pass);
-        Ok(maps)
+        pass.draw(0..3, 0..1);
+        Ok(())
     }
 
     /// The pipeline for `source`: the kept one if the text is the same, else a new one (its
     /// validation errors returned, not raised).
-    fn pipeline(&mut self, source: &str) -> Result<wgpu::ComputePipeline, RenderError> {
+    fn pipeline(
+        &mut self,
+        source: &str,
+        outputs: Outputs,
+    ) -> Result<wgpu::RenderPipeline, RenderError> {
         if let Some((text, p)) = &self.pipeline
             && text == source
         {
@@ -245,14 +267,38 @@ impl GpuMap {
                 label: Some("μ map"),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
+        let target = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        };
+        let targets = match outputs {
+            Outputs::Colour => vec![target(COLOUR)],
+            Outputs::Maps => vec![target(COLOUR), target(MAPS)],
+        };
         let pipeline = self
             .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("μ map"),
                 layout: None,
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &targets,
+                }),
+                multiview_mask: None,
                 cache: None,
             });
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -264,18 +310,13 @@ impl GpuMap {
     }
 }
 
-fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
-    wgpu::BindGroupEntry { binding, resource }
-}
+/// The colour target: the sRGB bytes in a plain 8-bit format, as egui's own textures (egui's
+/// shader decodes them; an `-srgb` format would decode them twice and darken the map).
+const COLOUR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
-/// The f32 values in the (MAP_READ) buffer, once the submitted copy into it is done.
-fn read_f32(device: &wgpu::Device, staging: &wgpu::Buffer) -> Result<Vec<f32>, RenderError> {
-    let bytes = read_buffer(device, staging)?;
-    Ok(bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
-}
+/// The maps' target: the f32 bits of (open, plus, minus, H), a format WebGL2 can draw into
+/// without extensions.
+const MAPS: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
 
 /// The heatmap drawn by the GPU into a texture the app's egui renderer samples directly (no
 /// readback): the desktop's preview of an edit while a slider is dragged.
@@ -304,8 +345,8 @@ impl ScreenMap {
     ) -> Result<egui::TextureId, RenderError> {
         let same = |t: &wgpu::Texture| t.width() as usize == nx && t.height() as usize == ny;
         if !self.target.as_ref().is_some_and(|(t, _)| same(t)) {
-            let image = self.map.image(nx, ny)?;
-            let view = srgb_view(&image);
+            let image = self.map.target(nx, ny, COLOUR)?;
+            let view = image.create_view(&wgpu::TextureViewDescriptor::default());
             let id = match self.target.take() {
                 Some((_, id)) => {
                     renderer.update_egui_texture_from_wgpu_texture(
@@ -333,16 +374,9 @@ impl ScreenMap {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("μ map on screen"),
             });
-        self.map.encode(sys, slice, style, image, &mut encoder)?;
+        self.map
+            .encode(sys, slice, style, image, None, &mut encoder)?;
         self.map.queue.submit(std::iter::once(encoder.finish()));
         Ok(*id)
     }
-}
-
-/// The image viewed as sRGB for sampling.
-fn srgb_view(image: &wgpu::Texture) -> wgpu::TextureView {
-    image.create_view(&wgpu::TextureViewDescriptor {
-        format: Some(wgpu::TextureFormat::Rgba8UnormSrgb),
-        ..Default::default()
-    })
 }

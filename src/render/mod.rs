@@ -6,7 +6,7 @@
 //! - this file: the vocabulary ([`View`], [`Format`], [`RenderOptions`], [`parse_views`],
 //!   [`RenderError`]);
 //! - [`gpu`]: the offscreen device, [`Headless`]: a figure uploaded, drawn, read back;
-//! - [`gpu_map`]: the μ heatmap computed and coloured by a generated compute shader
+//! - [`gpu_map`]: the μ heatmap computed and coloured by a generated fragment shader
 //!   ([`GpuMap`]);
 //! - [`figures`]: a scenario's figure set ([`render_scenario`], [`render_with`]);
 //! - [`csv`]: the data behind each view ([`view_data_csv`]);
@@ -177,6 +177,15 @@ pub enum RenderError {
         h: u32,
         /// The adapter's largest texture side.
         max: u32,
+    },
+    /// The shader's uniforms (its constants and the base state) exceed the adapter's
+    /// uniform buffer.
+    #[error("the μ map's {bytes} bytes of uniforms exceed this adapter's limit of {max}")]
+    TooManyValues {
+        /// Bytes needed.
+        bytes: usize,
+        /// The adapter's largest uniform buffer binding.
+        max: u64,
     },
     /// Waiting for the GPU failed.
     #[error("waiting for the GPU")]

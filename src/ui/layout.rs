@@ -209,19 +209,23 @@ impl Playground {
     }
 
     /// An edit is adopted after a pause in typing (or on Enter), so that half-typed input
-    /// never becomes the system.
+    /// never becomes the system. While the GPU previews it and the pointer is held (a
+    /// slider being dragged), it waits for the release: the preview follows the drag, and
+    /// the analysis of every value the slider rests on would be work thrown away.
     fn adopt_edit_after_pause(&mut self, ui: &egui::Ui, now: f64) {
         if let Some(since) = self.model.edit_since {
             let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-            if enter || now - since >= EDIT_PAUSE_SECS {
+            let held = self.model.preview.is_some() && ui.input(|i| i.pointer.any_down());
+            if enter || (now - since >= EDIT_PAUSE_SECS && !held) {
                 self.model.edit_since = None;
                 self.rebuild();
-            } else {
+            } else if !held {
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_secs_f64(
-                        EDIT_PAUSE_SECS - (now - since),
+                        (EDIT_PAUSE_SECS - (now - since)).max(0.0),
                     ));
             }
+            // Held: the release is an event, so it brings the frame that adopts the edit.
         }
     }
 

@@ -18,6 +18,11 @@ fn gpu() -> GpuMap {
     GpuMap::new().expect("an adapter (lavapipe in CI)")
 }
 
+/// The browser's path where it has no WebGPU: OpenGL ES held to WebGL2's limits.
+fn webgl2_like() -> GpuMap {
+    GpuMap::webgl2_like().expect("an OpenGL ES adapter (Mesa's llvmpipe through EGL in CI)")
+}
+
 /// What a comparison found.
 #[derive(Debug, Default)]
 struct Agreement {
@@ -152,7 +157,18 @@ fn scenario_slice(sys: &System) -> Slice {
 
 #[test]
 fn the_gpu_map_of_every_shipped_scenario_is_the_cpu_map_in_f32() {
-    let mut gpu = gpu();
+    assert_every_scenario(&mut gpu());
+}
+
+#[test]
+fn on_opengl_es_with_webgl2_limits_the_gpu_map_of_every_shipped_scenario_is_the_cpu_map() {
+    let mut gpu = webgl2_like();
+    assert_eq!(gpu.backend, "Gl", "{}", gpu.adapter_name);
+    assert_every_scenario(&mut gpu);
+}
+
+/// Every shipped scenario's maps, open and closed loop, against the CPU's; their colours.
+fn assert_every_scenario(gpu: &mut GpuMap) {
     let mut paths: Vec<_> = std::fs::read_dir("assets/scenarios")
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -164,7 +180,7 @@ fn the_gpu_map_of_every_shipped_scenario_is_the_cpu_map_in_f32() {
         let sc = Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let sys = System::new(&sc).unwrap();
         let slice = scenario_slice(&sys);
-        // Not square, and not multiples of the workgroup: a transposed or clipped grid shows.
+        // Not square, and odd: a transposed or clipped grid shows.
         let (nx, ny) = (77, 53);
         for closed in [false, true] {
             let style = MapStyle { closed, scale: 1.5 };
@@ -313,11 +329,13 @@ proptest! {
         (slice.ax, slice.ay) = (axes.0 % sys.n, axes.1 % sys.n);
         slice.x = sc.range(slice.ax);
         slice.y = sc.range(slice.ay);
-        let mut gpu = gpu();
-        let maps = gpu.map(&sys, &slice, nx, ny, MapStyle { closed: true, scale: 1.0 }).expect(&text);
-        let a = agreement(&sys, &slice, &maps);
-        prop_assert!(a.outside.is_empty(), "{text}\n{} of {} outside, e.g. {:?}", a.outside.len(), a.compared, &a.outside[..a.outside.len().min(4)]);
-        prop_assert!(a.compared > 0, "{text}: nothing compared");
+        for mut gpu in [gpu(), webgl2_like()] {
+            let maps = gpu.map(&sys, &slice, nx, ny, MapStyle { closed: true, scale: 1.0 }).expect(&text);
+            let a = agreement(&sys, &slice, &maps);
+            let on = &gpu.backend;
+            prop_assert!(a.outside.is_empty(), "{on}: {text}\n{} of {} outside, e.g. {:?}", a.outside.len(), a.compared, &a.outside[..a.outside.len().min(4)]);
+            prop_assert!(a.compared > 0, "{on}: {text}: nothing compared");
+        }
     }
 }
 
@@ -367,10 +385,12 @@ impl contraction_lab::ui::Platform for GpuPlatform {
     }
 }
 
-#[test]
-fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_adopted() {
+/// Van der Pol in a playground drawn by a [`GpuPlatform`], 50 ms a frame.
+fn van_der_pol_on_the_gpu() -> (
+    std::rc::Rc<GpuPlatform>,
+    egui_kittest::Harness<'static, contraction_lab::ui::Playground>,
+) {
     use contraction_lab::ui::Playground;
-    use egui_kittest::kittest::Queryable;
     let platform = std::rc::Rc::new(GpuPlatform {
         map: std::cell::RefCell::new(gpu()),
         ctx: Default::default(),
@@ -391,6 +411,47 @@ fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_
             Playground::with_scenario(&sc),
         );
     h.run_steps(4);
+    (platform, h)
+}
+
+#[test]
+fn a_slider_held_by_the_pointer_is_previewed_and_adopted_on_release() {
+    use egui_kittest::kittest::Queryable;
+    let (platform, mut h) = van_der_pol_on_the_gpu();
+    let mu_of = |s: &System| s.scenario.params["mu"];
+    let adopted = mu_of(h.state().model.system.as_ref().unwrap());
+    let rect = h
+        .get_by_role_and_label(egui::accesskit::Role::Slider, "mu")
+        .rect();
+    let from = rect.center();
+    h.hover_at(from);
+    h.step();
+    h.drag_at(from);
+    h.step();
+    h.hover_at(from + egui::vec2(0.2 * rect.width(), 0.0));
+    h.step();
+    // Held ten times the pause: the preview stays, nothing is adopted.
+    let frames = (10.0 * contraction_lab::ui::EDIT_PAUSE_SECS / 0.05) as usize;
+    h.run_steps(frames);
+    let pg = h.state();
+    let preview = pg.model.preview.as_ref().expect("a preview while held");
+    let dragged = mu_of(&preview.system);
+    assert!(dragged > adopted, "the drag moved mu ({dragged})");
+    assert_eq!(mu_of(pg.model.system.as_ref().unwrap()), adopted);
+    assert_eq!(platform.drawn.borrow().len(), 1, "one map for one change");
+    // Released: adopted at once (the pause has passed), the analysis is the dragged value's.
+    h.drop_at(from + egui::vec2(0.2 * rect.width(), 0.0));
+    h.run_steps(12);
+    let pg = h.state();
+    assert!(pg.model.preview.is_none());
+    assert_eq!(mu_of(pg.model.system.as_ref().unwrap()), dragged);
+    assert_eq!(mu_of(&pg.model.analysis.as_ref().unwrap().system), dragged);
+}
+
+#[test]
+fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_adopted() {
+    use egui_kittest::kittest::Queryable;
+    let (platform, mut h) = van_der_pol_on_the_gpu();
     let k_of = |s: &System| s.scenario.params["k"];
     let adopted = k_of(h.state().model.system.as_ref().unwrap());
     assert_eq!(adopted, 4.0);

@@ -6,7 +6,8 @@
 //! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
 //! - [`sampling`] — the report at one point and region-sorted samples of C_d;
 //! - [`projection`] — for n > 2, the worst μ over the hidden states at each point of a plane;
-//! - [`wgsl`] — the same maps as a generated compute shader (f32, for the GPU heatmap).
+//! - [`wgsl`] — the same maps as a generated fragment shader (f32, for the GPU heatmap; WebGL2
+//!   runs it too).
 //!
 //! Imports [`crate::core::expr`] and [`crate::core::model`] only; never `design`, `verify`
 //! or `sim` (checked by the layering test).

@@ -1,23 +1,30 @@
-//! The heatmap as a compute shader, generated for one system and one slice's axes: at each
-//! point of an nx×ny grid, μ of ∂f/∂x, ∂F⁺/∂x and ∂F⁻/∂x (the system's own symbolic
+//! The heatmap as a fragment shader, generated for one system and one slice's axes: at each
+//! pixel of an nx×ny target, μ of ∂f/∂x, ∂F⁺/∂x and ∂F⁻/∂x (the system's own symbolic
 //! Jacobians, through [`crate::core::expr::wgsl`]), H, and the colour of the shown value
 //! μ + c̄ (the open or the closed loop) in the heatmap's diverging map. The host
-//! (`render::gpu_map`) runs it; the CPU map ([`super::mu_map`]) stays the reference.
+//! (`render::gpu_map`) draws it; the CPU map ([`super::mu_map`]) stays the reference.
+//!
+//! A fragment shader with one uniform buffer, not a compute shader with storage buffers, so
+//! that the same text runs on every backend wgpu has, WebGL2 included (which has neither
+//! compute shaders nor storage buffers nor storage textures).
 //!
 //! Everything is f32. μ1 and μ∞ are the column and row sums for any n; μ2 has its closed
 //! forms for n ≤ 3 (the 3×3 one trigonometric) and cyclic Jacobi rotations of the symmetric
 //! part beyond (at most [`JACOBI_SWEEPS`] sweeps, each quadratically convergent); a weight W enters
 //! as W A W⁻¹ with W's entries as constants. Against the f64 map, a point's μ agrees within
 //! [`GPU_TOLERANCE`] × (1 + the largest absolute row sum of the weighted Jacobians there):
-//! f32 rounding, WGSL's accuracy for its built-ins (sin and cos to 2⁻¹¹ absolute on
-//! [−π, π]) and acos near a double eigenvalue (√ε_f32 ≈ 3.5·10⁻⁴) all fit inside it. Points
-//! where the f64 value is not finite may differ (WGSL lets implementations assume no NaN).
+//! f32 rounding (of the grid's coordinates too: x0 + i·dx in f32), WGSL's accuracy for its
+//! built-ins (sin and cos to 2⁻¹¹ absolute on [−π, π]) and acos near a double eigenvalue
+//! (√ε_f32 ≈ 3.5·10⁻⁴) all fit inside it. Points where the f64 value is not finite may
+//! differ (WGSL lets implementations assume no NaN).
 //!
-//! Bindings (group 0): 0, the [`MapUniforms`]; 1, the f32 inputs `[the expressions'
-//! constants | base (n) | xs (nx) | ys (ny)]` ([`map_inputs`]; the constants are inputs, not
-//! text, so a parameter's new value needs no new pipeline); 2, the output maps `[open | plus | minus | H]`, each nx·ny,
-//! row-major with y outer, as [`super::Grid`]; 3, an `rgba8unorm` storage texture, its
-//! first row the top of the window (the largest y), as the heatmap's image.
+//! Binding (group 0, 0): the uniform buffer [`map_uniforms`] writes: the grid's size, c̄, the
+//! colour scale, the loop shown, the grid's `x0, dx, y0, dy`, then the f32 values `[the
+//! expressions' constants | base (n)]`, four to a `vec4` (the constants are values, not
+//! text, so a parameter's new value needs no new pipeline). Targets: 0, the colour
+//! (`rgba8unorm` holding the sRGB bytes, as egui's textures), its first row the top of the
+//! window (the largest y); 1, with [`Outputs::Maps`],
+//! the f32 bits of `(open, plus, minus, H)` in an `rgba32uint` target.
 
 use std::fmt::Write;
 
@@ -26,8 +33,8 @@ use crate::core::expr::wgsl::{self, HELPERS};
 use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Loop, System};
 
-/// Side of the shader's square workgroup.
-pub const WORKGROUP: u32 = 8;
+/// Bytes of the uniform buffer before its values (see [`map_uniforms`]).
+pub const UNIFORM_HEAD_BYTES: usize = 48;
 
 /// The documented agreement of the GPU map with the f64 one, relative to 1 + the largest
 /// absolute row sum of the (weighted) Jacobians at the point.
@@ -57,18 +64,41 @@ pub enum ShaderError {
     },
 }
 
+/// What the fragment shader writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outputs {
+    /// The colour only (the app's preview: the image stays on the GPU).
+    Colour,
+    /// The colour and the maps' f32 bits (read back: the CLI, the tests).
+    Maps,
+}
+
 /// A generated shader and what it was generated for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapShader {
-    /// The WGSL source (entry point `main`).
+    /// The WGSL source (entry points `vs_main` and `fs_main`).
     pub source: String,
     /// Number of states.
     pub n: usize,
-    /// The values of the expressions' constants (the first inputs).
+    /// The values of the expressions' constants (the first values of the uniforms).
     pub constants: Vec<f64>,
+    /// What it writes.
+    pub outputs: Outputs,
 }
 
-/// The uniforms of one dispatch (32 bytes, all 4-byte fields).
+impl MapShader {
+    /// Size of its uniform buffer in bytes.
+    pub fn uniform_bytes(&self) -> usize {
+        UNIFORM_HEAD_BYTES + 16 * value_vectors(self.constants.len() + self.n)
+    }
+}
+
+/// `vec4`s holding `values` f32s (at least one: WGSL has no empty arrays).
+fn value_vectors(values: usize) -> usize {
+    values.div_ceil(4).max(1)
+}
+
+/// The uniforms of one draw besides the grid and the values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapUniforms {
     /// Columns.
@@ -83,39 +113,43 @@ pub struct MapUniforms {
     pub closed: bool,
 }
 
-impl MapUniforms {
-    /// The bytes of the uniform buffer.
-    pub fn to_bytes(self) -> [u8; 32] {
-        let words = [
-            self.nx,
-            self.ny,
-            self.c_bar.to_bits(),
-            self.inv_scale.to_bits(),
-            u32::from(self.closed),
-            0,
-            0,
-            0,
-        ];
-        let mut out = [0u8; 32];
-        for (chunk, w) in out.chunks_exact_mut(4).zip(words) {
-            chunk.copy_from_slice(&w.to_le_bytes());
-        }
-        out
-    }
+/// The first coordinate and the step of an n-point grid over `r` (as [`lerp`]: the middle
+/// for one point), in f64 before rounding to f32.
+fn grid_axis(r: [f64; 2], n: usize) -> [f32; 2] {
+    let x0 = lerp(r, 0, n);
+    let dx = if n <= 1 { 0.0 } else { lerp(r, 1, n) - x0 };
+    [x0 as f32, dx as f32]
 }
 
-/// The input buffer: the shader's constants, the slice's base state, then its grid's x and
-/// y coordinates (computed in f64 as the CPU map's), all rounded to f32.
-pub fn map_inputs(shader: &MapShader, slice: &Slice, nx: usize, ny: usize) -> Vec<f32> {
-    let constants = shader.constants.iter().map(|&c| c as f32);
-    let base = slice.base.iter().map(|&b| b as f32);
-    let xs = (0..nx).map(|i| lerp(slice.x, i, nx) as f32);
-    let ys = (0..ny).map(|i| lerp(slice.y, i, ny) as f32);
-    constants.chain(base).chain(xs).chain(ys).collect()
+/// The uniform buffer of one draw of `shader` over `slice` ([`MapShader::uniform_bytes`]
+/// long): the head (`nx, ny, c̄, 1/scale, closed`, padding, `x0, dx, y0, dy`), then the
+/// expressions' constants and the slice's base state, all f32, zero-padded to a `vec4`.
+pub fn map_uniforms(shader: &MapShader, u: MapUniforms, slice: &Slice) -> Vec<u8> {
+    let [x0, dx] = grid_axis(slice.x, u.nx as usize);
+    let [y0, dy] = grid_axis(slice.y, u.ny as usize);
+    let head = [
+        u.nx,
+        u.ny,
+        u.c_bar.to_bits(),
+        u.inv_scale.to_bits(),
+        u32::from(u.closed),
+        0,
+        0,
+        0,
+        x0.to_bits(),
+        dx.to_bits(),
+        y0.to_bits(),
+        dy.to_bits(),
+    ];
+    let constants = shader.constants.iter().map(|&c| (c as f32).to_bits());
+    let base = slice.base.iter().map(|&b| (b as f32).to_bits());
+    let mut words: Vec<u32> = head.into_iter().chain(constants).chain(base).collect();
+    words.resize(shader.uniform_bytes() / 4, 0);
+    words.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
 
-/// The shader of `sys` over a slice with the axes of `slice`.
-pub fn map_shader(sys: &System, slice: &Slice) -> Result<MapShader, ShaderError> {
+/// The shader of `sys` over a slice with the axes of `slice`, writing `outputs`.
+pub fn map_shader(sys: &System, slice: &Slice, outputs: Outputs) -> Result<MapShader, ShaderError> {
     let n = sys.n;
     if slice.ax >= n || slice.ay >= n {
         return Err(ShaderError::Axes {
@@ -131,7 +165,7 @@ pub fn map_shader(sys: &System, slice: &Slice) -> Result<MapShader, ShaderError>
         .collect();
     roots.extend(sys.typed_h());
     let var = |i: u32| format!("x[{i}]");
-    let constant = |k: usize| format!("inputs[{k}u]");
+    let constant = |k: usize| value(k);
     let names = wgsl::Names {
         var: &var,
         constant: Some(&constant),
@@ -141,15 +175,21 @@ pub fn map_shader(sys: &System, slice: &Slice) -> Result<MapShader, ShaderError>
     src.push_str(HELPERS);
     src.push_str(&measure(sys));
     src.push_str(COLOUR);
-    src.push_str(&entry(sys, slice, &emitted));
+    src.push_str(&entry(sys, slice, &emitted, outputs));
     Ok(MapShader {
         source: src,
         n,
         constants: emitted.constants,
+        outputs,
     })
 }
 
-/// Constants, bindings and the finiteness tests.
+/// The WGSL expression of the `k`-th value of the uniforms.
+fn value(k: usize) -> String {
+    format!("win.values[{}].{}", k / 4, ["x", "y", "z", "w"][k % 4])
+}
+
+/// Constants, the uniforms, the full-window triangle and the finiteness tests.
 fn prelude(sys: &System, n_constants: usize) -> String {
     let n = sys.n;
     format!(
@@ -168,12 +208,22 @@ struct Uniforms {{
     pad0: u32,
     pad1: u32,
     pad2: u32,
+    // x0, dx, y0, dy
+    grid: vec4<f32>,
+    // the constants, then the base state
+    values: array<vec4<f32>, {vectors}>,
 }}
 
 @group(0) @binding(0) var<uniform> win: Uniforms;
-@group(0) @binding(1) var<storage, read> inputs: array<f32>;
-@group(0) @binding(2) var<storage, read_write> maps: array<f32>;
-@group(0) @binding(3) var image: texture_storage_2d<rgba8unorm, write>;
+
+fn value_(k: u32) -> f32 {{ return win.values[k / 4u][k % 4u]; }}
+
+// One triangle over the whole target.
+@vertex
+fn vs_main(@builtin(vertex_index) v: u32) -> @builtin(position) vec4<f32> {{
+    let p = vec2<f32>(f32((v << 1u) & 2u), f32(v & 2u));
+    return vec4<f32>(p * 2.0 - 1.0, 0.0, 1.0);
+}}
 
 fn is_nan_(v: f32) -> bool {{ return (bitcast<u32>(v) & 0x7fffffffu) > 0x7f800000u; }}
 fn finite_(v: f32) -> bool {{ return (bitcast<u32>(v) & 0x7f800000u) != 0x7f800000u; }}
@@ -183,7 +233,8 @@ fn max_nan_(a: f32, b: f32) -> f32 {{
     return max(a, b);
 }}
 "#,
-        nn = n * n
+        nn = n * n,
+        vectors = value_vectors(n_constants + n)
     )
 }
 
@@ -379,7 +430,8 @@ fn mu_(a: array<f32, NN>) -> f32 {
 "#;
 
 /// The heatmap's diverging map (as `ui::colormap::diverging`: blue below −c̄, white at it,
-/// red above, magenta where undefined; channels truncated to 8 bits as there).
+/// red above, magenta where undefined; channels truncated to 8 bits as there). The values
+/// are the sRGB-encoded bytes themselves, as in egui's own textures (`rgba8unorm`).
 const COLOUR: &str = r#"
 fn colour_(v: f32) -> vec4<f32> {
     if (!finite_(v)) { return vec4<f32>(1.0, 0.0, 1.0, 1.0); }
@@ -391,25 +443,38 @@ fn colour_(v: f32) -> vec4<f32> {
 }
 "#;
 
-/// The entry point: the point's state, the Jacobians, the measures, the maps and the colour.
-fn entry(sys: &System, slice: &Slice, e: &wgsl::Emitted) -> String {
+/// The fragment entry point: the pixel's state, the Jacobians, the measures, H, the colour
+/// (and the maps).
+fn entry(sys: &System, slice: &Slice, e: &wgsl::Emitted, outputs: Outputs) -> String {
     let n = sys.n;
     let nn = n * n;
     let mut s = String::new();
+    let returns = match outputs {
+        Outputs::Colour => "@location(0) vec4<f32>",
+        Outputs::Maps => {
+            s.push_str("\nstruct Out {\n    @location(0) colour: vec4<f32>,\n    @location(1) maps: vec4<u32>,\n}\n");
+            "Out"
+        }
+    };
     let _ = write!(
         s,
         r#"
-@compute @workgroup_size({WORKGROUP}, {WORKGROUP})
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
-    if (id.x >= win.nx || id.y >= win.ny) {{ return; }}
+@fragment
+fn fs_main(@builtin(position) pos: vec4<f32>) -> {returns} {{
+    let ix = u32(pos.x);
+    let iy = win.ny - 1u - u32(pos.y);
     var x: array<f32, N>;
-    for (var k = 0u; k < N; k++) {{ x[k] = inputs[NC + k]; }}
-    x[{ax}] = inputs[NC + N + id.x];
+    for (var k = 0u; k < N; k++) {{ x[k] = value_(NC + k); }}
+    x[{ax}] = win.grid.x + f32(ix) * win.grid.y;
 "#,
         ax = slice.ax
     );
     if slice.ay != slice.ax {
-        let _ = writeln!(s, "    x[{}] = inputs[NC + N + win.nx + id.y];", slice.ay);
+        let _ = writeln!(
+            s,
+            "    x[{}] = win.grid.z + f32(iy) * win.grid.w;",
+            slice.ay
+        );
     }
     s.push_str(&e.body);
     let _ = writeln!(s, "    var a: array<f32, NN>;");
@@ -426,17 +491,15 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
         None => s.push_str("    let h = mu_open + win.c_bar;\n"),
     }
     s.push_str(
-        r#"    let size = win.nx * win.ny;
-    let i = id.y * win.nx + id.x;
-    maps[i] = mu_open;
-    maps[size + i] = mu_plus;
-    maps[2u * size + i] = mu_minus;
-    maps[3u * size + i] = h;
-    let closed = select(mu_minus, mu_plus, h > 0.0);
+        r#"    let closed = select(mu_minus, mu_plus, h > 0.0);
     let shown = select(mu_open, closed, win.closed != 0u) + win.c_bar;
-    textureStore(image, vec2<u32>(id.x, win.ny - 1u - id.y), colour_(shown));
-}
 "#,
     );
+    s.push_str(match outputs {
+        Outputs::Colour => "    return colour_(shown);\n}\n",
+        Outputs::Maps => {
+            "    let bits = vec4<u32>(bitcast<u32>(mu_open), bitcast<u32>(mu_plus), bitcast<u32>(mu_minus), bitcast<u32>(h));\n    return Out(colour_(shown), bits);\n}\n"
+        }
+    });
     s
 }

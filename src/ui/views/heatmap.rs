@@ -64,6 +64,17 @@ pub struct HeatmapView {
     constant: Option<f64>,
     #[serde(skip)]
     hover: Option<PointReport>,
+    /// Where the last map's plot was placed, for the preview to take the same place.
+    #[serde(skip)]
+    placed: Option<Placed>,
+}
+
+/// A plot's place: the view's area, the top of the plot's row and the plot's size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Placed {
+    area: egui::Rect,
+    top: f32,
+    size: egui::Vec2,
 }
 
 /// What the texture's colours depend on.
@@ -91,6 +102,7 @@ impl Default for HeatmapView {
             plot: PlotState::default(),
             constant: None,
             hover: None,
+            placed: None,
         }
     }
 }
@@ -348,6 +360,13 @@ impl HeatmapView {
             ));
         }
         let mut drawn = None;
+        if !figure {
+            self.placed = Some(Placed {
+                area: ui.max_rect(),
+                top: ui.cursor().top(),
+                size: plot_size(avail, hover_h),
+            });
+        }
         ui.horizontal(|ui| {
             let plot_size = plot_size(avail, hover_h);
             let layers = Layers {
@@ -387,15 +406,24 @@ impl HeatmapView {
         } else {
             format!("{}(∂f/∂x), open loop", mu_name(sys))
         };
-        ui.strong(format!(
-            "preview of the edit, drawn by {} in f32: {what}, blue below −c_bar = {}; the analysis follows when you pause",
-            p.gpu,
+        let line = format!(
+            "preview of the edit on the GPU: {what}, blue below −c_bar = {}; the analysis follows when you pause or let go",
             crate::ui::number(-sys.c_bar)
-        ));
+        );
+        ui.add(egui::Label::new(egui::RichText::new(line).strong()).truncate())
+            .on_hover_text(format!("drawn by {} in f32", p.gpu));
         let home =
             PlotBounds::from_min_max([p.slice.x[0], p.slice.y[0]], [p.slice.x[1], p.slice.y[1]]);
         let bounds = self.plot.last().unwrap_or(home);
-        let plot_size = plot_size(ui.available_size(), 22.0);
+        // In the last map's place (same area, its plot's top and size), so that the map does
+        // not move or change scale while a slider is dragged.
+        let plot_size = match self.placed {
+            Some(placed) if placed.area == ui.max_rect() && ui.cursor().top() <= placed.top => {
+                ui.add_space(placed.top - ui.cursor().top());
+                placed.size
+            }
+            _ => plot_size(ui.available_size(), 22.0),
+        };
         let names = &sys.scenario.states;
         ui.horizontal(|ui| {
             Plot::new("heatmap")
