@@ -217,16 +217,25 @@ fn main() {
     design_benchmarks();
 }
 
-/// The μ map on whatever wgpu adapter there is (lavapipe, a CPU rasteriser, on the CI
-/// machine): the first map of a system (the pipeline built), then best of 5 of the same and
-/// of a parameter's new value (the same pipeline), 512², maps and image read back.
+/// The μ map on whatever wgpu adapter there is, and on OpenGL ES with WebGL2's limits (the
+/// browser's path; lavapipe and llvmpipe, CPU rasterisers, on the CI machine).
 fn gpu_benchmarks() {
+    use contraction_lab::render::GpuMap;
+    match GpuMap::new() {
+        Ok(gpu) => gpu_benchmarks_on(gpu),
+        Err(_) => println!("\n(no wgpu adapter: no GPU map figures)"),
+    }
+    match GpuMap::webgl2_like() {
+        Ok(gpu) => gpu_benchmarks_on(gpu),
+        Err(_) => println!("\n(no OpenGL ES adapter: no figures of the browser's path)"),
+    }
+}
+
+/// On `gpu`: the first map of a system (the pipeline built), then best of 5 of the same and
+/// of a parameter's new value (the same pipeline), 512², maps and image read back.
+fn gpu_benchmarks_on(mut gpu: contraction_lab::render::GpuMap) {
     use contraction_lab::core::model::reference::shipped;
-    use contraction_lab::render::{GpuMap, MapStyle};
-    let Ok(mut gpu) = GpuMap::new() else {
-        println!("\n(no wgpu adapter: no GPU map figures)");
-        return;
-    };
+    use contraction_lab::render::MapStyle;
     println!();
     println!(
         "| μ map on the GPU ({}, {}), 512², read back | first (pipeline built) | again | a parameter's new value |",
