@@ -24,9 +24,10 @@ function fail(msg) {
 const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1", "--directory", dist], { stdio: "ignore" });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-async function stats(page, png) {
-  // Decode the screenshot in the page (no extra npm packages) and compute statistics.
-  return await page.evaluate(async (b64) => {
+// Installed in every page: decodes a screenshot (base64 PNG) into its RGBA bytes in the
+// page (no extra npm packages), for `stats` and `pixelDiff`.
+function pngDecoder() {
+  window.__rgba = async (b64) => {
     const img = new Image();
     img.src = "data:image/png;base64," + b64;
     await img.decode();
@@ -34,7 +35,14 @@ async function stats(page, png) {
     c.width = img.width; c.height = img.height;
     const ctx = c.getContext("2d");
     ctx.drawImage(img, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    return ctx.getImageData(0, 0, c.width, c.height).data;
+  };
+}
+
+async function stats(page, png) {
+  // The screenshot's luminance spread, its colours and a sample of its bytes.
+  return await page.evaluate(async (b64) => {
+    const d = await window.__rgba(b64);
     let sum = 0, sum2 = 0; const colours = new Set();
     for (let i = 0; i < d.length; i += 4) {
       const l = 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
@@ -140,31 +148,17 @@ async function waitFor(page, key, ok, from, what, timeout = 60000) {
 }
 
 // Two screenshots of the same size compared pixel by pixel in the page: the fraction whose
-// largest channel difference exceeds 8 levels, the largest difference, and the first's
-// luminance spread.
+// largest channel difference exceeds 8 levels, and the largest difference.
 async function pixelDiff(page, pngA, pngB) {
   return await page.evaluate(async ([a64, b64]) => {
-    const pixels = async (b64) => {
-      const img = new Image();
-      img.src = "data:image/png;base64," + b64;
-      await img.decode();
-      const c = document.createElement("canvas");
-      c.width = img.width; c.height = img.height;
-      const ctx = c.getContext("2d");
-      ctx.drawImage(img, 0, 0);
-      return ctx.getImageData(0, 0, c.width, c.height).data;
-    };
-    const [a, b] = [await pixels(a64), await pixels(b64)];
-    let differ = 0, largest = 0, sum = 0, sum2 = 0;
+    const [a, b] = [await window.__rgba(a64), await window.__rgba(b64)];
+    let differ = 0, largest = 0;
     for (let i = 0; i < a.length; i += 4) {
       const m = Math.max(Math.abs(a[i] - b[i]), Math.abs(a[i + 1] - b[i + 1]), Math.abs(a[i + 2] - b[i + 2]));
       largest = Math.max(largest, m);
       if (m > 8) differ++;
-      const l = 0.299 * a[i] + 0.587 * a[i + 1] + 0.114 * a[i + 2];
-      sum += l; sum2 += l * l;
     }
-    const n = a.length / 4, mean = sum / n;
-    return { pixels: n, fraction: differ / n, largest, sd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
+    return { pixels: a.length / 4, fraction: differ / (a.length / 4), largest };
   }, [pngA.toString("base64"), pngB.toString("base64")]);
 }
 
@@ -189,6 +183,7 @@ try {
   const newPage = async (viewport = { width: 1400, height: 860 }) => {
     const p = await browser.newPage({ viewport });
     await p.addInitScript(recorder);
+    await p.addInitScript(pngDecoder);
     return p;
   };
   // Speed, in a page of 700×430 px, where SwiftShader rasters a frame of the idle app in
@@ -441,9 +436,10 @@ try {
     writeFileSync(join(out, "browser-gpu-preview.png"), shotP);
     writeFileSync(join(out, "browser-gpu-preview-cpu-map.png"), shotM);
     const d = await pixelDiff(page2, shotP, shotM);
+    const { sd } = await stats(page2, shotP);
     figures["GPU preview against the CPU map: pixels differing by > 8 levels (%)"] = Number((100 * d.fraction).toFixed(2));
-    console.log(`GPU preview (${held.heatmapPreview}): ${(100 * d.fraction).toFixed(2)}% of ${d.pixels} pixels differ from the CPU map by more than 8 levels (largest difference ${d.largest}); luminance sd ${d.sd.toFixed(1)}`);
-    if (d.sd < 10) fail("the GPU preview looks blank");
+    console.log(`GPU preview (${held.heatmapPreview}): ${(100 * d.fraction).toFixed(2)}% of ${d.pixels} pixels differ from the CPU map by more than 8 levels (largest difference ${d.largest}); luminance sd ${sd.toFixed(1)}`);
+    if (sd < 10) fail("the GPU preview looks blank");
     if (d.fraction > 0.02) fail(`the GPU preview is not the CPU map: ${(100 * d.fraction).toFixed(1)}% of its pixels differ`);
     frameCheck("dragging the mu slider, previewed on the GPU", await perf(page2));
   }

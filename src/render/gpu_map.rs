@@ -9,7 +9,7 @@
 use wgpu::util::DeviceExt;
 
 use crate::core::analysis::Slice;
-use crate::core::analysis::wgsl::{MapUniforms, Outputs, map_shader, map_uniforms};
+use crate::core::analysis::wgsl::{MapShader, MapUniforms, Outputs, map_shader, map_uniforms};
 use crate::core::model::system::System;
 
 use super::RenderError;
@@ -197,7 +197,7 @@ impl GpuMap {
                 max,
             });
         }
-        let pipeline = self.pipeline(&shader.source, outputs)?;
+        let pipeline = self.pipeline(&shader)?;
         let uniforms = MapUniforms {
             nx: w,
             ny: h,
@@ -248,13 +248,10 @@ impl GpuMap {
         Ok(())
     }
 
-    /// The pipeline for `source`: the kept one if the text is the same, else a new one (its
+    /// The pipeline for `shader`: the kept one if its text is the same, else a new one (its
     /// validation errors returned, not raised).
-    fn pipeline(
-        &mut self,
-        source: &str,
-        outputs: Outputs,
-    ) -> Result<wgpu::RenderPipeline, RenderError> {
+    fn pipeline(&mut self, shader: &MapShader) -> Result<wgpu::RenderPipeline, RenderError> {
+        let source = &shader.source;
         if let Some((text, p)) = &self.pipeline
             && text == source
         {
@@ -265,7 +262,7 @@ impl GpuMap {
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("μ map"),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
+                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
             });
         let target = |format| {
             Some(wgpu::ColorTargetState {
@@ -274,7 +271,7 @@ impl GpuMap {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
-        let targets = match outputs {
+        let targets = match shader.outputs {
             Outputs::Colour => vec![target(COLOUR)],
             Outputs::Maps => vec![target(COLOUR), target(MAPS)],
         };
