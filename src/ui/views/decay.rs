@@ -80,7 +80,7 @@ impl DecayView {
         Plot::new("decay")
             .x_axis_label("t (s)")
             .y_axis_label(format!("log₁₀ {norm}"))
-            .y_axis_formatter(|m, _| format!("1e{:.0}", m.value))
+            .y_axis_formatter(|m, _| log_tick(m.value))
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
                 pui.line(
@@ -238,4 +238,31 @@ pub fn disturbance_summary(d: &crate::ui::pairs::DisturbedPair) -> String {
         crate::ui::number_short(d.gain),
         crate::ui::number_short(d.bound * d.gain / d.rate)
     )
+}
+
+/// The label of a tick at log₁₀ v = `m`: `1eK` at a decade, else v itself in two digits (a
+/// short range gets ticks between decades, which `1e{m:.0}` labelled all alike).
+fn log_tick(m: f64) -> String {
+    // + 0.0 turns −0 into 0 ("1e0", not "1e-0").
+    let k = m.round() + 0.0;
+    if (m - k).abs() < 1e-9 {
+        format!("1e{k:.0}")
+    } else {
+        format!("{:.1e}", 10f64.powf(m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_tick;
+
+    #[test]
+    fn decades_read_1e_k_and_ticks_between_them_their_value() {
+        assert_eq!(log_tick(-1.0), "1e-1");
+        assert_eq!(log_tick(-0.0), "1e0");
+        assert_eq!(log_tick(2.0), "1e2");
+        // 10^-0.1 = 0.794…, 10^-1.5 = 0.0316…
+        assert_eq!(log_tick(-0.1), "7.9e-1");
+        assert_eq!(log_tick(-1.5), "3.2e-2");
+    }
 }
