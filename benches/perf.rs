@@ -184,7 +184,6 @@ fn main() {
     let t = best(5, || {
         let mut job = contraction_lab::ui::compute::AnalysisJob::new(
             std::sync::Arc::new(sys.clone()),
-            0,
             slice.clone(),
             512,
             512,

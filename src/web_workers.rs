@@ -49,11 +49,24 @@ pub fn worker_warm_up() {
     }
 }
 
-/// A request dropped while a worker has been on it this long is not waited for: the worker
-/// is stopped and a fresh one takes its other requests (a wasm call cannot be interrupted,
-/// and a synthesis or a certificate may hold a worker for seconds after an edit made it
-/// stale; a fresh worker is ready in ~0.2 s).
+/// A request that may run long (see [`Request::may_run_long`]) dropped while a worker has
+/// been on it this long is not waited for: the worker is stopped and a fresh one takes its
+/// other requests (a wasm call cannot be interrupted, and a synthesis or a certificate may
+/// hold a worker for seconds after an edit made it stale; a fresh worker is ready in
+/// ~0.2 s).
 const RESTART_AFTER_SECS: f64 = 0.25;
+
+/// A request posted to a worker and not answered yet.
+struct InFlight {
+    id: u64,
+    /// Its JSON (for a fresh worker after a restart).
+    json: String,
+    /// Whether it may hold the worker for seconds: only such a request is worth a restart
+    /// when dropped. The others (a map, the conditions check) end within a fraction of a
+    /// second, and the page's own clock overstates how long a worker has been on them
+    /// while typing keeps the page's thread busy: their answers wait in its queue.
+    may_run_long: bool,
+}
 
 /// One worker and what it is doing. Requests may be posted before it has instantiated
 /// the module: it queues them and answers them in order once it has.
@@ -67,9 +80,8 @@ struct Slot {
     dead: bool,
     /// It has instantiated the module (it then serves `in_flight` in order).
     ready: bool,
-    /// The requests it has not answered yet, in the order it serves them, with their JSON
-    /// (for a fresh worker after a restart).
-    in_flight: Vec<(u64, String)>,
+    /// The requests it has not answered yet, in the order it serves them.
+    in_flight: Vec<InFlight>,
     /// Since when it has been on the first of `in_flight` (`performance.now()`, seconds).
     head_since: f64,
     _on_message: Closure<dyn FnMut(web_sys::MessageEvent)>,
@@ -122,7 +134,7 @@ impl Pool {
         let stale = slot
             .in_flight
             .first()
-            .is_some_and(|(id, _)| !self.waiting.contains(id));
+            .is_some_and(|r| r.may_run_long && !self.waiting.contains(&r.id));
         if slot.dead || !slot.ready || !stale || now_secs() - slot.head_since < RESTART_AFTER_SECS {
             return;
         }
@@ -130,19 +142,19 @@ impl Pool {
         slot.worker.set_onerror(None);
         slot.worker.terminate();
         let waiting = &self.waiting;
-        let kept: Vec<(u64, String)> = std::mem::take(&mut slot.in_flight)
+        let kept: Vec<InFlight> = std::mem::take(&mut slot.in_flight)
             .into_iter()
-            .filter(|(id, _)| waiting.contains(id))
+            .filter(|r| waiting.contains(&r.id))
             .collect();
         let generation = slot.generation + 1;
         match spawn(index, generation, &module) {
             Ok(mut fresh) => {
-                for (id, json) in kept {
-                    if send(&fresh.worker, id, &json).is_some() {
-                        fresh.in_flight.push((id, json));
-                    } else if self.waiting.remove(&id) {
+                for request in kept {
+                    if send(&fresh.worker, request.id, &request.json).is_some() {
+                        fresh.in_flight.push(request);
+                    } else if self.waiting.remove(&request.id) {
                         self.replies
-                            .insert(id, Err("a fresh worker took no request".into()));
+                            .insert(request.id, Err("a fresh worker took no request".into()));
                     }
                 }
                 self.slots[index] = fresh;
@@ -150,10 +162,10 @@ impl Pool {
             Err(e) => {
                 let slot = &mut self.slots[index];
                 slot.dead = true;
-                for (id, _) in kept {
-                    if self.waiting.remove(&id) {
+                for request in kept {
+                    if self.waiting.remove(&request.id) {
                         self.replies
-                            .insert(id, Err(format!("no fresh worker: {e:?}")));
+                            .insert(request.id, Err(format!("no fresh worker: {e:?}")));
                     }
                 }
             }
@@ -303,9 +315,9 @@ fn fail(index: usize, generation: u64, why: &str) {
         let slot = &mut pool.slots[index];
         slot.dead = true;
         let lost = std::mem::take(&mut slot.in_flight);
-        for (id, _) in lost {
-            if pool.waiting.remove(&id) {
-                pool.replies.insert(id, Err(why.to_string()));
+        for request in lost {
+            if pool.waiting.remove(&request.id) {
+                pool.replies.insert(request.id, Err(why.to_string()));
             }
         }
         pool.publish();
@@ -316,8 +328,8 @@ fn fail(index: usize, generation: u64, why: &str) {
 /// Request `id` left slot `index`'s queue (answered or cancelled): the next one starts now.
 fn finished(pool: &mut Pool, index: usize, id: u64) {
     let slot = &mut pool.slots[index];
-    let was_head = slot.in_flight.first().is_some_and(|(i, _)| *i == id);
-    slot.in_flight.retain(|(i, _)| *i != id);
+    let was_head = slot.in_flight.first().is_some_and(|r| r.id == id);
+    slot.in_flight.retain(|r| r.id != id);
     if was_head {
         slot.head_since = now_secs();
     }
@@ -413,7 +425,11 @@ pub fn post(request: &Request) -> Option<Box<dyn Reply>> {
         if slot.in_flight.is_empty() {
             slot.head_since = now_secs();
         }
-        slot.in_flight.push((id, json));
+        slot.in_flight.push(InFlight {
+            id,
+            json,
+            may_run_long: request.may_run_long(),
+        });
         pool.next_id += 1;
         pool.waiting.insert(id);
         Some(Box::new(WebReply(id)) as Box<dyn Reply>)
@@ -448,7 +464,7 @@ impl Drop for WebReply {
             let Some(index) = pool
                 .slots
                 .iter()
-                .position(|s| !s.dead && s.in_flight.iter().any(|(i, _)| *i == id))
+                .position(|s| !s.dead && s.in_flight.iter().any(|r| r.id == id))
             else {
                 return;
             };

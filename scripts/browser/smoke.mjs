@@ -92,6 +92,8 @@ function recorder() {
       for (const e of list.getEntries()) t.tasks.push([e.startTime, e.duration]);
     }).observe({ type: "longtask", buffered: true });
   } catch (_) { /* no Long Tasks API: the frames are still timed */ }
+  // When the last key went down (the event's own time, before the page's thread saw it).
+  window.addEventListener("keydown", (e) => { t.lastKey = e.timeStamp; }, true);
   t.reset = () => { t.maxGap = 0; t.frames = 0; t.long = []; t.all = []; t.tasks = []; last = null; };
   new MutationObserver((records) => {
     for (const r of records) {
@@ -108,6 +110,8 @@ function recorder() {
 // workers' computing; since it waits for their replies painting only a few frames a second
 // (a reply wakes it), the longest frame of a step was 6–44 ms in nine full runs.
 const FRAME_LIMIT_MS = 100;
+// The editor's typing pause (EDIT_PAUSE_SECS in src/ui/playground.rs).
+const EDIT_PAUSE_MS = 350;
 const SPEED_VIEWPORT = { width: 700, height: 430 };
 const figures = {};
 function frameCheck(what, p) {
@@ -209,35 +213,72 @@ try {
       console.log(`Example 1: wasm fetched ${load.wasm.toFixed(0)} ms, first frame ${load.first.toFixed(0)} ms, first heatmap ${heatmap.toFixed(0)} ms, conditions ${conditions.toFixed(0)} ms after navigation`);
       frameCheck("Example 1 loading and analysed", await perf(page));
     }
-    // An edit of f (through the URL hash, which opens the edited scenario as the editor's
-    // adoption does, without the typing pause): adoption → updated heatmap, over three edits.
+    // An edit of f as a user makes it: the f[x2] field of the editor clicked (the editor
+    // scrolled to it), its text selected and typed anew key by key. The edit is adopted after
+    // the typing pause (EDIT_PAUSE_SECS); "edit of f → updated heatmap" is that adoption →
+    // the heatmap of the adopted system drawn, over three edits, each checked adopted as
+    // typed (data-f). Then the same edits through the URL hash, as a link opened in place:
+    // adopted at once, without a pause, so its analysis is asked for only then.
     {
       const ex1text = readFileSync(resolve(dist, "../assets/scenarios/example1.toml"), "utf8");
-      const times = [];
-      await resetFrames(page);
-      for (const k of [5, 7, 6]) {
-        const edited = ex1text.replace('"x2^2 - 6*x2"', `"x2^2 - ${k}*x2"`);
-        const before = (await perf(page)).log.length;
-        await page.evaluate((h) => { location.hash = h; }, "#scenario=" + encodeURIComponent(edited));
-        let adopted = null, drawn = null;
+      // Where the time went after an adoption: the analysis' own timing and the app's frames.
+      const explain = async (what, adopted, drawn, before) => {
+        const log = (await perf(page)).log.slice(before);
+        const timing = log.filter(([t, key]) => key === "analysis-timing" && t >= adopted - 1).map(([t, , v]) => `${Math.round(t - adopted)} ms: ${v}`);
+        const frames = await page.evaluate(([a, d]) => window.__perf.all.filter(([s]) => s >= a - 100 && s <= d + 20).map(([s, t]) => [Math.round(s - a), Math.round(t)]), [adopted, drawn]);
+        console.log(`  ${what}: adopted → drawn ${Math.round(drawn - adopted)} ms (${timing.join("; ")}); app frames [start after adoption, length] ${JSON.stringify(frames)}`);
+      };
+      // The adoption of `f2` after log entry `before` and the heatmap that followed it.
+      const adoption = async (f2, before, what) => {
         const started = Date.now();
-        while (Date.now() - started < 30000 && drawn === null) {
+        while (Date.now() - started < 30000) {
           const log = (await perf(page)).log.slice(before);
-          adopted = firstAt(log, "system-generation", () => true);
-          if (adopted !== null) drawn = firstAt(log, "analysis", (v) => v.startsWith("2 states, Example 1"), adopted);
+          const adopted = firstAt(log, "f", (v) => v.endsWith("; " + f2));
+          const generation = adopted === null ? null : log.find(([t, k]) => t >= adopted && k === "system-generation")?.[2];
+          const drawn = generation === undefined || generation === null ? null : firstAt(log, "analysis", (v) => v.startsWith("2 states, Example 1") && v.endsWith(`, generation ${generation}`), adopted);
+          if (drawn !== null) return [adopted, drawn];
           await sleep(30);
         }
-        if (drawn === null) fail(`the edit f2 = x2^2 - ${k}*x2 never showed its heatmap`);
-        times.push(drawn - adopted);
-        const log = (await perf(page)).log.slice(before);
-        const timing = log.filter(([t, key]) => key === "analysis-timing" && t >= adopted).map(([t, , v]) => `${Math.round(t - adopted)} ms: ${v}`);
-        const frames = await page.evaluate(([a, d]) => window.__perf.all.filter(([s]) => s >= a - 100 && s <= d + 20).map(([s, t]) => [Math.round(s - a), Math.round(t)]), [adopted, drawn]);
-        console.log(`  edit ${k}: adopted → drawn ${Math.round(drawn - adopted)} ms (${timing.join("; ")}); app frames [start after adoption, length] ${JSON.stringify(frames)}`);
+        fail(`${what}: the edit f2 = ${f2} was not adopted with its heatmap (${JSON.stringify(await page.evaluate(() => ({ ...document.body.dataset })))})`);
+      };
+      await resetFrames(page);
+      await page.mouse.move(150, 200);
+      await page.mouse.wheel(0, 120);
+      await sleep(600);
+      const typed = [], fromKey = [];
+      for (const k of [5, 7, 6]) {
+        const f2 = `x2^2 - ${k}*x2`;
+        const before = (await perf(page)).log.length;
+        await page.mouse.click(175, 153);
+        await page.keyboard.press("Control+KeyA");
+        await page.keyboard.type(f2, { delay: 40 });
+        const [adopted, drawn] = await adoption(f2, before, "typed into the editor");
+        const lastKey = await page.evaluate(() => window.__perf.lastKey);
+        typed.push(drawn - adopted);
+        fromKey.push(drawn - lastKey);
+        console.log(`  typed f2 = ${f2}: last key → adopted ${Math.round(adopted - lastKey)} ms (the typing pause is ${EDIT_PAUSE_MS} ms) → heatmap ${Math.round(drawn - adopted)} ms`);
+        await explain(`typed edit ${k}`, adopted, drawn, before);
         await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
       }
-      figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...times));
-      console.log(`edit of f → updated heatmap: ${times.map((t) => t.toFixed(0)).join(", ")} ms`);
-      frameCheck("three edits of f", await perf(page));
+      figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...typed));
+      figures[`Example 1: edit of f, its last key → updated heatmap (ms, worst of 3; the typing pause is ${EDIT_PAUSE_MS} ms)`] = Math.round(Math.max(...fromKey));
+      console.log(`edit of f typed → updated heatmap after the adoption: ${typed.map((t) => t.toFixed(0)).join(", ")} ms`);
+      frameCheck("three edits of f typed into the editor", await perf(page));
+      await resetFrames(page);
+      const linked = [];
+      for (const k of [4, 8, 5]) {
+        const f2 = `x2^2 - ${k}*x2`;
+        const before = (await perf(page)).log.length;
+        const edited = ex1text.replace('"x2^2 - 6*x2"', `"${f2}"`);
+        await page.evaluate((h) => { location.hash = h; }, "#scenario=" + encodeURIComponent(edited));
+        const [adopted, drawn] = await adoption(f2, before, "a link opened in place");
+        linked.push(drawn - adopted);
+        await explain(`link ${k}`, adopted, drawn, before);
+        await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the linked Example 1");
+      }
+      figures["Example 1: an edited link opened in place → its heatmap (ms, worst of 3)"] = Math.round(Math.max(...linked));
+      console.log(`an edited link opened in place → its heatmap: ${linked.map((t) => t.toFixed(0)).join(", ")} ms`);
+      frameCheck("three edited links opened in place", await perf(page));
       console.log(`workers after the edits: ${await page.evaluate(() => document.body.dataset.workers)}`);
     }
     // The rasterizer's share of a main-thread task: the pointer moved over the heatmap (each
@@ -335,7 +376,7 @@ try {
         if (t[key] === undefined) fail(`data-${key} is not published`);
       }
       if (!["updating", "none"].includes(t.analysis)) {
-        if (!t.analysis.startsWith(`${t.states} states, ${t.scenario}`)) {
+        if (!t.analysis.startsWith(`${t.states} states, ${t.scenario}`) || !t.analysis.endsWith(`, generation ${t.systemGeneration}`)) {
           fail(`#preset=${stem}: the heatmap shows "${t.analysis}" beside the system "${t.scenario}" (${t.states} states)`);
         }
       }

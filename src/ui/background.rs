@@ -198,6 +198,11 @@ impl<J: Job> Background<J> {
         }
     }
 
+    /// The same job, for `tag` (work started ahead of what it turned out to be for).
+    pub fn retagged(self, tag: u64) -> Self {
+        Self { tag, ..self }
+    }
+
     /// What the job was started for.
     pub fn tag(&self) -> u64 {
         self.tag

@@ -28,8 +28,6 @@ pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
 /// whole C_d are a job of their own, [`ConditionsJob`]: they do not change with the window).
 #[derive(Debug, Clone)]
 pub struct Analysis {
-    /// Request counter this answers.
-    pub generation: u64,
     /// The system every field below was computed for: views draw from it, never from a
     /// newer system whose analysis is still running.
     pub system: Arc<System>,
@@ -99,7 +97,6 @@ impl PlotFrame {
 /// by row, the equilibria.
 pub struct AnalysisJob {
     sys: Arc<System>,
-    generation: u64,
     slice: Slice,
     nx: usize,
     ny: usize,
@@ -143,7 +140,7 @@ fn rows_per_step(budget_secs: f64) -> usize {
 
 impl AnalysisJob {
     /// A job for a system over a slice at nx×ny.
-    pub fn new(sys: Arc<System>, generation: u64, slice: Slice, nx: usize, ny: usize) -> Self {
+    pub fn new(sys: Arc<System>, slice: Slice, nx: usize, ny: usize) -> Self {
         let len = nx * ny;
         let h = if sys.auto_switching() {
             Vec::new()
@@ -152,7 +149,6 @@ impl AnalysisJob {
         };
         Self {
             sys,
-            generation,
             slice,
             nx,
             ny,
@@ -285,7 +281,6 @@ impl Job for AnalysisJob {
         let plus = std::mem::take(&mut self.plus);
         let minus = std::mem::take(&mut self.minus);
         Analysis {
-            generation: self.generation,
             system: Arc::clone(&self.sys),
             slice: self.slice.clone(),
             mu_open: self.grid(open),
@@ -325,7 +320,6 @@ impl Remote for AnalysisJob {
         let mut answered =
             remote::decode_analysis(reply, &self.sys, &self.slice, self.nx, self.ny)?;
         answered.decode_secs = decoding.elapsed().as_secs_f64();
-        answered.generation = self.generation;
         // What the user waited for: from the request to the answer.
         answered.map_secs = self
             .sent

@@ -7,7 +7,6 @@ use std::sync::Arc;
 use super::views::{design, editor, pairs};
 use super::{EDIT_PAUSE_SECS, export};
 use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
-use crate::core::analysis::Slice;
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
 
@@ -230,9 +229,10 @@ impl Playground {
     }
 
     /// While an edit waits to be adopted, the host's GPU draws its heatmap (where it has
-    /// one), so that a dragged slider moves the map at once; an edit that does not compile,
-    /// or a host without a GPU, shows the last map.
-    fn preview_edit(&mut self, platform: &dyn Platform) {
+    /// one), so that a dragged slider moves the map at once, and the workers compute its
+    /// analysis (where there are workers), which the adoption then takes over; an edit
+    /// that does not compile, or a host without a GPU, shows the last map.
+    pub(super) fn preview_edit(&mut self, platform: &dyn Platform) {
         if self.model.edit_since.is_none() || !self.model.preview_due {
             return;
         }
@@ -244,14 +244,12 @@ impl Playground {
             .and_then(|sc| System::new(&sc).ok())
         else {
             self.model.preview = None;
+            self.model.prefetch = None;
             return;
         };
-        let (slice, nx, ny) = match &self.model.requested {
-            Some((s, nx, ny)) if s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n => {
-                (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny)
-            }
-            _ => (Slice::from_system(&sys), 512, 512),
-        };
+        let sys = Arc::new(sys);
+        let (slice, nx, ny) = self.window_for(&sys);
+        self.prefetch_analysis(&sys, (slice.clone(), nx, ny), platform);
         let request = GpuHeatmapRequest {
             system: &sys,
             slice: &slice,
@@ -264,7 +262,7 @@ impl Playground {
             Some(Ok(texture)) => Some(Preview {
                 texture,
                 closed: request.closed,
-                system: Arc::new(sys),
+                system: Arc::clone(&sys),
                 slice,
                 gpu: platform.gpu_name().unwrap_or_else(|| "the GPU".into()),
             }),

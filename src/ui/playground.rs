@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use super::background::{Background, FRAME_BUDGET_SECS, poll_slot};
+use super::background::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
 use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
 use super::projection::{ProjectionJob, Worst};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
@@ -145,6 +145,44 @@ pub struct Preview {
     pub gpu: String,
 }
 
+/// The analysis of an edit that waits to be adopted, already asked of the web's workers:
+/// the adoption after the typing pause takes it over instead of asking afresh, so that the
+/// edit's heatmap is on screen in the frame that adopts it rather than after the answer's
+/// trip past the frame the page paints meanwhile (~70–130 ms with a software rasterizer).
+pub(super) struct Prefetch {
+    /// The edit, compiled: it becomes the system if its scenario is the one adopted.
+    system: Arc<System>,
+    /// The window and resolution the analysis is for.
+    window: (Slice, usize, usize),
+    analysis: Ahead,
+}
+
+/// Where a [`Prefetch`]'s analysis is.
+enum Ahead {
+    /// On the workers.
+    Asked(Box<Background<AnalysisJob>>),
+    /// Answered (taken in the frame it arrived, so that its time is the worker's).
+    Answered(Arc<Analysis>),
+}
+
+impl Prefetch {
+    /// Takes the workers' answer if it is in. False if they failed: the analysis would go
+    /// on in this thread's frames, which the typing needs, so it is given up instead.
+    fn poll(&mut self) -> bool {
+        let Ahead::Asked(job) = &mut self.analysis else {
+            return true;
+        };
+        match job.poll(FRAME_BUDGET_SECS) {
+            Poll::Ready(analysis) => {
+                self.analysis = Ahead::Answered(Arc::new(analysis));
+                true
+            }
+            Poll::Pending => job.on_workers(),
+            Poll::Lost => false,
+        }
+    }
+}
+
 /// Live, non-persistent state: the last good system, its analysis and running jobs.
 #[derive(Default)]
 pub struct Model {
@@ -170,6 +208,9 @@ pub struct Model {
     /// The heatmap of the pending edit drawn by the host's GPU (see `Platform::gpu_heatmap`),
     /// shown until the edit is adopted.
     pub preview: Option<Preview>,
+    /// The analysis of the pending edit, asked of the workers while it waits (see
+    /// `Playground::prefetch_analysis`).
+    pub(super) prefetch: Option<Prefetch>,
     /// What was last published through `Platform::report` (only changes are sent).
     pub(super) published: std::collections::BTreeMap<&'static str, String>,
     pub(super) generation: u64,
@@ -258,6 +299,8 @@ impl Playground {
         // The edit is adopted (or refused): its preview goes.
         self.model.preview = None;
         self.model.preview_due = false;
+        // Taken whatever follows: it is of this edit or of none.
+        let prefetch = self.model.prefetch.take();
         match self
             .editor
             .to_scenario()
@@ -273,21 +316,76 @@ impl Playground {
                 // A window the views asked for was in the old system's coordinates.
                 self.model.want_window = None;
                 self.model.design.invalidate();
-                let sys = Arc::new(sys);
-                let slice = self
-                    .model
-                    .requested
+                let window = self.window_for(&sys);
+                let prefetched =
+                    prefetch.filter(|p| p.system.scenario == sys.scenario && p.window == window);
+                let sys = prefetched
                     .as_ref()
-                    .filter(|(s, _, _)| s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n)
-                    .map(|(s, nx, ny)| (self.editor.adjust_slice(s.clone(), &sys), *nx, *ny))
-                    .unwrap_or_else(|| (Slice::from_system(&sys), 512, 512));
+                    .map_or_else(|| Arc::new(sys), |p| Arc::clone(&p.system));
                 self.model.system = Some(Arc::clone(&sys));
-                self.request(slice.0, slice.1, slice.2);
+                let (slice, nx, ny) = window;
+                self.request(slice, nx, ny);
+                if let Some(prefetched) = prefetched {
+                    self.take_over(prefetched);
+                }
                 self.rerun_pair(&sys);
             }
             Err(e) => {
                 self.model.status = EDIT_ERROR.into();
                 self.editor.error = Some(editor::FieldError::from(e));
+            }
+        }
+    }
+
+    /// The window and resolution the analysis of `sys` is asked for: the one requested,
+    /// adjusted to `sys`'s states where it fits them, else `sys`'s own at 512².
+    pub(super) fn window_for(&self, sys: &System) -> (Slice, usize, usize) {
+        match &self.model.requested {
+            Some((s, nx, ny)) if s.base.len() == sys.n && s.ax < sys.n && s.ay < sys.n => {
+                (self.editor.adjust_slice(s.clone(), sys), *nx, *ny)
+            }
+            _ => (Slice::from_system(sys), 512, 512),
+        }
+    }
+
+    /// Asks the workers for the analysis of the pending edit (`sys`, compiled from the
+    /// editor, over `window`), in place of the one asked at an earlier keystroke (dropped:
+    /// a worker skips it if it has not started it). Only where workers compute: threads
+    /// answer as quickly after the adoption, and this thread would slow the typing.
+    pub(super) fn prefetch_analysis(
+        &mut self,
+        sys: &Arc<System>,
+        window: (Slice, usize, usize),
+        platform: &dyn Platform,
+    ) {
+        self.model.prefetch = None;
+        if platform.workers() == 0 {
+            return;
+        }
+        let (slice, nx, ny) = window.clone();
+        let job = AnalysisJob::new(Arc::clone(sys), slice, nx, ny);
+        let job = Background::spawn_remote(job, self.model.generation, platform);
+        if job.on_workers() {
+            self.model.prefetch = Some(Prefetch {
+                system: Arc::clone(sys),
+                window,
+                analysis: Ahead::Asked(Box::new(job)),
+            });
+        }
+    }
+
+    /// The adopted edit's analysis is the one asked for while it waited: answered, the
+    /// views of this frame draw it; still on the workers, it is the running analysis.
+    fn take_over(&mut self, prefetched: Prefetch) {
+        self.model.pending = false;
+        match prefetched.analysis {
+            Ahead::Answered(analysis) => {
+                self.model.analysis = Some(analysis);
+                self.model.analysis_job = None;
+            }
+            Ahead::Asked(job) => {
+                self.model.analysis_job_system = self.model.system_generation;
+                self.model.analysis_job = Some(job.retagged(self.model.generation));
             }
         }
     }
@@ -332,6 +430,11 @@ impl Playground {
     /// conditions check with what is left.
     pub fn poll(&mut self, platform: &dyn Platform) {
         let frame = web_time::Instant::now();
+        if let Some(prefetch) = &mut self.model.prefetch
+            && !prefetch.poll()
+        {
+            self.model.prefetch = None;
+        }
         self.adopt_wanted_window();
         self.poll_analysis(FRAME_BUDGET_SECS);
         if self.model.pending && self.model.analysis_job.is_none() {
@@ -528,7 +631,7 @@ impl Playground {
             (nx, ny)
         };
         let generation = self.model.generation;
-        let job = AnalysisJob::new(sys, generation, slice, nx, ny);
+        let job = AnalysisJob::new(sys, slice, nx, ny);
         self.model.analysis_job_system = self.model.system_generation;
         let bg = Background::spawn_remote(job, generation, platform);
         let on_worker = bg.job().is_none();
@@ -555,13 +658,22 @@ impl Playground {
             ),
             ("states", m.system.as_ref().map_or(0, |s| s.n).to_string()),
             ("system-generation", m.system_generation.to_string()),
+            // The field of the system on screen, so that an edit can be seen adopted.
+            (
+                "f",
+                m.system
+                    .as_ref()
+                    .map_or(String::new(), |s| s.scenario.f.join("; ")),
+            ),
         ];
         let analysis = match &m.analysis {
             None => "none".to_string(),
             Some(a) if !current(&a.system) => "updating".into(),
+            // With the generation it is for: an analysis that is already there when an edit
+            // is adopted changes nothing else here.
             Some(a) => format!(
-                "{} states, {}, {}×{}",
-                a.system.n, a.system.scenario.name, a.mu_open.nx, a.mu_open.ny
+                "{} states, {}, {}×{}, generation {}",
+                a.system.n, a.system.scenario.name, a.mu_open.nx, a.mu_open.ny, m.system_generation
             ),
         };
         let conditions = match &m.conditions {
@@ -724,6 +836,7 @@ mod tests {
     use super::*;
     use crate::core::verify::certify::Verdict;
     use crate::ui::NoPlatform;
+    use crate::ui::background::Job as _;
 
     #[test]
     fn without_threads_the_analysis_advances_over_frames() {
@@ -944,6 +1057,111 @@ mod tests {
             sys.scenario.measure.norm,
             crate::core::model::measure::NormKind::Two
         );
+    }
+
+    /// A keystroke in the editor as the frame sees it: the field changed, the edit waits.
+    fn type_f(pg: &mut Playground, component: usize, text: &str, platform: &dyn Platform) {
+        pg.editor.f[component] = text.into();
+        pg.model.edit_since = Some(0.0);
+        pg.model.preview_due = true;
+        pg.preview_edit(platform);
+    }
+
+    #[test]
+    fn a_pending_edit_is_analysed_while_it_waits_and_adopted_with_its_analysis() {
+        let mut pg = Playground::default();
+        settle(&mut pg, &InProcessWorkers);
+        let before = pg.model.system.clone().unwrap();
+        type_f(&mut pg, 1, "x2^2 - 5*", &InProcessWorkers);
+        assert!(
+            pg.model.prefetch.is_none(),
+            "half-typed input is not analysed"
+        );
+        type_f(&mut pg, 1, "x2^2 - 5*x2", &InProcessWorkers);
+        assert!(
+            pg.model.prefetch.is_some(),
+            "the compiled edit is asked for"
+        );
+        // A frame of the pause takes the answer in, and the system stays the old one.
+        pg.poll(&InProcessWorkers);
+        assert!(
+            Arc::ptr_eq(pg.model.system.as_ref().unwrap(), &before),
+            "the edit waits: the system on screen is still the old one"
+        );
+        assert!(
+            pg.model
+                .analysis
+                .as_ref()
+                .is_some_and(|a| Arc::ptr_eq(&a.system, &before)),
+            "the heatmap still shows the system on screen"
+        );
+        pg.rebuild();
+        let sys = pg.model.system.clone().unwrap();
+        assert_eq!(sys.scenario.f[1], "x2^2 - 5*x2");
+        let a = pg.model.analysis.clone().expect("an analysis");
+        assert!(
+            Arc::ptr_eq(&a.system, &sys),
+            "the adopting frame has the edit's own analysis, without a poll"
+        );
+        assert!(
+            pg.model.analysis_job.is_none() && !pg.model.pending,
+            "nothing is asked again"
+        );
+        // The same maps as the edited scenario's analysis asked for afresh.
+        let mut fresh = AnalysisJob::new(
+            Arc::clone(&sys),
+            a.slice.clone(),
+            a.mu_open.nx,
+            a.mu_open.ny,
+        );
+        while !fresh.advance(f64::INFINITY) {}
+        let fresh = fresh.finish();
+        assert_eq!(a.mu_open.values, fresh.mu_open.values);
+        assert_eq!(a.mu_plus.values, fresh.mu_plus.values);
+        assert_eq!(a.h.values, fresh.h.values);
+        // Adopted before its answer was taken in (Enter right after the keystroke): the
+        // asked analysis is the running one, and the next frame has it.
+        type_f(&mut pg, 1, "x2^2 - 3*x2", &InProcessWorkers);
+        pg.rebuild();
+        let sys = pg.model.system.clone().unwrap();
+        assert!(pg.model.analysis_job.is_some() && !pg.model.pending);
+        pg.poll(&InProcessWorkers);
+        let a = pg.model.analysis.as_ref().unwrap();
+        assert!(Arc::ptr_eq(&a.system, &sys));
+        assert_eq!(a.system.scenario.f[1], "x2^2 - 3*x2");
+    }
+
+    #[test]
+    fn an_edit_that_changed_after_its_analysis_was_asked_for_is_analysed_afresh() {
+        let mut pg = Playground::default();
+        settle(&mut pg, &InProcessWorkers);
+        type_f(&mut pg, 1, "x2^2 - 5*x2", &InProcessWorkers);
+        assert!(pg.model.prefetch.is_some());
+        // Changed again, and adopted before its own look-ahead (Enter in the same frame).
+        pg.editor.f[1] = "x2^2 - 9*x2".into();
+        pg.rebuild();
+        assert!(
+            pg.model.prefetch.is_none(),
+            "the look-ahead went with the adoption"
+        );
+        let sys = pg.model.system.clone().unwrap();
+        assert_eq!(sys.scenario.f[1], "x2^2 - 9*x2");
+        assert!(
+            pg.model
+                .analysis
+                .as_ref()
+                .is_none_or(|a| !Arc::ptr_eq(&a.system, &sys)),
+            "no analysis of another edit is shown as this one's"
+        );
+        settle(&mut pg, &InProcessWorkers);
+        let a = pg.model.analysis.as_ref().unwrap();
+        assert!(Arc::ptr_eq(&a.system, &sys));
+        assert_eq!(a.system.scenario.f[1], "x2^2 - 9*x2");
+        // Without workers nothing is asked ahead: typing stays light.
+        let mut here = Playground::default();
+        settle(&mut here, &NoPlatform);
+        type_f(&mut here, 1, "x2^2 - 5*x2", &NoPlatform);
+        assert!(here.model.prefetch.is_none());
     }
 
     #[test]

@@ -79,6 +79,16 @@ pub enum Request {
     },
 }
 
+impl Request {
+    /// Whether answering it may take seconds: the synthesis, the certificate and the
+    /// metric search run to their time budgets, the worst over the hidden states samples
+    /// them all. A map and the conditions check are sized to end within a fraction of a
+    /// second (512² points, ~2e5 points over C_d).
+    pub fn may_run_long(&self) -> bool {
+        !matches!(self, Self::Analysis { .. } | Self::Conditions { .. })
+    }
+}
+
 /// Why a worker's answer could not be used (the job then goes on in frames).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RemoteError {
@@ -116,7 +126,7 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
         } => {
             let started = web_time::Instant::now();
             let sys = window_system(scenario, slice)?;
-            let mut job = AnalysisJob::new(sys, 0, slice.clone(), *nx, *ny);
+            let mut job = AnalysisJob::new(sys, slice.clone(), *nx, *ny);
             while !job.advance(f64::INFINITY) {}
             let mut analysis = job.finish();
             analysis.worker_secs = Some(started.elapsed().as_secs_f64());
@@ -267,7 +277,6 @@ pub fn decode_analysis(
             .ok_or_else(|| RemoteError::Malformed("a map is missing".into()))
     };
     Ok(Analysis {
-        generation: 0,
         system: Arc::clone(sys),
         slice: slice.clone(),
         mu_open: grid()?,
