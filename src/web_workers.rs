@@ -369,7 +369,7 @@ fn on_message(index: usize, generation: u64, data: &JsValue) {
         });
         return;
     }
-    let bytes = get("bytes").filter(|b| b.is_instance_of::<js_sys::Uint8Array>());
+    let bytes = get("bytes").and_then(|b| b.dyn_into::<js_sys::Uint8Array>().ok());
     let Some(bytes) = bytes else {
         let why = get("error").and_then(|e| e.as_string());
         fail(
@@ -379,17 +379,24 @@ fn on_message(index: usize, generation: u64, data: &JsValue) {
         );
         return;
     };
+    let mut wanted = false;
     with_slot(index, generation, |pool, index| {
         finished(pool, index, id);
-        if pool.waiting.remove(&id) {
-            pool.replies
-                .insert(id, Ok(js_sys::Uint8Array::new(&bytes).to_vec()));
+        wanted = pool.waiting.remove(&id);
+        if wanted {
+            // One copy, into this module's memory (`Uint8Array::new` of it would copy
+            // the megabytes once more first).
+            pool.replies.insert(id, Ok(bytes.to_vec()));
         }
         pool.answered += 1;
         pool.publish();
         pool.restart_if_stale(index);
     });
-    wake();
+    // The answer of a dropped request shows nothing: a frame for it would only hold the
+    // page's thread (a software rasterizer's ~70 ms) when the awaited answer comes.
+    if wanted {
+        wake();
+    }
 }
 
 /// Asks the app for a frame (a reply or a failure is there to be taken).

@@ -95,10 +95,13 @@ function recorder() {
   // When the last key went down (the event's own time, before the page's thread saw it).
   window.addEventListener("keydown", (e) => { t.lastKey = e.timeStamp; }, true);
   t.reset = () => { t.maxGap = 0; t.frames = 0; t.long = []; t.all = []; t.tasks = []; last = null; };
+  // One time for all the changes a frame made (they are one batch): the values one publish
+  // set together read as simultaneous.
   new MutationObserver((records) => {
+    const now = performance.now();
     for (const r of records) {
       if (r.target === document.body && r.attributeName && r.attributeName.startsWith("data-")) {
-        t.log.push([performance.now(), r.attributeName.slice(5), document.body.getAttribute(r.attributeName)]);
+        t.log.push([now, r.attributeName.slice(5), document.body.getAttribute(r.attributeName)]);
       }
     }
   }).observe(document, { attributes: true, subtree: true });

@@ -102,7 +102,8 @@ impl Playground {
         self.status_bar_ui(ui);
         self.pairs_panel_ui(ui, platform);
         self.editor_panel_ui(ui);
-        self.preview_edit(platform);
+        let held = ui.input(|i| i.pointer.any_down());
+        self.preview_edit(platform, held);
         self.side_panel_ui(ui, platform);
         self.central_ui(ui);
         self.publish(platform);
@@ -231,8 +232,9 @@ impl Playground {
     /// While an edit waits to be adopted, the host's GPU draws its heatmap (where it has
     /// one), so that a dragged slider moves the map at once, and the workers compute its
     /// analysis (where there are workers), which the adoption then takes over; an edit
-    /// that does not compile, or a host without a GPU, shows the last map.
-    pub(super) fn preview_edit(&mut self, platform: &dyn Platform) {
+    /// that does not compile, or a host without a GPU, shows the last map. `held`: the
+    /// pointer is down (a slider may be being dragged).
+    pub(super) fn preview_edit(&mut self, platform: &dyn Platform, held: bool) {
         if self.model.edit_since.is_none() || !self.model.preview_due {
             return;
         }
@@ -248,8 +250,8 @@ impl Playground {
             return;
         };
         let sys = Arc::new(sys);
-        let (slice, nx, ny) = self.window_for(&sys);
-        self.prefetch_analysis(&sys, (slice.clone(), nx, ny), platform);
+        let window = self.window_for(&sys);
+        let (slice, nx, ny) = window.clone();
         let request = GpuHeatmapRequest {
             system: &sys,
             slice: &slice,
@@ -272,6 +274,13 @@ impl Playground {
             }
             None => None,
         };
+        // A slider dragged under the GPU's preview is adopted on its release: the analysis
+        // of every value it passes on the way would be decoded and thrown away.
+        if held && self.model.preview.is_some() {
+            self.model.prefetch = None;
+        } else {
+            self.prefetch_analysis(&sys, window, platform);
+        }
     }
 
     /// The conditions and the design assistant (right panel).
