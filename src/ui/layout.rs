@@ -229,11 +229,11 @@ impl Playground {
         }
     }
 
-    /// While an edit waits to be adopted, the host's GPU draws its heatmap (where it has
-    /// one), so that a dragged slider moves the map at once, and the workers compute its
-    /// analysis (where there are workers), which the adoption then takes over; an edit
-    /// that does not compile, or a host without a GPU, shows the last map. `held`: the
-    /// pointer is down (a slider may be being dragged).
+    /// While an edit waits to be adopted, the workers compute its analysis (where there
+    /// are workers and the pointer is up: a typed edit), which the adoption then takes
+    /// over; otherwise the host's GPU draws its heatmap (where it has one), so that a
+    /// dragged slider moves the map at once. An edit that does not compile, or a host
+    /// with neither, shows the last map. `held`: the pointer is down.
     pub(super) fn preview_edit(&mut self, platform: &dyn Platform, held: bool) {
         if self.model.edit_since.is_none() || !self.model.preview_due {
             return;
@@ -251,7 +251,20 @@ impl Playground {
         };
         let sys = Arc::new(sys);
         let window = self.window_for(&sys);
-        let (slice, nx, ny) = window.clone();
+        // Not both: the GPU would build a new shader for every keystroke, and the page's
+        // WebGL waits for its rasterizer when it does (frames of 35–70 ms with SwiftShader
+        // while typing); a held slider's shader is built once, then only its constants
+        // change, and the analysis of every value it passes would be thrown away.
+        if held {
+            self.model.prefetch = None;
+        } else {
+            self.prefetch_analysis(&sys, window.clone(), platform);
+        }
+        if self.model.prefetch.is_some() {
+            self.model.preview = None;
+            return;
+        }
+        let (slice, nx, ny) = window;
         let request = GpuHeatmapRequest {
             system: &sys,
             slice: &slice,
@@ -274,13 +287,6 @@ impl Playground {
             }
             None => None,
         };
-        // A slider dragged under the GPU's preview is adopted on its release: the analysis
-        // of every value it passes on the way would be decoded and thrown away.
-        if held && self.model.preview.is_some() {
-            self.model.prefetch = None;
-        } else {
-            self.prefetch_analysis(&sys, window, platform);
-        }
     }
 
     /// The conditions and the design assistant (right panel).

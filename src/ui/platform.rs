@@ -75,8 +75,9 @@ pub trait Platform {
         Err("opening files by path is not available here".into())
     }
     /// Draws a heatmap on the host's GPU into a texture egui can show, where there is one
-    /// (the desktop's wgpu device); None where there is not. The heatmap previews an edit
-    /// with it while the edit waits to be adopted (a slider being dragged).
+    /// (the desktop's wgpu device, the page's WebGL2); None where there is not. The heatmap
+    /// previews an edit with it while the edit waits to be adopted (a slider being dragged;
+    /// where workers compute, a typed edit's analysis is asked of them instead).
     fn gpu_heatmap(
         &self,
         _request: &GpuHeatmapRequest<'_>,

@@ -1062,10 +1062,57 @@ mod tests {
 
     /// A keystroke in the editor as the frame sees it: the field changed, the edit waits.
     fn type_f(pg: &mut Playground, component: usize, text: &str, platform: &dyn Platform) {
-        pg.editor.f[component] = text.into();
+        edit_f(pg, component, text, platform, false);
+    }
+
+    /// An edit of f made with the pointer `held` (a slider dragged) or not.
+    fn edit_f(pg: &mut Playground, i: usize, text: &str, platform: &dyn Platform, held: bool) {
+        pg.editor.f[i] = text.into();
         pg.model.edit_since = Some(0.0);
         pg.model.preview_due = true;
-        pg.preview_edit(platform, false);
+        pg.preview_edit(platform, held);
+    }
+
+    /// Workers, and a GPU that counts the previews it is asked for.
+    struct WorkersAndGpu(std::cell::Cell<usize>);
+
+    impl Platform for WorkersAndGpu {
+        fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+            false
+        }
+        fn workers(&self) -> usize {
+            InProcessWorkers.workers()
+        }
+        fn post(
+            &self,
+            request: &crate::ui::remote::Request,
+        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+            InProcessWorkers.post(request)
+        }
+        fn gpu_heatmap(
+            &self,
+            _request: &crate::ui::GpuHeatmapRequest<'_>,
+        ) -> Option<Result<egui::TextureId, String>> {
+            self.0.set(self.0.get() + 1);
+            Some(Ok(egui::TextureId::User(7)))
+        }
+    }
+
+    #[test]
+    fn where_workers_compute_a_typed_edit_is_asked_ahead_and_a_held_slider_is_previewed() {
+        let platform = WorkersAndGpu(std::cell::Cell::new(0));
+        let mut pg = Playground::default();
+        settle(&mut pg, &platform);
+        edit_f(&mut pg, 1, "x2^2 - 5*x2", &platform, false);
+        assert!(pg.model.prefetch.is_some() && pg.model.preview.is_none());
+        assert_eq!(platform.0.get(), 0, "no shader is built for a keystroke");
+        edit_f(&mut pg, 1, "x2^2 - 4*x2", &platform, true);
+        assert!(
+            pg.model.prefetch.is_none(),
+            "nothing is asked ahead for a drag"
+        );
+        assert!(pg.model.preview.is_some());
+        assert_eq!(platform.0.get(), 1);
     }
 
     #[test]
