@@ -1,7 +1,7 @@
 //! The playground's state: [`Playground`] holds every view's persistent settings, [`Model`]
 //! the live part (the last good system, its analysis, pairs and running jobs). An edit
 //! adopts a new system (`rebuild`), which bumps the generation every result is tagged with;
-//! an edit waiting for the typing pause is analysed ahead on the web's workers ([`Prefetch`]);
+//! an edit waiting for the typing pause is analysed ahead on the web's workers (`Prefetch`);
 //! `poll` advances the background work once per frame.
 
 use std::sync::Arc;
