@@ -390,7 +390,10 @@ fn on_message(index: usize, generation: u64, data: &JsValue) {
         }
         pool.answered += 1;
         pool.publish();
+        let restarts = pool.restarted;
         pool.restart_if_stale(index);
+        // A restart may have answered the requests it could not hand on with a failure.
+        wanted |= pool.restarted != restarts;
     });
     // The answer of a dropped request shows nothing: a frame for it would only hold the
     // page's thread (a software rasterizer's ~70 ms) when the awaited answer comes.

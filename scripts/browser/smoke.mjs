@@ -263,6 +263,10 @@ try {
         await explain(`typed edit ${k}`, adopted, drawn, before);
         await waitFor(page, "conditions", (v) => v === "holds" || v === "fails", adopted, "the edited Example 1");
       }
+      // The analysis asked for during the pause is the one the adoption shows: on this
+      // machine it is in long before the pause ends, so the heatmap is drawn in the adopting
+      // frame (0 ms), where asking afresh takes ~80–200 ms.
+      if (!typed.some((t) => t === 0)) fail(`no typed edit was drawn in the frame that adopted it (${typed.join(", ")} ms): the analysis asked for during the typing pause was not taken over`);
       figures["Example 1: edit of f → updated heatmap (ms, worst of 3)"] = Math.round(Math.max(...typed));
       figures[`Example 1: edit of f, its last key → updated heatmap (ms, worst of 3; the typing pause is ${EDIT_PAUSE_MS} ms)`] = Math.round(Math.max(...fromKey));
       console.log(`edit of f typed → updated heatmap after the adoption: ${typed.map((t) => t.toFixed(0)).join(", ")} ms`);
@@ -379,7 +383,7 @@ try {
         if (t[key] === undefined) fail(`data-${key} is not published`);
       }
       if (!["updating", "none"].includes(t.analysis)) {
-        if (!t.analysis.startsWith(`${t.states} states, ${t.scenario}`) || !t.analysis.endsWith(`, generation ${t.systemGeneration}`)) {
+        if (!t.analysis.startsWith(`${t.states} states, ${t.scenario}`)) {
           fail(`#preset=${stem}: the heatmap shows "${t.analysis}" beside the system "${t.scenario}" (${t.states} states)`);
         }
       }

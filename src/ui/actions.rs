@@ -468,6 +468,8 @@ impl Playground {
     /// Loads a scenario into the editor and the views.
     pub fn load(&mut self, sc: &Scenario) {
         self.editor = editor::SystemEditor::from_scenario(sc);
+        // An edit still waiting for its pause is replaced, not adopted after it.
+        self.model.edit_since = None;
         self.model.requested = None;
         self.model.pairs = crate::ui::pairs::Pairs::default();
         self.scenario_path = None;

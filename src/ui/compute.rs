@@ -244,6 +244,13 @@ impl AnalysisJob {
     }
 }
 
+impl AnalysisJob {
+    /// Whether a worker's answer is in (so that it finishes without computing here).
+    pub fn has_answer(&self) -> bool {
+        self.answered.is_some()
+    }
+}
+
 impl Job for AnalysisJob {
     type Output = Analysis;
 

@@ -178,7 +178,10 @@ impl Prefetch {
                 self.analysis = Ahead::Answered(Arc::new(analysis));
                 true
             }
-            Poll::Pending => job.on_workers(),
+            Poll::Pending if job.on_workers() => true,
+            // Back here: with its answer (read late in a frame, finished at the next poll),
+            // or after a worker failed, without it.
+            Poll::Pending => job.job().is_some_and(AnalysisJob::has_answer),
             Poll::Lost => false,
         }
     }
@@ -1096,6 +1099,59 @@ mod tests {
             self.0.set(self.0.get() + 1);
             Some(Ok(egui::TextureId::User(7)))
         }
+    }
+
+    #[test]
+    fn an_analysis_asked_ahead_of_a_failing_worker_is_given_up_and_asked_afresh() {
+        struct Failing;
+        impl Platform for Failing {
+            fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+                false
+            }
+            fn workers(&self) -> usize {
+                1
+            }
+            fn post(
+                &self,
+                _request: &crate::ui::remote::Request,
+            ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+                Some(Box::new(Answered(Some(Err("trapped".into())))))
+            }
+        }
+        let mut pg = Playground::default();
+        settle(&mut pg, &Failing);
+        type_f(&mut pg, 1, "x2^2 - 5*x2", &Failing);
+        assert!(pg.model.prefetch.is_some());
+        pg.poll(&Failing);
+        assert!(
+            pg.model.prefetch.is_none(),
+            "not computed in this thread's frames while typing"
+        );
+        pg.rebuild();
+        settle(&mut pg, &Failing);
+        let sys = pg.model.system.clone().unwrap();
+        let a = pg.model.analysis.as_ref().unwrap();
+        assert!(Arc::ptr_eq(&a.system, &sys));
+        assert_eq!(a.system.scenario.f[1], "x2^2 - 5*x2");
+    }
+
+    #[test]
+    fn a_preset_opened_while_an_edit_waits_replaces_the_edit() {
+        let mut pg = Playground::default();
+        settle(&mut pg, &InProcessWorkers);
+        type_f(&mut pg, 1, "x2^2 - 5*x2", &InProcessWorkers);
+        let generation = pg.model.system_generation;
+        pg.load(&crate::core::model::reference::shipped("van_der_pol"));
+        assert!(
+            pg.model.edit_since.is_none(),
+            "nothing is left to adopt after the pause"
+        );
+        assert!(pg.model.prefetch.is_none());
+        assert_eq!(pg.model.system_generation, generation + 1);
+        settle(&mut pg, &InProcessWorkers);
+        let a = pg.model.analysis.as_ref().unwrap();
+        assert!(Arc::ptr_eq(&a.system, pg.model.system.as_ref().unwrap()));
+        assert_eq!(a.system.scenario.name, "Van der Pol oscillator");
     }
 
     #[test]

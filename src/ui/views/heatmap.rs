@@ -43,7 +43,7 @@ pub struct HeatmapView {
     /// interval guard), instead of the slice at their fixed values.
     pub worst_hidden: bool,
     #[serde(skip)]
-    worst_texture: Option<([egui::TextureHandle; 2], usize)>,
+    worst_texture: Option<([egui::TextureHandle; 2], Identity<Worst>)>,
     #[serde(skip)]
     boxes_texture: Option<(egui::TextureHandle, u64)>,
     #[serde(skip)]
@@ -77,10 +77,39 @@ struct Placed {
     size: egui::Vec2,
 }
 
-/// What the texture's colours depend on.
-type TextureKey = (usize, bool, u64, u64, bool);
+/// What the texture's colours depend on: the analysis or the worst over the hidden states
+/// it shows, the loop, c̄, the scale and the two-colour switch.
+type TextureKey = (Source, bool, u64, u64, bool);
 /// What the C_d range depends on: system, loop, axes, the hidden states' values.
-type ScaleKey = (usize, bool, usize, usize, Vec<u64>);
+type ScaleKey = (Identity<System>, bool, usize, usize, Vec<u64>);
+
+/// Which value in an `Arc` a cache was filled from, held weakly: while the cache holds it,
+/// the allocation stays, so that no newer value can take its address. (A bare address could
+/// be that of a newer analysis allocated where a freed one was, whose texture would then be
+/// shown for another system.)
+#[derive(Debug)]
+struct Identity<T>(std::sync::Weak<T>);
+
+impl<T> Identity<T> {
+    fn of(value: &Arc<T>) -> Self {
+        Self(Arc::downgrade(value))
+    }
+}
+
+impl<T> PartialEq for Identity<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.ptr_eq(&other.0)
+    }
+}
+
+/// The data a heatmap texture is coloured from.
+#[derive(Debug, PartialEq)]
+enum Source {
+    /// The slice's maps.
+    Maps(Identity<Analysis>),
+    /// The worst over the hidden states.
+    Worst(Identity<Worst>),
+}
 
 impl Default for HeatmapView {
     fn default() -> Self {
@@ -223,7 +252,7 @@ impl HeatmapView {
     /// green on the guard's cells that are proved for every hidden state (a pixel per cell,
     /// so the green is exactly the boxes proved).
     fn worst_overlay(&mut self, ctx: &egui::Context, w: &Arc<Worst>) -> WorstLayer {
-        let key = Arc::as_ptr(w) as usize;
+        let key = Identity::of(w);
         let window = (w.projection.slice.x, w.projection.slice.y);
         if let Some((t, k)) = &self.worst_texture
             && *k == key
@@ -542,7 +571,10 @@ impl HeatmapView {
             (ColourRange::OverCd, None) => self.cd_scale(an),
         };
         let key = (
-            worst.map_or(Arc::as_ptr(an) as usize, |w| Arc::as_ptr(w) as usize),
+            worst.map_or_else(
+                || Source::Maps(Identity::of(an)),
+                |w| Source::Worst(Identity::of(w)),
+            ),
             self.closed_loop,
             c.to_bits(),
             scale.to_bits(),
@@ -585,7 +617,7 @@ impl HeatmapView {
     fn cd_scale(&mut self, an: &Analysis) -> f64 {
         let sys = &an.system;
         let key: ScaleKey = (
-            Arc::as_ptr(sys) as usize,
+            Identity::of(sys),
             self.closed_loop,
             an.slice.ax,
             an.slice.ay,
@@ -1105,4 +1137,25 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
         egui::pos2(rect.min.x + 17.0, bar.max.y + 27.0),
         "undefined".into(),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cache_key_never_matches_a_newer_value_at_a_freed_values_address() {
+        let first = Arc::new([0u64; 64]);
+        let held = Identity::of(&first);
+        assert!(held == Identity::of(&Arc::clone(&first)), "the same value");
+        let address = Arc::as_ptr(&first);
+        drop(first);
+        // Freed while the key holds it: its allocation stays, so a newer value of the same
+        // size cannot be allocated where it was (with a bare address it often is).
+        for _ in 0..64 {
+            let newer = Arc::new([1u64; 64]);
+            assert_ne!(Arc::as_ptr(&newer), address);
+            assert!(held != Identity::of(&newer));
+        }
+    }
 }
