@@ -1101,34 +1101,37 @@ mod tests {
         }
     }
 
+    /// Workers that fail every request (a trapped wasm instance).
+    struct Broken;
+
+    impl Platform for Broken {
+        fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+            false
+        }
+        fn workers(&self) -> usize {
+            2
+        }
+        fn post(
+            &self,
+            _request: &crate::ui::remote::Request,
+        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+            Some(Box::new(Answered(Some(Err("trapped".into())))))
+        }
+    }
+
     #[test]
     fn an_analysis_asked_ahead_of_a_failing_worker_is_given_up_and_asked_afresh() {
-        struct Failing;
-        impl Platform for Failing {
-            fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
-                false
-            }
-            fn workers(&self) -> usize {
-                1
-            }
-            fn post(
-                &self,
-                _request: &crate::ui::remote::Request,
-            ) -> Option<Box<dyn crate::ui::remote::Reply>> {
-                Some(Box::new(Answered(Some(Err("trapped".into())))))
-            }
-        }
         let mut pg = Playground::default();
-        settle(&mut pg, &Failing);
-        type_f(&mut pg, 1, "x2^2 - 5*x2", &Failing);
+        settle(&mut pg, &Broken);
+        type_f(&mut pg, 1, "x2^2 - 5*x2", &Broken);
         assert!(pg.model.prefetch.is_some());
-        pg.poll(&Failing);
+        pg.poll(&Broken);
         assert!(
             pg.model.prefetch.is_none(),
             "not computed in this thread's frames while typing"
         );
         pg.rebuild();
-        settle(&mut pg, &Failing);
+        settle(&mut pg, &Broken);
         let sys = pg.model.system.clone().unwrap();
         let a = pg.model.analysis.as_ref().unwrap();
         assert!(Arc::ptr_eq(&a.system, &sys));
@@ -1270,21 +1273,6 @@ mod tests {
 
     #[test]
     fn a_failing_worker_hands_the_job_back_to_this_thread() {
-        struct Broken;
-        impl Platform for Broken {
-            fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
-                false
-            }
-            fn workers(&self) -> usize {
-                2
-            }
-            fn post(
-                &self,
-                _request: &crate::ui::remote::Request,
-            ) -> Option<Box<dyn crate::ui::remote::Reply>> {
-                Some(Box::new(Answered(Some(Err("trapped".into())))))
-            }
-        }
         let mut pg = Playground::default();
         settle(&mut pg, &Broken);
         assert!(pg.model.analysis.is_some());
