@@ -217,15 +217,13 @@ pub struct Model {
     pub(super) prefetch: Option<Prefetch>,
     /// What was last published through `Platform::report` (only changes are sent).
     pub(super) published: std::collections::BTreeMap<&'static str, String>,
-    pub(super) generation: u64,
     pub(super) requested: Option<(Slice, usize, usize)>,
-    /// The analysis of the requested window, while it runs.
+    /// The analysis of the requested window, while it runs (tagged with its system
+    /// generation).
     pub(super) analysis_job: Option<Background<AnalysisJob>>,
     /// The conditions check of the system on screen, while it runs (tagged with its
     /// system generation).
     pub(super) conditions_job: Option<Background<ConditionsJob>>,
-    /// The system generation the running analysis is for.
-    pub(super) analysis_job_system: u64,
     pub(super) pending: bool,
     /// Set by views when the map must be recomputed for a new window or resolution.
     pub want_window: Option<(Slice, usize, usize)>,
@@ -368,7 +366,7 @@ impl Playground {
         }
         let (slice, nx, ny) = window.clone();
         let job = AnalysisJob::new(Arc::clone(sys), slice, nx, ny);
-        let job = Background::spawn_remote(job, self.model.generation, platform);
+        let job = Background::spawn_remote(job, self.model.system_generation, platform);
         if job.on_workers() {
             self.model.prefetch = Some(Prefetch {
                 system: Arc::clone(sys),
@@ -388,14 +386,12 @@ impl Playground {
                 self.model.analysis_job = None;
             }
             Ahead::Asked(job) => {
-                self.model.analysis_job_system = self.model.system_generation;
-                self.model.analysis_job = Some(job.retagged(self.model.generation));
+                self.model.analysis_job = Some(job.retagged(self.model.system_generation));
             }
         }
     }
 
     pub(super) fn request(&mut self, slice: Slice, nx: usize, ny: usize) {
-        self.model.generation += 1;
         self.model.requested = Some((slice, nx, ny));
         self.model.pending = true;
     }
@@ -524,10 +520,10 @@ impl Playground {
     /// the same system is still better than none (a newer window stays pending until it is
     /// done); the analysis of a system that was replaced is dropped at once.
     fn poll_analysis(&mut self, budget_secs: f64) {
-        let stale = self.model.analysis_job.is_some()
-            && self.model.analysis_job_system != self.model.system_generation;
-        if stale {
-            self.model.analysis_job = None;
+        let generation = self.model.system_generation;
+        let job = &mut self.model.analysis_job;
+        if job.as_ref().is_some_and(|bg| bg.tag() != generation) {
+            *job = None;
         }
         if let Some(a) = poll_slot(&mut self.model.analysis_job, budget_secs) {
             self.model.analysis = Some(Arc::new(a));
@@ -634,10 +630,8 @@ impl Playground {
         } else {
             (nx, ny)
         };
-        let generation = self.model.generation;
         let job = AnalysisJob::new(sys, slice, nx, ny);
-        self.model.analysis_job_system = self.model.system_generation;
-        let bg = Background::spawn_remote(job, generation, platform);
+        let bg = Background::spawn_remote(job, self.model.system_generation, platform);
         let on_worker = bg.job().is_none();
         self.model.analysis_job = Some(bg);
         if on_worker {
