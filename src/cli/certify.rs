@@ -132,9 +132,9 @@ fn print_box_text(p: &[f64], found: &LargestBox) -> Result<(), CliError> {
 
 fn print_invariance_text(inv: &Invariance) -> Result<(), CliError> {
     match (&inv.verdict, &inv.outward) {
-        (Verdict::Certified, _) => {
-            outln!("forward invariant: the field points inward on every face")?
-        }
+        (Verdict::Certified, _) => outln!(
+            "forward invariant: the field points inward on every face (tangent only where F± are proved Lipschitz)"
+        )?,
         (_, Some(o)) => outln!(
             "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}])",
             o.side,
@@ -143,7 +143,12 @@ fn print_invariance_text(inv: &Invariance) -> Result<(), CliError> {
             o.f_i[0],
             o.f_i[1]
         )?,
-        _ => outln!("forward invariance undecided within the budget")?,
+        _ => {
+            outln!("forward invariance undecided")?;
+            for note in inv.notes.iter().skip(1) {
+                outln!("  {note}")?;
+            }
+        }
     }
     if !inv.fixed_states.is_empty() {
         outln!("(on the slice: {} held fixed)", inv.fixed_states.join(", "))?;

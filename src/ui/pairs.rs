@@ -48,7 +48,7 @@ pub struct DisturbedPair {
     pub bound: f64,
     /// G ≥ sup over C_d of |g_k| (intervals).
     pub gain: f64,
-    /// The rate c used.
+    /// The rate c used: the certificate's c̄ − δ ([`crate::core::verify::robust::tube_rate`]).
     pub rate: f64,
     /// The first sample outside the tube while both are in C_d.
     pub outside_at: Option<f64>,
@@ -63,13 +63,13 @@ fn disturbed_pair(
     y: &Trajectory,
     opts: &SimOptions,
 ) -> Option<DisturbedPair> {
-    use crate::core::verify::robust::{Disturbance, disturbed, gain_bound, tube};
+    use crate::core::verify::robust::{Disturbance, disturbed, gain_bound, tube, tube_rate};
     let d = Disturbance::of(&system.scenario).ok()??;
     let dsys = System::new(&disturbed(&system.scenario, &d)).ok()?;
     let x = sim::simulate(&dsys, x0, opts);
     let (distance, _) = sim::distance_and_bound(&x, y, &system.norm, system.c_bar);
     let gain = gain_bound(system, d.input);
-    let c = system.c_bar;
+    let c = tube_rate(system);
     let d0 = distance.value.first().copied().unwrap_or(0.0);
     let tube: Vec<f64> = distance
         .t

@@ -517,3 +517,76 @@ fn huge_arguments_and_exponents_neither_panic_nor_lie() {
     let e = g.parse("((((x1^(-2))^64)^64)^64)^64", &scope).unwrap();
     let _ = g.diff(e, 0);
 }
+
+// ---- Forward invariance rests on unique solutions (#27) ----
+
+fn invariance_of(
+    text: &str,
+) -> (
+    contraction_lab::core::verify::invariance::Invariance,
+    System,
+) {
+    let sc = Scenario::from_toml(text).unwrap();
+    let sys = System::new(&sc).unwrap();
+    let inv = contraction_lab::core::verify::invariance::check_invariance(
+        &sys,
+        &sc.region_box(),
+        12,
+        5.0,
+    )
+    .unwrap();
+    (inv, sys)
+}
+
+/// ẋ1 = −|x1|^0.6 vanishes on the face x1 = 0 (non-strictly inward) but is not Lipschitz
+/// there: the solution from x1 = 0.5 reaches 0 in finite time and may go on below it, as
+/// the tool's own simulation does. No "invariant" may be claimed; the reason is stated.
+#[test]
+fn a_tangent_field_without_lipschitz_bound_is_not_called_invariant() {
+    let (inv, sys) = invariance_of(
+        r#"
+states = ["x1", "x2"]
+f = ["-abs(x1)^0.6", "-x2"]
+switching = "x2 + 5"
+[measure]
+c_bar = 0.1
+[region]
+x1 = [0.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(inv.verdict, Verdict::Certified, "{inv:?}");
+    assert!(
+        inv.notes.iter().any(|n| n.contains("not proved Lipschitz")),
+        "{:?}",
+        inv.notes
+    );
+    // The truth: a solution from (0.5, 0) leaves the box.
+    let opts = contraction_lab::core::sim::SimOptions {
+        t_end: 5.0,
+        method: contraction_lab::core::sim::Method::OpenLoop,
+        ..Default::default()
+    };
+    let r = contraction_lab::core::sim::simulate(&sys, &[0.5, 0.0], &opts);
+    let lowest = r.states.iter().map(|s| s[0]).fold(f64::INFINITY, f64::min);
+    assert!(lowest < 0.0, "the simulation stayed in the box: {lowest}");
+}
+
+/// A Lipschitz field tangent to a face (ẋ1 = −x1 on x1 ∈ [0, 1]) keeps the box: the
+/// non-strict condition is proved there.
+#[test]
+fn a_tangent_lipschitz_field_keeps_its_box() {
+    let (inv, _) = invariance_of(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1", "-x2 + 0.25*abs(x1)"]
+switching = "x2 + 5"
+[measure]
+c_bar = 0.1
+[region]
+x1 = [0.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_eq!(inv.verdict, Verdict::Certified, "{inv:?}");
+}

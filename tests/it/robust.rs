@@ -96,3 +96,75 @@ fn the_measurement_margin_keeps_a_rate_it_can_prove() {
     }
     assert!(Disturbance::of(&shipped("example1")).unwrap().is_none());
 }
+
+/// A drift with a jump, f = (−x1 + sign(x1), −x2): pairs 0.02 apart across x1 = 0 end ~2
+/// apart, so no rate may be proved under any measurement error (the margin judges jumps as
+/// the certificate does: F± must be continuous where they act).
+#[test]
+fn no_measurement_margin_is_proved_for_a_drift_that_jumps() {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+f = ["-x1 + sign(x1)", "-x2"]
+g = [["0"], ["1"]]
+u_plus = ["-x2"]
+switching = "x2"
+[measure]
+norm = "inf"
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap();
+    let sys = System::new(&sc).unwrap();
+    for eta in [0.0, 1e-3, 0.1] {
+        let r = robust::rate_under_error(&sys, eta, 3000).unwrap();
+        assert!(
+            r <= 0.0,
+            "η = {eta}: a rate {r} was claimed for a jumping drift"
+        );
+    }
+    let m = robust::measurement_margin(&sys, 0.5, 3000).unwrap();
+    assert_eq!(m.eta_max, 0.0, "{m:?}");
+    assert!(m.table.iter().all(|(_, r)| *r <= 0.0), "{m:?}");
+}
+
+/// The tube's radius is w̄ G / c for the rate the certificate proves (c̄ − δ), not c̄: with
+/// c̄ = 2e-6 and a true rate of 1.5e-6 the tube at c̄ (radius 0.5) would be left by the
+/// disturbed pair (it reaches w̄ G / 1.5e-6 = 0.667); at c̄ − δ = 1e-6 (radius 1) it is not.
+#[test]
+fn the_tube_uses_the_proved_rate() {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+f = ["-1.5e-6*x1", "-x2"]
+g = [["1"], ["0"]]
+[measure]
+norm = "inf"
+c_bar = 2e-6
+[region]
+x1 = [-2.0, 2.0]
+x2 = [-1.0, 1.0]
+[disturbance]
+input = "u"
+bound = 1e-6
+signal = "plus"
+"#,
+    )
+    .unwrap();
+    let sys = std::sync::Arc::new(System::new(&sc).unwrap());
+    let p = simulate_pair(&sys, [&[0.0, 0.0], &[0.0, 0.0]], 3e6, false);
+    let d = p.disturbed.expect("a disturbed pair");
+    assert_eq!(d.rate, 2e-6 - 1e-6, "the rate the certificate proves");
+    let radius = d.bound * d.gain / d.rate;
+    assert!((radius - 1.0).abs() < 1e-9, "radius {radius}");
+    let reached = d.distance.value.iter().copied().fold(0.0, f64::max);
+    assert!(
+        reached > 0.6 && reached < 0.667,
+        "the pair reached {reached}"
+    );
+    assert_eq!(d.outside_at, None, "inside the tube of the proved rate");
+    assert_eq!(d.left_cd_at, None);
+}

@@ -6,6 +6,14 @@
 //! both must point inward (then so does every Filippov convex combination). Each face is
 //! checked by the same interval branch-and-bound as the conditions ([`crate::core::verify::certify`]),
 //! with proved outward points as counterexamples.
+//!
+//! Non-strict inequalities (F_i ≤ 0 on the face, a field tangent to it allowed) prove
+//! nothing without unique solutions: ẋ = −|x|^0.6 vanishes at x = 0 yet leaves [0, 1]. So a
+//! face box is judged non-strictly only where the fields that may act on it are proved
+//! Lipschitz there (continuous, with every entry of their Jacobian enclosed by a bounded
+//! interval: the distance to the box then obeys d' ≤ L d, and Gronwall keeps it 0), and
+//! strictly (F_i < 0, continuous) elsewhere; a box that meets neither stays undecided, and
+//! the result says why.
 
 use web_time::Instant;
 
@@ -39,6 +47,39 @@ pub struct Invariance {
     pub evaluated: usize,
     /// States without a range (held fixed) have no faces: the check is on the slice.
     pub fixed_states: Vec<String>,
+    /// What the verdict rests on, and why face boxes stayed undecided.
+    pub notes: Vec<String>,
+}
+
+/// Why a face box could not be shown to point inward.
+#[derive(Debug, Clone, Copy, Default)]
+struct FaceTally {
+    /// Face boxes where the field was tangent somewhere (non-strictly inward) but not proved
+    /// Lipschitz, so only a strict inequality would do.
+    not_lipschitz: usize,
+    /// Face boxes where a field that may act may be undefined or jump.
+    discontinuous: usize,
+}
+
+impl FaceTally {
+    fn notes(&self, verdict: Verdict) -> Vec<String> {
+        let mut notes = vec![
+            "Nagumo's condition on every face: non-strict (tangent fields allowed) only on face boxes where F± are proved Lipschitz (continuous, Jacobian enclosed by bounded intervals), strict elsewhere".to_string(),
+        ];
+        if verdict == Verdict::Undecided && self.not_lipschitz > 0 {
+            notes.push(format!(
+                "undecided where the field is tangent to the face there and not proved Lipschitz (unbounded or undefined Jacobian), so solutions may not be unique and a tangent field proves nothing ({} face box evaluations)",
+                self.not_lipschitz
+            ));
+        }
+        if verdict == Verdict::Undecided && self.discontinuous > 0 {
+            notes.push(format!(
+                "undecided where a field that may act may be undefined or jump ({} face box evaluations)",
+                self.discontinuous
+            ));
+        }
+        notes
+    }
 }
 
 /// Checks that the field points into the box `region` on all of its faces.
@@ -61,19 +102,22 @@ pub fn check_invariance(
                     outward: Some(outward),
                     evaluated: faces.evaluated,
                     fixed_states,
+                    notes: faces.tally.notes(Verdict::Counterexample),
                 });
             }
         }
     }
+    let verdict = if faces.undecided {
+        Verdict::Undecided
+    } else {
+        Verdict::Certified
+    };
     Ok(Invariance {
-        verdict: if faces.undecided {
-            Verdict::Undecided
-        } else {
-            Verdict::Certified
-        },
+        verdict,
         outward: None,
         evaluated: faces.evaluated,
         fixed_states,
+        notes: faces.tally.notes(verdict),
     })
 }
 
@@ -84,8 +128,10 @@ struct FaceSearch<'a> {
     region: &'a [[f64; 2]],
     enc: Enclosure,
     e: Enclosed,
-    /// Number of H's branches (the outputs before F⁺ and F⁻).
+    /// Number of H's branches (the outputs before F⁺ and F⁻, then the guards: ∂F⁺/∂x and
+    /// ∂F⁻/∂x, n² each).
     nh: usize,
+    tally: FaceTally,
     max_depth: u32,
     time_limit_secs: f64,
     started: Instant,
@@ -108,12 +154,14 @@ impl<'a> FaceSearch<'a> {
         let nh = outputs.len();
         outputs.extend(sym.field_plus);
         outputs.extend(sym.field_minus);
+        let guards: Vec<_> = sym.jac_plus.iter().chain(sym.jac_minus).copied().collect();
         Ok(Self {
             sys,
             region,
-            enc: Enclosure::new(&mut graph, &outputs, sys.n),
+            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, sys.n),
             e: Enclosed::default(),
             nh,
+            tally: FaceTally::default(),
             max_depth,
             time_limit_secs,
             started: Instant::now(),
@@ -160,16 +208,48 @@ impl<'a> FaceSearch<'a> {
     }
 
     /// Whether the active field provably points inward on the whole face box: F⁺ where H
-    /// may be ≥ 0, F⁻ where it may be ≤ 0.
+    /// may be ≥ 0, F⁻ where it may be ≤ 0; each continuous there, and strictly inward
+    /// unless it is proved Lipschitz on the box.
     fn inward_on(&mut self, bx: &[Interval], i: usize, sign: f64) -> bool {
         let (n, nh) = (self.sys.n, self.nh);
         self.enc.enclose(bx, &mut self.e);
-        let out = &self.e.values;
-        let h = max_of(&out[..nh]);
-        let fp = out[nh + i];
-        let fm = out[nh + n + i];
-        let inward = |f: Interval| if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
-        (h.hi < 0.0 || inward(fp)) && (h.lo > 0.0 || inward(fm))
+        let e = &self.e;
+        if e.weakest(0..nh) != Decoration::Continuous {
+            self.tally.discontinuous += 1;
+            return false;
+        }
+        let h = max_of(&e.values[..nh]);
+        // Each side that may act: (its F_i output, its Jacobian's guards).
+        let guards = nh + 2 * n;
+        let sides = [
+            (h.hi >= 0.0, nh + i, guards..guards + n * n),
+            (h.lo <= 0.0, nh + n + i, guards + n * n..guards + 2 * n * n),
+        ];
+        for (acts, k, jac) in sides {
+            if !acts {
+                continue;
+            }
+            if e.decorations[k] != Decoration::Continuous {
+                self.tally.discontinuous += 1;
+                return false;
+            }
+            let f = e.values[k];
+            let lipschitz = e.weakest(jac.clone()) >= Decoration::Defined
+                && e.values[jac].iter().all(|v| v.is_bounded());
+            let strictly = if sign > 0.0 { f.lo > 0.0 } else { f.hi < 0.0 };
+            let tangent_allowed = if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
+            if strictly {
+                continue;
+            }
+            if !tangent_allowed {
+                return false;
+            }
+            if !lipschitz {
+                self.tally.not_lipschitz += 1;
+                return false;
+            }
+        }
+        true
     }
 
     /// A proved outward point at the box's centre: outward at a point where the field is

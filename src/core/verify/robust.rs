@@ -181,10 +181,20 @@ pub fn gain_bound(sys: &System, input: usize) -> f64 {
     sup
 }
 
-/// The tube around y(t) that a disturbed x(t) stays in: e^{−ct} d₀ + (w̄ G / c)(1 − e^{−ct}).
+/// The tube around y(t) that a disturbed x(t) stays in: e^{−ct} d₀ + (w̄ G / c)(1 − e^{−ct}),
+/// for the rate c the certificate proves ([`tube_rate`]); +∞ where no positive rate is.
 pub fn tube(d0: f64, c: f64, wbar: f64, gain: f64, t: f64) -> f64 {
+    if !(c > 0.0) {
+        return f64::INFINITY;
+    }
     let decay = (-c * t).exp();
     decay * d0 + wbar * gain / c * (1.0 - decay)
+}
+
+/// The rate a tube may use: the one the default certificate proves, c̄ − δ (not c̄: the
+/// conditions are proved with δ of slack, and the tube's radius w̄ G / c grows as c shrinks).
+pub fn tube_rate(sys: &System) -> f64 {
+    sys.c_bar - crate::core::verify::certify::CertifyOptions::default().delta
 }
 
 /// A proved lower bound of the contraction rate when H is mis-measured by at most η: the
@@ -205,9 +215,14 @@ pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64,
 struct MarginQuantities {
     enc: Enclosure,
     h: std::ops::Range<usize>,
+    /// ∇H_k per H branch (n outputs each).
+    h_grad: Vec<std::ops::Range<usize>>,
     plus: std::ops::Range<usize>,
     minus: std::ops::Range<usize>,
     jump: Vec<std::ops::Range<usize>>,
+    /// Guards: F⁺ (n), then F⁻ (n), judged for jumps as the certificate judges them.
+    field_plus: std::ops::Range<usize>,
+    field_minus: std::ops::Range<usize>,
 }
 
 impl MarginQuantities {
@@ -236,56 +251,93 @@ impl MarginQuantities {
             })
             .collect();
         let mut jump_ranges = Vec::new();
+        let mut h_grad = Vec::new();
         let h_nodes: Vec<_> = outputs[h.clone()].to_vec();
         for e in h_nodes {
             let grad: Vec<_> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
             let m: Vec<_> = (0..n * n)
                 .map(|k| graph.mul(jump[k / n], grad[k % n]))
                 .collect();
+            h_grad.push(outputs.len()..outputs.len() + n);
+            outputs.extend(&grad);
             let (b, _) = mu_branches(&mut graph, &sys.norm, &m, n);
             jump_ranges.push(outputs.len()..outputs.len() + b.len());
             outputs.extend(b);
         }
+        let no = outputs.len();
+        let guards: Vec<_> = sym
+            .field_plus
+            .iter()
+            .chain(sym.field_minus)
+            .copied()
+            .collect();
         Ok(Self {
-            enc: Enclosure::new(&mut graph, &outputs, n),
+            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, n),
             h,
+            h_grad,
             plus,
             minus,
             jump: jump_ranges,
+            field_plus: no..no + n,
+            field_minus: no + n..no + 2 * n,
         })
     }
 
-    /// An upper bound of the worst μ the mis-measured switch may meet on a box; +∞ where
-    /// the switching surface may lie (|H| ≤ η) and condition 3 is not proved there (with
-    /// the gradient of the one H branch that can be active; none proved at a kink).
+    /// An upper bound of the worst μ the mis-measured switch may meet on a box, on the
+    /// certificate's own judgement: +∞ where H may be undefined or jump, where a field that
+    /// may act (F⁺ where H ≥ −η, F⁻ where H ≤ η) may be undefined or jump or has an
+    /// undefined Jacobian, and where the switching surface may lie (|H| ≤ η) unless one H
+    /// branch alone is active there, C¹ with a component of ∇H bounded away from 0 (every
+    /// level −e of H a regular value) and condition 3 is proved.
     fn worst_on(&self, bx: &[Interval], eta: f64, e: &mut Enclosed) -> f64 {
         self.enc.enclose(bx, e);
-        let all = 0..self.jump.last().map_or(self.minus.end, |r| r.end);
-        if e.weakest(all) == Decoration::Undefined {
+        if e.weakest(self.h.clone()) != Decoration::Continuous {
             return f64::INFINITY;
         }
         let hb = &e.values[self.h.clone()];
         let h = max_of(hb);
-        if h.lo <= eta && h.hi >= -eta {
-            let top = hb.iter().map(|v| v.lo).fold(f64::NEG_INFINITY, f64::max);
-            let mut active = (0..hb.len()).filter(|&k| hb[k].hi >= top);
-            let (Some(k), None) = (active.next(), active.next()) else {
-                return f64::INFINITY;
-            };
-            let m3 = max_of(&e.values[self.jump[k].clone()]);
-            // NaN counts as not proved.
-            if m3.hi.is_nan() || m3.hi > 0.0 {
+        let (meets_plus, meets_minus) = (h.hi >= -eta, h.lo <= eta);
+        for (meets, field, mu) in [
+            (meets_plus, &self.field_plus, &self.plus),
+            (meets_minus, &self.field_minus, &self.minus),
+        ] {
+            if meets
+                && (e.weakest(field.clone()) != Decoration::Continuous
+                    || e.weakest(mu.clone()) == Decoration::Undefined)
+            {
                 return f64::INFINITY;
             }
         }
+        if meets_plus && meets_minus && !self.band_proved(hb, e) {
+            return f64::INFINITY;
+        }
         let mut worst = f64::NEG_INFINITY;
-        if h.hi >= -eta {
+        if meets_plus {
             worst = worst.max(max_of(&e.values[self.plus.clone()]).hi);
         }
-        if h.lo <= eta {
+        if meets_minus {
             worst = worst.max(max_of(&e.values[self.minus.clone()]).hi);
         }
         if worst.is_nan() { f64::INFINITY } else { worst }
+    }
+
+    /// Where the biased switching surface may lie on the box: the one H branch that can be
+    /// the max there is C¹ with ∇H ≠ 0, and μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 is proved (NaN is not).
+    fn band_proved(&self, hb: &[Interval], e: &Enclosed) -> bool {
+        let top = hb.iter().map(|v| v.lo).fold(f64::NEG_INFINITY, f64::max);
+        let mut active = (0..hb.len()).filter(|&k| hb[k].hi >= top);
+        let (Some(k), None) = (active.next(), active.next()) else {
+            return false;
+        };
+        let grad = self.h_grad[k].clone();
+        if e.weakest(grad.clone()) != Decoration::Continuous
+            || !e.values[grad].iter().any(|g| g.excludes_zero())
+            || e.weakest(self.jump[k].clone()) == Decoration::Undefined
+        {
+            return false;
+        }
+        let m3 = max_of(&e.values[self.jump[k].clone()]);
+        m3.hi <= 0.0
     }
 
     fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {

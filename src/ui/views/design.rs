@@ -341,7 +341,20 @@ impl DesignView {
                         );
                     }
                     _ => {
-                        ui.label("forward invariance undecided");
+                        let why = b.invariance.as_ref().map_or(String::new(), |i| {
+                            i.notes
+                                .iter()
+                                .skip(1)
+                                .cloned()
+                                .collect::<Vec<_>>()
+                                .join("; ")
+                        });
+                        ui.label("forward invariance undecided")
+                            .on_hover_text(if why.is_empty() {
+                                "within the budget".into()
+                            } else {
+                                why
+                            });
                     }
                 }
             }
