@@ -8,6 +8,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::core::analysis::ConditionsReport;
+use crate::core::design::effort::PeakEffort;
 use crate::core::design::synthesis::Synthesis;
 use crate::core::model::system::System;
 use crate::core::sim::{Bound, Distance, Trajectory};
@@ -169,6 +170,9 @@ pub struct SynthesisJson<'a> {
     theta: &'a [Vec<f64>],
     objective: &'static str,
     effort: f64,
+    /// The peak |u⁺| over S̄⁺ ∩ C_d enclosed from both sides (max-abs): `effort` is its
+    /// proved upper bound.
+    peak: Option<&'a PeakEffort>,
     rounds: usize,
     constraint_points: usize,
     sigma_points: usize,
@@ -187,6 +191,7 @@ impl<'a> From<&'a Synthesis> for SynthesisJson<'a> {
             theta: &s.theta,
             objective: s.objective.as_str(),
             effort: s.effort,
+            peak: s.peak.as_ref(),
             rounds: s.rounds,
             constraint_points: s.constraint_points,
             sigma_points: s.sigma_points,

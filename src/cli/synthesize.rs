@@ -111,10 +111,13 @@ fn print_text(s: &Synthesis) -> Result<(), CliError> {
     for (j, u) in s.u_plus.iter().enumerate() {
         outln!("u_plus[{}] = {u}", j + 1)?;
     }
+    let effort = match &s.peak {
+        Some(p) => p.describe(),
+        None => format!("{:e}", s.effort),
+    };
     outln!(
-        "effort ({}): {:.6}; {} constraint points ({} on Σ), {} round(s)",
+        "effort ({}): {effort}; {} constraint points ({} on Σ), {} round(s)",
         s.objective.as_str(),
-        s.effort,
         s.constraint_points,
         s.sigma_points,
         s.rounds

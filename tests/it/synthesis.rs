@@ -195,9 +195,16 @@ fn two_norm_synthesis_for_three_and_four_states_matches_a_bisection() {
             "{theta} < {tightened}"
         );
         assert!(s.check.holds, "{:?}", s.check);
-        // Designed to be certified, the law gets the first margin step (2% of c̄) and is.
+        // Designed to be certified, the law gets the first margin step (2% of c̄), shrunk
+        // to a quarter or a half of it while the certificate still proves the law: it is
+        // certified, with less effort than the full step would cost.
         let s = synthesize(&sc, &opts(&last, Objective::SumAbs)).unwrap();
-        assert!(s.theta[0][0] <= bisected_gain(&a, 0.51) + 1e-9);
+        let theta = s.theta[0][0];
+        assert!(theta <= bisected_gain(&a, 0.505) + 1e-9, "{theta}");
+        assert!(
+            theta > bisected_gain(&a, 0.51),
+            "{theta}: the full margin's effort"
+        );
         assert_eq!(s.certificate.as_ref().unwrap().verdict, Verdict::Certified);
         assert!(s.holds);
     }

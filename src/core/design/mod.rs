@@ -6,13 +6,15 @@
 //! - [`lmi`] — linear matrix inequalities of any size by cutting planes on those cones;
 //! - [`weights`] — diagonal weights by compass search on log-weights;
 //! - [`metric`] — a metric P for n = 2 by bisection on the rate over cone programs;
-//! - [`codegen`] — the switched law as C99 / Python / Rust source.
+//! - [`codegen`] — the switched law as C99 / Python / Rust source;
+//! - [`effort`] — a law's peak effort over S̄⁺ ∩ C_d, proved from above by intervals.
 //!
 //! The top of the core: may import every other core layer, never the UI, the renderer or
 //! the CLI.
 
 pub mod codegen;
 pub mod cone;
+pub mod effort;
 pub mod lmi;
 pub mod metric;
 pub mod synthesis;

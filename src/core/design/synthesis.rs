@@ -23,6 +23,7 @@ use good_lp::{Expression, ProblemVariables, Solution, SolverModel, Variable, var
 
 use crate::core::analysis::{self, ConditionsReport, sample_regions};
 use crate::core::design::cone::{AffineRow, ConeProgram, combine, scale};
+use crate::core::design::effort::{PeakEffort, peak_effort};
 use crate::core::design::lmi::{self, LmiFailure, LmiOptions, SymAffine};
 use crate::core::expr::{Graph, NodeId, Program, Scratch};
 use crate::core::model::measure::NormKind;
@@ -263,11 +264,13 @@ pub enum SynthesisError {
     NoInputs,
     /// The LP has no solution.
     #[error(
-        "no u⁺ in the span of {basis} satisfies conditions 1 and 3 on the grid (the LP is infeasible): {reason}{hint}"
+        "no u⁺ in the span of {basis} with {limits} satisfies conditions 1 and 3 on the grid (the LP is infeasible): {reason}{hint}"
     )]
     Infeasible {
         /// The basis tried.
         basis: String,
+        /// What the program was bounded by: the coefficients' bound and condition 1's margin.
+        limits: String,
         /// The constraint that cannot be met.
         reason: String,
         /// A suggestion.
@@ -296,8 +299,12 @@ pub struct Synthesis {
     pub theta: Vec<Vec<f64>>,
     /// The objective minimised.
     pub objective: Objective,
-    /// Its value at the solution (on the sampled points for max-abs).
+    /// The effort of the law: for max-abs the proved upper bound of its peak |u⁺| over
+    /// S̄⁺ ∩ C_d (`peak`), for sum-abs Σ|θ|.
     pub effort: f64,
+    /// The peak |u⁺| enclosed from both sides (max-abs only).
+    #[serde(default)]
+    pub peak: Option<PeakEffort>,
     /// Solve rounds used.
     pub rounds: usize,
     /// Distinct constraint points in the last LP (S̄⁺ grid points and Σ points).
@@ -709,6 +716,7 @@ fn solve_lp(
         }
         Err(good_lp::ResolutionError::Infeasible) => Err(SynthesisError::Infeasible {
             basis: String::new(),
+            limits: String::new(),
             reason: String::new(),
             hint: String::new(),
         }),
@@ -762,6 +770,7 @@ fn solve_socp(
     r.map_err(|e| match e {
         LmiFailure::Infeasible => SynthesisError::Infeasible {
             basis: String::new(),
+            limits: String::new(),
             reason: String::new(),
             hint: String::new(),
         },
@@ -1012,11 +1021,19 @@ fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisO
     let n = design.n;
     let columns = design.sys.norm.kind == NormKind::One;
     // Condition 1 carries the check's slack, condition 3 none.
+    let condition1 = if design.margin > 0.0 {
+        format!(
+            "condition 1 with the design margin (μ(∂F⁺/∂x) ≤ −c̄ − {})",
+            design.margin
+        )
+    } else {
+        "condition 1 (μ(∂F⁺/∂x) ≤ −c̄)".to_string()
+    };
     let what = |sigma_row: bool, mc: &MatrixConstraint| {
         if sigma_row && mc.slack == 0.0 {
-            "condition 3 (μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 on Σ)"
+            "condition 3 (μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 on Σ)".to_string()
         } else {
-            "condition 1 (μ(∂F⁺/∂x) ≤ −c̄)"
+            condition1.clone()
         }
     };
     for r in rows {
@@ -1061,19 +1078,17 @@ fn explain_infeasible(design: &Design<'_>, rows: &[PointRows], opts: &SynthesisO
                 "{} cannot be met at x = {:?} by any u⁺ in the span",
                 r.constraints
                     .last()
-                    .map_or("condition 1 (μ(∂F⁺/∂x) ≤ −c̄)", |mc| what(
-                        r.sigma, mc
-                    )),
+                    .map_or(condition1.clone(), |mc| what(r.sigma, mc)),
                 r.x
             );
         }
     }
     let plus_only: Vec<PointRows> = rows.iter().filter(|r| !r.sigma).cloned().collect();
     if plus_only.len() < rows.len() && solve_lp(design, &plus_only, opts).is_ok() {
-        return "condition 3 on Σ cannot be met together with condition 1 on S̄⁺".into();
+        return format!("condition 3 on Σ cannot be met together with {condition1} on S̄⁺");
     }
     format!(
-        "condition 1 cannot be met at all {} points of S̄⁺ ∩ C_d at once",
+        "{condition1} cannot be met at all {} points of S̄⁺ ∩ C_d at once",
         plus_only.len()
     )
 }
@@ -1150,7 +1165,7 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             run.theta = vec![0.0; run.design.p()];
             break;
         }
-        let (th, eff) = solve_lp(&run.design, &run.rows, opts).map_err(|e| run.explained(e))?;
+        let (th, eff) = run.solve()?;
         let (th, bad) = run.rounded(th);
         run.theta = th;
         run.effort = eff;
@@ -1164,8 +1179,16 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
             break;
         }
     }
+    run.shrink_margin()?;
     run.finish()
 }
+
+/// The coefficients' bound a synthesis widens to when |θ| ≤ `coefficient_bound` is what
+/// makes the program infeasible (the bound only keeps the program well scaled).
+const WIDE_COEFFICIENT_BOUND: f64 = 1e12;
+
+/// Boxes the peak effort's branch-and-bound may evaluate.
+const PEAK_BOXES: usize = 20_000;
 
 /// The state of the solve–check–refine loop: the LP's rows (each point once), the check
 /// grid's rows (built once: θ only enters through their affine entries), the current θ.
@@ -1173,6 +1196,10 @@ struct Refinement<'a> {
     sc: &'a Scenario,
     sys: &'a System,
     opts: &'a SynthesisOptions,
+    /// The options the programs are solved with: the coefficients' bound may be widened.
+    lp: SynthesisOptions,
+    /// The smallest margin found infeasible: no margin at or above it is tried again.
+    margin_cap: f64,
     design: Design<'a>,
     scratch: Scratch,
     buf: Vec<f64>,
@@ -1209,6 +1236,8 @@ impl<'a> Refinement<'a> {
             sc,
             sys,
             opts,
+            lp: opts.clone(),
+            margin_cap: f64::INFINITY,
             scratch: design.program.scratch(),
             buf: vec![0.0; design.program.n_outputs()],
             theta: vec![0.0; design.p()],
@@ -1267,12 +1296,73 @@ impl<'a> Refinement<'a> {
         }
     }
 
+    /// Solves the program on the LP's rows. Where it is infeasible, what the tool added is
+    /// relaxed before "no law" is said: the coefficients' bound is widened to
+    /// [`WIDE_COEFFICIENT_BOUND`], then a design margin the user did not ask for is dropped
+    /// (condition 1 at −c̄ itself); each relaxation is stated in the warnings, and the error
+    /// names the limits that were left.
+    fn solve(&mut self) -> Result<(Vec<f64>, f64), SynthesisError> {
+        loop {
+            match solve_lp(&self.design, &self.rows, &self.lp) {
+                Err(SynthesisError::Infeasible { .. })
+                    if self.lp.coefficient_bound < WIDE_COEFFICIENT_BOUND =>
+                {
+                    self.warnings.push(format!(
+                        "no law with |θ_k| ≤ {}: the bound was widened to {WIDE_COEFFICIENT_BOUND}",
+                        self.lp.coefficient_bound
+                    ));
+                    self.lp.coefficient_bound = WIDE_COEFFICIENT_BOUND;
+                }
+                Err(SynthesisError::Infeasible { .. })
+                    if self.design.margin > 0.0 && self.opts.margin == 0.0 =>
+                {
+                    let old = self.design.margin;
+                    self.margin_cap = self.margin_cap.min(old);
+                    self.set_margin(0.0);
+                    self.warnings.retain(|w| !w.starts_with(MARGIN_SAID));
+                    self.warnings.push(format!(
+                        "{MARGIN_SAID} a margin of {old}: condition 1 with it is infeasible, so the law is designed for μ(∂F⁺/∂x) ≤ −c̄ itself (the certificate may then be undecided where it binds)"
+                    ));
+                }
+                Err(e) => return Err(self.explained(e)),
+                Ok(v) => return Ok(v),
+            }
+        }
+    }
+
+    /// Moves every row's condition-1 limit to −c̄ − `new`.
+    fn set_margin(&mut self, new: f64) {
+        let old = self.design.margin;
+        self.design.margin = new;
+        for r in self.rows.iter_mut().chain(self.fine_rows.iter_mut()) {
+            // Condition 1 is the constraint with the check's slack (condition 3 has none).
+            for c in r.constraints.iter_mut().filter(|c| c.slack > 0.0) {
+                c.limit -= new - old;
+            }
+        }
+        self.seen = self.rows.iter().map(bits_key).collect();
+    }
+
+    /// The limits an infeasible program was solved under, for its message.
+    fn limits(&self) -> String {
+        let margin = if self.design.margin > 0.0 {
+            format!(
+                "condition 1 at −c̄ − {} (a design margin)",
+                self.design.margin
+            )
+        } else {
+            "condition 1 at −c̄ (no margin)".into()
+        };
+        format!("|θ_k| ≤ {} and {margin}", self.lp.coefficient_bound)
+    }
+
     /// An infeasible LP explained: which condition cannot be met where, and what to try.
     fn explained(&self, e: SynthesisError) -> SynthesisError {
-        let opts = self.opts;
+        let opts = &self.lp;
         match e {
             SynthesisError::Infeasible { .. } => SynthesisError::Infeasible {
                 basis: opts.basis.to_string(),
+                limits: self.limits(),
                 reason: explain_infeasible(&self.design, &self.rows, opts),
                 hint: if matches!(opts.basis, Basis::Monomials(d) if d < 3) {
                     "; try a richer basis, e.g. monomials:3, or a smaller C_d".into()
@@ -1475,23 +1565,76 @@ impl<'a> Refinement<'a> {
     fn raise_margin(&mut self) -> bool {
         let step = margin_step(self.sys);
         let old = self.design.margin;
-        let new = if old < step { step } else { 2.0 * old };
-        if new > 8.0 * step + 1e-12 {
+        let mut new = if old < step { step } else { 2.0 * old };
+        // Below a margin found infeasible: halfway to it, while that still moves.
+        if new >= self.margin_cap {
+            new = 0.5 * (old + self.margin_cap);
+        }
+        if new > 8.0 * step + 1e-12 || new - old < step / 8.0 {
             return false;
         }
-        self.design.margin = new;
-        for r in self.rows.iter_mut().chain(self.fine_rows.iter_mut()) {
-            // Condition 1 is the constraint with the check's slack (condition 3 has none).
-            for c in r.constraints.iter_mut().filter(|c| c.slack > 0.0) {
-                c.limit -= new - old;
-            }
-        }
-        self.seen = self.rows.iter().map(bits_key).collect();
+        self.set_margin(new);
         self.warnings.retain(|w| !w.starts_with(MARGIN_SAID));
         self.warnings.push(format!(
             "{MARGIN_SAID} μ(∂F⁺/∂x) = −c̄ where it binds: designed with a margin of {new} instead"
         ));
         true
+    }
+
+    /// A certified law designed with a margin m the user did not ask for: the law for m/4 is
+    /// tried, then (if the certificate does not prove it) the one for m/2, and the smallest
+    /// margin whose law is certified is kept, so that the law costs little more effort than
+    /// the certificate needs; the warning states the margin kept.
+    fn shrink_margin(&mut self) -> Result<(), SynthesisError> {
+        let certified = self
+            .certificate
+            .as_ref()
+            .is_some_and(|c| c.verdict == certify::Verdict::Certified);
+        let Some(copts) = self.opts.certify.clone() else {
+            return Ok(());
+        };
+        if self.opts.margin > 0.0 || self.design.margin == 0.0 || !certified {
+            return Ok(());
+        }
+        let start = self.design.margin;
+        for fraction in [0.25, 0.5] {
+            let (margin, theta, effort) = (self.design.margin, self.theta.clone(), self.effort);
+            self.set_margin(start * fraction);
+            let candidate = solve_lp(&self.design, &self.rows, &self.lp)
+                .ok()
+                .map(|(th, eff)| (self.rounded(th), eff))
+                .filter(|((_, bad), _)| bad.is_empty())
+                .map(|((th, _), eff)| (th, eff));
+            let cert = match &candidate {
+                Some((th, _)) => {
+                    let text = law_text(self.sys, &self.design.basis, th, self.design.m);
+                    let cand = System::new(&with_u_plus(self.sc, &text))?;
+                    certify::certify(&cand, &copts).ok()
+                }
+                None => None,
+            };
+            match (candidate, cert) {
+                (Some((th, eff)), Some(c)) if c.verdict == certify::Verdict::Certified => {
+                    self.theta = th;
+                    self.effort = eff;
+                    self.certificate = Some(c);
+                    break;
+                }
+                _ => {
+                    self.set_margin(margin);
+                    self.theta = theta;
+                    self.effort = effort;
+                }
+            }
+        }
+        if self.design.margin < start {
+            self.warnings.retain(|w| !w.starts_with(MARGIN_SAID));
+            self.warnings.push(format!(
+                "{MARGIN_SAID} μ(∂F⁺/∂x) = −c̄ where it binds: designed with a margin of {}, the smaller of {start}/4 and {start}/2 whose law the certificate proves",
+                self.design.margin
+            ));
+        }
+        Ok(())
     }
 
     /// The final law checked on the check grid's budget and certified (unless the last
@@ -1530,6 +1673,13 @@ impl<'a> Refinement<'a> {
             ));
         }
         let k = self.design.k;
+        let peak = (self.opts.objective == Objective::MaxAbs && !self.rows.is_empty())
+            .then(|| peak_effort(&final_sys, PEAK_BOXES));
+        let effort = match (&peak, self.opts.objective) {
+            (Some(p), _) => p.upper,
+            (None, Objective::SumAbs) => self.theta.iter().map(|v| v.abs()).sum(),
+            (None, Objective::MaxAbs) => 0.0,
+        };
         Ok(Synthesis {
             holds,
             u_plus,
@@ -1538,7 +1688,8 @@ impl<'a> Refinement<'a> {
                 .map(|j| self.theta[j * k..(j + 1) * k].to_vec())
                 .collect(),
             objective: self.opts.objective,
-            effort: self.effort,
+            effort,
+            peak,
             rounds: self.rounds,
             constraint_points: self.rows.len(),
             sigma_points: self.rows.iter().filter(|r| r.sigma).count(),

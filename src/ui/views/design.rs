@@ -216,9 +216,12 @@ impl DesignView {
                 for (j, u) in s.u_plus.iter().enumerate() {
                     ui.label(egui::RichText::new(format!("u+[{}] = {u}", j + 1)).monospace());
                 }
+                let effort = s
+                    .peak
+                    .as_ref()
+                    .map_or_else(|| crate::ui::number_short(s.effort), |p| p.describe());
                 ui.label(format!(
-                    "effort {} ({}) · {} points ({} on Sigma) · {} round(s)",
-                    crate::ui::number_short(s.effort),
+                    "effort {effort} ({}) · {} points ({} on Σ) · {} round(s)",
                     s.objective.as_str(),
                     s.constraint_points,
                     s.sigma_points,
