@@ -517,3 +517,426 @@ fn huge_arguments_and_exponents_neither_panic_nor_lie() {
     let e = g.parse("((((x1^(-2))^64)^64)^64)^64", &scope).unwrap();
     let _ = g.diff(e, 0);
 }
+
+// ---- The automatic μ2 H for n ≥ 3: H = λmax(S) + c̄ of the symmetric part of ∂f/∂x ----
+
+use contraction_lab::core::model::system::{Field, Loop};
+
+/// μ2 of a row-major n×n matrix A in the system's norm, by nalgebra (the dense reference):
+/// the largest λ with (PA + AᵀP)/2 ≼ λP for the norm's P (I plain, diag(w²) for weights,
+/// the metric), as λmax of L⁻¹ ((PA + AᵀP)/2) L⁻ᵀ with P = LLᵀ.
+fn lambda_max_sym_in(sys: &System, a: &[f64], n: usize) -> f64 {
+    let spec = &sys.scenario.measure;
+    let p = if let Some(m) = &spec.metric {
+        nalgebra::DMatrix::from_fn(n, n, |i, j| m[i][j])
+    } else if let Some(w) = &spec.weights {
+        nalgebra::DMatrix::from_fn(n, n, |i, j| if i == j { w[i] * w[i] } else { 0.0 })
+    } else {
+        nalgebra::DMatrix::identity(n, n)
+    };
+    let a = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i * n + j]);
+    let pa = &p * a;
+    let s = (&pa + pa.transpose()) * 0.5;
+    let l = p.cholesky().unwrap().l();
+    let li = l.try_inverse().unwrap();
+    let m = &li * s * li.transpose();
+    let m = (&m + m.transpose()) * 0.5;
+    nalgebra::SymmetricEigen::new(m).eigenvalues.max()
+}
+
+/// The automatic H by the dense reference: λmax(sym ∂f/∂x) + c̄.
+fn dense_h(sys: &System, x: &[f64]) -> f64 {
+    let n = sys.n;
+    let mut j = vec![0.0; n * n];
+    sys.evaluator().jacobian(Loop::Open, x, &mut j);
+    lambda_max_sym_in(sys, &j, n) + sys.c_bar
+}
+
+/// μ2 of a loop's Jacobian by the dense reference.
+fn dense_mu(sys: &System, l: Loop, x: &[f64]) -> f64 {
+    let n = sys.n;
+    let mut j = vec![0.0; n * n];
+    sys.evaluator().jacobian(l, x, &mut j);
+    lambda_max_sym_in(sys, &j, n)
+}
+
+/// μ2(g(u⁺ − u⁻)∇Hᵀ) at x by the dense reference, ∇H by central differences of `dense_h`.
+fn dense_condition3(sys: &System, x: &[f64]) -> f64 {
+    let n = sys.n;
+    let (mut fp, mut fm, mut u) = (vec![0.0; n], vec![0.0; n], vec![0.0; 8]);
+    let mut ev = sys.evaluator();
+    ev.field(Field::Plus, x, &mut fp, &mut u);
+    ev.field(Field::Minus, x, &mut fm, &mut u);
+    let grad: Vec<f64> = (0..n)
+        .map(|k| {
+            let h = 1e-6 * (1.0 + x[k].abs());
+            let (mut a, mut b) = (x.to_vec(), x.to_vec());
+            a[k] += h;
+            b[k] -= h;
+            (dense_h(sys, &a) - dense_h(sys, &b)) / (2.0 * h)
+        })
+        .collect();
+    let m: Vec<f64> = (0..n * n)
+        .map(|k| (fp[k / n] - fm[k / n]) * grad[k % n])
+        .collect();
+    lambda_max_sym_in(sys, &m, n)
+}
+
+/// Dense sampling of C_d: H's range, the worst μ2(∂F⁺/∂x) where H ≥ 0, the worst
+/// μ2(∂F⁻/∂x) where H ≤ 0, and the worst condition-3 measure at Σ points located by
+/// bisection along x1 between grid points where H changes sign.
+#[derive(Debug)]
+struct Dense {
+    h: (f64, f64),
+    plus: f64,
+    minus: f64,
+    sigma: f64,
+    sigma_points: usize,
+}
+
+fn dense(sys: &System, per: usize) -> Dense {
+    let n = sys.n;
+    let region = sys.scenario.region_box();
+    let mut d = Dense {
+        h: (f64::INFINITY, f64::NEG_INFINITY),
+        plus: f64::NEG_INFINITY,
+        minus: f64::NEG_INFINITY,
+        sigma: f64::NEG_INFINITY,
+        sigma_points: 0,
+    };
+    let at = |k: usize, i: usize| {
+        region[i][0] + (region[i][1] - region[i][0]) * k as f64 / (per - 1) as f64
+    };
+    for idx in 0..per.pow(n as u32) {
+        let mut rest = idx;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let k = rest % per;
+                rest /= per;
+                at(k, i)
+            })
+            .collect();
+        let h = dense_h(sys, &x);
+        d.h = (d.h.0.min(h), d.h.1.max(h));
+        if h >= 0.0 {
+            d.plus = d.plus.max(dense_mu(sys, Loop::Plus, &x));
+        }
+        if h <= 0.0 {
+            d.minus = d.minus.max(dense_mu(sys, Loop::Minus, &x));
+        }
+        // Σ between this point and the next along x1.
+        if idx % per + 1 < per {
+            let mut y = x.clone();
+            y[0] = at(idx % per + 1, 0);
+            let hy = dense_h(sys, &y);
+            if (h > 0.0) != (hy > 0.0) {
+                let (mut a, mut b) = (x.clone(), y);
+                for _ in 0..60 {
+                    let mut m = a.clone();
+                    m[0] = 0.5 * (a[0] + b[0]);
+                    if (dense_h(sys, &m) > 0.0) == (h > 0.0) {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                d.sigma = d.sigma.max(dense_condition3(sys, &a));
+                d.sigma_points += 1;
+            }
+        }
+    }
+    d
+}
+
+/// The dense reference agrees with the system's own H (the tool's numeric μ2).
+fn h_agrees(sys: &System, x: &[f64]) {
+    let h = sys.evaluator().h_value(x);
+    assert!(
+        (h - dense_h(sys, x)).abs() < 1e-9 * (1.0 + h.abs()),
+        "{h} at {x:?}"
+    );
+}
+
+/// Everything a certificate says, checked against dense sampling (`per` points per axis):
+/// a certificate has no sampled violation (beyond δ and rounding), a counterexample is
+/// confirmed at its point. Returns the verdict.
+fn agrees_with_dense(
+    sys: &System,
+    cert: &contraction_lab::core::verify::certify::Certificate,
+    per: usize,
+) -> Verdict {
+    let tol = 1e-9;
+    eprintln!(
+        "{} evaluated {} depth {} {:.3}s obstacles {:?} counterexample {:?}",
+        cert.verdict.as_str(),
+        cert.evaluated,
+        cert.max_depth_reached,
+        cert.elapsed_secs,
+        cert.obstacles,
+        cert.counterexample
+    );
+    match cert.verdict {
+        Verdict::Certified => {
+            let d = dense(sys, per);
+            assert!(d.plus <= -cert.rate + tol, "{d:?}");
+            assert!(d.minus <= -cert.rate + tol, "{d:?}");
+            assert!(d.sigma <= 1e-5, "{d:?}");
+        }
+        Verdict::Counterexample => {
+            let cx = cert.counterexample.as_ref().unwrap();
+            h_agrees(sys, &cx.x);
+            let h = dense_h(sys, &cx.x);
+            match cx.condition {
+                1 => {
+                    assert!(h > 0.0, "{cx:?}");
+                    assert!(dense_mu(sys, Loop::Plus, &cx.x) > cx.limit, "{cx:?}");
+                }
+                2 => {
+                    assert!(h < 0.0, "{cx:?}");
+                    assert!(dense_mu(sys, Loop::Minus, &cx.x) > cx.limit, "{cx:?}");
+                }
+                _ => {
+                    assert!(h.abs() < 1e-7, "{h} {cx:?}");
+                    assert!(dense_condition3(sys, &cx.x) > 1e-6, "{cx:?}");
+                }
+            }
+        }
+        Verdict::Undecided => {}
+    }
+    cert.verdict
+}
+
+fn auto_mu2(f: &[&str], g: &str, u_plus: &str, c_bar: f64, region: &str) -> System {
+    let states: Vec<String> = (1..=f.len()).map(|i| format!("\"x{i}\"")).collect();
+    let f: Vec<String> = f.iter().map(|e| format!("\"{e}\"")).collect();
+    system(&format!(
+        r#"
+states = [{}]
+f = [{}]
+g = [{g}]
+u_plus = ["{u_plus}"]
+[measure]
+norm = "2"
+c_bar = {c_bar}
+[region]
+{region}
+"#,
+        states.join(", "),
+        f.join(", ")
+    ))
+}
+
+const CUBE3: &str = "x1 = [-1.0, 1.0]\nx2 = [-1.0, 1.0]\nx3 = [-1.0, 1.0]";
+const CUBE4: &str = "x1 = [-1.0, 1.0]\nx2 = [-1.0, 1.0]\nx3 = [-1.0, 1.0]\nx4 = [-1.0, 1.0]";
+const E1_3: &str = r#"["1"], ["0"], ["0"]"#;
+
+#[test]
+fn automatic_mu2_h_positive_on_all_of_the_box_is_certified_in_three_and_four_states() {
+    // ∂f₁/∂x₁ = 1: λmax of the symmetric part is ≥ 1, so H > 0 on all of C_d (S⁻ and Σ
+    // empty); u⁺ = −3·x1 makes ∂F⁺/∂x contract at about 1.15 > c̄.
+    let sys = auto_mu2(
+        &[
+            "x1 + 0.2*sin(x2)",
+            "-2*x2 + 0.3*x1*x3",
+            "-1.5*x3 + 0.2*x2^2",
+        ],
+        E1_3,
+        "-3*x1",
+        0.3,
+        CUBE3,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert!(
+        cert.notes.iter().any(|n| n.contains("λmax(S) + c̄")),
+        "{:?}",
+        cert.notes
+    );
+    let d = dense(&sys, 21);
+    assert!(d.h.0 > 1.0, "{d:?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 21), Verdict::Certified);
+    h_agrees(&sys, &[0.3, -0.7, 0.2]);
+
+    let sys = auto_mu2(
+        &[
+            "x1 + 0.2*sin(x2) + 0.1*x4",
+            "-2*x2 + 0.3*x1*x3",
+            "-1.5*x3 + 0.2*x2^2",
+            "-2*x4 + 0.2*x3*x1",
+        ],
+        r#"["1"], ["0"], ["0"], ["0"]"#,
+        "-3*x1",
+        0.3,
+        CUBE4,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    let d = dense(&sys, 11);
+    assert!(d.h.0 > 1.0, "{d:?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 11), Verdict::Certified);
+}
+
+#[test]
+fn automatic_mu2_h_negative_on_all_of_the_box_is_condition_2_by_construction() {
+    let sys = auto_mu2(
+        &[
+            "-2*x1 + 0.2*sin(x2)",
+            "-2*x2 + 0.3*x1*x3",
+            "-1.5*x3 + 0.2*x2^2",
+        ],
+        E1_3,
+        "5*x1",
+        0.3,
+        CUBE3,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert!(cert.notes.iter().any(|n| n.contains("by construction")));
+    let d = dense(&sys, 21);
+    assert!(d.h.1 < 0.0, "{d:?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 21), Verdict::Certified);
+    // With u⁻ = x1² through g, ∂F⁻/∂x ≠ ∂f/∂x: condition 2 is proved box by box, and fails
+    // where 2·x1 − 2 ≥ −c̄ is impossible on C_d, so it still holds.
+    let mut sc = sys.scenario.clone();
+    sc.u_minus = Some(vec!["0.25*x1^2".into()]);
+    let sys = System::new(&sc).unwrap();
+    let cert = certify(&sys, &quick()).unwrap();
+    assert!(!cert.notes.iter().any(|n| n.contains("by construction")));
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 21), Verdict::Certified);
+}
+
+/// Σ = {λmax(S(x1)) = −c̄} crosses C_d at x1 ≈ 0.5: S depends on x1 alone, so ∇H is
+/// exactly along e1 = g and condition 3 is the sign of u⁺ on Σ.
+fn sigma_crossing(u_plus: &str) -> System {
+    auto_mu2(
+        &["0.5*x1^2 - x1", "0.2*x1 - 2*x2", "0.2*x2 - 1.5*x3"],
+        E1_3,
+        u_plus,
+        0.5,
+        "x1 = [-1.0, 2.0]\nx2 = [-1.0, 1.0]\nx3 = [-1.0, 1.0]",
+    )
+}
+
+#[test]
+fn automatic_mu2_sigma_is_certified_where_the_top_eigenvalue_is_simple() {
+    // u⁺ = −3·x1 < 0 on Σ, and ∇H = (z1², 0, 0): μ2(g u⁺ ∇Hᵀ) = (u⁺ z1² + |u⁺| z1²)/2 = 0.
+    let sys = sigma_crossing("-3*x1");
+    let cert = certify(
+        &sys,
+        &CertifyOptions {
+            time_limit_secs: 10.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let d = dense(&sys, 31);
+    assert!(d.h.0 < 0.0 && d.h.1 > 0.0 && d.sigma_points > 0, "{d:?}");
+    assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 31), Verdict::Certified);
+    approx::assert_relative_eq!(cert.certified_fraction, 1.0, epsilon = 1e-12);
+}
+
+#[test]
+fn automatic_mu2_sigma_is_certified_in_weighted_and_metric_norms() {
+    // A diagonal W and a metric with x1 decoupled keep ∇H, in the norm's coordinates,
+    // exactly along W g: condition 3 is still the sign of u⁺ on Σ.
+    let base = sigma_crossing("-3*x1");
+    let mut weighted = base.scenario.clone();
+    weighted.measure.weights = Some(vec![1.0, 2.0, 0.5]);
+    let mut metric = base.scenario.clone();
+    metric.measure.metric = Some(vec![
+        vec![1.5, 0.0, 0.0],
+        vec![0.0, 2.0, 0.5],
+        vec![0.0, 0.5, 1.0],
+    ]);
+    for sc in [weighted, metric] {
+        let sys = System::new(&sc).unwrap();
+        h_agrees(&sys, &[0.4, 0.3, -0.2]);
+        let cert = certify(&sys, &quick()).unwrap();
+        let d = dense(&sys, 21);
+        assert!(d.h.0 < 0.0 && d.h.1 > 0.0 && d.sigma_points > 0, "{d:?}");
+        assert_eq!(cert.verdict, Verdict::Certified, "{cert:#?}");
+        assert_eq!(agrees_with_dense(&sys, &cert, 21), Verdict::Certified);
+        // And the violating law is refuted on Σ in these norms too.
+        let mut bad = sc.clone();
+        bad.u_plus = Some(vec!["3 - 3*x1".into()]);
+        let sys = System::new(&bad).unwrap();
+        let cert = certify(&sys, &quick()).unwrap();
+        assert_eq!(cert.verdict, Verdict::Counterexample, "{cert:#?}");
+        assert_eq!(agrees_with_dense(&sys, &cert, 11), Verdict::Counterexample);
+    }
+}
+
+#[test]
+fn automatic_mu2_sigma_violation_is_a_proved_counterexample() {
+    // u⁺ = 3 − 3·x1 > 0 on Σ (x1 ≈ 0.5): μ2(g u⁺ ∇Hᵀ) = u⁺ z1² > 0.
+    let sys = sigma_crossing("3 - 3*x1");
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Counterexample, "{cert:#?}");
+    let cx = cert.counterexample.as_ref().unwrap();
+    assert_eq!(cx.condition, 3, "{cx:?}");
+    assert_eq!(agrees_with_dense(&sys, &cert, 21), Verdict::Counterexample);
+    // Mapped exhaustively, nothing across Σ is certified (dense sampling says where Σ is).
+    let opts = CertifyOptions {
+        stop_at_counterexample: false,
+        ..quick()
+    };
+    let cert = certify(&sys, &opts).unwrap();
+    for b in cert
+        .boxes
+        .iter()
+        .filter(|b| b.verdict == Verdict::Certified)
+    {
+        let lo = dense_h(&sys, &[b.lo[0], 0.0, 0.0]);
+        let hi = dense_h(&sys, &[b.hi[0], 0.0, 0.0]);
+        assert!((lo > 0.0) == (hi > 0.0), "{b:?}");
+    }
+}
+
+#[test]
+fn automatic_mu2_sigma_with_a_gradient_off_g_is_never_certified() {
+    // S depends on x2 too: ∇H is not along g on Σ, so condition 3 asks u⁺ = 0 there.
+    let sys = auto_mu2(
+        &[
+            "0.5*x1^2 - x1 + 0.3*x2^2",
+            "0.2*x1 - 2*x2",
+            "0.2*x2 - 1.5*x3",
+        ],
+        E1_3,
+        "-3*x1",
+        0.5,
+        "x1 = [-1.0, 2.0]\nx2 = [-1.0, 1.0]\nx3 = [-1.0, 1.0]",
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_ne!(cert.verdict, Verdict::Certified, "{cert:#?}");
+    let d = dense(&sys, 21);
+    assert!(d.sigma > 1e-3, "{d:?}");
+    agrees_with_dense(&sys, &cert, 21);
+}
+
+#[test]
+fn automatic_mu2_condition_1_failure_inside_s_plus_is_a_proved_counterexample() {
+    // u⁺ = −0.5·x1: ∂F⁺₁/∂x₁ = 0.5, so μ2(∂F⁺/∂x) ≥ 0.5 > −c everywhere in S⁺ = C_d.
+    let sys = auto_mu2(
+        &[
+            "x1 + 0.2*sin(x2)",
+            "-2*x2 + 0.3*x1*x3",
+            "-1.5*x3 + 0.2*x2^2",
+        ],
+        E1_3,
+        "-0.5*x1",
+        0.3,
+        CUBE3,
+    );
+    let cert = certify(&sys, &quick()).unwrap();
+    assert_eq!(cert.verdict, Verdict::Counterexample, "{cert:#?}");
+    let cx = cert.counterexample.as_ref().unwrap();
+    assert_eq!(cx.condition, 1);
+    assert!(cx.mu_lower > cx.limit);
+    assert!(
+        dense_mu(&sys, Loop::Plus, &cx.x) >= cx.mu_lower - 1e-12,
+        "{cx:?}"
+    );
+    assert_eq!(agrees_with_dense(&sys, &cert, 11), Verdict::Counterexample);
+}

@@ -7,16 +7,19 @@
 //! is enclosed from the interval symmetric part ([`super::enclosure::sym_lambda_max`]: the
 //! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below). The
 //! expressions come from [`super::measures`], the enclosures from [`super::enclosure`] and
-//! the exact test of condition 3 from [`super::rank_one`]; this file judges boxes
-//! ([`Quantities`]) and runs the branch-and-bound ([`Certifier`]). A box is
+//! the exact test of condition 3 from [`super::rank_one`]. The automatic μ2 H for n ≥ 3 is
+//! λmax(S) + c̄ of the interval symmetric part, enclosed from both sides at every point of a
+//! box by the same eigenvalue bounds; where a box may meet Σ it is C¹ only where λmax is
+//! proved simple, with ∇H from the enclosed unit eigenvector ([`super::spectral`]). This
+//! file judges boxes ([`Quantities`]) and runs the branch-and-bound ([`Certifier`]). A box is
 //! *certified* when, everywhere in it:
 //! - H is defined and continuous, and F⁺ (F⁻) is defined and continuous wherever the box
 //!   may meet S̄⁺ (S̄⁻), with its Jacobian defined (|·|, min, max, sat kinks are allowed: F±
 //!   is Lipschitz and the interval of the a.e. derivative covers Clarke's gradient);
 //! - μ(∂F⁺/∂x) ≤ −c where it may meet S̄⁺ (H ≥ 0 somewhere), μ(∂F⁻/∂x) ≤ −c where it may
 //!   meet S̄⁻, with c = c̄ − δ;
-//! - where it may meet Σ: one branch of H alone can reach 0 there, it is C¹ with a
-//!   component of ∇H bounded away from 0 (0 is a regular value), and
+//! - where it may meet Σ: one branch of H alone can reach 0 there (for the automatic μ2 H
+//!   with n ≥ 3: its top eigenvalue is simple there), it is C¹ with a component of ∇H bounded away from 0 (0 is a regular value), and
 //!   μ(g(u⁺ − u⁻)∇Hᵀ) = 0 is proved exactly from the rank-one structure (no slack: for
 //!   n ≥ 2 that measure is ≥ 0, so ≤ 0 is "= 0").
 //!
@@ -38,9 +41,10 @@
 
 use web_time::Instant;
 
-use super::enclosure::{Enclosed, Enclosure, MeasureForm, max_of, measure_form};
-use super::measures::{switching_branches, weighted_covector, weighted_vector};
+use super::enclosure::{Enclosed, Enclosure, HEnclosure, MeasureForm, measure_form};
+use super::measures::{CovectorMap, switching_form, weighted_covector, weighted_vector};
 use super::rank_one::{rank_one_measure, rank_one_nonpositive};
+use super::spectral::{simple_top_eigen, top_eigenvalue_gradient};
 use std::ops::Range;
 
 use crate::core::expr::interval::{Decoration, Interval};
@@ -166,9 +170,11 @@ pub struct Certificate {
 /// Errors setting up a certification.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CertifyError {
-    /// The automatic H with μ2 in n ≥ 3 has no closed form to bound from both sides.
+    /// The automatic H with μ2 in n ≥ 3 is λmax of a matrix, not a max of expressions: the
+    /// certificate encloses it by eigenvalue bounds, the checks that need H's branches
+    /// (Nagumo's condition on faces, the disturbance tube) refuse it.
     #[error(
-        "certifying the automatic H for the 2-norm needs n ≤ 2 (no closed form of λmax for n = {0}); type H as an expression or use the 1 or ∞ norm"
+        "this check needs the automatic H for the 2-norm as a max of expressions, and for n = {0} it is λmax of a matrix (no closed form); type H as an expression or use the 1 or ∞ norm"
     )]
     AutoH2(usize),
     /// The box has an infinite or reversed side.
@@ -212,6 +218,10 @@ pub enum Obstacle {
     NonsmoothSwitching,
     /// ∇H may vanish where the box meets Σ (0 must be a regular value of H).
     SingularSwitching,
+    /// The automatic μ2 H for n ≥ 3 is λmax of a symmetric matrix, differentiable where λmax
+    /// is simple: no spectral gap was proved on a box that may meet Σ (a coarse box, or two
+    /// eigenvalues meeting on Σ).
+    EigenvalueGap,
     /// μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ could not be proved from the sign structure.
     Condition3,
     /// An upper bound of μ(∂F±/∂x) is above −c (a coarse box, or a true violation nearby).
@@ -241,6 +251,9 @@ impl Obstacle {
                 "H may not be C¹ on Σ there (branches of μ tie, or a |·| kink of the active one)"
             }
             Self::SingularSwitching => "∇H may vanish on Σ there (0 must be a regular value of H)",
+            Self::EigenvalueGap => {
+                "H = λmax(S) + c̄ may not be C¹ on Σ there: no gap between the top two eigenvalues of the symmetric part was proved"
+            }
             Self::Condition3 => {
                 "μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ is not provable there from the sign structure"
             }
@@ -252,9 +265,10 @@ impl Obstacle {
 /// Output ranges of the one enclosure that serves every box.
 #[derive(Debug, Clone)]
 struct Layout {
-    /// H's branches (one for a typed H).
-    h: std::ops::Range<usize>,
-    /// Per H branch: ∇H_k (n), then W⁻ᵀ∇H_k (n).
+    /// H: its branches (one for a typed H), or the symmetric part whose λmax + c̄ it is.
+    h: HEnclosure,
+    /// Per H branch: ∇H_k (n), then W⁻ᵀ∇H_k (n) (none for the eigenvalue form, whose
+    /// gradient is enclosed from its eigenvector).
     h_grad: Vec<std::ops::Range<usize>>,
     h_grad_weighted: Vec<std::ops::Range<usize>>,
     plus: MeasureForm,
@@ -274,6 +288,8 @@ pub struct Quantities {
     enc: Enclosure,
     layout: Layout,
     kind: NormKind,
+    /// W⁻ᵀ for the eigenvalue form's gradient, enclosed numerically.
+    covector: CovectorMap,
     n: usize,
     /// c = c̄ − δ.
     rate: f64,
@@ -292,6 +308,15 @@ pub(super) struct Judgement {
     pub(super) fails_with: Option<(u8, f64)>,
     /// Why it is not certified.
     pub(super) obstacle: Option<Obstacle>,
+}
+
+/// How H is differentiated where a box may meet Σ.
+#[derive(Debug, Clone, Copy)]
+enum SigmaH {
+    /// H = H_k there: every other branch is < 0 on the box.
+    Branch(usize),
+    /// H = λmax(S) + c̄ with λmax proved simple on the box.
+    Eigenvalue,
 }
 
 /// The branch of H that is the only one that can reach 0 on the box, if there is one: then
@@ -317,26 +342,26 @@ fn certified_rate(sys: &System, delta: f64) -> Result<f64, CertifyError> {
     Ok(rate)
 }
 
-/// Where H's outputs are: its branches, then per branch ∇H_k (n) and W⁻ᵀ∇H_k (n).
+/// Where H's outputs are: H's own, then per branch ∇H_k (n) and W⁻ᵀ∇H_k (n).
 struct SwitchingRanges {
-    h: Range<usize>,
+    h: HEnclosure,
     h_grad: Vec<Range<usize>>,
     h_grad_weighted: Vec<Range<usize>>,
 }
 
-/// Appends H's branches, then per branch ∇H_k and W⁻ᵀ∇H_k; returns their output ranges.
+/// Appends H's outputs, then per branch ∇H_k and W⁻ᵀ∇H_k; returns their output ranges.
 fn switching_outputs(
     graph: &mut Graph,
     sys: &System,
     outputs: &mut Vec<NodeId>,
-) -> Result<SwitchingRanges, CertifyError> {
+) -> SwitchingRanges {
     let n = sys.n;
-    let mut h_branches = switching_branches(graph, sys)?;
     // Identical branches (hash-consed to one node) are one branch, not a tie.
-    let mut seen = std::collections::HashSet::new();
-    h_branches.retain(|e| seen.insert(*e));
-    let h = outputs.len()..outputs.len() + h_branches.len();
-    outputs.extend(&h_branches);
+    let h = HEnclosure::push(switching_form(graph, sys), n, outputs);
+    let h_branches: Vec<NodeId> = match &h {
+        HEnclosure::Branches(r) => outputs[r.clone()].to_vec(),
+        HEnclosure::Eigenvalue { .. } => Vec::new(),
+    };
     let mut h_grad = Vec::new();
     let mut h_grad_weighted = Vec::new();
     for &e in &h_branches {
@@ -347,11 +372,11 @@ fn switching_outputs(
         h_grad_weighted.push(outputs.len()..outputs.len() + n);
         outputs.extend(w);
     }
-    Ok(SwitchingRanges {
+    SwitchingRanges {
         h,
         h_grad,
         h_grad_weighted,
-    })
+    }
 }
 
 /// Appends the jump g(u⁺ − u⁻) = d·a in the norm's coordinates: a (n outputs) and, for one
@@ -396,10 +421,16 @@ fn setup_notes(
     sys: &System,
     delta: f64,
     plus: &MeasureForm,
+    h: &HEnclosure,
     cond2_by_construction: bool,
 ) -> Vec<String> {
     let (n, norm) = (sys.n, &sys.norm);
     let mut notes = Vec::new();
+    if matches!(h, HEnclosure::Eigenvalue { .. }) {
+        notes.push(format!(
+            "H = μ2(∂f/∂x) + c̄ for n = {n} is λmax(S) + c̄ of the symmetric part S (no closed form): its sign on a box rests on eigenvalue bounds valid at every point of the box (above: the midpoint's λmax proved by a congruence, plus Weyl's bound; below: a fixed vector's Rayleigh quotient over the interval matrix); where a box may meet Σ, H is taken as C¹ only where λmax is proved simple (the Rayleigh bound above a Courant–Fischer bound on λ2) and the entries of S are C¹, with ∇H = zᵀ(∂S/∂x_k)z for the unit eigenvector z enclosed by the residual over the gap (sin θ ≤ |r|/gap)"
+        ));
+    }
     if matches!(plus, MeasureForm::Symmetric(_)) {
         notes.push(format!(
             "μ2 for n = {n}: λmax of the midpoint matrix proved by a congruence, plus Weyl's bound for the radius (sound, tight on small boxes)"
@@ -438,12 +469,12 @@ impl Quantities {
             h,
             h_grad,
             h_grad_weighted,
-        } = switching_outputs(&mut graph, sys, &mut outputs)?;
+        } = switching_outputs(&mut graph, sys, &mut outputs);
         let plus = measure_form(&mut graph, norm, sym.jac_plus, n, &mut outputs);
         let minus = measure_form(&mut graph, norm, sym.jac_minus, n, &mut outputs);
         let (jump_dir, jump_scale) = jump_outputs(&mut graph, sys, &mut outputs);
         let cond2_by_construction = sym.switching.is_none() && sym.jac_minus == sym.jac_open;
-        let notes = setup_notes(sys, delta, &plus, cond2_by_construction);
+        let notes = setup_notes(sys, delta, &plus, &h, cond2_by_construction);
         let no = outputs.len();
         let guards: Vec<NodeId> = sym
             .field_plus
@@ -466,6 +497,7 @@ impl Quantities {
                 field_minus: no + n..no + 2 * n,
             },
             kind: norm.kind,
+            covector: CovectorMap::new(norm, n),
             n,
             rate,
             cond2_by_construction,
@@ -502,13 +534,12 @@ impl Quantities {
             obstacle: Some(o),
         };
         // H must be defined and continuous on every box: S̄± are read from its enclosure.
-        match e.weakest(l.h.clone()) {
+        match e.weakest(l.h.range()) {
             Decoration::Undefined => return blocked(Obstacle::Undefined),
             Decoration::Defined => return blocked(Obstacle::Jump),
             Decoration::Continuous => {}
         }
-        let hb = &e.values[l.h.clone()];
-        let h = max_of(hb);
+        let h = l.h.enclose(&e.values);
         let (meets_plus, meets_minus) = (h.hi >= 0.0, h.lo <= 0.0);
         // Where a side is met, its field must not jump and its Jacobian must be defined.
         for (meets, field, form) in [
@@ -568,54 +599,122 @@ impl Quantities {
         }
     }
 
-    /// Where the box may meet Σ: H must be C¹ there with ∇H ≠ 0 (else the structural
-    /// obstacle), and condition 3 exact; Some(excess) when condition 3 is not proved.
+    /// Where the box may meet Σ: H must be C¹ there with ∇H ≠ 0 (else the obstacle), and
+    /// condition 3 exact; Some(excess) when condition 3 is not proved.
     fn judge_at_sigma(
         &self,
         bx: &[Interval],
         e: &Enclosed,
         near_sigma: &mut Enclosed,
     ) -> Result<Option<f64>, Obstacle> {
-        let l = &self.layout;
-        let k = sole_branch_at_sigma(&e.values[l.h.clone()]).ok_or(Obstacle::NonsmoothSwitching)?;
-        let grad = l.h_grad[k].clone();
-        if e.weakest(grad.clone()) != Decoration::Continuous {
-            return Err(Obstacle::NonsmoothSwitching);
-        }
-        if !e.values[grad].iter().any(|g| g.excludes_zero()) {
+        let (which, grad) = self.smooth_h(e)?;
+        if !grad.iter().any(|g| g.excludes_zero()) {
             return Err(Obstacle::SingularSwitching);
         }
         // Condition 3 only matters on Σ ∩ box: judge it on the box narrowed to Σ by an
-        // interval Newton step along an axis where ∂H_k/∂x_i ≠ 0 (none left: no Σ here).
-        let Some(sb) = self.narrow_to_sigma(bx, k, e, near_sigma) else {
+        // interval Newton step along an axis where ∂H/∂x_i ≠ 0 (none left: no Σ here).
+        let Some(sb) = self.narrow_to_sigma(bx, which, &grad, near_sigma) else {
             return Ok(None);
         };
         self.enc.enclose(&sb, near_sigma);
         let ns = &*near_sigma;
-        let b = &ns.values[l.h_grad_weighted[k].clone()];
+        let b = match which {
+            SigmaH::Branch(_) => self.weighted_gradient(which, ns, &grad),
+            SigmaH::Eigenvalue => {
+                // ∇H over the narrowed box from its own eigenvector where its gap is proved,
+                // intersected with the whole box's (which holds on the part too).
+                let narrowed = match self.smooth_h(ns) {
+                    Ok((_, g)) => g
+                        .iter()
+                        .zip(&grad)
+                        .map(|(p, q)| p.intersect(*q).unwrap_or(*q))
+                        .collect(),
+                    Err(_) => grad.clone(),
+                };
+                self.weighted_gradient(which, ns, &narrowed)
+            }
+        };
+        let l = &self.layout;
         let (a, d) = self.jump(ns);
         let jump_range = l.jump_dir.start..l.jump_dir.end + usize::from(l.jump_scale.is_some());
         if ns.weakest(jump_range) == Decoration::Undefined {
             return Err(Obstacle::Undefined);
         }
-        if rank_one_nonpositive(self.kind, &a, d, b) {
+        if rank_one_nonpositive(self.kind, &a, d, &b) {
             return Ok(None);
         }
-        let ub = rank_one_measure(self.kind, &a, d, b).hi;
+        let ub = rank_one_measure(self.kind, &a, d, &b).hi;
         Ok(Some(if ub > 0.0 { ub } else { f64::MIN_POSITIVE }))
     }
 
-    /// A box holding Σ ∩ `bx`, where H = H_k is C¹ with ∂H_k/∂x_i ≠ 0 for some i (checked
-    /// by the caller): x_i is narrowed by interval Newton steps, x_i ∈ m − H_k(m, B)/∂_iH_k(B)
-    /// (the mean-value theorem along x_i). None when the box provably misses Σ.
+    /// Which form of H is C¹ on the box `e` was last [`Enclosure::enclose`]d on, and ∇H
+    /// over that box: the one branch of H that can reach 0 there (with a continuous
+    /// gradient), or λmax + c̄ with λmax proved simple on the box and the entries of S C¹
+    /// (then λmax is C¹ and ∇λmax = zᵀ(∂S/∂x_k)z for its unit eigenvector z, enclosed by
+    /// [`simple_top_eigen`]). The obstacle otherwise.
+    fn smooth_h(&self, e: &Enclosed) -> Result<(SigmaH, Vec<Interval>), Obstacle> {
+        let l = &self.layout;
+        match &l.h {
+            HEnclosure::Branches(r) => {
+                let k = sole_branch_at_sigma(&e.values[r.clone()])
+                    .ok_or(Obstacle::NonsmoothSwitching)?;
+                let grad = l.h_grad[k].clone();
+                if e.weakest(grad.clone()) != Decoration::Continuous {
+                    return Err(Obstacle::NonsmoothSwitching);
+                }
+                Ok((SigmaH::Branch(k), e.values[grad].to_vec()))
+            }
+            HEnclosure::Eigenvalue { upper, n, .. } => {
+                if self.enc.gradient_decoration(e, upper.clone()) != Decoration::Continuous {
+                    return Err(Obstacle::NonsmoothSwitching);
+                }
+                let top = simple_top_eigen(&e.values[upper.clone()], *n)
+                    .ok_or(Obstacle::EigenvalueGap)?;
+                let grad = top_eigenvalue_gradient(&top.vector, self.n, |p, k| {
+                    self.enc.gradient(e, upper.start + p)[k]
+                });
+                Ok((SigmaH::Eigenvalue, grad))
+            }
+        }
+    }
+
+    /// W⁻ᵀ∇H (∇H in the norm's coordinates) over the box `e` was enclosed on, for the form
+    /// `which`; `grad` is ∇H over that box (what the eigenvalue form is read from).
+    fn weighted_gradient(&self, which: SigmaH, e: &Enclosed, grad: &[Interval]) -> Vec<Interval> {
+        match which {
+            SigmaH::Branch(k) => e.values[self.layout.h_grad_weighted[k].clone()].to_vec(),
+            SigmaH::Eigenvalue => self.covector.apply(grad),
+        }
+    }
+
+    /// H in the form `which` over the box `e` was enclosed on; None where it may be
+    /// undefined.
+    fn h_in_form(&self, which: SigmaH, e: &Enclosed) -> Option<Interval> {
+        let l = &self.layout;
+        let r = match which {
+            SigmaH::Branch(k) => l.h.range().start + k..l.h.range().start + k + 1,
+            SigmaH::Eigenvalue => l.h.range(),
+        };
+        if e.weakest(r.clone()) == Decoration::Undefined {
+            return None;
+        }
+        Some(match which {
+            SigmaH::Branch(_) => e.values[r.start],
+            SigmaH::Eigenvalue => l.h.enclose(&e.values),
+        })
+    }
+
+    /// A box holding Σ ∩ `bx`, where H (in the form `which`) is C¹ with gradient in `grad`
+    /// and ∂H/∂x_i ≠ 0 for some i (checked by the caller): x_i is narrowed by interval
+    /// Newton steps, x_i ∈ m − H(m, B)/∂_iH(B) (the mean-value theorem along x_i). None
+    /// when the box provably misses Σ.
     fn narrow_to_sigma(
         &self,
         bx: &[Interval],
-        k: usize,
-        e: &Enclosed,
+        which: SigmaH,
+        grad: &[Interval],
         work: &mut Enclosed,
     ) -> Option<Vec<Interval>> {
-        let grad = &e.values[self.layout.h_grad[k].clone()];
         let i = (0..self.n)
             .filter(|&i| grad[i].excludes_zero())
             .max_by(|&p, &q| {
@@ -629,10 +728,9 @@ impl Quantities {
             let mut at_m = sb.clone();
             at_m[i] = Interval::point(m);
             self.enc.enclose(&at_m, work);
-            if work.decorations[self.layout.h.start + k] == Decoration::Undefined {
+            let Some(hm) = self.h_in_form(which, work) else {
                 return Some(sb);
-            }
-            let hm = work.values[self.layout.h.start + k];
+            };
             let step = Interval::point(m) - hm / grad[i];
             sb[i] = sb[i].intersect(step)?;
             if sb[i].lo == sb[i].hi {
@@ -648,10 +746,10 @@ impl Quantities {
     fn violation_at(&self, x: &[f64], e: &mut Enclosed) -> Option<Counterexample> {
         self.enc.at_point(x, e);
         let l = &self.layout;
-        if e.weakest(l.h.clone()) != Decoration::Continuous {
+        if e.weakest(l.h.range()) != Decoration::Continuous {
             return None;
         }
-        let h = max_of(&e.values[l.h.clone()]);
+        let h = l.h.enclose(&e.values);
         let limit = -self.rate;
         let sides = [
             (1u8, h.lo > 0.0, &l.field_plus, &l.plus),
@@ -686,7 +784,7 @@ impl Quantities {
     /// H at a point (the midpoint of its enclosure).
     fn h_at(&self, x: &[f64], e: &mut Enclosed) -> f64 {
         self.enc.at_point(x, e);
-        max_of(&e.values[self.layout.h.clone()]).mid()
+        self.layout.h.enclose(&e.values).mid()
     }
 
     /// A condition-3 violation on Σ inside the box: along each axis through the centre,
@@ -757,9 +855,9 @@ impl Quantities {
     ) -> Option<Counterexample> {
         let l = &self.layout;
         self.enc.at_point(a, e);
-        let ha = max_of(&e.values[l.h.clone()]);
+        let ha = l.h.enclose(&e.values);
         self.enc.at_point(b, e);
-        let hb = max_of(&e.values[l.h.clone()]);
+        let hb = l.h.enclose(&e.values);
         // H ≥ 0 at one end and ≤ 0 at the other: Σ meets the closed bracket (H continuous).
         let opposite = (ha.lo >= 0.0 && hb.hi <= 0.0) || (ha.hi <= 0.0 && hb.lo >= 0.0);
         if !opposite {
@@ -770,20 +868,19 @@ impl Quantities {
             .zip(b)
             .map(|(&p, &q)| Interval::new(p.min(q), p.max(q)))
             .collect();
-        self.enc.over_box_plain(&bracket, e);
+        // With gradients: the eigenvalue form's ∇H is read from them.
+        self.enc.enclose(&bracket, e);
         // The system itself must be defined and continuous there: a counterexample is a
         // point of a system the theorem is about.
         let fields = l.field_plus.start..l.field_minus.end;
-        if e.weakest(l.h.clone()) != Decoration::Continuous
+        if e.weakest(l.h.range()) != Decoration::Continuous
             || e.weakest(fields) != Decoration::Continuous
         {
             return None;
         }
-        let k = sole_branch_at_sigma(&e.values[l.h.clone()])?;
-        if e.weakest(l.h_grad[k].clone()) != Decoration::Continuous {
-            return None;
-        }
-        let bw = e.values[l.h_grad_weighted[k].clone()].to_vec();
+        // H C¹ on the bracket (one branch, or a simple top eigenvalue), ∇H enclosed.
+        let (which, grad) = self.smooth_h(e).ok()?;
+        let bw = self.weighted_gradient(which, e, &grad);
         let (av, d) = self.jump(e);
         let mu = rank_one_measure(self.kind, &av, d, &bw);
         let violated = if self.n == 1 {

@@ -3,7 +3,7 @@
 //! outputs (`MeasureForm`), and λmax of an interval symmetric matrix ([`sym_lambda_max`]:
 //! the midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
 
-use super::measures::{mu_branches, symmetric_entry, transformed};
+use super::measures::{SwitchingForm, mu_branches, symmetric_entry, transformed};
 use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use crate::core::expr::{Graph, NodeId};
 use crate::core::model::measure::{Norm, NormKind};
@@ -128,6 +128,25 @@ impl Enclosure {
         }
     }
 
+    /// The enclosure of ∂output/∂x_i (i < n) over the box of the last [`Self::enclose`]
+    /// (not filled by [`Self::at_point`] or [`Self::over_box_plain`]).
+    pub fn gradient<'a>(&self, e: &'a Enclosed, output: usize) -> &'a [Interval] {
+        let start = self.n_outputs + output * self.n;
+        &e.all[start..start + self.n]
+    }
+
+    /// The weakest decoration of the gradients of a range of outputs over the box of the
+    /// last [`Self::enclose`]: Continuous says those outputs are C¹ there.
+    pub fn gradient_decoration(&self, e: &Enclosed, outputs: std::ops::Range<usize>) -> Decoration {
+        let start = self.n_outputs + outputs.start * self.n;
+        let end = self.n_outputs + outputs.end * self.n;
+        e.all_decorations[start..end]
+            .iter()
+            .copied()
+            .min()
+            .unwrap_or(Decoration::Continuous)
+    }
+
     /// Encloses the outputs and guards at a point (rounding only).
     pub fn at_point(&self, x: &[f64], e: &mut Enclosed) {
         let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
@@ -141,6 +160,69 @@ impl Enclosure {
         e.decorations.resize(len, Decoration::Undefined);
         self.centre
             .eval_decorated(bx, &mut e.regs, &mut e.values, &mut e.decorations);
+    }
+}
+
+/// Where the switching function's outputs lie among an [`Enclosure`]'s and how H is
+/// enclosed from their values: the max of branches, or λmax + c̄ of an interval symmetric
+/// matrix (the automatic μ2 H for n ≥ 3).
+#[derive(Debug, Clone, PartialEq)]
+pub enum HEnclosure {
+    /// H = max of these outputs.
+    Branches(std::ops::Range<usize>),
+    /// H = λmax(S) + c̄; these outputs are S's upper triangle, row by row.
+    Eigenvalue {
+        /// The outputs of S's upper triangle.
+        upper: std::ops::Range<usize>,
+        /// The constant added to λmax.
+        c_bar: f64,
+        /// The matrix's size.
+        n: usize,
+    },
+}
+
+impl HEnclosure {
+    /// Appends the outputs of a [`SwitchingForm`] (identical branches, hash-consed to one
+    /// node, once) and says where they are.
+    pub fn push(form: SwitchingForm, n: usize, outputs: &mut Vec<NodeId>) -> Self {
+        let start = outputs.len();
+        match form {
+            SwitchingForm::Branches(mut b) => {
+                let mut seen = std::collections::HashSet::new();
+                b.retain(|e| seen.insert(*e));
+                outputs.extend(b);
+                Self::Branches(start..outputs.len())
+            }
+            SwitchingForm::Eigenvalue { upper, c_bar } => {
+                outputs.extend(upper);
+                Self::Eigenvalue {
+                    upper: start..outputs.len(),
+                    c_bar,
+                    n,
+                }
+            }
+        }
+    }
+
+    /// The outputs H is read from (their decorations are H's).
+    pub fn range(&self) -> std::ops::Range<usize> {
+        match self {
+            Self::Branches(r) | Self::Eigenvalue { upper: r, .. } => r.clone(),
+        }
+    }
+
+    /// Encloses H over the box the outputs' `values` were enclosed on, valid at every point
+    /// of it: for the eigenvalue form both ends of [`sym_lambda_max`] hold for every matrix
+    /// of the interval matrix (above, a proved bound of the midpoint's λmax plus Weyl's
+    /// bound; below, a fixed vector's Rayleigh quotient), so H.lo > 0 proves H > 0 on all
+    /// of the box.
+    pub fn enclose(&self, values: &[Interval]) -> Interval {
+        match self {
+            Self::Branches(r) => max_of(&values[r.clone()]),
+            Self::Eigenvalue { upper, c_bar, n } => {
+                sym_lambda_max(&values[upper.clone()], *n) + Interval::point(*c_bar)
+            }
+        }
     }
 }
 
@@ -198,7 +280,9 @@ pub(super) fn measure_form(
 /// (Vᵀ(tI − M_c)V strictly diagonally dominant with a positive diagonal in interval
 /// arithmetic ⇒ tI − M_c ≻ 0 by Sylvester's law of inertia), plus ‖R‖₂ ≤ min(‖R‖_F, ‖R‖_∞)
 /// for the radius matrix R (Weyl). Lower bound: the Rayleigh quotient of M_c's top
-/// eigenvector over the interval matrix.
+/// eigenvector over the interval matrix, vᵀSv/vᵀv ≤ λmax(S) for every S of it (so the
+/// lower end bounds λmax below at every point of the box the entries were enclosed on, not
+/// only somewhere in it).
 pub fn sym_lambda_max(upper: &[Interval], n: usize) -> Interval {
     if upper.iter().any(|v| !v.is_bounded()) {
         return Interval::ENTIRE;

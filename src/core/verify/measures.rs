@@ -100,23 +100,119 @@ pub(super) fn symmetric_entry(
     }
 }
 
-/// H as expressions, H = max over them: the branches of μ(∂f/∂x) + c̄ for the automatic H
-/// (exact measures only), or the typed H alone. `graph` is a clone of the system's.
-pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
+/// The switching function H as expressions.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SwitchingForm {
+    /// H = max over these expressions: the typed H alone, or the branches of an exact
+    /// measure (μ1, μ∞, μ2 for n ≤ 2) of ∂f/∂x plus c̄.
+    Branches(Vec<NodeId>),
+    /// The automatic H for the 2-norm with n ≥ 3: H = λmax(S) + c̄ for S the symmetric part
+    /// of W (∂f/∂x) W⁻¹, given as its upper triangle row by row (no closed form; enclosed
+    /// by eigenvalue bounds, see [`super::enclosure::HEnclosure`]).
+    Eigenvalue {
+        /// S_ij for i ≤ j, row by row.
+        upper: Vec<NodeId>,
+        /// The constant c̄ added to λmax.
+        c_bar: f64,
+    },
+}
+
+/// H as expressions: the typed H, the branches of an exact μ(∂f/∂x) + c̄, or the symmetric
+/// part whose λmax + c̄ is the automatic μ2 H for n ≥ 3. `graph` is a clone of the system's.
+pub fn switching_form(graph: &mut Graph, sys: &System) -> SwitchingForm {
     let sym = sys.symbolic();
+    let n = sys.n;
     match sym.switching {
-        None => {
-            let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, sys.n);
-            if !exact {
-                return Err(CertifyError::AutoH2(sys.n));
+        Some((h, _)) => SwitchingForm::Branches(vec![h]),
+        None if sys.norm.kind == NormKind::Two && n >= 3 => {
+            let t = transformed(graph, &sys.norm, sym.jac_open, n);
+            let half = graph.constant(0.5);
+            let mut upper = Vec::with_capacity(n * (n + 1) / 2);
+            for i in 0..n {
+                for j in i..n {
+                    upper.push(symmetric_entry(graph, &t, n, half, i, j));
+                }
             }
+            SwitchingForm::Eigenvalue {
+                upper,
+                c_bar: sys.c_bar,
+            }
+        }
+        None => {
+            let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, n);
+            debug_assert!(exact, "only μ2 for n ≥ 3 is inexact");
             let cb = graph.constant(sys.c_bar);
             for e in &mut b {
                 *e = graph.add(*e, cb);
             }
-            Ok(b)
+            SwitchingForm::Branches(b)
         }
-        Some((h, _)) => Ok(vec![h]),
+    }
+}
+
+/// H as expressions, H = max over them: the branches of μ(∂f/∂x) + c̄ for the automatic H
+/// (exact measures only), or the typed H alone. `graph` is a clone of the system's. The
+/// automatic μ2 H for n ≥ 3 is no max of expressions: [`CertifyError::AutoH2`] (its
+/// enclosure is [`switching_form`]'s [`SwitchingForm::Eigenvalue`]).
+pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
+    match switching_form(graph, sys) {
+        SwitchingForm::Branches(b) => Ok(b),
+        SwitchingForm::Eigenvalue { .. } => Err(CertifyError::AutoH2(sys.n)),
+    }
+}
+
+/// How a covector b is carried into the norm's coordinates, W⁻ᵀ b, with intervals (the
+/// numeric twin of [`weighted_covector`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CovectorMap {
+    /// No weight.
+    Identity,
+    /// W = diag(w): b_j / w_j.
+    Diagonal(Vec<f64>),
+    /// An enclosure of the exact W⁻¹ of the float W, row by row (exact zeros kept).
+    Full(Vec<Interval>),
+}
+
+impl CovectorMap {
+    /// The map of the system's norm.
+    pub fn new(norm: &Norm, n: usize) -> Self {
+        if let Some(d) = norm.diagonal_weights() {
+            return Self::Diagonal(d.to_vec());
+        }
+        if norm.weight().is_none() {
+            return Self::Identity;
+        }
+        let mut g = Graph::new();
+        let wi = inverse_constants(&mut g, norm, n)
+            .into_iter()
+            .map(|c| g.const_enclosure(c).unwrap_or(Interval::ENTIRE))
+            .collect();
+        Self::Full(wi)
+    }
+
+    /// W⁻ᵀ b: (W⁻ᵀ b)_j = Σ_k (W⁻¹)_kj b_k.
+    pub fn apply(&self, b: &[Interval]) -> Vec<Interval> {
+        let n = b.len();
+        match self {
+            Self::Identity => b.to_vec(),
+            Self::Diagonal(d) => b
+                .iter()
+                .zip(d)
+                .map(|(&bj, &w)| bj / Interval::point(w))
+                .collect(),
+            Self::Full(wi) => (0..n)
+                .map(|j| {
+                    let mut acc = Interval::point(0.0);
+                    for (k, &bk) in b.iter().enumerate() {
+                        let c = wi[k * n + j];
+                        if c != Interval::point(0.0) {
+                            acc = acc + c * bk;
+                        }
+                    }
+                    acc
+                })
+                .collect(),
+        }
     }
 }
 

@@ -2,9 +2,11 @@
 //! outward-rounded interval arithmetic or says why it could not.
 //!
 //! - [`measures`] — the measures as expressions (`mu_branches`, the automatic H's
-//!   `switching_branches`, vectors and covectors in the weighted norm's coordinates);
+//!   `switching_form` and `switching_branches`, vectors and covectors in the weighted norm's coordinates);
 //! - [`enclosure`] — the `Enclosure` of expressions over boxes, how a measure is enclosed
 //!   from its outputs, and the λmax proof `sym_lambda_max`;
+//! - [`spectral`] — the top eigenpair of an interval symmetric matrix (a proved spectral gap,
+//!   the unit eigenvector's enclosure, ∇λmax): the automatic μ2 H for n ≥ 3 on Σ;
 //! - [`rank_one`] — the exact test of condition 3 on the rank-one jump;
 //! - [`certify`] — the certificate, the quantities a box is judged on and the resumable
 //!   branch-and-bound `Certifier`;
@@ -24,3 +26,4 @@ pub mod invariance;
 pub mod measures;
 pub mod rank_one;
 pub mod robust;
+pub mod spectral;
