@@ -687,17 +687,25 @@ fn agrees_with_dense(
             h_agrees(sys, &cx.x);
             let h = dense_h(sys, &cx.x);
             match cx.condition {
+                // Proved bounds against floating point: a few ulps of slack.
                 1 => {
-                    assert!(h > 0.0, "{cx:?}");
-                    assert!(dense_mu(sys, Loop::Plus, &cx.x) > cx.limit, "{cx:?}");
+                    assert!(h > -1e-12, "{h} {cx:?}");
+                    assert!(
+                        dense_mu(sys, Loop::Plus, &cx.x) > cx.limit - 1e-12,
+                        "{cx:?}"
+                    );
                 }
                 2 => {
-                    assert!(h < 0.0, "{cx:?}");
-                    assert!(dense_mu(sys, Loop::Minus, &cx.x) > cx.limit, "{cx:?}");
+                    assert!(h < 1e-12, "{h} {cx:?}");
+                    assert!(
+                        dense_mu(sys, Loop::Minus, &cx.x) > cx.limit - 1e-12,
+                        "{cx:?}"
+                    );
                 }
                 _ => {
                     assert!(h.abs() < 1e-7, "{h} {cx:?}");
-                    assert!(dense_condition3(sys, &cx.x) > 1e-6, "{cx:?}");
+                    let m3 = dense_condition3(sys, &cx.x);
+                    assert!(m3 > 0.99 * cx.mu_lower - 1e-7 && m3 > 0.0, "{m3} {cx:?}");
                 }
             }
         }
@@ -939,4 +947,224 @@ fn automatic_mu2_condition_1_failure_inside_s_plus_is_a_proved_counterexample() 
         "{cx:?}"
     );
     assert_eq!(agrees_with_dense(&sys, &cert, 11), Verdict::Counterexample);
+}
+
+/// A term of a random 3-state field: zero (S then depends on x1 alone through that entry),
+/// smooth couplings, and a kink.
+fn coupling() -> impl Strategy<Value = &'static str> {
+    prop_oneof![
+        3 => Just("0"),
+        1 => Just("x2^2"),
+        1 => Just("x1*x3"),
+        1 => Just("sin(x2)"),
+        1 => Just("tanh(x3)"),
+        1 => Just("x2*x3"),
+        1 => Just("abs(x2)"),
+    ]
+}
+
+/// A random 3-state μ2 scenario with the automatic H: f1 = q·x1²/2 + a·x1 + ε·term,
+/// f2, f3 contracting with couplings, g = e1 or (1, 1, 0), u⁺ = m − k·x1 + ε·term, a
+/// random c̄ and box.
+fn random_auto_mu2_general() -> impl Strategy<Value = String> {
+    let f1 = (-1.0f64..1.0, -2.5f64..1.0, 0.0f64..0.4, coupling());
+    let f23 = (
+        -0.5f64..0.5,
+        1.0f64..3.0,
+        0.0f64..0.4,
+        coupling(),
+        1.0f64..3.0,
+        coupling(),
+    );
+    let u = (-2.0f64..2.0, 0.0f64..5.0, 0.0f64..0.3, coupling());
+    let rest = (
+        prop_oneof![
+            Just(r#"["1"], ["0"], ["0"]"#),
+            Just(r#"["1"], ["1"], ["0"]"#)
+        ],
+        0.2f64..1.0,
+        (-1.5f64..0.0, 0.5f64..3.0, 0.2f64..1.5, 0.2f64..1.5),
+    );
+    (f1, f23, u, rest).prop_map(
+        |((q, a, e1, t1), (c, a2, e2, t2, a3, t3), (m, k, e4, t4), (g, c_bar, b))| {
+            scenario_text(
+                [
+                    format!("({q:.3})*x1^2/2 + ({a:.3})*x1 + ({e1:.3})*({t1})"),
+                    format!("({c:.3})*x1 - ({a2:.3})*x2 + ({e2:.3})*({t2})"),
+                    format!("0.2*x2 - ({a3:.3})*x3 + 0.1*({t3})"),
+                ],
+                g,
+                format!("({m:.3}) - ({k:.3})*x1 + ({e4:.3})*({t4})"),
+                c_bar,
+                "",
+                b,
+            )
+        },
+    )
+}
+
+/// Random 3-state μ2 scenarios whose Σ = {λmax(S(x1)) = −c̄} crosses C_d with S a function
+/// of x1 alone (linear couplings, nonlinear terms in x1 only) and g = e1, in the plain or a
+/// diagonally weighted norm: ∇H is exactly along W g, so condition 3 is the sign of u⁺ on
+/// Σ; with probability 1/2 a small nonlinear coupling breaks that.
+fn random_auto_mu2_sigma() -> impl Strategy<Value = String> {
+    let f1 = (0.5f64..2.0, -2.0f64..0.0, -0.5f64..0.5);
+    let f23 = (
+        -0.5f64..0.5,
+        -0.3f64..0.3,
+        1.5f64..3.0,
+        -0.3f64..0.3,
+        1.5f64..3.0,
+        -0.3f64..0.3,
+    );
+    let breaker = prop_oneof![Just(0.0f64), 0.05f64..0.3];
+    let u = (-1.0f64..1.0, 1.0f64..6.0);
+    let rest = (
+        0.2f64..1.0,
+        prop_oneof![
+            Just(String::new()),
+            (0.5f64..2.0, 0.5f64..2.0)
+                .prop_map(|(w2, w3)| format!("weights = [1.0, {w2:.3}, {w3:.3}]\n"))
+        ],
+        (-1.5f64..-0.5, 2.0f64..3.5, 0.2f64..1.5, 0.2f64..1.5),
+    );
+    (f1, f23, breaker, coupling(), u, rest).prop_map(
+        |((q, a, e1), (c, r, a2, e2, a3, e3), p, t, (m, k), (c_bar, weights, b))| {
+            let t = if t == "0" { "x2*x3" } else { t };
+            scenario_text(
+                [
+                    format!("({q:.3})*x1^2/2 + ({a:.3})*x1 + ({e1:.3})*x2 + ({p:.3})*({t})"),
+                    format!("({c:.3})*x1 + ({r:.3})*sin(x1) - ({a2:.3})*x2 + ({e2:.3})*x3"),
+                    format!("0.2*x2 - ({a3:.3})*x3 + ({e3:.3})*x1"),
+                ],
+                r#"["1"], ["0"], ["0"]"#,
+                format!("({m:.3}) - ({k:.3})*x1"),
+                c_bar,
+                &weights,
+                b,
+            )
+        },
+    )
+}
+
+/// The scenario text of a random case; `b` is (x1's lower end, its width, x2's and x3's
+/// half-widths).
+fn scenario_text(
+    f: [String; 3],
+    g: &str,
+    u_plus: String,
+    c_bar: f64,
+    weights: &str,
+    b: (f64, f64, f64, f64),
+) -> String {
+    format!(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["{}", "{}", "{}"]
+g = [{g}]
+u_plus = ["{u_plus}"]
+[measure]
+norm = "2"
+c_bar = {c_bar:.3}
+{weights}[region]
+x1 = [{:.3}, {:.3}]
+x2 = [{:.3}, {:.3}]
+x3 = [{:.3}, {:.3}]
+"#,
+        f[0],
+        f[1],
+        f[2],
+        b.0,
+        b.0 + b.1,
+        -b.2,
+        b.2,
+        -b.3,
+        b.3
+    )
+}
+
+fn random_auto_mu2() -> impl Strategy<Value = String> {
+    prop_oneof![random_auto_mu2_general(), random_auto_mu2_sigma()]
+}
+
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn automatic_mu2_certificates_in_three_states_agree_with_dense_sampling(text in random_auto_mu2()) {
+        let sys = system(&text);
+        let opts = CertifyOptions { max_depth: 30, time_limit_secs: 1.0, ..Default::default() };
+        let cert = certify(&sys, &opts).unwrap();
+        let d = dense(&sys, 9);
+        if std::env::var_os("SHOW_VERDICTS").is_some() {
+            eprintln!(
+                "verdict {} H in [{:.3}, {:.3}] sigma points {} obstacles {:?} evaluated {} {:.3}s condition {:?}",
+                cert.verdict.as_str(), d.h.0, d.h.1, d.sigma_points, cert.obstacles, cert.evaluated, cert.elapsed_secs,
+                cert.counterexample.as_ref().map(|c| c.condition)
+            );
+        }
+        agrees_with_dense(&sys, &cert, 13);
+        // A law dense sampling refutes is never certified.
+        if d.plus > -cert.rate + 1e-9 || d.minus > -cert.rate + 1e-9 || d.sigma > 1e-5 {
+            prop_assert_ne!(cert.verdict, Verdict::Certified, "{:?}", d);
+        }
+    }
+}
+
+#[test]
+fn automatic_mu2_with_a_double_top_eigenvalue_on_sigma_is_undecided_for_its_own_reason() {
+    // The symmetric part's top block [[x1 − 1, −x2/2], [−x2/2, −x1 − 1]] has eigenvalues
+    // −1 ± √(x1² + x2²/4): at c̄ = 1, H = √(x1² + x2²/4) ≥ 0 vanishes on the line
+    // x1 = x2 = 0, where the two eigenvalues meet and H is not differentiable (0 is no
+    // regular value). No certificate, and the obstacle says why.
+    let sys = system(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["0.5*x1^2 - x1", "-x1*x2 - x2", "-2*x3"]
+inputs = ["u1", "u2"]
+g = [["1", "0"], ["0", "1"], ["0", "0"]]
+u_plus = ["-3*x1", "-3*x2"]
+[measure]
+norm = "2"
+c_bar = 1.0
+[region]
+x1 = [-0.5, 0.5]
+x2 = [-0.5, 0.5]
+x3 = [-1.0, 1.0]
+"#,
+    );
+    let opts = CertifyOptions {
+        max_depth: 21,
+        ..quick()
+    };
+    let cert = certify(&sys, &opts).unwrap();
+    assert_eq!(cert.verdict, Verdict::Undecided, "{cert:#?}");
+    assert!(
+        cert.obstacles
+            .iter()
+            .any(|(o, _)| *o == Obstacle::EigenvalueGap),
+        "{:?}",
+        cert.obstacles
+    );
+    assert!(
+        cert.notes
+            .iter()
+            .any(|n| n.contains("no gap between the top two")),
+        "{:?}",
+        cert.notes
+    );
+    let d = dense(&sys, 21);
+    assert!(d.h.0.abs() < 1e-12 && d.h.1 > 0.0, "{d:?}");
+    // Everything away from the line is certified.
+    assert!(cert.certified_fraction > 0.9, "{}", cert.certified_fraction);
+    for b in cert
+        .boxes
+        .iter()
+        .filter(|b| b.verdict == Verdict::Certified)
+    {
+        let on_line = b.lo[0] <= 0.0 && b.hi[0] >= 0.0 && b.lo[1] <= 0.0 && b.hi[1] >= 0.0;
+        assert!(!on_line, "{b:?}");
+    }
 }
