@@ -868,8 +868,11 @@ impl Quantities {
             .zip(b)
             .map(|(&p, &q)| Interval::new(p.min(q), p.max(q)))
             .collect();
-        // With gradients: the eigenvalue form's ∇H is read from them.
-        self.enc.enclose(&bracket, e);
+        // The eigenvalue form's ∇H is read from the gradients; a branch's is an output.
+        match l.h {
+            HEnclosure::Eigenvalue { .. } => self.enc.enclose(&bracket, e),
+            HEnclosure::Branches(_) => self.enc.over_box_plain(&bracket, e),
+        }
         // The system itself must be defined and continuous there: a counterexample is a
         // point of a system the theorem is about.
         let fields = l.field_plus.start..l.field_minus.end;

@@ -1,7 +1,8 @@
 //! Interval enclosures over boxes: the [`Enclosure`] of a set of expressions (natural
 //! extension ∩ mean-value form, with decorations), how a measure is enclosed from its
-//! outputs (`MeasureForm`), and λmax of an interval symmetric matrix ([`sym_lambda_max`]:
-//! the midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
+//! outputs (`MeasureForm`), H from its outputs (the max of branches, or λmax + c̄:
+//! [`HEnclosure`]), and λmax of an interval symmetric matrix ([`sym_lambda_max`]: the
+//! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
 
 use super::measures::{SwitchingForm, mu_branches, symmetric_entry, transformed};
 use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};

@@ -162,7 +162,7 @@ pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>
 }
 
 /// How a covector b is carried into the norm's coordinates, W⁻ᵀ b, with intervals (the
-/// numeric twin of [`weighted_covector`]).
+/// numeric twin of `weighted_covector`, which builds it as expressions).
 #[derive(Debug, Clone, PartialEq)]
 pub enum CovectorMap {
     /// No weight.

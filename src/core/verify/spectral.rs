@@ -75,8 +75,9 @@ pub fn simple_top_eigen(upper: &[Interval], n: usize) -> Option<SimpleTop> {
         }
     }
     let t2 = sym_lambda_max(&deflated, n).hi;
+    // NaN (from an unbounded bound) is no gap either.
     let gap = (p(rho.lo) - p(t2)).lo;
-    if !(gap > 0.0) {
+    if gap.is_nan() || gap <= 0.0 {
         return None;
     }
     let mut r2 = p(0.0);
