@@ -589,6 +589,8 @@ x2 = [-1.0, 1.0]
 "#,
     );
     assert_eq!(inv.verdict, Verdict::Certified, "{inv:?}");
+}
+
 // ---- The automatic μ2 H for n ≥ 3: H = λmax(S) + c̄ of the symmetric part of ∂f/∂x ----
 
 use contraction_lab::core::model::system::{Field, Loop};

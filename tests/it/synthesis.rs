@@ -197,10 +197,15 @@ fn two_norm_synthesis_for_three_and_four_states_matches_a_bisection() {
         assert!(s.check.holds, "{:?}", s.check);
         // Designed to be certified, the law gets the first margin step (2% of c̄), shrunk
         // to a quarter or a half of it while the certificate still proves the law: it is
-        // certified, with less effort than the full step would cost.
+        // certified, with less effort than the full step would cost (the cutting planes aim
+        // 1e-3 of c̄ + margin inside).
         let s = synthesize(&sc, &opts(&last, Objective::SumAbs)).unwrap();
         let theta = s.theta[0][0];
-        assert!(theta <= bisected_gain(&a, 0.505) + 1e-9, "{theta}");
+        assert!(theta <= reference + 1e-9, "{theta} > {reference}");
+        assert!(
+            theta >= bisected_gain(&a, 0.505 * 1.001) - 1e-6,
+            "{theta}: more than half the first margin step"
+        );
         assert!(
             theta > bisected_gain(&a, 0.51),
             "{theta}: the full margin's effort"
@@ -483,4 +488,138 @@ fn a_three_state_metric_search_gives_a_metric_the_certificate_proves_at_a_higher
         "{} vs {shipped_effort}",
         s.effort
     );
+}
+
+// ---- "No law" only within stated limits, and the effort a true peak (#27) ----
+
+/// μ2 with n = 3 and a state u⁺ cannot reach (ẋ1 = −0.5·x1, c̄ = 0.5): condition 1 can be
+/// met at −c̄ exactly, never beyond, so the tool's hidden design margin is infeasible while
+/// a law exists and the certificate (at c̄ − δ) proves it. It must be returned, and the
+/// warning must say the margin was dropped.
+#[test]
+fn a_design_margin_that_cannot_be_met_is_dropped_not_reported_as_no_law() {
+    let sc = scenario(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["-0.5*x1", "-x2 + x3", "x2 + 0.5*x3"]
+g = [["0"], ["0"], ["1"]]
+switching = "1"
+[measure]
+norm = "2"
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+x3 = [-1.0, 1.0]
+"#,
+    );
+    let s = synthesize(&sc, &opts("x2, x3", Objective::SumAbs)).expect("a law exists");
+    assert!(
+        s.warnings.iter().any(|w| w.contains("infeasible")),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!(
+        s.certificate.as_ref().map(|c| c.verdict),
+        Some(Verdict::Certified),
+        "{:?}",
+        s.warnings
+    );
+    assert!(s.holds);
+}
+
+/// A law needs |θ| = 4e6 + 1 > 1e6 (ẋ2 = 4e6·x2, μ∞, c̄ = 1): the coefficients' bound is
+/// the tool's, not the problem's, so the law is found and certified.
+#[test]
+fn the_coefficient_bound_does_not_decide_feasibility() {
+    let sc = scenario(
+        r#"
+states = ["x1", "x2"]
+f = ["-2*x1", "4e6*x2"]
+g = [["0"], ["1"]]
+switching = "1"
+[measure]
+norm = "inf"
+c_bar = 1.0
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    let s = synthesize(&sc, &opts("x2", Objective::MaxAbs)).expect("a law exists");
+    assert!(s.theta[0][0] <= -4e6 - 1.0 + 1e-3, "{:?}", s.theta);
+    assert!(
+        s.warnings.iter().any(|w| w.contains("widened")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(s.holds, "{:?}", s.warnings);
+    // Where no law exists, the error names the limits it was found under.
+    let mut hopeless = sc.clone();
+    hopeless.f[0] = "0.5*x1".into();
+    match synthesize(&hopeless, &opts("x2", Objective::MaxAbs)) {
+        Err(e @ SynthesisError::Infeasible { .. }) => {
+            let text = e.to_string();
+            assert!(
+                text.contains("|θ_k| ≤ 1000000000000") && text.contains("no margin"),
+                "{text}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// The effort of a max-abs law is a proved upper bound of its peak |u⁺| over S̄⁺ ∩ C_d:
+/// never below a dense sample of it (on the shipped 2-state scenarios, where the LP's
+/// points are a coarse grid) and within 1e-3 of the sampled peak.
+#[test]
+fn the_effort_is_the_laws_true_peak_over_the_closed_s_plus() {
+    use contraction_lab::core::model::system::{Field, System};
+    let mut tried = 0;
+    for (stem, _) in contraction_lab::core::model::reference::SHIPPED {
+        let sc = shipped(stem);
+        if sc.n() != 2 {
+            continue;
+        }
+        let Ok(s) = synthesize(&sc, &opts("monomials:2", Objective::MaxAbs)) else {
+            continue;
+        };
+        tried += 1;
+        let law = contraction_lab::core::design::synthesis::with_u_plus(&sc, &s.u_plus);
+        let sys = System::new(&law).unwrap();
+        let mut ev = sys.evaluator();
+        let region = sc.region_box();
+        let mut u = vec![0.0; sys.m];
+        let mut sampled = 0.0f64;
+        let k = 400;
+        for i in 0..=k {
+            for j in 0..=k {
+                let x = [
+                    region[0][0] + (region[0][1] - region[0][0]) * i as f64 / k as f64,
+                    region[1][0] + (region[1][1] - region[1][0]) * j as f64 / k as f64,
+                ];
+                if ev.h_value(&x) >= 0.0 {
+                    ev.input(Field::Plus, &x, &mut u);
+                    sampled = sampled.max(u.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+                }
+            }
+        }
+        let peak = s.peak.clone().expect("max-abs has a peak");
+        assert_eq!(s.effort, peak.upper);
+        assert!(
+            s.effort >= sampled,
+            "{stem}: effort {} below the sampled peak {sampled}",
+            s.effort
+        );
+        assert!(
+            peak.lower <= peak.upper && peak.lower >= 0.99 * sampled,
+            "{stem}: {peak:?}"
+        );
+        assert!(
+            s.effort <= sampled * (1.0 + 1e-3) + 1e-9,
+            "{stem}: effort {} needlessly above the sampled peak {sampled}",
+            s.effort
+        );
+    }
+    assert!(tried >= 3, "{tried} shipped 2-state scenarios designed");
 }

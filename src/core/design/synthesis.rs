@@ -1673,8 +1673,8 @@ impl<'a> Refinement<'a> {
             ));
         }
         let k = self.design.k;
-        let peak = (self.opts.objective == Objective::MaxAbs && !self.rows.is_empty())
-            .then(|| peak_effort(&final_sys, PEAK_BOXES));
+        let peak =
+            (self.opts.objective == Objective::MaxAbs).then(|| peak_effort(&final_sys, PEAK_BOXES));
         let effort = match (&peak, self.opts.objective) {
             (Some(p), _) => p.upper,
             (None, Objective::SumAbs) => self.theta.iter().map(|v| v.abs()).sum(),
