@@ -5,6 +5,9 @@ use crate::core::model::measure::NormKind;
 use clap::Args;
 
 use crate::core::design::metric::{MetricError, search_metric};
+use crate::core::model::system::System;
+use crate::core::verify::certify::{self, CertifyOptions, Verdict};
+use crate::render::CertificateSummary;
 
 use super::args::{Format, ScenarioArgs};
 use super::output::{outln, print_json};
@@ -27,35 +30,87 @@ pub struct MetricArgs {
 }
 
 impl MetricArgs {
-    /// Searches P; exit 1 when none works or the check with it fails.
+    /// Searches P and certifies the conditions with it: exit 0 when they are certified, 1
+    /// when no P works, the sampled check fails or the certificate finds a counterexample,
+    /// 3 when the certificate is undecided or cannot be run for this system.
     pub fn run(&self) -> Result<Exit, CliError> {
-        let mut sc = self.scenario.load()?;
+        let sc = self.scenario.load()?;
         let r = search_metric(&sc, self.grid).map_err(|e| match e {
             MetricError::Infeasible(_) | MetricError::NotDefinite => CliError::NoMetric(e),
             _ => CliError::Metric(e),
         })?;
+        let mut with_metric = sc.clone();
+        with_metric.measure.norm = NormKind::Two;
+        with_metric.measure.weights = None;
+        with_metric.measure.metric = Some(r.p.iter().map(|row| row.to_vec()).collect());
+        let certificate = System::new(&with_metric)
+            .map_err(|e| e.to_string())
+            .and_then(|sys| {
+                certify::certify(&sys, &CertifyOptions::default()).map_err(|e| e.to_string())
+            });
+        let samples: usize = r.points.iter().sum();
         match self.format {
-            Format::Text => outln!(
-                "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s)); check with this metric: {}",
-                r.p,
-                r.rate,
-                r.condition,
-                r.points,
-                r.rounds,
-                if r.check.holds {
-                    "all three conditions hold"
-                } else {
-                    "FAILS"
+            Format::Text => {
+                outln!(
+                    "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s))",
+                    r.p,
+                    r.rate,
+                    r.condition,
+                    r.points,
+                    r.rounds,
+                )?;
+                outln!(
+                    "check with this metric on a grid of {} points per axis (sampled, not proved): {}",
+                    r.check.grid,
+                    if r.check.holds {
+                        "all three conditions hold"
+                    } else {
+                        "FAILS"
+                    }
+                )?;
+                match &certificate {
+                    Ok(c) => outln!(
+                        "certificate with this metric at rate {}: {} ({} certified, {} undecided boxes)",
+                        c.rate,
+                        c.verdict.as_str(),
+                        c.certified,
+                        c.undecided
+                    )?,
+                    Err(e) => outln!("not certified: {e}")?,
                 }
-            )?,
-            _ => print_json(&r)?,
+            }
+            _ => print_json(&MetricJson {
+                search: &r,
+                samples,
+                check_is: "sampled on the check's grid, not proved",
+                certificate: certificate.as_ref().ok().map(CertificateSummary::from),
+                certificate_error: certificate.as_ref().err().cloned(),
+            })?,
         }
         if self.write {
-            sc.measure.norm = NormKind::Two;
-            sc.measure.weights = None;
-            sc.measure.metric = Some(r.p.iter().map(|row| row.to_vec()).collect());
-            self.scenario.write_back(&sc)?;
+            self.scenario.write_back(&with_metric)?;
         }
-        Ok(Exit::holds(r.check.holds))
+        Ok(match &certificate {
+            _ if !r.check.holds => Exit::Fails,
+            Ok(c) if c.verdict == Verdict::Certified => Exit::Success,
+            Ok(c) if c.verdict == Verdict::Counterexample => Exit::Fails,
+            _ => Exit::Incomplete,
+        })
     }
+}
+
+/// What `metric --format json` prints: the search, what its check rests on, and the
+/// certificate with the metric found.
+#[derive(Debug, serde::Serialize)]
+struct MetricJson<'a> {
+    #[serde(flatten)]
+    search: &'a crate::core::design::metric::MetricSearch,
+    /// Points the metric was designed on.
+    samples: usize,
+    /// What `check` rests on.
+    check_is: &'static str,
+    /// The certificate of the three conditions with the metric (none if it could not run).
+    certificate: Option<CertificateSummary>,
+    /// Why it could not run.
+    certificate_error: Option<String>,
 }

@@ -40,7 +40,7 @@ impl WeightsArgs {
         let r = search_weights(&sys, self.grid)?;
         match self.format {
             Format::Text => outln!(
-                "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} ({} points, {} evaluations)",
+                "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} (sampled on {} points, not proved; {} evaluations)",
                 r.weights,
                 r.fraction_before,
                 r.fraction_after,
