@@ -968,20 +968,44 @@ pub fn eval_bin(op: Bin, a: f64, b: f64) -> f64 {
         Bin::Div => a / b,
         Bin::Pow => a.powf(b),
         Bin::Atan2 => a.atan2(b),
-        Bin::Min => {
-            if a.is_nan() || b.is_nan() {
-                f64::NAN
-            } else {
-                a.min(b)
-            }
-        }
-        Bin::Max => {
-            if a.is_nan() || b.is_nan() {
-                f64::NAN
-            } else {
-                a.max(b)
-            }
-        }
+        Bin::Min => nan_min(a, b),
+        Bin::Max => nan_max(a, b),
+    }
+}
+
+/// The larger of a and b: NaN if either is NaN, and +0 for max(−0, +0) in either order
+/// (IEEE 754-2019 `maximum`). Written out with comparisons because `f64::max` leaves the
+/// zeros' order unspecified (a debug and a release build pick different ones), and min/max
+/// nodes are shared by either operand order.
+#[inline]
+pub fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else if a > b {
+        a
+    } else if b > a {
+        b
+    } else if a.is_sign_negative() {
+        b
+    } else {
+        a
+    }
+}
+
+/// The smaller of a and b: NaN if either is NaN, and −0 for min(−0, +0) in either order
+/// (IEEE 754-2019 `minimum`; see [`nan_max`]).
+#[inline]
+pub fn nan_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else if a < b {
+        a
+    } else if b < a {
+        b
+    } else if a.is_sign_negative() {
+        a
+    } else {
+        b
     }
 }
 

@@ -10,6 +10,8 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
+use crate::core::expr::nan_max;
+
 /// Which p-norm underlies the measure. Written "1", "2" or "inf" (also "∞", "infinity")
 /// in scenarios, JSON and sessions.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -530,14 +532,6 @@ fn sym3_max_eig(a: &[f64]) -> Option<f64> {
     Some(q + 2.0 * p * phi.cos())
 }
 
-#[inline]
-fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
-}
 
 fn mu_branch_plain(kind: NormKind, m: &[f64], n: usize) -> (f64, Branch) {
     match kind {
