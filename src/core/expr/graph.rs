@@ -983,9 +983,8 @@ pub fn nan_max(a: f64, b: f64) -> f64 {
         f64::NAN
     } else if a > b {
         a
-    } else if b > a {
-        b
-    } else if a.is_sign_negative() {
+    } else if b > a || a.is_sign_negative() {
+        // b is larger, or equal to a and a is −0 (so b is −0 or +0).
         b
     } else {
         a

@@ -13,6 +13,7 @@ mod parse;
 pub mod wgsl;
 
 pub use compile::{BATCH, Program, Scratch};
-pub use graph::{Bin, Graph, Node, NodeId, Scope, Un, eval_bin, eval_un, nan_max, nan_min, sign, step,
+pub use graph::{
+    Bin, Graph, Node, NodeId, Scope, Un, eval_bin, eval_un, nan_max, nan_min, sign, step,
 };
 pub use parse::{Ast, BinaryOp, FUNCTIONS, ParseError, parse};

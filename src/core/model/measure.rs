@@ -532,7 +532,6 @@ fn sym3_max_eig(a: &[f64]) -> Option<f64> {
     Some(q + 2.0 * p * phi.cos())
 }
 
-
 fn mu_branch_plain(kind: NormKind, m: &[f64], n: usize) -> (f64, Branch) {
     match kind {
         NormKind::One | NormKind::Inf => {
