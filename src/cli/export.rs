@@ -48,7 +48,7 @@ impl ExportArgs {
             regularized_eps: self.regularized,
             notes: codegen::dated_notes(self.verdict(&sys)),
         };
-        let code = codegen::controller(&sc, self.lang.into(), &opts)?;
+        let code = codegen::controller_for(&sys, self.lang.into(), &opts)?;
         match &self.out {
             Some(path) => {
                 write_file(path, code.as_bytes())?;

@@ -392,7 +392,7 @@ impl Playground {
             regularized_eps: self.controller_eps,
             ..codegen::ControllerOptions::default()
         };
-        match codegen::controller(&sys.scenario, lang, &opts) {
+        match codegen::controller_for(&sys, lang, &opts) {
             Ok(code) => {
                 let name = format!("{}-controller.{}", self.scenario_stem(), lang.extension());
                 self.save_file(

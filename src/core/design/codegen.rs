@@ -1,17 +1,21 @@
 //! Controller code: the switched law u(x) of a scenario as a self-contained function in C99
-//! (`<math.h>` only), Python (`math` only) or Rust (std only). It evaluates H, takes u⁺ where
-//! H > 0 and u⁻ elsewhere (or, with ε, the regularised blend of `sim::transition`), with
-//! the scenario's parameters as named constants. The code is generated from one expression
-//! graph: every shared subexpression is one local, in dependency order, and each operation
-//! keeps the tool's semantics (sign(0) = 0, step(0) = ½, sat, min/max ignoring NaN, NaN
-//! instead of exceptions in Python).
+//! (`<math.h>` only), Python (the standard library only) or Rust (std only). It evaluates H,
+//! takes u⁺ where H > 0 and u⁻ elsewhere (or, with ε, the regularised blend of
+//! `sim::transition`), as the tool's point evaluator does: the code is generated from the
+//! [`System`]'s own compiled graph (parameters folded into its constants, its identities
+//! applied), one local per operation in the order `Program` evaluates them, and for the
+//! automatic H the arithmetic of `Norm::mu` (the weight's transform, the closed form with
+//! its hypot) step by step. Each operation keeps the tool's floating-point semantics
+//! (sign(0) = 0, step(0) = ½, sat, min/max with NaN and −0 < +0, powi by repeated squaring,
+//! the same libm functions, no fused multiply-add, NaN instead of exceptions in Python), so
+//! the exported law is the tool's bit for bit; `tests/it/codegen.rs` checks it.
 
 use std::fmt::Write as _;
 
-use crate::core::expr::{Bin, Graph, Node, NodeId, Scope, Un};
+use crate::core::expr::{Bin, Graph, Node, NodeId, Un, eval_bin};
+use crate::core::model::measure::{Norm, NormKind};
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
-use crate::core::verify::measures::mu_branches;
 
 /// A target language.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,118 +107,275 @@ impl Default for ControllerOptions {
     }
 }
 
-/// The law as graph nodes: H, u⁺ and u⁻, in a graph whose variables are the states and then
-/// the parameters (so the parameters stay named).
+/// An operand of the generated code.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Arg {
+    /// State x_i.
+    X(usize),
+    /// A constant, written as a literal.
+    C(f64),
+    /// A constant of the tool's graph whose bits are those of parameter k's value (the
+    /// second field) alone, written by the parameter's name.
+    P(usize, f64),
+    /// The local of step k.
+    T(usize),
+}
+
+/// One step of the generated code: each is the tool's operation of the same name, with its
+/// floating-point semantics (the functions of `expr::graph`, `Program`'s powi, `f64::hypot`).
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    Un(Un, Arg),
+    Bin(Bin, Arg, Arg),
+    PowI(Arg, i32),
+    /// `a.hypot(b)`: libm's hypot (μ2's closed form for n = 2).
+    Hypot(Arg, Arg),
+    /// `if b > a { b } else { a }`: the branch search of μ1/μ∞ beyond n = 8.
+    Greater(Arg, Arg),
+}
+
+/// The law's steps in evaluation order.
+#[derive(Debug, Default)]
+struct Tape {
+    steps: Vec<Step>,
+}
+
+impl Arg {
+    /// The value of a constant operand.
+    fn constant(self) -> Option<f64> {
+        match self {
+            Arg::C(v) | Arg::P(_, v) => Some(v),
+            Arg::X(_) | Arg::T(_) => None,
+        }
+    }
+}
+
+impl Tape {
+    fn push(&mut self, s: Step) -> Arg {
+        self.steps.push(s);
+        Arg::T(self.steps.len() - 1)
+    }
+
+    /// A binary step of the measure's arithmetic; two literals fold (these operations are
+    /// correctly rounded, so the literal is the value the step would compute).
+    fn bin(&mut self, op: Bin, a: Arg, b: Arg) -> Arg {
+        match (a.constant(), b.constant()) {
+            (Some(x), Some(y)) if !matches!(op, Bin::Pow | Bin::Atan2) => {
+                Arg::C(eval_bin(op, x, y))
+            }
+            _ => self.push(Step::Bin(op, a, b)),
+        }
+    }
+
+    fn abs(&mut self, a: Arg) -> Arg {
+        match a.constant() {
+            Some(x) => Arg::C(x.abs()),
+            None => self.push(Step::Un(Un::Abs, a)),
+        }
+    }
+
+    /// The graph's nodes that `roots` need, one step per operation node in id order
+    /// (operands have smaller ids), as `Program` evaluates them; returns each root's operand.
+    fn lower(&mut self, graph: &Graph, roots: &[NodeId], params: &[(String, f64)]) -> Vec<Arg> {
+        let reach = reachable(graph, roots);
+        let mut arg = vec![Arg::C(f64::NAN); graph.len()];
+        for id in (0..graph.len()).filter(|&id| reach[id]) {
+            let of = |a: NodeId| arg[a as usize];
+            let value = match graph.node(id as NodeId) {
+                Node::Const(v) => param_named(params, v).map_or(Arg::C(v), |k| Arg::P(k, v)),
+                Node::Var(i) => Arg::X(i as usize),
+                Node::Un(op, a) => self.push(Step::Un(op, of(a))),
+                Node::Bin(op, a, b) => self.push(Step::Bin(op, of(a), of(b))),
+                Node::PowI(a, k) => self.push(Step::PowI(of(a), k)),
+            };
+            arg[id] = value;
+        }
+        roots.iter().map(|&r| arg[r as usize]).collect()
+    }
+}
+
+/// The nodes the roots depend on.
+fn reachable(graph: &Graph, roots: &[NodeId]) -> Vec<bool> {
+    let mut need = vec![false; graph.len()];
+    let mut stack = roots.to_vec();
+    while let Some(id) = stack.pop() {
+        if std::mem::replace(&mut need[id as usize], true) {
+            continue;
+        }
+        match graph.node(id) {
+            Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
+            Node::Bin(_, a, b) => stack.extend([a, b]),
+            Node::Const(_) | Node::Var(_) => {}
+        }
+    }
+    need
+}
+
+/// The one parameter whose value has the bits of `v`, if exactly one has (never for 0 and
+/// ±1, which the graph's derivatives and identities make of their own).
+fn param_named(params: &[(String, f64)], v: f64) -> Option<usize> {
+    if v == 0.0 || v.abs() == 1.0 {
+        return None;
+    }
+    let mut hits = params
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, p))| p.to_bits() == v.to_bits())
+        .map(|(k, _)| k);
+    match (hits.next(), hits.next()) {
+        (Some(k), None) => Some(k),
+        _ => None,
+    }
+}
+
+/// The law as the tool evaluates it: the steps of u⁺, u⁻ and H in the system's own graph
+/// (parameters already folded into its constants), then for the automatic H the measure's
+/// arithmetic of `Norm::mu` on the Jacobian, plus c̄.
 struct Law {
-    graph: Graph,
     n: usize,
     m: usize,
     params: Vec<(String, f64)>,
-    h: NodeId,
-    u_plus: Vec<NodeId>,
-    u_minus: Vec<NodeId>,
+    tape: Tape,
+    h: Arg,
+    u_plus: Vec<Arg>,
+    u_minus: Vec<Arg>,
 }
 
 impl Law {
-    /// The law of `sys` (the tool's own compilation of `sc`, which validated it and gives
-    /// the norm and c̄).
-    fn new(sc: &Scenario, sys: &System) -> Result<Self, CodegenError> {
+    fn new(sys: &System) -> Result<Self, CodegenError> {
         let (n, m) = (sys.n, sys.m);
-        let params: Vec<(String, f64)> = sc.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
-        let scope = Scope {
-            states: sc
-                .states
-                .iter()
-                .cloned()
-                .chain(params.iter().map(|(k, _)| k.clone()))
-                .collect(),
-            params: Vec::new(),
+        let params: Vec<(String, f64)> = sys
+            .scenario
+            .params
+            .iter()
+            .map(|(k, v)| (k.clone(), *v))
+            .collect();
+        let sym = sys.symbolic();
+        let h_roots: Vec<NodeId> = match sys.typed_h() {
+            Some(h) => vec![h],
+            None => sym.jac_open.to_vec(),
         };
-        let mut graph = Graph::new();
-        let mut parse =
-            |graph: &mut Graph, field: &str, src: &str| -> Result<NodeId, CodegenError> {
-                graph.parse(src, &scope).map_err(|e| {
-                    CodegenError::Scenario(ScenarioError::Expr {
-                        field: field.to_string(),
-                        message: e.message.clone(),
-                        source_text: src.to_string(),
-                        caret: String::new(),
-                        span: e.span,
-                    })
-                })
-            };
-        let inputs =
-            |graph: &mut Graph,
-             parse: &mut dyn FnMut(&mut Graph, &str, &str) -> Result<NodeId, CodegenError>,
-             field: &str,
-             v: &Option<Vec<String>>|
-             -> Result<Vec<NodeId>, CodegenError> {
-                match v {
-                    Some(v) => v.iter().map(|s| parse(graph, field, s)).collect(),
-                    None => Ok(vec![graph.constant(0.0); m]),
-                }
-            };
-        let u_plus = inputs(&mut graph, &mut parse, "u_plus", &sc.u_plus)?;
-        let u_minus = inputs(&mut graph, &mut parse, "u_minus", &sc.u_minus)?;
-        let h = if sc.switching.trim() == "auto" {
-            let f: Vec<NodeId> =
-                sc.f.iter()
-                    .map(|s| parse(&mut graph, "f", s))
-                    .collect::<Result<_, _>>()?;
-            let jac: Vec<NodeId> = (0..n * n)
-                .map(|k| graph.diff(f[k / n], (k % n) as u32))
-                .collect();
-            let (branches, exact) = mu_branches(&mut graph, &sys.norm, &jac, n);
-            if !exact {
-                return Err(CodegenError::NoClosedForm(n));
-            }
-            let mut mu = branches[0];
-            for &b in &branches[1..] {
-                mu = graph.bin(Bin::Max, mu, b);
-            }
-            let c = graph.constant(sys.c_bar);
-            graph.add(mu, c)
+        let roots: Vec<NodeId> = sym
+            .u_plus
+            .iter()
+            .chain(sym.u_minus)
+            .chain(&h_roots)
+            .copied()
+            .collect();
+        let mut tape = Tape::default();
+        let args = tape.lower(sym.graph, &roots, &params);
+        let (u_plus, rest) = args.split_at(m);
+        let (u_minus, h_args) = rest.split_at(m);
+        let h = if sys.typed_h().is_some() {
+            h_args[0]
         } else {
-            parse(&mut graph, "switching", &sc.switching)?
+            let mu = measure(&mut tape, &sys.norm, h_args, n)?;
+            tape.bin(Bin::Add, mu, Arg::C(sys.c_bar))
         };
         Ok(Self {
-            graph,
             n,
             m,
             params,
+            tape,
             h,
-            u_plus,
-            u_minus,
+            u_plus: u_plus.to_vec(),
+            u_minus: u_minus.to_vec(),
         })
     }
+}
 
-    /// Every operation node the outputs need, in dependency order (ids grow with depth).
-    fn schedule(&self) -> Vec<NodeId> {
-        let mut need = vec![false; self.graph.len()];
-        let mut stack: Vec<NodeId> = std::iter::once(self.h)
-            .chain(self.u_plus.iter().copied())
-            .chain(self.u_minus.iter().copied())
-            .collect();
-        while let Some(id) = stack.pop() {
-            if std::mem::replace(&mut need[id as usize], true) {
-                continue;
+/// μ(A) as `Norm::mu` computes it (or, beyond 64 entries, `Evaluator::h`'s branch search):
+/// W A W⁻¹ (`Norm::transform`), then the closed form.
+fn measure(tape: &mut Tape, norm: &Norm, a: &[Arg], n: usize) -> Result<Arg, CodegenError> {
+    let t = transformed(tape, norm, a, n);
+    let at = |i: usize, j: usize| t[i * n + j];
+    match norm.kind {
+        NormKind::One | NormKind::Inf => {
+            let col = norm.kind == NormKind::One;
+            let off = |k: usize, l: usize| if col { at(l, k) } else { at(k, l) };
+            let disc = |tape: &mut Tape, k: usize, ls: &mut dyn Iterator<Item = usize>| {
+                ls.fold(at(k, k), |s, l| {
+                    let e = tape.abs(off(k, l));
+                    tape.bin(Bin::Add, s, e)
+                })
+            };
+            if n == 2 {
+                let b0 = disc(tape, 0, &mut std::iter::once(1));
+                let b1 = disc(tape, 1, &mut std::iter::once(0));
+                return Ok(tape.bin(Bin::Max, b0, b1));
             }
-            match self.graph.node(id) {
-                Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
-                Node::Bin(_, a, b) => stack.extend([a, b]),
-                Node::Const(_) | Node::Var(_) => {}
+            let sums: Vec<Arg> = (0..n)
+                .map(|k| disc(tape, k, &mut (0..n).filter(|&l| l != k)))
+                .collect();
+            Ok(if n * n <= 64 {
+                // mu1 / mu_inf: the NaN-propagating max from −∞.
+                sums.into_iter().fold(Arg::C(f64::NEG_INFINITY), |best, s| {
+                    tape.bin(Bin::Max, best, s)
+                })
+            } else {
+                // mu_branch_plain: the first strictly greater sum.
+                sums[1..]
+                    .iter()
+                    .fold(sums[0], |best, &s| tape.push(Step::Greater(best, s)))
+            })
+        }
+        NormKind::Two => match n {
+            1 => Ok(at(0, 0)),
+            2 => {
+                let half = Arg::C(0.5);
+                let s = tape.bin(Bin::Add, at(0, 0), at(1, 1));
+                let mean = tape.bin(Bin::Mul, half, s);
+                let d = tape.bin(Bin::Sub, at(0, 0), at(1, 1));
+                let hd = tape.bin(Bin::Mul, half, d);
+                let o = tape.bin(Bin::Add, at(0, 1), at(1, 0));
+                let ho = tape.bin(Bin::Mul, half, o);
+                // Two constants: this build's hypot now, as the tool's at run time.
+                let r = match (hd.constant(), ho.constant()) {
+                    (Some(x), Some(y)) => Arg::C(x.hypot(y)),
+                    _ => tape.push(Step::Hypot(hd, ho)),
+                };
+                Ok(tape.bin(Bin::Add, mean, r))
+            }
+            _ => Err(CodegenError::NoClosedForm(n)),
+        },
+    }
+}
+
+/// W A W⁻¹ as `Norm::transform` computes it: d_i·a_ij/d_j for a diagonal W (the diagonal
+/// too), two row-by-column products summed from 0 for a full one, A itself unweighted.
+fn transformed(tape: &mut Tape, norm: &Norm, a: &[Arg], n: usize) -> Vec<Arg> {
+    if let Some(d) = norm.diagonal_weights() {
+        let mut out = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                let p = tape.bin(Bin::Mul, Arg::C(d[i]), a[i * n + j]);
+                out.push(tape.bin(Bin::Div, p, Arg::C(d[j])));
             }
         }
-        (0..self.graph.len() as NodeId)
-            .filter(|&id| {
-                need[id as usize]
-                    && matches!(
-                        self.graph.node(id),
-                        Node::Un(..) | Node::Bin(..) | Node::PowI(..)
-                    )
-            })
-            .collect()
+        return out;
     }
+    let Some((w, w_inv)) = norm.weight() else {
+        return a.to_vec();
+    };
+    let consts = |m: &[f64]| m.iter().map(|&v| Arg::C(v)).collect::<Vec<_>>();
+    let wa = matmul(tape, &consts(w), a, n);
+    matmul(tape, &wa, &consts(w_inv), n)
+}
+
+/// `measure::matmul`: out_ij = ((0 + a_i0·b_0j) + a_i1·b_1j) + …
+fn matmul(tape: &mut Tape, a: &[Arg], b: &[Arg], n: usize) -> Vec<Arg> {
+    let mut out = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let mut s = Arg::C(0.0);
+            for k in 0..n {
+                let p = tape.bin(Bin::Mul, a[i * n + k], b[k * n + j]);
+                s = tape.bin(Bin::Add, s, p);
+            }
+            out.push(s);
+        }
+    }
+    out
 }
 
 /// The syntax of one language.
@@ -233,17 +394,25 @@ trait Syntax {
             nan.into()
         } else if v.is_infinite() {
             String::from(if v > 0.0 { inf } else { neg_inf })
-        } else if v < 0.0 {
+        } else if v.is_sign_negative() {
             format!("({})", self.number(float_literal(v)))
         } else {
             self.number(float_literal(v))
         }
     }
     fn state(&self, i: usize) -> String;
-    fn param(&self, name: &str) -> String;
+    fn param(&self, name: &str) -> String {
+        format!("p_{name}")
+    }
     fn un(&self, op: Un, a: &str) -> String;
     fn bin(&self, op: Bin, a: &str, b: &str) -> String;
-    fn powi(&self, a: &str, k: i32) -> String;
+    fn powi(&self, a: &str, k: i32) -> String {
+        format!("cl_powi({a}, {k})")
+    }
+    fn hypot(&self, a: &str, b: &str) -> String;
+    fn greater(&self, a: &str, b: &str) -> String {
+        format!("cl_greater({a}, {b})")
+    }
     fn local(&self, name: &str, value: &str) -> String;
 }
 
@@ -268,26 +437,17 @@ impl Syntax for C {
     fn state(&self, i: usize) -> String {
         format!("x[{i}]")
     }
-    fn param(&self, name: &str) -> String {
-        format!("p_{name}")
-    }
     fn un(&self, op: Un, a: &str) -> String {
+        if let Some((f, _)) = libm_un(op) {
+            return format!("cl_{f}({a})");
+        }
         let f = match op {
             Un::Neg => return format!("-{a}"),
-            Un::Sin => "sin",
-            Un::Cos => "cos",
-            Un::Tan => "tan",
-            Un::Exp => "exp",
-            Un::Ln => "log",
             Un::Sqrt => "sqrt",
             Un::Abs => "fabs",
             Un::Sign => "cl_sign",
-            Un::Tanh => "tanh",
-            Un::Sinh => "sinh",
-            Un::Cosh => "cosh",
-            Un::Atan => "atan",
             Un::Sat => "cl_sat",
-            Un::Step => "cl_step",
+            _ => "cl_step",
         };
         format!("{f}({a})")
     }
@@ -297,14 +457,14 @@ impl Syntax for C {
             Bin::Sub => format!("{a} - {b}"),
             Bin::Mul => format!("{a} * {b}"),
             Bin::Div => format!("{a} / {b}"),
-            Bin::Pow => format!("pow({a}, {b})"),
-            Bin::Atan2 => format!("atan2({a}, {b})"),
+            Bin::Pow => format!("cl_pow({a}, {b})"),
+            Bin::Atan2 => format!("cl_atan2({a}, {b})"),
             Bin::Min => format!("cl_min({a}, {b})"),
             Bin::Max => format!("cl_max({a}, {b})"),
         }
     }
-    fn powi(&self, a: &str, k: i32) -> String {
-        format!("cl_powi({a}, {k})")
+    fn hypot(&self, a: &str, b: &str) -> String {
+        format!("cl_hypot({a}, {b})")
     }
     fn local(&self, name: &str, value: &str) -> String {
         format!("    const double {name} = {value};\n")
@@ -317,9 +477,6 @@ impl Syntax for Python {
     }
     fn state(&self, i: usize) -> String {
         format!("x{i}")
-    }
-    fn param(&self, name: &str) -> String {
-        format!("p_{name}")
     }
     fn un(&self, op: Un, a: &str) -> String {
         let f = match op {
@@ -356,6 +513,12 @@ impl Syntax for Python {
     fn powi(&self, a: &str, k: i32) -> String {
         format!("_powi({a}, {k})")
     }
+    fn hypot(&self, a: &str, b: &str) -> String {
+        format!("_hypot({a}, {b})")
+    }
+    fn greater(&self, a: &str, b: &str) -> String {
+        format!("_greater({a}, {b})")
+    }
     fn local(&self, name: &str, value: &str) -> String {
         format!("    {name} = {value}\n")
     }
@@ -371,16 +534,16 @@ impl Syntax for Rust {
     fn state(&self, i: usize) -> String {
         format!("x[{i}]")
     }
-    fn param(&self, name: &str) -> String {
-        format!("p_{name}")
-    }
     fn un(&self, op: Un, a: &str) -> String {
+        if let Some((_, f)) = libm_un(op) {
+            return format!("cl_{f}({a})");
+        }
         match op {
             Un::Neg => format!("-{a}"),
             Un::Sign => format!("cl_sign({a})"),
             Un::Sat => format!("cl_sat({a})"),
             Un::Step => format!("cl_step({a})"),
-            // f64's methods carry the expression language's names.
+            // f64's methods carry the expression language's names (sqrt, abs).
             _ => format!("{a}.{}()", op.name()),
         }
     }
@@ -390,69 +553,122 @@ impl Syntax for Rust {
             Bin::Sub => format!("{a} - {b}"),
             Bin::Mul => format!("{a} * {b}"),
             Bin::Div => format!("{a} / {b}"),
-            Bin::Pow => format!("{a}.powf({b})"),
-            Bin::Atan2 => format!("{a}.atan2({b})"),
+            Bin::Pow => format!("cl_powf({a}, {b})"),
+            Bin::Atan2 => format!("cl_atan2({a}, {b})"),
             Bin::Min => format!("cl_min({a}, {b})"),
             Bin::Max => format!("cl_max({a}, {b})"),
         }
     }
-    fn powi(&self, a: &str, k: i32) -> String {
-        format!("cl_powi({a}, {k})")
+    fn hypot(&self, a: &str, b: &str) -> String {
+        format!("cl_hypot({a}, {b})")
     }
     fn local(&self, name: &str, value: &str) -> String {
         format!("    let {name}: f64 = {value};\n")
     }
 }
 
-/// How an operand is written: a placeholder for a state, a parameter or a constant (the
-/// language fills them in, [`resolve`]), or the local of an operation.
-fn operand(law: &Law, id: NodeId) -> String {
-    match law.graph.node(id) {
-        Node::Const(v) => format!("@c{}", v.to_bits()),
-        Node::Var(i) if (i as usize) < law.n => format!("@x{i}"),
-        Node::Var(i) => format!("@p{}", i as usize - law.n),
-        _ => format!("t{id}"),
+/// An operand in a language.
+fn operand(law: &Law, syn: &dyn Syntax, a: Arg) -> String {
+    match a {
+        Arg::X(i) => syn.state(i),
+        Arg::C(v) => syn.literal(v),
+        Arg::P(k, _) => syn.param(&law.params[k].0),
+        Arg::T(k) => format!("t{k}"),
     }
 }
 
-/// The body: one local per operation node, named `tK`, in dependency order.
+/// The body: one local per step, named `tK`, in order.
 fn body(law: &Law, syn: &dyn Syntax) -> String {
+    let arg = |a: Arg| operand(law, syn, a);
     let mut out = String::new();
-    for id in law.schedule() {
-        let value = match law.graph.node(id) {
-            Node::Un(op, a) => syn.un(op, &operand(law, a)),
-            Node::Bin(op, a, b) => syn.bin(op, &operand(law, a), &operand(law, b)),
-            Node::PowI(a, k) => syn.powi(&operand(law, a), k),
-            _ => continue,
+    for (k, step) in law.tape.steps.iter().enumerate() {
+        let value = match *step {
+            Step::Un(op, a) => syn.un(op, &arg(a)),
+            Step::Bin(op, a, b) => syn.bin(op, &arg(a), &arg(b)),
+            Step::PowI(a, e) => syn.powi(&arg(a), e),
+            Step::Hypot(a, b) => syn.hypot(&arg(a), &arg(b)),
+            Step::Greater(a, b) => syn.greater(&arg(a), &arg(b)),
         };
-        out.push_str(&syn.local(&format!("t{id}"), &value));
+        out.push_str(&syn.local(&format!("t{k}"), &value));
     }
     out
 }
 
-/// Replaces the placeholders of states, parameters and constants by the language's forms.
-fn resolve(text: &str, law: &Law, syn: &dyn Syntax) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    while let Some(k) = rest.find('@') {
-        out.push_str(&rest[..k]);
-        let tail = &rest[k + 1..];
-        let kind = tail.as_bytes().first().copied();
-        let digits: String = tail[1..]
-            .chars()
-            .take_while(|c| c.is_ascii_digit())
-            .collect();
-        let value: u64 = digits.parse().unwrap_or(0);
-        match kind {
-            Some(b'x') => out.push_str(&syn.state(value as usize)),
-            Some(b'p') => out.push_str(&syn.param(&law.params[value as usize].0)),
-            Some(b'c') => out.push_str(&syn.literal(f64::from_bits(value))),
-            _ => out.push('@'),
-        }
-        rest = &tail[1 + digits.len()..];
+/// A unary operation that is a C library (libm) call: its C name and Rust's f64 method.
+fn libm_un(op: Un) -> Option<(&'static str, &'static str)> {
+    Some(match op {
+        Un::Sin => ("sin", "sin"),
+        Un::Cos => ("cos", "cos"),
+        Un::Tan => ("tan", "tan"),
+        Un::Exp => ("exp", "exp"),
+        Un::Ln => ("log", "ln"),
+        Un::Tanh => ("tanh", "tanh"),
+        Un::Sinh => ("sinh", "sinh"),
+        Un::Cosh => ("cosh", "cosh"),
+        Un::Atan => ("atan", "atan"),
+        _ => return None,
+    })
+}
+
+/// The libm functions the law calls: (C name, Rust method, arity), each once.
+fn libm_calls(law: &Law) -> std::collections::BTreeSet<(&'static str, &'static str, u8)> {
+    law.tape
+        .steps
+        .iter()
+        .filter_map(|s| match *s {
+            Step::Un(op, _) => libm_un(op).map(|(c, r)| (c, r, 1)),
+            Step::Bin(Bin::Pow, ..) => Some(("pow", "powf", 2)),
+            Step::Bin(Bin::Atan2, ..) => Some(("atan2", "atan2", 2)),
+            Step::Hypot(..) => Some(("hypot", "hypot", 2)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Why every libm call goes through a barrier (C and Rust).
+const BARRIER_NOTE: &str = "libm's functions behind an optimisation barrier: a compiler that saw through an operand could rewrite a call (pow(2, x) as exp2(x), sin(-x) as -sin(x)) into one that rounds differently";
+
+/// The C wrappers of the law's libm calls, each reading its operands through `volatile`.
+fn c_libm_helpers(law: &Law) -> String {
+    let mut s = format!("/* {BARRIER_NOTE}. */\n");
+    for (c, _, arity) in libm_calls(law) {
+        let _ = if arity == 1 {
+            writeln!(
+                s,
+                "static inline double cl_{c}(double a) {{ volatile double va = a; return {c}(va); }}"
+            )
+        } else {
+            writeln!(
+                s,
+                "static inline double cl_{c}(double a, double b) {{ volatile double va = a, vb = b; return {c}(va, vb); }}"
+            )
+        };
     }
-    out.push_str(rest);
-    out
+    s
+}
+
+/// The Rust wrappers of the law's libm calls, each taking its operands through `black_box`.
+fn rust_libm_helpers(law: &Law) -> String {
+    let mut s = format!("// {BARRIER_NOTE}.\n");
+    for (_, r, arity) in libm_calls(law) {
+        let _ = if arity == 1 {
+            writeln!(
+                s,
+                "fn cl_{r}(a: f64) -> f64 {{ std::hint::black_box(a).{r}() }}"
+            )
+        } else {
+            writeln!(
+                s,
+                "fn cl_{r}(a: f64, b: f64) -> f64 {{ std::hint::black_box(a).{r}(std::hint::black_box(b)) }}"
+            )
+        };
+    }
+    s
+}
+
+/// Whether the law calls hypot (Python then needs the C library's, through ctypes).
+fn uses_hypot(law: &Law) -> bool {
+    law.tape.steps.iter().any(|s| matches!(s, Step::Hypot(..)))
 }
 
 /// Names the generated code uses itself, keywords of the three languages, and the C and
@@ -489,24 +705,27 @@ fn valid_name(name: &str) -> bool {
 }
 
 /// The header comment's lines.
-fn header(sc: &Scenario, sys_norm: &str, c_bar: f64, opts: &ControllerOptions) -> Vec<String> {
+fn header(sys: &System, law: &Law, lang: Lang, opts: &ControllerOptions) -> Vec<String> {
+    let sc = &sys.scenario;
+    let norm = sys.norm.kind.as_str();
     let mut lines = vec![
         format!(
             "{} — switched controller generated by contraction-lab",
             sc.name
         ),
         format!(
-            "norm: mu_{sys_norm}{}, c_bar = {c_bar}",
+            "norm: mu_{norm}{}, c_bar = {}",
             match (&sc.measure.weights, &sc.measure.metric) {
                 (Some(w), _) => format!(" weighted by W = diag({w:?})"),
                 (_, Some(p)) => format!(" with metric P = {p:?}"),
                 _ => String::new(),
-            }
+            },
+            sys.c_bar
         ),
         format!(
             "H(x) = {}",
-            if sc.switching.trim() == "auto" {
-                format!("mu_{sys_norm}(df/dx) + c_bar (automatic)")
+            if sys.auto_switching() {
+                format!("mu_{norm}(df/dx) + c_bar (automatic)")
             } else {
                 sc.switching.clone()
             }
@@ -528,6 +747,18 @@ fn header(sc: &Scenario, sys_norm: &str, c_bar: f64, opts: &ControllerOptions) -
         sc.states.join(", "),
         sc.inputs.join(", ")
     ));
+    if !law.params.is_empty() {
+        let ps: Vec<String> = law
+            .params
+            .iter()
+            .map(|(k, v)| format!("{k} = {v:?}"))
+            .collect();
+        lines.push(format!(
+            "parameters: {}; contraction-lab folds them into the expressions' constants and so does this code (a constant with the bits of one parameter's value is written by its name)",
+            ps.join(", ")
+        ));
+    }
+    lines.extend(exactness(lang, uses_hypot(law)));
     lines.extend(opts.notes.iter().cloned());
     // One comment line each: expressions and names may hold line breaks.
     lines
@@ -536,9 +767,39 @@ fn header(sc: &Scenario, sys_norm: &str, c_bar: f64, opts: &ControllerOptions) -
         .collect()
 }
 
-/// Generates the controller.
+/// What the header claims about the code's arithmetic, and what the claim needs.
+fn exactness(lang: Lang, hypot: bool) -> Vec<String> {
+    let mut lines = vec![
+        "Arithmetic: these steps are contraction-lab's own evaluation of u(x) (its compiled expression graph with its constants folded, parameters included, then H, u+ and u-) in its order, unfused, with its rules for sign/step at 0, sat, min/max (NaN if either is NaN; -0 < +0), x^k by repeated squaring, and the same libm functions. Run against the libm of the contraction-lab that wrote it (its native build on the same platform), it returns that build's u(x) bit for bit, NaN where the tool has NaN (payloads may differ). contraction-lab's tests check this for C, Python and Rust at >= 10000 points per scenario (C_d on both sides of the switching surface, on it, +-0, subnormals, overflow, +-inf, NaN) on x86-64 Linux with glibc; another libm may round the transcendental functions differently.".to_string(),
+    ];
+    lines.push(match lang {
+        Lang::C => "C: compile as ISO C99 or later without -ffast-math and without contraction into fma (GCC: -std=c99 or later, which implies -ffp-contract=off, or -ffp-contract=off itself; clang honours the pragma below) where double is evaluated in double (FLT_EVAL_METHOD == 0).".to_string(),
+        Lang::Python => format!(
+            "Python: math calls the C library's functions; the helpers return what they return where math raises instead{}.",
+            if hypot {
+                "; hypot is the C library's, through ctypes (math.hypot rounds differently)"
+            } else {
+                ""
+            }
+        ),
+        Lang::Rust => "Rust: std's f64 methods, which call the platform's libm as contraction-lab's do.".to_string(),
+    });
+    lines
+}
+
+/// Generates the controller of a scenario.
 pub fn controller(
     sc: &Scenario,
+    lang: Lang,
+    opts: &ControllerOptions,
+) -> Result<String, CodegenError> {
+    controller_for(&System::new(sc)?, lang, opts)
+}
+
+/// Generates the controller of a compiled system: the law from the very graph and measure
+/// the system evaluates.
+pub fn controller_for(
+    sys: &System,
     lang: Lang,
     opts: &ControllerOptions,
 ) -> Result<String, CodegenError> {
@@ -550,81 +811,49 @@ pub fn controller(
     {
         return Err(CodegenError::Epsilon(eps));
     }
-    let sys = System::new(sc)?;
-    let law = Law::new(sc, &sys)?;
-    let head = header(sc, sys.norm.kind.as_str(), sys.c_bar, opts);
+    let law = Law::new(sys)?;
+    let head = header(sys, &law, lang, opts);
     let syn: &dyn Syntax = match lang {
         Lang::C => &C,
         Lang::Python => &Python,
         Lang::Rust => &Rust,
     };
-    // Placeholders are resolved in the code only, never in the header's free text.
-    let code = |t: &str| resolve(t, &law, syn);
-    let locals = code(&body(&law, syn));
-    let h = code(&operand(&law, law.h));
-    let up: Vec<String> = law
-        .u_plus
-        .iter()
-        .map(|&id| code(&operand(&law, id)))
-        .collect();
-    let um: Vec<String> = law
-        .u_minus
-        .iter()
-        .map(|&id| code(&operand(&law, id)))
-        .collect();
-    let text = match lang {
-        Lang::C => c_source(
-            &law,
-            &head,
-            &opts.name,
-            &locals,
-            &h,
-            &up,
-            &um,
-            opts.regularized_eps,
-        ),
-        Lang::Python => python_source(
-            &law,
-            &head,
-            &opts.name,
-            &locals,
-            &h,
-            &up,
-            &um,
-            opts.regularized_eps,
-        ),
-        Lang::Rust => rust_source(
-            &law,
-            &head,
-            &opts.name,
-            &locals,
-            &h,
-            &up,
-            &um,
-            opts.regularized_eps,
-        ),
+    let code = Code {
+        head,
+        name: &opts.name,
+        locals: body(&law, syn),
+        h: operand(&law, syn, law.h),
+        up: law.u_plus.iter().map(|&a| operand(&law, syn, a)).collect(),
+        um: law.u_minus.iter().map(|&a| operand(&law, syn, a)).collect(),
+        eps: opts.regularized_eps,
     };
-    Ok(text)
+    Ok(match lang {
+        Lang::C => c_source(&law, &code),
+        Lang::Python => python_source(&law, &code),
+        Lang::Rust => rust_source(&law, &code),
+    })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn c_source(
-    law: &Law,
-    head: &[String],
-    name: &str,
-    locals: &str,
-    h: &str,
-    up: &[String],
-    um: &[String],
+/// The pieces of one language's source.
+struct Code<'a> {
+    head: Vec<String>,
+    name: &'a str,
+    locals: String,
+    h: String,
+    up: Vec<String>,
+    um: Vec<String>,
     eps: Option<f64>,
-) -> String {
+}
+
+fn c_source(law: &Law, code: &Code) -> String {
+    let name = code.name;
     let mut s = String::from("/*\n");
-    for l in head {
+    for l in &code.head {
         let _ = writeln!(s, " * {}", l.replace("*/", "* /"));
     }
     let _ = writeln!(
         s,
-        " *\n * Interface: void {name}(const double *x, double *u); x has {} entries, u gets {}.\n * C99, <math.h> only (link with -lm).\n */\n#include <math.h>\n",
+        " *\n * Interface: void {name}(const double *x, double *u); x has {} entries, u gets {}.\n * C99, <math.h> only (link with -lm).\n */\n#include <float.h>\n#include <math.h>\n\n#ifdef __clang__\n#pragma STDC FP_CONTRACT OFF\n#endif\n#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0\n#error \"this controller needs double evaluated in double (FLT_EVAL_METHOD == 0)\"\n#endif\n#ifdef __FAST_MATH__\n#error \"this controller must not be compiled with -ffast-math\"\n#endif\n",
         law.n, law.m
     );
     for (k, v) in &law.params {
@@ -634,8 +863,9 @@ fn c_source(
         "\nstatic inline double cl_sign(double a) { return a > 0.0 ? 1.0 : (a < 0.0 ? -1.0 : a * 0.0); }\n\
          static inline double cl_step(double a) { return a > 0.0 ? 1.0 : (a < 0.0 ? 0.0 : (a == 0.0 ? 0.5 : a)); }\n\
          static inline double cl_sat(double a) { return a != a ? a : (a < -1.0 ? -1.0 : (a > 1.0 ? 1.0 : a)); }\n\
-         static inline double cl_min(double a, double b) { return (a != a || b != b) ? NAN : (a < b ? a : b); }\n\
-         static inline double cl_max(double a, double b) { return (a != a || b != b) ? NAN : (a > b ? a : b); }\n\
+         static inline double cl_min(double a, double b) { return (a != a || b != b) ? NAN : (a < b ? a : (b < a ? b : (signbit(a) ? a : b))); }\n\
+         static inline double cl_max(double a, double b) { return (a != a || b != b) ? NAN : (a > b ? a : (b > a ? b : (signbit(a) ? b : a))); }\n\
+         static inline double cl_greater(double a, double b) { return b > a ? b : a; }\n\
          static inline double cl_powi(double a, int k) {\n\
          \x20   if (k == 2) return a * a;\n\
          \x20   if (k == 3) return a * a * a;\n\
@@ -643,24 +873,26 @@ fn c_source(
          \x20   double r = 1.0, b = a;\n\
          \x20   while (e) { if (e & 1u) r *= b; b *= b; e >>= 1; }\n\
          \x20   return k < 0 ? 1.0 / r : r;\n\
-         }\n\n",
+         }\n",
     );
+    s.push_str(&c_libm_helpers(law));
+    s.push('\n');
     let _ = writeln!(s, "void {name}(const double *x, double *u) {{");
-    // A law need not read x or every parameter; no warnings for those.
-    s.push_str("    (void)x;\n");
+    // A law need not read x, every parameter or every helper; no warnings for those.
+    s.push_str("    (void)x;\n    (void)cl_sign; (void)cl_step; (void)cl_sat; (void)cl_min; (void)cl_max; (void)cl_greater; (void)cl_powi;\n");
     for (k, _) in &law.params {
         let _ = writeln!(s, "    (void){};", C.param(k));
     }
-    s.push_str(locals);
-    let _ = writeln!(s, "    const double h = {h};");
-    match eps {
+    s.push_str(&code.locals);
+    let _ = writeln!(s, "    const double h = {};", code.h);
+    match code.eps {
         None => {
             s.push_str("    if (h > 0.0) {\n");
-            for (j, e) in up.iter().enumerate() {
+            for (j, e) in code.up.iter().enumerate() {
                 let _ = writeln!(s, "        u[{j}] = {e};");
             }
             s.push_str("    } else {\n");
-            for (j, e) in um.iter().enumerate() {
+            for (j, e) in code.um.iter().enumerate() {
                 let _ = writeln!(s, "        u[{j}] = {e};");
             }
             s.push_str("    }\n");
@@ -669,7 +901,7 @@ fn c_source(
             let _ = writeln!(s, "    const double sv = h / {};", C.literal(eps));
             s.push_str("    const double phi = sv >= 1.0 ? 1.0 : (sv <= -1.0 ? -1.0 : 0.5 * sv * (3.0 - sv * sv));\n");
             s.push_str("    const double wp = 0.5 * (1.0 + phi), wm = 0.5 * (1.0 - phi);\n");
-            for (j, (p, m)) in up.iter().zip(um).enumerate() {
+            for (j, (p, m)) in code.up.iter().zip(&code.um).enumerate() {
                 let _ = writeln!(s, "    u[{j}] = wp * {p} + wm * {m};");
             }
         }
@@ -678,30 +910,24 @@ fn c_source(
     s
 }
 
-#[allow(clippy::too_many_arguments)]
-fn python_source(
-    law: &Law,
-    head: &[String],
-    name: &str,
-    locals: &str,
-    h: &str,
-    up: &[String],
-    um: &[String],
-    eps: Option<f64>,
-) -> String {
+fn python_source(law: &Law, code: &Code) -> String {
+    let name = code.name;
     let mut s = String::new();
-    for l in head {
+    for l in &code.head {
         let _ = writeln!(s, "# {l}");
     }
     let _ = writeln!(
         s,
-        "#\n# Interface: {name}(x) takes a sequence of {} numbers and returns a list of {}.\n# Python 3, the standard library's math only. Every operation returns NaN or inf where\n# the tool does (no exceptions), so the law agrees with it everywhere.\nimport math\n",
+        "#\n# Interface: {name}(x) takes a sequence of {} numbers and returns a list of {}.\n# Python 3, the standard library only. Every operation returns NaN or inf where\n# the tool does (no exceptions).\nimport math\n",
         law.n, law.m
     );
     for (k, v) in &law.params {
         let _ = writeln!(s, "{} = {}", Python.param(k), Python.literal(*v));
     }
     s.push_str(PYTHON_HELPERS);
+    if uses_hypot(law) {
+        s.push_str(PYTHON_HYPOT);
+    }
     let _ = writeln!(s, "\ndef {name}(x):");
     let _ = writeln!(
         s,
@@ -711,20 +937,25 @@ fn python_source(
     for i in 0..law.n {
         let _ = writeln!(s, "    x{i} = float(x[{i}])");
     }
-    s.push_str(locals);
-    let _ = writeln!(s, "    h = {h}");
-    match eps {
+    s.push_str(&code.locals);
+    let _ = writeln!(s, "    h = {}", code.h);
+    match code.eps {
         None => {
-            let _ = writeln!(s, "    if h > 0.0:\n        return [{}]", up.join(", "));
-            let _ = writeln!(s, "    return [{}]", um.join(", "));
+            let _ = writeln!(
+                s,
+                "    if h > 0.0:\n        return [{}]",
+                code.up.join(", ")
+            );
+            let _ = writeln!(s, "    return [{}]", code.um.join(", "));
         }
         Some(eps) => {
             let _ = writeln!(s, "    sv = _div(h, {})", Python.literal(eps));
             s.push_str("    phi = 1.0 if sv >= 1.0 else (-1.0 if sv <= -1.0 else 0.5 * sv * (3.0 - sv * sv))\n");
             s.push_str("    wp, wm = 0.5 * (1.0 + phi), 0.5 * (1.0 - phi)\n");
-            let terms: Vec<String> = up
+            let terms: Vec<String> = code
+                .up
                 .iter()
-                .zip(um)
+                .zip(&code.um)
                 .map(|(p, m)| format!("wp * {p} + wm * {m}"))
                 .collect();
             let _ = writeln!(s, "    return [{}]", terms.join(", "));
@@ -732,6 +963,21 @@ fn python_source(
     }
     s
 }
+
+/// libm's hypot for Python: `math.hypot` has an algorithm of its own.
+const PYTHON_HYPOT: &str = r#"
+
+import ctypes
+import ctypes.util
+
+_libm = ctypes.CDLL(ctypes.util.find_library("m"))
+_libm.hypot.restype = ctypes.c_double
+_libm.hypot.argtypes = (ctypes.c_double, ctypes.c_double)
+
+
+def _hypot(a, b):
+    return _libm.hypot(a, b)
+"#;
 
 const PYTHON_HELPERS: &str = r#"
 
@@ -787,19 +1033,31 @@ def _step(a):
 
 
 def _sat(a):
-    return a if a != a else min(max(a, -1.0), 1.0)
+    return a if a != a else (-1.0 if a < -1.0 else (1.0 if a > 1.0 else a))
 
 
 def _min(a, b):
     if a != a or b != b:
         return math.nan
-    return a if a < b else b
+    if a < b:
+        return a
+    if b < a:
+        return b
+    return a if math.copysign(1.0, a) < 0.0 else b
 
 
 def _max(a, b):
     if a != a or b != b:
         return math.nan
-    return a if a > b else b
+    if a > b:
+        return a
+    if b > a:
+        return b
+    return b if math.copysign(1.0, a) < 0.0 else a
+
+
+def _greater(a, b):
+    return b if b > a else a
 
 
 def _div(a, b):
@@ -839,19 +1097,10 @@ def _powi(a, k):
     return _div(1.0, r) if k < 0 else r
 "#;
 
-#[allow(clippy::too_many_arguments)]
-fn rust_source(
-    law: &Law,
-    head: &[String],
-    name: &str,
-    locals: &str,
-    h: &str,
-    up: &[String],
-    um: &[String],
-    eps: Option<f64>,
-) -> String {
+fn rust_source(law: &Law, code: &Code) -> String {
+    let name = code.name;
     let mut s = String::new();
-    for l in head {
+    for l in &code.head {
         let _ = writeln!(s, "// {l}");
     }
     let _ = writeln!(
@@ -873,34 +1122,38 @@ fn rust_source(
          fn cl_step(a: f64) -> f64 { if a > 0.0 { 1.0 } else if a < 0.0 { 0.0 } else if a == 0.0 { 0.5 } else { a } }\n\
          fn cl_sat(a: f64) -> f64 { if a.is_nan() { a } else { a.clamp(-1.0, 1.0) } }\n\
          fn cl_powi(a: f64, k: i32) -> f64 { match k { 2 => a * a, 3 => a * a * a, _ => a.powi(k) } }\n\
-         fn cl_min(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else { a.min(b) } }\n\
-         fn cl_max(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) } }\n\n",
+         fn cl_min(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else if a < b { a } else if b < a { b } else if a.is_sign_negative() { a } else { b } }\n\
+         fn cl_max(a: f64, b: f64) -> f64 { if a.is_nan() || b.is_nan() { f64::NAN } else if a > b { a } else if b > a { b } else if a.is_sign_negative() { b } else { a } }\n\
+         fn cl_greater(a: f64, b: f64) -> f64 { if b > a { b } else { a } }\n",
     );
+    s.push_str(&rust_libm_helpers(law));
+    s.push('\n');
     let _ = writeln!(
         s,
         "#[allow(unused_parens, non_snake_case, clippy::all)]\npub fn {name}(x: &[f64; {}]) -> [f64; {}] {{",
         law.n, law.m
     );
     // Every helper and x are "used" even by a law that needs none of them.
-    s.push_str("    let _ = (x, cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64, cl_min as fn(f64, f64) -> f64, cl_max as fn(f64, f64) -> f64);\n");
-    s.push_str(locals);
-    let _ = writeln!(s, "    let h: f64 = {h};");
-    match eps {
+    s.push_str("    let _ = (x, cl_sign as fn(f64) -> f64, cl_step as fn(f64) -> f64, cl_sat as fn(f64) -> f64, cl_powi as fn(f64, i32) -> f64, cl_min as fn(f64, f64) -> f64, cl_max as fn(f64, f64) -> f64, cl_greater as fn(f64, f64) -> f64);\n");
+    s.push_str(&code.locals);
+    let _ = writeln!(s, "    let h: f64 = {};", code.h);
+    match code.eps {
         None => {
             let _ = writeln!(
                 s,
                 "    if h > 0.0 {{ [{}] }} else {{ [{}] }}",
-                up.join(", "),
-                um.join(", ")
+                code.up.join(", "),
+                code.um.join(", ")
             );
         }
         Some(eps) => {
             let _ = writeln!(s, "    let sv = h / {};", Rust.literal(eps));
             s.push_str("    let phi = if sv >= 1.0 { 1.0 } else if sv <= -1.0 { -1.0 } else { 0.5 * sv * (3.0 - sv * sv) };\n");
             s.push_str("    let (wp, wm) = (0.5 * (1.0 + phi), 0.5 * (1.0 - phi));\n");
-            let terms: Vec<String> = up
+            let terms: Vec<String> = code
+                .up
                 .iter()
-                .zip(um)
+                .zip(&code.um)
                 .map(|(p, m)| format!("wp * {p} + wm * {m}"))
                 .collect();
             let _ = writeln!(s, "    [{}]", terms.join(", "));
@@ -976,20 +1229,22 @@ mod tests {
         let mut sc = crate::core::model::reference::shipped("example1");
         sc.u_plus = Some(vec!["sin(x1*x2) + sin(x1*x2)^2".into()]);
         let code = controller(&sc, Lang::C, &ControllerOptions::default()).unwrap();
-        assert_eq!(code.matches("= sin(").count(), 1, "{code}");
+        assert_eq!(code.matches("= cl_sin(").count(), 1, "{code}");
     }
 
     #[test]
-    fn parameters_stay_named_constants() {
+    fn parameters_are_named_constants_used_as_the_tool_folded_them() {
         let mut sc = crate::core::model::reference::shipped("example1");
         sc.params.insert("k".into(), 10.0);
         sc.u_plus = Some(vec!["-k*x2".into()]);
         let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();
         assert!(code.contains("pub const p_k: f64 = 10.0_f64;"), "{code}");
-        assert!(
-            code.contains("p_k *") || code.contains("* p_k") || code.contains("-p_k"),
-            "{code}"
-        );
+        // The graph folds −k into the constant −10: the code multiplies by it too.
+        assert!(code.contains("= (-10.0_f64) * x[1];"), "{code}");
+        // Where the graph keeps k's value as it is, the code names it.
+        sc.u_plus = Some(vec!["k*x2".into()]);
+        let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();
+        assert!(code.contains("= p_k * x[1];"), "{code}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! - [`lmi`] — linear matrix inequalities of any size by cutting planes on those cones;
 //! - [`weights`] — diagonal weights by compass search on log-weights;
 //! - [`metric`] — a metric P for n = 2 by bisection on the rate over cone programs;
-//! - [`codegen`] — the switched law as C99 / Python / Rust source.
+//! - [`codegen`] — the switched law as C99 / Python / Rust source, the tool's evaluation step by step.
 //!
 //! The top of the core: may import every other core layer, never the UI, the renderer or
 //! the CLI.
