@@ -679,16 +679,16 @@ const RESERVED: &[&str] = &[
     "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict",
     "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union",
     "unsigned", "void", "volatile", "while", "main", "sin", "cos", "tan", "exp", "log", "sqrt",
-    "fabs", "tanh", "sinh", "cosh", "atan", "atan2", "pow", "fmin", "fmax", "NAN", "INFINITY",
-    // Python
+    "fabs", "tanh", "sinh", "cosh", "atan", "atan2", "pow", "hypot", "signbit", "fmin", "fmax",
+    "NAN", "INFINITY", // Python
     "and", "as", "assert", "async", "await", "class", "def", "del", "elif", "except", "finally",
     "from", "global", "import", "in", "is", "lambda", "nonlocal", "not", "or", "pass", "raise",
     "try", "with", "yield", "None", "True", "False", "abs", "min", "max", "len", "math", "print",
-    "list", "range", "sum", "type", "object", // Rust
+    "list", "range", "sum", "type", "object", "ctypes", // Rust
     "fn", "let", "mut", "pub", "use", "mod", "impl", "trait", "match", "loop", "move", "ref",
     "self", "Self", "super", "crate", "where", "dyn", "true", "false", "f64", "i32", "usize",
     "box", "priv", "macro", "virtual", "override", "final", "abstract", "become", "unsafe", "gen",
-    // The generated code's own names
+    "std", // The generated code's own names
     "x", "u", "h", "sv", "phi", "wp", "wm",
 ];
 
@@ -773,7 +773,7 @@ fn exactness(lang: Lang, hypot: bool) -> Vec<String> {
         "Arithmetic: these steps are contraction-lab's own evaluation of u(x) (its compiled expression graph with its constants folded, parameters included, then H, u+ and u-) in its order, unfused, with its rules for sign/step at 0, sat, min/max (NaN if either is NaN; -0 < +0), x^k by repeated squaring, and the same libm functions. Run against the libm of the contraction-lab that wrote it (its native build on the same platform), it returns that build's u(x) bit for bit, NaN where the tool has NaN (payloads may differ). contraction-lab's tests check this for C, Python and Rust at >= 10000 points per scenario (C_d on both sides of the switching surface, on it, +-0, subnormals, overflow, +-inf, NaN) on x86-64 Linux with glibc; another libm may round the transcendental functions differently.".to_string(),
     ];
     lines.push(match lang {
-        Lang::C => "C: compile as ISO C99 or later without -ffast-math and without contraction into fma (GCC: -std=c99 or later, which implies -ffp-contract=off, or -ffp-contract=off itself; clang honours the pragma below) where double is evaluated in double (FLT_EVAL_METHOD == 0).".to_string(),
+        Lang::C => "C: C99 or later without -ffast-math, where double is evaluated in double (FLT_EVAL_METHOD == 0) and products are not contracted into fma: the pragmas below turn that off for clang and GCC; elsewhere compile with contraction off (e.g. -ffp-contract=off).".to_string(),
         Lang::Python => format!(
             "Python: math calls the C library's functions; the helpers return what they return where math raises instead{}.",
             if hypot {
@@ -853,7 +853,7 @@ fn c_source(law: &Law, code: &Code) -> String {
     }
     let _ = writeln!(
         s,
-        " *\n * Interface: void {name}(const double *x, double *u); x has {} entries, u gets {}.\n * C99, <math.h> only (link with -lm).\n */\n#include <float.h>\n#include <math.h>\n\n#ifdef __clang__\n#pragma STDC FP_CONTRACT OFF\n#endif\n#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0\n#error \"this controller needs double evaluated in double (FLT_EVAL_METHOD == 0)\"\n#endif\n#ifdef __FAST_MATH__\n#error \"this controller must not be compiled with -ffast-math\"\n#endif\n",
+        " *\n * Interface: void {name}(const double *x, double *u); x has {} entries, u gets {}.\n * C99, <math.h> only (link with -lm).\n */\n#include <float.h>\n#include <math.h>\n\n#if defined(__clang__)\n#pragma STDC FP_CONTRACT OFF\n#elif defined(__GNUC__)\n#pragma GCC optimize (\"fp-contract=off\")\n#endif\n#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0\n#error \"this controller needs double evaluated in double (FLT_EVAL_METHOD == 0)\"\n#endif\n#ifdef __FAST_MATH__\n#error \"this controller must not be compiled with -ffast-math\"\n#endif\n",
         law.n, law.m
     );
     for (k, v) in &law.params {
