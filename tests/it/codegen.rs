@@ -1,5 +1,6 @@
 //! Exported controllers against the tool, bit for bit: every case's controller in C
-//! (compiled with the system C compiler), Python (run with python3) and Rust (compiled with
+//! (compiled with the system C compiler as ISO C99 and in GCC's GNU mode, for the machine's
+//! own instruction set), Python (run with python3) and Rust (compiled with
 //! rustc), each language's whole batch of cases in one compile and one run, evaluates u(x)
 //! at more than 10 000 points per case; every component must have the bits of the tool's
 //! u(x) (`Evaluator::h_value`, then `Evaluator::input` of u⁺ or u⁻, or the regularised
@@ -271,23 +272,11 @@ fn run_language(lang: Lang, codes: &[String], dims: &[(usize, usize)], dir: &Pat
             let mut driver = String::from(
                 "#include <stdio.h>\n#include <stdlib.h>\ntypedef void (*law_fn)(const double *, double *);\n",
             );
-            let mut cmd = Command::new("cc");
-            // -march=native: the generated code must not be contracted into fma where the
-            // machine has it.
-            cmd.args([
-                "-std=c99",
-                "-O2",
-                "-march=native",
-                "-Wall",
-                "-Wextra",
-                "-Werror",
-                "-o",
-            ])
-            .arg(dir.join("c.bin"));
+            let mut sources = Vec::new();
             for (k, code) in codes.iter().enumerate() {
                 let path = dir.join(format!("law{k}.c"));
                 std::fs::write(&path, code).unwrap();
-                cmd.arg(path);
+                sources.push(path);
                 driver.push_str(&format!("void law{k}(const double *x, double *u);\n"));
             }
             let laws: Vec<String> = (0..k_count).map(|k| format!("law{k}")).collect();
@@ -306,7 +295,7 @@ fn run_language(lang: Lang, codes: &[String], dims: &[(usize, usize)], dir: &Pat
         char path[4096];
         snprintf(path, sizeof path, "%s/in%d.bin", argv[1], k);
         FILE *in = fopen(path, "rb");
-        snprintf(path, sizeof path, "%s/c%d.bin", argv[1], k);
+        snprintf(path, sizeof path, "%s/" PREFIX "%d.bin", argv[1], k);
         FILE *out = fopen(path, "wb");
         if (!in || !out) return 3;
         double x[64], u[64];
@@ -323,8 +312,22 @@ fn run_language(lang: Lang, codes: &[String], dims: &[(usize, usize)], dir: &Pat
             );
             let main = dir.join("main.c");
             std::fs::write(&main, driver).unwrap();
-            check(cmd.arg(main).arg("-lm"));
-            check(Command::new(dir.join("c.bin")).arg(dir));
+            // ISO C and GCC's GNU mode (where only the code's pragma stops contraction);
+            // -march=native, so that fma is there to contract into where the machine has it.
+            for (prefix, std) in [("c", "-std=c99"), ("cgnu", "-std=gnu99")] {
+                let bin = dir.join(format!("{prefix}.bin"));
+                check(
+                    Command::new("cc")
+                        .args([std, "-O2", "-march=native", "-Wall", "-Wextra", "-Werror"])
+                        .arg(format!("-DPREFIX=\"{prefix}\""))
+                        .arg("-o")
+                        .arg(&bin)
+                        .arg(&main)
+                        .args(&sources)
+                        .arg("-lm"),
+                );
+                check(Command::new(bin).arg(dir));
+            }
         }
         Lang::Python => {
             for (k, code) in codes.iter().enumerate() {
@@ -394,6 +397,29 @@ fn main() {{
     }
 }
 
+/// Adds a line to `bad` for every component of `got` (m per point) that is not `want`'s.
+fn compare(
+    run: &str,
+    pts: &[Vec<f64>],
+    want: &[Vec<f64>],
+    got: &[f64],
+    m: usize,
+    bad: &mut Vec<String>,
+) {
+    assert_eq!(got.len(), pts.len() * m, "{run}: one answer per point");
+    for ((x, want), u) in pts.iter().zip(want).zip(got.chunks_exact(m)) {
+        for (g, w) in u.iter().zip(want) {
+            if !(g.to_bits() == w.to_bits() || (g.is_nan() && w.is_nan())) {
+                bad.push(format!(
+                    "{run} at x = {x:?}: {g:?} ({:#018x}) vs the tool's {w:?} ({:#018x})",
+                    g.to_bits(),
+                    w.to_bits()
+                ));
+            }
+        }
+    }
+}
+
 /// Every case's controller in every language agrees with the tool bit for bit at each of
 /// its points (NaN with NaN).
 fn bitwise(cases: &[Case], batch: &str) {
@@ -441,26 +467,15 @@ fn bitwise(cases: &[Case], batch: &str) {
     let mut bad = Vec::new();
     for (l, lang) in Lang::ALL.into_iter().enumerate() {
         run_language(lang, &codes[l], &dims, &dir);
+        let prefixes: &[&str] = match lang {
+            Lang::C => &["c", "cgnu"],
+            _ => &[lang.as_str()],
+        };
         for (k, case) in cases.iter().enumerate() {
-            let got = read_f64s(&dir.join(format!("{}{k}.bin", lang.as_str())));
-            let m = dims[k].1;
-            assert_eq!(
-                got.len(),
-                all_pts[k].len() * m,
-                "{} {lang:?}: one answer per point",
-                case.tag
-            );
-            for ((x, want), u) in all_pts[k].iter().zip(&wants[k]).zip(got.chunks_exact(m)) {
-                for (g, w) in u.iter().zip(want) {
-                    if !(g.to_bits() == w.to_bits() || (g.is_nan() && w.is_nan())) {
-                        bad.push(format!(
-                            "{} {lang:?} at x = {x:?}: {g:?} ({:#018x}) vs the tool's {w:?} ({:#018x})",
-                            case.tag,
-                            g.to_bits(),
-                            w.to_bits()
-                        ));
-                    }
-                }
+            for prefix in prefixes {
+                let got = read_f64s(&dir.join(format!("{prefix}{k}.bin")));
+                let run = format!("{} {lang:?} ({prefix})", case.tag);
+                compare(&run, &all_pts[k], &wants[k], &got, dims[k].1, &mut bad);
             }
         }
     }
@@ -616,6 +631,7 @@ fn adversarial() -> Vec<Case> {
         None,
         true,
     ));
+    cases.push(Case::new("signed-zeros", signed_zeros(), None, true));
     cases.extend(four_states());
     cases.push(Case::new(
         "one-state-mu2",
@@ -631,6 +647,26 @@ fn adversarial() -> Vec<Case> {
     ));
     cases.push(Case::new("nine-states-muinf", nine_states(), None, false));
     cases
+}
+
+/// The nonsmooth functions alone as the inputs, so a signed zero or a NaN reaches u itself
+/// (in a sum it may be absorbed); H = x1 is ±0 on a whole line.
+fn signed_zeros() -> Scenario {
+    Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+inputs = ["u1", "u2", "u3", "u4", "u5", "u6"]
+f = ["-x1", "-x2"]
+g = [["1", "0", "0", "0", "0", "0"], ["0", "1", "0", "0", "0", "0"]]
+u_plus = ["min(x1, x2)", "max(x1, x2)", "sign(x1)", "sat(x2)", "abs(x1)", "-x2"]
+u_minus = ["max(x2, x1)", "min(x2, -x1)", "sign(x2)", "sat(x1)", "x1*x2", "x2/x1"]
+switching = "x1"
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap()
 }
 
 fn four_states() -> Vec<Case> {
@@ -770,7 +806,8 @@ fn bad_requests_are_refused_with_a_reason() {
     };
     assert!(codegen::controller(&sc, Lang::Python, &bad_name).is_err());
     for reserved in [
-        "double", "fn", "def", "x", "p_k", "t12", "x3", "math", "sin", "len",
+        "double", "fn", "def", "x", "p_k", "t12", "x3", "math", "sin", "len", "hypot", "signbit",
+        "ctypes", "std", "cl_pow",
     ] {
         let opts = ControllerOptions {
             name: reserved.into(),
