@@ -90,13 +90,13 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
         outln!("  [FAIL] {d}")?;
     }
     match r.rate {
-        Some(c) => outln!("  rate c = min(c1, c2) = {c:?}")?,
+        Some(c) => outln!("  rate c = min(c1, c2) = {c:?} on the grid")?,
         None => outln!("  rate: no points checked")?,
     }
     outln!(
         "  {}",
         if r.holds {
-            "all conditions hold"
+            "all conditions hold on the grid (sampled, not proved: `certify` proves them on all of C_d)"
         } else {
             "some condition fails"
         }

@@ -123,7 +123,7 @@ fn print_text(s: &Synthesis) -> Result<(), CliError> {
         s.rounds
     )?;
     outln!(
-        "check on a {}-point grid: {}",
+        "check on a grid of {} points per axis (sampled): {}",
         s.check.grid,
         if s.check.holds {
             "all three conditions hold"

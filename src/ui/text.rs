@@ -60,6 +60,7 @@ pub fn plain(s: &str) -> String {
             '\u{0304}' | '\u{0305}' => out.push_str("_bar"),
             '→' => out.push_str("->"),
             '∇' => out.push_str("grad "),
+            '∩' => out.push_str("and"),
             'ᵀ' => out.push_str("^T"),
             '✔' | '✓' => out.push_str("ok"),
             '✘' | '✗' => out.push('x'),

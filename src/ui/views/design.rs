@@ -216,10 +216,10 @@ impl DesignView {
                 for (j, u) in s.u_plus.iter().enumerate() {
                     ui.label(egui::RichText::new(format!("u+[{}] = {u}", j + 1)).monospace());
                 }
-                let effort = s
-                    .peak
-                    .as_ref()
-                    .map_or_else(|| crate::ui::number_short(s.effort), |p| p.describe());
+                let effort = s.peak.as_ref().map_or_else(
+                    || crate::ui::number_short(s.effort),
+                    |p| plain(&p.describe()),
+                );
                 ui.label(format!(
                     "effort {effort} ({}) · {} points ({} on Σ) · {} round(s)",
                     s.objective.as_str(),
@@ -356,7 +356,7 @@ impl DesignView {
                             .on_hover_text(if why.is_empty() {
                                 "within the budget".into()
                             } else {
-                                why
+                                plain(&why)
                             });
                     }
                 }
