@@ -280,8 +280,10 @@ pub struct TubeJson {
     pub bound: f64,
     /// G.
     pub gain_bound: f64,
-    /// The rate c.
+    /// The rate c: the one the certificate proves, c̄ − δ.
     pub rate: f64,
+    /// What the rate and the promise rest on.
+    pub rests_on: &'static str,
     /// w̄ G / c.
     pub tube_radius: f64,
     /// Whether x_w stayed in the tube.
@@ -302,6 +304,7 @@ impl TubeJson {
             bound: d.bound,
             gain_bound: d.gain,
             rate: d.rate,
+            rests_on: "the certificate's rate c̄ − δ on C_d and the gain bound G by intervals; a promise only while both trajectories stay in C_d and the certificate is certified",
             tube_radius: d.bound * d.gain / d.rate,
             inside: d.outside_at.is_none(),
             outside_at: d.outside_at,

@@ -44,7 +44,7 @@ impl ConditionsView {
         };
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
         ui.label(format!(
-            "μ{} · c_bar = {} · grid {} per axis · {} Σ points",
+            "μ{} · c_bar = {} · sampled {}/axis · {} Σ points",
             r.norm, r.c_bar, r.grid, r.sigma_points
         ));
         let mut jump = None;
