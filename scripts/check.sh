@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Everything CI runs, in order: the fast checks first (fmt, clippy, docs: they need only
-# the toolchain, so a style slip fails in minutes, before any package is installed), then
-# setup, clippy for wasm32, the tests (unit, kittest UI, headless render, CLI, layering, in
-# one integration binary), the wasm build, the browser and desktop smoke tests, and the
-# figures of every shipped scenario. Artifacts (screenshots, figures) land in artifacts/.
+# Everything CI runs, in order: the fast checks first (fmt, the lint of the workflows and the
+# spelling of the docs, clippy, rustdoc: they need only the toolchain and a few wheels from
+# PyPI, so a slip fails in minutes, before any package is installed), then setup, clippy for
+# wasm32, the binary, the tests (unit, kittest UI, headless render, CLI, layering, in one
+# integration binary), the wasm build, the browser and desktop smoke tests, and the figures
+# of every shipped scenario. Artifacts (screenshots, figures) land in artifacts/.
+# The workflows in .github/workflows/ run commands of this file, verbatim (scripts/lint.sh
+# checks it): change a command here and there together.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
@@ -13,6 +16,9 @@ rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
+
+step "lint: workflows (actionlint, shellcheck), their commands, spelling of README.md and docs/ (typos)"
+bash scripts/lint.sh
 
 step "cargo clippy --all-targets -- -D warnings"
 cargo clippy --all-targets --quiet -- -D warnings
@@ -28,6 +34,9 @@ mkdir -p artifacts
 
 step "cargo clippy --target wasm32-unknown-unknown -- -D warnings"
 cargo clippy --target wasm32-unknown-unknown --lib --bins --quiet -- -D warnings
+
+step "cargo build (the binary the smoke tests and the figures run)"
+cargo build --bin contraction-lab
 
 step "cargo test"
 cargo test
