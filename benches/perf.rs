@@ -6,7 +6,7 @@
 //! - the design assistant: certificates of Example 1 (proved, and refuted for u⁺ = −5·x2)
 //!   and Example 2, LP syntheses of the paper's two designs, an SOCP synthesis (μ2).
 //!
-//! Prints a table; the README's performance section records the figures.
+//! Prints a table; docs/performance.md records the figures, with the date and machine.
 
 use std::hint::black_box;
 use std::time::Instant;
