@@ -71,8 +71,9 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Render the views to PNG headless (wgpu offscreen).
     Render(render::RenderArgs),
-    /// Design u⁺ = Σ θ_k φ_k by linear (μ1/μ∞) or cone (μ2, metrics; n = 2) programming,
-    /// check it on a finer grid and certify it; exit 0 when the law holds on the grid, 1 when no law was found.
+    /// Design u⁺ = Σ θ_k φ_k by linear (μ1/μ∞), cone (μ2, metrics, n = 2) or LMI (n ≥ 3)
+    /// programming, check it on a finer grid and certify it; exit 0 when the law holds on the
+    /// grid and is certified, 1 when no law was found or it is not certified.
     Synthesize(synthesize::SynthesizeArgs),
     /// Write the switched law u(x) as a self-contained controller in C, Python or Rust
     /// (the certificate's verdict and the date in its header).
@@ -90,8 +91,10 @@ pub enum Command {
     /// Search diagonal weights W for μ1/μ∞ that enlarge the open loop's contraction region
     /// in C_d; prints the area gained (`--write` puts the weights into the scenario).
     Weights(weights::WeightsArgs),
-    /// Search a metric P (n = 2) for the 2-norm |x|_P with the scenario's u±, maximising the
-    /// rate (second-order cones); `--write` puts P into `[measure] metric`.
+    /// Search a metric P (any n ≥ 2) for the 2-norm |x|_P with the scenario's u±, maximising
+    /// the rate on samples (cones for n = 2, LMIs beyond), then certify the conditions with
+    /// it: exit 0 certified, 1 none found or refuted, 3 undecided; `--write` puts P into
+    /// `[measure] metric`.
     Metric(metric::MetricArgs),
     /// Render every scenario in a folder (default assets/scenarios) into figures/.
     Figures(figures::FiguresArgs),
