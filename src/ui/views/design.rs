@@ -388,7 +388,7 @@ impl DesignView {
         match &state.weights {
             Some(Ok(w)) => {
                 ui.label(format!(
-                    "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {}",
+                    "W = diag({}): contracting {:.1}% -> {:.1}% of C_d, area gained {} (on samples)",
                     w.weights
                         .iter()
                         .map(|v| crate::ui::number(*v))
@@ -429,7 +429,7 @@ impl DesignView {
         match &state.metric {
             Some(Ok(m)) => {
                 ui.label(format!(
-                    "P = [{}]: rate {} on the samples (κ = {}); the check with it {}",
+                    "P = [{}]: rate {} on the samples (κ = {}); the sampled check with it {} (not proved: Apply, then Certify)",
                     metric_text(&m.p),
                     crate::ui::number_short(m.rate),
                     crate::ui::number_short(m.condition),
