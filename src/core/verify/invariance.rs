@@ -252,7 +252,8 @@ impl<'a> FaceSearch<'a> {
         true
     }
 
-    /// A proved outward point at the box's centre: outward at a point where the field is
+    /// A proved outward point at the box's centre: outward at a point where the whole
+    /// acting field (every component, not only F_i: a solution must exist there) is
     /// continuous is outward nearby, so a trajectory from there leaves the box.
     fn outward_at_centre(
         &mut self,
@@ -268,12 +269,13 @@ impl<'a> FaceSearch<'a> {
         let hc = max_of(&e.values[..nh]);
         let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
         let (fpc, fmc) = (e.values[nh + i], e.values[nh + n + i]);
-        let continuous = |k: usize| {
-            e.weakest(0..nh) == Decoration::Continuous && e.decorations[k] == Decoration::Continuous
+        let continuous = |first: usize| {
+            e.weakest(0..nh) == Decoration::Continuous
+                && e.weakest(first..first + n) == Decoration::Continuous
         };
-        let f = if hc.lo > 0.0 && outward(fpc) && continuous(nh + i) {
+        let f = if hc.lo > 0.0 && outward(fpc) && continuous(nh) {
             fpc
-        } else if hc.hi < 0.0 && outward(fmc) && continuous(nh + n + i) {
+        } else if hc.hi < 0.0 && outward(fmc) && continuous(nh + n) {
             fmc
         } else {
             return None;
