@@ -2,6 +2,7 @@
 //! file): a module per area.
 
 mod certify;
+mod claims;
 mod cli;
 mod codegen;
 mod gpu_map;
