@@ -117,7 +117,7 @@ fn print_box_text(p: &[f64], found: &LargestBox) -> Result<(), CliError> {
         outln!("no box around {p:?} could be certified")?;
     } else {
         outln!(
-            "largest certified box around {p:?}: {:?} (scale {:.4} of C_d's half sides, {} tries, {:.2} s)",
+            "largest certified box found around {p:?} (bisection on the scale): {:?} (scale {:.4} of C_d's half sides, {} tries, {:.2} s)",
             found.region,
             found.scale,
             found.tries,

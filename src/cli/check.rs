@@ -96,7 +96,7 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
     outln!(
         "  {}",
         if r.holds {
-            "all conditions hold"
+            "all conditions hold at the grid's points (sampled, not proved: `certify` proves them on C_d)"
         } else {
             "some condition fails"
         }

@@ -22,7 +22,7 @@ use contraction_lab::core::model::scenario::{DisturbanceSpec, Scenario};
 use contraction_lab::core::model::system::{Field, Loop, System};
 use contraction_lab::core::sim::{self, SimOptions};
 use contraction_lab::core::verify::certify::{CertifyOptions, Verdict, certify};
-use contraction_lab::core::verify::invariance::check_invariance;
+use contraction_lab::core::verify::invariance::{Invariance, check_invariance, largest_box};
 use contraction_lab::core::verify::robust;
 use contraction_lab::ui::simulate_pair;
 use proptest::prelude::*;
@@ -316,6 +316,19 @@ fn check_invariance_claim(text: &str, starts: &[f64]) -> Result<String, TestCase
         Ok(inv) => inv,
         Err(e) => return Ok(format!("refused: {e}")),
     };
+    judge_invariance(text, &sc, &sys, &inv, starts)
+}
+
+/// Judges an invariance verdict for the box of `sc` against simulations and sampling.
+fn judge_invariance(
+    text: &str,
+    sc: &Scenario,
+    sys: &System,
+    inv: &Invariance,
+    starts: &[f64],
+) -> Result<String, TestCaseError> {
+    let (sc, sys) = (sc.clone(), sys);
+    let region = sc.region_box();
     let n = sys.n;
     let mut ev = sys.evaluator();
     match inv.verdict {
@@ -724,7 +737,7 @@ fn synthesis_options() -> SynthesisOptions {
 
 /// A system a known linear law u⁺ = −c·x1 − K·x2 makes satisfy conditions 1 and 3 (any
 /// norm): f = (−a x1 + b x2 + ε sin x1, c x1 + d x2 + q x2² + w max(x2 − s, 0)²), g = (0, 1), H = x2 − s with
-/// s > 0, u⁻ = 0, a ≥ |b| + |ε| + c̄ + 0.5 (the row and column of x1 the law cannot touch),
+/// s > 0, u⁻ = 0, a ≥ |b| + |c| + |ε| + c̄ + 0.5 (the row and column of x1 the law cannot touch),
 /// K so large that the x2 column and row are, and u⁺ ≤ 0 on Σ.
 fn feasible_design() -> impl Strategy<Value = String> {
     (
@@ -741,7 +754,7 @@ fn feasible_design() -> impl Strategy<Value = String> {
         (any::<bool>(), 0.0f64..3.0),
     )
         .prop_map(|(b, c, d, q, eps, s, norm, c_bar, r1, r2, (contracting, w))| {
-            let a = b.abs() + eps.abs() + c_bar + 0.5 + 0.5 * c.abs();
+            let a = b.abs() + c.abs() + eps.abs() + c_bar + 0.5;
             // Half the cases contract in S⁻ by themselves (condition 2, which the law cannot
             // change, then holds): d below every row and column sum of x2.
             let d = if contracting {
@@ -809,15 +822,39 @@ fn check_synthesis_claim(text: &str) -> Result<String, TestCaseError> {
     } else {
         prop_assert_eq!(peak.lower, 0.0);
     }
-    if !s.holds {
-        let why = s
-            .certificate
-            .as_ref()
-            .map_or("no certificate".into(), |c| c.verdict.as_str().to_string());
-        return Ok(format!(
-            "does not hold (certificate {why}; grid {})",
-            s.check.holds
-        ));
+    let certified = s
+        .certificate
+        .as_ref()
+        .is_some_and(|c| c.verdict == Verdict::Certified);
+    let not_holding = if s.holds {
+        None
+    } else {
+        let why = s.certificate.as_ref().map_or("no certificate".into(), |c| {
+            let at = c
+                .counterexample
+                .as_ref()
+                .map_or(String::new(), |x| format!(" on condition {}", x.condition));
+            format!("{}{at}", c.verdict.as_str())
+        });
+        let failing: Vec<String> = s
+            .check
+            .conditions
+            .iter()
+            .filter(|c| !c.holds)
+            .map(|c| c.id.to_string())
+            .collect();
+        if std::env::var_os("SHOW_CASES").is_some() {
+            eprintln!("{why} {:?}\n{text}", s.check.conditions);
+        }
+        Some(format!(
+            "does not hold (certificate {why}; grid fails condition(s) [{}])",
+            failing.join(", ")
+        ))
+    };
+    if let Some(label) = &not_holding {
+        if !certified {
+            return Ok(label.clone());
+        }
     }
     // holds ⇒ certified, by the synthesis and by a certificate run here.
     let cert = s
@@ -870,14 +907,18 @@ fn check_synthesis_claim(text: &str) -> Result<String, TestCaseError> {
             "condition 3: μ = {mu3} at {x:?}\n{text}"
         );
     }
-    Ok("holds: certified, dense sampling agrees".into())
+    Ok(
+        not_holding.map_or("holds: certified, dense sampling agrees".into(), |l| {
+            format!("{l}: the certificate's rate survives dense sampling")
+        }),
+    )
 }
 
 #[test]
 fn claim_synthesis_where_a_law_exists() {
     run_claim(
         "synthesis (a linear law exists)",
-        24,
+        32,
         feasible_design(),
         |text, t| {
             let label = check_synthesis_claim(&text)?;
@@ -950,7 +991,7 @@ fn claim_metric_exit_is_the_certificates() {
         -1.5f64..1.5,
         0.5f64..3.0,
         0.2f64..1.5,
-        prop_oneof![Just(0.0), Just(0.8)],
+        prop_oneof![Just(0.0), Just(0.3), Just(0.8)],
     );
     run_claim("metric command", 6, strategy, |(b, k, c_bar, q), t| {
         let text = format!(
@@ -1012,11 +1053,129 @@ fn claim_metric_exit_is_the_certificates() {
                     stdout
                 );
             }
-            t.count(format!("exit {code}"));
+            let err = String::from_utf8_lossy(&out.stderr);
+            let v: Option<serde_json::Value> = serde_json::from_str(&stdout).ok();
+            let verdict = v
+                .as_ref()
+                .and_then(|v| v["certificate"]["verdict"].as_str().map(str::to_string));
+            t.count(format!(
+                "exit {code} (certificate {}; {})",
+                verdict.unwrap_or_else(|| "not run".into()),
+                err.lines()
+                    .next()
+                    .unwrap_or("")
+                    .chars()
+                    .take(80)
+                    .collect::<String>()
+            ));
         }
         let _ = std::fs::remove_file(&file);
         Ok(())
     });
+}
+
+// ---------------------------------------------------------------------------------------
+// 6. Other verdict-bearing outputs.
+
+/// `certify --around` (the `BoxGrower`): the box it calls certified is, by a certificate run
+/// here over that box and by a dense sampling of conditions 1 and 2 there; the invariance it
+/// reports for that box is judged as in claim 1.
+fn check_largest_box_claim(text: &str, t: &[f64]) -> Result<String, TestCaseError> {
+    let Some((sc, sys)) = compile(text) else {
+        return Ok("skipped: does not compile".into());
+    };
+    let region = sc.region_box();
+    let centre = point_in(&region, t, None);
+    let opts = CertifyOptions {
+        max_depth: 24,
+        max_boxes: 3000,
+        time_limit_secs: 30.0,
+        ..Default::default()
+    };
+    let found = match largest_box(Arc::new(sys), &centre, 4.0, opts.clone()) {
+        Ok(f) => f,
+        Err(e) => return Ok(format!("refused: {e}")),
+    };
+    if found.region.is_empty() {
+        return Ok("no box".into());
+    }
+    let mut grown = sc.clone();
+    for (name, r) in grown.states.clone().iter().zip(&found.region) {
+        grown.region.insert(name.clone(), *r);
+    }
+    let gsys = System::new(&grown).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let cert = certify(&gsys, &opts).unwrap();
+    prop_assert_eq!(
+        cert.verdict,
+        Verdict::Certified,
+        "the grown box {:?}\n{}",
+        found.region,
+        text
+    );
+    let mut ev = gsys.evaluator();
+    for x in grid(&found.region, per_axis(gsys.n, 3000)) {
+        let h = ev.h_value(&x);
+        for (acts, l) in [(h >= 0.0, Loop::Plus), (h <= 0.0, Loop::Minus)] {
+            if acts {
+                let mu = mu_at(&gsys, l, &x);
+                prop_assert!(
+                    mu <= -cert.rate + 1e-9,
+                    "μ({l:?}) = {mu} at {x:?} in the grown box {:?}\n{text}",
+                    found.region
+                );
+            }
+        }
+    }
+    let inv = found
+        .invariance
+        .clone()
+        .ok_or_else(|| TestCaseError::fail("no invariance"))?;
+    let label = judge_invariance(text, &grown, &gsys, &inv, t)?;
+    Ok(format!("box certified; invariance {label}"))
+}
+
+#[test]
+fn claim_largest_certified_box() {
+    let strategy = (
+        scenario_of(false, true),
+        proptest::collection::vec(0.2f64..0.8, 4),
+    );
+    run_claim(
+        "certify --around (largest box)",
+        12,
+        strategy,
+        |(text, t), tally| {
+            let label = check_largest_box_claim(&text, &t)?;
+            tally.count(label);
+            Ok(())
+        },
+    );
+}
+
+/// `check` samples: when it says the conditions hold it says so ("sampled, not proved"),
+/// in its exit 0; where `certify` finds a counterexample the point is on a real failure
+/// `check` may miss, so only the wording is tested here.
+#[test]
+fn claim_check_says_its_verdict_is_sampled() {
+    let dir = std::env::temp_dir().join(format!("claims-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("contracting.toml");
+    std::fs::write(
+        &file,
+        "states = [\"x1\", \"x2\"]\nf = [\"-2*x1 + 0.3*sin(x2)\", \"-3*x2\"]\ng = [[\"0\"], [\"1\"]]\nu_plus = [\"-x2\"]\nswitching = \"x2 - 0.2\"\n[measure]\nnorm = \"inf\"\nc_bar = 1.0\n[region]\nx1 = [-1.0, 1.0]\nx2 = [-1.0, 1.0]\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_contraction-lab"))
+        .args(["check", file.to_str().unwrap(), "--grid", "21"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{said}");
+    assert!(
+        said.contains("all conditions hold at the grid's points (sampled, not proved"),
+        "{said}"
+    );
+    let _ = std::fs::remove_file(&file);
 }
 
 // ---------------------------------------------------------------------------------------
