@@ -59,6 +59,8 @@ struct FaceTally {
     not_lipschitz: usize,
     /// Face boxes where a field that may act may be undefined or jump.
     discontinuous: usize,
+    /// Face boxes left when the depth or time budget ran out (or with nothing to split).
+    budget: usize,
 }
 
 impl FaceTally {
@@ -76,6 +78,12 @@ impl FaceTally {
             notes.push(format!(
                 "undecided where a field that may act may be undefined or jump ({} face box evaluations)",
                 self.discontinuous
+            ));
+        }
+        if verdict == Verdict::Undecided && self.budget > 0 {
+            notes.push(format!(
+                "undecided where the budget ran out before the field was proved inward or outward (depth or time: {} face boxes)",
+                self.budget
             ));
         }
         notes
@@ -183,6 +191,7 @@ impl<'a> FaceSearch<'a> {
         while let Some((bx, depth)) = queue.pop_front() {
             if self.started.elapsed().as_secs_f64() > self.time_limit_secs {
                 self.undecided = true;
+                self.tally.budget += 1 + queue.len();
                 break;
             }
             self.evaluated += 1;
@@ -194,6 +203,7 @@ impl<'a> FaceSearch<'a> {
             }
             if depth >= self.max_depth {
                 self.undecided = true;
+                self.tally.budget += 1;
                 continue;
             }
             match self.split(bx, i) {
@@ -201,7 +211,10 @@ impl<'a> FaceSearch<'a> {
                     queue.push_back((a, depth + 1));
                     queue.push_back((b, depth + 1));
                 }
-                None => self.undecided = true,
+                None => {
+                    self.undecided = true;
+                    self.tally.budget += 1;
+                }
             }
         }
         None
