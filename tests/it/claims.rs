@@ -167,7 +167,13 @@ fn scenario_of(typed_h: bool, tame: bool) -> impl Strategy<Value = String> {
     };
     let u = (0.0f64..6.0, 0.0f64..scale, piece_of(tame), u_minus);
     let rest = (
-        prop_oneof![Just("1"), Just("2"), Just("inf")],
+        (
+            prop_oneof![Just("1"), Just("2"), Just("inf")],
+            prop_oneof![
+                2 => Just(None),
+                1 => proptest::collection::vec(0.3f64..3.0, 4).prop_map(Some),
+            ],
+        ),
         0.2f64..1.5,
         h,
         any::<bool>().prop_map(move |b| b && !tame),
@@ -175,7 +181,12 @@ fn scenario_of(typed_h: bool, tame: bool) -> impl Strategy<Value = String> {
         proptest::collection::vec((-2.0f64..0.0, 0.5f64..3.0, any::<bool>()), 4),
     );
     (f, u, rest).prop_map(
-        move |((n, a, e, pieces), (k, e2, p3, um), (norm, c_bar, h, all_g, p, bx))| {
+        move |((n, a, e, pieces), (k, e2, p3, um), ((norm, weights), c_bar, h, all_g, p, bx))| {
+            // Diagonal weights W (the first 1) for a weighted norm, a third of the cases.
+            let weights = weights.map_or(String::new(), |w| {
+                let w: Vec<String> = (0..n).map(|i| if i == 0 { "1.0".into() } else { format!("{:.3}", w[i]) }).collect();
+                format!("weights = [{}]\n", w.join(", "))
+            });
             let names: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
             // Pieces that name a state beyond n are folded onto x1.
             let fold = |s: &str| {
@@ -213,7 +224,7 @@ fn scenario_of(typed_h: bool, tame: bool) -> impl Strategy<Value = String> {
                 })
                 .collect();
             format!(
-                "states = [{}]\nf = [{}]\ng = [{}]\nu_plus = [\"-({k:.3})*{xn} + ({e2:.3})*({})\"]\n{u_minus}switching = \"{h}\"\n[params]\np = {p:.3}\n[measure]\nnorm = \"{norm}\"\nc_bar = {c_bar:.3}\n[region]\n{}\n",
+                "states = [{}]\nf = [{}]\ng = [{}]\nu_plus = [\"-({k:.3})*{xn} + ({e2:.3})*({})\"]\n{u_minus}switching = \"{h}\"\n[params]\np = {p:.3}\n[measure]\nnorm = \"{norm}\"\n{weights}c_bar = {c_bar:.3}\n[region]\n{}\n",
                 names.iter().map(|s| format!("\"{s}\"")).collect::<Vec<_>>().join(", "),
                 f.join(", "),
                 g.join(", "),
@@ -226,10 +237,13 @@ fn scenario_of(typed_h: bool, tame: bool) -> impl Strategy<Value = String> {
 
 /// A reason without its box count (so that equal reasons are counted together).
 fn without_counts(s: &str) -> String {
-    match s.find(" (") {
-        Some(k) if s[k..].contains("evaluations") => s[..k].to_string(),
-        _ => s.to_string(),
-    }
+    s.split("; ")
+        .map(|part| match part.find(" (") {
+            Some(k) if part[k..].contains("face box") => &part[..k],
+            _ => part,
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn compile(text: &str) -> Option<(Scenario, System)> {
@@ -425,10 +439,20 @@ fn judge_invariance(
             prop_assert!(left, "{o:?}: the trajectory did not leave\n{text}");
             Ok("counterexample".into())
         }
-        Verdict::Undecided => Ok(format!(
-            "undecided: {}",
-            without_counts(&inv.notes[1..].join("; "))
-        )),
+        Verdict::Undecided => {
+            // An undecided verdict says why.
+            prop_assert!(
+                inv.notes.len() > 1,
+                "undecided without a reason: {inv:?}\n{text}"
+            );
+            if std::env::var_os("SHOW_CASES").is_some() {
+                eprintln!("undecided {:?}\n{text}", inv.notes);
+            }
+            Ok(format!(
+                "undecided: {}",
+                without_counts(&inv.notes[1..].join("; "))
+            ))
+        }
     }
 }
 
@@ -540,13 +564,13 @@ fn check_margin_claim(text: &str, eta_frac: f64, seeds: &[f64]) -> Result<String
 #[test]
 fn claim_measurement_margin() {
     let strategy = (
-        random_scenario(true),
-        prop_oneof![Just(0.0), Just(1e-3), Just(1e-2), 0.0f64..0.1],
+        prop_oneof![3 => random_scenario(true), 1 => random_scenario(false)],
+        prop_oneof![Just(0.0), Just(1e-3), Just(1e-2), Just(1.0), 0.0f64..0.1],
         proptest::collection::vec(0.0f64..1.0, 7),
     );
     run_claim(
         "measurement margin",
-        80,
+        100,
         strategy,
         |(text, eta, seeds), t| {
             let label = check_margin_claim(&text, eta, &seeds)?;
@@ -751,7 +775,7 @@ fn feasible_design() -> impl Strategy<Value = String> {
         0.2f64..1.5,
         1.0f64..2.5,
         1.0f64..2.5,
-        (any::<bool>(), 0.0f64..3.0),
+        (prop_oneof![2 => Just(true), 1 => Just(false)], 0.0f64..3.0),
     )
         .prop_map(|(b, c, d, q, eps, s, norm, c_bar, r1, r2, (contracting, w))| {
             let a = b.abs() + c.abs() + eps.abs() + c_bar + 0.5;
@@ -1199,4 +1223,23 @@ fn regression_an_outward_point_needs_the_whole_field_defined() {
     ];
     let label = check_invariance_claim(text, &starts).unwrap_or_else(|e| panic!("{e}"));
     eprintln!("{label}");
+}
+
+/// Undecided at the depth budget (the field's enclosure on the x2 faces straddles 0 down to
+/// depth 10 while it is continuous and Lipschitz there): the verdict said nothing about why.
+/// It now says the budget ran out.
+#[test]
+fn regression_an_undecided_invariance_says_why() {
+    let text = "states = [\"x1\", \"x2\", \"x3\", \"x4\"]\nf = [\"-(2.767)*x1 + (0.330)*(sin(x1 + (0.341))*x4)\", \"-(2.767)*x2 + (0.330)*(p*x3)\", \"-(2.767)*x3 + (0.330)*((p + x2)^3)\", \"-(2.767)*x4 + (0.330)*(abs(x1 - x1))\"]\ng = [[\"0\"], [\"0\"], [\"0\"], [\"1\"]]\nu_plus = [\"-(5.566)*x4 + (0.364)*(p*x4^2)\"]\nswitching = \"x1 + x4 - (0.179)\"\n[params]\np = -0.520\n[measure]\nnorm = \"inf\"\nc_bar = 1.103\n[region]\nx1 = [-0.834, 1.551]\nx2 = [-0.068, 0.505]\nx3 = [-1.655, 1.155]\nx4 = [-0.757, 1.798]\n";
+    let (sc, sys) = compile(text).unwrap();
+    let inv = check_invariance(&sys, &sc.region_box(), 10, 30.0).unwrap();
+    assert_eq!(inv.verdict, Verdict::Undecided, "{inv:?}");
+    assert!(
+        inv.notes.iter().any(|n| n.contains("budget ran out")),
+        "{:?}",
+        inv.notes
+    );
+    let label =
+        check_invariance_claim(text, &[0.3, 0.6, 0.1, 0.9]).unwrap_or_else(|e| panic!("{e}"));
+    assert!(label.starts_with("undecided"), "{label}");
 }
