@@ -85,12 +85,8 @@ fn run_claim<S: Strategy>(
 // Random systems of the language.
 
 /// A piece of the language in two of the states (`A`, `B`) and the parameter `p`: smooth,
-/// kinks, jumps, domains.
-fn piece() -> impl Strategy<Value = String> {
-    piece_of(false)
-}
-
-/// `tame`: the smooth pieces and the kinks only (Lipschitz, defined everywhere).
+/// kinks, jumps, domains; `tame`: the smooth pieces and the kinks only (Lipschitz, defined
+/// everywhere).
 fn piece_of(tame: bool) -> impl Strategy<Value = String> {
     let smooth = prop_oneof![
         Just("sin(A + (C))*B"),
@@ -364,7 +360,7 @@ fn judge_invariance(
                             if !acts {
                                 continue;
                             }
-                            let f = field(&sys, fld, x);
+                            let f = field(sys, fld, x);
                             prop_assert!(
                                 f[i].is_finite() && sign * f[i] >= -1e-9 * (1.0 + f[i].abs()),
                                 "{fld:?} points out at {x:?}: F_{i} = {}\n{text}",
@@ -386,7 +382,7 @@ fn judge_invariance(
                 let face = (s < 2 * n).then_some((s / 2, s % 2 == 1));
                 let t: Vec<f64> = (0..n).map(|k| starts[(s + k) % starts.len()]).collect();
                 let x0 = point_in(&region, &t, face);
-                let tr = sim::simulate(&sys, &x0, &opts);
+                let tr = sim::simulate(sys, &x0, &opts);
                 for (t, x) in tr.t.iter().zip(&tr.states) {
                     prop_assert!(
                         inside(&region, x, 1e-6),
@@ -410,7 +406,7 @@ fn judge_invariance(
             let h = ev.h_value(&o.x);
             prop_assert!(h != 0.0 && h.is_finite(), "{o:?}: H = {h}\n{text}");
             let fld = if h > 0.0 { Field::Plus } else { Field::Minus };
-            let f = field(&sys, fld, &o.x);
+            let f = field(sys, fld, &o.x);
             prop_assert!(
                 sign * f[i] < 0.0,
                 "{o:?}: F_{i} = {} points inward\n{text}",
@@ -425,7 +421,7 @@ fn judge_invariance(
             // field may turn back soon, so ever shorter horizons are tried).
             let left = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6].iter().any(|&tau| {
                 let tr = sim::simulate(
-                    &sys,
+                    sys,
                     &o.x,
                     &SimOptions {
                         t_end: tau,
@@ -462,7 +458,7 @@ fn claim_forward_invariance() {
         random_scenario(false),
         proptest::collection::vec(0.0f64..1.0, 6),
     );
-    run_claim("forward invariance", 150, strategy, |(text, starts), t| {
+    run_claim("forward invariance", 200, strategy, |(text, starts), t| {
         let label = check_invariance_claim(&text, &starts)?;
         t.count(label);
         Ok(())
@@ -490,7 +486,7 @@ fn check_margin_claim(text: &str, eta_frac: f64, seeds: &[f64]) -> Result<String
         Ok(c) => c,
         Err(e) => return Ok(format!("refused: {e}")),
     };
-    if !(c > 0.0) {
+    if c.is_nan() || c <= 0.0 {
         return Ok("no rate proved".into());
     }
     // Sampled μ in the widened sets.
@@ -570,7 +566,7 @@ fn claim_measurement_margin() {
     );
     run_claim(
         "measurement margin",
-        100,
+        150,
         strategy,
         |(text, eta, seeds), t| {
             let label = check_margin_claim(&text, eta, &seeds)?;
@@ -629,8 +625,6 @@ fn check_tube_claim(
     let n = sys.n;
     // G ≥ the sampled sup of |g_u| in the norm.
     let gain = robust::gain_bound(&sys, 0);
-    let mut ev = sys.evaluator();
-    let _ = &mut ev;
     let pts = grid(&region, per_axis(n, 3000));
     let sym_g: Vec<String> =
         sc.g.as_ref()
@@ -729,7 +723,7 @@ fn claim_disturbance_tube() {
     );
     run_claim(
         "disturbance tube",
-        60,
+        100,
         strategy,
         |(text, w, s, seed, starts), t| {
             let label = check_tube_claim(&text, w, s, seed, &starts)?;
@@ -875,10 +869,10 @@ fn check_synthesis_claim(text: &str) -> Result<String, TestCaseError> {
             failing.join(", ")
         ))
     };
-    if let Some(label) = &not_holding {
-        if !certified {
-            return Ok(label.clone());
-        }
+    if let Some(label) = &not_holding
+        && !certified
+    {
+        return Ok(label.clone());
     }
     // holds ⇒ certified, by the synthesis and by a certificate run here.
     let cert = s
@@ -942,7 +936,7 @@ fn check_synthesis_claim(text: &str) -> Result<String, TestCaseError> {
 fn claim_synthesis_where_a_law_exists() {
     run_claim(
         "synthesis (a linear law exists)",
-        32,
+        40,
         feasible_design(),
         |text, t| {
             let label = check_synthesis_claim(&text)?;
@@ -1082,15 +1076,15 @@ fn claim_metric_exit_is_the_certificates() {
             let verdict = v
                 .as_ref()
                 .and_then(|v| v["certificate"]["verdict"].as_str().map(str::to_string));
+            let said: String = err.lines().next().unwrap_or("").chars().take(80).collect();
             t.count(format!(
-                "exit {code} (certificate {}; {})",
+                "exit {code} (certificate {}{})",
                 verdict.unwrap_or_else(|| "not run".into()),
-                err.lines()
-                    .next()
-                    .unwrap_or("")
-                    .chars()
-                    .take(80)
-                    .collect::<String>()
+                if said.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {said}")
+                }
             ));
         }
         let _ = std::fs::remove_file(&file);
