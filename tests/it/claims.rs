@@ -124,13 +124,16 @@ fn piece_of(tame: bool) -> impl Strategy<Value = String> {
     })
 }
 
-/// The switching functions: automatic, or typed (a plane, a cube, a sum).
+/// The switching functions: automatic, or typed (a plane, a cube, a sum, kinked).
 fn switching() -> impl Strategy<Value = String> {
     prop_oneof![
         1 => Just("auto".to_string()),
         2 => (-1.0f64..1.0).prop_map(|c| format!("xN - ({c:.3})")),
         1 => (-1.0f64..1.0).prop_map(|c| format!("(xN - ({c:.3}))^3")),
         1 => (-1.0f64..1.0).prop_map(|c| format!("x1 + xN - ({c:.3})")),
+        // Kinked H: regular where |xN| = c > 0; max(x1, xN) has a corner on Σ.
+        1 => (0.1f64..1.0).prop_map(|c| format!("abs(xN) - ({c:.3})")),
+        1 => (-1.0f64..1.0).prop_map(|c| format!("max(x1, xN) - ({c:.3})")),
     ]
 }
 
