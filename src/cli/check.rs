@@ -96,7 +96,7 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
     outln!(
         "  {}",
         if r.holds {
-            "all conditions hold on the grid (sampled, not proved: `certify` proves them on all of C_d)"
+            "all conditions hold at the grid's points (sampled, not proved: `certify` proves them on C_d)"
         } else {
             "some condition fails"
         }
