@@ -1583,8 +1583,9 @@ impl<'a> Refinement<'a> {
 
     /// A certified law designed with a margin m the user did not ask for: the law for m/4 is
     /// tried, then (if the certificate does not prove it) the one for m/2, and the smallest
-    /// margin whose law is certified is kept, so that the law costs little more effort than
-    /// the certificate needs; the warning states the margin kept.
+    /// margin whose law is certified (with headroom in the certificate's budget) is kept, so
+    /// that the law costs little more effort than the certificate needs; the warning states
+    /// the margin kept.
     fn shrink_margin(&mut self) -> Result<(), SynthesisError> {
         let certified = self
             .certificate
@@ -1596,6 +1597,14 @@ impl<'a> Refinement<'a> {
         if self.opts.margin > 0.0 || self.design.margin == 0.0 || !certified {
             return Ok(());
         }
+        // With headroom: proved within 8 bisections and half the boxes less than the
+        // refinement's budget, so that every certificate the playground runs (depth 40)
+        // proves the law kept too.
+        let copts = CertifyOptions {
+            max_depth: copts.max_depth.saturating_sub(8),
+            max_boxes: copts.max_boxes / 2,
+            ..copts
+        };
         let start = self.design.margin;
         for fraction in [0.25, 0.5] {
             let (margin, theta, effort) = (self.design.margin, self.theta.clone(), self.effort);
