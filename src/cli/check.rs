@@ -6,7 +6,7 @@ use crate::core::analysis::{self, ConditionsReport};
 use crate::core::model::system::System;
 
 use super::args::{Format, Overrides, ScenarioArgs, require};
-use super::output::{outln, print_json};
+use super::output::{Sampled, outln, print_json};
 use super::{CliError, Exit};
 
 /// Arguments of `check`.
@@ -35,7 +35,10 @@ impl CheckArgs {
         )?;
         let report = analysis::check_conditions(&sys, self.grid);
         match self.format {
-            Format::Json | Format::Csv => print_json(&report)?,
+            Format::Json | Format::Csv => print_json(&Sampled {
+                result: &report,
+                evidence: "sampled on the grid's points, not proved: `certify` proves the conditions on C_d",
+            })?,
             Format::Text => print_text(&sys, &report)?,
         }
         Ok(Exit::holds(report.holds))

@@ -194,7 +194,7 @@ pub enum CliError {
     /// An output file (`export --out`, the report) or folder could not be written.
     #[error(transparent)]
     Write(FileError),
-    /// The synthesis found no law (infeasible, or the solver gave up).
+    /// The synthesis found no law (the program is infeasible).
     #[error("synthesizing {}", path.display())]
     NoLaw {
         /// The scenario file.
@@ -202,7 +202,7 @@ pub enum CliError {
         /// Why.
         source: Box<SynthesisError>,
     },
-    /// The synthesis could not be set up for this scenario.
+    /// The synthesis could not be set up for this scenario, or its solver gave up (exit 3).
     #[error("in {}", path.display())]
     Synthesis {
         /// The scenario file.
@@ -279,6 +279,10 @@ impl CliError {
     pub fn exit(&self) -> Exit {
         match self {
             CliError::NoLaw { .. } | CliError::NoMetric(_) => Exit::Fails,
+            // The solver gave up: no answer, not "no law".
+            CliError::Synthesis { source, .. } if matches!(**source, SynthesisError::Solver(_)) => {
+                Exit::Incomplete
+            }
             CliError::Write(_) => Exit::OutputError,
             CliError::Render(RenderError::NoAdapter(_)) => Exit::NoAdapter,
             CliError::Output(OutputError::Closed) => Exit::BrokenPipe,

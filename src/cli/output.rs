@@ -324,3 +324,13 @@ pub struct ReportSummary {
     /// Figures embedded in it.
     pub figures: usize,
 }
+
+/// A sampled result in JSON, with what its verdict rests on beside its own fields.
+#[derive(Debug, Serialize)]
+pub struct Sampled<'a, T: Serialize> {
+    /// The result's own fields.
+    #[serde(flatten)]
+    pub result: &'a T,
+    /// What the verdict rests on (it is not a proof).
+    pub evidence: &'static str,
+}

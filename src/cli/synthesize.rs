@@ -50,7 +50,7 @@ impl SynthesizeArgs {
         let opts = self.options()?;
         let path = self.scenario.scenario.clone();
         let result = synthesis::synthesize(&sc, &opts).map_err(|e| match e {
-            SynthesisError::Infeasible { .. } | SynthesisError::Solver(_) => CliError::NoLaw {
+            SynthesisError::Infeasible { .. } => CliError::NoLaw {
                 path,
                 source: Box::new(e),
             },

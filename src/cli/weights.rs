@@ -6,7 +6,7 @@ use clap::Args;
 use crate::core::design::weights::search_weights;
 
 use super::args::{Format, NormArg, Overrides, ScenarioArgs, require};
-use super::output::{outln, print_json};
+use super::output::{Sampled, outln, print_json};
 use super::{CliError, Exit};
 
 /// Arguments of `weights`.
@@ -48,7 +48,10 @@ impl WeightsArgs {
                 r.points,
                 r.evaluations
             )?,
-            _ => print_json(&r)?,
+            _ => print_json(&Sampled {
+                result: &r,
+                evidence: "the fractions and the area are sampled on the grid's points, not proved",
+            })?,
         }
         if self.write {
             sc.measure.weights = Some(r.weights.clone());

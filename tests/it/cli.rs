@@ -34,6 +34,8 @@ fn check_example1_json_holds_with_exit_0() {
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["holds"], true);
+    // A sampled verdict says so in the JSON too.
+    assert!(v["evidence"].as_str().unwrap().contains("sampled"), "{v}");
     assert!((v["rate"].as_f64().unwrap() - 2.0).abs() < 1e-9);
     let conds = v["conditions"].as_array().unwrap();
     assert_eq!(conds.len(), 3);
