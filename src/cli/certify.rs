@@ -136,7 +136,7 @@ fn print_invariance_text(inv: &Invariance) -> Result<(), CliError> {
             "forward invariant: the field points inward on every face (tangent only where F± are proved Lipschitz)"
         )?,
         (_, Some(o)) => outln!(
-            "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}])",
+            "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}]); the contraction bound holds only while both trajectories stay in C_d",
             o.side,
             o.state,
             o.x,
@@ -165,7 +165,7 @@ fn print_certificate_text(sys: &System, c: &Certificate) -> Result<(), CliError>
         .map(|(r, s)| format!("{s} ∈ [{}, {}]", r[0], r[1]))
         .collect();
     outln!(
-        "{} on {} at rate {} (c̄ = {}, μ{})",
+        "conditions 1–3 of Theorem 3: {} on {} at rate {} (c̄ = {}, μ{})",
         c.verdict.as_str(),
         region.join(" × "),
         c.rate,
