@@ -1241,3 +1241,23 @@ x3 = [-1.0, 1.0]
         assert!(!on_line, "{b:?}");
     }
 }
+
+/// F defined only on the line x2 = 0 (sqrt(−x2²)) points out of the face x1 = 0 there, but
+/// ẋ2 = 1 leaves the line at once: no solution starts at (0, 0), so it is no counterexample
+/// (continuity is judged on a neighbourhood of the point, not on the point alone).
+#[test]
+fn an_outward_point_needs_the_field_continuous_around_it() {
+    let (inv, _) = invariance_of(
+        r#"
+states = ["x1", "x2"]
+f = ["-1 - sqrt(-x2^2)", "1"]
+switching = "1"
+[measure]
+c_bar = 0.1
+[region]
+x1 = [0.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    );
+    assert_ne!(inv.verdict, Verdict::Counterexample, "{inv:?}");
+}

@@ -623,3 +623,33 @@ fn the_effort_is_the_laws_true_peak_over_the_closed_s_plus() {
     }
     assert!(tried >= 3, "{tried} shipped 2-state scenarios designed");
 }
+
+/// A small S⁺ (a disc of radius 0.002) that the design grid misses: u⁺ = 0 is proposed, but
+/// "holds" needs the certificate, which finds condition 1 failing inside the disc.
+#[test]
+fn a_law_is_not_reported_as_holding_when_the_design_grid_misses_s_plus() {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2"]
+inputs = ["u1", "u2"]
+f = ["x1", "x2"]
+g = [["1", "0"], ["0", "1"]]
+u_plus = ["0", "0"]
+u_minus = ["-2*x1", "-2*x2"]
+switching = "4e-6 - (x1 - 0.0123)^2 - (x2 - 0.0456)^2"
+[measure]
+norm = "1"
+c_bar = 0.5
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap();
+    let s = synthesize(&sc, &SynthesisOptions::default()).unwrap();
+    assert!(!s.holds, "{:?}", s.warnings);
+    assert_eq!(
+        s.certificate.as_ref().map(|c| c.verdict),
+        Some(Verdict::Counterexample)
+    );
+}

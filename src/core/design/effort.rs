@@ -3,8 +3,8 @@
 //!
 //! A box may meet S̄⁺ unless H's enclosure is < 0 on it; the upper bound is the largest
 //! |u⁺_j| enclosure over the boxes that may (natural extension ∩ mean-value form, so it
-//! tightens as boxes shrink), the lower bound the largest |u⁺_j| at a box centre proved to
-//! lie in S̄⁺ (H ≥ 0 there in interval arithmetic). Best first: the box with the largest
+//! tightens as boxes shrink), the lower bound the largest |u⁺_j| at a box centre or corner proved
+//! to lie in S⁺ (H > 0 there in interval arithmetic). Best first: the box with the largest
 //! upper bound is split, along the axis where u⁺ changes most across it, until the two
 //! bounds meet to a relative tolerance or the box budget is spent. Where H has no
 //! expressions to enclose (the automatic H of μ2 for n ≥ 3), the boxes are all of C_d's and
@@ -33,7 +33,8 @@ pub enum EffortSet {
 pub struct PeakEffort {
     /// A proved upper bound of sup max_j |u⁺_j| over the set (+∞ where u⁺ may be undefined).
     pub upper: f64,
-    /// A value max_j |u⁺_j(x)| attained at a point of the set (0 when none was found).
+    /// A value max_j |u⁺_j(x)| attained at a point of S⁺ ∩ C_d (0 when none was found; H > 0
+    /// there is proved, or, for the set `WholeBox`, seen in floating point).
     pub lower: f64,
     /// That point.
     pub at: Option<Vec<f64>>,
@@ -207,14 +208,15 @@ impl<'a> Peak<'a> {
         }
     }
 
-    /// max_j |u⁺_j(x)| (its proved lower end) if x is proved to lie in S̄⁺.
+    /// max_j |u⁺_j(x)| (its proved lower end) if x is proved to lie in S⁺ (H > 0 there;
+    /// in floating point where H has no expressions).
     fn at(&mut self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
         let (nh, m) = (self.nh, self.m);
         self.enc.at_point(x, &mut self.e);
         let in_s_plus = if nh > 0 {
-            self.e.weakest(0..nh) != Decoration::Undefined && max_of(&self.e.values[..nh]).lo >= 0.0
+            self.e.weakest(0..nh) != Decoration::Undefined && max_of(&self.e.values[..nh]).lo > 0.0
         } else {
-            self.sys.evaluator().h_value(x) >= 0.0
+            self.sys.evaluator().h_value(x) > 0.0
         };
         if !in_s_plus || self.e.weakest(nh..nh + m) == Decoration::Undefined {
             return None;

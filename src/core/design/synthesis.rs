@@ -1159,9 +1159,9 @@ pub fn synthesize(sc: &Scenario, opts: &SynthesisOptions) -> Result<Synthesis, S
     loop {
         run.rounds += 1;
         if run.rows.is_empty() {
-            // No point of S̄⁺ in C_d: u⁺ is never used.
+            // No point of S̄⁺ on the design grid: propose u⁺ = 0 and let the certificate judge.
             run.warnings
-                .push("S̄⁺ ∩ C_d has no sampled point: u⁺ = 0 is enough".into());
+                .push("S̄⁺ ∩ C_d has no point on the design grid: u⁺ = 0 is proposed (the certificate decides whether it is enough)".into());
             run.theta = vec![0.0; run.design.p()];
             break;
         }
@@ -1659,8 +1659,8 @@ impl<'a> Refinement<'a> {
                 "at {pinned} Σ point(s) ∇H is not along g, so condition 3 asks u⁺ = u⁻ there (μ2 of a rank-one a bᵀ is 0 only for a = −t b): type an H whose gradient is along g on Σ"
             ));
         }
+        // Certified even where the LP's grid met no point of S̄⁺: a grid can miss a small S⁺.
         if self.certificate.is_none()
-            && !self.rows.is_empty()
             && let Some(copts) = &self.opts.certify
             && let Ok(cert) = certify::certify(&final_sys, copts)
         {
@@ -1668,8 +1668,8 @@ impl<'a> Refinement<'a> {
         }
         let certificate = self.certificate;
         // A certificate asked for and not given (the certifier refused the system) is not a
-        // certified law: only an empty S̄⁺ ∩ C_d needs none.
-        let asked = self.opts.certify.is_some() && !self.rows.is_empty();
+        // certified law.
+        let asked = self.opts.certify.is_some();
         let holds = check.holds
             && match &certificate {
                 Some(c) => c.verdict == certify::Verdict::Certified,

@@ -136,6 +136,8 @@ struct FaceSearch<'a> {
     region: &'a [[f64; 2]],
     enc: Enclosure,
     e: Enclosed,
+    /// The enclosure on a face box's neighbourhood.
+    near: Enclosed,
     /// Number of H's branches (the outputs before F⁺ and F⁻, then the guards: ∂F⁺/∂x and
     /// ∂F⁻/∂x, n² each).
     nh: usize,
@@ -168,6 +170,7 @@ impl<'a> FaceSearch<'a> {
             region,
             enc: Enclosure::with_guards(&mut graph, &outputs, &guards, sys.n),
             e: Enclosed::default(),
+            near: Enclosed::default(),
             nh,
             tally: FaceTally::default(),
             max_depth,
@@ -220,18 +223,35 @@ impl<'a> FaceSearch<'a> {
         None
     }
 
+    /// The box widened by a few ulps (and 1e-9 of C_d's side) in every coordinate: a
+    /// neighbourhood in Rⁿ, outside C_d too. Decorations on a box describe the function
+    /// restricted to that box, so what must hold near a face or a point (continuity, a
+    /// Lipschitz bound, which field acts) is judged on its neighbourhood.
+    fn neighbourhood(&self, bx: &[Interval]) -> Vec<Interval> {
+        bx.iter()
+            .zip(self.region)
+            .map(|(v, [lo, hi])| {
+                let scale = v.lo.abs().max(v.hi.abs()).max(f64::MIN_POSITIVE);
+                let eps = (1e-9 * (hi - lo).abs()).max(8.0 * f64::EPSILON * scale);
+                Interval::new(v.lo - eps, v.hi + eps)
+            })
+            .collect()
+    }
+
     /// Whether the active field provably points inward on the whole face box: F⁺ where H
-    /// may be ≥ 0, F⁻ where it may be ≤ 0; each continuous there, and strictly inward
-    /// unless it is proved Lipschitz on the box.
+    /// may be ≥ 0, F⁻ where it may be ≤ 0 near the box; each continuous near it, and
+    /// strictly inward on it unless it is proved Lipschitz near it.
     fn inward_on(&mut self, bx: &[Interval], i: usize, sign: f64) -> bool {
         let (n, nh) = (self.sys.n, self.nh);
+        let near = self.neighbourhood(bx);
+        self.enc.enclose(&near, &mut self.near);
         self.enc.enclose(bx, &mut self.e);
-        let e = &self.e;
-        if e.weakest(0..nh) != Decoration::Continuous {
+        let (e, near) = (&self.e, &self.near);
+        if near.weakest(0..nh) != Decoration::Continuous {
             self.tally.discontinuous += 1;
             return false;
         }
-        let h = max_of(&e.values[..nh]);
+        let h = max_of(&near.values[..nh]);
         // Each side that may act: (its F_i output, its Jacobian's guards).
         let guards = nh + 2 * n;
         let sides = [
@@ -242,13 +262,13 @@ impl<'a> FaceSearch<'a> {
             if !acts {
                 continue;
             }
-            if e.decorations[k] != Decoration::Continuous {
+            if near.decorations[k] != Decoration::Continuous {
                 self.tally.discontinuous += 1;
                 return false;
             }
             let f = e.values[k];
-            let lipschitz = e.weakest(jac.clone()) >= Decoration::Defined
-                && e.values[jac].iter().all(|v| v.is_bounded());
+            let lipschitz = near.weakest(jac.clone()) >= Decoration::Defined
+                && near.values[jac].iter().all(|v| v.is_bounded());
             let strictly = if sign > 0.0 { f.lo > 0.0 } else { f.hi < 0.0 };
             let tangent_allowed = if sign > 0.0 { f.lo >= 0.0 } else { f.hi <= 0.0 };
             if strictly {
@@ -265,9 +285,10 @@ impl<'a> FaceSearch<'a> {
         true
     }
 
-    /// A proved outward point at the box's centre: outward at a point where the whole
-    /// acting field (every component, not only F_i: a solution must exist there) is
-    /// continuous is outward nearby, so a trajectory from there leaves the box.
+    /// A proved outward point at the box's centre: where H and the whole acting field (every
+    /// component, not only F_i: a solution must exist there) are continuous on a
+    /// neighbourhood of the point and F_i points out on all of it, a trajectory from the
+    /// point leaves the box.
     fn outward_at_centre(
         &mut self,
         bx: &[Interval],
@@ -277,7 +298,9 @@ impl<'a> FaceSearch<'a> {
     ) -> Option<Outward> {
         let (n, nh) = (self.sys.n, self.nh);
         let c: Vec<f64> = bx.iter().map(|v| v.mid()).collect();
-        self.enc.at_point(&c, &mut self.e);
+        let point: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
+        let near = self.neighbourhood(&point);
+        self.enc.enclose(&near, &mut self.e);
         let e = &self.e;
         let hc = max_of(&e.values[..nh]);
         let outward = |f: Interval| if sign > 0.0 { f.hi < 0.0 } else { f.lo > 0.0 };
