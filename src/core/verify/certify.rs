@@ -381,7 +381,7 @@ fn switching_outputs(
 
 /// Appends the jump g(u⁺ − u⁻) = d·a in the norm's coordinates: a (n outputs) and, for one
 /// input, the scalar d = u⁺ − u⁻ so that its sign factors out (else d = 1, no output).
-fn jump_outputs(
+pub(super) fn jump_outputs(
     graph: &mut Graph,
     sys: &System,
     outputs: &mut Vec<NodeId>,

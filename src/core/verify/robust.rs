@@ -17,8 +17,12 @@ use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{DisturbanceSpec, Scenario};
 use crate::core::model::system::System;
+use crate::core::verify::certify::jump_outputs;
 use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
-use crate::core::verify::measures::{mu_branches, switching_branches, weighted_vector};
+use crate::core::verify::measures::{
+    mu_branches, switching_branches, weighted_covector, weighted_vector,
+};
+use crate::core::verify::rank_one::rank_one_nonpositive;
 
 /// Why a robustness figure could not be computed.
 #[derive(Debug, thiserror::Error)]
@@ -215,8 +219,13 @@ pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64,
 struct MarginQuantities {
     enc: Enclosure,
     h: std::ops::Range<usize>,
-    /// ∇H_k per H branch (n outputs each).
+    /// ∇H_k per H branch (n outputs each), and W⁻ᵀ∇H_k (the rank-one test's b).
     h_grad: Vec<std::ops::Range<usize>>,
+    h_grad_weighted: Vec<std::ops::Range<usize>>,
+    /// The jump g(u⁺ − u⁻) = d·a in the norm's coordinates, as the certificate has it.
+    jump_dir: std::ops::Range<usize>,
+    jump_scale: Option<usize>,
+    kind: NormKind,
     plus: std::ops::Range<usize>,
     minus: std::ops::Range<usize>,
     jump: Vec<std::ops::Range<usize>>,
@@ -252,6 +261,7 @@ impl MarginQuantities {
             .collect();
         let mut jump_ranges = Vec::new();
         let mut h_grad = Vec::new();
+        let mut h_grad_weighted = Vec::new();
         let h_nodes: Vec<_> = outputs[h.clone()].to_vec();
         for e in h_nodes {
             let grad: Vec<_> = (0..n).map(|k| graph.diff(e, k as u32)).collect();
@@ -260,10 +270,14 @@ impl MarginQuantities {
                 .collect();
             h_grad.push(outputs.len()..outputs.len() + n);
             outputs.extend(&grad);
+            let weighted = weighted_covector(&mut graph, &sys.norm, &grad);
+            h_grad_weighted.push(outputs.len()..outputs.len() + n);
+            outputs.extend(weighted);
             let (b, _) = mu_branches(&mut graph, &sys.norm, &m, n);
             jump_ranges.push(outputs.len()..outputs.len() + b.len());
             outputs.extend(b);
         }
+        let (jump_dir, jump_scale) = jump_outputs(&mut graph, sys, &mut outputs);
         let no = outputs.len();
         let guards: Vec<_> = sym
             .field_plus
@@ -275,6 +289,10 @@ impl MarginQuantities {
             enc: Enclosure::with_guards(&mut graph, &outputs, &guards, n),
             h,
             h_grad,
+            h_grad_weighted,
+            jump_dir,
+            jump_scale,
+            kind: sys.norm.kind,
             plus,
             minus,
             jump: jump_ranges,
@@ -322,7 +340,8 @@ impl MarginQuantities {
     }
 
     /// Where the biased switching surface may lie on the box: the one H branch that can be
-    /// the max there is C¹ with ∇H ≠ 0, and μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 is proved (NaN is not).
+    /// the max there is C¹ with ∇H ≠ 0, and μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 is proved (NaN is not),
+    /// by its enclosure or by the certificate's exact rank-one test.
     fn band_proved(&self, hb: &[Interval], e: &Enclosed) -> bool {
         let top = hb.iter().map(|v| v.lo).fold(f64::NEG_INFINITY, f64::max);
         let mut active = (0..hb.len()).filter(|&k| hb[k].hi >= top);
@@ -337,7 +356,18 @@ impl MarginQuantities {
             return false;
         }
         let m3 = max_of(&e.values[self.jump[k].clone()]);
+        let scale = self
+            .jump_scale
+            .map_or(Interval::point(1.0), |s| e.values[s]);
+        let jump = self.jump_dir.start..self.jump_dir.end + usize::from(self.jump_scale.is_some());
         m3.hi <= 0.0
+            || (e.weakest(jump) != Decoration::Undefined
+                && rank_one_nonpositive(
+                    self.kind,
+                    &e.values[self.jump_dir.clone()],
+                    scale,
+                    &e.values[self.h_grad_weighted[k].clone()],
+                ))
     }
 
     fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {
