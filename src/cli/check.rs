@@ -66,8 +66,8 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
                 .map_or(String::new(), |a| format!(" at {a:?}"));
         let undef = if c.undefined > 0 {
             format!(
-                ", {} undefined points (first at {:?})",
-                c.undefined, c.undefined_at
+                ", {}",
+                crate::ui::undefined_points(c.undefined, c.undefined_at.as_deref())
             )
         } else {
             String::new()
@@ -81,9 +81,9 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
     }
     if r.singular_sigma_points > 0 {
         outln!(
-            "  [FAIL] 0 is not a regular value of H: ∇H vanishes at {} Σ point(s), first at {:?} — the theorem does not apply there",
+            "  [FAIL] 0 is not a regular value of H: ∇H vanishes at {} Σ point(s), first at {} — the theorem does not apply there",
             r.singular_sigma_points,
-            r.singular_at.clone().unwrap_or_default()
+            crate::ui::point(r.singular_at.as_deref().unwrap_or_default())
         )?;
     }
     for d in &r.discontinuities {

@@ -44,4 +44,4 @@ pub use link::{decode_scenario, encode_scenario};
 pub use pairs::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
 pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Preview, Tab};
-pub use text::{number, number_short, plain};
+pub use text::{number, number_short, plain, point, undefined_points};

@@ -49,6 +49,20 @@ pub fn number_short(v: f64) -> String {
     }
 }
 
+/// A point as the user reads it, `(-10, 2)`: each coordinate by [`number_short`].
+pub fn point(x: &[f64]) -> String {
+    let parts: Vec<String> = x.iter().map(|&v| number_short(v)).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// "N undefined points (NaN/inf), first at (x, y)": never a Rust debug string.
+pub fn undefined_points(count: usize, first: Option<&[f64]>) -> String {
+    match first {
+        Some(at) => format!("{count} undefined points (NaN/inf), first at {}", point(at)),
+        None => format!("{count} undefined points (NaN/inf)"),
+    }
+}
+
 /// Replaces characters the default egui font cannot draw (superscript ±, combining marks,
 /// some arrows) with plain equivalents, for text that comes from the core or from files.
 pub fn plain(s: &str) -> String {
@@ -81,4 +95,17 @@ pub(super) fn sanitize(name: &str) -> String {
     }
     let s = s.trim_matches('_').to_string();
     if s.is_empty() { "scenario".into() } else { s }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn division_by_zero_undefined_points_read_without_debug() {
+        let s = undefined_points(161, Some(&[-10.0, 2.0]));
+        assert_eq!(s, "161 undefined points (NaN/inf), first at (-10, 2)");
+        assert!(!s.contains("Some") && !s.contains('['));
+        assert_eq!(point(&[4.949105421281557, -0.25]), "(4.949, -0.25)");
+    }
 }

@@ -700,3 +700,21 @@ fn map_worst_over_hidden_says_where_a_hidden_state_breaks_condition_1() {
         "the weaker law breaks condition 1 somewhere"
     );
 }
+
+#[test]
+fn division_by_zero_is_a_located_error_with_exit_2() {
+    let text = std::fs::read_to_string(EX1).unwrap();
+    for (f, caret) in [
+        ("-4*x1 + 1/0", "        ^^^"),
+        ("1e308*x1^2 - 4*x1", "^^^^^^^^^^^^^^^^^"),
+    ] {
+        let p = temp_scenario(
+            "div0.toml",
+            &text.replace("f = [\"-4*x1\"", &format!("f = [\"{f}\"")),
+        );
+        let (code, out, err) = run(&["check", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{f}: {out}{err}");
+        assert!(err.contains("f[1]") && err.contains(caret), "{err}");
+        assert!(!err.contains("Some("), "{err}");
+    }
+}

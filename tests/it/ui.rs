@@ -65,6 +65,21 @@ fn a_broken_expression_shows_inline_and_keeps_the_heatmap() {
 }
 
 #[test]
+fn division_by_zero_is_an_error_that_keeps_the_last_good_system() {
+    let mut h = harness();
+    let field = h.get_by_label("f[x1]");
+    field.focus();
+    field.type_text(" + 1/0");
+    h.run_steps(5);
+    h.get_by_label_contains("+infinite for every x");
+    let pg = h.state();
+    let err = pg.editor.error.as_ref().expect("the edit is an error");
+    assert_eq!(err.span, Some(8..11), "{err:?}");
+    assert_eq!(pg.model.system.as_ref().unwrap().scenario.f[0], "-4*x1");
+    assert!(pg.model.status.contains("error"), "{}", pg.model.status);
+}
+
+#[test]
 fn clicking_the_phase_portrait_launches_a_pair() {
     let mut h = harness();
     h.get_by_label("Phase portrait").click();

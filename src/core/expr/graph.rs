@@ -553,7 +553,8 @@ impl Graph {
                 if let Some(i) = scope.states.iter().position(|s| s == name) {
                     self.var(i as u32)
                 } else if let Some((_, v)) = scope.params.iter().find(|(p, _)| p == name) {
-                    self.constant(*v)
+                    let id = self.constant(*v);
+                    self.finite_or_err(id, span)?
                 } else if name == "pi" {
                     let v = std::f64::consts::PI;
                     self.folded(v, Interval::new(v.next_down(), v.next_up()))
@@ -575,11 +576,11 @@ impl Graph {
                     });
                 }
             }
-            Ast::Neg(a) => {
+            Ast::Neg(a, _) => {
                 let a = self.lower(a, scope)?;
                 self.neg(a)
             }
-            Ast::Binary(op, a, b) => {
+            Ast::Binary(op, a, b, span) => {
                 let a = self.lower(a, scope)?;
                 let b = self.lower(b, scope)?;
                 let op = match op {
@@ -589,15 +590,16 @@ impl Graph {
                     BinaryOp::Div => Bin::Div,
                     BinaryOp::Pow => Bin::Pow,
                 };
-                self.bin(op, a, b)
+                let id = self.bin(op, a, b);
+                self.finite_or_err(id, span)?
             }
-            Ast::Call(name, args, _) => {
+            Ast::Call(name, args, span) => {
                 let mut ids = Vec::with_capacity(args.len());
                 for a in args {
                     ids.push(self.lower(a, scope)?);
                 }
                 let un = Un::callable(name);
-                if let Some(u) = un {
+                let id = if let Some(u) = un {
                     self.un(u, ids[0])
                 } else {
                     let b = match name.as_str() {
@@ -606,9 +608,50 @@ impl Graph {
                         _ => Bin::Max,
                     };
                     self.bin(b, ids[0], ids[1])
-                }
+                };
+                self.finite_or_err(id, span)?
             }
         })
+    }
+
+    /// `id`, unless it folded to a non-finite constant (1/0, ln(0), 1e308^2): then an error
+    /// located at `span`, the text that folded to it.
+    fn finite_or_err(
+        &self,
+        id: NodeId,
+        span: &std::ops::Range<usize>,
+    ) -> Result<NodeId, ParseError> {
+        match self.as_const(id) {
+            Some(v) if !v.is_finite() => Err(ParseError {
+                span: span.clone(),
+                message: format!(
+                    "this part is {} for every x (a constant that is not a finite number)",
+                    describe_non_finite(v)
+                ),
+            }),
+            _ => Ok(id),
+        }
+    }
+
+    /// The first constant node reachable from `roots` that is not a finite number.
+    pub fn non_finite_constant(&self, roots: &[NodeId]) -> Option<f64> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack: Vec<NodeId> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id as usize], true) {
+                continue;
+            }
+            match self.node(id) {
+                Node::Const(v) if !v.is_finite() => return Some(v),
+                Node::Const(_) | Node::Var(_) => {}
+                Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
+                Node::Bin(_, a, b) => {
+                    stack.push(a);
+                    stack.push(b);
+                }
+            }
+        }
+        None
     }
 
     /// Parses and lowers `src` in one go.
@@ -941,6 +984,17 @@ pub fn sign(v: f64) -> f64 {
         -1.0
     } else {
         v * 0.0
+    }
+}
+
+/// A non-finite constant in words: "infinite" (±∞) or "undefined" (NaN).
+pub fn describe_non_finite(v: f64) -> &'static str {
+    if v.is_nan() {
+        "undefined"
+    } else if v > 0.0 {
+        "+infinite"
+    } else {
+        "−infinite"
     }
 }
 

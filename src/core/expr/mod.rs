@@ -14,6 +14,7 @@ pub mod wgsl;
 
 pub use compile::{BATCH, Program, Scratch};
 pub use graph::{
-    Bin, Graph, Node, NodeId, Scope, Un, eval_bin, eval_un, nan_max, nan_min, sign, step,
+    Bin, Graph, Node, NodeId, Scope, Un, describe_non_finite, eval_bin, eval_un, nan_max, nan_min,
+    sign, step,
 };
 pub use parse::{Ast, BinaryOp, FUNCTIONS, ParseError, parse};

@@ -88,10 +88,10 @@ pub enum Ast {
     Num(f64),
     /// A name: state, parameter or constant.
     Name(String, Range<usize>),
-    /// Unary minus.
-    Neg(Box<Ast>),
-    /// A binary operation.
-    Binary(BinaryOp, Box<Ast>, Box<Ast>),
+    /// Unary minus, with the span from the `-` to the operand's end.
+    Neg(Box<Ast>, Range<usize>),
+    /// A binary operation, with the span from the left operand's start to the right's end.
+    Binary(BinaryOp, Box<Ast>, Box<Ast>, Range<usize>),
     /// A function call.
     Call(String, Vec<Ast>, Range<usize>),
 }
@@ -150,6 +150,12 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, Range<usize>)>, ParseError> {
             let v: f64 = text
                 .parse()
                 .map_err(|_| ParseError::new(start..i, format!("`{text}` is not a number")))?;
+            if !v.is_finite() {
+                return Err(ParseError::new(
+                    start..i,
+                    format!("`{text}` is too large for a number (it would be infinite)"),
+                ));
+            }
             out.push((Tok::Num(v), start..i));
             continue;
         }
@@ -212,9 +218,9 @@ impl Parser {
         Ok(())
     }
 
-    fn expr(&mut self) -> Result<Ast, ParseError> {
+    fn expr(&mut self) -> Result<(Ast, Range<usize>), ParseError> {
         self.enter()?;
-        let mut lhs = self.term()?;
+        let (mut lhs, mut span) = self.term()?;
         loop {
             let op = match self.peek() {
                 Tok::Op('+') => BinaryOp::Add,
@@ -222,15 +228,16 @@ impl Parser {
                 _ => break,
             };
             self.bump();
-            let rhs = self.term()?;
-            lhs = Ast::Binary(op, Box::new(lhs), Box::new(rhs));
+            let (rhs, r) = self.term()?;
+            span = span.start..r.end;
+            lhs = Ast::Binary(op, Box::new(lhs), Box::new(rhs), span.clone());
         }
         self.depth -= 1;
-        Ok(lhs)
+        Ok((lhs, span))
     }
 
-    fn term(&mut self) -> Result<Ast, ParseError> {
-        let mut lhs = self.unary()?;
+    fn term(&mut self) -> Result<(Ast, Range<usize>), ParseError> {
+        let (mut lhs, mut span) = self.unary()?;
         loop {
             let op = match self.peek() {
                 Tok::Op('*') => BinaryOp::Mul,
@@ -238,22 +245,26 @@ impl Parser {
                 _ => break,
             };
             self.bump();
-            let rhs = self.unary()?;
-            lhs = Ast::Binary(op, Box::new(lhs), Box::new(rhs));
+            let (rhs, r) = self.unary()?;
+            span = span.start..r.end;
+            lhs = Ast::Binary(op, Box::new(lhs), Box::new(rhs), span.clone());
         }
-        Ok(lhs)
+        Ok((lhs, span))
     }
 
-    fn unary(&mut self) -> Result<Ast, ParseError> {
+    fn unary(&mut self) -> Result<(Ast, Range<usize>), ParseError> {
         self.enter()?;
         let r = match self.peek() {
             Tok::Op('-') => {
-                self.bump();
-                Ast::Neg(Box::new(self.unary()?))
+                let (_, minus) = self.bump();
+                let (a, r) = self.unary()?;
+                let span = minus.start..r.end;
+                (Ast::Neg(Box::new(a), span.clone()), span)
             }
             Tok::Op('+') => {
-                self.bump();
-                self.unary()?
+                let (_, plus) = self.bump();
+                let (a, r) = self.unary()?;
+                (a, plus.start..r.end)
             }
             _ => self.power()?,
         };
@@ -261,18 +272,23 @@ impl Parser {
         Ok(r)
     }
 
-    fn power(&mut self) -> Result<Ast, ParseError> {
-        let base = self.primary()?;
+    fn power(&mut self) -> Result<(Ast, Range<usize>), ParseError> {
+        let (base, b) = self.primary()?;
         if matches!(self.peek(), Tok::Op('^')) {
             self.bump();
-            let exp = self.unary()?;
-            return Ok(Ast::Binary(BinaryOp::Pow, Box::new(base), Box::new(exp)));
+            let (exp, e) = self.unary()?;
+            let span = b.start..e.end;
+            return Ok((
+                Ast::Binary(BinaryOp::Pow, Box::new(base), Box::new(exp), span.clone()),
+                span,
+            ));
         }
-        Ok(base)
+        Ok((base, b))
     }
 
-    fn primary(&mut self) -> Result<Ast, ParseError> {
+    fn primary(&mut self) -> Result<(Ast, Range<usize>), ParseError> {
         let (tok, span) = self.bump();
+        let mut whole = span.clone();
         let node = match tok {
             Tok::Num(v) => Ast::Num(v),
             Tok::Ident(name) => {
@@ -291,7 +307,7 @@ impl Parser {
                     let mut args = Vec::new();
                     if !matches!(self.peek(), Tok::RParen) {
                         loop {
-                            args.push(self.expr()?);
+                            args.push(self.expr()?.0);
                             if matches!(self.peek(), Tok::Comma) {
                                 self.bump();
                                 continue;
@@ -310,6 +326,7 @@ impl Parser {
                         ));
                     }
                     let (_, close) = self.bump();
+                    whole = span.start..close.end;
                     if args.len() != arity {
                         return Err(ParseError::new(
                             span.start..close.end,
@@ -326,7 +343,7 @@ impl Parser {
                 }
             }
             Tok::LParen => {
-                let inner = self.expr()?;
+                let (inner, _) = self.expr()?;
                 if !matches!(self.peek(), Tok::RParen) {
                     return Err(ParseError::new(
                         self.span(),
@@ -337,7 +354,8 @@ impl Parser {
                         ),
                     ));
                 }
-                self.bump();
+                let (_, close) = self.bump();
+                whole = span.start..close.end;
                 inner
             }
             Tok::End => {
@@ -362,7 +380,7 @@ impl Parser {
                     describe(self.peek())
                 ),
             )),
-            _ => Ok(node),
+            _ => Ok((node, whole)),
         }
     }
 }
@@ -378,7 +396,7 @@ pub fn parse(src: &str) -> Result<Ast, ParseError> {
         pos: 0,
         depth: 0,
     };
-    let ast = p.expr()?;
+    let (ast, _) = p.expr()?;
     if !matches!(p.peek(), Tok::End) {
         let t = p.peek().clone();
         let msg = if t == Tok::RParen {
@@ -399,18 +417,18 @@ mod tests {
     fn unary_minus_binds_looser_than_power() {
         let a = parse("-x^2").unwrap();
         assert!(
-            matches!(a, Ast::Neg(ref inner) if matches!(**inner, Ast::Binary(BinaryOp::Pow, _, _)))
+            matches!(a, Ast::Neg(ref inner, _) if matches!(**inner, Ast::Binary(BinaryOp::Pow, _, _, _)))
         );
     }
 
     #[test]
     fn power_is_right_associative() {
         let a = parse("2^3^2").unwrap();
-        let Ast::Binary(BinaryOp::Pow, l, r) = a else {
+        let Ast::Binary(BinaryOp::Pow, l, r, _) = a else {
             panic!()
         };
         assert_eq!(*l, Ast::Num(2.0));
-        assert!(matches!(*r, Ast::Binary(BinaryOp::Pow, _, _)));
+        assert!(matches!(*r, Ast::Binary(BinaryOp::Pow, _, _, _)));
     }
 
     #[test]
@@ -436,6 +454,22 @@ mod tests {
     fn wrong_arity() {
         let e = parse("atan2(1)").unwrap_err();
         assert!(e.message.contains("takes 2 arguments"));
+    }
+
+    #[test]
+    fn spans_cover_operators_and_parentheses() {
+        let a = parse("x + (1/0)").unwrap();
+        let Ast::Binary(BinaryOp::Add, _, r, span) = a else {
+            panic!()
+        };
+        assert_eq!(span, 0..9);
+        assert!(matches!(*r, Ast::Binary(BinaryOp::Div, _, _, ref s) if *s == (5..8)));
+    }
+
+    #[test]
+    fn an_infinite_literal_is_an_error_at_its_span() {
+        let e = parse("2*1e400").unwrap_err();
+        assert_eq!(e.span, 2..7);
     }
 
     #[test]

@@ -287,6 +287,92 @@ fn parse_field(
     })
 }
 
+/// A field whose derivatives (up to the second for f, which the automatic H
+/// differentiates once more), or whose product g·u±, fold to a constant that is not a
+/// finite number (1e308·x² has the derivative 2e308·x = ∞·x) is an error on that field,
+/// located at the whole expression.
+fn check_finite_derivatives(
+    graph: &mut Graph,
+    sc: &Scenario,
+    e: &Expressions,
+) -> Result<(), ScenarioError> {
+    let n = sc.n();
+    let error = |field: String, src: &str, what: String, v: f64| ScenarioError::Expr {
+        field,
+        message: format!(
+            "{what} folds to a constant that is {}: its numbers are too large for f64",
+            crate::core::expr::describe_non_finite(v)
+        ),
+        source_text: src.to_string(),
+        caret: "^".repeat(src.chars().count().max(1)),
+        span: 0..src.len(),
+    };
+    let sources = field_sources(sc);
+    for (name, id) in e.named_fields() {
+        let src = sources
+            .iter()
+            .find(|(f, _)| *f == name)
+            .map(|(_, s)| s.as_str())
+            .unwrap_or("");
+        for k in 0..n {
+            let d = graph.diff(id, k as u32);
+            if let Some(v) = graph.non_finite_constant(&[d]) {
+                let what = format!("its derivative in {}", sc.states[k]);
+                return Err(error(name, src, what, v));
+            }
+            if name.starts_with("f[") {
+                let second: Vec<NodeId> = (0..n).map(|j| graph.diff(d, j as u32)).collect();
+                if let Some(v) = graph.non_finite_constant(&second) {
+                    let what = format!("a second derivative (in {})", sc.states[k]);
+                    return Err(error(name, src, what, v));
+                }
+            }
+        }
+    }
+    for (field, u) in [("u_plus", &e.u_plus), ("u_minus", &e.u_minus)] {
+        for (k, &uk) in u.iter().enumerate() {
+            for i in 0..n {
+                let t = graph.mul(e.g[i][k], uk);
+                let mut roots = vec![t];
+                roots.extend((0..n).map(|j| graph.diff(t, j as u32)));
+                if let Some(v) = graph.non_finite_constant(&roots) {
+                    let name = format!("{field}[{}]", k + 1);
+                    let src = sources
+                        .iter()
+                        .find(|(f, _)| *f == name)
+                        .map(|(_, s)| s.as_str())
+                        .unwrap_or("");
+                    let what = format!("g[{}][{}]·{name} or its derivative", i + 1, k + 1);
+                    return Err(error(name, src, what, v));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Each field's name (as [`Expressions::named_fields`] writes it) and its text.
+fn field_sources(sc: &Scenario) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (i, s) in sc.f.iter().enumerate() {
+        out.push((format!("f[{}]", i + 1), s.clone()));
+    }
+    if let Some(rows) = &sc.g {
+        for (i, row) in rows.iter().enumerate() {
+            for (j, s) in row.iter().enumerate() {
+                out.push((format!("g[{}][{}]", i + 1, j + 1), s.clone()));
+            }
+        }
+    }
+    for (name, v) in [("u_plus", &sc.u_plus), ("u_minus", &sc.u_minus)] {
+        for (k, s) in v.iter().flatten().enumerate() {
+            out.push((format!("{name}[{}]", k + 1), s.clone()));
+        }
+    }
+    out.push(("switching".into(), sc.switching.clone()));
+    out
+}
+
 /// F = f + g u, row by row.
 fn closed_loop(graph: &mut Graph, f: &[NodeId], g: &[Vec<NodeId>], u: &[NodeId]) -> Vec<NodeId> {
     (0..f.len())
@@ -367,6 +453,7 @@ impl System {
         };
         let mut graph = Graph::new();
         let e = Expressions::parse(scenario, &scope, &mut graph)?;
+        check_finite_derivatives(&mut graph, scenario, &e)?;
         let f_plus = closed_loop(&mut graph, &e.f, &e.g, &e.u_plus);
         let f_minus = closed_loop(&mut graph, &e.f, &e.g, &e.u_minus);
         let f_cont = e
@@ -741,6 +828,45 @@ c_bar = 2.0
 "#,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn division_by_zero_is_a_located_error() {
+        let cases = [
+            ("-4*x1 + 1/0", 8..11),
+            ("-4*x1 + 1e308^2", 8..15),
+            ("-4*x1 + ln(0)", 8..13),
+            ("-4*x1 + 0/0", 8..11),
+            ("-4*x1 + 1e400", 8..13),
+            // The expression is finite, its derivative 2e308·x1 is not.
+            ("1e308*x1^2 - 4*x1", 0..17),
+        ];
+        for (text, span) in cases {
+            let mut sc = ex1();
+            sc.f[0] = text.into();
+            match System::new(&sc) {
+                Err(ScenarioError::Expr {
+                    field, span: got, ..
+                }) => {
+                    assert_eq!(field, "f[1]", "{text}");
+                    assert_eq!(got, span, "{text}");
+                }
+                Err(e) => panic!("{text}: {e}"),
+                Ok(_) => panic!("{text} was adopted"),
+            }
+        }
+        // A law whose product with g overflows is an error on the law.
+        let mut sc = ex1();
+        sc.g = Some(vec![vec!["1e200".into()], vec!["2".into()]]);
+        sc.u_plus = Some(vec!["1e200*x2".into()]);
+        assert!(matches!(
+            System::new(&sc),
+            Err(ScenarioError::Expr { ref field, .. }) if field == "u_plus[1]"
+        ));
+        // Division by a state stays a point-wise matter (undefined points, not an error).
+        let mut sc = ex1();
+        sc.f[0] = "-4*x1 + 1/(x2 - 2)".into();
+        assert!(System::new(&sc).is_ok());
     }
 
     #[test]

@@ -64,9 +64,9 @@ impl ConditionsView {
             ui.colored_label(
                 bad,
                 crate::ui::plain(&format!(
-                    "FAIL: ∇H vanishes at {} Σ point(s), first at {:?}: 0 is not a regular value of H, the theorem does not apply",
+                    "FAIL: ∇H vanishes at {} Σ point(s), first at {}: 0 is not a regular value of H, the theorem does not apply",
                     r.singular_sigma_points,
-                    r.singular_at.clone().unwrap_or_default()
+                    crate::ui::point(r.singular_at.as_deref().unwrap_or_default())
                 )),
             );
         }
@@ -137,10 +137,7 @@ fn condition_ui(
     if c.undefined > 0 {
         ui.colored_label(
             bad,
-            format!(
-                "{} undefined points (NaN/inf), first at {:?}",
-                c.undefined, c.undefined_at
-            ),
+            crate::ui::undefined_points(c.undefined, c.undefined_at.as_deref()),
         );
     }
     jump

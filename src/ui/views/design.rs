@@ -334,12 +334,10 @@ impl DesignView {
                         ui.colored_label(
                             ui.visuals().warn_fg_color,
                             format!(
-                                "not forward invariant: points out on the {} face of {} at {:?}",
+                                "not forward invariant: points out on the {} face of {} at {}",
                                 o.side,
                                 o.state,
-                                o.x.iter()
-                                    .map(|v| (v * 1e3).round() / 1e3)
-                                    .collect::<Vec<_>>()
+                                crate::ui::point(&o.x)
                             ),
                         );
                     }
