@@ -201,3 +201,133 @@ fn svg_figures_carry_the_plot_as_vector_shapes_and_text() {
         "axis labels are text"
     );
 }
+
+/// The rectangle a text shape covers (a rotated y-axis title included).
+fn text_rect(t: &egui::epaint::TextShape) -> egui::Rect {
+    let r = t.galley.rect.translate(t.pos.to_vec2());
+    if t.angle.abs() < 1e-3 {
+        r
+    } else {
+        // Rotated by −90° about its position: width goes up, height goes right.
+        egui::Rect::from_min_max(
+            egui::pos2(t.pos.x, t.pos.y - r.width()),
+            egui::pos2(t.pos.x + r.height(), t.pos.y),
+        )
+    }
+}
+
+fn text_shapes(fig: &contraction_lab::ui::export::Figure) -> Vec<(String, egui::Rect)> {
+    fig.shapes
+        .iter()
+        .filter_map(|cs| match &cs.shape {
+            // What shows of it: its rectangle within its clip rectangle.
+            egui::Shape::Text(t) if !t.galley.text().trim().is_empty() => Some((
+                t.galley.text().to_string(),
+                text_rect(t).intersect(cs.clip_rect),
+            )),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn axes_barely_labelled_every_figure_labels_four_ticks_per_axis_with_both_ends() {
+    use contraction_lab::ui::plotctl::drawn_ticks;
+    use contraction_lab::ui::{Playground, Synchronous, Tab};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 11, "{files:?}");
+    // The sizes the tests, the report (900×600) and render's default (900×640) draw each
+    // figure at.
+    let sizes = |tab: Tab| -> Vec<egui::Vec2> {
+        let mut v = vec![
+            egui::vec2(640.0, 420.0),
+            egui::vec2(900.0, 600.0),
+            egui::vec2(900.0, 640.0),
+        ];
+        if matches!(tab, Tab::Heatmap | Tab::Decay) {
+            v.push(egui::vec2(500.0, 360.0));
+        }
+        if tab == Tab::Heatmap {
+            v.extend([egui::vec2(700.0, 500.0), egui::vec2(800.0, 560.0)]);
+        }
+        v
+    };
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        let sc = contraction_lab::core::model::scenario::Scenario::from_toml(&text).unwrap();
+        let mut pg = Playground::with_scenario(&sc);
+        pg.poll(&Synchronous);
+        for tab in [Tab::Heatmap, Tab::Phase, Tab::Decay, Tab::Time] {
+            for size in sizes(tab) {
+                let what = format!("{} {tab:?} {size:?}", file.display());
+                let fig = pg.figure(tab, size, 1.0);
+                let plots = drawn_ticks(&fig.ctx);
+                let want = if tab == Tab::Time { 3 } else { 1 };
+                assert_eq!(plots.len(), want, "{what}: {plots:?}");
+                let texts = text_shapes(&fig);
+                let svg = fig.to_svg();
+                let page = egui::Rect::from_min_size(egui::Pos2::ZERO, size);
+                for p in &plots {
+                    let all: Vec<_> = p.labels.iter().flatten().collect();
+                    for (axis, labels) in p.labels.iter().enumerate() {
+                        let [lo, hi] = p.range[axis];
+                        // x(t) and u(t) share H(t)'s time axis, labelled under H(t).
+                        if axis == 0 && tab == Tab::Time && p.plot != "time-h" {
+                            assert!(labels.is_empty(), "{what} {}: {labels:?}", p.plot);
+                            continue;
+                        }
+                        assert!(
+                            labels.len() >= 4,
+                            "{what} {} axis {axis}: {labels:?}",
+                            p.plot
+                        );
+                        for end in [lo, hi] {
+                            assert!(
+                                labels.iter().any(|l| l.value == end),
+                                "{what} {} axis {axis}: no label at the end {end}: {labels:?}",
+                                p.plot
+                            );
+                        }
+                    }
+                    for (i, a) in all.iter().enumerate() {
+                        assert!(page.contains_rect(a.rect), "{what}: {a:?} off the page");
+                        // Drawn: a text shape of the label at its place (the PNG), and an SVG
+                        // text element.
+                        assert!(
+                            texts.iter().any(|(t, r)| *t == a.text && *r == a.rect),
+                            "{what}: {a:?} not drawn"
+                        );
+                        assert!(
+                            svg.contains(&format!(">{}</text>", a.text)),
+                            "{what}: {a:?} not in the SVG"
+                        );
+                        for b in &all[i + 1..] {
+                            assert!(
+                                !a.rect.intersects(b.rect),
+                                "{what} {}: {a:?} overlaps {b:?}",
+                                p.plot
+                            );
+                        }
+                        // Nor does a tick label overlap any other text of the figure.
+                        for (t, r) in &texts {
+                            if *r == a.rect && *t == a.text {
+                                continue;
+                            }
+                            assert!(
+                                !r.is_positive() || !r.shrink(0.5).intersects(a.rect),
+                                "{what} {}: {a:?} overlaps the text {t:?} at {r:?}",
+                                p.plot
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -974,3 +974,97 @@ fn the_menu_bar_never_draws_its_title_over_its_buttons() {
         }
     }
 }
+
+/// The plots' tick labels on screen at `size` on `tab`: the whole app, or at 820×560 the
+/// view alone (as the snapshots draw it).
+fn ticks_on_screen(tab: Tab, size: egui::Vec2) -> Vec<contraction_lab::ui::plotctl::PlotTicks> {
+    let alone = size.x < 1000.0;
+    let mut h = Harness::builder().with_size(size).build_ui_state(
+        move |ui, pg: &mut Playground| {
+            if alone {
+                pg.poll(&Synchronous);
+                egui::CentralPanel::default().show(ui, |ui| pg.view_ui(ui, tab));
+            } else {
+                pg.ui(ui, &Synchronous)
+            }
+        },
+        Playground::default(),
+    );
+    h.state_mut().tab = tab;
+    h.run_steps(6);
+    contraction_lab::ui::plotctl::drawn_ticks(&h.ctx)
+}
+
+#[test]
+fn axes_barely_labelled_every_plot_on_screen_labels_four_ticks_with_both_ends() {
+    for size in [
+        egui::vec2(1400.0, 900.0),
+        egui::vec2(1400.0, 860.0),
+        egui::vec2(1600.0, 1000.0),
+        egui::vec2(820.0, 560.0),
+    ] {
+        for tab in Tab::PLOTS {
+            let plots = ticks_on_screen(tab, size);
+            assert!(
+                !plots.is_empty(),
+                "{tab:?} {size:?}: no plot drew its ticks"
+            );
+            for p in &plots {
+                for (axis, labels) in p.labels.iter().enumerate() {
+                    if axis == 0 && p.plot.starts_with("time-") && p.plot != "time-h" {
+                        continue; // labelled under H(t)
+                    }
+                    assert!(labels.len() >= 4, "{tab:?} {size:?} {}: {labels:?}", p.plot);
+                    for end in p.range[axis] {
+                        assert!(
+                            labels.iter().any(|l| l.value == end),
+                            "{tab:?} {size:?} {}: {end} {labels:?}",
+                            p.plot
+                        );
+                    }
+                }
+                let all: Vec<_> = p.labels.iter().flatten().collect();
+                for (i, a) in all.iter().enumerate() {
+                    for b in &all[i + 1..] {
+                        assert!(!a.rect.intersects(b.rect), "{tab:?} {size:?}: {a:?} {b:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn time_plots_share_one_time_axis_t0_and_t_end_within_1px() {
+    use contraction_lab::ui::plotctl::PlotTicks;
+    let screen_x = |p: &PlotTicks, t: f64| {
+        let [lo, hi] = p.range[0];
+        p.frame.left() + ((t - lo) / (hi - lo)) as f32 * p.frame.width()
+    };
+    let check = |plots: &[PlotTicks], what: &str| {
+        let time: Vec<&PlotTicks> = plots
+            .iter()
+            .filter(|p| p.plot.starts_with("time-"))
+            .collect();
+        assert_eq!(time.len(), 3, "{what}: {plots:?}");
+        for t in [0.0, 3.0] {
+            let xs: Vec<f32> = time.iter().map(|p| screen_x(p, t)).collect();
+            for x in &xs {
+                assert!((x - xs[0]).abs() <= 1.0, "{what}: t = {t} at {xs:?}");
+            }
+        }
+    };
+    for size in [egui::vec2(1400.0, 900.0), egui::vec2(820.0, 560.0)] {
+        check(
+            &ticks_on_screen(Tab::Time, size),
+            &format!("screen {size:?}"),
+        );
+    }
+    let mut pg = Playground::default();
+    pg.poll(&Synchronous);
+    let fig = pg.figure(Tab::Time, egui::vec2(640.0, 420.0), 1.0);
+    check(
+        &contraction_lab::ui::plotctl::drawn_ticks(&fig.ctx),
+        "figure",
+    );
+}

@@ -6,6 +6,7 @@ use egui::Color32;
 use egui_plot::{Legend, Line, LineStyle, Plot, VLine};
 
 use crate::core::sim::{Bound, Distance};
+use crate::ui::plotctl::{Axes, follow_bounds, nice_range, ranges};
 use crate::ui::{Model, PairResult};
 
 /// Decay-plot settings.
@@ -77,12 +78,28 @@ impl DecayView {
                 .map(|(_, _, d)| log_points(&d.t, &d.value))
         };
         let violated = bound.violated_at;
-        Plot::new("decay")
-            .x_axis_label("t (s)")
-            .y_axis_label(format!("log₁₀ {norm}"))
-            .y_axis_formatter(|m, _| log_tick(m.value))
+        let home = {
+            let mut series: Vec<&[[f64; 2]]> = vec![&closed];
+            if let Some(o) = &open {
+                series.push(o);
+            }
+            if !backward {
+                series.push(&bound_pts);
+            }
+            series.extend(others.iter().map(|(_, p)| p.as_slice()));
+            if let Some((d, tube)) = &disturbed {
+                series.push(d);
+                series.push(tube);
+            }
+            decay_bounds(&series, &dist.t)
+        };
+        let axes = Axes::new("t (s)", format!("log₁₀ {norm}")).log_y();
+        let room = axes.room(ui, ranges(&home), ui.available_size());
+        let resp = axes
+            .apply(Plot::new("decay"), room)
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
+                follow_bounds(pui, "decay", home, figure);
                 pui.line(
                     Line::new("switched control", closed)
                         .color(Color32::from_rgb(20, 90, 200))
@@ -132,7 +149,32 @@ impl DecayView {
                     );
                 }
             });
+        axes.paint(ui, "decay", &resp.transform, room);
     }
+}
+
+/// The decay plot's bounds: the pair's time span, the plotted log₁₀ values widened to
+/// whole decades where they span three or more (round steps otherwise).
+fn decay_bounds(series: &[&[[f64; 2]]], t: &[f64]) -> egui_plot::PlotBounds {
+    let (t0, t1) = t
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let (t0, t1) = if t0 < t1 { (t0, t1) } else { (0.0, 1.0) };
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.iter())
+        .filter(|p| p[1].is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[1]), b.max(p[1]))
+        });
+    let [lo, hi] = if hi - lo >= 3.0 {
+        [lo.floor(), hi.ceil()]
+    } else {
+        nice_range(lo, hi)
+    };
+    egui_plot::PlotBounds::from_min_max([t0, lo], [t1, hi])
 }
 
 /// (t, log₁₀ value) points of a plotted distance.
@@ -240,21 +282,9 @@ pub fn disturbance_summary(d: &crate::ui::pairs::DisturbedPair) -> String {
     )
 }
 
-/// The label of a tick at log₁₀ v = `m`: `1eK` at a decade, else v itself in two digits (a
-/// short range gets ticks between decades, which `1e{m:.0}` labelled all alike).
-fn log_tick(m: f64) -> String {
-    // + 0.0 turns −0 into 0 ("1e0", not "1e-0").
-    let k = m.round() + 0.0;
-    if (m - k).abs() < 1e-9 {
-        format!("1e{k:.0}")
-    } else {
-        format!("{:.1e}", 10f64.powf(m))
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::log_tick;
+    use crate::ui::plotctl::log_tick;
 
     #[test]
     fn decades_read_1e_k_and_ticks_between_them_their_value() {

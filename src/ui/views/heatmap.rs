@@ -11,7 +11,7 @@ use crate::core::model::system::{Loop, System};
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
 use crate::ui::compute::Analysis;
-use crate::ui::plotctl::{PlotState, rectangle};
+use crate::ui::plotctl::{Axes, PlotState, ranges, rectangle};
 use crate::ui::projection::Worst;
 
 /// How the map is coloured.
@@ -454,12 +454,13 @@ impl HeatmapView {
             _ => plot_size(ui.available_size(), 22.0),
         };
         let names = &sys.scenario.states;
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let room = axes.room(ui, ranges(&bounds), plot_size);
         ui.horizontal(|ui| {
-            Plot::new("heatmap")
+            let resp = axes
+                .apply(Plot::new("heatmap"), room)
                 .width(plot_size.x)
                 .height(plot_size.y)
-                .x_axis_label(names[ax].clone())
-                .y_axis_label(names[ay].clone())
                 .show_grid(false)
                 .show(ui, |pui| {
                     pui.set_plot_bounds(bounds);
@@ -470,6 +471,7 @@ impl HeatmapView {
                         p.slice.y,
                     ));
                 });
+            axes.paint(ui, "heatmap", &resp.transform, room);
             colour_bar_ui(ui, self.scale, sys.c_bar, false, BAR_WIDTH, plot_size.y);
         });
     }
@@ -722,11 +724,15 @@ impl HeatmapView {
             .and_then(|b| b.as_ref().ok())
             .filter(|b| b.region.len() == sys.n && overlay.is_none())
             .map(|b| rectangle(b.region[ax], b.region[ay]));
-        let resp = Plot::new("heatmap")
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let estimate = set.or(self.plot.last()).unwrap_or_else(|| {
+            PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]])
+        });
+        let room = axes.room(ui, ranges(&estimate), size);
+        let resp = axes
+            .apply(Plot::new("heatmap"), room)
             .width(size.x)
             .height(size.y)
-            .x_axis_label(names[ax].clone())
-            .y_axis_label(names[ay].clone())
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show_grid(false)
             .show(ui, |pui| {
@@ -805,6 +811,7 @@ impl HeatmapView {
                 }
                 pui.pointer_coordinate()
             });
+        axes.paint(ui, "heatmap", &resp.transform, room);
         (
             // The readout is for the point under the pointer, not wherever the pointer is.
             resp.inner.filter(|_| resp.response.hovered()),

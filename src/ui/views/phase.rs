@@ -5,7 +5,7 @@
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
 
-use crate::ui::plotctl::PlotState;
+use crate::ui::plotctl::{Axes, PlotState, ranges};
 
 use std::sync::Arc;
 
@@ -171,9 +171,11 @@ impl PhaseView {
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
         let tube = disturbance_tube(model, &sys, ax, ay);
-        let resp = Plot::new("phase")
-            .x_axis_label(names[ax].clone())
-            .y_axis_label(names[ay].clone())
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let estimate = set.or(self.plot.last()).unwrap_or(home);
+        let room = axes.room(ui, ranges(&estimate), ui.available_size());
+        let resp = axes
+            .apply(Plot::new("phase"), room)
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
                 if let Some(b) = set {
@@ -202,6 +204,7 @@ impl PhaseView {
                 }
                 pui.pointer_coordinate()
             });
+        axes.paint(ui, "phase", &resp.transform, room);
         if figure {
             return None;
         }

@@ -5,12 +5,13 @@
 use std::sync::Arc;
 
 use egui::Color32;
-use egui_plot::{HLine, Legend, Line, LineStyle, Plot, VLine};
+use egui_plot::{HLine, Legend, Line, LineStyle, Plot, PlotBounds, VLine};
 
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::ui::Model;
 use crate::ui::PairResult;
 use crate::ui::colormap::colours;
+use crate::ui::plotctl::{Axes, AxisRoom, follow_bounds, nice_range, ranges};
 
 /// Sliding, as in the phase portrait.
 const SLIDING: Color32 = Color32::from_rgb(255, 140, 0);
@@ -66,77 +67,185 @@ impl TimeView {
         } else {
             ui.strong(pair_title(p));
         }
-        let h = (ui.available_height() / 3.0 - 4.0).max(80.0);
+        // Room above each plot for half its top y label.
+        let top = ui.text_style_height(&egui::TextStyle::Body) / 2.0;
+        let avail = ui.available_height() - 3.0 * (ui.spacing().item_spacing.y + top);
+        let h = (avail / 3.0).max(80.0);
         let link = egui::Id::unique("time-axis");
         let (cx, cy) = colours(index);
         let show_y = self.show_y;
         let sc = &p.system.scenario;
         let panels: [(&str, &str); 3] =
             [("time-x", "state"), ("time-u", "input u"), ("time-h", "H")];
-        for (k, (id, label)) in panels.into_iter().enumerate() {
-            Plot::new(id)
-                .height(h)
+        let mut who: Vec<(&str, &Trajectory, Color32, bool, &[f64])> =
+            vec![("x", &p.x, cx, false, &p.h[0])];
+        if show_y {
+            who.push(("y", &p.y, cy, true, &p.h[1]));
+        }
+        let plots: Vec<Vec<Series>> = (0..3)
+            .map(|k| {
+                who.iter()
+                    .flat_map(|&(name, tr, colour, dashed, hs)| {
+                        series(k, name, tr, hs, sc, p.system.n, p.system.m)
+                            .into_iter()
+                            .enumerate()
+                            .map(move |(i, (label, pts))| Series {
+                                label,
+                                pts,
+                                // One hue per trajectory, lighter for later components.
+                                colour: shade(colour, i),
+                                dashed,
+                                component: i,
+                            })
+                    })
+                    .collect()
+            })
+            .collect();
+        // One time axis: the same t range, and the same y-axis width, for the three plots.
+        let t_range = who
+            .iter()
+            .flat_map(|w| w.1.t.iter())
+            .fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], t| {
+                [a.min(*t), b.max(*t)]
+            });
+        let t_range = if t_range[0] < t_range[1] {
+            t_range
+        } else {
+            [t_range[0].min(0.0), t_range[0].max(0.0) + 1.0]
+        };
+        let homes: Vec<PlotBounds> = plots
+            .iter()
+            .enumerate()
+            .map(|(k, list)| {
+                let (lo, hi) = list
+                    .iter()
+                    .flat_map(|s| s.pts.iter())
+                    .filter(|q| q[1].is_finite())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                        (a.min(q[1]), b.max(q[1]))
+                    });
+                // H(t) always shows Σ (H = 0).
+                let (lo, hi) = if k == 2 {
+                    (lo.min(0.0), hi.max(0.0))
+                } else {
+                    (lo, hi)
+                };
+                let [lo, hi] = nice_range(lo, hi);
+                PlotBounds::from_min_max([t_range[0], lo], [t_range[1], hi])
+            })
+            .collect();
+        let axes: Vec<Axes> = panels
+            .iter()
+            .enumerate()
+            .map(|(k, (_, label))| {
+                if k == 2 {
+                    Axes::new("t (s)", *label)
+                } else {
+                    // The time axis is labelled once, under the last plot.
+                    Axes::new("", *label).shared_x()
+                }
+            })
+            .collect();
+        let rooms: Vec<AxisRoom> = (0..3)
+            .map(|k| axes[k].room(ui, ranges(&homes[k]), egui::vec2(ui.available_width(), h)))
+            .collect();
+        let y_width = rooms.iter().map(|r| r.y_width).fold(0.0, f32::max);
+        // Data areas of one height: the last plot is taller by its time labels and title.
+        let frame = ((avail - rooms.iter().map(|r| r.x_height).sum::<f32>()) / 3.0).max(50.0);
+        for (k, (id, _)) in panels.into_iter().enumerate() {
+            let room = AxisRoom {
+                y_width,
+                top,
+                ..rooms[k]
+            };
+            ui.add_space(top);
+            let resp = axes[k]
+                .apply(Plot::new(id), room)
+                .height(frame + room.x_height)
                 .link_axis(link, [true, false])
                 .link_cursor(link, [true, false])
-                .y_axis_label(label)
-                .x_axis_label(if k == 2 { "t (s)" } else { "" })
                 .legend(Legend::default().position(egui_plot::Corner::RightTop))
                 .show(ui, |pui| {
-                    for (who, tr, colour, dash, hs) in [
-                        ("x", &p.x, cx, false, &p.h[0]),
-                        ("y", &p.y, cy, true, &p.h[1]),
-                    ] {
-                        if who == "y" && !show_y {
-                            continue;
-                        }
-                        let style = if dash {
-                            LineStyle::dashed_dense()
-                        } else {
-                            LineStyle::Solid
-                        };
-                        let series: Vec<(String, Vec<[f64; 2]>)> = match k {
-                            0 => (0..p.system.n)
-                                .map(|i| {
-                                    let pts =
-                                        tr.t.iter()
-                                            .zip(&tr.states)
-                                            .map(|(t, s)| [*t, s[i]])
-                                            .collect();
-                                    (format!("{who}: {}", sc.states[i]), pts)
-                                })
-                                .collect(),
-                            1 => (0..p.system.m)
-                                .map(|j| {
-                                    let pts =
-                                        tr.t.iter().zip(&tr.u).map(|(t, u)| [*t, u[j]]).collect();
-                                    (format!("{who}: u{}", j + 1), pts)
-                                })
-                                .collect(),
-                            _ => vec![(
-                                format!("{who}: H"),
-                                tr.t.iter().zip(hs).map(|(t, h)| [*t, *h]).collect(),
-                            )],
-                        };
-                        let n_series = series.len();
-                        for (i, (name, pts)) in series.into_iter().enumerate() {
-                            // One hue per trajectory, lighter for later components.
-                            let c = if n_series > 1 {
-                                shade(colour, i)
-                            } else {
-                                colour
-                            };
-                            pui.line(Line::new(name, pts).color(c).style(style).width(1.8));
-                        }
+                    follow_bounds(pui, id, homes[k], figure);
+                    for s in &plots[k] {
+                        pui.line(
+                            Line::new(s.label.clone(), s.pts.clone())
+                                .color(s.colour)
+                                .style(line_style(s.dashed, s.component))
+                                .width(1.8),
+                        );
+                    }
+                    for &(name, tr, _, _, hs) in &who {
                         if k == 2 {
                             sliding_runs(pui, tr, hs);
                         }
-                        events(pui, tr, who);
+                        // The events in the first plot's legend only.
+                        events(pui, tr, name, k == 0);
                     }
                     if k == 2 {
                         pui.hline(HLine::new("Σ: H = 0", 0.0).color(Color32::GRAY).width(1.0));
                     }
                 });
+            axes[k].paint(ui, id, &resp.transform, room);
         }
+    }
+}
+
+/// One line of a time plot.
+struct Series {
+    label: String,
+    pts: Vec<[f64; 2]>,
+    colour: Color32,
+    /// y(t) (dashed) rather than x(t).
+    dashed: bool,
+    /// Which state or input: each its own dash pattern.
+    component: usize,
+}
+
+/// The lines of plot `k` (0: states, 1: inputs, 2: H) for one trajectory.
+fn series(
+    k: usize,
+    who: &str,
+    tr: &Trajectory,
+    hs: &[f64],
+    sc: &crate::core::model::scenario::Scenario,
+    n: usize,
+    m: usize,
+) -> Vec<(String, Vec<[f64; 2]>)> {
+    match k {
+        0 => (0..n)
+            .map(|i| {
+                let pts =
+                    tr.t.iter()
+                        .zip(&tr.states)
+                        .map(|(t, s)| [*t, s[i]])
+                        .collect();
+                (format!("{who}: {}", sc.states[i]), pts)
+            })
+            .collect(),
+        1 => (0..m)
+            .map(|j| {
+                let pts = tr.t.iter().zip(&tr.u).map(|(t, u)| [*t, u[j]]).collect();
+                (format!("{who}: u{}", j + 1), pts)
+            })
+            .collect(),
+        _ => vec![(
+            format!("{who}: H"),
+            tr.t.iter().zip(hs).map(|(t, h)| [*t, *h]).collect(),
+        )],
+    }
+}
+
+/// x(t)'s first component solid, y(t)'s dashed; later components dotted or with longer
+/// dashes, so that x1 and x2 of one trajectory never share a line style.
+pub fn line_style(dashed: bool, component: usize) -> LineStyle {
+    match (dashed, component % 3) {
+        (false, 0) => LineStyle::Solid,
+        (false, 1) => LineStyle::dotted_dense(),
+        (false, _) => LineStyle::dashed_loose(),
+        (true, 0) => LineStyle::dashed_dense(),
+        (true, 1) => LineStyle::Dotted { spacing: 9.0 },
+        (true, _) => LineStyle::Dashed { length: 18.0 },
     }
 }
 
@@ -188,13 +297,14 @@ fn sliding_runs(pui: &mut egui_plot::PlotUi<'_>, tr: &Trajectory, hs: &[f64]) {
 }
 
 /// Crossings as grey vertical lines, sliding entry/exit orange.
-fn events(pui: &mut egui_plot::PlotUi<'_>, tr: &Trajectory, who: &str) {
+fn events(pui: &mut egui_plot::PlotUi<'_>, tr: &Trajectory, who: &str, legend: bool) {
     for e in &tr.events {
         let (name, colour) = if e.kind == EventKind::Crossing {
             (format!("{who} crosses Σ"), Color32::from_gray(120))
         } else {
             (format!("{who}: sliding starts/ends"), SLIDING)
         };
+        let name = if legend { name } else { String::new() };
         pui.vline(
             VLine::new(name, e.t)
                 .color(colour)
