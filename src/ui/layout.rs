@@ -347,7 +347,8 @@ impl Playground {
                             }
                         })
                         .collect();
-                    self.launch_pair(&click, &y0);
+                    // As a typed pair: forward or backward as the pairs panel says.
+                    self.add_pair(&click, &y0, self.pairs.backward);
                 }
             }
             Tab::Decay => self.decay.ui(ui, &self.model),

@@ -106,6 +106,48 @@ fn clicking_the_phase_portrait_launches_a_pair() {
     );
 }
 
+/// Clicks the phase portrait at `pos` (the Phase tab open).
+fn click_at(h: &mut Harness<'static, Playground>, pos: egui::Pos2) {
+    h.hover_at(pos);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+}
+
+#[test]
+fn a_clicked_pair_honours_backward_in_time() {
+    let mut h = harness();
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(3);
+    h.get_by_label("backward in time").click();
+    h.run_steps(2);
+    assert!(h.state().pairs.backward);
+    click_at(&mut h, egui::pos2(620.0, 520.0));
+    let p = h.state().model.pair().unwrap().clone();
+    assert!(
+        p.backward,
+        "the clicked pair runs backward as the checkbox says"
+    );
+    assert!(p.x.t.last().unwrap() < &0.0, "{:?}", p.x.termination);
+    // The click reads to the digits it can mean: a thousandth of the plot's span.
+    for v in &p.starts[0] {
+        assert_eq!(*v, (v * 100.0).round() / 100.0, "{:?}", p.starts[0]);
+    }
+    // Unchecked, a click runs forward again.
+    h.get_by_label("backward in time").click();
+    h.run_steps(2);
+    click_at(&mut h, egui::pos2(640.0, 540.0));
+    assert!(!h.state().model.pair().unwrap().backward);
+}
+
 #[test]
 fn half_typed_input_never_becomes_the_system_and_errors_leave_with_their_cause() {
     let mut h = harness();

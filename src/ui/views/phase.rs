@@ -237,13 +237,33 @@ impl PhaseView {
         if resp.response.clicked()
             && let Some(p) = resp.inner
         {
+            // To the digits a click can mean: a thousandth of the plot's span.
+            let b = resp.transform.bounds();
             let mut x = slice.base.clone();
-            x[ax] = p.x;
-            x[ay] = p.y;
+            x[ax] = round_to_span(p.x, b.width());
+            x[ay] = round_to_span(p.y, b.height());
             return Some(x);
         }
         None
     }
+}
+
+/// `v` rounded to the power of ten at or below a thousandth of `span` (4.949105… on a plot
+/// 20 wide reads 4.95).
+pub fn round_to_span(v: f64, span: f64) -> f64 {
+    if !(span.is_finite() && span > 0.0 && v.is_finite()) {
+        return v;
+    }
+    let e = (span / 1000.0).log10().floor() as i32;
+    // Dividing by a power of ten (not multiplying by its inverse) keeps 4.95 exact.
+    let r = if e < 0 {
+        let k = 10f64.powi(-e);
+        (v * k).round() / k
+    } else {
+        let k = 10f64.powi(e);
+        (v / k).round() * k
+    };
+    r + 0.0
 }
 
 /// The trajectory sample nearest to `at` in the plotted plane (distances relative to the
