@@ -311,9 +311,9 @@ impl Playground {
             Ok((_, sys)) => {
                 self.editor.error = None;
                 self.model.history.adopt(&self.editor);
-                if self.model.status.starts_with(EDIT_ERROR) {
-                    self.model.status.clear();
-                }
+                // Whatever the status line said (a certificate, a synthesis, a pair, an
+                // error) was about the system this edit replaces.
+                self.model.status.clear();
                 self.model.system_generation += 1;
                 // A window the views asked for was in the old system's coordinates.
                 self.model.want_window = None;

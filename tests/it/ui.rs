@@ -375,6 +375,44 @@ fn certify_button_draws_a_counterexample_for_a_weak_gain() {
 }
 
 #[test]
+fn stale_status_line_an_edit_drops_the_previous_systems_certificate() {
+    let mut h = harness();
+    h.get_by_label("Certify").click();
+    let mut steps = 0;
+    while steps < 400 && h.state().model.design.certificate.is_none() {
+        h.run_steps(1);
+        steps += 1;
+    }
+    assert!(
+        h.state().model.status.starts_with("certificate: certified"),
+        "{}",
+        h.state().model.status
+    );
+    let field = h.get_by_label("u+");
+    field.focus();
+    field.type_text(" - x1");
+    h.run_steps(5);
+    let pg = h.state();
+    assert_eq!(
+        pg.model
+            .system
+            .as_ref()
+            .unwrap()
+            .scenario
+            .u_plus
+            .as_ref()
+            .unwrap()[0],
+        "-10*x2 - x1"
+    );
+    assert!(
+        !pg.model.status.contains("certif"),
+        "the status line still describes the previous system: {}",
+        pg.model.status
+    );
+    assert!(pg.model.design.certificate.is_none());
+}
+
+#[test]
 fn grow_box_and_weight_search_report_in_the_design_panel() {
     let mut h = harness();
     h.state_mut().design.around = "0, 0".into();
