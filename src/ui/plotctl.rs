@@ -58,8 +58,16 @@ impl PlotState {
                     let [lo, hi] = &mut self.typed[2 * row..2 * row + 2] else {
                         unreachable!("two limits per axis")
                     };
-                    ui.add(egui::DragValue::new(lo).speed(0.01).prefix("from "));
-                    ui.add(egui::DragValue::new(hi).speed(0.01).prefix("to "));
+                    ui.add(
+                        super::text::short_drag(egui::DragValue::new(lo))
+                            .speed(0.01)
+                            .prefix("from "),
+                    );
+                    ui.add(
+                        super::text::short_drag(egui::DragValue::new(hi))
+                            .speed(0.01)
+                            .prefix("to "),
+                    );
                     ui.end_row();
                 }
             });

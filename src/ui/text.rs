@@ -49,6 +49,68 @@ pub fn number_short(v: f64) -> String {
     }
 }
 
+/// A number for display in a widget (a slider's or drag value's text): the shortest
+/// decimal that reads back as the same float where that has at most six significant digits
+/// (`2`, `0.35`, `1e300`), else six significant digits (`4.94911`, `1.23457e-7`); never
+/// the hundreds of digits a plain `{}` of 1e300 prints.
+pub fn display(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return number(v);
+    }
+    let exact = number(v);
+    let mantissa = exact.split('e').next().unwrap_or(&exact);
+    let digits = mantissa
+        .chars()
+        .filter(char::is_ascii_digit)
+        .collect::<String>()
+        .trim_start_matches('0')
+        .len();
+    if digits <= 6 {
+        return exact;
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if (-4..6).contains(&mag) {
+        let decimals = (5 - mag).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
+        if s == "-0" { "0".into() } else { s }
+    } else {
+        let s = format!("{v:.5e}");
+        match s.split_once('e') {
+            Some((m, e)) => {
+                let m = m.trim_end_matches('0').trim_end_matches('.');
+                format!("{m}e{e}")
+            }
+            None => s,
+        }
+    }
+}
+
+/// Reads what [`display`] wrote, or any number typed (`1e300`, `−2` with a Unicode minus).
+pub fn parse_display(s: &str) -> Option<f64> {
+    s.trim()
+        .replace('−', "-")
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+}
+
+/// A drag value that shows and reads its number by [`display`].
+pub fn short_drag(d: egui::DragValue<'_>) -> egui::DragValue<'_> {
+    d.custom_formatter(|v, _| display(v))
+        .custom_parser(parse_display)
+}
+
+/// A slider whose number shows and reads by [`display`].
+pub fn short_slider(s: egui::Slider<'_>) -> egui::Slider<'_> {
+    s.custom_formatter(|v, _| display(v))
+        .custom_parser(parse_display)
+}
+
 /// A point as the user reads it, `(-10, 2)`: each coordinate by [`number_short`].
 pub fn point(x: &[f64]) -> String {
     let parts: Vec<String> = x.iter().map(|&v| number_short(v)).collect();
@@ -107,5 +169,20 @@ mod tests {
         assert_eq!(s, "161 undefined points (NaN/inf), first at (-10, 2)");
         assert!(!s.contains("Some") && !s.contains('['));
         assert_eq!(point(&[4.949105421281557, -0.25]), "(4.949, -0.25)");
+    }
+
+    #[test]
+    fn c_bar_1e300_displays_in_a_few_characters() {
+        assert_eq!(display(1e300), "1e300");
+        assert_eq!(display(2.0), "2");
+        assert_eq!(display(0.35), "0.35");
+        assert_eq!(display(4.949105421281557), "4.94911");
+        assert_eq!(display(-1.2345678e-7), "-1.23457e-7");
+        assert_eq!(display(123456789.0), "1.23457e8");
+        for v in [1e300, -3.5e-250, 12345.678, 1.0 / 3.0] {
+            assert!(display(v).len() <= 12, "{v}: {}", display(v));
+            assert!(parse_display(&display(v)).is_some());
+        }
+        assert_eq!(parse_display("−2"), Some(-2.0));
     }
 }

@@ -1148,3 +1148,26 @@ fn time_plots_share_one_time_axis_t0_and_t_end_within_1px() {
         "figure",
     );
 }
+
+#[test]
+fn c_bar_1e300_prints_short_and_never_widens_the_editor() {
+    let mut h = harness();
+    let left = |h: &Harness<'static, Playground>| h.get_by_label("μ heatmap").rect().left();
+    let before = left(&h);
+    h.state_mut().set_c_bar(1e300);
+    h.run_steps(4);
+    h.get_by_value("1e300");
+    assert!(
+        h.query_all_by_label_contains("000000000").next().is_none()
+            && h.query_all_by_value("1000000000").next().is_none(),
+        "a number printed digit by digit"
+    );
+    let wide = left(&h);
+    assert!(
+        (wide - before).abs() <= 2.0,
+        "the editor panel moved the views from {before} to {wide}"
+    );
+    h.state_mut().set_c_bar(2.0);
+    h.run_steps(4);
+    assert!((left(&h) - before).abs() <= 2.0);
+}

@@ -45,7 +45,10 @@ impl ConditionsView {
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
         ui.label(format!(
             "μ{} · c_bar = {} · grid {} per axis · {} Σ points",
-            r.norm, r.c_bar, r.grid, r.sigma_points
+            r.norm,
+            crate::ui::text::display(r.c_bar),
+            r.grid,
+            r.sigma_points
         ));
         let mut jump = None;
         for (c, title) in r.conditions.iter().zip(TITLES) {

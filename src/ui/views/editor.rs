@@ -501,8 +501,11 @@ impl SystemEditor {
                     let name = ui.label(&p.name);
                     sys_changed |= ui
                         .add(
-                            egui::Slider::new(&mut p.value, p.range[0]..=p.range[1])
-                                .clamping(egui::SliderClamping::Never),
+                            crate::ui::text::short_slider(egui::Slider::new(
+                                &mut p.value,
+                                p.range[0]..=p.range[1],
+                            ))
+                            .clamping(egui::SliderClamping::Never),
                         )
                         .labelled_by(name.id)
                         .changed();
@@ -570,7 +573,7 @@ impl SystemEditor {
         }
         let mut c = self.c_bar;
         let resp = ui.add(
-            egui::Slider::new(&mut c, 0.0..=10.0)
+            crate::ui::text::short_slider(egui::Slider::new(&mut c, 0.0..=10.0))
                 .text("c_bar (desired rate)")
                 .clamping(egui::SliderClamping::Never),
         );
@@ -591,10 +594,18 @@ impl SystemEditor {
                 }
                 if let Some(Some(r)) = self.region.get_mut(i) {
                     sys_changed |= ui
-                        .add(egui::DragValue::new(&mut r[0]).speed(0.1).prefix("from "))
+                        .add(
+                            crate::ui::text::short_drag(egui::DragValue::new(&mut r[0]))
+                                .speed(0.1)
+                                .prefix("from "),
+                        )
                         .changed();
                     sys_changed |= ui
-                        .add(egui::DragValue::new(&mut r[1]).speed(0.1).prefix("to "))
+                        .add(
+                            crate::ui::text::short_drag(egui::DragValue::new(&mut r[1]))
+                                .speed(0.1)
+                                .prefix("to "),
+                        )
                         .changed();
                 }
             });
@@ -618,8 +629,11 @@ impl SystemEditor {
                     let r = self.region.get(i).copied().flatten().unwrap_or([-5.0, 5.0]);
                     sys_changed |= ui
                         .add(
-                            egui::Slider::new(&mut self.fixed[i], r[0]..=r[1])
-                                .text(format!("{s} (fixed)")),
+                            crate::ui::text::short_slider(egui::Slider::new(
+                                &mut self.fixed[i],
+                                r[0]..=r[1],
+                            ))
+                            .text(format!("{s} (fixed)")),
                         )
                         .changed();
                 }

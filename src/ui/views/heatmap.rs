@@ -873,16 +873,17 @@ impl HeatmapView {
                 } else {
                     ""
                 };
+                let n = crate::ui::number_short;
                 format!(
-                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {}{branch}{amb}",
+                    "{} = {}, {} = {}: μ = {}, μ(F+) = {}, μ(F-) = {}, H = {} -> {}{branch}{amb}",
                     names[ax],
-                    r.point[ax],
+                    n(r.point[ax]),
                     names[ay],
-                    r.point[ay],
-                    r.mu_open_loop,
-                    r.mu_plus,
-                    r.mu_minus,
-                    r.h,
+                    n(r.point[ay]),
+                    n(r.mu_open_loop),
+                    n(r.mu_plus),
+                    n(r.mu_minus),
+                    n(r.h),
                     r.region.label()
                 )
             }
@@ -930,11 +931,11 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
     let cell = |t: f64| ((t * cells as f64).floor() as usize).min(cells - 1);
     let proved = w.proved.get(cell(ty) * cells + cell(tx)) == Some(&true);
     format!(
-        "worst over {} hidden samples: μ = {:.4} at {}; closed loop μ = {:.4} at {}; {}{}",
+        "worst over {} hidden samples: μ = {} at {}; closed loop μ = {} at {}; {}{}",
         p.hidden.len(),
-        p.open.values[i],
+        crate::ui::number_short(p.open.values[i]),
         hidden_at(p.open_at[i]),
-        p.closed(i),
+        crate::ui::number_short(p.closed(i)),
         hidden_at(p.closed_at[i]),
         if broken.is_empty() {
             "no sample breaks condition 1 or 2".to_string()

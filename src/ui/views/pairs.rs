@@ -71,7 +71,7 @@ impl PairsView {
                 ui.horizontal(|ui| {
                     if ui
                         .add(
-                            egui::DragValue::new(settings.t_end)
+                            crate::ui::text::short_drag(egui::DragValue::new(settings.t_end))
                                 .speed(0.1)
                                 .range(0.01..=1000.0)
                                 .prefix("t_end: ")
@@ -83,12 +83,12 @@ impl PairsView {
                     }
                     ui.label("click offset y₀ − x₀:");
                     ui.add(
-                        egui::DragValue::new(&mut settings.offset[0])
+                        crate::ui::text::short_drag(egui::DragValue::new(&mut settings.offset[0]))
                             .speed(0.05)
                             .prefix("Δ: "),
                     );
                     ui.add(
-                        egui::DragValue::new(&mut settings.offset[1])
+                        crate::ui::text::short_drag(egui::DragValue::new(&mut settings.offset[1]))
                             .speed(0.05)
                             .prefix("Δ: "),
                     );
