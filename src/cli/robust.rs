@@ -22,7 +22,7 @@ pub struct RobustArgs {
     #[arg(long)]
     rate: Option<f64>,
     /// Boxes per branch-and-bound.
-    #[arg(long = "max-boxes", default_value_t = 3000)]
+    #[arg(long = "max-boxes", default_value_t = crate::core::verify::robust::MARGIN_BOXES)]
     max_boxes: usize,
 }
 

@@ -144,8 +144,8 @@ impl Playground {
             _ => 0.5 * self.editor.c_bar,
         };
         self.model.design.margin = self.model.system.as_ref().map(|sys| {
-            crate::core::verify::robust::measurement_margin(sys, required, 1500)
-                .map_err(|e| e.to_string())
+            use crate::core::verify::robust::{MARGIN_BOXES, measurement_margin};
+            measurement_margin(sys, required, MARGIN_BOXES).map_err(|e| e.to_string())
         });
     }
 
@@ -409,7 +409,7 @@ impl Playground {
         // Short budgets: the report runs in the frame (the browser has no threads).
         let budget = report::ReportBudget {
             certify_secs: 1.0,
-            margin_boxes: 1500,
+            margin_boxes: crate::core::verify::robust::MARGIN_BOXES,
         };
         match report::html(self, budget) {
             Ok(html) => {

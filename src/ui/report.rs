@@ -26,7 +26,7 @@ impl Default for ReportBudget {
     fn default() -> Self {
         Self {
             certify_secs: 5.0,
-            margin_boxes: 3000,
+            margin_boxes: robust::MARGIN_BOXES,
         }
     }
 }
@@ -336,7 +336,8 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
         Ok(m) => {
             let _ = write!(
                 out,
-                "<p>Measurement error of H: with |H_measured − H| ≤ η the switch may apply u⁺ where H &gt; −η and u⁻ where H &lt; η. Proved rates (interval branch-and-bound on C_d; η relative to max|H| = {}):</p><table><tr><th>η</th><th>proved rate</th></tr>",
+                "<p>Measurement error of H: with |H_measured − H| ≤ η the switch may apply u⁺ where H &gt; −η and u⁻ where H &lt; η. Proved rates (interval branch-and-bound on C_d with {} boxes per η; η relative to max|H| = {}):</p><table><tr><th>η</th><th>proved rate</th></tr>",
+                m.max_boxes,
                 super::number_short(m.h_scale)
             );
             for (eta, rate) in &m.table {

@@ -1171,3 +1171,59 @@ fn c_bar_1e300_prints_short_and_never_widens_the_editor() {
     h.run_steps(4);
     assert!((left(&h) - before).abs() <= 2.0);
 }
+
+#[test]
+fn measurement_margin_agrees_between_playground_report_and_robust() {
+    use contraction_lab::core::verify::robust::MARGIN_BOXES;
+    let mut h = harness();
+    h.get_by_label("Margin").click_accesskit();
+    h.run_steps(2);
+    let m = h
+        .state()
+        .model
+        .design
+        .margin
+        .clone()
+        .expect("the margin ran")
+        .expect("a margin is proved");
+    assert_eq!(m.max_boxes, MARGIN_BOXES);
+    h.get_by_label(&format!("proved with {MARGIN_BOXES} boxes per η"));
+    // The CLI's robust, at its default budget.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_contraction-lab"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["robust", "assets/scenarios/example1.toml"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cli: Vec<(f64, f64)> =
+        serde_json::from_value(v["measurement_margin"]["table"].clone()).unwrap();
+    assert_eq!(
+        cli, m.table,
+        "robust and the playground prove different rates"
+    );
+    assert_eq!(v["measurement_margin"]["eta_max"].as_f64(), Some(m.eta_max));
+    assert_eq!(
+        v["measurement_margin"]["max_boxes"].as_u64(),
+        Some(MARGIN_BOXES as u64)
+    );
+    // The report, by the app's button and by default, prints the same table.
+    let pg = h.state_mut();
+    for budget in [
+        contraction_lab::ui::report::ReportBudget::default(),
+        contraction_lab::ui::report::ReportBudget {
+            certify_secs: 1.0,
+            margin_boxes: MARGIN_BOXES,
+        },
+    ] {
+        let html = contraction_lab::ui::report::html(pg, budget).unwrap();
+        assert!(html.contains(&format!("{MARGIN_BOXES} boxes per η")));
+        for (eta, rate) in &m.table {
+            let row = format!(
+                "<tr><td>{}</td><td>{}</td></tr>",
+                contraction_lab::ui::number_short(*eta),
+                contraction_lab::ui::number_short(*rate)
+            );
+            assert!(html.contains(&row), "the report lacks {row}");
+        }
+    }
+}

@@ -395,6 +395,10 @@ impl MarginQuantities {
     }
 }
 
+/// The branch-and-bound budget of a measurement margin (boxes per η) that the playground,
+/// the report and `robust` share, so that they print the same proved rates.
+pub const MARGIN_BOXES: usize = 3000;
+
 /// The rate guaranteed under measurement errors of H: a few η and the largest η that keeps
 /// a required rate.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -408,6 +412,9 @@ pub struct MeasurementMargin {
     pub eta_max: f64,
     /// What the η are relative to: max |H| sampled over C_d.
     pub h_scale: f64,
+    /// The boxes each η's branch-and-bound had (a larger budget proves rates as high or
+    /// higher).
+    pub max_boxes: usize,
 }
 
 /// Tabulates [`rate_under_error`] and bisects for the largest η keeping `required_rate`.
@@ -466,6 +473,7 @@ pub fn measurement_margin(
         required_rate,
         eta_max,
         h_scale,
+        max_boxes,
     })
 }
 

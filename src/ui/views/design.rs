@@ -467,6 +467,7 @@ impl DesignView {
                     crate::ui::number_short(m.required_rate),
                     crate::ui::number_short(m.eta_max)
                 ));
+                ui.weak(format!("proved with {} boxes per η", m.max_boxes));
             }
             Some(Err(e)) => {
                 ui.colored_label(ui.visuals().error_fg_color, plain(e));
