@@ -1227,3 +1227,45 @@ fn measurement_margin_agrees_between_playground_report_and_robust() {
         }
     }
 }
+
+#[test]
+fn the_phase_readout_fits_inside_the_phase_view_beside_the_pairs_panel() {
+    for size in [egui::vec2(1400.0, 860.0), egui::vec2(1600.0, 1000.0)] {
+        let mut h = Harness::builder().with_size(size).build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+            Playground::default(),
+        );
+        h.state_mut().tab = Tab::Phase;
+        h.run_steps(4);
+        // Hover x(t)'s start, (1, 4), for the sample readout.
+        let plots = contraction_lab::ui::plotctl::drawn_ticks(&h.ctx);
+        let p = plots
+            .iter()
+            .find(|p| p.plot == "phase")
+            .expect("the phase plot");
+        let at = |v: f64, axis: usize| {
+            let [lo, hi] = p.range[axis];
+            ((v - lo) / (hi - lo)) as f32
+        };
+        let pos = egui::pos2(
+            p.frame.left() + at(1.0, 0) * p.frame.width(),
+            p.frame.bottom() - at(4.0, 1) * p.frame.height(),
+        );
+        h.hover_at(pos);
+        h.run_steps(2);
+        h.get_by_label_contains("selected pair: x:");
+        h.get_by_label_contains("x(t) at t = 0");
+        let (area, readout) = h.state().phase.layout.clone().expect("the phase view drew");
+        assert_eq!(
+            readout.len(),
+            2,
+            "{size:?}: the hover readout and the pair's line"
+        );
+        for r in readout {
+            assert!(
+                area.contains_rect(r),
+                "{size:?}: the readout {r:?} is cut off at {area:?}"
+            );
+        }
+    }
+}

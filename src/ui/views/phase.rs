@@ -32,6 +32,10 @@ pub struct PhaseView {
     pub nullclines: bool,
     #[serde(skip)]
     plot: PlotState,
+    /// Where the view was laid out last frame: its area and the readout lines under the
+    /// plot (what a test checks fits).
+    #[serde(skip)]
+    pub layout: Option<(egui::Rect, Vec<egui::Rect>)>,
 }
 
 impl Default for PhaseView {
@@ -40,6 +44,7 @@ impl Default for PhaseView {
             closed_loop: true,
             nullclines: true,
             plot: PlotState::default(),
+            layout: None,
         }
     }
 }
@@ -171,11 +176,42 @@ impl PhaseView {
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
         let tube = disturbance_tube(model, &sys, ax, ay);
+        let area = ui.max_rect();
+        // The lines under the plot: why the selected pair stopped (wrapped), and the hover
+        // readout; the plot leaves them their room.
+        let selected = model
+            .pair()
+            .filter(|p| Arc::ptr_eq(&p.system, &sys))
+            .map(|pr| {
+                crate::ui::plain(&format!(
+                    "selected pair: x: {} · y: {}",
+                    pr.x.termination.message, pr.y.termination.message
+                ))
+            });
+        let reserve = if figure {
+            0.0
+        } else {
+            let width = ui.available_width();
+            let body = egui::TextStyle::Body.resolve(ui.style());
+            let selected_height = selected.as_ref().map_or(0.0, |t| {
+                ui.fonts_mut(|f| f.layout(t.clone(), body, Color32::BLACK, width))
+                    .size()
+                    .y
+            });
+            let small = ui.text_style_height(&egui::TextStyle::Small);
+            selected_height + 2.0 * small + 3.0 * ui.spacing().item_spacing.y
+        };
+        let plot_height = (ui.available_height() - reserve).max(120.0);
         let axes = Axes::new(names[ax].clone(), names[ay].clone());
         let estimate = set.or(self.plot.last()).unwrap_or(home);
-        let room = axes.room(ui, ranges(&estimate), ui.available_size());
+        let room = axes.room(
+            ui,
+            ranges(&estimate),
+            egui::vec2(ui.available_width(), plot_height),
+        );
         let resp = axes
             .apply(Plot::new("phase"), room)
+            .height(plot_height)
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
                 if let Some(b) = set {
@@ -209,6 +245,7 @@ impl PhaseView {
             return None;
         }
         self.plot.shown(*resp.transform.bounds());
+        let mut readout = Vec::new();
         if let Some(p) = resp.inner.filter(|_| resp.response.hovered()) {
             let b = resp.transform.bounds();
             let traj = pairs.iter().flat_map(|(k, pr)| {
@@ -221,19 +258,21 @@ impl PhaseView {
             });
             let scale = [b.width().max(1e-300), b.height().max(1e-300)];
             if let Some((name, i, tr)) = nearest_sample(traj, (ax, ay), [p.x, p.y], scale) {
-                ui.label(
-                    egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
-                        .monospace()
-                        .small(),
+                let r = ui.add(
+                    egui::Label::new(
+                        egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
+                            .monospace()
+                            .small(),
+                    )
+                    .wrap(),
                 );
+                readout.push(r.rect);
             }
         }
-        if let Some(pr) = model.pair().filter(|p| Arc::ptr_eq(&p.system, &sys)) {
-            ui.label(crate::ui::plain(&format!(
-                "selected pair: x: {} · y: {}",
-                pr.x.termination.message, pr.y.termination.message
-            )));
+        if let Some(text) = selected {
+            readout.push(ui.add(egui::Label::new(text).wrap()).rect);
         }
+        self.layout = Some((area, readout));
         if resp.response.clicked()
             && let Some(p) = resp.inner
         {
