@@ -32,6 +32,7 @@ impl Figure {
         mut ui: impl FnMut(&mut egui::Ui),
     ) -> Self {
         let ctx = egui::Context::default();
+        super::text::install_fonts(&ctx);
         ctx.set_theme(egui::Theme::Light);
         ctx.set_pixels_per_point(pixels_per_point);
         let screen = egui::Rect::from_min_size(Pos2::ZERO, size_pts);

@@ -93,6 +93,7 @@ pub(super) fn theme_ui(ui: &mut egui::Ui) {
 impl Playground {
     /// Draws the whole playground: editor on the left, views in the centre.
     pub fn ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+        crate::ui::text::install_fonts(ui.ctx());
         // What the host delivered first, so that a scenario it opened is analysed from
         // this frame on.
         self.host_events(platform);
@@ -325,6 +326,7 @@ impl Playground {
 
     /// Draws one view filling the available space (used by the tabs and the headless renderer).
     pub fn view_ui(&mut self, ui: &mut egui::Ui, tab: Tab) {
+        crate::ui::text::install_fonts(ui.ctx());
         match tab {
             Tab::Heatmap => self.heatmap.ui(ui, &mut self.model),
             Tab::Phase => {

@@ -125,18 +125,34 @@ pub fn undefined_points(count: usize, first: Option<&[f64]>) -> String {
     }
 }
 
-/// Replaces characters the default egui font cannot draw (superscript ±, combining marks,
-/// some arrows) with plain equivalents, for text that comes from the core or from files.
+/// Name of the fallback font [`install_fonts`] adds.
+pub const FALLBACK_FONT: &str = "DejaVuSans";
+
+/// Adds DejaVu Sans behind egui's default fonts (proportional and monospace), so that
+/// every glyph the UI and the scenarios use draws (⁺ ⁻ → ∇ ᵀ ∞ Σ, combining macrons).
+/// Cheap when already installed; called before any text is laid out in a pass, it applies
+/// to that pass.
+pub fn install_fonts(ctx: &egui::Context) {
+    let families = [egui::FontFamily::Proportional, egui::FontFamily::Monospace]
+        .into_iter()
+        .map(|family| egui::epaint::text::InsertFontFamily {
+            family,
+            priority: egui::epaint::text::FontPriority::Lowest,
+        })
+        .collect();
+    ctx.add_font(egui::epaint::text::FontInsert::new(
+        FALLBACK_FONT,
+        egui::FontData::from_static(dejavu::sans::regular()),
+        families,
+    ));
+}
+
+/// Text from the core or from files as drawn: pictographs (which no installed font has)
+/// dropped, check marks spelled out; everything else as written (the fonts have it).
 pub fn plain(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
-            '⁺' => out.push('+'),
-            '⁻' => out.push('-'),
-            '\u{0304}' | '\u{0305}' => out.push_str("_bar"),
-            '→' => out.push_str("->"),
-            '∇' => out.push_str("grad "),
-            'ᵀ' => out.push_str("^T"),
             '✔' | '✓' => out.push_str("ok"),
             '✘' | '✗' => out.push('x'),
             c if (c as u32) >= 0x1F000 => {}

@@ -1269,3 +1269,61 @@ fn the_phase_readout_fits_inside_the_phase_view_beside_the_pairs_panel() {
         }
     }
 }
+
+/// The characters of `shapes`' texts that `ctx`'s fonts cannot draw, with their text.
+fn missing_glyphs(ctx: &egui::Context, shapes: &[egui::epaint::ClippedShape]) -> Vec<String> {
+    let mut missing = Vec::new();
+    for cs in shapes {
+        let egui::Shape::Text(t) = &cs.shape else {
+            continue;
+        };
+        let job = &t.galley.job;
+        for section in &job.sections {
+            let text = &job.text[section.byte_range.start.0..section.byte_range.end.0];
+            for c in text.chars().filter(|c| !c.is_control()) {
+                let s = c.to_string();
+                if !ctx.fonts_mut(|f| f.has_glyphs(&section.format.font_id, &s)) {
+                    missing.push(format!("{c:?} in {:?}", job.text));
+                }
+            }
+        }
+    }
+    missing
+}
+
+#[test]
+fn missing_glyphs_every_string_the_ui_draws_has_its_glyphs() {
+    use contraction_lab::core::model::reference::{SHIPPED, shipped};
+    for (stem, _) in SHIPPED {
+        let sc = shipped(stem);
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(1400.0, 900.0))
+            .build_ui_state(
+                |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+                Playground::with_scenario(&sc),
+            );
+        for tab in [
+            Tab::Heatmap,
+            Tab::Phase,
+            Tab::Decay,
+            Tab::Conditions,
+            Tab::Time,
+        ] {
+            h.state_mut().tab = tab;
+            // kittest panics on a glyph no font has; this says which strings they were.
+            h.run_steps(3);
+            let missing = missing_glyphs(&h.ctx, &h.output().shapes);
+            assert!(missing.is_empty(), "{stem} {tab:?}: {missing:?}");
+        }
+        if *stem == "cstr_consecutive" {
+            // The name as typed, arrows and all.
+            assert!(sc.name.contains('→'));
+            h.get_by_label_contains("A → B → C");
+        }
+        for tab in Tab::PLOTS {
+            let fig = h.state_mut().figure(tab, egui::vec2(900.0, 640.0), 1.0);
+            let missing = missing_glyphs(&fig.ctx, &fig.shapes);
+            assert!(missing.is_empty(), "{stem} {tab:?} figure: {missing:?}");
+        }
+    }
+}
