@@ -86,9 +86,10 @@ pub fn scale_for(values: &[f64]) -> f64 {
     if *v > 0.0 { *v } else { 1.0 }
 }
 
-/// The colours of the pair at a list position: (x, y).
+/// The colours of the pair at a list position: (x, y), distinct for every pair the list
+/// keeps ([`crate::ui::pairs::Pairs::MAX`]).
 pub fn colours(index: usize) -> (Color32, Color32) {
-    const PALETTE: [(Color32, Color32); 4] = [
+    const PALETTE: [(Color32, Color32); 12] = [
         (
             Color32::from_rgb(20, 90, 200),
             Color32::from_rgb(200, 60, 20),
@@ -104,6 +105,38 @@ pub fn colours(index: usize) -> (Color32, Color32) {
         (
             Color32::from_rgb(40, 140, 40),
             Color32::from_rgb(140, 70, 40),
+        ),
+        (
+            Color32::from_rgb(90, 50, 10),
+            Color32::from_rgb(60, 160, 220),
+        ),
+        (
+            Color32::from_rgb(200, 30, 80),
+            Color32::from_rgb(30, 170, 90),
+        ),
+        (
+            Color32::from_rgb(100, 130, 160),
+            Color32::from_rgb(150, 90, 230),
+        ),
+        (
+            Color32::from_rgb(20, 50, 120),
+            Color32::from_rgb(240, 130, 50),
+        ),
+        (
+            Color32::from_rgb(120, 20, 120),
+            Color32::from_rgb(110, 180, 40),
+        ),
+        (
+            Color32::from_rgb(0, 100, 70),
+            Color32::from_rgb(230, 90, 140),
+        ),
+        (
+            Color32::from_rgb(70, 40, 150),
+            Color32::from_rgb(210, 160, 0),
+        ),
+        (
+            Color32::from_rgb(160, 40, 30),
+            Color32::from_rgb(40, 120, 210),
         ),
     ];
     PALETTE[index % PALETTE.len()]
@@ -137,6 +170,27 @@ mod tests {
             assert_eq!(table.colour(s), diverging(s, s));
             assert_eq!(table.colour(-5.0 * s), diverging(-s, s));
             assert_eq!(table.colour(f64::NAN), UNDEFINED);
+        }
+    }
+
+    #[test]
+    fn pair_colours_never_recycle_within_the_kept_pairs() {
+        let all: Vec<Color32> = (0..crate::ui::pairs::Pairs::MAX)
+            .flat_map(|k| {
+                let (x, y) = colours(k);
+                [x, y]
+            })
+            .collect();
+        for (i, a) in all.iter().enumerate() {
+            for b in &all[i + 1..] {
+                let d = [
+                    a.r().abs_diff(b.r()),
+                    a.g().abs_diff(b.g()),
+                    a.b().abs_diff(b.b()),
+                ];
+                let sum: u32 = d.iter().map(|&v| v as u32).sum();
+                assert!(sum >= 60, "{a:?} and {b:?} are too alike");
+            }
         }
     }
 
