@@ -296,6 +296,7 @@ fn nice_steps(span: f64) -> Vec<f64> {
 /// is centred on its end where it may stick out by `overhang` (at lo, at hi), else moved
 /// inside. Returns
 /// (value, text, centre offset from the `lo` end along the axis).
+#[allow(clippy::too_many_arguments)]
 fn choose_ticks(
     [lo, hi]: [f64; 2],
     len: f32,

@@ -184,7 +184,8 @@ pub fn gain_bound(sys: &System, input: usize) -> f64 {
 /// The tube around y(t) that a disturbed x(t) stays in: e^{−ct} d₀ + (w̄ G / c)(1 − e^{−ct}),
 /// for the rate c the certificate proves ([`tube_rate`]); +∞ where no positive rate is.
 pub fn tube(d0: f64, c: f64, wbar: f64, gain: f64, t: f64) -> f64 {
-    if !(c > 0.0) {
+    // NaN included.
+    if c.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return f64::INFINITY;
     }
     let decay = (-c * t).exp();
