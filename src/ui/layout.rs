@@ -153,7 +153,7 @@ impl Playground {
                 }
                 if let Some(a) = &self.model.analysis {
                     ui.label(format!(
-                        "{}×{} map in {:.1} ms · S+ covers {:.1}% of the window",
+                        "{}×{} map in {:.1} ms · S⁺ covers {:.1}% of the window",
                         a.mu_open.nx,
                         a.mu_open.ny,
                         a.map_secs * 1e3,

@@ -147,12 +147,14 @@ pub fn install_fonts(ctx: &egui::Context) {
     ));
 }
 
-/// Text from the core or from files as drawn: pictographs (which no installed font has)
+/// Text from the core or from files as drawn: combining bars (which egui's layout does not
+/// place over their letter) written `_bar`, pictographs (which no installed font has)
 /// dropped, check marks spelled out; everything else as written (the fonts have it).
 pub fn plain(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
+            '\u{0304}' | '\u{0305}' => out.push_str("_bar"),
             '✔' | '✓' => out.push_str("ok"),
             '✘' | '✗' => out.push('x'),
             c if (c as u32) >= 0x1F000 => {}

@@ -1281,6 +1281,10 @@ fn missing_glyphs(ctx: &egui::Context, shapes: &[egui::epaint::ClippedShape]) ->
         for section in &job.sections {
             let text = &job.text[section.byte_range.start.0..section.byte_range.end.0];
             for c in text.chars().filter(|c| !c.is_control()) {
+                // egui lays a combining mark out as a glyph of its own: it never shows.
+                if ('\u{0300}'..='\u{036f}').contains(&c) {
+                    missing.push(format!("the combining {c:?} in {:?}", job.text));
+                }
                 let s = c.to_string();
                 if !ctx.fonts_mut(|f| f.has_glyphs(&section.format.font_id, &s)) {
                     missing.push(format!("{c:?} in {:?}", job.text));
@@ -1314,6 +1318,18 @@ fn missing_glyphs_every_string_the_ui_draws_has_its_glyphs() {
             h.run_steps(3);
             let missing = missing_glyphs(&h.ctx, &h.output().shapes);
             assert!(missing.is_empty(), "{stem} {tab:?}: {missing:?}");
+        }
+        if *stem == "example1" {
+            // The design panel's texts from the core (S̄⁺ in the peak effort).
+            h.get_by_label("Synthesize").click();
+            let mut steps = 0;
+            while steps < 400 && h.state().model.design.synthesis.is_none() {
+                h.run_steps(1);
+                steps += 1;
+            }
+            h.run_steps(2);
+            let missing = missing_glyphs(&h.ctx, &h.output().shapes);
+            assert!(missing.is_empty(), "{stem} design: {missing:?}");
         }
         if *stem == "cstr_consecutive" {
             // The name as typed, arrows and all.

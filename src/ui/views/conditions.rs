@@ -11,9 +11,9 @@ use crate::ui::{Model, PairResult};
 pub struct ConditionsView {}
 
 const TITLES: [&str; 3] = [
-    "μ(∂F+/∂x) ≤ −c_bar on S+ and Σ",
-    "μ(∂F-/∂x) ≤ −c_bar on S- and Σ",
-    "μ(g(u+−u-)(grad H)^T) = 0 on Σ",
+    "μ(∂F⁺/∂x) ≤ −c_bar on S⁺ and Σ",
+    "μ(∂F⁻/∂x) ≤ −c_bar on S⁻ and Σ",
+    "μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ",
 ];
 
 impl ConditionsView {
@@ -78,7 +78,7 @@ impl ConditionsView {
         }
         if r.ambiguous_branch_points > 0 {
             ui.label(format!(
-                "{} Σ points where the measure has two active branches (grad H one-sided)",
+                "{} Σ points where the measure has two active branches (∇H one-sided)",
                 r.ambiguous_branch_points
             ));
         }

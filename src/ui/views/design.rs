@@ -188,11 +188,11 @@ impl DesignView {
         ui.horizontal(|ui| {
             egui::ComboBox::from_label("effort")
                 .selected_text(match self.objective {
-                    Objective::MaxAbs => "max |u+| on S+",
+                    Objective::MaxAbs => "max |u⁺| on S⁺",
                     Objective::SumAbs => "sum |theta|",
                 })
                 .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut self.objective, Objective::MaxAbs, "max |u+| on S+");
+                    ui.selectable_value(&mut self.objective, Objective::MaxAbs, "max |u⁺| on S⁺");
                     ui.selectable_value(&mut self.objective, Objective::SumAbs, "sum |theta|");
                 });
         });
@@ -220,13 +220,13 @@ impl DesignView {
                     .peak
                     .as_ref()
                     .map_or_else(|| crate::ui::number_short(s.effort), |p| p.describe());
-                ui.label(format!(
+                ui.label(plain(&format!(
                     "effort {effort} ({}) · {} points ({} on Σ) · {} round(s)",
                     s.objective.as_str(),
                     s.constraint_points,
                     s.sigma_points,
                     s.rounds
-                ));
+                )));
                 for w in &s.warnings {
                     ui.colored_label(ui.visuals().warn_fg_color, plain(w));
                 }
@@ -256,7 +256,7 @@ impl DesignView {
                     .custom_formatter(|v, _| format!("{v:.1e}")),
             )
             .labelled_by(l.id)
-            .on_hover_text("the rate proved is c_bar - delta");
+            .on_hover_text("the rate proved is c_bar − δ");
             let l = ui.label("depth");
             ui.add(egui::DragValue::new(&mut self.max_depth).range(1..=64))
                 .labelled_by(l.id);

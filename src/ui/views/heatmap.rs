@@ -526,7 +526,7 @@ impl HeatmapView {
                     .on_hover_text("green: certified, amber: undecided, purple: a condition fails");
             }
             ui.checkbox(&mut self.two_colour, "two colours")
-                .on_hover_text("S+ red, S- blue, nothing in between");
+                .on_hover_text("S⁺ red, S⁻ blue, nothing in between");
             let mut locked = matches!(self.range, ColourRange::Locked(_));
             if ui
                 .checkbox(&mut locked, "lock colours")
@@ -869,7 +869,7 @@ impl HeatmapView {
                     _ => String::new(),
                 };
                 let amb = if r.branch_ambiguous {
-                    " (branches tie: grad H one-sided)"
+                    " (branches tie: ∇H one-sided)"
                 } else {
                     ""
                 };

@@ -146,7 +146,7 @@ impl PhaseView {
         let (ax, ay) = (slice.ax, slice.ay);
         let home = PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]]);
         let title = if self.closed_loop {
-            "closed-loop field (F+ on S+, F- on S-)"
+            "closed-loop field (F⁺ on S⁺, F⁻ on S⁻)"
         } else {
             "open-loop field f"
         };
