@@ -416,7 +416,7 @@ pub struct Axes {
 /// Least distance between the centres of neighbouring tick labels, x and y (relaxed to
 /// their not overlapping where four labels would not fit otherwise).
 const X_SPACING: f32 = 70.0;
-const Y_SPACING: f32 = 30.0;
+const Y_SPACING: f32 = 36.0;
 
 const TICK_LEN: f32 = 3.0;
 /// Room between the y labels and the rotated y title.
