@@ -65,6 +65,21 @@ fn a_broken_expression_shows_inline_and_keeps_the_heatmap() {
 }
 
 #[test]
+fn division_by_zero_is_an_error_that_keeps_the_last_good_system() {
+    let mut h = harness();
+    let field = h.get_by_label("f[x1]");
+    field.focus();
+    field.type_text(" + 1/0");
+    h.run_steps(5);
+    h.get_by_label_contains("+infinite for every x");
+    let pg = h.state();
+    let err = pg.editor.error.as_ref().expect("the edit is an error");
+    assert_eq!(err.span, Some(8..11), "{err:?}");
+    assert_eq!(pg.model.system.as_ref().unwrap().scenario.f[0], "-4*x1");
+    assert!(pg.model.status.contains("error"), "{}", pg.model.status);
+}
+
+#[test]
 fn clicking_the_phase_portrait_launches_a_pair() {
     let mut h = harness();
     h.get_by_label("Phase portrait").click();
@@ -89,6 +104,48 @@ fn clicking_the_phase_portrait_launches_a_pair() {
         before, after,
         "a click launches a new pair from the clicked point"
     );
+}
+
+/// Clicks the phase portrait at `pos` (the Phase tab open).
+fn click_at(h: &mut Harness<'static, Playground>, pos: egui::Pos2) {
+    h.hover_at(pos);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+}
+
+#[test]
+fn a_clicked_pair_honours_backward_in_time() {
+    let mut h = harness();
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(3);
+    h.get_by_label("backward in time").click();
+    h.run_steps(2);
+    assert!(h.state().pairs.backward);
+    click_at(&mut h, egui::pos2(620.0, 520.0));
+    let p = h.state().model.pair().unwrap().clone();
+    assert!(
+        p.backward,
+        "the clicked pair runs backward as the checkbox says"
+    );
+    assert!(p.x.t.last().unwrap() < &0.0, "{:?}", p.x.termination);
+    // The click reads to the digits it can mean: a thousandth of the plot's span.
+    for v in &p.starts[0] {
+        assert_eq!(*v, (v * 100.0).round() / 100.0, "{:?}", p.starts[0]);
+    }
+    // Unchecked, a click runs forward again.
+    h.get_by_label("backward in time").click();
+    h.run_steps(2);
+    click_at(&mut h, egui::pos2(640.0, 540.0));
+    assert!(!h.state().model.pair().unwrap().backward);
 }
 
 #[test]
@@ -315,6 +372,44 @@ fn certify_button_draws_a_counterexample_for_a_weak_gain() {
     // Mapped exhaustively in the playground: the failing band 4.5 < x2 ≤ 7 is red.
     assert!(cert.counterexample_boxes > 1);
     h.get_by_label_contains("COUNTEREXAMPLE");
+}
+
+#[test]
+fn stale_status_line_an_edit_drops_the_previous_systems_certificate() {
+    let mut h = harness();
+    h.get_by_label("Certify").click();
+    let mut steps = 0;
+    while steps < 400 && h.state().model.design.certificate.is_none() {
+        h.run_steps(1);
+        steps += 1;
+    }
+    assert!(
+        h.state().model.status.starts_with("certificate: certified"),
+        "{}",
+        h.state().model.status
+    );
+    let field = h.get_by_label("u+");
+    field.focus();
+    field.type_text(" - x1");
+    h.run_steps(5);
+    let pg = h.state();
+    assert_eq!(
+        pg.model
+            .system
+            .as_ref()
+            .unwrap()
+            .scenario
+            .u_plus
+            .as_ref()
+            .unwrap()[0],
+        "-10*x2 - x1"
+    );
+    assert!(
+        !pg.model.status.contains("certif"),
+        "the status line still describes the previous system: {}",
+        pg.model.status
+    );
+    assert!(pg.model.design.certificate.is_none());
 }
 
 #[test]
@@ -956,6 +1051,295 @@ fn the_menu_bar_never_draws_its_title_over_its_buttons() {
                 title.min.y < presets.max.y && theme.min.y < presets.max.y,
                 "{width} px: the title {title:?} and theme {theme:?} left the buttons' row"
             );
+        }
+    }
+}
+
+/// The plots' tick labels on screen at `size` on `tab`: the whole app, or at 820×560 the
+/// view alone (as the snapshots draw it).
+fn ticks_on_screen(tab: Tab, size: egui::Vec2) -> Vec<contraction_lab::ui::plotctl::PlotTicks> {
+    let alone = size.x < 1000.0;
+    let mut h = Harness::builder().with_size(size).build_ui_state(
+        move |ui, pg: &mut Playground| {
+            if alone {
+                pg.poll(&Synchronous);
+                egui::CentralPanel::default().show(ui, |ui| pg.view_ui(ui, tab));
+            } else {
+                pg.ui(ui, &Synchronous)
+            }
+        },
+        Playground::default(),
+    );
+    h.state_mut().tab = tab;
+    h.run_steps(6);
+    contraction_lab::ui::plotctl::drawn_ticks(&h.ctx)
+}
+
+#[test]
+fn axes_barely_labelled_every_plot_on_screen_labels_four_ticks_with_both_ends() {
+    for size in [
+        egui::vec2(1400.0, 900.0),
+        egui::vec2(1400.0, 860.0),
+        egui::vec2(1600.0, 1000.0),
+        egui::vec2(820.0, 560.0),
+    ] {
+        for tab in Tab::PLOTS {
+            let plots = ticks_on_screen(tab, size);
+            assert!(
+                !plots.is_empty(),
+                "{tab:?} {size:?}: no plot drew its ticks"
+            );
+            for p in &plots {
+                for (axis, labels) in p.labels.iter().enumerate() {
+                    if axis == 0 && p.plot.starts_with("time-") && p.plot != "time-h" {
+                        continue; // labelled under H(t)
+                    }
+                    assert!(labels.len() >= 4, "{tab:?} {size:?} {}: {labels:?}", p.plot);
+                    for end in p.range[axis] {
+                        assert!(
+                            labels.iter().any(|l| l.value == end),
+                            "{tab:?} {size:?} {}: {end} {labels:?}",
+                            p.plot
+                        );
+                    }
+                }
+                let all: Vec<_> = p.labels.iter().flatten().collect();
+                for (i, a) in all.iter().enumerate() {
+                    for b in &all[i + 1..] {
+                        assert!(!a.rect.intersects(b.rect), "{tab:?} {size:?}: {a:?} {b:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn time_plots_share_one_time_axis_t0_and_t_end_within_1px() {
+    use contraction_lab::ui::plotctl::PlotTicks;
+    let screen_x = |p: &PlotTicks, t: f64| {
+        let [lo, hi] = p.range[0];
+        p.frame.left() + ((t - lo) / (hi - lo)) as f32 * p.frame.width()
+    };
+    let check = |plots: &[PlotTicks], what: &str| {
+        let time: Vec<&PlotTicks> = plots
+            .iter()
+            .filter(|p| p.plot.starts_with("time-"))
+            .collect();
+        assert_eq!(time.len(), 3, "{what}: {plots:?}");
+        for t in [0.0, 3.0] {
+            let xs: Vec<f32> = time.iter().map(|p| screen_x(p, t)).collect();
+            for x in &xs {
+                assert!((x - xs[0]).abs() <= 1.0, "{what}: t = {t} at {xs:?}");
+            }
+        }
+    };
+    for size in [egui::vec2(1400.0, 900.0), egui::vec2(820.0, 560.0)] {
+        check(
+            &ticks_on_screen(Tab::Time, size),
+            &format!("screen {size:?}"),
+        );
+    }
+    let mut pg = Playground::default();
+    pg.poll(&Synchronous);
+    let fig = pg.figure(Tab::Time, egui::vec2(640.0, 420.0), 1.0);
+    check(
+        &contraction_lab::ui::plotctl::drawn_ticks(&fig.ctx),
+        "figure",
+    );
+}
+
+#[test]
+fn c_bar_1e300_prints_short_and_never_widens_the_editor() {
+    let mut h = harness();
+    let left = |h: &Harness<'static, Playground>| h.get_by_label("μ heatmap").rect().left();
+    let before = left(&h);
+    h.state_mut().set_c_bar(1e300);
+    h.run_steps(4);
+    h.get_by_value("1e300");
+    assert!(
+        h.query_all_by_label_contains("000000000").next().is_none()
+            && h.query_all_by_value("1000000000").next().is_none(),
+        "a number printed digit by digit"
+    );
+    let wide = left(&h);
+    assert!(
+        (wide - before).abs() <= 2.0,
+        "the editor panel moved the views from {before} to {wide}"
+    );
+    h.state_mut().set_c_bar(2.0);
+    h.run_steps(4);
+    assert!((left(&h) - before).abs() <= 2.0);
+}
+
+#[test]
+fn measurement_margin_agrees_between_playground_report_and_robust() {
+    use contraction_lab::core::verify::robust::MARGIN_BOXES;
+    let mut h = harness();
+    h.get_by_label("Margin").click_accesskit();
+    h.run_steps(2);
+    let m = h
+        .state()
+        .model
+        .design
+        .margin
+        .clone()
+        .expect("the margin ran")
+        .expect("a margin is proved");
+    assert_eq!(m.max_boxes, MARGIN_BOXES);
+    h.get_by_label(&format!("proved with {MARGIN_BOXES} boxes per η"));
+    // The CLI's robust, at its default budget.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_contraction-lab"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["robust", "assets/scenarios/example1.toml"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cli: Vec<(f64, f64)> =
+        serde_json::from_value(v["measurement_margin"]["table"].clone()).unwrap();
+    assert_eq!(
+        cli, m.table,
+        "robust and the playground prove different rates"
+    );
+    assert_eq!(v["measurement_margin"]["eta_max"].as_f64(), Some(m.eta_max));
+    assert_eq!(
+        v["measurement_margin"]["max_boxes"].as_u64(),
+        Some(MARGIN_BOXES as u64)
+    );
+    // The report, by the app's button and by default, prints the same table.
+    let pg = h.state_mut();
+    for budget in [
+        contraction_lab::ui::report::ReportBudget::default(),
+        contraction_lab::ui::report::ReportBudget {
+            certify_secs: 1.0,
+            margin_boxes: MARGIN_BOXES,
+        },
+    ] {
+        let html = contraction_lab::ui::report::html(pg, budget).unwrap();
+        assert!(html.contains(&format!("{MARGIN_BOXES} boxes per η")));
+        for (eta, rate) in &m.table {
+            let row = format!(
+                "<tr><td>{}</td><td>{}</td></tr>",
+                contraction_lab::ui::number_short(*eta),
+                contraction_lab::ui::number_short(*rate)
+            );
+            assert!(html.contains(&row), "the report lacks {row}");
+        }
+    }
+}
+
+#[test]
+fn the_phase_readout_fits_inside_the_phase_view_beside_the_pairs_panel() {
+    for size in [egui::vec2(1400.0, 860.0), egui::vec2(1600.0, 1000.0)] {
+        let mut h = Harness::builder().with_size(size).build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+            Playground::default(),
+        );
+        h.state_mut().tab = Tab::Phase;
+        h.run_steps(4);
+        // Hover x(t)'s start, (1, 4), for the sample readout.
+        let plots = contraction_lab::ui::plotctl::drawn_ticks(&h.ctx);
+        let p = plots
+            .iter()
+            .find(|p| p.plot == "phase")
+            .expect("the phase plot");
+        let at = |v: f64, axis: usize| {
+            let [lo, hi] = p.range[axis];
+            ((v - lo) / (hi - lo)) as f32
+        };
+        let pos = egui::pos2(
+            p.frame.left() + at(1.0, 0) * p.frame.width(),
+            p.frame.bottom() - at(4.0, 1) * p.frame.height(),
+        );
+        h.hover_at(pos);
+        h.run_steps(2);
+        h.get_by_label_contains("selected pair: x:");
+        h.get_by_label_contains("x(t) at t = 0");
+        let (area, readout) = h.state().phase.layout.clone().expect("the phase view drew");
+        assert_eq!(
+            readout.len(),
+            2,
+            "{size:?}: the hover readout and the pair's line"
+        );
+        for r in readout {
+            assert!(
+                area.contains_rect(r),
+                "{size:?}: the readout {r:?} is cut off at {area:?}"
+            );
+        }
+    }
+}
+
+/// The characters of `shapes`' texts that `ctx`'s fonts cannot draw, with their text.
+fn missing_glyphs(ctx: &egui::Context, shapes: &[egui::epaint::ClippedShape]) -> Vec<String> {
+    let mut missing = Vec::new();
+    for cs in shapes {
+        let egui::Shape::Text(t) = &cs.shape else {
+            continue;
+        };
+        let job = &t.galley.job;
+        for section in &job.sections {
+            let text = &job.text[section.byte_range.start.0..section.byte_range.end.0];
+            for c in text.chars().filter(|c| !c.is_control()) {
+                // egui lays a combining mark out as a glyph of its own: it never shows.
+                if ('\u{0300}'..='\u{036f}').contains(&c) {
+                    missing.push(format!("the combining {c:?} in {:?}", job.text));
+                }
+                let s = c.to_string();
+                if !ctx.fonts_mut(|f| f.has_glyphs(&section.format.font_id, &s)) {
+                    missing.push(format!("{c:?} in {:?}", job.text));
+                }
+            }
+        }
+    }
+    missing
+}
+
+#[test]
+fn missing_glyphs_every_string_the_ui_draws_has_its_glyphs() {
+    use contraction_lab::core::model::reference::{SHIPPED, shipped};
+    for (stem, _) in SHIPPED {
+        let sc = shipped(stem);
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(1400.0, 900.0))
+            .build_ui_state(
+                |ui, pg: &mut Playground| pg.ui(ui, &Synchronous),
+                Playground::with_scenario(&sc),
+            );
+        for tab in [
+            Tab::Heatmap,
+            Tab::Phase,
+            Tab::Decay,
+            Tab::Conditions,
+            Tab::Time,
+        ] {
+            h.state_mut().tab = tab;
+            // kittest panics on a glyph no font has; this says which strings they were.
+            h.run_steps(3);
+            let missing = missing_glyphs(&h.ctx, &h.output().shapes);
+            assert!(missing.is_empty(), "{stem} {tab:?}: {missing:?}");
+        }
+        if *stem == "example1" {
+            // The design panel's texts from the core (S̄⁺ in the peak effort).
+            h.get_by_label("Synthesize").click();
+            let mut steps = 0;
+            while steps < 400 && h.state().model.design.synthesis.is_none() {
+                h.run_steps(1);
+                steps += 1;
+            }
+            h.run_steps(2);
+            let missing = missing_glyphs(&h.ctx, &h.output().shapes);
+            assert!(missing.is_empty(), "{stem} design: {missing:?}");
+        }
+        if *stem == "cstr_consecutive" {
+            // The name as typed, arrows and all.
+            assert!(sc.name.contains('→'));
+            h.get_by_label_contains("A → B → C");
+        }
+        for tab in Tab::PLOTS {
+            let fig = h.state_mut().figure(tab, egui::vec2(900.0, 640.0), 1.0);
+            let missing = missing_glyphs(&fig.ctx, &fig.shapes);
+            assert!(missing.is_empty(), "{stem} {tab:?} figure: {missing:?}");
         }
     }
 }

@@ -11,9 +11,9 @@ use crate::ui::{Model, PairResult};
 pub struct ConditionsView {}
 
 const TITLES: [&str; 3] = [
-    "μ(∂F+/∂x) ≤ −c_bar on S+ and Σ",
-    "μ(∂F-/∂x) ≤ −c_bar on S- and Σ",
-    "μ(g(u+−u-)(grad H)^T) = 0 on Σ",
+    "μ(∂F⁺/∂x) ≤ −c_bar on S⁺ and Σ",
+    "μ(∂F⁻/∂x) ≤ −c_bar on S⁻ and Σ",
+    "μ(g(u⁺ − u⁻)∇Hᵀ) = 0 on Σ",
 ];
 
 impl ConditionsView {
@@ -45,7 +45,10 @@ impl ConditionsView {
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
         ui.label(format!(
             "μ{} · c_bar = {} · sampled {}/axis · {} Σ points",
-            r.norm, r.c_bar, r.grid, r.sigma_points
+            r.norm,
+            crate::ui::text::display(r.c_bar),
+            r.grid,
+            r.sigma_points
         ));
         let mut jump = None;
         for (c, title) in r.conditions.iter().zip(TITLES) {
@@ -64,9 +67,9 @@ impl ConditionsView {
             ui.colored_label(
                 bad,
                 crate::ui::plain(&format!(
-                    "FAIL: ∇H vanishes at {} Σ point(s), first at {:?}: 0 is not a regular value of H, the theorem does not apply",
+                    "FAIL: ∇H vanishes at {} Σ point(s), first at {}: 0 is not a regular value of H, the theorem does not apply",
                     r.singular_sigma_points,
-                    r.singular_at.clone().unwrap_or_default()
+                    crate::ui::point(r.singular_at.as_deref().unwrap_or_default())
                 )),
             );
         }
@@ -75,7 +78,7 @@ impl ConditionsView {
         }
         if r.ambiguous_branch_points > 0 {
             ui.label(format!(
-                "{} Σ points where the measure has two active branches (grad H one-sided)",
+                "{} Σ points where the measure has two active branches (∇H one-sided)",
                 r.ambiguous_branch_points
             ));
         }
@@ -137,10 +140,7 @@ fn condition_ui(
     if c.undefined > 0 {
         ui.colored_label(
             bad,
-            format!(
-                "{} undefined points (NaN/inf), first at {:?}",
-                c.undefined, c.undefined_at
-            ),
+            crate::ui::undefined_points(c.undefined, c.undefined_at.as_deref()),
         );
     }
     jump

@@ -11,7 +11,7 @@ use crate::core::model::system::{Loop, System};
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
 use crate::ui::compute::Analysis;
-use crate::ui::plotctl::{PlotState, rectangle};
+use crate::ui::plotctl::{Axes, PlotState, ranges, rectangle};
 use crate::ui::projection::Worst;
 
 /// How the map is coloured.
@@ -454,12 +454,13 @@ impl HeatmapView {
             _ => plot_size(ui.available_size(), 22.0),
         };
         let names = &sys.scenario.states;
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let room = axes.room(ui, ranges(&bounds), plot_size);
         ui.horizontal(|ui| {
-            Plot::new("heatmap")
+            let resp = axes
+                .apply(Plot::new("heatmap"), room)
                 .width(plot_size.x)
                 .height(plot_size.y)
-                .x_axis_label(names[ax].clone())
-                .y_axis_label(names[ay].clone())
                 .show_grid(false)
                 .show(ui, |pui| {
                     pui.set_plot_bounds(bounds);
@@ -470,6 +471,7 @@ impl HeatmapView {
                         p.slice.y,
                     ));
                 });
+            axes.paint(ui, "heatmap", &resp.transform, room);
             colour_bar_ui(ui, self.scale, sys.c_bar, false, BAR_WIDTH, plot_size.y);
         });
     }
@@ -524,7 +526,7 @@ impl HeatmapView {
                     .on_hover_text("green: certified, amber: undecided, purple: a condition fails");
             }
             ui.checkbox(&mut self.two_colour, "two colours")
-                .on_hover_text("S+ red, S- blue, nothing in between");
+                .on_hover_text("S⁺ red, S⁻ blue, nothing in between");
             let mut locked = matches!(self.range, ColourRange::Locked(_));
             if ui
                 .checkbox(&mut locked, "lock colours")
@@ -722,11 +724,15 @@ impl HeatmapView {
             .and_then(|b| b.as_ref().ok())
             .filter(|b| b.region.len() == sys.n && overlay.is_none())
             .map(|b| rectangle(b.region[ax], b.region[ay]));
-        let resp = Plot::new("heatmap")
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let estimate = set.or(self.plot.last()).unwrap_or_else(|| {
+            PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]])
+        });
+        let room = axes.room(ui, ranges(&estimate), size);
+        let resp = axes
+            .apply(Plot::new("heatmap"), room)
             .width(size.x)
             .height(size.y)
-            .x_axis_label(names[ax].clone())
-            .y_axis_label(names[ay].clone())
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show_grid(false)
             .show(ui, |pui| {
@@ -805,6 +811,7 @@ impl HeatmapView {
                 }
                 pui.pointer_coordinate()
             });
+        axes.paint(ui, "heatmap", &resp.transform, room);
         (
             // The readout is for the point under the pointer, not wherever the pointer is.
             resp.inner.filter(|_| resp.response.hovered()),
@@ -862,20 +869,21 @@ impl HeatmapView {
                     _ => String::new(),
                 };
                 let amb = if r.branch_ambiguous {
-                    " (branches tie: grad H one-sided)"
+                    " (branches tie: ∇H one-sided)"
                 } else {
                     ""
                 };
+                let n = crate::ui::number_short;
                 format!(
-                    "{} = {:.4}, {} = {:.4}: μ = {:.4}, μ(F+) = {:.4}, μ(F-) = {:.4}, H = {:.4} -> {}{branch}{amb}",
+                    "{} = {}, {} = {}: μ = {}, μ(F+) = {}, μ(F-) = {}, H = {} -> {}{branch}{amb}",
                     names[ax],
-                    r.point[ax],
+                    n(r.point[ax]),
                     names[ay],
-                    r.point[ay],
-                    r.mu_open_loop,
-                    r.mu_plus,
-                    r.mu_minus,
-                    r.h,
+                    n(r.point[ay]),
+                    n(r.mu_open_loop),
+                    n(r.mu_plus),
+                    n(r.mu_minus),
+                    n(r.h),
                     r.region.label()
                 )
             }
@@ -923,11 +931,11 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
     let cell = |t: f64| ((t * cells as f64).floor() as usize).min(cells - 1);
     let proved = w.proved.get(cell(ty) * cells + cell(tx)) == Some(&true);
     format!(
-        "worst over {} hidden samples: μ = {:.4} at {}; closed loop μ = {:.4} at {}; {}{}",
+        "worst over {} hidden samples: μ = {} at {}; closed loop μ = {} at {}; {}{}",
         p.hidden.len(),
-        p.open.values[i],
+        crate::ui::number_short(p.open.values[i]),
         hidden_at(p.open_at[i]),
-        p.closed(i),
+        crate::ui::number_short(p.closed(i)),
         hidden_at(p.closed_at[i]),
         if broken.is_empty() {
             "no sample breaks condition 1 or 2".to_string()

@@ -5,7 +5,7 @@
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
 
-use crate::ui::plotctl::PlotState;
+use crate::ui::plotctl::{Axes, PlotState, ranges};
 
 use std::sync::Arc;
 
@@ -32,6 +32,10 @@ pub struct PhaseView {
     pub nullclines: bool,
     #[serde(skip)]
     plot: PlotState,
+    /// Where the view was laid out last frame: its area and the readout lines under the
+    /// plot (what a test checks fits).
+    #[serde(skip)]
+    pub layout: Option<(egui::Rect, Vec<egui::Rect>)>,
 }
 
 impl Default for PhaseView {
@@ -40,6 +44,7 @@ impl Default for PhaseView {
             closed_loop: true,
             nullclines: true,
             plot: PlotState::default(),
+            layout: None,
         }
     }
 }
@@ -141,7 +146,7 @@ impl PhaseView {
         let (ax, ay) = (slice.ax, slice.ay);
         let home = PlotBounds::from_min_max([slice.x[0], slice.y[0]], [slice.x[1], slice.y[1]]);
         let title = if self.closed_loop {
-            "closed-loop field (F+ on S+, F- on S-)"
+            "closed-loop field (F⁺ on S⁺, F⁻ on S⁻)"
         } else {
             "open-loop field f"
         };
@@ -171,9 +176,42 @@ impl PhaseView {
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
         let tube = disturbance_tube(model, &sys, ax, ay);
-        let resp = Plot::new("phase")
-            .x_axis_label(names[ax].clone())
-            .y_axis_label(names[ay].clone())
+        let area = ui.max_rect();
+        // The lines under the plot: why the selected pair stopped (wrapped), and the hover
+        // readout; the plot leaves them their room.
+        let selected = model
+            .pair()
+            .filter(|p| Arc::ptr_eq(&p.system, &sys))
+            .map(|pr| {
+                crate::ui::plain(&format!(
+                    "selected pair: x: {} · y: {}",
+                    pr.x.termination.message, pr.y.termination.message
+                ))
+            });
+        let reserve = if figure {
+            0.0
+        } else {
+            let width = ui.available_width();
+            let body = egui::TextStyle::Body.resolve(ui.style());
+            let selected_height = selected.as_ref().map_or(0.0, |t| {
+                ui.fonts_mut(|f| f.layout(t.clone(), body, Color32::BLACK, width))
+                    .size()
+                    .y
+            });
+            let small = ui.text_style_height(&egui::TextStyle::Small);
+            selected_height + 2.0 * small + 3.0 * ui.spacing().item_spacing.y
+        };
+        let plot_height = (ui.available_height() - reserve).max(120.0);
+        let axes = Axes::new(names[ax].clone(), names[ay].clone());
+        let estimate = set.or(self.plot.last()).unwrap_or(home);
+        let room = axes.room(
+            ui,
+            ranges(&estimate),
+            egui::vec2(ui.available_width(), plot_height),
+        );
+        let resp = axes
+            .apply(Plot::new("phase"), room)
+            .height(plot_height)
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pui| {
                 if let Some(b) = set {
@@ -202,10 +240,12 @@ impl PhaseView {
                 }
                 pui.pointer_coordinate()
             });
+        axes.paint(ui, "phase", &resp.transform, room);
         if figure {
             return None;
         }
         self.plot.shown(*resp.transform.bounds());
+        let mut readout = Vec::new();
         if let Some(p) = resp.inner.filter(|_| resp.response.hovered()) {
             let b = resp.transform.bounds();
             let traj = pairs.iter().flat_map(|(k, pr)| {
@@ -218,29 +258,51 @@ impl PhaseView {
             });
             let scale = [b.width().max(1e-300), b.height().max(1e-300)];
             if let Some((name, i, tr)) = nearest_sample(traj, (ax, ay), [p.x, p.y], scale) {
-                ui.label(
-                    egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
-                        .monospace()
-                        .small(),
+                let r = ui.add(
+                    egui::Label::new(
+                        egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
+                            .monospace()
+                            .small(),
+                    )
+                    .wrap(),
                 );
+                readout.push(r.rect);
             }
         }
-        if let Some(pr) = model.pair().filter(|p| Arc::ptr_eq(&p.system, &sys)) {
-            ui.label(crate::ui::plain(&format!(
-                "selected pair: x: {} · y: {}",
-                pr.x.termination.message, pr.y.termination.message
-            )));
+        if let Some(text) = selected {
+            readout.push(ui.add(egui::Label::new(text).wrap()).rect);
         }
+        self.layout = Some((area, readout));
         if resp.response.clicked()
             && let Some(p) = resp.inner
         {
+            // To the digits a click can mean: a thousandth of the plot's span.
+            let b = resp.transform.bounds();
             let mut x = slice.base.clone();
-            x[ax] = p.x;
-            x[ay] = p.y;
+            x[ax] = round_to_span(p.x, b.width());
+            x[ay] = round_to_span(p.y, b.height());
             return Some(x);
         }
         None
     }
+}
+
+/// `v` rounded to the power of ten at or below a thousandth of `span` (4.949105… on a plot
+/// 20 wide reads 4.95).
+pub fn round_to_span(v: f64, span: f64) -> f64 {
+    if !(span.is_finite() && span > 0.0 && v.is_finite()) {
+        return v;
+    }
+    let e = (span / 1000.0).log10().floor() as i32;
+    // Dividing by a power of ten (not multiplying by its inverse) keeps 4.95 exact.
+    let r = if e < 0 {
+        let k = 10f64.powi(-e);
+        (v * k).round() / k
+    } else {
+        let k = 10f64.powi(e);
+        (v / k).round() * k
+    };
+    r + 0.0
 }
 
 /// The trajectory sample nearest to `at` in the plotted plane (distances relative to the
