@@ -612,13 +612,15 @@ fn adversarial() -> Vec<Case> {
     );
     cases.push(Case::new("every-operation", ops.clone(), None, true));
     cases.push(Case::new("every-operation-eps", ops, Some(0.5), true));
-    // NaN through min/max, ±0 to negative powers, logs and roots of negatives, overflow.
+    // NaN through min/max, ±0 to negative powers (on Σ too: x2 = 2), logs and roots of
+    // negatives, overflow. (A zero base to a variable power, 0^(x1 − 20), is now a located
+    // error: its derivative folds to 0^(…)·ln 0, undefined everywhere.)
     cases.push(Case::new(
         "nan-and-infinity",
         example1_with(
             &[("k", -10.0)],
             "max(x1, sqrt(x2)) + min(ln(x2), x1)",
-            "abs(x1)^(-0.5) + x1^-1 + exp(100*x2) + k*x2 + 0^(x1 - 20)",
+            "abs(x1)^(-0.5) + x1^-1 + exp(100*x2) + k*x2 + (x2 - 2)^-3",
             "x2 - 2",
         ),
         None,

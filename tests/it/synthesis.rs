@@ -653,3 +653,43 @@ x2 = [-1.0, 1.0]
         Some(Verdict::Counterexample)
     );
 }
+
+/// A 3-state μ2 law with the automatic H (no closed form of λmax): H > 0 on all of C_d, so
+/// S⁻ and Σ are empty and eigenvalue bounds prove the law; synthesize must say it holds
+/// (before, the certificate refused every such system and the law was "not holding").
+#[test]
+fn a_three_state_law_with_the_automatic_two_norm_h_is_certified() {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(
+        r#"
+states = ["x1", "x2", "x3"]
+f = ["x1 + 0.2*sin(x2)", "-2*x2 + 0.3*x1*x3", "-1.5*x3 + 0.2*x2^2"]
+g = [["1"], ["0"], ["0"]]
+[measure]
+norm = "2"
+c_bar = 0.3
+[region]
+x1 = [-1.0, 1.0]
+x2 = [-1.0, 1.0]
+x3 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap();
+    let s = synthesize(&sc, &opts("x1", Objective::MaxAbs)).unwrap();
+    assert_eq!(
+        s.certificate.as_ref().map(|c| c.verdict),
+        Some(Verdict::Certified),
+        "{:?}",
+        s.warnings
+    );
+    assert!(s.holds, "{:?}", s.warnings);
+    // The effort is over all of C_d here (H has no expressions to enclose), and says so.
+    let peak = s.peak.as_ref().unwrap();
+    assert_eq!(
+        peak.over,
+        contraction_lab::core::design::effort::EffortSet::WholeBox
+    );
+    assert!(
+        peak.upper >= s.theta[0][0].abs() * (1.0 - 1e-12),
+        "{peak:?}"
+    );
+}
