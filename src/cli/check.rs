@@ -66,7 +66,7 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
         let worst = c.worst.map_or("—".to_string(), |w| format!("{w:?}"));
         let at =
             c.at.as_ref()
-                .map_or(String::new(), |a| format!(" at {a:?}"));
+                .map_or(String::new(), |a| format!(" at {}", exact_point(a)));
         let undef = if c.undefined > 0 {
             format!(
                 ", {}",
@@ -105,4 +105,11 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
         }
     )?;
     Ok(())
+}
+
+/// A point as (x1, x2, …) with each coordinate the shortest decimal that reads back to it
+/// (exact, unlike the playground's short numbers), never a Rust debug string.
+fn exact_point(x: &[f64]) -> String {
+    let parts: Vec<String> = x.iter().map(|v| v.to_string()).collect();
+    format!("({})", parts.join(", "))
 }
