@@ -168,3 +168,43 @@ signal = "plus"
     assert_eq!(d.outside_at, None, "inside the tube of the proved rate");
     assert_eq!(d.left_cd_at, None);
 }
+
+/// A certified μ2 design keeps a proved rate under an exact switch (η = 0): condition 3 is
+/// judged on the box narrowed to the band and by the certificate's rank-one test, and μ2 for
+/// n ≥ 3 by the certificate's λmax enclosure (before, no rate was proved at all). The rate
+/// never exceeds what dense sampling of μ on S̄± allows.
+#[test]
+fn a_certified_two_norm_design_keeps_a_rate_under_an_exact_switch() {
+    use contraction_lab::core::model::system::Loop;
+    let sys = System::new(&shipped("three_state_two_norm")).unwrap();
+    let r = robust::rate_under_error(&sys, 0.0, robust::MARGIN_BOXES).unwrap();
+    assert!(r > 0.0, "no rate proved: {r}");
+    let region = sys.scenario.region_box();
+    let mut ev = sys.evaluator();
+    let mut j = vec![0.0; 9];
+    let mut worst = f64::NEG_INFINITY;
+    let k = 24;
+    for a in 0..=k {
+        for b in 0..=k {
+            for c in 0..=k {
+                let x: Vec<f64> = [a, b, c]
+                    .iter()
+                    .zip(&region)
+                    .map(|(&i, [lo, hi])| lo + (hi - lo) * i as f64 / k as f64)
+                    .collect();
+                let h = ev.h_value(&x);
+                for (side, lp) in [(1.0, Loop::Plus), (-1.0, Loop::Minus)] {
+                    if h * side >= 0.0 {
+                        ev.jacobian(lp, &x, &mut j);
+                        worst = worst.max(sys.norm.mu(&j, 3));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        r <= -worst + 1e-9,
+        "proved {r} above the sampled rate {}",
+        -worst
+    );
+}

@@ -18,7 +18,7 @@ use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{DisturbanceSpec, Scenario};
 use crate::core::model::system::System;
 use crate::core::verify::certify::jump_outputs;
-use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
+use crate::core::verify::enclosure::{Enclosed, Enclosure, MeasureForm, max_of, measure_form};
 use crate::core::verify::measures::{
     mu_branches, switching_branches, weighted_covector, weighted_vector,
 };
@@ -204,7 +204,8 @@ pub fn tube_rate(sys: &System) -> f64 {
 /// A proved lower bound of the contraction rate when H is mis-measured by at most η: the
 /// rate c(η) = −max(sup μ(∂F⁺/∂x) over {H > −η}, sup μ(∂F⁻/∂x) over {H < η}) on C_d, by
 /// best-first interval branch-and-bound with at most `max_boxes` boxes. μ2 for n ≥ 3 uses
-/// Gershgorin's bound (an upper bound, so the rate stays a lower bound).
+/// the smaller of the certificate's λmax enclosure and Gershgorin's bound (upper bounds, so
+/// the rate stays a lower bound).
 pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64, RobustError> {
     if !(eta.is_finite() && eta >= 0.0) {
         return Err(RobustError::Eta(eta));
@@ -226,8 +227,13 @@ struct MarginQuantities {
     jump_dir: std::ops::Range<usize>,
     jump_scale: Option<usize>,
     kind: NormKind,
-    plus: std::ops::Range<usize>,
-    minus: std::ops::Range<usize>,
+    /// μ(∂F±/∂x) as the certificate encloses them (λmax bounds for μ2 with n ≥ 3), and for
+    /// μ2 with n ≥ 3 also Gershgorin's bound (the smaller upper bound is taken).
+    plus: MeasureForm,
+    minus: MeasureForm,
+    plus_gershgorin: Option<std::ops::Range<usize>>,
+    minus_gershgorin: Option<std::ops::Range<usize>>,
+    n: usize,
     jump: Vec<std::ops::Range<usize>>,
     /// Guards: F⁺ (n), then F⁻ (n), judged for jumps as the certificate judges them.
     field_plus: std::ops::Range<usize>,
@@ -241,12 +247,18 @@ impl MarginQuantities {
         let mut graph = sym.graph.clone();
         let mut outputs = switching_branches(&mut graph, sys)?;
         let h = 0..outputs.len();
-        let (p, _) = mu_branches(&mut graph, &sys.norm, sym.jac_plus, n);
-        let plus = outputs.len()..outputs.len() + p.len();
-        outputs.extend(p);
-        let (m, _) = mu_branches(&mut graph, &sys.norm, sym.jac_minus, n);
-        let minus = outputs.len()..outputs.len() + m.len();
-        outputs.extend(m);
+        let plus = measure_form(&mut graph, &sys.norm, sym.jac_plus, n, &mut outputs);
+        let minus = measure_form(&mut graph, &sys.norm, sym.jac_minus, n, &mut outputs);
+        let mut gershgorin = |jac: &[crate::core::expr::NodeId], outputs: &mut Vec<_>| {
+            (sys.norm.kind == NormKind::Two && n >= 3).then(|| {
+                let (b, _) = mu_branches(&mut graph, &sys.norm, jac, n);
+                let r = outputs.len()..outputs.len() + b.len();
+                outputs.extend(b);
+                r
+            })
+        };
+        let plus_gershgorin = gershgorin(sym.jac_plus, &mut outputs);
+        let minus_gershgorin = gershgorin(sym.jac_minus, &mut outputs);
         // g(u⁺ − u⁻), then the rank-one matrix of condition 3 per H branch.
         let jump: Vec<_> = (0..n)
             .map(|r| {
@@ -293,6 +305,9 @@ impl MarginQuantities {
             jump_dir,
             jump_scale,
             kind: sys.norm.kind,
+            n,
+            plus_gershgorin,
+            minus_gershgorin,
             plus,
             minus,
             jump: jump_ranges,
@@ -307,7 +322,7 @@ impl MarginQuantities {
     /// undefined Jacobian, and where the switching surface may lie (|H| ≤ η) unless one H
     /// branch alone is active there, C¹ with a component of ∇H bounded away from 0 (every
     /// level −e of H a regular value) and condition 3 is proved.
-    fn worst_on(&self, bx: &[Interval], eta: f64, e: &mut Enclosed) -> f64 {
+    fn worst_on(&self, bx: &[Interval], eta: f64, e: &mut Enclosed, work: &mut Enclosed) -> f64 {
         self.enc.enclose(bx, e);
         if e.weakest(self.h.clone()) != Decoration::Continuous {
             return f64::INFINITY;
@@ -321,28 +336,37 @@ impl MarginQuantities {
         ] {
             if meets
                 && (e.weakest(field.clone()) != Decoration::Continuous
-                    || e.weakest(mu.clone()) == Decoration::Undefined)
+                    || e.weakest(mu.range()) == Decoration::Undefined)
             {
                 return f64::INFINITY;
             }
         }
-        if meets_plus && meets_minus && !self.band_proved(hb, e) {
+        if meets_plus && meets_minus && !self.band_proved(bx, eta, e, work) {
             return f64::INFINITY;
         }
         let mut worst = f64::NEG_INFINITY;
+        let mu = |form: &MeasureForm, gershgorin: &Option<std::ops::Range<usize>>| {
+            let bound = form.enclose(&e.values, self.n).hi;
+            match gershgorin {
+                Some(r) => bound.min(max_of(&e.values[r.clone()]).hi),
+                None => bound,
+            }
+        };
         if meets_plus {
-            worst = worst.max(max_of(&e.values[self.plus.clone()]).hi);
+            worst = worst.max(mu(&self.plus, &self.plus_gershgorin));
         }
         if meets_minus {
-            worst = worst.max(max_of(&e.values[self.minus.clone()]).hi);
+            worst = worst.max(mu(&self.minus, &self.minus_gershgorin));
         }
         if worst.is_nan() { f64::INFINITY } else { worst }
     }
 
     /// Where the biased switching surface may lie on the box: the one H branch that can be
-    /// the max there is C¹ with ∇H ≠ 0, and μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 is proved (NaN is not),
-    /// by its enclosure or by the certificate's exact rank-one test.
-    fn band_proved(&self, hb: &[Interval], e: &Enclosed) -> bool {
+    /// the max there is C¹ with ∇H ≠ 0, and μ(g(u⁺ − u⁻)∇Hᵀ) ≤ 0 is proved (NaN is not)
+    /// on the box narrowed to the band |H| ≤ η, by its enclosure or by the certificate's
+    /// exact rank-one test.
+    fn band_proved(&self, bx: &[Interval], eta: f64, e: &Enclosed, work: &mut Enclosed) -> bool {
+        let hb = &e.values[self.h.clone()];
         let top = hb.iter().map(|v| v.lo).fold(f64::NEG_INFINITY, f64::max);
         let mut active = (0..hb.len()).filter(|&k| hb[k].hi >= top);
         let (Some(k), None) = (active.next(), active.next()) else {
@@ -351,8 +375,16 @@ impl MarginQuantities {
         let grad = self.h_grad[k].clone();
         if e.weakest(grad.clone()) != Decoration::Continuous
             || !e.values[grad].iter().any(|g| g.excludes_zero())
-            || e.weakest(self.jump[k].clone()) == Decoration::Undefined
         {
+            return false;
+        }
+        // Condition 3 only matters where a biased surface {H = −e} may lie.
+        let Some(band) = self.narrow_to_band(bx, k, eta, e, work) else {
+            return true;
+        };
+        self.enc.enclose(&band, work);
+        let e = &*work;
+        if e.weakest(self.jump[k].clone()) == Decoration::Undefined {
             return false;
         }
         let m3 = max_of(&e.values[self.jump[k].clone()]);
@@ -370,6 +402,42 @@ impl MarginQuantities {
                 ))
     }
 
+    /// A box holding the band {|H_k| ≤ η} ∩ `bx`, where H = H_k is C¹ with ∂H_k/∂x_i ≠ 0
+    /// for some i (checked by the caller): x_i narrowed by interval Newton steps,
+    /// x_i ∈ m + ([−η, η] − H_k(m, B))/∂_iH_k(B) (the mean-value theorem along x_i). None
+    /// when the band provably misses the box.
+    fn narrow_to_band(
+        &self,
+        bx: &[Interval],
+        k: usize,
+        eta: f64,
+        e: &Enclosed,
+        work: &mut Enclosed,
+    ) -> Option<Vec<Interval>> {
+        let grad = &e.values[self.h_grad[k].clone()];
+        let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
+        let i = (0..bx.len())
+            .filter(|&j| grad[j].excludes_zero())
+            .max_by(|&p, &q| reach(p).total_cmp(&reach(q)))?;
+        let mut sb = bx.to_vec();
+        for _ in 0..2 {
+            let m = sb[i].mid();
+            let mut at_m = sb.clone();
+            at_m[i] = Interval::point(m);
+            self.enc.enclose(&at_m, work);
+            if work.decorations[self.h.start + k] == Decoration::Undefined {
+                return Some(sb);
+            }
+            let hm = work.values[self.h.start + k];
+            let step = Interval::point(m) + (Interval::new(-eta, eta) - hm) / grad[i];
+            sb[i] = sb[i].intersect(step)?;
+            if sb[i].lo == sb[i].hi {
+                break;
+            }
+        }
+        Some(sb)
+    }
+
     fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {
         #[derive(PartialEq)]
         struct Item(f64, Vec<Interval>, u32);
@@ -385,6 +453,7 @@ impl MarginQuantities {
             }
         }
         let mut e = Enclosed::default();
+        let mut work = Enclosed::default();
         let root: Vec<Interval> = sys
             .scenario
             .region_box()
@@ -392,7 +461,7 @@ impl MarginQuantities {
             .map(|[lo, hi]| Interval::new(*lo, *hi))
             .collect();
         let mut heap = std::collections::BinaryHeap::new();
-        let w = self.worst_on(&root, eta, &mut e);
+        let w = self.worst_on(&root, eta, &mut e, &mut work);
         heap.push(Item(w, root, 0));
         let mut evaluated = 1;
         let mut finished = f64::NEG_INFINITY;
@@ -414,7 +483,7 @@ impl MarginQuantities {
             for half in [Interval::new(bx[k].lo, mid), Interval::new(mid, bx[k].hi)] {
                 let mut child = bx.clone();
                 child[k] = half;
-                let wc = self.worst_on(&child, eta, &mut e);
+                let wc = self.worst_on(&child, eta, &mut e, &mut work);
                 evaluated += 1;
                 heap.push(Item(wc, child, depth + 1));
             }
