@@ -1343,3 +1343,82 @@ fn missing_glyphs_every_string_the_ui_draws_has_its_glyphs() {
         }
     }
 }
+
+/// eframe's storage, in memory: what `app.ron` (desktop) or localStorage (web) holds.
+#[derive(Default)]
+struct MemoryStorage(std::collections::HashMap<String, String>);
+
+impl eframe::Storage for MemoryStorage {
+    fn get_string(&self, key: &str) -> Option<String> {
+        self.0.get(key).cloned()
+    }
+    fn set_string(&mut self, key: &str, value: String) {
+        self.0.insert(key.to_owned(), value);
+    }
+    fn remove_string(&mut self, key: &str) {
+        self.0.remove(key);
+    }
+    fn flush(&mut self) {}
+}
+
+/// An app as `main.rs` creates it: from eframe's storage and a scenario from the URL.
+fn app_from(
+    storage: Option<&MemoryStorage>,
+    link: Option<contraction_lab::core::model::scenario::Scenario>,
+) -> contraction_lab::ui::app::App {
+    let mut cc = eframe::CreationContext::_new_kittest(egui::Context::default());
+    cc.storage = storage.map(|s| s as &dyn eframe::Storage);
+    contraction_lab::ui::app::App::new(&cc, Box::new(Synchronous), link)
+}
+
+fn harness_of(pg: Playground) -> Harness<'static, Playground> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_ui_state(|ui, pg: &mut Playground| pg.ui(ui, &Synchronous), pg);
+    h.run_steps(4);
+    h
+}
+
+#[test]
+fn the_last_session_comes_back_after_a_restart() {
+    // Edit f and c̄ in an app, save it as eframe does on exit, and start a fresh app from
+    // that storage: the edited system is on screen, not Example 1.
+    let mut h = harness_of(app_from(None, None).playground);
+    type_into(&mut h, "f[x1]", "-3*x1 + x2");
+    h.state_mut().editor.c_bar = 0.75;
+    h.state_mut().tab = Tab::Phase;
+    h.run_steps(5);
+    assert_eq!(
+        h.state().model.system.as_ref().unwrap().scenario.f[0],
+        "-3*x1 + x2"
+    );
+    let mut storage = MemoryStorage::default();
+    let mut app = app_from(None, None);
+    app.playground = h.into_state();
+    eframe::App::save(&mut app, &mut storage);
+
+    let back = app_from(Some(&storage), None).playground;
+    assert_eq!(back.tab, Tab::Phase);
+    let mut h = harness_of(back);
+    h.state_mut().tab = Tab::Heatmap;
+    h.run_steps(2);
+    let pg = h.state();
+    let sys = pg.model.system.as_ref().unwrap();
+    assert_eq!(sys.scenario.f[0], "-3*x1 + x2");
+    assert_eq!(sys.scenario.measure.c_bar, 0.75);
+    assert!(h.query_all_by_value("-3*x1 + x2").next().is_some());
+    assert!(h.query_all_by_value("0.75").next().is_some());
+
+    // A link still wins over the stored session.
+    let linked = app_from(
+        Some(&storage),
+        Some(contraction_lab::core::model::reference::shipped(
+            contraction_lab::core::model::reference::SHIPPED[0].0,
+        )),
+    )
+    .playground;
+    assert_ne!(
+        linked.model.system.as_ref().unwrap().scenario.f[0],
+        "-3*x1 + x2"
+    );
+}

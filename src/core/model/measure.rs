@@ -13,9 +13,11 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use crate::core::expr::nan_max;
 
 /// Which p-norm underlies the measure. Written "1", "2" or "inf" (also "∞", "infinity")
-/// in scenarios, JSON and sessions.
+/// in scenarios, JSON and sessions: written as that string too, not as a unit variant (RON,
+/// the format of eframe's sessions, writes a variant named "1" as `r#1`, which the string
+/// it is read back from can never be, so that no saved session came back).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(try_from = "String")]
+#[serde(try_from = "String", into = "String")]
 pub enum NormKind {
     /// |x|₁, measure = max column sum with the diagonal taken signed.
     #[serde(rename = "1")]
@@ -52,6 +54,12 @@ impl TryFrom<String> for NormKind {
 
     fn try_from(s: String) -> Result<Self, UnknownNorm> {
         s.parse()
+    }
+}
+
+impl From<NormKind> for String {
+    fn from(n: NormKind) -> String {
+        n.as_str().to_string()
     }
 }
 
