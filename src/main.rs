@@ -251,7 +251,6 @@ fn main() {
 
 #[cfg(target_arch = "wasm32")]
 mod web {
-    use contraction_lab::core::model::scenario::Scenario;
     use contraction_lab::ui::{
         GpuHeatmapRequest, Platform, SaveRequest, decode_scenario, encode_scenario,
     };
@@ -338,18 +337,13 @@ mod web {
         }
     }
 
-    /// The scenario in `#scenario=…` or `#preset=…`, if any and valid.
-    pub fn scenario_from_url() -> Option<Scenario> {
+    /// The scenario text in `#scenario=…` or `#preset=…`, if any, valid or not: a broken
+    /// link opens Example 1 with the link's error (`Playground::from_link`).
+    pub fn scenario_from_url() -> Option<String> {
         let hash = web_sys::window()?.location().hash().ok()?;
         LAST_HASH.with(|h| *h.borrow_mut() = Some(hash.clone()));
         let (_, text) = scenario_text_from_hash(&hash)?;
-        match Scenario::from_toml(&text) {
-            Ok(sc) => Some(sc),
-            Err(e) => {
-                log::warn!("the scenario in the URL is invalid: {e}");
-                None
-            }
-        }
+        Some(text)
     }
 
     fn download(name: &str, mime: &str, data_url_body: &str) -> Result<String, String> {

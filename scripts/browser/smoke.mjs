@@ -449,6 +449,47 @@ try {
   if (c.sd < 10) fail("the shared-link view looks blank");
   console.log(`shared link: title "${await page2.title()}", luminance sd ${c.sd.toFixed(1)}`);
 
+  // A broken shared link (#28): its f does not compile. The page opens usable, with
+  // Example 1's heatmap on screen (no "computing the first map…" for a system that never
+  // comes) and the link's error on the status line.
+  {
+    const p = await newPage(SPEED_VIEWPORT);
+    await p.goto(base + "#scenario=" + encodeURIComponent("states = [\"x1\"]\nf = [\"1/\"]"), { waitUntil: "load" });
+    await waitFor(p, "analysis", (v) => v !== "none" && /^\d+ states/.test(v), 0, "a broken shared link", 90000);
+    const d = await p.evaluate(() => ({ ...document.body.dataset }));
+    writeFileSync(join(out, "browser-broken-link.png"), await p.screenshot());
+    await p.close();
+    console.log(`broken shared link: heatmap ${d.analysis}; status "${d.status}"`);
+    if (!d.analysis.startsWith("2 states, Example 1")) fail(`a broken link should show Example 1, got ${d.analysis}`);
+    if (!/shared link.*error/.test(d.status ?? "")) fail(`a broken link should say its error, the status is "${d.status}"`);
+  }
+
+  // The last session comes back (#28): an edit of f, then a reload of the page (the same
+  // browser context, so localStorage is kept) shows the edited system, not Example 1.
+  {
+    const p = await newPage(SPEED_VIEWPORT);
+    await p.goto(base, { waitUntil: "load" });
+    await waitFor(p, "analysis", (v) => v.startsWith("2 states, Example 1"), 0, "Example 1 before the session", 90000);
+    const f2 = "x2^2 - 4*x2";
+    // The editor scrolled as in the speed test above, which puts f[x2] under (175, 153).
+    await p.mouse.move(150, 200);
+    await p.mouse.wheel(0, 120);
+    await sleep(600);
+    await p.mouse.click(175, 153);
+    await p.keyboard.press("Control+KeyA");
+    await p.keyboard.type(f2, { delay: 40 });
+    await waitFor(p, "f", (v) => v.endsWith(f2), 0, "the edit before the reload", 30000);
+    // The session is saved a second after the edit (src/ui/app.rs, AUTO_SAVE).
+    const started = Date.now();
+    while (Date.now() - started < 10000 && !(await p.evaluate((f) => (localStorage.getItem("contraction-lab") ?? "").includes(f), f2))) await sleep(200);
+    await p.reload({ waitUntil: "load" });
+    await waitFor(p, "analysis", (v) => /^2 states/.test(v), 0, "the page after the reload", 90000);
+    const d = await p.evaluate(() => ({ ...document.body.dataset }));
+    await p.close();
+    console.log(`after a reload: f = ${d.f}; heatmap ${d.analysis}`);
+    if (!(d.f ?? "").endsWith(f2)) fail(`the reloaded page lost the edited f (${f2}): data-f is "${d.f}"`);
+  }
+
   // The μ map on the page's GPU (WebGL2 here: SwiftShader): the mu slider held by the
   // pointer is previewed by the generated shader and adopted on release. The preview and
   // the CPU map that follows (the same mu and colour scale, Σ and C_d hidden) must be the

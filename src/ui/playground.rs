@@ -31,6 +31,10 @@ pub const EDIT_PAUSE_SECS: f64 = 0.35;
 pub(super) const EDIT_ERROR: &str =
     "the last edit has an error; the views show the last good system";
 
+/// The status line when a shared link's scenario does not read or compile.
+pub(super) const LINK_ERROR: &str =
+    "the shared link's scenario has an error; the views show Example 1";
+
 /// The playground: editor, views and the background work behind them.
 #[derive(serde::Deserialize, serde::Serialize)]
 #[serde(default)]
@@ -279,6 +283,40 @@ impl Playground {
         };
         // Compiles the system, requests its analysis and simulates its first pair.
         p.rebuild();
+        p
+    }
+
+    /// A playground opened from a shared link's scenario text. A link that does not compile
+    /// still opens a usable page: Example 1 is the system on screen (there is no earlier
+    /// good one to keep), the link's scenario is in the editor with its error where its TOML
+    /// reads, and the status line says what was wrong.
+    pub fn from_link(text: &str) -> Self {
+        let sc = match Scenario::from_toml(text) {
+            Ok(sc) => sc,
+            Err(e) => {
+                let mut p = Self::default();
+                p.model.status = format!("{LINK_ERROR}: {e}");
+                return p;
+            }
+        };
+        let p = Self::with_scenario(&sc);
+        if p.model.system.is_some() {
+            return p;
+        }
+        // Example 1's system and views, the link's editor.
+        let mut p = Self {
+            editor: editor::SystemEditor::from_scenario(&sc),
+            pair_t_end: sc.pairs.first().map_or(5.0, |pair| pair.t_end),
+            ..Self::default()
+        };
+        // Refused: the error goes on its field and Example 1 stays the system.
+        p.rebuild();
+        let why = p
+            .editor
+            .error
+            .as_ref()
+            .map_or(String::new(), |e| format!(": {}", e.message));
+        p.model.status = format!("{LINK_ERROR}{why}");
         p
     }
 
@@ -656,6 +694,8 @@ impl Playground {
             ),
             ("states", m.system.as_ref().map_or(0, |s| s.n).to_string()),
             ("system-generation", m.system_generation.to_string()),
+            // What the status line says (an error among others).
+            ("status", m.status.clone()),
             // The field of the system on screen, so that an edit can be seen adopted.
             (
                 "f",

@@ -1362,13 +1362,10 @@ impl eframe::Storage for MemoryStorage {
 }
 
 /// An app as `main.rs` creates it: from eframe's storage and a scenario from the URL.
-fn app_from(
-    storage: Option<&MemoryStorage>,
-    link: Option<contraction_lab::core::model::scenario::Scenario>,
-) -> contraction_lab::ui::app::App {
+fn app_from(storage: Option<&MemoryStorage>, link: Option<&str>) -> contraction_lab::ui::app::App {
     let mut cc = eframe::CreationContext::_new_kittest(egui::Context::default());
     cc.storage = storage.map(|s| s as &dyn eframe::Storage);
-    contraction_lab::ui::app::App::new(&cc, Box::new(Synchronous), link)
+    contraction_lab::ui::app::App::new(&cc, Box::new(Synchronous), link.map(str::to_owned))
 }
 
 fn harness_of(pg: Playground) -> Harness<'static, Playground> {
@@ -1412,13 +1409,49 @@ fn the_last_session_comes_back_after_a_restart() {
     // A link still wins over the stored session.
     let linked = app_from(
         Some(&storage),
-        Some(contraction_lab::core::model::reference::shipped(
-            contraction_lab::core::model::reference::SHIPPED[0].0,
-        )),
+        Some(contraction_lab::core::model::reference::SHIPPED[0].1),
     )
     .playground;
     assert_ne!(
         linked.model.system.as_ref().unwrap().scenario.f[0],
         "-3*x1 + x2"
     );
+}
+
+#[test]
+fn a_broken_shared_link_opens_example1_with_the_links_error() {
+    // A link whose f does not compile: Example 1 is on screen and analysed (no spinner
+    // waiting for a system that never comes), the link's f is in the editor with its error.
+    let text = "states = [\"x1\"]\nf = [\"1/\"]";
+    let pg = app_from(None, Some(text)).playground;
+    let sys = pg.model.system.as_ref().expect("a system on screen");
+    assert_eq!(sys.n, 2);
+    assert_eq!(sys.scenario.f[1], "x2^2 - 6*x2");
+    assert_eq!(pg.editor.f, vec!["1/".to_string()]);
+    assert!(pg.editor.error.is_some());
+    assert!(
+        pg.model.status.contains("shared link"),
+        "{}",
+        pg.model.status
+    );
+    let mut h = harness_of(pg);
+    h.run_steps(4);
+    assert!(h.state().model.analysis.is_some());
+    assert!(h.query_all_by_value("1/").next().is_some());
+    h.get_by_label_contains("the views show Example 1");
+    let truth: std::collections::BTreeMap<_, _> = h.state().panel_truth().into_iter().collect();
+    assert_ne!(truth["analysis"], "none");
+
+    // TOML that does not read at all: Example 1 in the editor too, and the error said.
+    let pg = app_from(None, Some("states = [\"x1\"\nf = ")).playground;
+    assert!(pg.model.analysis.is_some() || pg.model.system.is_some());
+    assert_eq!(pg.editor.f[1], "x2^2 - 6*x2");
+    assert!(
+        pg.model.status.contains("shared link"),
+        "{}",
+        pg.model.status
+    );
+    let mut h = harness_of(pg);
+    h.get_by_label_contains("the views show Example 1");
+    h.run_steps(2);
 }
