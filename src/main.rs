@@ -362,6 +362,10 @@ mod web {
     }
 
     impl Platform for WebPlatform {
+        fn auto_save_interval(&self) -> std::time::Duration {
+            std::time::Duration::from_secs(1)
+        }
+
         fn gpu_heatmap(
             &self,
             r: &GpuHeatmapRequest<'_>,

@@ -11,15 +11,6 @@ pub struct App {
     saved: Option<(u64, super::Tab)>,
 }
 
-/// How often eframe saves the session. On the web the save on closing never comes (eframe
-/// 0.37 listens for an "onbeforeunload" event, which is named "beforeunload"), so a reload
-/// keeps what the last periodic save wrote: that is a second after an edit, not eframe's 30 s.
-const AUTO_SAVE: std::time::Duration = if cfg!(target_arch = "wasm32") {
-    std::time::Duration::from_secs(1)
-} else {
-    std::time::Duration::from_secs(30)
-};
-
 /// Storage key of the persisted playground.
 pub const STORAGE_KEY: &str = "contraction-lab";
 
@@ -62,8 +53,9 @@ impl eframe::App for App {
         // eframe saves only in a frame: one comes after the interval if the edit on screen
         // has not been saved yet (an idle page paints none).
         if self.saved != Some(self.on_screen()) {
-            ui.ctx()
-                .request_repaint_after(AUTO_SAVE + std::time::Duration::from_millis(100));
+            ui.ctx().request_repaint_after(
+                self.platform.auto_save_interval() + std::time::Duration::from_millis(100),
+            );
         }
     }
 
@@ -73,6 +65,6 @@ impl eframe::App for App {
     }
 
     fn auto_save_interval(&self) -> std::time::Duration {
-        AUTO_SAVE
+        self.platform.auto_save_interval()
     }
 }

@@ -88,6 +88,13 @@ pub trait Platform {
     fn gpu_name(&self) -> Option<String> {
         None
     }
+    /// How often the session is saved: eframe's 30 s where it saves on closing too; the web
+    /// host says 1 s, since there the save on closing never comes (eframe 0.37 listens for an
+    /// "onbeforeunload" event, which is named "beforeunload") and a reload keeps what the last
+    /// periodic save wrote.
+    fn auto_save_interval(&self) -> std::time::Duration {
+        std::time::Duration::from_secs(30)
+    }
 }
 
 /// A file to save: its suggested name (after the scenario), MIME type and bytes, and the
