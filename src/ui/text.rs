@@ -22,9 +22,15 @@ pub fn number_short(v: f64) -> String {
     if !v.is_finite() || v == 0.0 {
         return number(v);
     }
+    significant(v, 4, 7)
+}
+
+/// `v` (finite, non-zero) to `digits` significant digits, trailing zeros dropped: fixed
+/// point for magnitudes 10⁻⁴ ≤ |v| < 10^`fixed_below`, else `1.25e-7`.
+fn significant(v: f64, digits: i32, fixed_below: i32) -> String {
     let mag = v.abs().log10().floor() as i32;
-    if (-4..=6).contains(&mag) {
-        let decimals = (3 - mag).max(0) as usize;
+    if (-4..fixed_below).contains(&mag) {
+        let decimals = (digits - 1 - mag).max(0) as usize;
         let s = format!("{v:.decimals$}");
         let s = if s.contains('.') {
             s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -33,7 +39,8 @@ pub fn number_short(v: f64) -> String {
         };
         if s == "-0" { "0".into() } else { s }
     } else {
-        let s = format!("{v:.3e}");
+        let precision = (digits - 1) as usize;
+        let s = format!("{v:.precision$e}");
         // 1.250e-7 → 1.25e-7
         match s.split_once('e') {
             Some((m, e)) => {
@@ -68,26 +75,7 @@ pub fn display(v: f64) -> String {
     if digits <= 6 {
         return exact;
     }
-    let mag = v.abs().log10().floor() as i32;
-    if (-4..6).contains(&mag) {
-        let decimals = (5 - mag).max(0) as usize;
-        let s = format!("{v:.decimals$}");
-        let s = if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        };
-        if s == "-0" { "0".into() } else { s }
-    } else {
-        let s = format!("{v:.5e}");
-        match s.split_once('e') {
-            Some((m, e)) => {
-                let m = m.trim_end_matches('0').trim_end_matches('.');
-                format!("{m}e{e}")
-            }
-            None => s,
-        }
-    }
+    significant(v, 6, 6)
 }
 
 /// Reads what [`display`] wrote, or any number typed (`1e300`, `−2` with a Unicode minus).
