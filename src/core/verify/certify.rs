@@ -41,7 +41,9 @@
 
 use web_time::Instant;
 
-use super::enclosure::{Enclosed, Enclosure, HEnclosure, MeasureForm, measure_form};
+use super::enclosure::{
+    Enclosed, Enclosure, HEnclosure, MeasureForm, measure_form, narrow_to_level,
+};
 use super::measures::{CovectorMap, switching_form, weighted_covector, weighted_vector};
 use super::rank_one::{rank_one_measure, rank_one_nonpositive};
 use super::spectral::{simple_top_eigen, top_eigenvalue_gradient};
@@ -715,29 +717,10 @@ impl Quantities {
         grad: &[Interval],
         work: &mut Enclosed,
     ) -> Option<Vec<Interval>> {
-        let i = (0..self.n)
-            .filter(|&i| grad[i].excludes_zero())
-            .max_by(|&p, &q| {
-                // The axis along which H changes most over the box.
-                let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
-                reach(p).total_cmp(&reach(q))
-            })?;
-        let mut sb = bx.to_vec();
-        for _ in 0..2 {
-            let m = sb[i].mid();
-            let mut at_m = sb.clone();
-            at_m[i] = Interval::point(m);
-            self.enc.enclose(&at_m, work);
-            let Some(hm) = self.h_in_form(which, work) else {
-                return Some(sb);
-            };
-            let step = Interval::point(m) - hm / grad[i];
-            sb[i] = sb[i].intersect(step)?;
-            if sb[i].lo == sb[i].hi {
-                break;
-            }
-        }
-        Some(sb)
+        narrow_to_level(bx, grad, Interval::point(0.0), |at_m| {
+            self.enc.enclose(at_m, work);
+            self.h_in_form(which, work)
+        })
     }
 
     /// A proved violation of condition 1 or 2 at the point `x`, if there is one: the point

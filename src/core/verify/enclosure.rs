@@ -394,3 +394,36 @@ fn prove_lambda_upper(
     }
     None
 }
+
+/// `bx` narrowed to where a C¹ function h may take a value in `band`, by two interval
+/// Newton steps along the axis where h changes most (∂h/∂x_i ∈ `grad[i]` on `bx`, bounded
+/// away from 0): x_i ∈ m + (band − h(m, B))/∂_ih(B), the mean-value theorem along x_i.
+/// `h_at` encloses h on a box (None where it may be undefined: the box is kept as it is).
+/// None when no axis has a gradient bounded away from 0, or when h provably misses `band`
+/// on the box — callers tell the two apart by checking the gradient first.
+pub(super) fn narrow_to_level(
+    bx: &[Interval],
+    grad: &[Interval],
+    band: Interval,
+    mut h_at: impl FnMut(&[Interval]) -> Option<Interval>,
+) -> Option<Vec<Interval>> {
+    let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
+    let i = (0..bx.len())
+        .filter(|&j| grad[j].excludes_zero())
+        .max_by(|&p, &q| reach(p).total_cmp(&reach(q)))?;
+    let mut sb = bx.to_vec();
+    for _ in 0..2 {
+        let m = sb[i].mid();
+        let mut at_m = sb.clone();
+        at_m[i] = Interval::point(m);
+        let Some(hm) = h_at(&at_m) else {
+            return Some(sb);
+        };
+        let step = Interval::point(m) + (band - hm) / grad[i];
+        sb[i] = sb[i].intersect(step)?;
+        if sb[i].lo == sb[i].hi {
+            break;
+        }
+    }
+    Some(sb)
+}

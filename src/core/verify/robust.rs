@@ -18,7 +18,9 @@ use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{DisturbanceSpec, Scenario};
 use crate::core::model::system::System;
 use crate::core::verify::certify::jump_outputs;
-use crate::core::verify::enclosure::{Enclosed, Enclosure, MeasureForm, max_of, measure_form};
+use crate::core::verify::enclosure::{
+    Enclosed, Enclosure, MeasureForm, max_of, measure_form, narrow_to_level,
+};
 use crate::core::verify::measures::{
     mu_branches, switching_branches, weighted_covector, weighted_vector,
 };
@@ -415,27 +417,11 @@ impl MarginQuantities {
         work: &mut Enclosed,
     ) -> Option<Vec<Interval>> {
         let grad = &e.values[self.h_grad[k].clone()];
-        let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
-        let i = (0..bx.len())
-            .filter(|&j| grad[j].excludes_zero())
-            .max_by(|&p, &q| reach(p).total_cmp(&reach(q)))?;
-        let mut sb = bx.to_vec();
-        for _ in 0..2 {
-            let m = sb[i].mid();
-            let mut at_m = sb.clone();
-            at_m[i] = Interval::point(m);
-            self.enc.enclose(&at_m, work);
-            if work.decorations[self.h.start + k] == Decoration::Undefined {
-                return Some(sb);
-            }
-            let hm = work.values[self.h.start + k];
-            let step = Interval::point(m) + (Interval::new(-eta, eta) - hm) / grad[i];
-            sb[i] = sb[i].intersect(step)?;
-            if sb[i].lo == sb[i].hi {
-                break;
-            }
-        }
-        Some(sb)
+        narrow_to_level(bx, grad, Interval::new(-eta, eta), |at_m| {
+            self.enc.enclose(at_m, work);
+            let h = self.h.start + k;
+            (work.decorations[h] != Decoration::Undefined).then_some(work.values[h])
+        })
     }
 
     fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {
