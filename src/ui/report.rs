@@ -277,12 +277,12 @@ fn certificate_section(out: &mut String, c: &Certificate) {
     };
     let _ = write!(
         out,
-        "<h2>The interval certificate on all of C_d</h2><p class=\"{class}\">{}</p><p>{} certified, {} undecided, {} counterexample boxes; {:.1}% of C_d certified in {:.2} s.</p><ul>",
+        "<h2>The interval certificate on all of C_d</h2><p class=\"{class}\">{}</p><p>{} certified, {} undecided, {} counterexample boxes; {} of C_d certified in {:.2} s.</p><ul>",
         esc(&codegen::certificate_note(c)),
         c.certified,
         c.undecided,
         c.counterexample_boxes,
-        100.0 * c.certified_fraction,
+        crate::ui::text::certified_percent(c),
         c.elapsed_secs
     );
     for n in &c.notes {

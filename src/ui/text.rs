@@ -99,6 +99,35 @@ pub fn short_slider(s: egui::Slider<'_>) -> egui::Slider<'_> {
         .custom_parser(parse_display)
 }
 
+/// The share of C_d a certificate proved ([`percent`]); never "100%" while a box is
+/// undecided or fails, however small its volume.
+pub fn certified_percent(c: &crate::core::verify::certify::Certificate) -> String {
+    let whole = c.undecided == 0 && c.counterexample_boxes == 0;
+    let fraction = if whole {
+        c.certified_fraction
+    } else {
+        c.certified_fraction.min(1.0 - f64::EPSILON)
+    };
+    percent(fraction)
+}
+
+/// A fraction in [0, 1] as a percentage that is never rounded up to "100%" nor down to
+/// "0%" (99.96% reads 99.9%, 0.02% reads < 0.1%): a share of C_d said whole must be whole.
+pub fn percent(fraction: f64) -> String {
+    let p = 100.0 * fraction;
+    if !p.is_finite() {
+        "?%".into()
+    } else if p >= 100.0 {
+        "100%".into()
+    } else if p <= 0.0 {
+        "0%".into()
+    } else if p < 0.1 {
+        "< 0.1%".into()
+    } else {
+        format!("{:.1}%", (p * 10.0).floor() / 10.0)
+    }
+}
+
 /// A point as the user reads it, `(-10, 2)`: each coordinate by [`number_short`].
 pub fn point(x: &[f64]) -> String {
     let parts: Vec<String> = x.iter().map(|&v| number_short(v)).collect();
@@ -168,6 +197,16 @@ pub(super) fn sanitize(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_percentage_is_whole_only_when_the_fraction_is() {
+        assert_eq!(percent(1.0), "100%");
+        assert_eq!(percent(0.99996), "99.9%");
+        assert_eq!(percent(0.5), "50.0%");
+        assert_eq!(percent(0.0), "0%");
+        assert_eq!(percent(2e-4), "< 0.1%");
+        assert_eq!(percent(0.0019), "0.1%");
+    }
 
     #[test]
     fn division_by_zero_undefined_points_read_without_debug() {

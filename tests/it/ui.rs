@@ -980,9 +980,11 @@ fn the_certificate_overlay_lets_the_map_show_through_and_its_marker_reads_on_it(
     let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
     let cert = contraction_lab::core::verify::certify::certify(&sys, &Default::default()).unwrap();
     let img = boxes_image(&cert, &sc.region_box(), 0, 1, 64);
+    let covered = img.pixels.iter().filter(|p| p.a() > 0).count();
     assert!(
-        img.pixels.iter().all(|p| p.a() <= 140),
-        "every verdict is translucent"
+        covered < img.pixels.len() / 2,
+        "outlines and hatch lines, no wash: {covered} of {} pixels painted",
+        img.pixels.len()
     );
     // The counterexample marker against the purple of failing boxes: far apart in luminance.
     let lum = |c: egui::Color32| 0.299 * c.r() as f64 + 0.587 * c.g() as f64 + 0.114 * c.b() as f64;
@@ -1454,4 +1456,142 @@ fn a_broken_shared_link_opens_example1_with_the_links_error() {
     let mut h = harness_of(pg);
     h.get_by_label_contains("the views show Example 1");
     h.run_steps(2);
+}
+
+#[test]
+fn certificate_overlays_are_outlined_and_hatched_so_the_map_reads_between_the_lines() {
+    use contraction_lab::ui::views::heatmap::{CERTIFIED, FAILS, UNDECIDED, hatched};
+    // A 4 × 4 grid, its first row the bottom one: the left half certified, the top right
+    // undecided, one failing cell, the bottom right nothing.
+    #[rustfmt::skip]
+    let rank = [
+        1, 1, 0, 0,
+        1, 1, 0, 3,
+        1, 1, 2, 2,
+        1, 1, 2, 2,
+    ];
+    let img = hatched(&rank, [4, 4], [64, 64], &[CERTIFIED, UNDECIDED, FAILS]);
+    let px = |i: usize, row: usize| img.pixels[row * 64 + i];
+    let opaque = |c: egui::Color32, h: egui::Color32| {
+        let [r, g, b, a] = c.to_srgba_unmultiplied();
+        a > 200 && r.abs_diff(h.r()) <= 2 && g.abs_diff(h.g()) <= 2 && b.abs_diff(h.b()) <= 2
+    };
+    // Row 0 of the grid is the image's bottom: the certified half's left border is outlined.
+    for row in 0..64 {
+        assert!(opaque(px(0, row), CERTIFIED.colour), "row {row}");
+    }
+    // Inside each region most pixels are untouched, so the μ map shows through.
+    let region = |x: std::ops::Range<usize>, y: std::ops::Range<usize>| {
+        let (mut clear, mut all) = (0, 0);
+        for row in y {
+            for i in x.clone() {
+                all += 1;
+                clear += usize::from(px(i, row).a() == 0);
+            }
+        }
+        clear as f64 / all as f64
+    };
+    assert!(region(2..30, 2..62) > 0.7, "certified interior");
+    assert!(region(34..62, 2..30) > 0.7, "undecided interior");
+    // Hatch lines in each verdict's own colour.
+    assert!(img.pixels.iter().any(|&c| opaque(c, UNDECIDED.colour)));
+    assert!(img.pixels.iter().any(|&c| opaque(c, FAILS.colour)));
+    // Nothing where no box lies.
+    assert_eq!(region(32..64, 48..64), 1.0, "no verdict, no paint");
+}
+
+#[test]
+fn legend_swatches_have_the_overlays_real_colours() {
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::ui::views::heatmap::{CERTIFIED, FAILS, verdict_legend};
+    let mut sc = shipped("example1");
+    sc.u_plus = Some(vec!["-5*x2".into()]);
+    let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::verify::certify::certify(&sys, &Default::default()).unwrap();
+    let mut cert = cert;
+    // A box that fails, as a refuted box is recorded.
+    cert.boxes[0].verdict = contraction_lab::core::verify::certify::Verdict::Counterexample;
+    let legend = verdict_legend(&cert);
+    assert!(!legend.is_empty());
+    for (name, hatch) in &legend {
+        let c = hatch.colour;
+        assert_eq!(c.a(), 255, "{name}: an opaque swatch");
+        assert!(
+            c.r().abs_diff(c.g()) > 40 || c.g().abs_diff(c.b()) > 40,
+            "{name}: a colour, not grey ({c:?})"
+        );
+    }
+    // The failing box's swatch is the failing boxes' purple.
+    assert!(
+        legend
+            .iter()
+            .any(|(n, h)| *h == FAILS && n.contains("fails"))
+    );
+    let sc = shipped("example1");
+    let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+    let cert = contraction_lab::core::verify::certify::certify(&sys, &Default::default()).unwrap();
+    assert_eq!(
+        verdict_legend(&cert),
+        vec![("certified boxes", CERTIFIED)],
+        "only the verdicts present"
+    );
+}
+
+#[test]
+fn the_two_colour_label_says_what_red_and_blue_mean_in_each_map() {
+    use contraction_lab::ui::views::heatmap::two_colour_label;
+    let (open, open_tip) = two_colour_label(false);
+    assert!(open.contains("S⁺") && open_tip.contains("S⁻"));
+    let (closed, closed_tip) = two_colour_label(true);
+    assert!(
+        !closed.contains('S') && !closed.contains("two colours"),
+        "the closed loop's colours are not the regions: {closed}"
+    );
+    assert!(closed_tip.contains("condition 1 or 2"));
+    let mut h = harness();
+    h.get_by_label("S⁺ / S⁻ only");
+    h.state_mut().heatmap.closed_loop = true;
+    h.run_steps(2);
+    h.get_by_label("sign only");
+}
+
+#[test]
+fn the_decay_plot_shows_the_selected_pair_and_others_only_when_asked() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(900.0, 600.0))
+        .build_ui_state(
+            move |ui, pg: &mut Playground| {
+                pg.poll(&Synchronous);
+                egui::CentralPanel::default().show(ui, |ui| pg.view_ui(ui, Tab::Decay));
+            },
+            Playground::default(),
+        );
+    h.run_steps(3);
+    h.state_mut().launch_pair(&[1.0, 4.0], &[2.0, 5.0]);
+    h.run_steps(4);
+    assert_eq!(h.state().model.pairs.list.len(), 2);
+    assert!(
+        h.query_by_label_contains("other visible pair").is_none(),
+        "by default only the selected pair, as the title says"
+    );
+    h.get_by_label("other pairs").click();
+    h.run_steps(2);
+    h.get_by_label_contains("thin: the switched distance of 1 other visible pair");
+}
+
+#[test]
+fn a_certificate_with_undecided_boxes_never_reads_100_percent() {
+    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::ui::text::certified_percent;
+    let sc = shipped("example1");
+    let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();
+    let mut cert =
+        contraction_lab::core::verify::certify::certify(&sys, &Default::default()).unwrap();
+    assert_eq!(certified_percent(&cert), "100%");
+    // Two undecided boxes too small to move the volume's last digit.
+    cert.undecided = 2;
+    cert.certified_fraction = 1.0;
+    assert_eq!(certified_percent(&cert), "99.9%");
+    cert.certified_fraction = 0.99999;
+    assert_eq!(certified_percent(&cert), "99.9%");
 }

@@ -15,6 +15,8 @@ use crate::ui::{Model, PairResult};
 pub struct DecayView {
     /// Hide the open-loop curve.
     pub hide_open_loop: bool,
+    /// Draw the other visible pairs' switched distances too (thin, in their colours).
+    pub other_pairs: bool,
 }
 
 fn log_points(t: &[f64], v: &[f64]) -> Vec<[f64; 2]> {
@@ -61,11 +63,25 @@ impl DecayView {
             ui.strong(title);
             if !figure {
                 ui.separator();
-                ui.checkbox(&mut self.hide_open_loop, "hide open loop");
+                ui.checkbox(&mut self.hide_open_loop, "hide open loop")
+                    .on_hover_text("draw only the switched closed loop's distance");
+                ui.checkbox(&mut self.other_pairs, "other pairs")
+                    .on_hover_text("also the other visible pairs' switched distances, thin");
             }
         });
         ui.label(bound_caption(pair));
-        let others = other_pairs(model, pair);
+        let others = if self.other_pairs {
+            other_pairs(model, pair)
+        } else {
+            Vec::new()
+        };
+        if !others.is_empty() {
+            ui.label(format!(
+                "thin: the switched distance of {} other visible pair{}",
+                others.len(),
+                if others.len() == 1 { "" } else { "s" }
+            ));
+        }
         let backward = pair.backward;
         let disturbed = disturbed_ui(ui, model, pair);
         let bound_pts = bound_points(dist, bound);

@@ -493,11 +493,11 @@ fn certificate_ui(ui: &mut egui::Ui, c: &Certificate) {
                     .strong(),
             );
             ui.label(format!(
-                "{} certified, {} undecided, {} counterexample boxes · {:.0}% of C_d · {:.2} s",
+                "{} certified, {} undecided, {} counterexample boxes · {} of C_d certified · {:.2} s",
                 c.certified,
                 c.undecided,
                 c.counterexample_boxes,
-                100.0 * c.certified_fraction,
+                crate::ui::text::certified_percent(c),
                 c.elapsed_secs
             ));
             if let Some(x) = &c.counterexample {

@@ -2,7 +2,9 @@
 //! the threshold −c_bar (S+ red, S- blue), Σ as a curve, C_d outlined, undefined points
 //! magenta, a colour bar with −c_bar marked; a constant map says so.
 
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint, Points};
+use egui_plot::{
+    ColorConflictHandling, Legend, Line, LineStyle, Plot, PlotBounds, PlotImage, PlotPoint, Points,
+};
 
 use std::sync::Arc;
 
@@ -247,7 +249,7 @@ impl HeatmapView {
             .cloned()
     }
 
-    /// The projection's verdicts as two translucent images over the window it was computed
+    /// The projection's verdicts as two hatched images over the window it was computed
     /// for: purple where a hidden sample breaks condition 1 or 2 (a pixel per map point),
     /// green on the guard's cells that are proved for every hidden state (a pixel per cell,
     /// so the green is exactly the boxes proved).
@@ -265,38 +267,23 @@ impl HeatmapView {
         }
         let p = &w.projection;
         let (nx, ny) = (p.open.nx, p.open.ny);
-        let purple = egui::Color32::from_rgba_unmultiplied(110, 30, 190, 150);
-        let green = egui::Color32::from_rgba_unmultiplied(0, 170, 70, 70);
-        let mut breaks = Vec::with_capacity(nx * ny);
-        for iy in (0..ny).rev() {
-            for ix in 0..nx {
-                let broken = p.breaks(iy * nx + ix, w.system.c_bar).contains(&true);
-                breaks.push(if broken {
-                    purple
-                } else {
-                    egui::Color32::TRANSPARENT
-                });
-            }
-        }
+        let breaks: Vec<u8> = (0..nx * ny)
+            .map(|k| u8::from(p.breaks(k, w.system.c_bar).contains(&true)))
+            .collect();
         let cells = crate::ui::projection::GUARD_CELLS;
-        let mut proved = Vec::with_capacity(cells * cells);
-        for cy in (0..cells).rev() {
-            for cx in 0..cells {
-                let ok = w.proved.get(cy * cells + cx) == Some(&true);
-                proved.push(if ok {
-                    green
-                } else {
-                    egui::Color32::TRANSPARENT
-                });
-            }
-        }
-        let load = |name: &str, size: [usize; 2], px: Vec<egui::Color32>| {
-            let img = egui::ColorImage::new(size, px);
+        let proved: Vec<u8> = (0..cells * cells)
+            .map(|k| u8::from(w.proved.get(k) == Some(&true)))
+            .collect();
+        let load = |name: &str, img: egui::ColorImage| {
             ctx.load_texture(name, img, egui::TextureOptions::NEAREST)
         };
+        let px = [OVERLAY_PIXELS, OVERLAY_PIXELS];
         let t = [
-            load("worst-breaks", [nx, ny], breaks),
-            load("worst-proved", [cells, cells], proved),
+            load("worst-breaks", hatched(&breaks, [nx, ny], px, &[FAILS])),
+            load(
+                "worst-proved",
+                hatched(&proved, [cells, cells], px, &[CERTIFIED]),
+            ),
         ];
         let layer = WorstLayer {
             breaks: t[0].id(),
@@ -525,8 +512,8 @@ impl HeatmapView {
                 ui.checkbox(&mut self.show_boxes, "certificate")
                     .on_hover_text("green: certified, amber: undecided, purple: a condition fails");
             }
-            ui.checkbox(&mut self.two_colour, "two colours")
-                .on_hover_text("S⁺ red, S⁻ blue, nothing in between");
+            let (label, tip) = two_colour_label(self.closed_loop);
+            ui.checkbox(&mut self.two_colour, label).on_hover_text(tip);
             let mut locked = matches!(self.range, ColourRange::Locked(_));
             if ui
                 .checkbox(&mut locked, "lock colours")
@@ -668,7 +655,7 @@ impl HeatmapView {
         let gen_ = model.design.generation;
         let region = sys.scenario.region_box();
         if self.boxes_texture.as_ref().is_none_or(|(_, g)| *g != gen_) {
-            let img = boxes_image(cert, &region, ax, ay, 512);
+            let img = boxes_image(cert, &region, ax, ay, OVERLAY_PIXELS);
             self.boxes_texture = Some((
                 ctx.load_texture("certificate", img, egui::TextureOptions::NEAREST),
                 gen_,
@@ -687,6 +674,7 @@ impl HeatmapView {
             _ => None,
         };
         self.boxes_texture.as_ref().map(|(t, _)| Overlay {
+            verdicts: verdict_legend(cert),
             texture: t.id(),
             rx: region[ax],
             ry: region[ay],
@@ -733,7 +721,11 @@ impl HeatmapView {
             .apply(Plot::new("heatmap"), room)
             .width(size.x)
             .height(size.y)
-            .legend(Legend::default().position(egui_plot::Corner::RightTop))
+            .legend(
+                Legend::default()
+                    .position(egui_plot::Corner::RightTop)
+                    .color_conflict_handling(ColorConflictHandling::PickFirst),
+            )
             .show_grid(false)
             .show(ui, |pui| {
                 if let Some(b) = set {
@@ -742,18 +734,13 @@ impl HeatmapView {
                 pui.image(window_image("μ map", tex_id, slice.x, slice.y));
                 if let Some(w) = &worst {
                     let (x, y) = w.window;
-                    pui.image(window_image(
-                        "a hidden state breaks condition 1 or 2",
-                        w.breaks,
-                        x,
-                        y,
-                    ));
-                    pui.image(window_image(
-                        "proved for every hidden state",
-                        w.proved,
-                        x,
-                        y,
-                    ));
+                    for (name, hatch, texture) in [
+                        (BREAKS, FAILS, w.breaks),
+                        (PROVED_HIDDEN, CERTIFIED, w.proved),
+                    ] {
+                        swatch(pui, name, hatch, [x[0], y[0]]);
+                        pui.image(window_image(name, texture, x, y));
+                    }
                 }
                 if let Some(rect) = overlay.as_ref().and_then(|o| o.largest.clone()).or(largest) {
                     pui.line(
@@ -764,10 +751,14 @@ impl HeatmapView {
                     );
                 }
                 if let Some(o) = &overlay {
-                    pui.image(window_image("certificate boxes", o.texture, o.rx, o.ry));
+                    for (name, hatch) in &o.verdicts {
+                        swatch(pui, name, *hatch, [o.rx[0], o.ry[0]]);
+                    }
+                    // Unnamed: the swatches above are the legend (an image has no colour).
+                    pui.image(window_image("", o.texture, o.rx, o.ry));
                     for r in &o.outlines {
                         pui.line(
-                            Line::new("certificate boxes", r.clone())
+                            Line::new("", r.clone())
                                 .color(egui::Color32::from_rgba_unmultiplied(20, 20, 20, 110))
                                 .width(1.0),
                         );
@@ -964,8 +955,41 @@ struct WorstLayer {
     window: ([f64; 2], [f64; 2]),
 }
 
+/// The legend's names of the projection's two verdict layers.
+const BREAKS: &str = "a hidden state breaks condition 1 or 2";
+const PROVED_HIDDEN: &str = "proved for every hidden state";
+
+/// A legend entry in `hatch`'s colour for the image drawn under `name` (an image's own
+/// legend swatch has no colour): a line of one point at `at`, so it draws nothing on the
+/// plot (the plot drops an empty series, legend entry and all).
+fn swatch(pui: &mut egui_plot::PlotUi, name: &str, hatch: Hatch, at: [f64; 2]) {
+    pui.line(Line::new(name, vec![at]).color(hatch.colour).width(3.0));
+}
+
+/// The legend entries of the verdicts a certificate has, in their overlay's colours.
+pub fn verdict_legend(
+    cert: &crate::core::verify::certify::Certificate,
+) -> Vec<(&'static str, Hatch)> {
+    use crate::core::verify::certify::Verdict;
+    [
+        (Verdict::Certified, "certified boxes", CERTIFIED),
+        (Verdict::Undecided, "undecided boxes", UNDECIDED),
+        (
+            Verdict::Counterexample,
+            "boxes where a condition fails",
+            FAILS,
+        ),
+    ]
+    .into_iter()
+    .filter(|(v, _, _)| cert.boxes.iter().any(|b| b.verdict == *v))
+    .map(|(_, name, hatch)| (name, hatch))
+    .collect()
+}
+
 /// What the certificate adds to the map.
 struct Overlay {
+    /// The legend: each verdict present and its colour.
+    verdicts: Vec<(&'static str, Hatch)>,
     texture: egui::TextureId,
     rx: [f64; 2],
     ry: [f64; 2],
@@ -976,6 +1000,24 @@ struct Overlay {
 
 /// The counterexample marker: bright, so that it reads on the purple of failing boxes.
 pub const COUNTEREXAMPLE: egui::Color32 = egui::Color32::from_rgb(255, 235, 0);
+
+/// The two-colour checkbox's label and tooltip: what red and blue mean in the map shown.
+/// On the open loop they are S⁺ and S⁻; on the closed loop, where F⁺ acts on S⁺ and F⁻ on
+/// S⁻, they say whether the acting field contracts at c̄ (conditions 1 and 2), not the
+/// region.
+pub fn two_colour_label(closed_loop: bool) -> (&'static str, &'static str) {
+    if closed_loop {
+        (
+            "sign only",
+            "red where the acting field's μ > −c̄ (condition 1 or 2 fails), blue where μ < −c̄",
+        )
+    } else {
+        (
+            "S⁺ / S⁻ only",
+            "S⁺ red (μ > −c̄), S⁻ blue (μ < −c̄), nothing in between",
+        )
+    }
+}
 
 /// S+ red, S- blue, Σ itself (exactly −c̄) white, undefined magenta.
 fn two_colour(v: f64) -> egui::Color32 {
@@ -990,9 +1032,113 @@ fn two_colour(v: f64) -> egui::Color32 {
     }
 }
 
-/// The certificate's leaves projected on the (ax, ay) plane of C_d as a translucent image:
-/// each pixel takes the worst verdict of the boxes over it (counterexample, then undecided,
-/// then certified), so for n > 2 it is the worst over the hidden states.
+/// The verdict overlays' images are this many pixels a side (hatch lines are pixels apart).
+const OVERLAY_PIXELS: usize = 512;
+
+/// How one verdict is drawn over the map: its region outlined in `colour` and hatched with
+/// thin lines `period` pixels apart, so the μ map stays readable between them (a wash would
+/// tint it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hatch {
+    /// The outline's and the hatch lines' colour (also the legend swatch's).
+    pub colour: egui::Color32,
+    /// Pixels from one hatch line to the next.
+    pub period: usize,
+    /// The hatch lines' direction.
+    pub pattern: Pattern,
+}
+
+/// The direction of a hatch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pattern {
+    /// Lines rising to the right.
+    Rising,
+    /// Lines falling to the right.
+    Falling,
+    /// Both.
+    Cross,
+}
+
+impl Hatch {
+    fn on_line(&self, i: usize, row: usize, height: usize) -> bool {
+        let rising = (i + row).is_multiple_of(self.period);
+        let falling = (i + height - row).is_multiple_of(self.period);
+        match self.pattern {
+            Pattern::Rising => rising,
+            Pattern::Falling => falling,
+            Pattern::Cross => rising || falling,
+        }
+    }
+}
+
+/// Certified boxes and cells proved for every hidden state: green, sparse rising lines.
+pub const CERTIFIED: Hatch = Hatch {
+    colour: egui::Color32::from_rgb(0, 150, 60),
+    period: 9,
+    pattern: Pattern::Rising,
+};
+/// Undecided boxes: amber, falling lines.
+pub const UNDECIDED: Hatch = Hatch {
+    colour: egui::Color32::from_rgb(235, 150, 0),
+    period: 7,
+    pattern: Pattern::Falling,
+};
+/// Boxes and points where a condition fails: purple, cross-hatched.
+pub const FAILS: Hatch = Hatch {
+    colour: egui::Color32::from_rgb(110, 30, 190),
+    period: 6,
+    pattern: Pattern::Cross,
+};
+
+/// The alpha of outlines and hatch lines: nearly opaque, so the thin lines read on any μ.
+const HATCH_ALPHA: u8 = 230;
+
+/// `rank` (a `w` × `h` grid, row 0 at the bottom; 0 is nothing, k is `styles[k − 1]`) as an
+/// image of `size` pixels: every region outlined on its border with a lower rank and hatched
+/// inside, every other pixel transparent.
+pub fn hatched(
+    rank: &[u8],
+    [w, h]: [usize; 2],
+    [sx, sy]: [usize; 2],
+    styles: &[Hatch],
+) -> egui::ColorImage {
+    // The source cell under an image pixel (image rows go top to bottom).
+    let at = |i: usize, row: usize| {
+        let c = (i * w / sx).min(w - 1);
+        let r = ((sy - 1 - row) * h / sy).min(h - 1);
+        rank[r * w + c]
+    };
+    let mut pixels = Vec::with_capacity(sx * sy);
+    for row in 0..sy {
+        for i in 0..sx {
+            let r = at(i, row);
+            let Some(style) = r.checked_sub(1).and_then(|k| styles.get(k as usize)) else {
+                pixels.push(egui::Color32::TRANSPARENT);
+                continue;
+            };
+            let lower = |di: isize, dr: isize| {
+                let (ni, nr) = (i as isize + di, row as isize + dr);
+                ni < 0
+                    || nr < 0
+                    || ni >= sx as isize
+                    || nr >= sy as isize
+                    || at(ni as usize, nr as usize) < r
+            };
+            let border = lower(-1, 0) || lower(1, 0) || lower(0, -1) || lower(0, 1);
+            pixels.push(if border || style.on_line(i, row, sy) {
+                let c = style.colour;
+                egui::Color32::from_rgba_unmultiplied(c.r(), c.g(), c.b(), HATCH_ALPHA)
+            } else {
+                egui::Color32::TRANSPARENT
+            });
+        }
+    }
+    egui::ColorImage::new([sx, sy], pixels)
+}
+
+/// The certificate's leaves projected on the (ax, ay) plane of C_d: each pixel takes the
+/// worst verdict of the boxes over it (counterexample, then undecided, then certified; so
+/// for n > 2 it is the worst over the hidden states), outlined and hatched ([`hatched`]).
 pub fn boxes_image(
     cert: &crate::core::verify::certify::Certificate,
     region: &[[f64; 2]],
@@ -1003,6 +1149,7 @@ pub fn boxes_image(
     use crate::core::verify::certify::Verdict;
     let (rx, ry) = (region[ax], region[ay]);
     let (w, h) = ((rx[1] - rx[0]).max(1e-300), (ry[1] - ry[0]).max(1e-300));
+    // Row 0 at the bottom of C_d.
     let mut rank = vec![0u8; size * size];
     for b in &cert.boxes {
         let r = match b.verdict {
@@ -1019,24 +1166,18 @@ pub fn boxes_image(
         i1 = i1.max(i0 + 1).min(size);
         j1 = j1.max(j0 + 1).min(size);
         for j in j0.min(size - 1)..j1 {
-            // Image rows go top to bottom.
-            let row = size - 1 - j;
             for i in i0.min(size - 1)..i1 {
-                let p = &mut rank[row * size + i];
+                let p = &mut rank[j * size + i];
                 *p = (*p).max(r);
             }
         }
     }
-    let pixels = rank
-        .into_iter()
-        .map(|r| match r {
-            1 => egui::Color32::from_rgba_unmultiplied(0, 170, 70, 90),
-            2 => egui::Color32::from_rgba_unmultiplied(255, 180, 0, 120),
-            3 => egui::Color32::from_rgba_unmultiplied(110, 30, 190, 130),
-            _ => egui::Color32::TRANSPARENT,
-        })
-        .collect();
-    egui::ColorImage::new([size, size], pixels)
+    hatched(
+        &rank,
+        [size, size],
+        [size, size],
+        &[CERTIFIED, UNDECIDED, FAILS],
+    )
 }
 
 /// A vertical colour bar for v = μ + c_bar ∈ [−s, s] (labelled in μ) with the −c_bar level
