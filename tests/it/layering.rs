@@ -114,3 +114,57 @@ fn only_main_knows_the_target() {
         );
     }
 }
+
+/// `verify::error` sits under every proof on boxes: it imports no other file of `verify`,
+/// and no file of the core reaches `CertifyError` through `certify` (which would make the
+/// certificate a dependency of the guard, invariance or robustness just for its error).
+#[test]
+fn certify_error_lives_below_the_proofs() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let error = std::fs::read_to_string(root.join("src/core/verify/error.rs")).unwrap();
+    for line in error.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        assert!(
+            !(code.contains("super::") || code.contains("crate::core::verify")),
+            "verify/error.rs imports another verify file: {}",
+            line.trim()
+        );
+    }
+    let mut files = Vec::new();
+    rust_files(&root.join("src/core"), &mut files);
+    let mut bad = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        // A `use` may span lines: judge each statement whole.
+        for stmt in text.split(';') {
+            let code: String = stmt
+                .lines()
+                .map(|l| l.split("//").next().unwrap_or(""))
+                .collect();
+            if code.contains("certify::") && code.contains("CertifyError") {
+                bad.push(format!("{}: {}", f.display(), code.trim()));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "CertifyError is imported from verify::error, not through certify:\n{}",
+        bad.join("\n")
+    );
+}
+
+/// Every folder of the core opens its `mod.rs` with a `//!` doc saying what lives there.
+#[test]
+fn core_folders_say_what_lives_there() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/core");
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    for f in files.iter().filter(|f| f.ends_with("mod.rs")) {
+        let text = std::fs::read_to_string(f).unwrap();
+        assert!(
+            text.starts_with("//!"),
+            "{} does not open with a `//!` doc",
+            f.display()
+        );
+    }
+}

@@ -15,7 +15,7 @@ use std::collections::BinaryHeap;
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
 use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
-use crate::core::verify::measures::switching_branches;
+use crate::core::verify::measure_expressions::switching_branches;
 
 /// What the peak effort was taken over.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]

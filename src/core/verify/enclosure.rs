@@ -4,7 +4,7 @@
 //! [`HEnclosure`]), and λmax of an interval symmetric matrix ([`sym_lambda_max`]: the
 //! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
 
-use super::measures::{SwitchingForm, mu_branches, symmetric_entry, transformed};
+use super::measure_expressions::{SwitchingForm, mu_branches, symmetric_entry, transformed};
 use crate::core::expr::interval::{Decoration, Interval, IntervalProgram, Registers};
 use crate::core::expr::{Graph, NodeId};
 use crate::core::model::measure::{Norm, NormKind};

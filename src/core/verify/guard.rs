@@ -3,8 +3,9 @@
 //! states' ranges in C_d): a bisection within a budget of judgements, with the certifier's
 //! own judgement of a box. `true` is a proof; `false` says nothing.
 
-use super::certify::{CertifyError, Quantities};
+use super::certify::Quantities;
 use super::enclosure::Enclosed;
+use super::error::CertifyError;
 use crate::core::expr::interval::Interval;
 use crate::core::model::system::System;
 

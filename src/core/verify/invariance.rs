@@ -19,9 +19,10 @@ use web_time::Instant;
 
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
-use crate::core::verify::certify::{Certifier, CertifyError, CertifyOptions, Verdict};
+use crate::core::verify::certify::{Certifier, CertifyOptions, Verdict};
 use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
-use crate::core::verify::measures::switching_branches;
+use crate::core::verify::error::CertifyError;
+use crate::core::verify::measure_expressions::switching_branches;
 
 /// A point on a face where the field provably points out of the box.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -1,14 +1,16 @@
 //! Proofs on boxes: everything here either proves a claim for every point of a box with
 //! outward-rounded interval arithmetic or says why it could not.
 //!
-//! - [`measures`] — the measures as expressions (`mu_branches`, the automatic H's
-//!   `switching_form` and `switching_branches`, vectors and covectors in the weighted norm's coordinates);
+//! - [`error`] — `CertifyError`, the setup errors every proof here shares;
+//! - [`measure_expressions`] — the measures as expressions of the graph (`mu_branches`, the
+//!   automatic H's `switching_form` and `switching_branches`, vectors and covectors in the
+//!   weighted norm's coordinates), to be enclosed over boxes;
 //! - [`enclosure`] — the `Enclosure` of expressions over boxes, how a measure is enclosed
 //!   from its outputs, and the λmax proof `sym_lambda_max`;
 //! - [`spectral`] — the top eigenpair of an interval symmetric matrix (a proved spectral gap,
 //!   the unit eigenvector's enclosure, ∇λmax): the automatic μ2 H for n ≥ 3 on Σ;
 //! - [`rank_one`] — the exact test of condition 3 on the rank-one jump;
-//! - [`certify`] — the certificate, the quantities a box is judged on and the resumable
+//! - [`certify`] — the certificate: a box's judgement, counterexamples and the resumable
 //!   branch-and-bound `Certifier`;
 //! - [`guard`] — whether the conditions hold on one box, by bisection within a budget (the
 //!   projection map's proof for every hidden state);
@@ -21,9 +23,10 @@
 
 pub mod certify;
 pub mod enclosure;
+pub mod error;
 pub mod guard;
 pub mod invariance;
-pub mod measures;
+pub mod measure_expressions;
 pub mod rank_one;
 pub mod robust;
 pub mod spectral;

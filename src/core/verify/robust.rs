@@ -21,7 +21,7 @@ use crate::core::verify::certify::jump_outputs;
 use crate::core::verify::enclosure::{
     Enclosed, Enclosure, MeasureForm, max_of, measure_form, narrow_to_level,
 };
-use crate::core::verify::measures::{
+use crate::core::verify::measure_expressions::{
     mu_branches, switching_branches, weighted_covector, weighted_vector,
 };
 use crate::core::verify::rank_one::rank_one_nonpositive;
@@ -31,7 +31,7 @@ use crate::core::verify::rank_one::rank_one_nonpositive;
 pub enum RobustError {
     /// The automatic H is not available as expressions for this norm and size.
     #[error("{0}")]
-    Certify(#[from] crate::core::verify::certify::CertifyError),
+    Certify(#[from] crate::core::verify::error::CertifyError),
     /// A disturbance on an input that does not exist.
     #[error("the disturbance's input `{0}` is not one of the scenario's inputs")]
     Input(String),

@@ -3,7 +3,7 @@
 //! H's branches, and vectors and covectors in the weighted norm's coordinates. A non-diagonal
 //! weight's inverse enters as constants that enclose the exact inverse of the float W.
 
-use super::certify::CertifyError;
+use super::error::CertifyError;
 use crate::core::expr::interval::Interval;
 use crate::core::expr::{Graph, NodeId, Un};
 use crate::core::model::measure::{Norm, NormKind};
