@@ -16,8 +16,21 @@
 //! laundered into a bounded set by an outer abs, sin or exp). `sign` and `step` whose
 //! argument may be 0, and `atan2` on a box that may meet its cut {x ≤ 0, y = 0}: *defined*
 //! but possibly discontinuous. Pure Rust, so it builds for wasm32 (unlike inari).
+//!
+//! - `mod.rs` — [`Interval`], [`Decoration`] and the operations on intervals;
+//! - `rounding` — the outward rounding of one float operation (exact errors, ulp margins);
+//! - `program` — [`IntervalProgram`], graph outputs evaluated over boxes.
 
-use crate::core::expr::{Bin, Graph, Node, NodeId, Un};
+use crate::core::expr::{Bin, Un};
+
+mod program;
+mod rounding;
+
+pub use program::{IntervalProgram, Registers};
+use rounding::{
+    EXACT_RESIDUAL_MIN, TRANSCENDENTAL_ULPS, add_dir, directed, div_dir, down, down_n, mul_dir,
+    pow_dir, up, up_n,
+};
 
 /// A closed interval [lo, hi]; the whole line is (−∞, ∞).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,168 +51,6 @@ pub enum Decoration {
     Defined,
     /// Defined and continuous on the box.
     Continuous,
-}
-
-/// How many ulps transcendental functions are widened by.
-const TRANSCENDENTAL_ULPS: u32 = 4;
-
-fn down(v: f64) -> f64 {
-    if v.is_nan() {
-        f64::NEG_INFINITY
-    } else {
-        v.next_down()
-    }
-}
-
-fn up(v: f64) -> f64 {
-    if v.is_nan() {
-        f64::INFINITY
-    } else {
-        v.next_up()
-    }
-}
-
-/// |p| below this may have lost bits to underflow: FMA's residual is no longer exact.
-const EXACT_RESIDUAL_MIN: f64 = 1e-290;
-
-/// The float nearest the exact value `v + err` (where `err` is the exact rounding error
-/// of `v`), rounded towards −∞ (`down`) or +∞.
-fn directed(v: f64, err: f64, toward_down: bool) -> f64 {
-    if err.is_nan() {
-        return if toward_down { down(v) } else { up(v) };
-    }
-    if toward_down {
-        if err < 0.0 { v.next_down() } else { v }
-    } else if err > 0.0 {
-        v.next_up()
-    } else {
-        v
-    }
-}
-
-/// a + b rounded towards −∞ (`toward_down`) or +∞: exact when the float sum is.
-fn add_dir(a: f64, b: f64, toward_down: bool) -> f64 {
-    let s = a + b;
-    if !(a.is_finite() && b.is_finite()) {
-        return s;
-    }
-    if s.is_infinite() {
-        // Overflow: the exact sum is finite.
-        return if toward_down == (s > 0.0) {
-            s.signum() * f64::MAX
-        } else {
-            s
-        };
-    }
-    // TwoSum: a + b = s + err exactly.
-    let bb = s - a;
-    let err = (a - (s - bb)) + (b - bb);
-    directed(s, err, toward_down)
-}
-
-/// a · b rounded towards −∞ or +∞: exact when the float product is.
-fn mul_dir(a: f64, b: f64, toward_down: bool) -> f64 {
-    if a == 0.0 || b == 0.0 {
-        return 0.0;
-    }
-    let p = a * b;
-    if !(a.is_finite() && b.is_finite()) {
-        return p;
-    }
-    if p.is_infinite() {
-        return if toward_down == (p > 0.0) {
-            p.signum() * f64::MAX
-        } else {
-            p
-        };
-    }
-    if p.abs() < EXACT_RESIDUAL_MIN {
-        return if toward_down { down(p) } else { up(p) };
-    }
-    directed(p, a.mul_add(b, -p), toward_down)
-}
-
-/// a / b rounded towards −∞ or +∞ (b ≠ 0): exact when the float quotient is.
-fn div_dir(a: f64, b: f64, toward_down: bool) -> f64 {
-    let q = a / b;
-    if a == 0.0 && b != 0.0 {
-        return 0.0;
-    }
-    if !(a.is_finite() && b.is_finite()) || q == 0.0 {
-        return if toward_down { down(q) } else { up(q) };
-    }
-    if q.is_infinite() {
-        return if toward_down == (q > 0.0) {
-            q.signum() * f64::MAX
-        } else {
-            q
-        };
-    }
-    if q.abs() < EXACT_RESIDUAL_MIN || (q * b).abs() < EXACT_RESIDUAL_MIN {
-        return if toward_down { down(q) } else { up(q) };
-    }
-    // a − q b exactly; the true quotient is q + r / b.
-    let r = (-q).mul_add(b, a);
-    let err = if r == 0.0 { 0.0 } else { r * b.signum() };
-    directed(q, err, toward_down)
-}
-
-/// v^k (k ≥ 1) rounded towards −∞ or +∞: repeated directed multiplication of |v| (monotone
-/// on [0, ∞), so each rounding keeps the bound), the sign restored for odd k. Exact when every
-/// product is.
-fn pow_dir(v: f64, k: i32, toward_down: bool) -> f64 {
-    if v.is_nan() {
-        return if toward_down {
-            f64::NEG_INFINITY
-        } else {
-            f64::INFINITY
-        };
-    }
-    if v < 0.0 {
-        return if k % 2 == 0 {
-            pow_dir(-v, k, toward_down)
-        } else {
-            -pow_dir(-v, k, !toward_down)
-        };
-    }
-    if k > 64 {
-        // Long products: the libm power with a relative margin.
-        let p = v.powi(k);
-        let margin = 2.0 * k as f64 + 2.0;
-        return if toward_down {
-            down_rel(p, margin).max(0.0)
-        } else {
-            up_rel(p, margin)
-        };
-    }
-    let mut acc = v;
-    for _ in 1..k {
-        acc = mul_dir(acc, v, toward_down);
-    }
-    acc
-}
-
-fn down_n(mut v: f64, n: u32) -> f64 {
-    for _ in 0..n {
-        v = down(v);
-    }
-    v
-}
-
-fn up_n(mut v: f64, n: u32) -> f64 {
-    for _ in 0..n {
-        v = up(v);
-    }
-    v
-}
-
-/// v − |v|·k·ε − tiny: a lower bound for a result computed with relative error ≤ k ε.
-fn down_rel(v: f64, k: f64) -> f64 {
-    down(v - v.abs() * k * f64::EPSILON - f64::MIN_POSITIVE)
-}
-
-fn up_rel(v: f64, k: f64) -> f64 {
-    up(v + v.abs() * k * f64::EPSILON + f64::MIN_POSITIVE)
 }
 
 impl Interval {
@@ -670,172 +521,10 @@ impl std::ops::Neg for Interval {
     }
 }
 
-/// Working memory of [`IntervalProgram::eval`]: one value and decoration per node.
-#[derive(Debug, Clone, Default)]
-pub struct Registers {
-    values: Vec<Interval>,
-    decorations: Vec<Decoration>,
-}
-
-/// A set of output nodes evaluated over boxes: the reachable nodes in topological order.
-#[derive(Debug, Clone)]
-pub struct IntervalProgram {
-    order: Vec<NodeId>,
-    nodes: Vec<Node>,
-    /// Per node: the enclosure of a constant's exact value (unused for other nodes).
-    constants: Vec<Interval>,
-    slot: Vec<u32>,
-    outputs: Vec<u32>,
-}
-
-impl IntervalProgram {
-    /// Collects what the outputs need. Node ids are topological (children are interned
-    /// before their parents), so sorting the reachable ids orders the evaluation.
-    pub fn new(graph: &Graph, outputs: &[NodeId]) -> Self {
-        let mut reachable = vec![false; graph.len()];
-        let mut stack: Vec<NodeId> = outputs.to_vec();
-        while let Some(id) = stack.pop() {
-            if std::mem::replace(&mut reachable[id as usize], true) {
-                continue;
-            }
-            match graph.node(id) {
-                Node::Un(_, a) | Node::PowI(a, _) => stack.push(a),
-                Node::Bin(_, a, b) => {
-                    stack.push(a);
-                    stack.push(b);
-                }
-                Node::Const(_) | Node::Var(_) => {}
-            }
-        }
-        let order: Vec<NodeId> = (0..graph.len() as NodeId)
-            .filter(|&i| reachable[i as usize])
-            .collect();
-        let mut slot = vec![u32::MAX; graph.len()];
-        for (k, &id) in order.iter().enumerate() {
-            slot[id as usize] = k as u32;
-        }
-        let remap = |id: NodeId| slot[id as usize];
-        let nodes = order
-            .iter()
-            .map(|&id| match graph.node(id) {
-                Node::Un(op, a) => Node::Un(op, remap(a)),
-                Node::PowI(a, k) => Node::PowI(remap(a), k),
-                Node::Bin(op, a, b) => Node::Bin(op, remap(a), remap(b)),
-                n => n,
-            })
-            .collect();
-        let outputs = outputs.iter().map(|&o| remap(o)).collect();
-        // Constants as enclosures of the exact values folding rounded (1/10, 1e17 + 9, π).
-        let constants = order
-            .iter()
-            .map(|&id| graph.const_enclosure(id).unwrap_or(Interval::ENTIRE))
-            .collect();
-        Self {
-            order,
-            nodes,
-            constants,
-            slot,
-            outputs,
-        }
-    }
-
-    /// Number of outputs.
-    pub fn n_outputs(&self) -> usize {
-        self.outputs.len()
-    }
-
-    /// Number of nodes evaluated per call.
-    pub fn len(&self) -> usize {
-        self.order.len()
-    }
-
-    /// Whether there is nothing to evaluate.
-    pub fn is_empty(&self) -> bool {
-        self.order.is_empty()
-    }
-
-    /// Evaluates every output over the box `x` (one interval per variable); `regs` is
-    /// working memory reused between calls. Outputs that may be undefined somewhere on the
-    /// box are the whole line.
-    pub fn eval(&self, x: &[Interval], regs: &mut Registers, out: &mut [Interval]) {
-        self.run(x, regs);
-        for (o, &s) in out.iter_mut().zip(&self.outputs) {
-            *o = regs.values[s as usize];
-        }
-    }
-
-    /// [`Self::eval`] with each output's decoration.
-    pub fn eval_decorated(
-        &self,
-        x: &[Interval],
-        regs: &mut Registers,
-        out: &mut [Interval],
-        decorations: &mut [Decoration],
-    ) {
-        self.eval(x, regs, out);
-        for (d, &s) in decorations.iter_mut().zip(&self.outputs) {
-            *d = regs.decorations[s as usize];
-        }
-    }
-
-    fn run(&self, x: &[Interval], regs: &mut Registers) {
-        let Registers {
-            values,
-            decorations,
-        } = regs;
-        values.clear();
-        decorations.clear();
-        for (k, &node) in self.nodes.iter().enumerate() {
-            let (v, d) = match node {
-                Node::Const(c) if c.is_finite() => (self.constants[k], Decoration::Continuous),
-                Node::Const(_) => (Interval::ENTIRE, Decoration::Undefined),
-                Node::Var(i) => match x.get(i as usize) {
-                    Some(&v) => (v, Decoration::Continuous),
-                    None => (Interval::ENTIRE, Decoration::Undefined),
-                },
-                Node::Un(op, a) => {
-                    let av = values[a as usize];
-                    let v = av.unary(op);
-                    (v, decorations[a as usize].min(unary_decoration(op, av, v)))
-                }
-                Node::PowI(a, k) => {
-                    let av = values[a as usize];
-                    let own = if k >= 0 || av.excludes_zero() {
-                        Decoration::Continuous
-                    } else {
-                        Decoration::Undefined
-                    };
-                    (av.powi(k), decorations[a as usize].min(own))
-                }
-                Node::Bin(op, a, b) => {
-                    let (av, bv) = (values[a as usize], values[b as usize]);
-                    let d = decorations[a as usize]
-                        .min(decorations[b as usize])
-                        .min(binary_decoration(op, av, bv));
-                    (av.binary(op, bv), d)
-                }
-            };
-            // Nothing is laundered: once undefined, the whole line from there up.
-            let v = if d == Decoration::Undefined {
-                Interval::ENTIRE
-            } else {
-                v
-            };
-            values.push(v);
-            decorations.push(d);
-        }
-    }
-
-    /// Whether a graph node is among the ones this program evaluates.
-    pub fn uses(&self, id: NodeId) -> bool {
-        self.slot.get(id as usize).is_some_and(|&s| s != u32::MAX)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::expr::Scope;
+    use crate::core::expr::{Graph, Scope};
 
     fn iv(lo: f64, hi: f64) -> Interval {
         Interval::new(lo, hi)
