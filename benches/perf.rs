@@ -18,6 +18,11 @@ use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::sim::{SimOptions, simulate};
 use contraction_lab::ui::background::Job;
 
+/// The tests' exact solutions (the Example 1 pair's closed form for the error column).
+#[allow(dead_code)]
+#[path = "../tests/it/reference.rs"]
+mod reference;
+
 const N: usize = 1024;
 
 fn bench_system(norm: &str) -> System {
@@ -125,8 +130,8 @@ fn main() {
 
     // The Example 1 pair as scipy's solve_ivp is timed (scripts/bench_scipy.py): final state
     // only, events on. Error: max relative error at t = 3 against the closed form.
-    let (sc, ex_x) = contraction_lab::core::model::reference::example1_crossing([1.0, 4.0], 3.0);
-    let (_, ex_y) = contraction_lab::core::model::reference::example1_crossing([2.0, 5.0], 3.0);
+    let (sc, ex_x) = reference::example1_crossing([1.0, 4.0], 3.0);
+    let (_, ex_y) = reference::example1_crossing([2.0, 5.0], 3.0);
     let ex1 = System::new(&sc).unwrap();
     let exact = [(ex_x.state)(3.0), (ex_y.state)(3.0)];
     println!(
@@ -233,7 +238,7 @@ fn gpu_benchmarks() {
 /// On `gpu`: the first map of a system (the pipeline built), then best of 5 of the same and
 /// of a parameter's new value (the same pipeline), 512², maps and image read back.
 fn gpu_benchmarks_on(mut gpu: contraction_lab::render::GpuMap) {
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::render::MapStyle;
     println!();
     println!(
@@ -292,7 +297,7 @@ fn design_benchmarks() {
     use contraction_lab::core::design::synthesis::{
         Basis, Objective, SynthesisOptions, synthesize,
     };
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::core::verify::certify::{CertifyOptions, certify};
     println!();
     println!("| design assistant | time | result |");
@@ -369,7 +374,7 @@ fn design_benchmarks() {
 /// n = 3 and 4 in the 2-norm: LMIs by cutting planes, the μ2 enclosure for n ≥ 3.
 fn beyond_the_plane() {
     use contraction_lab::core::design::synthesis::{SynthesisOptions, synthesize};
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::core::verify::certify::{CertifyOptions, certify};
     for stem in ["cstr_consecutive", "cstr_jacketed", "three_state_two_norm"] {
         let sc = shipped(stem);

@@ -1,10 +1,10 @@
 //! Profiling aid: simulates the Example 1 pair many times (run under callgrind or perf).
-use contraction_lab::core::model::reference;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::System;
 use contraction_lab::core::sim::{SimOptions, simulate};
 
 fn main() {
-    let sys = System::new(&reference::shipped("example1")).unwrap();
+    let sys = System::new(&shipped("example1")).unwrap();
     let opts = SimOptions {
         t_end: 3.0,
         dt: 3.0,

@@ -1,7 +1,7 @@
 //! Interval branch-and-bound certificates: the paper's Example 1 design is proved on the
 //! whole box, a weaker gain is refuted at a proved point.
 
-use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::System;
 use contraction_lab::core::verify::certify::{CertifyOptions, Verdict, certify};
 

@@ -647,7 +647,7 @@ fn the_reactor_pairs_stay_under_the_bound_and_their_laws_certify() {
 fn map_worst_over_hidden_says_where_a_hidden_state_breaks_condition_1() {
     // The consecutive-reaction reactor's law, and the same law at half strength, on the
     // (x1, x2) plane: the hidden temperature x3 decides.
-    let sc = contraction_lab::core::model::reference::shipped("cstr_consecutive");
+    let sc = contraction_lab::core::model::shipped::shipped("cstr_consecutive");
     let law = sc.u_plus.clone().unwrap()[0].clone();
     let shipped = std::fs::read_to_string("assets/scenarios/cstr_consecutive.toml").unwrap();
     let weak = shipped.replace(&law, &format!("0.5*({law})"));

@@ -18,8 +18,8 @@ use std::process::Command;
 
 use contraction_lab::core::design::codegen::{self, ControllerOptions, Lang};
 use contraction_lab::core::model::measure::NormKind;
-use contraction_lab::core::model::reference::{SHIPPED, shipped};
 use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::shipped::{SHIPPED, shipped};
 use contraction_lab::core::model::system::{Evaluator, Field, System};
 use contraction_lab::core::sim::transition;
 

@@ -11,6 +11,7 @@ mod layering;
 mod paper_examples;
 mod projection;
 mod properties;
+mod reference;
 mod render;
 mod robust;
 mod simulator;

@@ -4,7 +4,7 @@
 use approx::assert_abs_diff_eq;
 use contraction_lab::core::analysis::{self, Slice};
 use contraction_lab::core::model::measure::NormKind;
-use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::{Loop, System};
 
 #[test]

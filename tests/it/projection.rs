@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use contraction_lab::core::analysis::{Slice, h_map, mu_map, project};
-use contraction_lab::core::model::reference::shipped;
 use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::verify::guard::Guard;
 use contraction_lab::ui::background::Job;

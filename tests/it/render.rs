@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::render::{self, RenderOptions, View};
 
 fn decode(path: &Path) -> (Vec<u8>, u32, u32) {

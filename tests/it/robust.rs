@@ -2,8 +2,8 @@
 //! signal, bound and seed tried; the tube's gain is a true upper bound of |g_w| on C_d; the
 //! rate under a mis-measured H is never more than its closed form.
 
-use contraction_lab::core::model::reference::shipped;
 use contraction_lab::core::model::scenario::DisturbanceSpec;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::System;
 use contraction_lab::core::verify::robust::{self, Disturbance};
 use contraction_lab::ui::simulate_pair;

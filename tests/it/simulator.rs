@@ -1,7 +1,8 @@
 //! The Filippov simulator against references that can be re-derived by hand.
 
+use crate::reference::{self, ExactSolution};
 use approx::assert_abs_diff_eq;
-use contraction_lab::core::model::reference::{self, ExactSolution};
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::model::system::System;
 use contraction_lab::core::sim::{self, EventKind, Method, SimOptions, TerminationKind};
 
@@ -200,7 +201,7 @@ switching = "x1"
 
 #[test]
 fn figure2_pair_stays_under_the_bound_and_a_pair_outside_cd_violates_it() {
-    let sc = reference::shipped("example1");
+    let sc = shipped("example1");
     let sys = System::new(&sc).unwrap();
     let opts = SimOptions {
         t_end: 3.0,
@@ -223,7 +224,7 @@ fn figure2_pair_stays_under_the_bound_and_a_pair_outside_cd_violates_it() {
 
 #[test]
 fn effort_of_the_switched_law_is_below_the_continuous_one() {
-    let sys = System::new(&reference::shipped("example1")).unwrap();
+    let sys = System::new(&shipped("example1")).unwrap();
     let opts = SimOptions {
         t_end: 3.0,
         ..SimOptions::default()

@@ -5,7 +5,7 @@ use contraction_lab::core::design::synthesis::{
     Basis, Objective, SynthesisError, SynthesisOptions, synthesize,
 };
 use contraction_lab::core::model::measure::NormKind;
-use contraction_lab::core::model::reference::shipped;
+use contraction_lab::core::model::shipped::shipped;
 use contraction_lab::core::verify::certify::Verdict;
 
 fn opts(basis: &str, objective: Objective) -> SynthesisOptions {
@@ -576,7 +576,7 @@ x2 = [-1.0, 1.0]
 fn the_effort_is_the_laws_true_peak_over_the_closed_s_plus() {
     use contraction_lab::core::model::system::{Field, System};
     let mut tried = 0;
-    for (stem, _) in contraction_lab::core::model::reference::SHIPPED {
+    for (stem, _) in contraction_lab::core::model::shipped::SHIPPED {
         let sc = shipped(stem);
         if sc.n() != 2 {
             continue;

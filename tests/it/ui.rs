@@ -213,7 +213,7 @@ fn switching_presets_between_two_and_three_states_never_mixes_systems() {
     // The browser's path: no threads, the analysis advances a few rows per frame, so for
     // several frames the new system is on screen while its analysis is still running. The
     // pointer rests on the heatmap all along (its hover readout evaluates the system).
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::ui::NoPlatform;
     let mut h = Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
@@ -441,7 +441,7 @@ fn grow_box_and_weight_search_report_in_the_design_panel() {
 
 #[test]
 fn the_axis_picker_changes_what_both_plots_show() {
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     let mut h = harness();
     h.state_mut().load(&shipped("three_state"));
     h.run_steps(4);
@@ -497,7 +497,7 @@ impl contraction_lab::ui::Platform for Recorder {
         Ok(format!("saved {name}"))
     }
     fn read_scenario(&self, _path: &str) -> Result<String, String> {
-        Ok(contraction_lab::core::model::reference::SHIPPED
+        Ok(contraction_lab::core::model::shipped::SHIPPED
             .iter()
             .find(|(s, _)| *s == "van_der_pol")
             .unwrap()
@@ -746,7 +746,7 @@ fn undo_and_redo_step_through_adopted_edits() {
         edited
     );
     // A preset is a step too.
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     h.state_mut().load(&shipped("van_der_pol"));
     h.run_steps(2);
     h.state_mut().undo();
@@ -973,7 +973,7 @@ fn a_constant_map_says_so_instead_of_a_blank_plot() {
 
 #[test]
 fn the_certificate_overlay_lets_the_map_show_through_and_its_marker_reads_on_it() {
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::ui::views::heatmap::{COUNTEREXAMPLE, boxes_image};
     let mut sc = shipped("example1");
     sc.u_plus = Some(vec!["-5*x2".into()]);
@@ -1297,7 +1297,7 @@ fn missing_glyphs(ctx: &egui::Context, shapes: &[egui::epaint::ClippedShape]) ->
 
 #[test]
 fn missing_glyphs_every_string_the_ui_draws_has_its_glyphs() {
-    use contraction_lab::core::model::reference::{SHIPPED, shipped};
+    use contraction_lab::core::model::shipped::{SHIPPED, shipped};
     for (stem, _) in SHIPPED {
         let sc = shipped(stem);
         let mut h = Harness::builder()
@@ -1409,7 +1409,7 @@ fn the_last_session_comes_back_after_a_restart() {
     // A link still wins over the stored session.
     let linked = app_from(
         Some(&storage),
-        Some(contraction_lab::core::model::reference::SHIPPED[0].1),
+        Some(contraction_lab::core::model::shipped::SHIPPED[0].1),
     )
     .playground;
     assert_ne!(

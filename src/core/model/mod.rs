@@ -5,12 +5,18 @@
 //! - [`scenario`] — the TOML scenario format and its validation;
 //! - [`system`] — a scenario compiled: F± = f + g·u±, the Jacobians, H and its gradient,
 //!   the discontinuity list, a point `Evaluator`;
-//! - [`reference`](mod@reference) — the shipped scenarios and reference problems returning
-//!   `(problem, exact_solution)`.
+//! - [`shipped`] — the scenarios shipped in `assets/scenarios/`, by file stem.
 //!
 //! Imports only [`crate::core::expr`].
 
 pub mod measure;
-pub mod reference;
 pub mod scenario;
+pub mod shipped;
 pub mod system;
+
+/// The shipped scenarios under the path they had while this module also held the tests'
+/// exact solutions (those now live in `tests/it/reference.rs`); new code imports
+/// [`shipped`].
+pub mod reference {
+    pub use super::shipped::{SHIPPED, shipped};
+}

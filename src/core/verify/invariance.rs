@@ -490,7 +490,7 @@ pub fn largest_box(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::model::reference::shipped;
+    use crate::core::model::shipped::shipped;
 
     #[test]
     fn example1_box_is_not_invariant_on_the_left_face() {

@@ -565,7 +565,7 @@ pub fn measurement_margin(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::model::reference::shipped;
+    use crate::core::model::shipped::shipped;
 
     #[test]
     fn example1s_gain_is_the_norm_of_its_constant_column() {

@@ -347,7 +347,7 @@ mod tests {
 
     #[test]
     fn shared_subexpressions_are_one_local() {
-        let mut sc = crate::core::model::reference::shipped("example1");
+        let mut sc = crate::core::model::shipped::shipped("example1");
         sc.u_plus = Some(vec!["sin(x1*x2) + sin(x1*x2)^2".into()]);
         let code = controller(&sc, Lang::C, &ControllerOptions::default()).unwrap();
         assert_eq!(code.matches("= cl_sin(").count(), 1, "{code}");
@@ -355,7 +355,7 @@ mod tests {
 
     #[test]
     fn parameters_are_named_constants_used_as_the_tool_folded_them() {
-        let mut sc = crate::core::model::reference::shipped("example1");
+        let mut sc = crate::core::model::shipped::shipped("example1");
         sc.params.insert("k".into(), 10.0);
         sc.u_plus = Some(vec!["-k*x2".into()]);
         let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();

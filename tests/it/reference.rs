@@ -1,66 +1,9 @@
 //! Reference problems with answers that can be re-derived by hand: each returns
-//! `(problem, exact_solution)`.
+//! `(problem, exact_solution)`. The tests' oracles (the simulator's tests; the benchmark
+//! includes this file for its error column), kept out of the library's API.
 
-use crate::core::model::scenario::Scenario;
-
-/// The scenario files shipped in `assets/scenarios/`, by file stem.
-pub const SHIPPED: &[(&str, &str)] = &[
-    (
-        "example1",
-        include_str!("../../../assets/scenarios/example1.toml"),
-    ),
-    (
-        "example1_disturbed",
-        include_str!("../../../assets/scenarios/example1_disturbed.toml"),
-    ),
-    (
-        "example2",
-        include_str!("../../../assets/scenarios/example2.toml"),
-    ),
-    (
-        "damped_pendulum",
-        include_str!("../../../assets/scenarios/damped_pendulum.toml"),
-    ),
-    (
-        "van_der_pol",
-        include_str!("../../../assets/scenarios/van_der_pol.toml"),
-    ),
-    (
-        "sliding_mode",
-        include_str!("../../../assets/scenarios/sliding_mode.toml"),
-    ),
-    (
-        "three_state",
-        include_str!("../../../assets/scenarios/three_state.toml"),
-    ),
-    (
-        "three_state_two_norm",
-        include_str!("../../../assets/scenarios/three_state_two_norm.toml"),
-    ),
-    (
-        "cstr_consecutive",
-        include_str!("../../../assets/scenarios/cstr_consecutive.toml"),
-    ),
-    (
-        "cstr_jacketed",
-        include_str!("../../../assets/scenarios/cstr_jacketed.toml"),
-    ),
-    (
-        "weighted_norm",
-        include_str!("../../../assets/scenarios/weighted_norm.toml"),
-    ),
-];
-
-/// A shipped scenario by stem (panics only on a typo in this crate's own table).
-pub fn shipped(stem: &str) -> Scenario {
-    let text = SHIPPED
-        .iter()
-        .find(|(s, _)| *s == stem)
-        .map(|(_, t)| *t)
-        .unwrap_or_else(|| panic!("no shipped scenario `{stem}`"));
-    Scenario::from_toml(text)
-        .unwrap_or_else(|e| panic!("shipped scenario `{stem}` is invalid: {e}"))
-}
+use contraction_lab::core::model::scenario::Scenario;
+use contraction_lab::core::model::shipped::shipped;
 
 /// An exact event of a reference trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -288,20 +231,8 @@ x = [-1.0, 2.0]
     .expect("reference scenario is valid")
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_shipped_scenario_loads() {
-        for (stem, _) in SHIPPED {
-            let _ = shipped(stem);
-        }
-    }
-
-    #[test]
-    fn example1_crossing_time_matches_the_issue() {
-        let (_, ex) = example1_crossing([1.0, 4.0], 3.0);
-        assert!((ex.events[0].t - 0.030006098).abs() < 1e-9);
-    }
+#[test]
+fn example1_crossing_time_matches_the_issue() {
+    let (_, ex) = example1_crossing([1.0, 4.0], 3.0);
+    assert!((ex.events[0].t - 0.030006098).abs() < 1e-9);
 }
