@@ -10,7 +10,7 @@ use clarabel::solver::{
 };
 
 /// Σ c_j x_j + k, with the coefficients sparse as (variable, value).
-pub type AffineRow = (Vec<(usize, f64)>, f64);
+pub(crate) type AffineRow = (Vec<(usize, f64)>, f64);
 
 /// a·x for an affine row.
 pub fn scale(a: f64, x: &AffineRow) -> AffineRow {
@@ -18,7 +18,7 @@ pub fn scale(a: f64, x: &AffineRow) -> AffineRow {
 }
 
 /// a·x + b·y for affine rows.
-pub fn combine(a: f64, x: &AffineRow, b: f64, y: &AffineRow) -> AffineRow {
+pub(crate) fn combine(a: f64, x: &AffineRow, b: f64, y: &AffineRow) -> AffineRow {
     let (mut c, k) = scale(a, x);
     let (cy, ky) = scale(b, y);
     c.extend(cy);
@@ -75,7 +75,7 @@ impl ConeProgram {
     }
 
     /// Each row ≥ 0.
-    pub fn nonneg(&mut self, rows: &[AffineRow]) {
+    pub(crate) fn nonneg(&mut self, rows: &[AffineRow]) {
         for r in rows {
             self.row(r);
         }
@@ -88,7 +88,7 @@ impl ConeProgram {
     }
 
     /// [[s11, s12], [s12, s22]] ⪯ 0.
-    pub fn nsd2(&mut self, s11: &AffineRow, s12: &AffineRow, s22: &AffineRow) {
+    pub(crate) fn nsd2(&mut self, s11: &AffineRow, s12: &AffineRow, s22: &AffineRow) {
         self.row(&combine(-1.0, s11, -1.0, s22));
         self.row(&combine(1.0, s11, -1.0, s22));
         self.row(&scale(2.0, s12));

@@ -230,7 +230,7 @@ impl<'a> Peak<'a> {
 }
 
 /// The peak effort of the system's u⁺ over S̄⁺ ∩ C_d, within `max_boxes` boxes.
-pub fn peak_effort(sys: &System, max_boxes: usize) -> PeakEffort {
+pub(crate) fn peak_effort(sys: &System, max_boxes: usize) -> PeakEffort {
     let region = sys.scenario.region_box();
     let mut peak = Peak::new(sys);
     let over = if peak.nh > 0 {

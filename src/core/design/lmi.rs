@@ -1,7 +1,7 @@
 //! Linear matrix inequalities S(x) = S₀ + Σ_j x_j S_j ⪯ 0 of any size, in pure Rust (both
 //! targets), by cutting planes on second-order cones.
 //!
-//! A 1×1 LMI is a linear row and a 2×2 one a second-order cone ([`ConeProgram::nsd2`]):
+//! A 1×1 LMI is a linear row and a 2×2 one a second-order cone (`ConeProgram::nsd2`):
 //! those are added as they are, exactly. For n ≥ 3 the program starts from the necessary
 //! conditions that every diagonal entry is ≤ 0 and the cuts below at the variables' origin,
 //! is solved by clarabel, and wherever

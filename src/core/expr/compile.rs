@@ -190,7 +190,7 @@ impl<'g> Compiler<'g> {
     }
 }
 
-/// Per-thread working memory for [`Program::run_batch`] and [`Program::eval_point`].
+/// Per-thread working memory for `Program::run_batch` and [`Program::eval_point`].
 #[derive(Debug, Clone)]
 pub struct Scratch {
     regs: Vec<f64>,
@@ -280,14 +280,14 @@ impl Program {
     }
 
     /// Loads input `var` for a batch of `len ≤ BATCH` points.
-    pub fn set_input(&self, scratch: &mut Scratch, var: usize, values: &[f64]) {
+    pub(crate) fn set_input(&self, scratch: &mut Scratch, var: usize, values: &[f64]) {
         self.ensure_batch(scratch);
         let len = values.len().min(BATCH);
         scratch.regs[var * BATCH..var * BATCH + len].copy_from_slice(&values[..len]);
     }
 
     /// Sets input `var` to one value for the whole batch.
-    pub fn fill_input(&self, scratch: &mut Scratch, var: usize, value: f64) {
+    pub(crate) fn fill_input(&self, scratch: &mut Scratch, var: usize, value: f64) {
         self.ensure_batch(scratch);
         scratch.regs[var * BATCH..(var + 1) * BATCH].fill(value);
     }
@@ -296,7 +296,7 @@ impl Program {
     // The crate's only unsafe code: register windows of one buffer borrowed side by side
     // (the hot loop of every map; see the SAFETY notes).
     #[allow(unsafe_code)]
-    pub fn run_batch(&self, scratch: &mut Scratch, len: usize) {
+    pub(crate) fn run_batch(&self, scratch: &mut Scratch, len: usize) {
         self.ensure_batch(scratch);
         let len = len.min(BATCH);
         let base = scratch.regs.as_mut_ptr();

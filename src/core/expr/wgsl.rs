@@ -14,7 +14,7 @@ use super::compile::reachable;
 use super::graph::{Bin, Graph, Node, NodeId, Un};
 
 /// The helper functions the emitted statements call (`powi_`, `powf_`, `tanh_`, `step_`).
-pub const HELPERS: &str = r#"
+pub(crate) const HELPERS: &str = r#"
 fn powi_(a: f32, k: i32) -> f32 {
     var base = a;
     var e = abs(k);
@@ -54,7 +54,7 @@ fn step_(a: f32) -> f32 {
 
 /// Statements computing `outputs`, and the WGSL expression naming each output.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Emitted {
+pub(crate) struct Emitted {
     /// `let tK = …;` lines, one per needed node that is neither a constant nor a variable.
     pub body: String,
     /// For each output, in order: a `tK`, a constant's or the variable's expression.
@@ -64,7 +64,7 @@ pub struct Emitted {
 }
 
 /// How the emitted statements name the leaves.
-pub struct Names<'a> {
+pub(crate) struct Names<'a> {
     /// The WGSL expression of variable `i` (for example `x[0]`).
     pub var: &'a dyn Fn(u32) -> String,
     /// The WGSL expression of the `k`-th constant (for example `inputs[k]`), or None to
@@ -74,7 +74,7 @@ pub struct Names<'a> {
 }
 
 /// Emits the nodes `outputs` need, the statements indented by `indent`.
-pub fn emit(graph: &Graph, outputs: &[NodeId], names: &Names<'_>, indent: &str) -> Emitted {
+pub(crate) fn emit(graph: &Graph, outputs: &[NodeId], names: &Names<'_>, indent: &str) -> Emitted {
     let mut constants = Vec::new();
     let needed = reachable(graph, outputs);
     let mut name: Vec<String> = vec![String::new(); graph.len()];

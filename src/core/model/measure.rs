@@ -264,7 +264,7 @@ impl Norm {
     }
 
     /// The diagonal of W when W is diagonal.
-    pub fn diagonal_weights(&self) -> Option<&[f64]> {
+    pub(crate) fn diagonal_weights(&self) -> Option<&[f64]> {
         self.diag.as_deref()
     }
 
@@ -318,7 +318,7 @@ impl Norm {
     }
 
     /// μ(A) with the branch that attains it.
-    pub fn mu_branch(&self, a: &[f64], n: usize) -> (f64, Branch) {
+    pub(crate) fn mu_branch(&self, a: &[f64], n: usize) -> (f64, Branch) {
         let mut m = vec![0.0; n * n];
         self.transform(a, n, &mut m);
         mu_branch_plain(self.kind, &m, n)
@@ -438,7 +438,7 @@ fn matmul(a: &[f64], b: &[f64], n: usize, out: &mut [f64]) {
 
 /// Unweighted μ_p(A), closed forms for n ≤ 3.
 #[inline]
-pub fn mu_plain(kind: NormKind, a: &[f64], n: usize) -> f64 {
+pub(crate) fn mu_plain(kind: NormKind, a: &[f64], n: usize) -> f64 {
     match kind {
         NormKind::One => mu1(a, n),
         NormKind::Inf => mu_inf(a, n),
@@ -467,7 +467,7 @@ pub fn mu1(a: &[f64], n: usize) -> f64 {
 
 /// μ∞(A) = max_i [a_ii + Σ_{j≠i} |a_ij|].
 #[inline]
-pub fn mu_inf(a: &[f64], n: usize) -> f64 {
+pub(crate) fn mu_inf(a: &[f64], n: usize) -> f64 {
     if n == 2 {
         return nan_max(a[0] + a[1].abs(), a[3] + a[2].abs());
     }

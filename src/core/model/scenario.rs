@@ -569,7 +569,7 @@ impl Scenario {
     }
 
     /// Whether state `i` is bounded in C_d.
-    pub fn has_range(&self, i: usize) -> bool {
+    pub(crate) fn has_range(&self, i: usize) -> bool {
         self.region.contains_key(&self.states[i])
     }
 

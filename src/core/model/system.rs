@@ -539,7 +539,7 @@ impl System {
     }
 
     /// The nodes of a loop's Jacobian (n², row-major) in [`System::graph`].
-    pub fn jacobian_nodes(&self, l: Loop) -> &[NodeId] {
+    pub(crate) fn jacobian_nodes(&self, l: Loop) -> &[NodeId] {
         &self.jac[loop_index(l)]
     }
 

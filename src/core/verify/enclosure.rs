@@ -1,7 +1,7 @@
 //! Interval enclosures over boxes: the [`Enclosure`] of a set of expressions (natural
 //! extension ∩ mean-value form, with decorations), how a measure is enclosed from its
 //! outputs (`MeasureForm`), H from its outputs (the max of branches, or λmax + c̄:
-//! [`HEnclosure`]), and λmax of an interval symmetric matrix ([`sym_lambda_max`]: the
+//! `HEnclosure`), and λmax of an interval symmetric matrix (`sym_lambda_max`: the
 //! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below).
 
 use super::measure_expressions::{SwitchingForm, mu_branches, symmetric_entry, transformed};
@@ -10,7 +10,7 @@ use crate::core::expr::{Graph, NodeId};
 use crate::core::model::measure::{Norm, NormKind};
 
 /// The max of several enclosures (of a measure's branches).
-pub fn max_of(v: &[Interval]) -> Interval {
+pub(crate) fn max_of(v: &[Interval]) -> Interval {
     v.iter()
         .copied()
         .reduce(Interval::max)
@@ -47,7 +47,7 @@ pub struct Enclosed {
 
 impl Enclosed {
     /// The weakest decoration over a range of outputs.
-    pub fn weakest(&self, r: std::ops::Range<usize>) -> Decoration {
+    pub(crate) fn weakest(&self, r: std::ops::Range<usize>) -> Decoration {
         self.decorations[r]
             .iter()
             .copied()
@@ -63,7 +63,12 @@ impl Enclosure {
     }
 
     /// Compiles the outputs with their gradients, and guards evaluated without.
-    pub fn with_guards(graph: &mut Graph, outputs: &[NodeId], guards: &[NodeId], n: usize) -> Self {
+    pub(crate) fn with_guards(
+        graph: &mut Graph,
+        outputs: &[NodeId],
+        guards: &[NodeId],
+        n: usize,
+    ) -> Self {
         let mut all = outputs.to_vec();
         for &o in outputs {
             for i in 0..n {
@@ -131,14 +136,18 @@ impl Enclosure {
 
     /// The enclosure of ∂output/∂x_i (i < n) over the box of the last [`Self::enclose`]
     /// (not filled by [`Self::at_point`] or [`Self::over_box_plain`]).
-    pub fn gradient<'a>(&self, e: &'a Enclosed, output: usize) -> &'a [Interval] {
+    pub(crate) fn gradient<'a>(&self, e: &'a Enclosed, output: usize) -> &'a [Interval] {
         let start = self.n_outputs + output * self.n;
         &e.all[start..start + self.n]
     }
 
     /// The weakest decoration of the gradients of a range of outputs over the box of the
     /// last [`Self::enclose`]: Continuous says those outputs are C¹ there.
-    pub fn gradient_decoration(&self, e: &Enclosed, outputs: std::ops::Range<usize>) -> Decoration {
+    pub(crate) fn gradient_decoration(
+        &self,
+        e: &Enclosed,
+        outputs: std::ops::Range<usize>,
+    ) -> Decoration {
         let start = self.n_outputs + outputs.start * self.n;
         let end = self.n_outputs + outputs.end * self.n;
         e.all_decorations[start..end]
@@ -149,13 +158,13 @@ impl Enclosure {
     }
 
     /// Encloses the outputs and guards at a point (rounding only).
-    pub fn at_point(&self, x: &[f64], e: &mut Enclosed) {
+    pub(crate) fn at_point(&self, x: &[f64], e: &mut Enclosed) {
         let bx: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
         self.over_box_plain(&bx, e);
     }
 
     /// The natural extension of outputs and guards over a (small) box, no gradients.
-    pub fn over_box_plain(&self, bx: &[Interval], e: &mut Enclosed) {
+    pub(crate) fn over_box_plain(&self, bx: &[Interval], e: &mut Enclosed) {
         let len = self.n_outputs + self.n_guards;
         e.values.resize(len, Interval::ENTIRE);
         e.decorations.resize(len, Decoration::Undefined);
@@ -168,7 +177,7 @@ impl Enclosure {
 /// enclosed from their values: the max of branches, or λmax + c̄ of an interval symmetric
 /// matrix (the automatic μ2 H for n ≥ 3).
 #[derive(Debug, Clone, PartialEq)]
-pub enum HEnclosure {
+pub(crate) enum HEnclosure {
     /// H = max of these outputs.
     Branches(std::ops::Range<usize>),
     /// H = λmax(S) + c̄; these outputs are S's upper triangle, row by row.
@@ -284,7 +293,7 @@ pub(super) fn measure_form(
 /// eigenvector over the interval matrix, vᵀSv/vᵀv ≤ λmax(S) for every S of it (so the
 /// lower end bounds λmax below at every point of the box the entries were enclosed on, not
 /// only somewhere in it).
-pub fn sym_lambda_max(upper: &[Interval], n: usize) -> Interval {
+pub(crate) fn sym_lambda_max(upper: &[Interval], n: usize) -> Interval {
     if upper.iter().any(|v| !v.is_bounded()) {
         return Interval::ENTIRE;
     }

@@ -11,7 +11,12 @@ use crate::core::model::system::System;
 
 /// The branches of μ(A) as expressions, μ = max over them; `exact` is false when the max
 /// is only an upper bound (Gershgorin for μ2, n ≥ 3).
-pub fn mu_branches(graph: &mut Graph, norm: &Norm, a: &[NodeId], n: usize) -> (Vec<NodeId>, bool) {
+pub(crate) fn mu_branches(
+    graph: &mut Graph,
+    norm: &Norm,
+    a: &[NodeId],
+    n: usize,
+) -> (Vec<NodeId>, bool) {
     let t = transformed(graph, norm, a, n);
     let at = |i: usize, j: usize| t[i * n + j];
     match norm.kind {
@@ -102,7 +107,7 @@ pub(super) fn symmetric_entry(
 
 /// The switching function H as expressions.
 #[derive(Debug, Clone, PartialEq)]
-pub enum SwitchingForm {
+pub(crate) enum SwitchingForm {
     /// H = max over these expressions: the typed H alone, or the branches of an exact
     /// measure (μ1, μ∞, μ2 for n ≤ 2) of ∂f/∂x plus c̄.
     Branches(Vec<NodeId>),
@@ -119,7 +124,7 @@ pub enum SwitchingForm {
 
 /// H as expressions: the typed H, the branches of an exact μ(∂f/∂x) + c̄, or the symmetric
 /// part whose λmax + c̄ is the automatic μ2 H for n ≥ 3. `graph` is a clone of the system's.
-pub fn switching_form(graph: &mut Graph, sys: &System) -> SwitchingForm {
+pub(crate) fn switching_form(graph: &mut Graph, sys: &System) -> SwitchingForm {
     let sym = sys.symbolic();
     let n = sys.n;
     match sym.switching {
@@ -154,7 +159,10 @@ pub fn switching_form(graph: &mut Graph, sys: &System) -> SwitchingForm {
 /// (exact measures only), or the typed H alone. `graph` is a clone of the system's. The
 /// automatic μ2 H for n ≥ 3 is no max of expressions: [`CertifyError::AutoH2`] (its
 /// enclosure is [`switching_form`]'s [`SwitchingForm::Eigenvalue`]).
-pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>, CertifyError> {
+pub(crate) fn switching_branches(
+    graph: &mut Graph,
+    sys: &System,
+) -> Result<Vec<NodeId>, CertifyError> {
     match switching_form(graph, sys) {
         SwitchingForm::Branches(b) => Ok(b),
         SwitchingForm::Eigenvalue { .. } => Err(CertifyError::AutoH2(sys.n)),
@@ -164,7 +172,7 @@ pub fn switching_branches(graph: &mut Graph, sys: &System) -> Result<Vec<NodeId>
 /// How a covector b is carried into the norm's coordinates, W⁻ᵀ b, with intervals (the
 /// numeric twin of `weighted_covector`, which builds it as expressions).
 #[derive(Debug, Clone, PartialEq)]
-pub enum CovectorMap {
+pub(crate) enum CovectorMap {
     /// No weight.
     Identity,
     /// W = diag(w): b_j / w_j.
@@ -343,7 +351,7 @@ fn linear_nodes(graph: &mut Graph, terms: impl Iterator<Item = (NodeId, NodeId)>
 }
 
 /// W v for a vector of expressions (the jump direction in the certified norm).
-pub fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
+pub(crate) fn weighted_vector(graph: &mut Graph, norm: &Norm, v: &[NodeId]) -> Vec<NodeId> {
     let n = v.len();
     if let Some(d) = norm.diagonal_weights() {
         return (0..n)

@@ -13,7 +13,7 @@ use crate::core::expr::interval::Interval;
 /// The simple top eigenvalue of every matrix of an interval symmetric matrix, and its unit
 /// eigenvector (the sign with a nonnegative product with the midpoint's eigenvector).
 #[derive(Debug, Clone, PartialEq)]
-pub struct SimpleTop {
+pub(crate) struct SimpleTop {
     /// Encloses λmax(S) for every S.
     pub lambda: Interval,
     /// Entry i encloses z_i of the unit eigenvector z of λmax(S), for every S.
@@ -21,7 +21,7 @@ pub struct SimpleTop {
 }
 
 /// Index of entry (i, j) in an upper triangle stored row by row.
-pub fn upper_index(n: usize, i: usize, j: usize) -> usize {
+pub(crate) fn upper_index(n: usize, i: usize, j: usize) -> usize {
     let (i, j) = if i <= j { (i, j) } else { (j, i) };
     i * n - i * (i + 1) / 2 + j
 }
@@ -37,7 +37,7 @@ pub fn upper_index(n: usize, i: usize, j: usize) -> usize {
 /// - L > t2 proves λ1(S) > λ2(S): λmax is simple. With the unit x = s/|s| and the residual
 ///   r = Sx − ρx, writing x = cos θ z + sin θ w (w ⊥ z unit), |r|² ≥ sin²θ min_{j≥2}(λ_j − ρ)²
 ///   ≥ sin²θ (L − t2)², so sin θ ≤ ε = |r|/(L − t2), and z_i ∈ [√(1 − ε²), 1]·x_i + [−ε, ε].
-pub fn simple_top_eigen(upper: &[Interval], n: usize) -> Option<SimpleTop> {
+pub(crate) fn simple_top_eigen(upper: &[Interval], n: usize) -> Option<SimpleTop> {
     if n == 0 || upper.iter().any(|v| !v.is_bounded()) {
         return None;
     }
@@ -103,7 +103,7 @@ pub fn simple_top_eigen(upper: &[Interval], n: usize) -> Option<SimpleTop> {
 /// ∂λmax/∂x_k = zᵀ (∂S/∂x_k) z for a family S(x) whose top eigenvalue is simple (it is then
 /// as smooth as S), with z the unit eigenvector. `vector` encloses z; `d_upper(p, k)`
 /// encloses ∂S_p/∂x_k for entry p of the upper triangle (row by row).
-pub fn top_eigenvalue_gradient(
+pub(crate) fn top_eigenvalue_gradient(
     vector: &[Interval],
     n_states: usize,
     d_upper: impl Fn(usize, usize) -> Interval,

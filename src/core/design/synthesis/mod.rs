@@ -114,7 +114,7 @@ impl Default for SynthesisOptions {
 }
 
 /// Boxes the certificate of each candidate law may evaluate (about 4 s natively).
-pub const REFINEMENT_BOXES: usize = 60_000;
+pub(crate) const REFINEMENT_BOXES: usize = 60_000;
 
 /// The certificate a synthesis refines on: its budget is in boxes, not seconds, so that every
 /// platform gets the same law (the browser's wasm is slower, and a certificate cut short
@@ -128,7 +128,7 @@ pub fn refinement_certificate() -> CertifyOptions {
 }
 
 /// The most coefficients θ a synthesis takes (keeps the LP interactive).
-pub const MAX_COEFFICIENTS: usize = 120;
+pub(crate) const MAX_COEFFICIENTS: usize = 120;
 
 /// Why no law came out.
 #[derive(Debug, thiserror::Error)]

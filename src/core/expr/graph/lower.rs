@@ -96,7 +96,7 @@ impl Graph {
     }
 
     /// The first constant node reachable from `roots` that is not a finite number.
-    pub fn non_finite_constant(&self, roots: &[NodeId]) -> Option<f64> {
+    pub(crate) fn non_finite_constant(&self, roots: &[NodeId]) -> Option<f64> {
         let mut seen = vec![false; self.nodes.len()];
         let mut stack: Vec<NodeId> = roots.to_vec();
         while let Some(id) = stack.pop() {

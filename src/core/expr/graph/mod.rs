@@ -119,7 +119,7 @@ impl Un {
     }
 
     /// The unary function a scenario calls by `name`, if it is one.
-    pub fn callable(name: &str) -> Option<Un> {
+    pub(crate) fn callable(name: &str) -> Option<Un> {
         if name == "log" {
             return Some(Un::Ln);
         }
@@ -247,7 +247,7 @@ impl Graph {
     }
 
     /// An enclosure of the exact value of a constant node (a point unless folding rounded).
-    pub fn const_enclosure(&self, id: NodeId) -> Option<Interval> {
+    pub(crate) fn const_enclosure(&self, id: NodeId) -> Option<Interval> {
         match self.node(id) {
             Node::Const(c) => Some(
                 self.inexact
@@ -261,7 +261,7 @@ impl Graph {
 
     /// A constant known only to lie in `exact` (the float `v` inside it is what point
     /// evaluation uses): e.g. an entry of W⁻¹ enclosed rigorously.
-    pub fn enclosed_constant(&mut self, v: f64, exact: Interval) -> NodeId {
+    pub(crate) fn enclosed_constant(&mut self, v: f64, exact: Interval) -> NodeId {
         self.folded(v, exact)
     }
 
@@ -290,7 +290,7 @@ impl Graph {
     }
 
     /// The constant value of a node, if it is one.
-    pub fn as_const(&self, id: NodeId) -> Option<f64> {
+    pub(crate) fn as_const(&self, id: NodeId) -> Option<f64> {
         match self.node(id) {
             Node::Const(v) => Some(v),
             _ => None,
@@ -303,7 +303,7 @@ impl Graph {
     }
 
     /// A variable node.
-    pub fn var(&mut self, i: u32) -> NodeId {
+    pub(crate) fn var(&mut self, i: u32) -> NodeId {
         self.intern(Node::Var(i))
     }
 
@@ -327,11 +327,11 @@ impl Graph {
         self.bin(Bin::Add, a, b)
     }
     /// `a - b`
-    pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
+    pub(crate) fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
         self.bin(Bin::Sub, a, b)
     }
     /// `a * b`
-    pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
+    pub(crate) fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
         self.bin(Bin::Mul, a, b)
     }
     /// `a / b`

@@ -99,7 +99,7 @@ impl Interval {
     }
 
     /// Whether both bounds are finite.
-    pub fn is_bounded(self) -> bool {
+    pub(crate) fn is_bounded(self) -> bool {
         self.lo.is_finite() && self.hi.is_finite()
     }
 
@@ -111,7 +111,7 @@ impl Interval {
     }
 
     /// The smallest interval holding both.
-    pub fn hull(self, o: Self) -> Self {
+    pub(crate) fn hull(self, o: Self) -> Self {
         Self {
             lo: self.lo.min(o.lo),
             hi: self.hi.max(o.hi),
@@ -355,7 +355,7 @@ impl Interval {
     }
 
     /// Whether 0 is outside the interval.
-    pub fn excludes_zero(self) -> bool {
+    pub(crate) fn excludes_zero(self) -> bool {
         self.lo > 0.0 || self.hi < 0.0
     }
 

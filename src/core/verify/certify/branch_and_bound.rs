@@ -62,7 +62,7 @@ impl Certifier {
     }
 
     /// Sets up a run over a given box (one `[lo, hi]` per state).
-    pub fn over_box(
+    pub(crate) fn over_box(
         sys: &System,
         region: &[[f64; 2]],
         opts: CertifyOptions,

@@ -4,7 +4,7 @@
 //! The measures are built as expressions — μ1 and μ∞ as the max over columns/rows of
 //! `a_jj + Σ|a_ij|` of W A W⁻¹, μ2 for n ≤ 2 by its closed form — and evaluated over boxes
 //! with outward-rounded, decorated interval arithmetic ([`crate::core::expr::interval`]); μ2 for n ≥ 3
-//! is enclosed from the interval symmetric part ([`super::enclosure::sym_lambda_max`]: the
+//! is enclosed from the interval symmetric part (`enclosure::sym_lambda_max`: the
 //! midpoint's λmax proved by a congruence plus Weyl's bound, a Rayleigh quotient below). The
 //! expressions come from [`super::measure_expressions`], the enclosures from [`super::enclosure`] and
 //! the exact test of condition 3 from [`super::rank_one`]. The automatic μ2 H for n ≥ 3 is
