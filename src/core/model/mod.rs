@@ -5,10 +5,13 @@
 //! - [`scenario`] — the TOML scenario format and its validation;
 //! - [`system`] — a scenario compiled: F± = f + g·u±, the Jacobians, H and its gradient,
 //!   the discontinuity list, a point `Evaluator`;
+//! - [`discontinuity`] — where f, g, u± or H may jump over C_d (`Discontinuity`, re-exported
+//!   by [`system`]);
 //! - [`shipped`] — the scenarios shipped in `assets/scenarios/`, by file stem.
 //!
 //! Imports only [`crate::core::expr`].
 
+pub mod discontinuity;
 pub mod measure;
 pub mod scenario;
 pub mod shipped;
