@@ -43,7 +43,7 @@ def pair(method, rtol, atol):
 
 
 def exact_final(x0):
-    """Closed form at t = 3 (see src/core/reference.rs)."""
+    """Closed form at t = 3 (see tests/it/reference.rs)."""
     x20 = x0[1]
     a = 26.0
     tc = math.log((0.5 - 1 / a) / (1 / x20 - 1 / a)) / a
