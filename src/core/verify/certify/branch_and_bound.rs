@@ -3,13 +3,13 @@
 
 use web_time::Instant;
 
-use crate::core::verify::enclosure::Enclosed;
-
 use super::counterexample::search_violations;
 use super::judge::{Judgement, Quantities};
 use super::{Certificate, CertifyOptions, Counterexample, LeafBox, Obstacle, Verdict};
+
 use crate::core::expr::interval::Interval;
 use crate::core::model::system::System;
+use crate::core::verify::enclosure::Enclosed;
 use crate::core::verify::error::CertifyError;
 
 /// How far a child of a split is from settled: a child that is settled (certified, or

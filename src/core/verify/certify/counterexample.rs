@@ -2,13 +2,13 @@
 //! box) and the interval proof that it does fail there (at a point, or across Σ on a
 //! bracket of a few ulps).
 
-use crate::core::verify::enclosure::{Enclosed, HEnclosure};
-use crate::core::verify::rank_one::rank_one_measure;
-
 use super::Counterexample;
 use super::judge::Quantities;
+
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
+use crate::core::verify::enclosure::{Enclosed, HEnclosure};
+use crate::core::verify::rank_one::rank_one_measure;
 
 impl Quantities {
     /// A proved violation of condition 1 or 2 at the point `x`, if there is one: the point

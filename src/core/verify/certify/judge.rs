@@ -2,22 +2,23 @@
 //! gradients, both measures, the jump, the guards) and how a box is judged on them
 //! (conditions 1 and 2 on its sides of Σ, Σ's smoothness and condition 3 where it may meet Σ).
 
+use std::ops::Range;
+
+use super::Obstacle;
+
+use crate::core::expr::interval::{Decoration, Interval};
+use crate::core::expr::{Graph, NodeId};
+use crate::core::model::measure::NormKind;
+use crate::core::model::system::System;
 use crate::core::verify::enclosure::{
     Enclosed, Enclosure, HEnclosure, MeasureForm, measure_form, narrow_to_level,
 };
+use crate::core::verify::error::CertifyError;
 use crate::core::verify::measure_expressions::{
     CovectorMap, switching_form, weighted_covector, weighted_vector,
 };
 use crate::core::verify::rank_one::{rank_one_measure, rank_one_nonpositive};
 use crate::core::verify::spectral::{simple_top_eigen, top_eigenvalue_gradient};
-use std::ops::Range;
-
-use super::Obstacle;
-use crate::core::expr::interval::{Decoration, Interval};
-use crate::core::expr::{Graph, NodeId};
-use crate::core::model::measure::NormKind;
-use crate::core::model::system::System;
-use crate::core::verify::error::CertifyError;
 
 /// Output ranges of the one enclosure that serves every box.
 #[derive(Debug, Clone)]
@@ -41,7 +42,7 @@ pub(super) struct Layout {
 
 /// The quantities a box is judged on, compiled once.
 #[derive(Debug, Clone)]
-pub struct Quantities {
+pub(crate) struct Quantities {
     pub(super) enc: Enclosure,
     pub(super) layout: Layout,
     pub(super) kind: NormKind,
@@ -260,11 +261,6 @@ impl Quantities {
             cond2_by_construction,
             notes,
         })
-    }
-
-    /// Whether condition 2 is implied by the definition of S⁻.
-    pub fn cond2_by_construction(&self) -> bool {
-        self.cond2_by_construction
     }
 
     /// The jump's direction a and scale d (d = [1, 1] for several inputs).

@@ -40,7 +40,7 @@
 //!
 //! Where it lives:
 //! - `mod.rs` — the options, the certificate and its parts, [`Obstacle`], [`certify`];
-//! - `judge` — a box's judgement: [`Quantities`], compiled once, and how a box is judged;
+//! - `judge` — a box's judgement: `Quantities`, compiled once, and how a box is judged;
 //! - `counterexample` — where a condition seems to fail, and the proof that it does;
 //! - `branch_and_bound` — the resumable [`Certifier`]: the queue of boxes, splits, leaves.
 //!
@@ -54,7 +54,7 @@ mod judge;
 
 pub use super::error::CertifyError;
 pub use branch_and_bound::Certifier;
-pub use judge::Quantities;
+pub(crate) use judge::Quantities;
 pub(super) use judge::jump_outputs;
 
 /// Budgets and tolerances of a certification run.
