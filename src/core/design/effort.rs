@@ -15,7 +15,7 @@ use std::collections::BinaryHeap;
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
 use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
-use crate::core::verify::measures::switching_branches;
+use crate::core::verify::measure_expressions::switching_branches;
 
 /// What the peak effort was taken over.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -230,7 +230,7 @@ impl<'a> Peak<'a> {
 }
 
 /// The peak effort of the system's u⁺ over S̄⁺ ∩ C_d, within `max_boxes` boxes.
-pub fn peak_effort(sys: &System, max_boxes: usize) -> PeakEffort {
+pub(crate) fn peak_effort(sys: &System, max_boxes: usize) -> PeakEffort {
     let region = sys.scenario.region_box();
     let mut peak = Peak::new(sys);
     let over = if peak.nh > 0 {

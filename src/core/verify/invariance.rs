@@ -19,9 +19,10 @@ use web_time::Instant;
 
 use crate::core::expr::interval::{Decoration, Interval};
 use crate::core::model::system::System;
-use crate::core::verify::certify::{Certifier, CertifyError, CertifyOptions, Verdict};
+use crate::core::verify::certify::{Certifier, CertifyOptions, Verdict};
 use crate::core::verify::enclosure::{Enclosed, Enclosure, max_of};
-use crate::core::verify::measures::switching_branches;
+use crate::core::verify::error::CertifyError;
+use crate::core::verify::measure_expressions::switching_branches;
 
 /// A point on a face where the field provably points out of the box.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -489,7 +490,7 @@ pub fn largest_box(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::model::reference::shipped;
+    use crate::core::model::shipped::shipped;
 
     #[test]
     fn example1_box_is_not_invariant_on_the_left_face() {
