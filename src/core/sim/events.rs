@@ -5,6 +5,7 @@
 use super::Mode;
 use super::fields::Fields;
 use super::stepper::Dense;
+use crate::core::model::filippov::{self, OnSigma};
 
 /// Event detection on the dense output of accepted steps, with the event functions' values
 /// at the step's start carried over from the previous step's end where they are the same.
@@ -126,17 +127,15 @@ fn n_event_fns(mode: Mode) -> usize {
 }
 
 /// Decides the mode at a point on (or next to) Σ from σ±. Returns None for repulsive sliding.
+/// The tolerance is relative to `scale` (the caller's max(|σ⁺|, |σ⁻|)): the state was just
+/// located on Σ by root finding and projected, so a σ within rounding of zero is tangent
+/// and the run slides rather than crossing on noise.
 pub(super) fn mode_on_sigma(sp: f64, sm: f64, scale: f64) -> Option<Mode> {
-    let tol = 1e-12 * scale.max(1e-300);
-    if sp > tol && sm > tol {
-        Some(Mode::Plus)
-    } else if sp < -tol && sm < -tol {
-        Some(Mode::Minus)
-    } else if sp <= tol && sm >= -tol {
-        // attractive (or tangential) sliding
-        Some(Mode::Sliding)
-    } else {
-        None
+    match filippov::classify(sp, sm, 1e-12 * scale.max(1e-300)) {
+        OnSigma::CrossesToPlus => Some(Mode::Plus),
+        OnSigma::CrossesToMinus => Some(Mode::Minus),
+        OnSigma::AttractiveSliding => Some(Mode::Sliding),
+        OnSigma::RepulsiveSliding => None,
     }
 }
 

@@ -2,6 +2,7 @@
 //! the regularised blend, σ± = ∇H·F± and the projection onto Σ.
 
 use super::{Method, Mode, transition};
+use crate::core::model::filippov;
 use crate::core::model::system::{Evaluator, Field, System};
 
 /// The fields of the Filippov system at single points, time-reversed when integrating
@@ -39,9 +40,7 @@ impl<'a> Fields<'a> {
     pub(super) fn sigmas(&mut self, x: &[f64]) -> (f64, f64) {
         self.both(x);
         self.ev.grad_h(x, &mut self.grad);
-        let sp: f64 = self.grad.iter().zip(&self.fp).map(|(g, f)| g * f).sum();
-        let sm: f64 = self.grad.iter().zip(&self.fm).map(|(g, f)| g * f).sum();
-        (sp, sm)
+        filippov::sigmas(&self.grad, &self.fp, &self.fm)
     }
 
     /// F⁺ and F⁻ (time-reversed when integrating backward) into `fp`, `fm`.
