@@ -17,12 +17,12 @@ use crate::core::model::scenario::Scenario;
 use crate::core::verify::certify::{Certificate, Certifier, CertifyError, CertifyOptions};
 use crate::core::verify::invariance::{BoxGrower, LargestBox};
 
-use crate::core::analysis::{self, ConditionsCheck, ConditionsReport, Grid, Slice};
-use crate::core::model::system::{Evaluator, Field, Loop, System};
+use crate::core::analysis::{
+    self, ConditionsCheck, ConditionsReport, Equilibrium, Grid, NullclineLines, Nullclines,
+    SigmaKind, Slice, classify_sigma, equilibria, h_grid,
+};
+use crate::core::model::system::{Loop, System};
 use rayon::prelude::*;
-
-/// An equilibrium in the plotted plane with the eigenvalues (re, im) of its Jacobian.
-pub type Equilibrium = ([f64; 2], Vec<(f64, f64)>);
 
 /// Everything the plane views draw that is expensive to compute (the conditions over the
 /// whole C_d are a job of their own, [`ConditionsJob`]: they do not change with the window).
@@ -46,7 +46,7 @@ pub struct Analysis {
     /// Σ vertices classified by the signs of σ± = ∇H·F±.
     pub sigma_kind: Vec<Vec<SigmaKind>>,
     /// Zero sets of the two plotted closed-loop field components.
-    pub nullclines: [Vec<Vec<[f64; 2]>>; 2],
+    pub nullclines: NullclineLines,
     /// Equilibria of the closed loop in the slice, with Jacobian eigenvalues (re, im).
     pub equilibria: Vec<Equilibrium>,
     /// Fraction of the window in S+.
@@ -121,15 +121,6 @@ struct Plane {
     sigma: Vec<Vec<[f64; 2]>>,
     sigma_kind: Vec<Vec<SigmaKind>>,
     fraction_s_plus: f64,
-}
-
-/// The nullclines' grid of the two plotted closed-loop components, row by row.
-struct Nullclines {
-    nx: usize,
-    ny: usize,
-    row: usize,
-    comp: [Vec<f64>; 2],
-    lines: Option<[Vec<Vec<[f64; 2]>>; 2]>,
 }
 
 /// Rows per step: a frame's share on the web's single thread; all of them on a worker
@@ -231,7 +222,7 @@ impl AnalysisJob {
             self.map_rows(budget_secs);
         } else if self.plane.is_none() {
             self.plane = Some(self.plane());
-        } else if self.nullclines.as_ref().is_none_or(|n| n.lines.is_none()) {
+        } else if self.nullclines.as_ref().is_none_or(|n| !n.is_done()) {
             let (sys, slice) = (self.sys.as_ref(), &self.slice);
             let (nx, ny) = (self.nx, self.ny);
             self.nullclines
@@ -282,7 +273,7 @@ impl Job for AnalysisJob {
         let nullclines = self
             .nullclines
             .take()
-            .and_then(|n| n.lines)
+            .and_then(Nullclines::into_lines)
             .expect("advance traced the nullclines");
         let open = std::mem::take(&mut self.open);
         let plus = std::mem::take(&mut self.plus);
@@ -333,52 +324,6 @@ impl Remote for AnalysisJob {
             .map_or(answered.map_secs, |t| t.elapsed().as_secs_f64());
         self.answered = Some(answered);
         Ok(())
-    }
-}
-
-impl Nullclines {
-    /// At most 160×160 points (the lines need no more than the eye sees).
-    fn new(nx: usize, ny: usize) -> Self {
-        let (nx, ny) = (nx.min(160), ny.min(160));
-        Self {
-            nx,
-            ny,
-            row: 0,
-            comp: [vec![0.0; nx * ny], vec![0.0; nx * ny]],
-            lines: None,
-        }
-    }
-
-    /// Samples up to `rows` rows, or traces the lines once all are sampled.
-    fn step(&mut self, sys: &System, slice: &Slice, rows: usize) {
-        let (nx, ny) = (self.nx, self.ny);
-        if self.row >= ny {
-            let [c0, c1] = std::mem::take(&mut self.comp);
-            let g = |values| Grid {
-                nx,
-                ny,
-                values,
-                slice: slice.clone(),
-            };
-            self.lines = Some([
-                analysis::sigma_polylines(&g(c0)),
-                analysis::sigma_polylines(&g(c1)),
-            ]);
-            return;
-        }
-        let mut ev = sys.evaluator();
-        let n = sys.n;
-        let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
-        let end = self.row.saturating_add(rows).min(ny);
-        for iy in self.row..end {
-            for ix in 0..nx {
-                let x = slice.state_at(ix, iy, nx, ny);
-                closed_field(&mut ev, &x, &mut dx, &mut u);
-                self.comp[0][iy * nx + ix] = dx[slice.ax];
-                self.comp[1][iy * nx + ix] = dx[slice.ay];
-            }
-        }
-        self.row = end;
     }
 }
 
@@ -459,162 +404,6 @@ impl Remote for ConditionsJob {
         self.answered = Some(remote::conditions_report(reply)?);
         Ok(())
     }
-}
-
-/// What the flow does at a point of Σ, from σ± = ∇H·F± (F⁺ acts where H > 0).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum SigmaKind {
-    /// σ⁺σ⁻ > 0: both fields point the same way across Σ.
-    Crossing,
-    /// σ⁺ ≤ 0 ≤ σ⁻: both fields point towards Σ (Filippov sliding).
-    AttractiveSliding,
-    /// σ⁺ ≥ 0 ≥ σ⁻ (not crossing): both point away; solutions are not unique there.
-    RepulsiveSliding,
-}
-
-impl SigmaKind {
-    /// The class of a point with σ⁺ = `sp`, σ⁻ = `sm`.
-    pub fn of(sp: f64, sm: f64) -> Self {
-        if sp * sm > 0.0 {
-            Self::Crossing
-        } else if sp <= 0.0 && sm >= 0.0 {
-            Self::AttractiveSliding
-        } else {
-            Self::RepulsiveSliding
-        }
-    }
-}
-
-/// The plotted 2×2 block (a b; c d) of the closed loop's Jacobian at x (∂F⁺/∂x where
-/// H > 0, ∂F⁻/∂x otherwise); `j` is n×n scratch.
-fn plane_jacobian(
-    ev: &mut Evaluator<'_>,
-    x: &[f64],
-    (ax, ay): (usize, usize),
-    j: &mut [f64],
-) -> (f64, f64, f64, f64) {
-    let n = x.len();
-    let h = ev.h_value(x);
-    ev.jacobian(if h > 0.0 { Loop::Plus } else { Loop::Minus }, x, j);
-    (
-        j[ax * n + ax],
-        j[ax * n + ay],
-        j[ay * n + ax],
-        j[ay * n + ay],
-    )
-}
-
-/// H on the grid of `mu_open` (μ + c_bar when automatic, the typed H otherwise).
-pub fn h_grid(sys: &System, mu_open: Grid) -> Grid {
-    if sys.auto_switching() {
-        let mut g = mu_open;
-        for v in &mut g.values {
-            *v += sys.c_bar;
-        }
-        g
-    } else {
-        analysis::h_map(sys, &mu_open.slice, mu_open.nx, mu_open.ny)
-    }
-}
-
-/// Classifies Σ vertices by σ± = grad H·F±.
-pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> Vec<Vec<SigmaKind>> {
-    let mut ev = sys.evaluator();
-    let n = sys.n;
-    let (mut fp, mut fm, mut u, mut g) =
-        (vec![0.0; n], vec![0.0; n], vec![0.0; sys.m], vec![0.0; n]);
-    sigma
-        .iter()
-        .map(|line| {
-            line.iter()
-                .map(|p| {
-                    let mut x = slice.base.clone();
-                    x[slice.ax] = p[0];
-                    x[slice.ay] = p[1];
-                    ev.field(Field::Plus, &x, &mut fp, &mut u);
-                    ev.field(Field::Minus, &x, &mut fm, &mut u);
-                    ev.grad_h(&x, &mut g);
-                    let sp: f64 = g.iter().zip(&fp).map(|(a, b)| a * b).sum();
-                    let sm: f64 = g.iter().zip(&fm).map(|(a, b)| a * b).sum();
-                    SigmaKind::of(sp, sm)
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// The closed-loop field at x (F+ where H > 0, F- elsewhere).
-pub fn closed_field(
-    ev: &mut crate::core::model::system::Evaluator<'_>,
-    x: &[f64],
-    dx: &mut [f64],
-    u: &mut [f64],
-) {
-    let h = ev.h_value(x);
-    ev.field(if h > 0.0 { Field::Plus } else { Field::Minus }, x, dx, u);
-}
-
-/// Equilibria of the closed loop in the plotted plane, by Newton from a grid of seeds.
-fn equilibria(sys: &System, slice: &Slice) -> Vec<Equilibrium> {
-    let n = sys.n;
-    let mut ev = sys.evaluator();
-    let (mut dx, mut u) = (vec![0.0; n], vec![0.0; sys.m]);
-    let mut j = vec![0.0; n * n];
-    let mut found: Vec<Equilibrium> = Vec::new();
-    let (ax, ay) = (slice.ax, slice.ay);
-    let span = ((slice.x[1] - slice.x[0]).powi(2) + (slice.y[1] - slice.y[0]).powi(2)).sqrt();
-    for sy in 0..8 {
-        for sx in 0..8 {
-            let mut x = slice.state_at(sx, sy, 8, 8);
-            let mut ok = false;
-            for _ in 0..40 {
-                closed_field(&mut ev, &x, &mut dx, &mut u);
-                let (a, b, c, d) = plane_jacobian(&mut ev, &x, (ax, ay), &mut j);
-                let det = a * d - b * c;
-                if !det.is_finite() || det.abs() < 1e-14 {
-                    break;
-                }
-                let (f0, f1) = (dx[ax], dx[ay]);
-                let s0 = (d * f0 - b * f1) / det;
-                let s1 = (-c * f0 + a * f1) / det;
-                x[ax] -= s0;
-                x[ay] -= s1;
-                if !(x[ax].is_finite() && x[ay].is_finite()) {
-                    break;
-                }
-                if s0.hypot(s1) < 1e-12 * span.max(1.0) {
-                    closed_field(&mut ev, &x, &mut dx, &mut u);
-                    ok = dx[ax].hypot(dx[ay]) < 1e-8;
-                    break;
-                }
-            }
-            let inside = x[ax] >= slice.x[0]
-                && x[ax] <= slice.x[1]
-                && x[ay] >= slice.y[0]
-                && x[ay] <= slice.y[1];
-            if ok
-                && inside
-                && !found
-                    .iter()
-                    .any(|(p, _)| (p[0] - x[ax]).hypot(p[1] - x[ay]) < 1e-6 * span.max(1.0))
-            {
-                let (a, b, c, d) = plane_jacobian(&mut ev, &x, (ax, ay), &mut j);
-                let tr = a + d;
-                let det = a * d - b * c;
-                let disc = tr * tr / 4.0 - det;
-                let eig = if disc >= 0.0 {
-                    vec![(tr / 2.0 + disc.sqrt(), 0.0), (tr / 2.0 - disc.sqrt(), 0.0)]
-                } else {
-                    vec![(tr / 2.0, (-disc).sqrt()), (tr / 2.0, -(-disc).sqrt())]
-                };
-                found.push(([x[ax], x[ay]], eig));
-            }
-            if found.len() >= 12 {
-                return found;
-            }
-        }
-    }
-    found
 }
 
 /// A computation that is not resumable (one LP or cone-program chain), so it runs whole

@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use super::background::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
 use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
+use super::history;
 use super::projection::{ProjectionJob, Worst};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
-use super::{compute, history};
 use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
@@ -449,9 +449,9 @@ impl Playground {
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
                 a2.system = Arc::clone(&s);
-                a2.h = compute::h_grid(&s, a2.mu_open.clone());
+                a2.h = crate::core::analysis::h_grid(&s, a2.mu_open.clone());
                 a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
-                a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
+                a2.sigma_kind = crate::core::analysis::classify_sigma(&s, &a2.slice, &a2.sigma);
                 a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
                 self.model.analysis = Some(Arc::new(a2));
             }

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use super::background::Job;
-use super::compute::{Analysis, AnalysisJob, Equilibrium, SigmaKind};
+use super::compute::{Analysis, AnalysisJob};
 use crate::core::analysis::{self, ConditionsReport, Grid, Slice};
+use crate::core::analysis::{Equilibrium, SigmaKind};
 use crate::core::design::metric::search_metric;
 use crate::core::design::synthesis::{SynthesisOptions, synthesize};
 use crate::core::model::scenario::Scenario;

@@ -199,6 +199,19 @@ pub fn h_map(sys: &System, slice: &Slice, nx: usize, ny: usize) -> Grid {
     }
 }
 
+/// H on the grid of `mu_open` (μ + c_bar when automatic, the typed H otherwise).
+pub fn h_grid(sys: &System, mu_open: Grid) -> Grid {
+    if sys.auto_switching() {
+        let mut g = mu_open;
+        for v in &mut g.values {
+            *v += sys.c_bar;
+        }
+        g
+    } else {
+        h_map(sys, &mu_open.slice, mu_open.nx, mu_open.ny)
+    }
+}
+
 /// One row of a typed H over the slice (the automatic H is μ + c̄: see [`h_map`]).
 pub fn h_row(sys: &System, slice: &Slice, nx: usize, ny: usize, iy: usize, row: &mut [f64]) {
     let mut ev = sys.evaluator();
