@@ -16,7 +16,7 @@ use contraction_lab::core::model::measure::NormKind;
 use contraction_lab::core::model::scenario::Scenario;
 use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::sim::{SimOptions, simulate};
-use contraction_lab::ui::background::Job;
+use contraction_lab::jobs::Resumable;
 
 const N: usize = 1024;
 
@@ -182,7 +182,7 @@ fn main() {
     let sys = bench_system("1");
     let slice = Slice::from_system(&sys);
     let t = best(5, || {
-        let mut job = contraction_lab::ui::compute::AnalysisJob::new(
+        let mut job = contraction_lab::jobs::analysis::AnalysisJob::new(
             std::sync::Arc::new(sys.clone()),
             slice.clone(),
             512,
@@ -394,7 +394,7 @@ fn beyond_the_plane() {
             &sys,
             &slice,
             256 * 256,
-            contraction_lab::ui::projection::PROJECTION_STATES,
+            contraction_lab::jobs::projection::PROJECTION_STATES,
         );
         let t_map = best(2, || {
             black_box(contraction_lab::core::analysis::project(
@@ -402,13 +402,13 @@ fn beyond_the_plane() {
                 &slice,
                 256,
                 256,
-                contraction_lab::ui::projection::PROJECTION_STATES,
+                contraction_lab::jobs::projection::PROJECTION_STATES,
             ));
         });
         let mut worst = None;
         let t_job = best(1, || {
-            use contraction_lab::ui::background::Job;
-            let mut job = contraction_lab::ui::projection::ProjectionJob::new(
+            use contraction_lab::jobs::Resumable;
+            let mut job = contraction_lab::jobs::projection::ProjectionJob::new(
                 std::sync::Arc::clone(&sys),
                 slice.clone(),
                 256,

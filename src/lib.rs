@@ -1,6 +1,7 @@
 //! contraction-lab: a design playground for nonlinear control by contraction theory.
 //!
-//! See `ARCHITECTURE.md` for the layering. [`core`] is the pure math; [`ui`] the egui views
+//! See `ARCHITECTURE.md` for the layering. [`core`] is the pure math; [`jobs`] the work that
+//! outlives a frame (threads, web workers, slices per frame; egui-free); [`ui`] the egui views
 //! shared by the desktop app, the browser build and the headless renderer ([`render`]);
 //! [`cli`] the command-line front end.
 
@@ -8,5 +9,6 @@
 
 pub mod cli;
 pub mod core;
+pub mod jobs;
 pub mod render;
 pub mod ui;

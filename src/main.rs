@@ -391,8 +391,8 @@ mod web {
 
         fn post(
             &self,
-            request: &contraction_lab::ui::remote::Request,
-        ) -> Option<Box<dyn contraction_lab::ui::remote::Reply>> {
+            request: &contraction_lab::jobs::Request,
+        ) -> Option<Box<dyn contraction_lab::jobs::Reply>> {
             crate::web_workers::post(request)
         }
 

@@ -8,7 +8,7 @@
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 
-use contraction_lab::ui::remote::{Reply, Request, serve_json};
+use contraction_lab::jobs::{Reply, Request, serve_json};
 use eframe::wasm_bindgen::JsCast as _;
 use eframe::wasm_bindgen::prelude::*;
 
@@ -44,7 +44,7 @@ pub fn worker_warm_up() {
             },
             Request::Conditions { scenario, grid: 9 },
         ] {
-            let _ = contraction_lab::ui::remote::serve(&request);
+            let _ = contraction_lab::jobs::serve(&request);
         }
     }
 }

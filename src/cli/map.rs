@@ -10,8 +10,8 @@ use crate::core::model::system::{Loop, System};
 use super::args::{LoopArg, NormArg, Overrides, ScenarioArgs, parse_grid, save};
 use super::output::{MapSummary, WorstSummary, print_json};
 use super::{CliError, Exit};
+use crate::jobs::projection::PROJECTION_STATES;
 use crate::render::{GpuMap, MapStyle};
-use crate::ui::projection::PROJECTION_STATES;
 
 /// Arguments of `map`.
 #[derive(Debug, Args)]

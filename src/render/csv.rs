@@ -2,8 +2,8 @@
 
 use crate::core::analysis::{ConditionsReport, lerp};
 use crate::core::verify::certify::Certificate;
+use crate::jobs::analysis::Analysis;
 use crate::ui::Playground;
-use crate::ui::compute::Analysis;
 use crate::ui::pairs::PairResult;
 
 use super::View;

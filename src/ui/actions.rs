@@ -4,8 +4,6 @@
 
 use std::sync::Arc;
 
-use super::background::Background;
-use super::compute::{CertifyJob, GrowJob, MetricJob, SynthesisJob};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
@@ -17,6 +15,10 @@ use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
 use crate::core::verify::certify::{Certificate, CertifyOptions, Verdict};
 use crate::core::verify::invariance::BoxGrower;
+use crate::jobs::Background;
+use crate::jobs::certificate::CertifyJob;
+use crate::jobs::grow::GrowJob;
+use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 
 impl Playground {
     /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
@@ -279,7 +281,7 @@ impl Playground {
         self.model.design.synthesis_job = Some(Background::spawn_remote(job, tag, platform));
         // A synchronous platform has already answered, and without threads or workers the
         // LP runs in this frame; a thread or a worker answers later.
-        self.poll_design(platform, super::background::FRAME_BUDGET_SECS);
+        self.poll_design(platform, crate::jobs::FRAME_BUDGET_SECS);
     }
 
     /// Applies a finished synthesis started for system generation `started_for`.

@@ -8,13 +8,10 @@
 //! - [`actions`] — what the user asks for: pairs, design, files, undo;
 //! - [`views`] — the panels, one file each; [`pairs`] — the kept trajectory pairs, simulated
 //!   for the system on screen;
-//! - [`background`] — [`Background`](background::Background), the one type for work that
-//!   outlives a frame, and [`compute`] — the jobs it runs (the analysis, the conditions
-//!   check, the certifier, the box search, the synthesis), [`projection`] — the heatmap's
-//!   worst over the hidden states (sampled, with the interval guard); [`remote`] — the requests and
-//!   answers of the jobs the web build's workers run;
+//! - the work that outlives a frame (the analysis, the conditions, the design's jobs, the
+//!   workers' requests) is [`crate::jobs`]'s; the UI starts and polls it;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
-//!   reports);
+//!   reports, the GPU preview);
 //! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number
@@ -22,9 +19,7 @@
 
 pub mod actions;
 pub mod app;
-pub mod background;
 pub mod colormap;
-pub mod compute;
 pub mod export;
 pub mod history;
 pub mod layout;
@@ -33,8 +28,6 @@ pub mod pairs;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
-pub mod projection;
-pub mod remote;
 pub mod report;
 pub mod text;
 pub mod views;

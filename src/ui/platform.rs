@@ -1,9 +1,11 @@
 //! What the host platform provides: threads natively, URL and storage on the web, files
-//! to save, the headless renderer's synchronous stand-in.
+//! to save, the GPU's preview textures, the headless renderer's synchronous stand-in.
+//! The part the jobs need (threads and workers) is the jobs layer's [`Executor`]: every
+//! `Platform` is one.
 
-use super::remote::{Reply, Request};
 use crate::core::analysis::Slice;
 use crate::core::model::system::System;
+use crate::jobs::{Executor, Reply, Request};
 
 /// A heatmap for the host's GPU to draw: μ + c̄ of the open (or closed) loop of `system`
 /// over an nx×ny grid of `slice`, coloured as the heatmap with the symmetric `scale`.
@@ -23,7 +25,9 @@ pub struct GpuHeatmapRequest<'a> {
     pub scale: f64,
 }
 
-/// What the host platform provides (threads natively, URL and storage on the web).
+/// What the host platform provides (threads natively, URL and storage on the web). `spawn`,
+/// `workers` and `post` are an [`Executor`]'s, declared here so that a host implements one
+/// trait; the jobs get them through the impl below.
 pub trait Platform {
     /// Runs a job on another thread; returns false where threads are unavailable (web), in
     /// which case the playground advances jobs a few rows per frame.
@@ -139,5 +143,20 @@ impl Platform for Synchronous {
     fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
         job();
         true
+    }
+}
+
+/// A platform's threads and workers are what the jobs run on.
+impl<P: Platform + ?Sized> Executor for P {
+    fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+        Platform::spawn(self, job)
+    }
+
+    fn workers(&self) -> usize {
+        Platform::workers(self)
+    }
+
+    fn post(&self, request: &Request) -> Option<Box<dyn Reply>> {
+        Platform::post(self, request)
     }
 }

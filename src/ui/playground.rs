@@ -6,15 +6,16 @@
 
 use std::sync::Arc;
 
-use super::background::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
-use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
 use super::history;
-use super::projection::{ProjectionJob, Worst};
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
 use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
+use crate::jobs::analysis::{Analysis, AnalysisJob};
+use crate::jobs::conditions::{Checked, ConditionsJob};
+use crate::jobs::projection::{ProjectionJob, Worst};
+use crate::jobs::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
 
 /// The frame time (s) the background work may take together on the UI thread (web): the
 /// analysis first, then the conditions check and the design assistant's jobs with what is
@@ -808,7 +809,7 @@ impl Playground {
     /// Whether all work in flight is on workers: no analysis to start, no design job, and
     /// every analysis, conditions and projection job waiting for a worker's reply.
     pub fn waiting_on_workers_only(&self) -> bool {
-        fn remote<J: crate::ui::background::Job>(bg: &Option<Background<J>>) -> bool {
+        fn remote<J: crate::jobs::Job>(bg: &Option<Background<J>>) -> bool {
             bg.as_ref().is_none_or(Background::on_workers)
         }
         let m = &self.model;
@@ -873,8 +874,8 @@ impl From<ScenarioError> for editor::FieldError {
 mod tests {
     use super::*;
     use crate::core::verify::certify::Verdict;
+    use crate::jobs::Resumable as _;
     use crate::ui::NoPlatform;
-    use crate::ui::background::Job as _;
 
     #[test]
     fn without_threads_the_analysis_advances_over_frames() {
@@ -905,7 +906,7 @@ mod tests {
 
     struct Answered(Option<Result<Vec<u8>, String>>);
 
-    impl crate::ui::remote::Reply for Answered {
+    impl crate::jobs::Reply for Answered {
         fn take(&mut self) -> Option<Result<Vec<u8>, String>> {
             self.0.take()
         }
@@ -918,15 +919,10 @@ mod tests {
         fn workers(&self) -> usize {
             3
         }
-        fn post(
-            &self,
-            request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             // Through JSON, as a worker receives it.
             let json = serde_json::to_string(request).ok()?;
-            Some(Box::new(Answered(Some(crate::ui::remote::serve_json(
-                &json,
-            )))))
+            Some(Box::new(Answered(Some(crate::jobs::serve_json(&json)))))
         }
     }
 
@@ -1120,10 +1116,7 @@ mod tests {
         fn workers(&self) -> usize {
             InProcessWorkers.workers()
         }
-        fn post(
-            &self,
-            request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             InProcessWorkers.post(request)
         }
         fn gpu_heatmap(
@@ -1145,10 +1138,7 @@ mod tests {
         fn workers(&self) -> usize {
             2
         }
-        fn post(
-            &self,
-            _request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, _request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             Some(Box::new(Answered(Some(Err("trapped".into())))))
         }
     }

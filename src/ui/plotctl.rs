@@ -4,7 +4,31 @@
 
 use egui_plot::PlotBounds;
 
-use super::compute::{Analysis, PlotFrame};
+use crate::jobs::analysis::Analysis;
+
+/// What a plot's bounds are relative to: the plotted axes and C_d's ranges on them. When
+/// it changes (new axes, a new scenario) the old bounds mean nothing and are reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlotFrame {
+    axes: (usize, usize),
+    ranges_bits: [[u64; 2]; 2],
+}
+
+impl PlotFrame {
+    /// The frame of an analysis.
+    pub fn of(an: &Analysis) -> Self {
+        let range = |i: usize| an.system.scenario.range(i).map(f64::to_bits);
+        Self {
+            axes: (an.slice.ax, an.slice.ay),
+            ranges_bits: [range(an.slice.ax), range(an.slice.ay)],
+        }
+    }
+
+    /// Stores this frame as the one drawn; true when it differs from the previous one.
+    pub fn replaces(self, drawn: &mut Option<Self>) -> bool {
+        drawn.replace(self) != Some(self)
+    }
+}
 
 /// Bounds bookkeeping of one plot.
 #[derive(Debug, Default, Clone)]

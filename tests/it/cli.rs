@@ -684,7 +684,7 @@ fn map_worst_over_hidden_says_where_a_hidden_state_breaks_condition_1() {
             &slice,
             40,
             30,
-            contraction_lab::ui::projection::PROJECTION_STATES,
+            contraction_lab::jobs::projection::PROJECTION_STATES,
         );
         assert_eq!(w["per_axis"], p.hidden.per_axis);
         let bytes = std::fs::read(&out_file).unwrap();

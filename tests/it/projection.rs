@@ -9,8 +9,8 @@ use contraction_lab::core::model::reference::shipped;
 use contraction_lab::core::model::scenario::Scenario;
 use contraction_lab::core::model::system::{Loop, System};
 use contraction_lab::core::verify::guard::Guard;
-use contraction_lab::ui::background::Job;
-use contraction_lab::ui::projection::{GUARD_CELLS, ProjectionJob, Worst};
+use contraction_lab::jobs::Resumable;
+use contraction_lab::jobs::projection::{GUARD_CELLS, ProjectionJob, Worst};
 
 /// The consecutive-reaction reactor with its cooling law scaled by `k` (k < 1: weaker).
 fn reactor(k: f64) -> Scenario {

@@ -9,8 +9,10 @@ use crate::core::verify::certify::{Certificate, Verdict};
 use crate::core::verify::invariance::LargestBox;
 
 use crate::core::design::metric::MetricSearch;
-use crate::ui::background::Background;
-use crate::ui::compute::{CertifyJob, GrowJob, MetricJob, SynthesisJob};
+use crate::jobs::Background;
+use crate::jobs::certificate::CertifyJob;
+use crate::jobs::grow::GrowJob;
+use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 use crate::ui::{Model, plain};
 
 /// Design-panel settings (persisted).

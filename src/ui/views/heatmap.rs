@@ -8,11 +8,11 @@ use std::sync::Arc;
 
 use crate::core::analysis::{Grid, PointReport, Projection, Slice, h_map, measure_at, mu_map};
 use crate::core::model::system::{Loop, System};
+use crate::jobs::analysis::Analysis;
+use crate::jobs::projection::Worst;
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
-use crate::ui::compute::Analysis;
 use crate::ui::plotctl::{Axes, PlotState, ranges, rectangle};
-use crate::ui::projection::Worst;
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -278,7 +278,7 @@ impl HeatmapView {
                 });
             }
         }
-        let cells = crate::ui::projection::GUARD_CELLS;
+        let cells = crate::jobs::projection::GUARD_CELLS;
         let mut proved = Vec::with_capacity(cells * cells);
         for cy in (0..cells).rev() {
             for cx in 0..cells {
@@ -927,7 +927,7 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
         .filter_map(|(b, c)| b.then_some(c))
         .collect();
     // The cell under the pointer itself (not its nearest map point's).
-    let cells = crate::ui::projection::GUARD_CELLS;
+    let cells = crate::jobs::projection::GUARD_CELLS;
     let cell = |t: f64| ((t * cells as f64).floor() as usize).min(cells - 1);
     let proved = w.proved.get(cell(ty) * cells + cell(tx)) == Some(&true);
     format!(

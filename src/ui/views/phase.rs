@@ -12,8 +12,8 @@ use std::sync::Arc;
 use crate::core::analysis::{SigmaKind, Slice, closed_field};
 use crate::core::model::system::{Field, System};
 use crate::core::sim::{EventKind, Mode, Trajectory};
+use crate::jobs::analysis::Analysis;
 use crate::ui::Model;
-use crate::ui::compute::Analysis;
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);

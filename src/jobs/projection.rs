@@ -5,8 +5,9 @@
 
 use std::sync::Arc;
 
-use super::background::Job;
-use super::remote::{self, Remote, RemoteError, Request};
+use super::request::{Remote, RemoteError, Request};
+use super::resumable::{Resumable, within_budget};
+use super::wire::{frame, unframe};
 use crate::core::analysis::projection::{Hidden, Projection, WorstRow, assemble, worst_row};
 use crate::core::analysis::{Grid, Slice};
 use crate::core::model::system::System;
@@ -161,22 +162,11 @@ impl ProjectionJob {
     }
 }
 
-impl Job for ProjectionJob {
+impl Resumable for ProjectionJob {
     type Output = Worst;
 
     fn advance(&mut self, budget_secs: f64) -> bool {
-        if self.answered.is_some() {
-            return true;
-        }
-        let start = web_time::Instant::now();
-        loop {
-            if self.step() {
-                return true;
-            }
-            if start.elapsed().as_secs_f64() > budget_secs {
-                return false;
-            }
-        }
+        self.answered.is_some() || within_budget(budget_secs, || self.step())
     }
 
     fn progress(&self) -> Option<f32> {
@@ -203,16 +193,16 @@ impl Job for ProjectionJob {
 }
 
 impl Remote for ProjectionJob {
-    fn requests(&mut self, _workers: usize) -> Vec<Request> {
-        vec![Request::Projection {
+    fn request(&mut self) -> Option<Request> {
+        Some(Request::Projection {
             scenario: self.sys.scenario.clone(),
             slice: self.slice.clone(),
             nx: self.nx,
             ny: self.ny,
-        }]
+        })
     }
 
-    fn absorb(&mut self, _part: usize, reply: &[u8]) -> Result<(), RemoteError> {
+    fn absorb(&mut self, reply: &[u8]) -> Result<(), RemoteError> {
         self.answered = Some(decode(
             reply,
             &self.sys,
@@ -252,7 +242,7 @@ pub fn encode(w: &Worst) -> Vec<u8> {
         &open_at,
         &closed_at,
     ];
-    remote::frame(&head, &maps)
+    frame(&head, &maps)
 }
 
 /// The answer of a worker, for the system, window and samples it was asked for.
@@ -264,7 +254,7 @@ fn decode(
     (nx, ny): (usize, usize),
 ) -> Result<Worst, RemoteError> {
     let malformed = |what: &str| RemoteError::Malformed(what.to_string());
-    let (head, maps): (Head, _) = remote::unframe(bytes, 5, nx * ny, nx)?;
+    let (head, maps): (Head, _) = unframe(bytes, 5, nx * ny, nx)?;
     if (head.nx, head.ny) != (nx, ny) {
         return Err(malformed("a map of another size"));
     }

@@ -1,21 +1,22 @@
-//! One type for every piece of work that outlives a frame: the analysis of the system on
-//! screen, the certifier, the largest-box search and the synthesis.
+//! The executor: one type for every piece of work that outlives a frame (the analysis of
+//! the system on screen, the certifier, the largest-box search and the synthesis).
 //!
-//! A [`Job`] is resumable: [`Job::advance`] works for a time budget and says whether it is
-//! done, [`Job::finish`] turns it into its result. A [`Background`] runs a job on a worker
-//! thread where the platform has threads ([`Background::spawn`]) and otherwise, or when the
-//! job must stay at hand (the certifier can be stopped for a partial answer), advances it a
-//! slice per frame on the UI thread ([`Background::in_frames`]). A job whose parts another
-//! instance of the program can compute ([`Remote`]: the web build's workers) is sent there
-//! by [`Background::spawn_remote`]; when every answer is in, or a worker fails, it goes on
-//! here. Either way the UI polls it once per frame with [`Background::poll`].
+//! A [`Background`] runs a [`Job`] (a [`Resumable`](super::Resumable) that may change
+//! threads) on a worker thread where the [`Executor`] has threads ([`Background::spawn`])
+//! and otherwise, or when the job must stay at hand (the certifier can be stopped for a
+//! partial answer), advances it a slice per frame on the UI thread
+//! ([`Background::in_frames`]). A job that another instance of the program can compute
+//! ([`Remote`]: the web build's workers) is sent there by [`Background::spawn_remote`];
+//! when the answer is in, or the worker fails, it goes on here. Either way the UI polls it
+//! once per frame with [`Background::poll`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 
-use super::platform::Platform;
-use super::remote::{Remote, RemoteError, Reply};
+use super::executor::{Executor, Reply};
+use super::request::{Remote, RemoteError};
+use super::resumable::{Job, Resumable};
 
 /// The UI thread's share of a frame for in-frame work (s).
 pub const FRAME_BUDGET_SECS: f64 = 0.008;
@@ -28,22 +29,6 @@ const LONG_READ_SECS: f64 = 0.010;
 
 /// How long a worker thread advances a job before it looks whether the job was dropped (s).
 const THREAD_SLICE_SECS: f64 = 0.05;
-
-/// A resumable computation.
-pub trait Job: Send + 'static {
-    /// What the finished job yields.
-    type Output: Send + 'static;
-    /// Works for about `budget_secs` (infinite: to the end); true when [`Job::finish`] may
-    /// be called.
-    fn advance(&mut self, budget_secs: f64) -> bool;
-    /// The result (a partial one when called before `advance` said done, where the job
-    /// has such a thing).
-    fn finish(self) -> Self::Output;
-    /// Fraction done in [0, 1], where the job knows it.
-    fn progress(&self) -> Option<f32> {
-        None
-    }
-}
 
 /// What a poll found.
 #[derive(Debug)]
@@ -74,70 +59,55 @@ enum Place<J: Job> {
         /// Held for its drop.
         _cancel: Cancel,
     },
-    /// In parts on workers (web); once every answer is in, the job goes on here.
-    Remote(Parts<J>),
+    /// On a worker (web); once its answer is in, the job goes on here.
+    Remote(OnWorker<J>),
     /// Its result has been taken.
     Spent,
 }
 
-/// A job whose parts workers compute, with the answers on their way.
-struct Parts<J: Job> {
+/// A job a worker computes, with the answer on its way.
+struct OnWorker<J: Job> {
     job: J,
-    replies: Vec<Option<Box<dyn Reply>>>,
-    absorb: fn(&mut J, usize, &[u8]) -> Result<(), RemoteError>,
+    reply: Box<dyn Reply>,
+    absorb: fn(&mut J, &[u8]) -> Result<(), RemoteError>,
 }
 
-/// Where a job with parts on workers stands.
+/// Where a job on a worker stands.
 enum Collected {
-    /// Some answers are still on their way.
+    /// The answer is still on its way.
     Waiting,
-    /// Every answer is in.
+    /// The answer is in.
     All,
-    /// A worker failed or answered nonsense: the job goes on here.
+    /// The worker failed or answered nonsense: the job goes on here.
     Failed(RemoteError),
 }
 
-impl<J: Job> Parts<J> {
-    /// Takes in the answers that have arrived.
+impl<J: Job> OnWorker<J> {
+    /// Takes in the answer if it has arrived.
     fn collect(&mut self) -> Collected {
-        for (part, slot) in self.replies.iter_mut().enumerate() {
-            let Some(reply) = slot else { continue };
-            match reply.take() {
-                None => {}
-                Some(Ok(bytes)) => {
-                    *slot = None;
-                    if let Err(e) = (self.absorb)(&mut self.job, part, &bytes) {
-                        return Collected::Failed(e);
-                    }
-                }
-                Some(Err(e)) => return Collected::Failed(RemoteError::Worker(e)),
-            }
+        match self.reply.take() {
+            None => Collected::Waiting,
+            Some(Ok(bytes)) => match (self.absorb)(&mut self.job, &bytes) {
+                Ok(()) => Collected::All,
+                Err(e) => Collected::Failed(e),
+            },
+            Some(Err(e)) => Collected::Failed(RemoteError::Worker(e)),
         }
-        if self.replies.iter().all(Option::is_none) {
-            Collected::All
-        } else {
-            Collected::Waiting
-        }
-    }
-
-    fn progress(&self) -> f32 {
-        let done = self.replies.iter().filter(|r| r.is_none()).count();
-        done as f32 / self.replies.len().max(1) as f32
     }
 }
 
 impl<J: Job> Background<J> {
-    /// Runs the job on a worker thread where `platform` has threads, else in frames. A
-    /// synchronous platform (headless rendering) has finished it when this returns: the
+    /// Runs the job on a worker thread where `executor` has threads, else in frames. A
+    /// synchronous executor (headless rendering) has finished it when this returns: the
     /// next [`poll`](Self::poll) yields it.
-    pub fn spawn(job: J, tag: u64, platform: &dyn Platform) -> Self {
-        // The job goes through a slot, so that a platform without threads hands it back.
+    pub fn spawn<E: Executor + ?Sized>(job: J, tag: u64, executor: &E) -> Self {
+        // The job goes through a slot, so that an executor without threads hands it back.
         let slot = Arc::new(Mutex::new(Some(job)));
         let (tx, rx) = mpsc::channel();
         let worker = Arc::clone(&slot);
         let cancel = Cancel::default();
         let cancelled = Arc::clone(&cancel.0);
-        let spawned = platform.spawn(Box::new(move || {
+        let spawned = executor.spawn(Box::new(move || {
             if let Some(mut job) = worker.lock().ok().and_then(|mut s| s.take()) {
                 while !job.advance(THREAD_SLICE_SECS) {
                     if cancelled.load(Ordering::Relaxed) {
@@ -162,31 +132,25 @@ impl<J: Job> Background<J> {
         Self { tag, place }
     }
 
-    /// Sends the job's parts to the platform's workers where it has any (web), else as
+    /// Sends the job to one of the executor's workers where it has any (web), else as
     /// [`spawn`](Self::spawn). A worker that fails hands the job back to this thread.
-    pub fn spawn_remote(mut job: J, tag: u64, platform: &dyn Platform) -> Self
+    pub fn spawn_remote<E: Executor + ?Sized>(mut job: J, tag: u64, executor: &E) -> Self
     where
         J: Remote,
     {
-        let workers = platform.workers();
-        if workers == 0 {
-            return Self::spawn(job, tag, platform);
+        if executor.workers() == 0 {
+            return Self::spawn(job, tag, executor);
         }
-        let requests = job.requests(workers);
-        let replies: Option<Vec<_>> = requests
-            .iter()
-            .map(|r| platform.post(r).map(Some))
-            .collect();
-        match replies {
-            Some(replies) if !replies.is_empty() => Self {
+        match job.request().and_then(|r| executor.post(&r)) {
+            Some(reply) => Self {
                 tag,
-                place: Place::Remote(Parts {
+                place: Place::Remote(OnWorker {
                     job,
-                    replies,
+                    reply,
                     absorb: <J as Remote>::absorb,
                 }),
             },
-            _ => Self::spawn(job, tag, platform),
+            None => Self::spawn(job, tag, executor),
         }
     }
 
@@ -208,7 +172,7 @@ impl<J: Job> Background<J> {
         self.tag
     }
 
-    /// Whether its parts are on workers (nothing advances it in frames until they answer).
+    /// Whether it is on a worker (nothing advances it in frames until the worker answers).
     pub fn on_workers(&self) -> bool {
         matches!(self.place, Place::Remote(_))
     }
@@ -221,12 +185,12 @@ impl<J: Job> Background<J> {
         }
     }
 
-    /// Fraction done, for a job on this thread that knows it (on workers: the share of
-    /// parts answered).
+    /// Fraction done, for a job on this thread that knows it (on a worker: 0 until the
+    /// answer is in).
     pub fn progress(&self) -> Option<f32> {
         match &self.place {
-            Place::Remote(parts) => Some(parts.progress()),
-            _ => self.job().and_then(Job::progress),
+            Place::Remote(_) => Some(0.0),
+            _ => self.job().and_then(Resumable::progress),
         }
     }
 
@@ -248,7 +212,7 @@ impl<J: Job> Background<J> {
                 Err(mpsc::TryRecvError::Empty) => Poll::Pending,
                 Err(mpsc::TryRecvError::Disconnected) => Poll::Lost,
             },
-            Place::Remote(parts) => match (web_time::Instant::now(), parts.collect()) {
+            Place::Remote(on) => match (web_time::Instant::now(), on.collect()) {
                 (_, Collected::Waiting) => Poll::Pending,
                 // A frame that read answers for long does not also finish the job with them:
                 // that is the next frame's; a quick read is used at once.
@@ -270,10 +234,10 @@ impl<J: Job> Background<J> {
         }
     }
 
-    /// A job whose parts were on workers goes on here.
+    /// A job that was on a worker goes on here.
     fn bring_home(&mut self) {
-        if let Place::Remote(parts) = std::mem::replace(&mut self.place, Place::Spent) {
-            self.place = Place::Here(parts.job);
+        if let Place::Remote(on) = std::mem::replace(&mut self.place, Place::Spent) {
+            self.place = Place::Here(on.job);
         }
     }
 
@@ -282,7 +246,7 @@ impl<J: Job> Background<J> {
     pub fn stop(self) -> Option<J::Output> {
         match self.place {
             Place::Here(job) => Some(job.finish()),
-            Place::Remote(parts) => Some(parts.job.finish()),
+            Place::Remote(on) => Some(on.job.finish()),
             Place::Thread { .. } | Place::Spent => None,
         }
     }
@@ -325,7 +289,25 @@ pub fn poll_slot<J: Job>(slot: &mut Option<Background<J>>, budget_secs: f64) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ui::{NoPlatform, Synchronous};
+
+    /// No threads: jobs advance in frames.
+    struct NoThreads;
+
+    impl Executor for NoThreads {
+        fn spawn(&self, _job: Box<dyn FnOnce() + Send>) -> bool {
+            false
+        }
+    }
+
+    /// Runs a job to its end on the caller's thread (the headless renderer's way).
+    struct Synchronous;
+
+    impl Executor for Synchronous {
+        fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
+            job();
+            true
+        }
+    }
 
     /// Counts to a target, one per advance.
     struct Count {
@@ -333,7 +315,7 @@ mod tests {
         to: u32,
     }
 
-    impl Job for Count {
+    impl Resumable for Count {
         type Output = u32;
         fn advance(&mut self, _budget_secs: f64) -> bool {
             self.at += 1;
@@ -346,7 +328,7 @@ mod tests {
 
     #[test]
     fn without_threads_a_job_advances_once_per_poll_and_answers_once() {
-        let mut slot = Some(Background::spawn(Count { at: 0, to: 3 }, 7, &NoPlatform));
+        let mut slot = Some(Background::spawn(Count { at: 0, to: 3 }, 7, &NoThreads));
         assert_eq!(slot.as_ref().map(Background::tag), Some(7));
         assert_eq!(poll_slot(&mut slot, FRAME_BUDGET_SECS), None);
         assert_eq!(poll_slot(&mut slot, FRAME_BUDGET_SECS), None);
@@ -367,7 +349,7 @@ mod tests {
     /// Runs jobs on real threads.
     struct Threads;
 
-    impl Platform for Threads {
+    impl Executor for Threads {
         fn spawn(&self, job: Box<dyn FnOnce() + Send>) -> bool {
             std::thread::spawn(job);
             true
@@ -377,7 +359,7 @@ mod tests {
     /// Never done; counts its slices where the test can see them.
     struct Endless(Arc<std::sync::atomic::AtomicUsize>);
 
-    impl Job for Endless {
+    impl Resumable for Endless {
         type Output = ();
         fn advance(&mut self, budget_secs: f64) -> bool {
             std::thread::sleep(std::time::Duration::from_secs_f64(budget_secs.min(0.001)));
