@@ -1,6 +1,6 @@
 // A web worker of contraction-lab: the same wasm module as the page (handed over compiled,
-// in the first message), answering the page's requests (src/ui/remote.rs) with bytes that
-// are transferred back, not copied. See src/web_workers.rs for the page's side.
+// in the first message), answering the page's requests (src/jobs/serve.rs) with bytes that
+// are transferred back, not copied. See src/host/workers.rs for the page's side.
 //
 // Requests wait in a queue that is served one at a time, each in its own task, so that a
 // `{cancel: id}` the page sent meanwhile (its job was dropped: an edit, another preset)
@@ -42,7 +42,7 @@ self.onmessage = (event) => {
   if (message.module) {
     init({ module_or_path: message.module }).then(() => {
       // Lets V8 optimise the hot functions before the first real request (see
-      // worker_warm_up in src/web_workers.rs).
+      // worker_warm_up in src/host/workers.rs).
       worker_warm_up();
       ready = true;
       self.postMessage({ ready: true });

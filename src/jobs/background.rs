@@ -1,7 +1,7 @@
 //! The executor: one type for every piece of work that outlives a frame (the analysis of
 //! the system on screen, the certifier, the largest-box search and the synthesis).
 //!
-//! A [`Background`] runs a [`Job`] (a [`Resumable`](super::Resumable) that may change
+//! A [`Background`] runs a [`Job`] (a [`Resumable`] that may change
 //! threads) on a worker thread where the [`Executor`] has threads ([`Background::spawn`])
 //! and otherwise, or when the job must stay at hand (the certifier can be stopped for a
 //! partial answer), advances it a slice per frame on the UI thread

@@ -1,5 +1,5 @@
-//! The largest-box search (the invariance [`BoxGrower`]) as a job: it advances a slice
-//! per frame on every platform (its steps are short, and the design panel shows it grow).
+//! The largest-box search (the invariance [`BoxGrower`]) as a job, advanced by the
+//! grower's own time-budgeted steps (the UI runs it a slice per frame).
 
 use super::resumable::Resumable;
 use crate::core::verify::invariance::{BoxGrower, LargestBox};

@@ -1,6 +1,6 @@
 //! Work another instance of this program does for the UI: the web build's workers (Web
 //! Workers running the same wasm). A [`Request`] names a job by plain data,
-//! [`serve`](super::serve) computes it in the worker and answers with bytes
+//! [`serve`](super::serve()) computes it in the worker and answers with bytes
 //! ([`wire`](super::wire)), and the job takes the answer in ([`Remote::absorb`]): the
 //! analysis of a window, the conditions over C_d, the worst over the hidden states, the
 //! certificate, the synthesis and the metric search. Natively the same functions run in the

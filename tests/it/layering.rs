@@ -1,6 +1,7 @@
 //! The pure math core must not depend on the UI or GPU stacks, and its folders import only
-//! the layers below them; the ui layer must not touch wgpu, the renderer or the CLI. This
-//! test reads the sources and fails on a forbidden import.
+//! the layers below them; the jobs layer imports the core only; the ui layer must not
+//! touch wgpu, the renderer or the CLI, and the jobs never import the ui; only main.rs and
+//! host/ know the target. This test reads the sources and fails on a forbidden import.
 
 use std::path::Path;
 
@@ -46,6 +47,7 @@ fn core_imports_no_ui_or_gpu_crate() {
             "wgpu",
             "clap",
             "anyhow",
+            "crate::jobs",
             "crate::ui",
             "crate::render",
             "crate::cli",
@@ -96,20 +98,64 @@ fn ui_does_not_touch_wgpu_the_renderer_or_the_cli() {
 }
 
 #[test]
-fn only_main_knows_the_target() {
+fn jobs_import_the_core_only() {
+    let bad = offenders(
+        "src/jobs",
+        &[
+            "egui",
+            "eframe",
+            "egui_plot",
+            "egui_wgpu",
+            "wgpu",
+            "crate::ui",
+            "crate::render",
+            "crate::cli",
+        ],
+    );
+    assert!(
+        bad.is_empty(),
+        "the jobs layer stands on the core alone:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn ui_imports_jobs_and_jobs_never_import_ui() {
     let mut files = Vec::new();
     rust_files(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ui"),
         &mut files,
     );
+    let uses_jobs = files.iter().any(|f| {
+        std::fs::read_to_string(f)
+            .unwrap()
+            .contains("crate::jobs::")
+    });
+    assert!(
+        uses_jobs,
+        "the ui starts its background work through crate::jobs"
+    );
+    let bad = offenders("src/jobs", &["crate::ui"]);
+    assert!(
+        bad.is_empty(),
+        "the jobs layer must not import the ui:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn only_main_and_host_know_the_target() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
     for f in files {
-        if f.ends_with("main.rs") {
+        if f == root.join("main.rs") || f.starts_with(root.join("host")) {
             continue;
         }
         let text = std::fs::read_to_string(&f).unwrap();
         assert!(
             !text.contains("target_arch"),
-            "{} mentions target_arch; only main.rs may",
+            "{} mentions target_arch; only main.rs and host/ may",
             f.display()
         );
     }

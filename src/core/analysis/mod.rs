@@ -6,7 +6,7 @@
 //! - [`sliding`] — Σ's vertices classified by σ± (crossing, attractive or repulsive
 //!   sliding);
 //! - [`closed_loop`] — the switched closed loop's field and plotted Jacobian block;
-//!   [`nullclines`] — the zero sets of its plotted components; [`equilibria`] — its
+//!   [`nullclines`] — the zero sets of its plotted components; [`equilibria`](mod@equilibria) — its
 //!   equilibria in the plane (Newton from a grid of seeds);
 //! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
 //! - [`sampling`] — the report at one point and region-sorted samples of C_d;
