@@ -450,7 +450,7 @@ impl Playground {
 
     /// The shipped scenarios.
     fn presets_ui(&mut self, ui: &mut egui::Ui) {
-        for (stem, text) in crate::core::model::reference::SHIPPED {
+        for (stem, text) in crate::core::model::shipped::SHIPPED {
             if let Ok(sc) = Scenario::from_toml(text)
                 && ui.button(format!("{} ({stem})", sc.name)).clicked()
             {

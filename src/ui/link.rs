@@ -37,7 +37,7 @@ mod tests {
 
     #[test]
     fn scenario_url_encoding_round_trips() {
-        let text = crate::core::model::reference::SHIPPED[0].1;
+        let text = crate::core::model::shipped::SHIPPED[0].1;
         assert_eq!(
             decode_scenario(&encode_scenario(text)).as_deref(),
             Some(text)

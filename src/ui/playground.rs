@@ -6,15 +6,16 @@
 
 use std::sync::Arc;
 
-use super::background::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
-use super::compute::{Analysis, AnalysisJob, Checked, ConditionsJob};
-use super::projection::{ProjectionJob, Worst};
+use super::history;
 use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
 use super::{PairResult, Platform};
-use super::{compute, history};
 use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
+use crate::jobs::analysis::{Analysis, AnalysisJob};
+use crate::jobs::conditions::{Checked, ConditionsJob};
+use crate::jobs::projection::{ProjectionJob, Worst};
+use crate::jobs::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
 
 /// The frame time (s) the background work may take together on the UI thread (web): the
 /// analysis first, then the conditions check and the design assistant's jobs with what is
@@ -256,7 +257,7 @@ impl Model {
 
 impl Default for Playground {
     fn default() -> Self {
-        let sc = crate::core::model::reference::shipped("example1");
+        let sc = crate::core::model::shipped::shipped("example1");
         Self::with_scenario(&sc)
     }
 }
@@ -449,9 +450,9 @@ impl Playground {
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
                 a2.system = Arc::clone(&s);
-                a2.h = compute::h_grid(&s, a2.mu_open.clone());
+                a2.h = crate::core::analysis::h_grid(&s, a2.mu_open.clone());
                 a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
-                a2.sigma_kind = compute::classify_sigma(&s, &a2.slice, &a2.sigma);
+                a2.sigma_kind = crate::core::analysis::classify_sigma(&s, &a2.slice, &a2.sigma);
                 a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
                 self.model.analysis = Some(Arc::new(a2));
             }
@@ -808,7 +809,7 @@ impl Playground {
     /// Whether all work in flight is on workers: no analysis to start, no design job, and
     /// every analysis, conditions and projection job waiting for a worker's reply.
     pub fn waiting_on_workers_only(&self) -> bool {
-        fn remote<J: crate::ui::background::Job>(bg: &Option<Background<J>>) -> bool {
+        fn remote<J: crate::jobs::Job>(bg: &Option<Background<J>>) -> bool {
             bg.as_ref().is_none_or(Background::on_workers)
         }
         let m = &self.model;
@@ -873,8 +874,8 @@ impl From<ScenarioError> for editor::FieldError {
 mod tests {
     use super::*;
     use crate::core::verify::certify::Verdict;
+    use crate::jobs::Resumable as _;
     use crate::ui::NoPlatform;
-    use crate::ui::background::Job as _;
 
     #[test]
     fn without_threads_the_analysis_advances_over_frames() {
@@ -905,7 +906,7 @@ mod tests {
 
     struct Answered(Option<Result<Vec<u8>, String>>);
 
-    impl crate::ui::remote::Reply for Answered {
+    impl crate::jobs::Reply for Answered {
         fn take(&mut self) -> Option<Result<Vec<u8>, String>> {
             self.0.take()
         }
@@ -918,15 +919,10 @@ mod tests {
         fn workers(&self) -> usize {
             3
         }
-        fn post(
-            &self,
-            request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             // Through JSON, as a worker receives it.
             let json = serde_json::to_string(request).ok()?;
-            Some(Box::new(Answered(Some(crate::ui::remote::serve_json(
-                &json,
-            )))))
+            Some(Box::new(Answered(Some(crate::jobs::serve_json(&json)))))
         }
     }
 
@@ -944,7 +940,7 @@ mod tests {
     #[test]
     fn workers_give_the_analysis_and_conditions_of_this_thread_bit_for_bit() {
         for stem in ["example1", "three_state", "van_der_pol"] {
-            let sc = crate::core::model::reference::shipped(stem);
+            let sc = crate::core::model::shipped::shipped(stem);
             let (mut here, mut remote) = (
                 Playground::with_scenario(&sc),
                 Playground::with_scenario(&sc),
@@ -998,12 +994,12 @@ mod tests {
         use crate::ui::views::design::DesignAction;
         // A certified 3-state design, and a gain too weak for Example 1 (a counterexample).
         let weak = {
-            let mut sc = crate::core::model::reference::shipped("example1");
+            let mut sc = crate::core::model::shipped::shipped("example1");
             sc.u_plus = Some(vec!["-5*x2".into()]);
             sc
         };
         for sc in [
-            crate::core::model::reference::shipped("three_state_two_norm"),
+            crate::core::model::shipped::shipped("three_state_two_norm"),
             weak,
         ] {
             let certify = |platform: &dyn Platform| {
@@ -1033,7 +1029,7 @@ mod tests {
 
     #[test]
     fn a_worker_gives_the_worst_over_the_hidden_states_of_this_thread() {
-        let sc = crate::core::model::reference::shipped("cstr_consecutive");
+        let sc = crate::core::model::shipped::shipped("cstr_consecutive");
         let project = |platform: &dyn Platform| {
             let mut pg = Playground::with_scenario(&sc);
             settle(&mut pg, platform);
@@ -1069,7 +1065,7 @@ mod tests {
     #[test]
     fn the_metric_search_runs_on_a_worker_and_apply_puts_p_into_the_norm() {
         use crate::ui::views::design::DesignAction;
-        let sc = crate::core::model::reference::shipped("three_state_two_norm");
+        let sc = crate::core::model::shipped::shipped("three_state_two_norm");
         let search = |platform: &dyn Platform| {
             let mut pg = Playground::with_scenario(&sc);
             settle(&mut pg, platform);
@@ -1120,10 +1116,7 @@ mod tests {
         fn workers(&self) -> usize {
             InProcessWorkers.workers()
         }
-        fn post(
-            &self,
-            request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             InProcessWorkers.post(request)
         }
         fn gpu_heatmap(
@@ -1145,10 +1138,7 @@ mod tests {
         fn workers(&self) -> usize {
             2
         }
-        fn post(
-            &self,
-            _request: &crate::ui::remote::Request,
-        ) -> Option<Box<dyn crate::ui::remote::Reply>> {
+        fn post(&self, _request: &crate::jobs::Request) -> Option<Box<dyn crate::jobs::Reply>> {
             Some(Box::new(Answered(Some(Err("trapped".into())))))
         }
     }
@@ -1178,7 +1168,7 @@ mod tests {
         settle(&mut pg, &InProcessWorkers);
         type_f(&mut pg, 1, "x2^2 - 5*x2", &InProcessWorkers);
         let generation = pg.model.system_generation;
-        pg.load(&crate::core::model::reference::shipped("van_der_pol"));
+        pg.load(&crate::core::model::shipped::shipped("van_der_pol"));
         assert!(
             pg.model.edit_since.is_none(),
             "nothing is left to adopt after the pause"

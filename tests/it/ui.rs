@@ -1502,7 +1502,7 @@ fn certificate_overlays_are_outlined_and_hatched_so_the_map_reads_between_the_li
 
 #[test]
 fn legend_swatches_have_the_overlays_real_colours() {
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::ui::views::heatmap::{CERTIFIED, FAILS, verdict_legend};
     let mut sc = shipped("example1");
     sc.u_plus = Some(vec!["-5*x2".into()]);
@@ -1581,7 +1581,7 @@ fn the_decay_plot_shows_the_selected_pair_and_others_only_when_asked() {
 
 #[test]
 fn a_certificate_with_undecided_boxes_never_reads_100_percent() {
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::ui::text::certified_percent;
     let sc = shipped("example1");
     let sys = contraction_lab::core::model::system::System::new(&sc).unwrap();

@@ -2,6 +2,8 @@
 //!
 //! - [`measure`] — matrix measures μ1, μ2, μ∞ (closed forms, weighted, metric) and their
 //!   active branches;
+//! - [`filippov`] — σ± = ∇H·F± and what they say of a point of Σ (crossing, sliding),
+//!   for the analysis and the simulator alike;
 //! - [`scenario`] — the TOML scenario format and its validation;
 //! - [`system`] — a scenario compiled: F± = f + g·u±, the Jacobians, H and its gradient,
 //!   the discontinuity list, a point `Evaluator`;
@@ -12,14 +14,8 @@
 //! Imports only [`crate::core::expr`].
 
 pub mod discontinuity;
+pub mod filippov;
 pub mod measure;
 pub mod scenario;
 pub mod shipped;
 pub mod system;
-
-/// The shipped scenarios under the path they had while this module also held the tests'
-/// exact solutions (those now live in `tests/it/reference.rs`); new code imports
-/// [`shipped`].
-pub mod reference {
-    pub use super::shipped::{SHIPPED, shipped};
-}

@@ -117,7 +117,7 @@ pub struct SystemEditor {
 
 impl Default for SystemEditor {
     fn default() -> Self {
-        Self::from_scenario(&crate::core::model::reference::shipped("example1"))
+        Self::from_scenario(&crate::core::model::shipped::shipped("example1"))
     }
 }
 

@@ -10,11 +10,11 @@ use std::sync::Arc;
 
 use crate::core::analysis::{Grid, PointReport, Projection, Slice, h_map, measure_at, mu_map};
 use crate::core::model::system::{Loop, System};
+use crate::jobs::analysis::Analysis;
+use crate::jobs::projection::Worst;
 use crate::ui::Model;
 use crate::ui::colormap::{self, UNDEFINED, diverging};
-use crate::ui::compute::Analysis;
 use crate::ui::plotctl::{Axes, PlotState, ranges, rectangle};
-use crate::ui::projection::Worst;
 
 /// How the map is coloured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -270,7 +270,7 @@ impl HeatmapView {
         let breaks: Vec<u8> = (0..nx * ny)
             .map(|k| u8::from(p.breaks(k, w.system.c_bar).contains(&true)))
             .collect();
-        let cells = crate::ui::projection::GUARD_CELLS;
+        let cells = crate::jobs::projection::GUARD_CELLS;
         let proved: Vec<u8> = (0..cells * cells)
             .map(|k| u8::from(w.proved.get(k) == Some(&true)))
             .collect();
@@ -918,7 +918,7 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
         .filter_map(|(b, c)| b.then_some(c))
         .collect();
     // The cell under the pointer itself (not its nearest map point's).
-    let cells = crate::ui::projection::GUARD_CELLS;
+    let cells = crate::jobs::projection::GUARD_CELLS;
     let cell = |t: f64| ((t * cells as f64).floor() as usize).min(cells - 1);
     let proved = w.proved.get(cell(ty) * cells + cell(tx)) == Some(&true);
     format!(

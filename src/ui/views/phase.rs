@@ -9,11 +9,11 @@ use crate::ui::plotctl::{Axes, PlotState, ranges};
 
 use std::sync::Arc;
 
-use crate::core::analysis::Slice;
+use crate::core::analysis::{SigmaKind, Slice, closed_field};
 use crate::core::model::system::{Field, System};
 use crate::core::sim::{EventKind, Mode, Trajectory};
+use crate::jobs::analysis::Analysis;
 use crate::ui::Model;
-use crate::ui::compute::{Analysis, SigmaKind, closed_field};
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -546,7 +546,7 @@ mod tests {
 
     #[test]
     fn the_hover_reads_the_off_slice_states_of_the_nearest_sample() {
-        let sc = crate::core::model::reference::shipped("cstr_consecutive");
+        let sc = crate::core::model::shipped::shipped("cstr_consecutive");
         let sys = Arc::new(System::new(&sc).unwrap());
         let pr = crate::ui::simulate_pair(&sys, [&[0.2, 0.3, 2.5], &[0.6, 1.0, 1.0]], 2.0, false);
         let (ax, ay) = (0, 2);

@@ -8,7 +8,7 @@
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 
-use contraction_lab::ui::remote::{Reply, Request, serve_json};
+use contraction_lab::jobs::{Reply, Request, serve_json};
 use eframe::wasm_bindgen::JsCast as _;
 use eframe::wasm_bindgen::prelude::*;
 
@@ -27,7 +27,7 @@ pub fn worker_serve(request: &str) -> Result<Vec<u8>, JsValue> {
 #[wasm_bindgen]
 pub fn worker_warm_up() {
     use contraction_lab::core::analysis::Slice;
-    use contraction_lab::core::model::reference::shipped;
+    use contraction_lab::core::model::shipped::shipped;
     use contraction_lab::core::model::system::System;
     for stem in ["example1", "three_state"] {
         let scenario = shipped(stem);
@@ -44,7 +44,7 @@ pub fn worker_warm_up() {
             },
             Request::Conditions { scenario, grid: 9 },
         ] {
-            let _ = contraction_lab::ui::remote::serve(&request);
+            let _ = contraction_lab::jobs::serve(&request);
         }
     }
 }
