@@ -3,6 +3,7 @@
 //!
 //! - [`grid`] — the 2-D [`Slice`] and μ/H maps over it;
 //! - [`sigma`] — S⁺/S⁻/Σ classification, area fractions, Σ polylines and Σ points;
+//! - [`linearization`] — an equilibrium's type, eigenvalues and eigenvectors in the plane;
 //! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
 //! - [`sampling`] — the report at one point and region-sorted samples of C_d;
 //! - [`projection`] — for n > 2, the worst μ over the hidden states at each point of a plane;
@@ -14,6 +15,7 @@
 
 pub mod conditions;
 pub mod grid;
+pub mod linearization;
 pub mod projection;
 pub mod sampling;
 pub mod sigma;
