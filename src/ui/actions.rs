@@ -6,11 +6,12 @@ use std::sync::Arc;
 
 use super::background::Background;
 use super::compute::{CertifyJob, GrowJob, MetricJob, SynthesisJob};
+use super::pairs::{Direction, simulate_pair_in};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
 use super::views::{editor, heatmap, pairs};
-use super::{FigureFormat, Platform, Playground, SaveRequest, number, simulate_pair};
+use super::{FigureFormat, Platform, Playground, SaveRequest, number};
 use crate::core::design::metric::MetricSearch;
 use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions};
 use crate::core::model::scenario::Scenario;
@@ -37,6 +38,21 @@ impl Playground {
     }
 
     pub(super) fn add_pair(&mut self, x0: &[f64], y0: &[f64], backward: bool) {
+        let direction = if backward {
+            Direction::Backward
+        } else {
+            Direction::Forward
+        };
+        self.add_pair_in(x0, y0, direction);
+    }
+
+    /// Keeps the pair a click in the phase portrait launched: simulated the way the phase
+    /// view's "click launches" setting says (forward and backward by default).
+    pub(super) fn add_clicked_pair(&mut self, x0: &[f64], y0: &[f64]) {
+        self.add_pair_in(x0, y0, self.phase.launch);
+    }
+
+    fn add_pair_in(&mut self, x0: &[f64], y0: &[f64], direction: Direction) {
         let Some(sys) = &self.model.system else {
             return;
         };
@@ -44,11 +60,14 @@ impl Playground {
             self.model.status = format!("a pair needs {} coordinates each", sys.n);
             return;
         }
-        let r = simulate_pair(sys, [x0, y0], self.pair_t_end.max(1e-3), backward);
+        let r = simulate_pair_in(sys, [x0, y0], self.pair_t_end.max(1e-3), direction);
         self.model.status = format!(
             "pair from x₀ = ({}){}: {}",
             x0.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", "),
-            if backward { ", backward in time" } else { "" },
+            match direction {
+                Direction::Forward => String::new(),
+                d => format!(", {}", d.label()),
+            },
             r.x.termination.message
         );
         if self.model.pairs.add(r) {

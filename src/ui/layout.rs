@@ -349,8 +349,7 @@ impl Playground {
                             }
                         })
                         .collect();
-                    // As a typed pair: forward or backward as the pairs panel says.
-                    self.add_pair(&click, &y0, self.pairs.backward);
+                    self.add_clicked_pair(&click, &y0);
                 }
             }
             Tab::Decay => self.decay.ui(ui, &self.model),

@@ -17,6 +17,10 @@ pub struct PairResult {
     pub starts: [Vec<f64>; 2],
     /// Simulated backward in time (t from 0 down to −t_end).
     pub backward: bool,
+    /// For a pair launched both ways in time: x(t) and y(t) backward from the same starts
+    /// (t from 0 down to −t_end), the Filippov solutions the phase portrait draws before
+    /// the starts; `x` and `y` are then the forward halves.
+    pub reverse: Option<[Trajectory; 2]>,
     /// x(t) with the switched control.
     pub x: Trajectory,
     /// y(t) with the switched control.
@@ -101,6 +105,74 @@ fn disturbed_pair(
     })
 }
 
+/// Which way in time a pair is simulated from its starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Direction {
+    /// t from 0 to t_end.
+    Forward,
+    /// t from 0 down to −t_end.
+    Backward,
+    /// Both: one curve through each start (pplane's default for a click).
+    #[default]
+    Both,
+}
+
+impl Direction {
+    /// Every direction, in the order a menu lists them.
+    pub const ALL: [Direction; 3] = [Direction::Both, Direction::Forward, Direction::Backward];
+
+    /// What it means, for labels and readouts.
+    pub fn label(self) -> &'static str {
+        match self {
+            Direction::Forward => "forward in time",
+            Direction::Backward => "backward in time",
+            Direction::Both => "forward and backward",
+        }
+    }
+}
+
+impl PairResult {
+    /// The way in time the pair was simulated.
+    pub fn direction(&self) -> Direction {
+        match (self.backward, self.reverse.is_some()) {
+            (true, _) => Direction::Backward,
+            (false, true) => Direction::Both,
+            (false, false) => Direction::Forward,
+        }
+    }
+}
+
+/// The simulator's options for a pair of a system: output every t_end/400 at most, the
+/// scenario's tolerances.
+pub fn pair_options(sys: &System, t_end: f64, backward: bool) -> SimOptions {
+    let sc = &sys.scenario;
+    SimOptions {
+        t_end,
+        dt: (t_end / 400.0).min(sc.simulation.dt.max(t_end / 4000.0)),
+        rtol: sc.simulation.rtol.max(1e-10),
+        atol: sc.simulation.atol,
+        max_steps: 50_000,
+        backward,
+        ..SimOptions::default()
+    }
+}
+
+/// Simulates a pair in a [`Direction`]: [`simulate_pair`] forward or backward, or forward
+/// with the closed loop's backward halves in [`PairResult::reverse`].
+pub fn simulate_pair_in(
+    system: &Arc<System>,
+    starts: [&[f64]; 2],
+    t_end: f64,
+    direction: Direction,
+) -> PairResult {
+    let mut pair = simulate_pair(system, starts, t_end, direction == Direction::Backward);
+    if direction == Direction::Both {
+        let opts = pair_options(system, t_end, true);
+        pair.reverse = Some(starts.map(|s| sim::simulate(system, s, &opts)));
+    }
+    pair
+}
+
 /// Simulates a pair for a system: both starts closed loop (Filippov), open loop and with the
 /// continuous law (for the effort), forward or backward in time.
 pub fn simulate_pair(
@@ -110,16 +182,7 @@ pub fn simulate_pair(
     backward: bool,
 ) -> PairResult {
     let sys = system.as_ref();
-    let sc = &sys.scenario;
-    let opts = SimOptions {
-        t_end,
-        dt: (t_end / 400.0).min(sc.simulation.dt.max(t_end / 4000.0)),
-        rtol: sc.simulation.rtol.max(1e-10),
-        atol: sc.simulation.atol,
-        max_steps: 50_000,
-        backward,
-        ..SimOptions::default()
-    };
+    let opts = pair_options(sys, t_end, backward);
     let x = sim::simulate(sys, x0, &opts);
     let y = sim::simulate(sys, y0, &opts);
     let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
@@ -151,6 +214,7 @@ pub fn simulate_pair(
         system: Arc::clone(system),
         starts: [x0.to_vec(), y0.to_vec()],
         backward,
+        reverse: None,
         effort_switched: x.effort,
         effort_continuous: cont.effort,
         h: [h_along(&x), h_along(&y)],
@@ -233,7 +297,7 @@ impl Pairs {
         if fits {
             for p in &mut self.list {
                 let [x0, y0] = &p.result.starts;
-                p.result = simulate_pair(sys, [x0, y0], t_end, p.result.backward);
+                p.result = simulate_pair_in(sys, [x0, y0], t_end, p.result.direction());
             }
         } else {
             self.list.clear();

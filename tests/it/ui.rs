@@ -123,29 +123,231 @@ fn click_at(h: &mut Harness<'static, Playground>, pos: egui::Pos2) {
 }
 
 #[test]
-fn a_clicked_pair_honours_backward_in_time() {
+fn a_click_launches_forward_and_backward_by_default_and_the_setting_chooses_one_way() {
+    use contraction_lab::ui::pairs::Direction;
     let mut h = harness();
     h.get_by_label("Phase portrait").click();
     h.run_steps(3);
-    h.get_by_label("backward in time").click();
-    h.run_steps(2);
-    assert!(h.state().pairs.backward);
+    assert_eq!(h.state().phase.launch, Direction::Both);
     click_at(&mut h, egui::pos2(620.0, 520.0));
     let p = h.state().model.pair().unwrap().clone();
-    assert!(
-        p.backward,
-        "the clicked pair runs backward as the checkbox says"
-    );
-    assert!(p.x.t.last().unwrap() < &0.0, "{:?}", p.x.termination);
+    assert_eq!(p.direction(), Direction::Both);
+    assert!(!p.backward);
+    let [bx, by] = p.reverse.as_ref().expect("the backward halves");
+    // One curve through each start: the forward half from t = 0 up, the backward half
+    // from t = 0 down, both from the clicked point.
+    assert!(p.x.t.last().unwrap() > &0.0, "{:?}", p.x.termination);
+    assert!(bx.t.last().unwrap() < &0.0, "{:?}", bx.termination);
+    assert!(bx.t.windows(2).all(|w| w[1] < w[0]));
+    assert_eq!(p.x.states[0], bx.states[0]);
+    assert_eq!(p.y.states[0], by.states[0]);
+    assert_eq!(bx.states[0], p.starts[0]);
     // The click reads to the digits it can mean: a thousandth of the plot's span.
     for v in &p.starts[0] {
         assert_eq!(*v, (v * 100.0).round() / 100.0, "{:?}", p.starts[0]);
     }
-    // Unchecked, a click runs forward again.
-    h.get_by_label("backward in time").click();
+    // The readout under the plot says both ways.
+    h.get_by_label_contains("selected pair, forward and backward in time: x:");
+
+    // Forward only, from the menu.
+    h.get_by_label("click launches").click();
     h.run_steps(2);
+    h.get_by_label("forward in time").click();
+    h.run_steps(2);
+    assert_eq!(h.state().phase.launch, Direction::Forward);
     click_at(&mut h, egui::pos2(640.0, 540.0));
-    assert!(!h.state().model.pair().unwrap().backward);
+    let p = h.state().model.pair().unwrap().clone();
+    assert_eq!(p.direction(), Direction::Forward);
+    assert!(p.reverse.is_none() && p.x.t.last().unwrap() > &0.0);
+
+    // Backward only; the pairs panel's "backward in time" is for typed pairs and leaves a
+    // click alone.
+    h.state_mut().phase.launch = Direction::Backward;
+    h.run_steps(1);
+    click_at(&mut h, egui::pos2(600.0, 500.0));
+    let p = h.state().model.pair().unwrap().clone();
+    assert_eq!(p.direction(), Direction::Backward);
+    assert!(p.x.t.last().unwrap() < &0.0, "{:?}", p.x.termination);
+    assert!(!h.state().pairs.backward);
+    // Re-run for a new final time, each pair keeps its way.
+    let dirs = |h: &Harness<'static, Playground>| -> Vec<Direction> {
+        h.state()
+            .model
+            .pairs
+            .list
+            .iter()
+            .map(|p| p.result.direction())
+            .collect()
+    };
+    let before = dirs(&h);
+    h.state_mut().pair_t_end = 1.5;
+    h.state_mut().pair_action(
+        contraction_lab::ui::views::pairs::PairAction::Rerun,
+        &Synchronous,
+    );
+    assert_eq!(dirs(&h), before);
+    assert!(before.ends_with(&[Direction::Both, Direction::Forward, Direction::Backward]));
+}
+
+/// The pixel of the phase plot at the plotted point `v` (the last frame's plot).
+fn phase_pixel(h: &Harness<'static, Playground>, v: [f64; 2]) -> egui::Pos2 {
+    let plots = contraction_lab::ui::plotctl::drawn_ticks(&h.ctx);
+    let p = plots
+        .iter()
+        .find(|p| p.plot == "phase")
+        .expect("the phase plot");
+    let at = |v: f64, axis: usize| {
+        let [lo, hi] = p.range[axis];
+        ((v - lo) / (hi - lo)) as f32
+    };
+    egui::pos2(
+        p.frame.left() + at(v[0], 0) * p.frame.width(),
+        p.frame.bottom() - at(v[1], 1) * p.frame.height(),
+    )
+}
+
+/// x1' = x1, x2' = −x2 + x1²: a saddle at 0 with the stable manifold x1 = 0 and the
+/// unstable one x2 = x1²/3.
+const SADDLE: &str = "name = \"saddle\"\nstates = [\"x1\", \"x2\"]\nf = [\"x1\", \"-x2 + x1^2\"]\n\
+    [region]\nx1 = [-2.0, 2.0]\nx2 = [-2.0, 2.0]\n";
+
+fn phase_harness(toml: &str) -> Harness<'static, Playground> {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(toml).unwrap();
+    let mut pg = Playground::with_scenario(&sc);
+    pg.tab = Tab::Phase;
+    harness_of(pg)
+}
+
+#[test]
+fn equilibria_show_their_type_and_the_hover_their_eigenvalues_and_eigenvectors() {
+    use contraction_lab::core::analysis::linearization::EquilibriumKind;
+    let mut h = phase_harness(SADDLE);
+    let eqs = h.state().phase.classified_equilibria().to_vec();
+    assert_eq!(eqs.len(), 1);
+    assert_eq!(eqs[0].1.kind, EquilibriumKind::Saddle);
+    let pos = phase_pixel(&h, [0.0, 0.0]);
+    h.hover_at(pos + egui::vec2(2.0, 1.0));
+    h.run_steps(2);
+    // The plot's tooltip and the readout under it.
+    let said = "saddle at (x1 = 0, x2 = 0): λ = 1, −1; eigenvectors (1, 0) for 1, (0, 1) for −1";
+    assert_eq!(h.get_all_by_label_contains(said).count(), 2);
+}
+
+#[test]
+fn separatrices_are_drawn_when_asked_and_follow_the_manifolds() {
+    let mut h = phase_harness(SADDLE);
+    assert!(h.state().phase.separatrix_branches().is_empty());
+    h.get_by_label("separatrices").click();
+    h.run_steps(4);
+    let branches = h.state().phase.separatrix_branches().to_vec();
+    assert_eq!(branches.len(), 4);
+    for b in &branches {
+        assert!(b.points.len() > 10);
+        for p in &b.points {
+            if b.stable {
+                assert!(p[0].abs() < 1e-6, "{p:?}");
+            } else {
+                assert!(
+                    (p[1] - p[0] * p[0] / 3.0).abs() < 1e-6 * (1.0 + p[1].abs()),
+                    "{p:?}"
+                );
+            }
+        }
+    }
+    // The figure (Export, `render`) draws them too, computed whole.
+    let mut pg = h.into_state();
+    let fig = pg.figure(Tab::Phase, egui::vec2(900.0, 640.0), 1.0);
+    assert!(!fig.shapes.is_empty());
+    assert_eq!(pg.phase.separatrix_branches().len(), 4);
+}
+
+#[test]
+fn nullclines_are_not_drawn_along_sigma_where_a_component_only_jumps() {
+    // Sliding mode: x2' = −x1 ∓ 1.5 jumps across Σ = {x1 + x2 = 0} and changes sign there
+    // for |x1| < 1.5 (all of Σ in the window) without passing through 0.
+    let sc = contraction_lab::core::model::reference::shipped("sliding_mode");
+    let mut pg = Playground::with_scenario(&sc);
+    pg.tab = Tab::Phase;
+    let h = harness_of(pg);
+    let traced = h
+        .state()
+        .model
+        .analysis
+        .as_ref()
+        .unwrap()
+        .nullclines
+        .clone();
+    let on_sigma = |p: &[f64; 2]| (p[0] + p[1]).abs() < 0.03 && p[0].abs() < 0.9;
+    assert!(
+        traced[1].iter().flatten().any(on_sigma),
+        "the analysis traced Σ"
+    );
+    let drawn = h.state().phase.drawn_nullclines().clone();
+    assert!(!drawn[1].iter().flatten().any(on_sigma), "{:?}", drawn[1]);
+    // x1' = x2 is continuous: its nullcline x2 = 0 is drawn whole.
+    assert_eq!(drawn[0], traced[0]);
+    assert!(drawn[0].iter().flatten().all(|p| p[1].abs() < 1e-9));
+}
+
+#[test]
+fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
+    use contraction_lab::ui::views::phase::{CROSSHAIR, CROSSING, REPULSIVE, SLIDING};
+    let mut h = harness();
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(3);
+    let pos = phase_pixel(&h, [-5.0, -5.0]);
+    h.hover_at(pos);
+    h.run_steps(2);
+    let segments: Vec<egui::Color32> = h
+        .output()
+        .shapes
+        .iter()
+        .filter_map(|c| match &c.shape {
+            egui::Shape::LineSegment { stroke, .. } => Some(stroke.color),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        segments.iter().filter(|c| **c == CROSSHAIR).count() >= 2,
+        "the cross-hair's two rulers: {segments:?}"
+    );
+    for sigma in [CROSSING, SLIDING, REPULSIVE] {
+        assert_ne!(CROSSHAIR, sigma);
+    }
+}
+
+#[test]
+fn the_phase_settings_restore_from_a_session_saved_before_they_existed() {
+    use contraction_lab::ui::pairs::Direction;
+    use contraction_lab::ui::views::phase::PhaseView;
+    use contraction_lab::ui::views::phase::field::ArrowLength;
+    // A phase view as a session saved it before the click direction, arrows, streamlines
+    // and separatrices were settings.
+    let mut storage = MemoryStorage::default();
+    eframe::Storage::set_string(
+        &mut storage,
+        "phase",
+        "(closed_loop:false,nullclines:true)".into(),
+    );
+    let v: PhaseView = eframe::get_value(&storage, "phase").expect("it reads");
+    assert!(!v.closed_loop && v.nullclines);
+    assert_eq!(v.launch, Direction::Both);
+    assert_eq!((v.arrows, v.arrow_length), (21, ArrowLength::Uniform));
+    assert!(!v.streamlines && !v.separatrices);
+    // A whole session without them comes back too.
+    let mut app = app_from(None, None);
+    app.playground.phase.closed_loop = false;
+    let mut storage = MemoryStorage::default();
+    eframe::App::save(&mut app, &mut storage);
+    let key = contraction_lab::ui::app::STORAGE_KEY;
+    let text = eframe::Storage::get_string(&storage, key).unwrap();
+    let new_fields =
+        ",launch:Both,arrows:21,arrow_length:Uniform,streamlines:false,separatrices:false";
+    assert!(text.contains(new_fields), "{text}");
+    eframe::Storage::set_string(&mut storage, key, text.replace(new_fields, ""));
+    let back = app_from(Some(&storage), None).playground;
+    assert!(!back.phase.closed_loop);
+    assert_eq!(back.phase.launch, Direction::Both);
 }
 
 #[test]

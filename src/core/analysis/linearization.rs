@@ -189,7 +189,7 @@ fn null_vector([[p, q], [r, s]]: [[f64; 2]; 2], tol: f64) -> Option<[f64; 2]> {
         (r, s)
     };
     let len = u.hypot(w);
-    if !(len > tol) {
+    if len.is_nan() || len <= tol {
         return None;
     }
     let mut v = [w / len, -u / len];

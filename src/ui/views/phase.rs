@@ -1,6 +1,19 @@
-//! The phase portrait: the vector field (open or closed loop), nullclines, equilibria with
-//! their eigenvalues, Σ classified (crossing / attractive sliding / repulsive sliding), and
-//! the launched trajectory pair with sliding segments and events marked. Click to launch.
+//! The phase portrait: the direction field (open or closed loop; arrows, streamlines),
+//! nullclines, equilibria with their type, eigenvalues and eigenvectors, a saddle's
+//! separatrices, Σ classified (crossing / attractive sliding / repulsive sliding), and the
+//! launched trajectory pairs with sliding segments and events marked. A click launches a
+//! pair forward and backward in time (or one way, as set).
+//!
+//! - [`field`] — the arrows and the streamlines;
+//! - [`nullclines`] — the nullclines as drawn (no "zero" where a component jumps across Σ);
+//! - [`manifolds`] — a saddle's separatrices by the pairs' simulator;
+//! - [`equilibria`] — the equilibria's markers, eigenvectors, hover text, and the
+//!   separatrices' style.
+
+pub mod equilibria;
+pub mod field;
+pub mod manifolds;
+pub mod nullclines;
 
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
@@ -9,11 +22,15 @@ use crate::ui::plotctl::{Axes, PlotState, ranges};
 
 use std::sync::Arc;
 
-use crate::core::analysis::Slice;
-use crate::core::model::system::{Field, System};
+use crate::core::analysis::linearization::linearize;
+use crate::core::model::system::System;
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::ui::Model;
-use crate::ui::compute::{Analysis, SigmaKind, closed_field};
+use crate::ui::compute::{Analysis, SigmaKind};
+use crate::ui::pairs::Direction;
+use equilibria::Classified;
+use field::{ArrowLength, Streamlines};
+use manifolds::Separatrices;
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -21,6 +38,12 @@ pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
 pub const SLIDING: Color32 = Color32::from_rgb(0, 150, 60);
 /// Repulsive sliding.
 pub const REPULSIVE: Color32 = Color32::from_rgb(210, 30, 30);
+/// The hover cross-hair: a gold no Σ class, pair, nullcline or manifold is drawn in.
+pub const CROSSHAIR: Color32 = Color32::from_rgb(235, 190, 0);
+
+/// The time one frame may spend on streamlines and separatrices (the rest waits for the
+/// next frame).
+const FRAME_BUDGET: std::time::Duration = std::time::Duration::from_millis(8);
 
 /// Phase-portrait settings.
 #[derive(serde::Deserialize, serde::Serialize)]
@@ -30,12 +53,29 @@ pub struct PhaseView {
     pub closed_loop: bool,
     /// Draw nullclines.
     pub nullclines: bool,
+    /// Which way in time a click launches its pair.
+    pub launch: Direction,
+    /// Arrows of the direction field per axis (0: none).
+    pub arrows: usize,
+    /// The arrows' length: uniform or scaled by |f|.
+    pub arrow_length: ArrowLength,
+    /// Draw streamlines.
+    pub streamlines: bool,
+    /// Draw the saddles' separatrices.
+    pub separatrices: bool,
     #[serde(skip)]
     plot: PlotState,
     /// Where the view was laid out last frame: its area and the readout lines under the
     /// plot (what a test checks fits).
     #[serde(skip)]
     pub layout: Option<(egui::Rect, Vec<egui::Rect>)>,
+    /// What is drawn from the analysis on screen, computed once for it.
+    #[serde(skip)]
+    derived: Derived,
+    #[serde(skip)]
+    streams: Streamlines,
+    #[serde(skip)]
+    manifolds: Separatrices,
 }
 
 impl Default for PhaseView {
@@ -43,9 +83,51 @@ impl Default for PhaseView {
         Self {
             closed_loop: true,
             nullclines: true,
+            launch: Direction::Both,
+            arrows: 21,
+            arrow_length: ArrowLength::Uniform,
+            streamlines: false,
+            separatrices: false,
             plot: PlotState::default(),
             layout: None,
+            derived: Derived::default(),
+            streams: Streamlines::default(),
+            manifolds: Separatrices::default(),
         }
+    }
+}
+
+/// The nullclines as drawn and the classified equilibria of one analysis.
+#[derive(Default)]
+struct Derived {
+    analysis: Option<Arc<Analysis>>,
+    nullclines: [Vec<Polyline>; 2],
+    equilibria: Vec<Classified>,
+}
+
+impl Derived {
+    fn refresh(&mut self, an: &Arc<Analysis>) {
+        if self.analysis.as_ref().is_some_and(|a| Arc::ptr_eq(a, an)) {
+            return;
+        }
+        let sys = &an.system;
+        let slice = &an.slice;
+        let cell = nullclines::nullcline_cell(slice, an.mu_open.nx, an.mu_open.ny);
+        let equilibria = an
+            .equilibria
+            .iter()
+            .map(|(p, _)| {
+                let mut x = slice.base.clone();
+                x[slice.ax] = p[0];
+                x[slice.ay] = p[1];
+                (*p, linearize(sys, &x, (slice.ax, slice.ay)))
+            })
+            .collect();
+        *self = Self {
+            analysis: Some(Arc::clone(an)),
+            nullclines: nullclines::continuous_nullclines(sys, slice, &an.nullclines, cell),
+            equilibria,
+        };
     }
 }
 
@@ -156,13 +238,43 @@ impl PhaseView {
             ui.horizontal_wrapped(|ui| {
                 ui.strong(title);
                 ui.separator();
-                ui.checkbox(&mut self.closed_loop, "closed loop");
-                ui.checkbox(&mut self.nullclines, "nullclines");
+                ui.checkbox(&mut self.closed_loop, "closed loop")
+                    .on_hover_text("draw the closed-loop field F± (else the open loop f)");
+                ui.checkbox(&mut self.nullclines, "nullclines")
+                    .on_hover_text(
+                        "draw where x' = 0 and y' = 0 (not where a component only jumps across Σ)",
+                    );
                 self.plot.controls_ui(ui, home);
-                ui.label("click: launch a pair");
             });
+            self.settings_ui(ui);
         }
-        let (origins, tips) = field_arrows(&sys, &slice, self.closed_loop);
+        // Streamlines and separatrices are computed once per analysis, a frame's budget
+        // at a time on screen, whole for a figure.
+        self.derived.refresh(&an);
+        let deadline = (!figure).then(|| web_time::Instant::now() + FRAME_BUDGET);
+        let mut pending = false;
+        if self.separatrices {
+            pending |= !self
+                .manifolds
+                .advance(&an, &self.derived.equilibria, deadline);
+        }
+        if self.streamlines {
+            pending |= !self.streams.advance(&an, self.closed_loop, deadline);
+        }
+        if pending {
+            ui.ctx().request_repaint();
+        }
+        let (origins, tips) = if self.arrows > 0 {
+            field::field_arrows(
+                &sys,
+                &slice,
+                self.closed_loop,
+                self.arrows,
+                self.arrow_length,
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
         let ink = crate::ui::ink(ui.visuals());
@@ -182,12 +294,7 @@ impl PhaseView {
         let selected = model
             .pair()
             .filter(|p| Arc::ptr_eq(&p.system, &sys))
-            .map(|pr| {
-                crate::ui::plain(&format!(
-                    "selected pair: x: {} · y: {}",
-                    pr.x.termination.message, pr.y.termination.message
-                ))
-            });
+            .map(|pr| crate::ui::plain(&selected_text(pr)));
         let reserve = if figure {
             0.0
         } else {
@@ -209,34 +316,60 @@ impl PhaseView {
             ranges(&estimate),
             egui::vec2(ui.available_width(), plot_height),
         );
+        let span = [estimate.width().max(1e-300), estimate.height().max(1e-300)];
+        let eqs = &self.derived.equilibria;
+        let axis_names = [names[ax].as_str(), names[ay].as_str()];
+        let hover_eq = |pos: &egui_plot::HoverPosition<'_>| match pos {
+            egui_plot::HoverPosition::NearDataPoint {
+                plot_name, index, ..
+            } if *plot_name == equilibria::ITEM => eqs
+                .get(*index)
+                .map(|(p, lin)| equilibria::equilibrium_text(*p, lin, axis_names)),
+            _ => None,
+        };
+        let (streams, manifolds) = (&self.streams, &self.manifolds);
+        let (show_streams, show_manifolds) = (self.streamlines, self.separatrices);
+        let drawn_nullclines = &self.derived.nullclines;
         let resp = axes
             .apply(Plot::new("phase"), room)
             .height(plot_height)
             .legend(Legend::default().position(egui_plot::Corner::RightTop))
+            .cursor_color(CROSSHAIR)
+            .label_formatter(hover_eq)
             .show(ui, |pui| {
                 if let Some(b) = set {
                     pui.set_plot_bounds(b);
                 }
-                pui.arrows(
-                    Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)),
-                );
+                if !origins.is_empty() {
+                    pui.arrows(
+                        Arrows::new("vector field", origins, tips).color(Color32::from_gray(150)),
+                    );
+                }
+                if show_streams {
+                    draw_streamlines(pui, &streams.lines);
+                }
                 if show_null {
-                    draw_nullclines(pui, &an, names, ax, ay);
+                    draw_nullclines(pui, drawn_nullclines, names, ax, ay);
                 }
                 draw_sigma(pui, &an);
-                draw_equilibria(pui, &an, ink);
+                if show_manifolds {
+                    equilibria::draw_separatrices(pui, manifolds.branches.iter());
+                }
+                equilibria::draw_equilibria(pui, eqs, ink, span);
                 if let Some((path, balls)) = &tube {
                     draw_tube(pui, path, balls);
                 }
                 for (k, pr) in &pairs {
                     let (cx, cy) = crate::ui::colormap::colours(*k);
-                    let tag = if *k == 0 {
-                        String::new()
-                    } else {
-                        format!(" #{}", k + 1)
-                    };
-                    trajectory_lines(pui, &pr.x, ax, ay, &format!("x(t){tag}"), cx, ink);
-                    trajectory_lines(pui, &pr.y, ax, ay, &format!("y(t){tag}"), cy, ink);
+                    let [nx, ny] = pair_names(*k, pr.direction());
+                    trajectory_lines(pui, &pr.x, ax, ay, &nx, cx, ink);
+                    trajectory_lines(pui, &pr.y, ax, ay, &ny, cy, ink);
+                    // The backward halves: the same names and colours, one curve through
+                    // each start.
+                    if let Some([bx, by]) = &pr.reverse {
+                        trajectory_lines(pui, bx, ax, ay, &nx, cx, ink);
+                        trajectory_lines(pui, by, ax, ay, &ny, cy, ink);
+                    }
                 }
                 pui.pointer_coordinate()
             });
@@ -248,24 +381,24 @@ impl PhaseView {
         let mut readout = Vec::new();
         if let Some(p) = resp.inner.filter(|_| resp.response.hovered()) {
             let b = resp.transform.bounds();
-            let traj = pairs.iter().flat_map(|(k, pr)| {
-                let tag = if *k == 0 {
-                    String::new()
-                } else {
-                    format!(" #{}", k + 1)
-                };
-                [(format!("x(t){tag}"), &pr.x), (format!("y(t){tag}"), &pr.y)]
-            });
             let scale = [b.width().max(1e-300), b.height().max(1e-300)];
-            if let Some((name, i, tr)) = nearest_sample(traj, (ax, ay), [p.x, p.y], scale) {
-                let r = ui.add(
-                    egui::Label::new(
-                        egui::RichText::new(sample_readout(&name, tr, i, names, (ax, ay)))
-                            .monospace()
-                            .small(),
-                    )
-                    .wrap(),
-                );
+            let traj = pairs.iter().flat_map(|(k, pr)| {
+                let [nx, ny] = pair_names(*k, pr.direction());
+                let mut v = vec![(nx.clone(), &pr.x), (ny.clone(), &pr.y)];
+                if let Some([bx, by]) = &pr.reverse {
+                    v.extend([(nx, bx), (ny, by)]);
+                }
+                v
+            });
+            let text = nearest_equilibrium(&self.derived.equilibria, [p.x, p.y], scale)
+                .map(|(q, lin)| equilibria::equilibrium_text(*q, lin, axis_names))
+                .or_else(|| {
+                    nearest_sample(traj, (ax, ay), [p.x, p.y], scale)
+                        .map(|(name, i, tr)| sample_readout(&name, tr, i, names, (ax, ay)))
+                });
+            if let Some(text) = text {
+                let r =
+                    ui.add(egui::Label::new(egui::RichText::new(text).monospace().small()).wrap());
                 readout.push(r.rect);
             }
         }
@@ -284,6 +417,144 @@ impl PhaseView {
             return Some(x);
         }
         None
+    }
+
+    /// The second row of controls: what a click launches, the direction field, the
+    /// separatrices.
+    fn settings_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("click launches a pair");
+            egui::ComboBox::from_id_salt("phase-launch")
+                .selected_text(self.launch.label())
+                .show_ui(ui, |ui| {
+                    for d in Direction::ALL {
+                        ui.selectable_value(&mut self.launch, d, d.label());
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "which way in time a click in the portrait simulates its pair: \
+                     both ways draws one curve through the clicked point",
+                )
+                .widget_info(|| {
+                    egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "click launches")
+                });
+            ui.separator();
+            ui.add(
+                egui::DragValue::new(&mut self.arrows)
+                    .range(0..=60)
+                    .prefix("arrows: "),
+            )
+            .on_hover_text("how many direction-field arrows along each axis (0: none)");
+            egui::ComboBox::from_id_salt("phase-arrow-length")
+                .selected_text(self.arrow_length.label())
+                .show_ui(ui, |ui| {
+                    for m in ArrowLength::ALL {
+                        ui.selectable_value(&mut self.arrow_length, m, m.label());
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "uniform: every arrow alike, the direction only; scaled by |f|: \
+                     arrow length proportional to the speed",
+                );
+            ui.checkbox(&mut self.streamlines, "streamlines")
+                .on_hover_text("draw short curves integrated along the field from a grid of seeds");
+            ui.checkbox(&mut self.separatrices, "separatrices")
+                .on_hover_text(
+                    "draw each saddle's stable manifold (integrated backward in time) and \
+                 unstable manifold (forward), dashed",
+                );
+        });
+    }
+
+    /// The nullclines drawn for the analysis last shown: the analysis's lines without the
+    /// "zeros" a jump across Σ makes.
+    pub fn drawn_nullclines(&self) -> &[Vec<Polyline>; 2] {
+        &self.derived.nullclines
+    }
+
+    /// The equilibria of the analysis last shown with their linearisation.
+    pub fn classified_equilibria(&self) -> &[Classified] {
+        &self.derived.equilibria
+    }
+
+    /// The separatrices computed for the analysis last shown (when they are drawn).
+    pub fn separatrix_branches(&self) -> &[manifolds::Separatrix] {
+        &self.manifolds.branches
+    }
+}
+
+/// The legend names of a pair's two trajectories at a list position, saying which way in
+/// time they run (nothing for forward only).
+fn pair_names(k: usize, direction: Direction) -> [String; 2] {
+    let tag = if k == 0 {
+        String::new()
+    } else {
+        format!(" #{}", k + 1)
+    };
+    let way = match direction {
+        Direction::Forward => "",
+        Direction::Backward => ", backward",
+        Direction::Both => ", forward and backward",
+    };
+    [format!("x(t){tag}{way}"), format!("y(t){tag}{way}")]
+}
+
+/// Why the selected pair stopped (each way, for a pair launched both ways).
+fn selected_text(pr: &crate::ui::PairResult) -> String {
+    match &pr.reverse {
+        None => format!(
+            "selected pair: x: {} · y: {}",
+            pr.x.termination.message, pr.y.termination.message
+        ),
+        Some([bx, by]) => format!(
+            "selected pair, forward and backward in time: x: {}; {} · y: {}; {}",
+            pr.x.termination.message,
+            bx.termination.message,
+            pr.y.termination.message,
+            by.termination.message
+        ),
+    }
+}
+
+/// The equilibrium within 3% of the plot of `at` (relative to the plot's `scale`), the
+/// nearest.
+fn nearest_equilibrium(eqs: &[Classified], at: [f64; 2], scale: [f64; 2]) -> Option<&Classified> {
+    eqs.iter()
+        .map(|e| {
+            (
+                ((e.0[0] - at[0]) / scale[0]).hypot((e.0[1] - at[1]) / scale[1]),
+                e,
+            )
+        })
+        .filter(|(d, _)| *d < 0.03)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, e)| e)
+}
+
+/// The streamlines, thin, each with an arrowhead at its forward end.
+fn draw_streamlines(pui: &mut egui_plot::PlotUi<'_>, lines: &[Polyline]) {
+    let colour = Color32::from_gray(140);
+    let (mut origins, mut tips) = (Vec::new(), Vec::new());
+    for l in lines {
+        pui.line(
+            Line::new("streamlines", l.clone())
+                .color(colour)
+                .width(1.0)
+                .allow_hover(false),
+        );
+        if let [.., a, b] = l.as_slice() {
+            origins.push(*a);
+            tips.push(*b);
+        }
+    }
+    if !origins.is_empty() {
+        pui.arrows(
+            Arrows::new("streamlines", origins, tips)
+                .color(colour)
+                .tip_length(6.0),
+        );
     }
 }
 
@@ -370,44 +641,8 @@ fn ball(kind: &crate::core::model::measure::NormKind, c: [f64; 2], r: f64) -> Ve
     }
 }
 
-/// The field's direction on a 21×21 grid of the slice: arrows of equal screen length,
-/// as (origins, tips).
-fn field_arrows(sys: &System, slice: &Slice, closed_loop: bool) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-    let (ax, ay) = (slice.ax, slice.ay);
-    let k = 21;
-    let mut ev = sys.evaluator();
-    let (mut dx, mut u) = (vec![0.0; sys.n], vec![0.0; sys.m]);
-    let (cw, chh) = (
-        (slice.x[1] - slice.x[0]) / k as f64,
-        (slice.y[1] - slice.y[0]) / k as f64,
-    );
-    let mut origins = Vec::with_capacity(k * k);
-    let mut tips = Vec::with_capacity(k * k);
-    for iy in 0..k {
-        for ix in 0..k {
-            let mut x = slice.base.clone();
-            x[ax] = slice.x[0] + (ix as f64 + 0.5) * cw;
-            x[ay] = slice.y[0] + (iy as f64 + 0.5) * chh;
-            if closed_loop {
-                closed_field(&mut ev, &x, &mut dx, &mut u);
-            } else {
-                ev.field(Field::Open, &x, &mut dx, &mut u);
-            }
-            let (vx, vy) = (dx[ax] / cw, dx[ay] / chh);
-            let len = vx.hypot(vy);
-            if !len.is_finite() || len == 0.0 {
-                continue;
-            }
-            let s = 0.8 / len;
-            origins.push([x[ax] - 0.5 * vx * s * cw, x[ay] - 0.5 * vy * s * chh]);
-            tips.push([x[ax] + 0.5 * vx * s * cw, x[ay] + 0.5 * vy * s * chh]);
-        }
-    }
-    (origins, tips)
-}
-
 /// A path in the plotted plane.
-type Polyline = Vec<[f64; 2]>;
+pub type Polyline = Vec<[f64; 2]>;
 
 /// The selected pair's disturbed x and the tube's balls around y at a dozen times (drawn
 /// for the unweighted norms, whose balls are the plane's).
@@ -445,12 +680,12 @@ fn disturbance_tube(
 /// The zero sets of the two plotted field components, dashed.
 fn draw_nullclines(
     pui: &mut egui_plot::PlotUi<'_>,
-    an: &Analysis,
+    nullclines: &[Vec<Polyline>; 2],
     names: &[String],
     ax: usize,
     ay: usize,
 ) {
-    for (c, lines) in an.nullclines.iter().enumerate() {
+    for (c, lines) in nullclines.iter().enumerate() {
         let name = format!("nullcline {}' = 0", names[if c == 0 { ax } else { ay }]);
         let color = if c == 0 {
             Color32::from_rgb(90, 90, 200)
@@ -488,41 +723,6 @@ fn draw_sigma(pui: &mut egui_plot::PlotUi<'_>, an: &Analysis) {
     }
 }
 
-/// The equilibria in the slice with their eigenvalues.
-fn draw_equilibria(pui: &mut egui_plot::PlotUi<'_>, an: &Analysis, ink: Color32) {
-    if an.equilibria.is_empty() {
-        return;
-    }
-    let pts: Vec<[f64; 2]> = an.equilibria.iter().map(|(p, _)| *p).collect();
-    pui.points(
-        Points::new("equilibria", pts)
-            .radius(6.0)
-            .shape(MarkerShape::Asterisk)
-            .color(ink),
-    );
-    for (p, eig) in &an.equilibria {
-        let txt = eig
-            .iter()
-            .map(|(re, im)| {
-                if *im == 0.0 {
-                    format!("{re:.2}")
-                } else {
-                    format!("{re:.2}{:+.2}i", im)
-                }
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        pui.text(
-            egui_plot::Text::new(
-                "",
-                egui_plot::PlotPoint::new(p[0], p[1]),
-                format!("  λ = {txt}"),
-            )
-            .anchor(egui::Align2::LEFT_BOTTOM),
-        );
-    }
-}
-
 /// The disturbed trajectory and the tube's balls.
 fn draw_tube(pui: &mut egui_plot::PlotUi<'_>, path: &[[f64; 2]], balls: &[Vec<[f64; 2]>]) {
     let purple = Color32::from_rgb(140, 40, 170);
@@ -537,6 +737,24 @@ fn draw_tube(pui: &mut egui_plot::PlotUi<'_>, path: &[[f64; 2]], balls: &[Vec<[f
                 .color(purple.gamma_multiply(0.6))
                 .width(1.0),
         );
+    }
+}
+
+/// An analysis computed whole, for the tests of the portrait's parts.
+#[cfg(test)]
+pub(crate) mod testing {
+    use std::sync::Arc;
+
+    use crate::core::analysis::Slice;
+    use crate::core::model::system::System;
+    use crate::ui::background::Job;
+    use crate::ui::compute::{Analysis, AnalysisJob};
+
+    /// The analysis of `sys` over its own slice at n × n.
+    pub fn analysed(sys: &Arc<System>, n: usize) -> Arc<Analysis> {
+        let mut job = AnalysisJob::new(Arc::clone(sys), Slice::from_system(sys), n, n);
+        while !job.advance(f64::INFINITY) {}
+        Arc::new(job.finish())
     }
 }
 
