@@ -311,8 +311,17 @@ fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
         segments.iter().filter(|c| **c == CROSSHAIR).count() >= 2,
         "the cross-hair's two rulers: {segments:?}"
     );
+    // Far from Σ's classes and from every pair's colours (RGB distance).
+    let far = |c: egui::Color32| {
+        let d = |a: u8, b: u8| (a as f32 - b as f32).powi(2);
+        (d(c.r(), CROSSHAIR.r()) + d(c.g(), CROSSHAIR.g()) + d(c.b(), CROSSHAIR.b())).sqrt() > 60.0
+    };
     for sigma in [CROSSING, SLIDING, REPULSIVE] {
-        assert_ne!(CROSSHAIR, sigma);
+        assert!(far(sigma), "{sigma:?}");
+    }
+    for k in 0..contraction_lab::ui::pairs::Pairs::MAX {
+        let (cx, cy) = contraction_lab::ui::colormap::colours(k);
+        assert!(far(cx) && far(cy), "pair {k}: {cx:?} {cy:?}");
     }
 }
 

@@ -38,8 +38,8 @@ pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
 pub const SLIDING: Color32 = Color32::from_rgb(0, 150, 60);
 /// Repulsive sliding.
 pub const REPULSIVE: Color32 = Color32::from_rgb(210, 30, 30);
-/// The hover cross-hair: a gold no Σ class, pair, nullcline or manifold is drawn in.
-pub const CROSSHAIR: Color32 = Color32::from_rgb(235, 190, 0);
+/// The hover cross-hair: a bright cyan no Σ class, pair, nullcline or manifold is drawn in.
+pub const CROSSHAIR: Color32 = Color32::from_rgb(0, 220, 255);
 
 /// The time one frame may spend on streamlines and separatrices (the rest waits for the
 /// next frame).
