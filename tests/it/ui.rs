@@ -219,6 +219,19 @@ fn phase_harness(toml: &str) -> Harness<'static, Playground> {
 }
 
 #[test]
+fn the_arrows_per_axis_setting_sets_how_many_arrows_the_portrait_draws() {
+    let mut h = harness();
+    h.state_mut().tab = Tab::Phase;
+    h.run_steps(2);
+    assert_eq!(h.state().phase.arrow_count(), 21 * 21);
+    for k in [7, 0, 33] {
+        h.state_mut().phase.arrows = k;
+        h.run_steps(1);
+        assert_eq!(h.state().phase.arrow_count(), k * k);
+    }
+}
+
+#[test]
 fn equilibria_show_their_type_and_the_hover_their_eigenvalues_and_eigenvectors() {
     use contraction_lab::core::analysis::linearization::EquilibriumKind;
     let mut h = phase_harness(SADDLE);

@@ -73,6 +73,8 @@ pub struct PhaseView {
     #[serde(skip)]
     derived: Derived,
     #[serde(skip)]
+    arrow_cache: field::Arrows,
+    #[serde(skip)]
     streams: Streamlines,
     #[serde(skip)]
     manifolds: Separatrices,
@@ -91,6 +93,7 @@ impl Default for PhaseView {
             plot: PlotState::default(),
             layout: None,
             derived: Derived::default(),
+            arrow_cache: field::Arrows::default(),
             streams: Streamlines::default(),
             manifolds: Separatrices::default(),
         }
@@ -264,17 +267,10 @@ impl PhaseView {
         if pending {
             ui.ctx().request_repaint();
         }
-        let (origins, tips) = if self.arrows > 0 {
-            field::field_arrows(
-                &sys,
-                &slice,
-                self.closed_loop,
-                self.arrows,
-                self.arrow_length,
-            )
-        } else {
-            (Vec::new(), Vec::new())
-        };
+        let (origins, tips) = self
+            .arrow_cache
+            .get(&an, self.closed_loop, self.arrows, self.arrow_length)
+            .clone();
         let set = self.plot.bounds(&an, home, figure);
         let show_null = self.nullclines;
         let ink = crate::ui::ink(ui.visuals());
@@ -472,6 +468,11 @@ impl PhaseView {
     /// "zeros" a jump across Σ makes.
     pub fn drawn_nullclines(&self) -> &[Vec<Polyline>; 2] {
         &self.derived.nullclines
+    }
+
+    /// How many direction-field arrows the last frame drew.
+    pub fn arrow_count(&self) -> usize {
+        self.arrow_cache.arrows.0.len()
     }
 
     /// The equilibria of the analysis last shown with their linearisation.

@@ -177,6 +177,38 @@ pub fn streamline(
         .collect()
 }
 
+/// The arrows of one analysis and setting, kept while they stay the same.
+#[derive(Default)]
+pub struct Arrows {
+    key: Option<(Arc<Analysis>, bool, usize, ArrowLength)>,
+    /// (origins, tips), as [`field_arrows`] gives them.
+    pub arrows: (Vec<[f64; 2]>, Vec<[f64; 2]>),
+}
+
+impl Arrows {
+    /// The arrows for the analysis's slice and these settings, computed when they change.
+    pub fn get(
+        &mut self,
+        an: &Arc<Analysis>,
+        closed_loop: bool,
+        per_axis: usize,
+        length: ArrowLength,
+    ) -> &(Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let same = self.key.as_ref().is_some_and(|(a, c, k, l)| {
+            Arc::ptr_eq(a, an) && *c == closed_loop && *k == per_axis && *l == length
+        });
+        if !same {
+            self.arrows = if per_axis == 0 {
+                (Vec::new(), Vec::new())
+            } else {
+                field_arrows(&an.system, &an.slice, closed_loop, per_axis, length)
+            };
+            self.key = Some((Arc::clone(an), closed_loop, per_axis, length));
+        }
+        &self.arrows
+    }
+}
+
 /// What the streamlines were computed for.
 #[derive(Clone)]
 struct Key {
