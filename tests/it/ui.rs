@@ -251,7 +251,19 @@ fn separatrices_are_drawn_when_asked_and_follow_the_manifolds() {
     let mut h = phase_harness(SADDLE);
     assert!(h.state().phase.separatrix_branches().is_empty());
     h.get_by_label("separatrices").click();
-    h.run_steps(4);
+    // A frame's budget at a time: at least one stretch of one branch a frame.
+    let mut frames = 0;
+    while frames < 200
+        && !(h.state().phase.separatrix_branches().len() == 4
+            && h.state()
+                .phase
+                .separatrix_branches()
+                .iter()
+                .all(|b| b.finished()))
+    {
+        h.run_steps(1);
+        frames += 1;
+    }
     let branches = h.state().phase.separatrix_branches().to_vec();
     assert_eq!(branches.len(), 4);
     for b in &branches {

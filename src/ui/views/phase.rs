@@ -14,6 +14,7 @@ pub mod equilibria;
 pub mod field;
 pub mod manifolds;
 pub mod nullclines;
+mod settings;
 
 use egui::Color32;
 use egui_plot::{Arrows, Legend, Line, LineStyle, MarkerShape, Plot, PlotBounds, Points};
@@ -73,7 +74,7 @@ pub struct PhaseView {
     #[serde(skip)]
     derived: Derived,
     #[serde(skip)]
-    arrow_cache: field::Arrows,
+    arrow_cache: field::ArrowCache,
     #[serde(skip)]
     streams: Streamlines,
     #[serde(skip)]
@@ -93,7 +94,7 @@ impl Default for PhaseView {
             plot: PlotState::default(),
             layout: None,
             derived: Derived::default(),
-            arrow_cache: field::Arrows::default(),
+            arrow_cache: field::ArrowCache::default(),
             streams: Streamlines::default(),
             manifolds: Separatrices::default(),
         }
@@ -290,7 +291,7 @@ impl PhaseView {
         let selected = model
             .pair()
             .filter(|p| Arc::ptr_eq(&p.system, &sys))
-            .map(|pr| crate::ui::plain(&selected_text(pr)));
+            .map(|pr| crate::ui::plain(&settings::selected_text(pr)));
         let reserve = if figure {
             0.0
         } else {
@@ -342,7 +343,7 @@ impl PhaseView {
                     );
                 }
                 if show_streams {
-                    draw_streamlines(pui, &streams.lines);
+                    field::draw_streamlines(pui, &streams.lines);
                 }
                 if show_null {
                     draw_nullclines(pui, drawn_nullclines, names, ax, ay);
@@ -357,7 +358,7 @@ impl PhaseView {
                 }
                 for (k, pr) in &pairs {
                     let (cx, cy) = crate::ui::colormap::colours(*k);
-                    let [nx, ny] = pair_names(*k, pr.direction());
+                    let [nx, ny] = settings::pair_names(*k, pr.direction());
                     trajectory_lines(pui, &pr.x, ax, ay, &nx, cx, ink);
                     trajectory_lines(pui, &pr.y, ax, ay, &ny, cy, ink);
                     // The backward halves: the same names and colours, one curve through
@@ -379,14 +380,14 @@ impl PhaseView {
             let b = resp.transform.bounds();
             let scale = [b.width().max(1e-300), b.height().max(1e-300)];
             let traj = pairs.iter().flat_map(|(k, pr)| {
-                let [nx, ny] = pair_names(*k, pr.direction());
+                let [nx, ny] = settings::pair_names(*k, pr.direction());
                 let mut v = vec![(nx.clone(), &pr.x), (ny.clone(), &pr.y)];
                 if let Some([bx, by]) = &pr.reverse {
                     v.extend([(nx, bx), (ny, by)]);
                 }
                 v
             });
-            let text = nearest_equilibrium(&self.derived.equilibria, [p.x, p.y], scale)
+            let text = equilibria::nearest_equilibrium(&self.derived.equilibria, [p.x, p.y], scale)
                 .map(|(q, lin)| equilibria::equilibrium_text(*q, lin, axis_names))
                 .or_else(|| {
                     nearest_sample(traj, (ax, ay), [p.x, p.y], scale)
@@ -415,55 +416,6 @@ impl PhaseView {
         None
     }
 
-    /// The second row of controls: what a click launches, the direction field, the
-    /// separatrices.
-    fn settings_ui(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal_wrapped(|ui| {
-            ui.label("click launches a pair");
-            egui::ComboBox::from_id_salt("phase-launch")
-                .selected_text(self.launch.label())
-                .show_ui(ui, |ui| {
-                    for d in Direction::ALL {
-                        ui.selectable_value(&mut self.launch, d, d.label());
-                    }
-                })
-                .response
-                .on_hover_text(
-                    "which way in time a click in the portrait simulates its pair: \
-                     both ways draws one curve through the clicked point",
-                )
-                .widget_info(|| {
-                    egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "click launches")
-                });
-            ui.separator();
-            ui.add(
-                egui::DragValue::new(&mut self.arrows)
-                    .range(0..=60)
-                    .prefix("arrows: "),
-            )
-            .on_hover_text("how many direction-field arrows along each axis (0: none)");
-            egui::ComboBox::from_id_salt("phase-arrow-length")
-                .selected_text(self.arrow_length.label())
-                .show_ui(ui, |ui| {
-                    for m in ArrowLength::ALL {
-                        ui.selectable_value(&mut self.arrow_length, m, m.label());
-                    }
-                })
-                .response
-                .on_hover_text(
-                    "uniform: every arrow alike, the direction only; scaled by |f|: \
-                     arrow length proportional to the speed",
-                );
-            ui.checkbox(&mut self.streamlines, "streamlines")
-                .on_hover_text("draw short curves integrated along the field from a grid of seeds");
-            ui.checkbox(&mut self.separatrices, "separatrices")
-                .on_hover_text(
-                    "draw each saddle's stable manifold (integrated backward in time) and \
-                 unstable manifold (forward), dashed",
-                );
-        });
-    }
-
     /// The nullclines drawn for the analysis last shown: the analysis's lines without the
     /// "zeros" a jump across Σ makes.
     pub fn drawn_nullclines(&self) -> &[Vec<Polyline>; 2] {
@@ -483,79 +435,6 @@ impl PhaseView {
     /// The separatrices computed for the analysis last shown (when they are drawn).
     pub fn separatrix_branches(&self) -> &[manifolds::Separatrix] {
         &self.manifolds.branches
-    }
-}
-
-/// The legend names of a pair's two trajectories at a list position, saying which way in
-/// time they run (nothing for forward only).
-fn pair_names(k: usize, direction: Direction) -> [String; 2] {
-    let tag = if k == 0 {
-        String::new()
-    } else {
-        format!(" #{}", k + 1)
-    };
-    let way = match direction {
-        Direction::Forward => "",
-        Direction::Backward => ", backward",
-        Direction::Both => ", forward and backward",
-    };
-    [format!("x(t){tag}{way}"), format!("y(t){tag}{way}")]
-}
-
-/// Why the selected pair stopped (each way, for a pair launched both ways).
-fn selected_text(pr: &crate::ui::PairResult) -> String {
-    match &pr.reverse {
-        None => format!(
-            "selected pair: x: {} · y: {}",
-            pr.x.termination.message, pr.y.termination.message
-        ),
-        Some([bx, by]) => format!(
-            "selected pair, forward and backward in time: x: {}; {} · y: {}; {}",
-            pr.x.termination.message,
-            bx.termination.message,
-            pr.y.termination.message,
-            by.termination.message
-        ),
-    }
-}
-
-/// The equilibrium within 3% of the plot of `at` (relative to the plot's `scale`), the
-/// nearest.
-fn nearest_equilibrium(eqs: &[Classified], at: [f64; 2], scale: [f64; 2]) -> Option<&Classified> {
-    eqs.iter()
-        .map(|e| {
-            (
-                ((e.0[0] - at[0]) / scale[0]).hypot((e.0[1] - at[1]) / scale[1]),
-                e,
-            )
-        })
-        .filter(|(d, _)| *d < 0.03)
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, e)| e)
-}
-
-/// The streamlines, thin, each with an arrowhead at its forward end.
-fn draw_streamlines(pui: &mut egui_plot::PlotUi<'_>, lines: &[Polyline]) {
-    let colour = Color32::from_gray(140);
-    let (mut origins, mut tips) = (Vec::new(), Vec::new());
-    for l in lines {
-        pui.line(
-            Line::new("streamlines", l.clone())
-                .color(colour)
-                .width(1.0)
-                .allow_hover(false),
-        );
-        if let [.., a, b] = l.as_slice() {
-            origins.push(*a);
-            tips.push(*b);
-        }
-    }
-    if !origins.is_empty() {
-        pui.arrows(
-            Arrows::new("streamlines", origins, tips)
-                .color(colour)
-                .tip_length(6.0),
-        );
     }
 }
 

@@ -158,6 +158,25 @@ pub fn draw_separatrices<'s>(
     }
 }
 
+/// The equilibrium within 3% of the plot of `at` (relative to the plot's `scale`), the
+/// nearest.
+pub fn nearest_equilibrium(
+    eqs: &[Classified],
+    at: [f64; 2],
+    scale: [f64; 2],
+) -> Option<&Classified> {
+    eqs.iter()
+        .map(|e| {
+            (
+                ((e.0[0] - at[0]) / scale[0]).hypot((e.0[1] - at[1]) / scale[1]),
+                e,
+            )
+        })
+        .filter(|(d, _)| *d < 0.03)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, e)| e)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,6 +4,8 @@
 
 use std::sync::Arc;
 
+use egui::Color32;
+use egui_plot::{Arrows, Line};
 use web_time::Instant;
 
 use super::Polyline;
@@ -179,13 +181,13 @@ pub fn streamline(
 
 /// The arrows of one analysis and setting, kept while they stay the same.
 #[derive(Default)]
-pub struct Arrows {
+pub struct ArrowCache {
     key: Option<(Arc<Analysis>, bool, usize, ArrowLength)>,
     /// (origins, tips), as [`field_arrows`] gives them.
     pub arrows: (Vec<[f64; 2]>, Vec<[f64; 2]>),
 }
 
-impl Arrows {
+impl ArrowCache {
     /// The arrows for the analysis's slice and these settings, computed when they change.
     pub fn get(
         &mut self,
@@ -273,6 +275,31 @@ impl Streamlines {
             }
         }
         self.next >= k * k
+    }
+}
+
+/// The streamlines, thin, each with an arrowhead at its forward end.
+pub fn draw_streamlines(pui: &mut egui_plot::PlotUi<'_>, lines: &[Polyline]) {
+    let colour = Color32::from_gray(140);
+    let (mut origins, mut tips) = (Vec::new(), Vec::new());
+    for l in lines {
+        pui.line(
+            Line::new("streamlines", l.clone())
+                .color(colour)
+                .width(1.0)
+                .allow_hover(false),
+        );
+        if let [.., a, b] = l.as_slice() {
+            origins.push(*a);
+            tips.push(*b);
+        }
+    }
+    if !origins.is_empty() {
+        pui.arrows(
+            Arrows::new("streamlines", origins, tips)
+                .color(colour)
+                .tip_length(6.0),
+        );
     }
 }
 

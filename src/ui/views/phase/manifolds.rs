@@ -34,6 +34,11 @@ pub struct Separatrix {
 }
 
 impl Separatrix {
+    /// Whether the branch is integrated as far as it goes.
+    pub fn finished(&self) -> bool {
+        self.done
+    }
+
     /// The branch leaving the saddle `at` (a full state) along `side`·v: forward in time
     /// for an unstable eigenvector, backward for a stable one.
     fn start(slice: &Slice, at: &[f64], e: &Eigenvector, side: f64) -> Self {
