@@ -8,6 +8,7 @@
 //! - [`closed_loop`] — the switched closed loop's field and plotted Jacobian block;
 //!   [`nullclines`] — the zero sets of its plotted components; [`equilibria`](mod@equilibria) — its
 //!   equilibria in the plane (Newton from a grid of seeds);
+//! - [`linearization`] — an equilibrium's type, eigenvalues and eigenvectors in the plane;
 //! - [`conditions`] — the three conditions of Theorem 3 over a grid of C_d;
 //! - [`sampling`] — the report at one point and region-sorted samples of C_d;
 //! - [`projection`] — for n > 2, the worst μ over the hidden states at each point of a plane;
@@ -21,6 +22,7 @@ pub mod closed_loop;
 pub mod conditions;
 pub mod equilibria;
 pub mod grid;
+pub mod linearization;
 pub mod nullclines;
 pub mod projection;
 pub mod sampling;
