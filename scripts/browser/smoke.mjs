@@ -7,6 +7,7 @@
 import { spawn } from "node:child_process";
 import { existsSync, readFileSync, writeFileSync, mkdirSync } from "node:fs";
 import { join, resolve } from "node:path";
+import { deflateSync } from "node:zlib";
 import { chromium } from "playwright-core";
 
 const dist = resolve(process.argv[2] ?? "../../dist");
@@ -462,6 +463,28 @@ try {
     console.log(`broken shared link: heatmap ${d.analysis}; status "${d.status}"`);
     if (!d.analysis.startsWith("2 states, Example 1")) fail(`a broken link should show Example 1, got ${d.analysis}`);
     if (!/shared link.*error/.test(d.status ?? "")) fail(`a broken link should say its error, the status is "${d.status}"`);
+  }
+
+  // A compressed link (z1: and the TOML deflated, base64url, as the app's Share link writes
+  // it) opens its scenario; one with a character changed opens Example 1 with the
+  // broken-link error.
+  {
+    const link = "z1:" + deflateSync(Buffer.from(toml, "utf8"), { level: 9 }).toString("base64url");
+    const p = await newPage(SPEED_VIEWPORT);
+    await p.goto(base + "#scenario=" + link, { waitUntil: "load" });
+    await waitFor(p, "analysis", (v) => /^\d+ states, Van der Pol/.test(v), 0, "a compressed shared link", 90000);
+    console.log(`compressed shared link: ${link.length} characters (percent-encoded: ${encodeURIComponent(toml).length})`);
+    await p.close();
+    const k = Math.floor(link.length / 2);
+    const damaged = link.slice(0, k) + (link[k] === "A" ? "B" : "A") + link.slice(k + 1);
+    const q = await newPage(SPEED_VIEWPORT);
+    await q.goto(base + "#scenario=" + damaged, { waitUntil: "load" });
+    await waitFor(q, "analysis", (v) => v !== "none" && /^\d+ states/.test(v), 0, "a damaged compressed link", 90000);
+    const d = await q.evaluate(() => ({ ...document.body.dataset }));
+    await q.close();
+    console.log(`damaged compressed link: heatmap ${d.analysis}; status "${d.status}"`);
+    if (!d.analysis.startsWith("2 states, Example 1")) fail(`a damaged link should show Example 1, got ${d.analysis}`);
+    if (!/shared link.*error.*damaged/.test(d.status ?? "")) fail(`a damaged link should say so, the status is "${d.status}"`);
   }
 
   // The last session comes back (#28): an edit of f, then a reload of the page (the same

@@ -482,6 +482,10 @@ impl Playground {
 
     /// Opens scenario text (from a file or an upload); errors go to the status line.
     pub fn open_text(&mut self, name: &str, text: &str) {
+        if let Some(why) = super::link::damaged(text) {
+            self.model.status = format!("could not open {name}: {why}");
+            return;
+        }
         match Scenario::from_toml(text).and_then(|sc| System::new(&sc).map(|_| sc)) {
             Ok(sc) => {
                 self.load(&sc);
