@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::views::{design, editor, pairs};
-use super::{EDIT_PAUSE_SECS, export};
+use super::{EDIT_PAUSE_SECS, export, shortcuts};
 use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
@@ -557,68 +557,45 @@ impl Playground {
         }
     }
 
+    /// The keys of [`shortcuts::SHORTCUTS`] pressed this frame, carried out; and the sheet
+    /// that lists them, while open.
     pub(super) fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        let (redo, undo) = ui.input_mut(|i| {
-            (
-                i.consume_key(
-                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
-                    egui::Key::Z,
-                ),
-                i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z),
-            )
-        });
-        if undo {
-            self.undo();
+        for command in shortcuts::pressed(ui.ctx()) {
+            self.command(command, ui.ctx(), platform);
         }
-        if redo {
-            self.redo();
-        }
-        let worst = ui.input_mut(|i| i.consume_key(egui::Modifiers::ALT, egui::Key::W));
-        if worst {
-            self.heatmap.worst_hidden = !self.heatmap.worst_hidden;
-        }
-        let (svg, save, export, k1, k2, k3, k4, synth, cert) = ui.input_mut(|i| {
-            (
-                i.consume_key(
-                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
-                    egui::Key::E,
-                ),
-                i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
-                i.consume_key(egui::Modifiers::COMMAND, egui::Key::E),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::Num1),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::Num2),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::Num3),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::Num4),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::S),
-                i.consume_key(egui::Modifiers::ALT, egui::Key::C),
-            )
-        });
-        if synth && self.model.design.synthesis_job.is_none() {
-            self.design_action(design::DesignAction::Synthesize, platform);
-        }
-        if cert && self.model.design.certifier.is_none() {
-            self.design_action(design::DesignAction::Certify, platform);
-        }
-        if save {
-            self.save(platform, false);
-        }
-        if export {
-            self.export(platform, FigureFormat::Png);
-        }
-        if svg {
-            self.export(platform, FigureFormat::Svg);
-        }
-        if k1 {
-            self.tab = Tab::Heatmap;
-        }
-        if k2 {
-            self.tab = Tab::Phase;
-        }
-        if k3 {
-            self.tab = Tab::Decay;
-        }
-        if k4 {
-            self.tab = Tab::Time;
+        shortcuts::sheet_ui(ui.ctx());
+    }
+
+    /// Carries out a shortcut's command.
+    fn command(
+        &mut self,
+        command: shortcuts::Command,
+        ctx: &egui::Context,
+        platform: &dyn Platform,
+    ) {
+        use shortcuts::Command as C;
+        match command {
+            C::Undo => self.undo(),
+            C::Redo => self.redo(),
+            C::Save => self.save(platform, false),
+            C::ExportPng => self.export(platform, FigureFormat::Png),
+            C::ExportSvg => self.export(platform, FigureFormat::Svg),
+            C::Heatmap => self.tab = Tab::Heatmap,
+            C::Phase => self.tab = Tab::Phase,
+            C::Decay => self.tab = Tab::Decay,
+            C::Time => self.tab = Tab::Time,
+            C::Synthesize => {
+                if self.model.design.synthesis_job.is_none() {
+                    self.design_action(design::DesignAction::Synthesize, platform);
+                }
+            }
+            C::Certify => {
+                if self.model.design.certifier.is_none() {
+                    self.design_action(design::DesignAction::Certify, platform);
+                }
+            }
+            C::WorstHidden => self.heatmap.worst_hidden = !self.heatmap.worst_hidden,
+            C::Sheet => shortcuts::toggle_sheet(ctx),
         }
     }
 }

@@ -18,7 +18,9 @@
 //! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number
-//!   formatting), [`link`] (the scenario in a URL), [`app`] (the eframe app).
+//!   formatting), [`typeset`] (expressions with sub- and superscripts), [`shortcuts`] (the
+//!   keyboard shortcuts and their sheet), [`link`] (the scenario in a URL), [`app`] (the
+//!   eframe app).
 
 pub mod actions;
 pub mod app;
@@ -36,7 +38,9 @@ pub mod plotctl;
 pub mod projection;
 pub mod remote;
 pub mod report;
+pub mod shortcuts;
 pub mod text;
+pub mod typeset;
 pub mod views;
 
 pub use layout::{ink, stale_marker, working};
