@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use crate::core::model::scenario::IntegratorKind;
 use crate::core::model::system::System;
 use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
 
@@ -118,6 +119,14 @@ pub fn simulate_pair(
         atol: sc.simulation.atol,
         max_steps: 50_000,
         backward,
+        integrator: match sc.simulation.integrator {
+            IntegratorKind::Dop853 => sim::Integrator::Dop853,
+            IntegratorKind::Dopri5 => sim::Integrator::Dopri5,
+        },
+        method: sc
+            .simulation
+            .eps
+            .map_or(Method::Filippov, |eps| Method::Regularized { eps }),
         ..SimOptions::default()
     };
     let x = sim::simulate(sys, x0, &opts);

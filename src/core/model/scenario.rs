@@ -130,6 +130,28 @@ pub struct SimulationSpec {
     /// Output sample spacing in seconds.
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// The Runge–Kutta pair of the playground's pairs.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub integrator: IntegratorKind,
+    /// The boundary layer |H| < eps of the regularised system the playground's pairs
+    /// follow; absent: the Filippov solution (sliding on Σ).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps: Option<f64>,
+}
+
+/// `[simulation] integrator`: "dop853" (the default) or "dopri5".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IntegratorKind {
+    /// Dormand–Prince 8(5,3).
+    #[default]
+    Dop853,
+    /// Dormand–Prince 5(4).
+    Dopri5,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 fn default_rtol() -> f64 {
@@ -148,6 +170,8 @@ impl Default for SimulationSpec {
             rtol: default_rtol(),
             atol: default_atol(),
             dt: default_dt(),
+            integrator: IntegratorKind::default(),
+            eps: None,
         }
     }
 }
@@ -473,12 +497,15 @@ impl Scenario {
         Ok(())
     }
 
-    /// `[simulation]`: rtol, atol and dt positive and finite.
+    /// `[simulation]`: rtol, atol, dt and eps positive and finite.
     fn check_simulation(&self) -> Result<(), ScenarioError> {
         let sim = &self.simulation;
         let positive = |v: f64| v > 0.0 && v.is_finite();
         if !(positive(sim.rtol) && positive(sim.atol) && positive(sim.dt)) {
             return invalid("[simulation] rtol, atol and dt must be positive and finite".into());
+        }
+        if sim.eps.is_some_and(|e| !positive(e)) {
+            return invalid("[simulation] eps must be positive and finite".into());
         }
         Ok(())
     }
