@@ -55,7 +55,7 @@ fn playground(sc: &Scenario, opts: &RenderOptions) -> Result<Playground, RenderE
         return Err(RenderError::Compile(format!("{:?}", pg.editor.error)));
     }
     if let Some(t) = opts.t_end {
-        pg.pair_t_end = t;
+        pg.editor.t_end = t;
     }
     let first = sc.pairs.first();
     let x0 = opts.x0.clone().or_else(|| first.map(|p| p.x0.clone()));

@@ -22,7 +22,7 @@ impl Playground {
     /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
     /// number of states changed).
     pub(super) fn rerun_pair(&mut self, sys: &Arc<System>) {
-        self.model.pairs.rerun(sys, self.pair_t_end.max(1e-3));
+        self.model.pairs.rerun(sys, self.editor.t_end.max(1e-3));
     }
 
     /// Simulates a pair from x0 and y0 (forward in time) and keeps it beside the others.
@@ -44,7 +44,7 @@ impl Playground {
             self.model.status = format!("a pair needs {} coordinates each", sys.n);
             return;
         }
-        let r = simulate_pair(sys, [x0, y0], self.pair_t_end.max(1e-3), backward);
+        let r = simulate_pair(sys, [x0, y0], self.editor.t_end.max(1e-3), backward);
         self.model.status = format!(
             "pair from x₀ = ({}){}: {}",
             x0.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", "),
@@ -475,7 +475,6 @@ impl Playground {
         self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();
-        self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
         // Compiles it, requests its analysis and simulates its first pair.
         self.rebuild();
     }

@@ -80,7 +80,12 @@ pub(super) fn theme_ui(ui: &mut egui::Ui) {
         choices.reverse();
     }
     for (value, text) in choices {
-        ui.selectable_value(&mut pref, value, text);
+        ui.selectable_value(&mut pref, value, text)
+            .on_hover_text(match value {
+                egui::ThemePreference::System => "follow the system's light or dark theme",
+                egui::ThemePreference::Light => "the light theme",
+                egui::ThemePreference::Dark => "the dark theme",
+            });
     }
     if rtl {
         ui.label("theme:");
@@ -173,11 +178,17 @@ impl Playground {
             .default_size(150.0)
             .show(ui, |ui| {
                 let settings = pairs::PairSettings {
-                    t_end: &mut self.pair_t_end,
+                    t_end: &mut self.editor.t_end,
                     offset: &mut self.pair_offset,
                 };
-                if let Some(action) = self.pairs.ui(ui, &self.model, settings) {
-                    self.pair_action(action, platform);
+                match self.pairs.ui(ui, &self.model, settings) {
+                    // The final time is the editor's (the solver's t_end): an edit, adopted
+                    // after the pause, which simulates the pairs again.
+                    Some(pairs::PairAction::Rerun) => {
+                        self.model.edit_since = Some(ui.input(|i| i.time));
+                    }
+                    Some(action) => self.pair_action(action, platform),
+                    None => {}
                 }
             });
     }
@@ -197,6 +208,10 @@ impl Playground {
                     match change {
                         editor::Change::None => {}
                         editor::Change::CBar(c) => self.set_c_bar(c),
+                        editor::Change::Now => {
+                            self.model.edit_since = None;
+                            self.rebuild();
+                        }
                         // Adopted after a pause in typing (or on Enter), so that half-typed
                         // input never becomes the system.
                         editor::Change::System => {
@@ -314,8 +329,14 @@ impl Playground {
     fn central_ui(&mut self, ui: &mut egui::Ui) {
         egui::CentralPanel::default().show(ui, |ui| {
             ui.horizontal(|ui| {
-                for tab in Tab::PLOTS {
-                    ui.selectable_value(&mut self.tab, tab, tab.label());
+                for (tab, command) in Tab::PLOTS.into_iter().zip([
+                    shortcuts::Command::Heatmap,
+                    shortcuts::Command::Phase,
+                    shortcuts::Command::Decay,
+                    shortcuts::Command::Time,
+                ]) {
+                    ui.selectable_value(&mut self.tab, tab, tab.label())
+                        .on_hover_text(shortcuts::hint(ui.ctx(), tab.title(), command));
                 }
             });
             ui.separator();
@@ -413,18 +434,50 @@ impl Playground {
     /// of the last frame), else on a row of their own, never drawn over the buttons.
     pub(super) fn menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         ui.horizontal_wrapped(|ui| {
-            ui.menu_button("Presets", |ui| self.presets_ui(ui));
+            let ctx = ui.ctx().clone();
+            ui.menu_button("Presets", |ui| self.presets_ui(ui))
+                .response
+                .on_hover_text("open one of the shipped scenarios");
             self.open_ui(ui, platform);
-            if ui.button("Save scenario").on_hover_text("Ctrl+S").clicked() {
+            if ui
+                .button("Save scenario")
+                .on_hover_text(shortcuts::hint(
+                    &ctx,
+                    "save the scenario as TOML, back to its file where it has one",
+                    shortcuts::Command::Save,
+                ))
+                .clicked()
+            {
                 self.save(platform, false);
             }
-            if ui.button("Save as…").clicked() {
+            if ui
+                .button("Save as…")
+                .on_hover_text("save the scenario as TOML under a name you choose")
+                .clicked()
+            {
                 self.save(platform, true);
             }
-            ui.menu_button("Export", |ui| self.export_menu_ui(ui, platform));
+            ui.menu_button("Export", |ui| self.export_menu_ui(ui, platform))
+                .response
+                .on_hover_text("figures, the design report and the controller's code");
             self.undo_redo_ui(ui);
-            if ui.button("Share link").clicked() {
+            if ui
+                .button("Share link")
+                .on_hover_text("a link to this page that opens this scenario (the web build)")
+                .clicked()
+            {
                 self.share(platform);
+            }
+            if ui
+                .button("Shortcuts")
+                .on_hover_text(shortcuts::hint(
+                    &ctx,
+                    "the keyboard shortcuts",
+                    shortcuts::Command::Sheet,
+                ))
+                .clicked()
+            {
+                shortcuts::toggle_sheet(&ctx);
             }
             let id = ui.scope_id().with("title and theme width");
             let needed = ui.data(|d| d.get_temp::<f32>(id)).unwrap_or(0.0);
@@ -452,7 +505,10 @@ impl Playground {
     fn presets_ui(&mut self, ui: &mut egui::Ui) {
         for (stem, text) in crate::core::model::reference::SHIPPED {
             if let Ok(sc) = Scenario::from_toml(text)
-                && ui.button(format!("{} ({stem})", sc.name)).clicked()
+                && ui
+                    .button(format!("{} ({stem})", sc.name))
+                    .on_hover_text(plain(&sc.description))
+                    .clicked()
             {
                 self.load(&sc);
                 ui.close();
@@ -462,7 +518,12 @@ impl Playground {
 
     /// Open… (a dialog where there is one) and the typed path.
     fn open_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
-        if ui.button("Open…").clicked() && !platform.pick_scenario() {
+        if ui
+            .button("Open…")
+            .on_hover_text("open a scenario file (TOML)")
+            .clicked()
+            && !platform.pick_scenario()
+        {
             self.model.status = "type a path in the field and press Open".into();
         }
         if ui
@@ -471,6 +532,7 @@ impl Playground {
                     .desired_width(140.0)
                     .hint_text("scenario.toml"),
             )
+            .on_hover_text("the path of a scenario file; Enter opens it")
             .lost_focus()
             && ui.input(|i| i.key_pressed(egui::Key::Enter))
             || ui
@@ -494,11 +556,28 @@ impl Playground {
     /// Figures, the design report and the controllers.
     fn export_menu_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
         ui.label("the current view as a figure (no controls), named after the scenario");
-        if ui.button("PNG (Ctrl+E)").clicked() {
+        let ctx = ui.ctx().clone();
+        let png = format!(
+            "PNG ({})",
+            shortcuts::keys(&ctx, shortcuts::Command::ExportPng)
+        );
+        let svg = format!(
+            "SVG ({})",
+            shortcuts::keys(&ctx, shortcuts::Command::ExportSvg)
+        );
+        if ui
+            .button(png)
+            .on_hover_text("the current view as a PNG image")
+            .clicked()
+        {
             self.export(platform, FigureFormat::Png);
             ui.close();
         }
-        if ui.button("SVG (Ctrl+Shift+E)").clicked() {
+        if ui
+            .button(svg)
+            .on_hover_text("the current view as an SVG drawing")
+            .clicked()
+        {
             self.export(platform, FigureFormat::Svg);
             ui.close();
         }
@@ -517,12 +596,16 @@ impl Playground {
         ui.label("the switched law u(x) as a self-contained controller");
         let mut regularised = self.controller_eps.is_some();
         ui.horizontal(|ui| {
-            ui.checkbox(&mut regularised, "regularised, ε =");
+            ui.checkbox(&mut regularised, "regularised, ε =")
+                .on_hover_text(
+                    "the exported law blends u⁺ and u⁻ across |H| < ε instead of switching",
+                );
             let mut eps = self.controller_eps.unwrap_or(0.1);
             ui.add_enabled(
                 regularised,
                 egui::DragValue::new(&mut eps).speed(0.01).range(1e-9..=1e9),
-            );
+            )
+            .on_hover_text("the half-width ε of the blend");
             self.controller_eps = regularised.then_some(eps);
         });
         for lang in crate::core::design::codegen::Lang::ALL {
@@ -531,7 +614,11 @@ impl Playground {
                 crate::core::design::codegen::Lang::Python => "controller in Python",
                 crate::core::design::codegen::Lang::Rust => "controller in Rust",
             };
-            if ui.button(label).clicked() {
+            if ui
+                .button(label)
+                .on_hover_text("the switched law u(x) as source code with no dependencies")
+                .clicked()
+            {
                 self.export_controller(platform, lang);
                 ui.close();
             }
@@ -543,14 +630,22 @@ impl Playground {
         let can_undo = self.model.history.can_undo(&self.editor);
         if ui
             .add_enabled(can_undo, egui::Button::new("Undo"))
-            .on_hover_text("Ctrl+Z")
+            .on_hover_text(shortcuts::hint(
+                ui.ctx(),
+                "undo the last edit",
+                shortcuts::Command::Undo,
+            ))
             .clicked()
         {
             self.undo();
         }
         if ui
             .add_enabled(self.model.history.can_redo(), egui::Button::new("Redo"))
-            .on_hover_text("Ctrl+Shift+Z")
+            .on_hover_text(shortcuts::hint(
+                ui.ctx(),
+                "redo the edit undone last",
+                shortcuts::Command::Redo,
+            ))
             .clicked()
         {
             self.redo();

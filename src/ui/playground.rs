@@ -61,8 +61,6 @@ pub struct Playground {
     pub controller_eps: Option<f64>,
     /// Offset of y0 from the clicked x0.
     pub pair_offset: [f64; 2],
-    /// Final time of launched pairs (s).
-    pub pair_t_end: f64,
     /// Which central view is shown in the single-view layout.
     pub tab: Tab,
     /// Path typed in the Open field (native).
@@ -116,7 +114,7 @@ impl Tab {
     /// What the view shows, as a figure's title.
     pub fn title(self) -> &'static str {
         match self {
-            Tab::Heatmap => "matrix measure of the Jacobian with S+, S-, Σ and C_d",
+            Tab::Heatmap => "matrix measure of the Jacobian with S⁺, S⁻, Σ and C_d",
             Tab::Phase => "phase portrait with the trajectory pairs",
             Tab::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
             Tab::Conditions => "the conditions of Theorem 3 on C_d",
@@ -276,7 +274,6 @@ impl Playground {
             scenario_path: None,
             controller_eps: None,
             pair_offset: [1.0, 1.0],
-            pair_t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
             tab: Tab::Heatmap,
             open_path: String::new(),
             model: Model::default(),
@@ -311,7 +308,6 @@ impl Playground {
         // Example 1's system and views, the link's editor.
         let mut p = Self {
             editor: editor::SystemEditor::from_scenario(&sc),
-            pair_t_end: sc.pairs.first().map_or(5.0, |pair| pair.t_end),
             ..Self::default()
         };
         // Refused: the error goes on its field and Example 1 stays the system.

@@ -135,6 +135,17 @@ pub fn install_fonts(ctx: &egui::Context) {
     ));
 }
 
+/// A region of the switching function as the report writes it: S⁺, S⁻, Σ, undefined.
+pub fn region_symbol(r: crate::core::analysis::Region) -> &'static str {
+    use crate::core::analysis::Region;
+    match r {
+        Region::SPlus => "S⁺",
+        Region::SMinus => "S⁻",
+        Region::Sigma => "Σ",
+        Region::Undefined => "undefined",
+    }
+}
+
 /// Text from the core or from files as drawn: combining bars (which egui's layout does not
 /// place over their letter) written `_bar`, pictographs (which no installed font has)
 /// dropped, check marks spelled out; everything else as written (the fonts have it).

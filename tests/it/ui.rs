@@ -7,6 +7,8 @@ use egui_kittest::{Harness, SnapshotOptions};
 
 use contraction_lab::ui::{Playground, Synchronous, Tab};
 
+mod editor;
+
 fn harness() -> Harness<'static, Playground> {
     let mut h = Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
@@ -388,7 +390,7 @@ fn stale_status_line_an_edit_drops_the_previous_systems_certificate() {
         "{}",
         h.state().model.status
     );
-    let field = h.get_by_label("u+");
+    let field = h.get_by_label("u⁺");
     field.focus();
     field.type_text(" - x1");
     h.run_steps(5);
@@ -1003,11 +1005,11 @@ fn the_hover_readout_is_only_for_points_on_the_map() {
     let mut h = harness();
     h.hover_at(egui::pos2(600.0, 450.0));
     h.run_steps(2);
-    h.get_by_label_contains("-> S");
+    h.get_by_label_contains("→ S");
     // Over the status bar, far below the plot: no readout of a point outside the window.
     h.hover_at(egui::pos2(700.0, 885.0));
     h.run_steps(2);
-    assert_eq!(h.query_all_by_label_contains("-> S").count(), 0);
+    assert_eq!(h.query_all_by_label_contains("→ S").count(), 0);
     h.get_by_label_contains("hover the map");
 }
 

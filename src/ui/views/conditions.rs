@@ -45,7 +45,10 @@ impl ConditionsView {
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
         ui.label(format!(
             "μ{} · c_bar = {} · sampled {}/axis · {} Σ points",
-            r.norm,
+            match r.norm {
+                crate::core::model::measure::NormKind::Inf => "∞",
+                other => other.as_str(),
+            },
             crate::ui::text::display(r.c_bar),
             r.grid,
             r.sigma_points
@@ -133,7 +136,11 @@ fn condition_ui(
             .map(|v| crate::ui::number_short(*v))
             .collect::<Vec<_>>()
             .join(", ");
-        if ui.button(format!("worst at ({txt}) -> show")).clicked() {
+        if ui
+            .button(format!("worst at ({txt}) → show"))
+            .on_hover_text("centre the heatmap on the worst point")
+            .clicked()
+        {
             jump = Some(at.clone());
         }
     }

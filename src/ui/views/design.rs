@@ -173,7 +173,7 @@ impl DesignView {
     fn synthesis_ui(&mut self, ui: &mut egui::Ui, state: &DesignState) -> Option<DesignAction> {
         let mut action = None;
         ui.label(
-            "u+ = sum of theta_k phi_k, by LP (norms 1, inf), cones (2-norm, metrics; n = 2) or cutting-plane LMIs (2-norm, metrics; n >= 3: type H along g)",
+            "u⁺ = Σ θₖφₖ, by LP (norms 1, ∞), cones (2-norm, metrics; n = 2) or cutting-plane LMIs (2-norm, metrics; n ≥ 3: type H along g)",
         );
         ui.horizontal(|ui| {
             let l = ui.label("basis");
@@ -189,12 +189,14 @@ impl DesignView {
             egui::ComboBox::from_label("effort")
                 .selected_text(match self.objective {
                     Objective::MaxAbs => "max |u⁺| on S⁺",
-                    Objective::SumAbs => "sum |theta|",
+                    Objective::SumAbs => "Σ |θ|",
                 })
                 .show_ui(ui, |ui| {
                     ui.selectable_value(&mut self.objective, Objective::MaxAbs, "max |u⁺| on S⁺");
-                    ui.selectable_value(&mut self.objective, Objective::SumAbs, "sum |theta|");
-                });
+                    ui.selectable_value(&mut self.objective, Objective::SumAbs, "Σ |θ|");
+                })
+                .response
+                .on_hover_text("what the synthesis keeps small: the peak |u⁺| on S⁺, or the sum of the coefficients' sizes");
         });
         ui.add_enabled_ui(state.synthesis_job.is_none(), |ui| {
             if ui
@@ -248,7 +250,7 @@ impl DesignView {
         let mut action = None;
         ui.strong("Certificate on C_d");
         ui.horizontal(|ui| {
-            let l = ui.label("delta");
+            let l = ui.label("δ");
             ui.add(
                 egui::DragValue::new(&mut self.delta)
                     .speed(1e-7)
@@ -259,11 +261,16 @@ impl DesignView {
             .on_hover_text("the rate proved is c_bar − δ");
             let l = ui.label("depth");
             ui.add(egui::DragValue::new(&mut self.max_depth).range(1..=64))
-                .labelled_by(l.id);
+                .labelled_by(l.id)
+                .on_hover_text("how many times a box may be bisected before it is left undecided");
         });
         ui.horizontal(|ui| {
             if state.certifier.is_some() {
-                if ui.button("Stop").clicked() {
+                if ui
+                    .button("Stop")
+                    .on_hover_text("stop the certificate")
+                    .clicked()
+                {
                     action = Some(DesignAction::Stop);
                 }
                 crate::ui::working(ui);
@@ -296,7 +303,10 @@ impl DesignView {
                     .desired_width(110.0)
                     .hint_text("x1, x2, ..."),
             )
-            .labelled_by(l.id);
+            .labelled_by(l.id)
+            .on_hover_text(
+                "the point the box grows around, one number per state (empty: the centre of C_d)",
+            );
             if state.grower.is_some() {
                 crate::ui::working(ui);
             } else if ui
@@ -379,7 +389,12 @@ impl DesignView {
             {
                 action = Some(DesignAction::Weights);
             }
-            if matches!(state.weights, Some(Ok(_))) && ui.button("Apply").clicked() {
+            if matches!(state.weights, Some(Ok(_)))
+                && ui
+                    .button("Apply")
+                    .on_hover_text("use these weights as the norm's W")
+                    .clicked()
+            {
                 action = Some(DesignAction::ApplyWeights);
             }
         });
@@ -420,7 +435,12 @@ impl DesignView {
             {
                 action = Some(DesignAction::Metric);
             }
-            if matches!(state.metric, Some(Ok(_))) && ui.button("Apply").clicked() {
+            if matches!(state.metric, Some(Ok(_)))
+                && ui
+                    .button("Apply")
+                    .on_hover_text("use this P as the norm's metric")
+                    .clicked()
+            {
                 action = Some(DesignAction::ApplyMetric);
             }
         });

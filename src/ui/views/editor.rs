@@ -1,6 +1,11 @@
-//! The system editor (side panel): states, f, g, u±, H, parameters, norm, c_bar and C_d.
-//! Errors show inline under the field with the offending span highlighted, while the views
-//! keep the last good system.
+//! The system editor (side panel): states, f, g, u±, H, parameters, norm, c̄, C_d and the
+//! solver. Errors show inline under the field with the offending span highlighted (an
+//! undefined name with the offer to make it a parameter, [`offer`]), while the views keep the
+//! last good system; the formulas are shown typeset ([`formulas`]).
+
+mod formulas;
+mod offer;
+mod solver;
 
 use std::collections::BTreeMap;
 
@@ -27,10 +32,12 @@ pub struct FieldError {
 pub enum Change {
     /// Nothing.
     None,
-    /// Only c_bar (re-threshold, no recompile).
+    /// Only c̄ (re-threshold, no recompile).
     CBar(f64),
     /// Anything else (recompile).
     System,
+    /// An edit to adopt at once (a parameter added for an undefined name).
+    Now,
 }
 
 /// Weighting of the norm.
@@ -102,8 +109,15 @@ pub struct SystemEditor {
     pub axes: [usize; 2],
     /// Values of the states that are not plotted.
     pub fixed: Vec<f64>,
-    /// Integrator settings (from the file).
+    /// Integrator settings.
     pub simulation: SimulationSpec,
+    /// The final time of every pair (s); written to each pair's `t_end`.
+    pub t_end: f64,
+    /// Show the formulas typeset.
+    pub show_formulas: bool,
+    /// Set when an edit asks to be adopted at once.
+    #[serde(skip)]
+    pub adopt_now: bool,
     /// Pairs (from the file).
     pub pairs: Vec<PairSpec>,
     /// The disturbance of the robustness margins (from the file).
@@ -195,6 +209,9 @@ impl SystemEditor {
             axes: [ax, ay],
             fixed: (0..n).map(|i| sc.fixed_value(i)).collect(),
             simulation: sc.simulation.clone(),
+            t_end: sc.pairs.first().map_or(5.0, |p| p.t_end),
+            show_formulas: true,
+            adopt_now: false,
             pairs: sc.pairs.clone(),
             disturbance: sc.disturbance.clone(),
             error: None,
@@ -237,6 +254,11 @@ impl SystemEditor {
                 fixed.insert(s.clone(), self.fixed.get(i).copied().unwrap_or(0.0));
             }
         }
+        if !(self.t_end.is_finite() && self.t_end > 0.0) {
+            return Err(ScenarioError::Invalid(
+                "t_end must be positive and finite".into(),
+            ));
+        }
         let sc = Scenario {
             name: self.name.clone(),
             description: self.description.clone(),
@@ -274,7 +296,10 @@ impl SystemEditor {
                 .pairs
                 .iter()
                 .filter(|p| p.x0.len() == n && p.y0.len() == n)
-                .cloned()
+                .map(|p| PairSpec {
+                    t_end: self.t_end,
+                    ..p.clone()
+                })
                 .collect(),
             // Kept while its input still exists.
             disturbance: self
@@ -323,6 +348,14 @@ impl SystemEditor {
         }
     }
 
+    /// The current error when it is about C_d (`[region]`, a box that is empty or not
+    /// finite): shown beside the C_d fields rather than at the top.
+    fn region_error(&self) -> Option<&FieldError> {
+        self.error
+            .as_ref()
+            .filter(|e| e.field.is_empty() && e.message.starts_with("[region]"))
+    }
+
     fn field_error_ui(&self, ui: &mut egui::Ui, field: &str, text: &str) {
         let Some(e) = &self.error else { return };
         if e.field != field {
@@ -331,7 +364,7 @@ impl SystemEditor {
         error_with_span_ui(ui, text, e);
     }
 
-    fn expr_ui(&self, ui: &mut egui::Ui, label: &str, field: &str, text: &mut String) -> bool {
+    fn expr_ui(&mut self, ui: &mut egui::Ui, label: &str, field: &str, text: &mut String) -> bool {
         let has_error = self.error.as_ref().is_some_and(|e| e.field == field);
         let changed = ui
             .horizontal(|ui| {
@@ -342,10 +375,16 @@ impl SystemEditor {
                 if has_error {
                     edit = edit.background_color(ui.visuals().error_fg_color.gamma_multiply(0.15));
                 }
-                ui.add(edit).labelled_by(l.id).changed()
+                ui.add(edit)
+                    .labelled_by(l.id)
+                    .on_hover_text(format!(
+                        "{label}: an expression in the states and parameters (+ − * / ^, sin, exp, …); adopted when you pause typing or press Enter"
+                    ))
+                    .changed()
             })
             .inner;
         self.field_error_ui(ui, field, text);
+        self.offer_ui(ui, field, text);
         changed
     }
 
@@ -359,6 +398,7 @@ impl SystemEditor {
         let states = split_names(&self.states);
         let inputs = split_names(&self.inputs);
         ui.separator();
+        self.formulas_ui(ui);
         sys_changed |= self.dynamics_ui(ui, &states);
         ui.separator();
         sys_changed |= self.laws_ui(ui, &inputs);
@@ -368,10 +408,13 @@ impl SystemEditor {
         sys_changed |= norm_changed;
         ui.separator();
         sys_changed |= self.region_ui(ui, &states);
+        ui.separator();
+        sys_changed |= self.solver_ui(ui);
         if let Some(sys) = system {
             self.jacobians_ui(ui, sys);
         }
         match c_bar {
+            _ if std::mem::take(&mut self.adopt_now) => Change::Now,
             _ if sys_changed => Change::System,
             Some(c) => Change::CBar(c),
             None => Change::None,
@@ -387,11 +430,15 @@ impl SystemEditor {
             sys_changed |= ui
                 .text_edit_singleline(&mut self.name)
                 .labelled_by(l.id)
+                .on_hover_text(
+                    "the scenario's name: the title, and the file name of Save and Export",
+                )
                 .changed();
         });
         ui.horizontal(|ui| {
             ui.label("description");
-            ui.toggle_value(&mut self.editing_description, "edit");
+            ui.toggle_value(&mut self.editing_description, "edit")
+                .on_hover_text("edit the description (what the scenario teaches)");
         });
         if self.editing_description {
             sys_changed |= ui
@@ -400,12 +447,14 @@ impl SystemEditor {
                         .desired_rows(2)
                         .desired_width(f32::INFINITY),
                 )
+                .on_hover_text("what the scenario teaches; saved with it")
                 .changed();
         } else if !self.description.is_empty() {
             ui.label(crate::ui::plain(&self.description));
         }
         if let Some(e) = &self.error
             && e.field.is_empty()
+            && self.region_error().is_none()
         {
             ui.colored_label(ui.visuals().error_fg_color, crate::ui::plain(&e.message));
         }
@@ -414,6 +463,7 @@ impl SystemEditor {
             sys_changed |= ui
                 .text_edit_singleline(&mut self.states)
                 .labelled_by(l.id)
+                .on_hover_text("the state names, separated by commas (x1, x2): one f per state")
                 .changed();
         });
         ui.horizontal(|ui| {
@@ -421,6 +471,9 @@ impl SystemEditor {
             sys_changed |= ui
                 .text_edit_singleline(&mut self.inputs)
                 .labelled_by(l.id)
+                .on_hover_text(
+                    "the input names, separated by commas: one column of g and one u⁺, u⁻ each",
+                )
                 .changed();
         });
         sys_changed
@@ -463,7 +516,7 @@ impl SystemEditor {
             let mut t = std::mem::take(&mut self.u_plus[k]);
             sys_changed |= self.expr_ui(
                 ui,
-                &format!("{name}+"),
+                &format!("{name}⁺"),
                 &format!("u_plus[{}]", k + 1),
                 &mut t,
             );
@@ -471,7 +524,7 @@ impl SystemEditor {
             let mut t = std::mem::take(&mut self.u_minus[k]);
             sys_changed |= self.expr_ui(
                 ui,
-                &format!("{name}-"),
+                &format!("{name}⁻"),
                 &format!("u_minus[{}]", k + 1),
                 &mut t,
             );
@@ -480,6 +533,9 @@ impl SystemEditor {
         ui.horizontal(|ui| {
             sys_changed |= ui
                 .checkbox(&mut self.auto_switching, "H = μ(∂f/∂x) + c_bar (auto)")
+                .on_hover_text(
+                    "the switching function H: automatic, where the open loop contracts at rate c_bar (H < 0); off: type H",
+                )
                 .changed();
         });
         if !self.auto_switching {
@@ -508,6 +564,10 @@ impl SystemEditor {
                             .clamping(egui::SliderClamping::Never),
                         )
                         .labelled_by(name.id)
+                        .on_hover_text(format!(
+                            "the parameter {}: drag, or click to type (past the slider's range too)",
+                            p.name
+                        ))
                         .changed();
                 });
             }
@@ -532,7 +592,9 @@ impl SystemEditor {
                     ui.selectable_value(&mut self.norm, NormKind::One, "μ1");
                     ui.selectable_value(&mut self.norm, NormKind::Two, "μ2");
                     ui.selectable_value(&mut self.norm, NormKind::Inf, "μ∞");
-                });
+                })
+                .response
+                .on_hover_text("the matrix measure μ of the contraction conditions: of the 1-, 2- or ∞-norm");
             egui::ComboBox::from_label("weights")
                 .selected_text(match self.weighting {
                     Weighting::None => "none",
@@ -543,7 +605,9 @@ impl SystemEditor {
                     ui.selectable_value(&mut self.weighting, Weighting::None, "none");
                     ui.selectable_value(&mut self.weighting, Weighting::Diagonal, "diagonal W");
                     ui.selectable_value(&mut self.weighting, Weighting::Metric, "metric P");
-                });
+                })
+                .response
+                .on_hover_text("weights of the norm: none, |Wx| with a diagonal W, or sqrt(xᵀPx) with a metric P (2-norm)");
             if self.weighting == Weighting::Metric && self.norm != NormKind::Two {
                 self.norm = NormKind::Two;
             }
@@ -556,6 +620,9 @@ impl SystemEditor {
                     sys_changed |= ui
                         .text_edit_singleline(&mut self.weights)
                         .labelled_by(name.id)
+                        .on_hover_text(
+                            "the diagonal of W, one positive number per state, separated by commas",
+                        )
                         .changed();
                     ui.label(")");
                 });
@@ -566,17 +633,20 @@ impl SystemEditor {
                     sys_changed |= ui
                         .text_edit_singleline(&mut self.metric)
                         .labelled_by(name.id)
+                        .on_hover_text("the symmetric positive definite P, rows separated by ; and entries by ,")
                         .changed();
                 });
             }
             Weighting::None => {}
         }
         let mut c = self.c_bar;
-        let resp = ui.add(
-            crate::ui::text::short_slider(egui::Slider::new(&mut c, 0.0..=10.0))
-                .text("c_bar (desired rate)")
-                .clamping(egui::SliderClamping::Never),
-        );
+        let resp = ui
+            .add(
+                crate::ui::text::short_slider(egui::Slider::new(&mut c, 0.0..=10.0))
+                    .text("c_bar (desired rate)")
+                    .clamping(egui::SliderClamping::Never),
+            )
+            .on_hover_text("the contraction rate asked for: the conditions need μ ≤ −c_bar");
         let c_bar = resp.changed().then_some(c);
         (sys_changed, c_bar)
     }
@@ -588,7 +658,13 @@ impl SystemEditor {
         for (i, name) in states.iter().enumerate() {
             ui.horizontal(|ui| {
                 let mut bounded = self.region.get(i).copied().flatten().is_some();
-                if ui.checkbox(&mut bounded, name.as_str()).changed() {
+                if ui
+                    .checkbox(&mut bounded, name.as_str())
+                    .on_hover_text(format!(
+                        "bound {name} in C_d (the box the conditions are checked on); unbounded: plotted over [-5, 5]"
+                    ))
+                    .changed()
+                {
                     self.region[i] = if bounded { Some([-5.0, 5.0]) } else { None };
                     sys_changed = true;
                 }
@@ -599,6 +675,7 @@ impl SystemEditor {
                                 .speed(0.1)
                                 .prefix("from "),
                         )
+                        .on_hover_text(format!("the lower end of C_d in {name}"))
                         .changed();
                     sys_changed |= ui
                         .add(
@@ -606,9 +683,13 @@ impl SystemEditor {
                                 .speed(0.1)
                                 .prefix("to "),
                         )
+                        .on_hover_text(format!("the upper end of C_d in {name}"))
                         .changed();
                 }
             });
+        }
+        if let Some(e) = self.region_error() {
+            ui.colored_label(ui.visuals().error_fg_color, crate::ui::plain(&e.message));
         }
         if states.len() > 2 {
             ui.horizontal(|ui| {
@@ -620,7 +701,9 @@ impl SystemEditor {
                             for (i, s) in states.iter().enumerate() {
                                 ui.selectable_value(&mut self.axes[k], i, s);
                             }
-                        });
+                        })
+                        .response
+                        .on_hover_text(format!("the state on the {label} axis of the plots"));
                     sys_changed |= before != self.axes[k];
                 }
             });
@@ -635,6 +718,7 @@ impl SystemEditor {
                             ))
                             .text(format!("{s} (fixed)")),
                         )
+                        .on_hover_text(format!("the value {s} is held at in the plotted plane"))
                         .changed();
                 }
             }
@@ -645,11 +729,12 @@ impl SystemEditor {
     /// The three Jacobians, symbolic, behind a checkbox.
     fn jacobians_ui(&mut self, ui: &mut egui::Ui, sys: &System) {
         ui.separator();
-        ui.checkbox(&mut self.show_jacobians, "show Jacobians");
+        ui.checkbox(&mut self.show_jacobians, "show Jacobians")
+            .on_hover_text("the Jacobians of the open loop and of both closed loops, symbolic");
         if self.show_jacobians {
             jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
-            jacobian_ui(ui, "∂F+/∂x", &sys.jacobian_text(Loop::Plus));
-            jacobian_ui(ui, "∂F-/∂x", &sys.jacobian_text(Loop::Minus));
+            jacobian_ui(ui, "∂F⁺/∂x", &sys.jacobian_text(Loop::Plus));
+            jacobian_ui(ui, "∂F⁻/∂x", &sys.jacobian_text(Loop::Minus));
         }
     }
 }

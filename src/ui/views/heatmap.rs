@@ -499,7 +499,7 @@ impl HeatmapView {
         // With a typed H the colours say where the measure contracts, S± are H's sides.
         let title = if sys.auto_switching() {
             format!(
-                "{what}: blue below −c_bar = {} (S-), red above (S+)",
+                "{what}: blue below −c_bar = {} (S⁻), red above (S⁺)",
                 crate::ui::number(-sys.c_bar)
             )
         } else {
@@ -875,7 +875,7 @@ impl HeatmapView {
                 };
                 let n = crate::ui::number_short;
                 format!(
-                    "{} = {}, {} = {}: μ = {}, μ(F+) = {}, μ(F-) = {}, H = {} -> {}{branch}{amb}",
+                    "{} = {}, {} = {}: μ = {}, μ(F⁺) = {}, μ(F⁻) = {}, H = {} → {}{branch}{amb}",
                     names[ax],
                     n(r.point[ax]),
                     names[ay],
@@ -884,7 +884,7 @@ impl HeatmapView {
                     n(r.mu_plus),
                     n(r.mu_minus),
                     n(r.h),
-                    r.region.label()
+                    crate::ui::text::region_symbol(r.region)
                 )
             }
             None => "hover the map for μ, H, the region and the active branch".into(),
@@ -1107,11 +1107,11 @@ fn colour_bar_ui(ui: &mut egui::Ui, scale: f64, c_bar: f64, two: bool, width: f3
     if two {
         text(
             egui::pos2(bar.max.x + 3.0, bar.min.y + 0.25 * bar.height()),
-            "S+".into(),
+            "S⁺".into(),
         );
         text(
             egui::pos2(bar.max.x + 3.0, bar.min.y + 0.75 * bar.height()),
-            "S-".into(),
+            "S⁻".into(),
         );
     } else {
         text(egui::pos2(bar.max.x + 3.0, bar.min.y), label(scale));
