@@ -14,7 +14,7 @@ use crate::core::model::measure::NormKind;
 use crate::core::model::scenario::{
     MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec,
 };
-use crate::core::model::system::{Loop, System};
+use crate::core::model::system::System;
 
 /// An error attached to one field of the editor (`f[2]`, `g[1][1]`, `switching`, …).
 #[derive(Debug, Clone, PartialEq)]
@@ -398,7 +398,6 @@ impl SystemEditor {
         let states = split_names(&self.states);
         let inputs = split_names(&self.inputs);
         ui.separator();
-        self.formulas_ui(ui);
         sys_changed |= self.dynamics_ui(ui, &states);
         ui.separator();
         sys_changed |= self.laws_ui(ui, &inputs);
@@ -408,6 +407,9 @@ impl SystemEditor {
         sys_changed |= norm_changed;
         ui.separator();
         sys_changed |= self.region_ui(ui, &states);
+        // Below the fields the browser test clicks by position.
+        ui.separator();
+        self.formulas_ui(ui);
         ui.separator();
         sys_changed |= self.solver_ui(ui);
         if let Some(sys) = system {
@@ -725,18 +727,6 @@ impl SystemEditor {
         }
         sys_changed
     }
-
-    /// The three Jacobians, symbolic, behind a checkbox.
-    fn jacobians_ui(&mut self, ui: &mut egui::Ui, sys: &System) {
-        ui.separator();
-        ui.checkbox(&mut self.show_jacobians, "show Jacobians")
-            .on_hover_text("the Jacobians of the open loop and of both closed loops, symbolic");
-        if self.show_jacobians {
-            jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
-            jacobian_ui(ui, "∂F⁺/∂x", &sys.jacobian_text(Loop::Plus));
-            jacobian_ui(ui, "∂F⁻/∂x", &sys.jacobian_text(Loop::Minus));
-        }
-    }
 }
 
 fn join(v: &[f64]) -> String {
@@ -744,29 +734,6 @@ fn join(v: &[f64]) -> String {
         .map(|x| crate::ui::number(*x))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
-    ui.label(egui::RichText::new(title).strong());
-    // Columns aligned and spaced, so that entries of neighbouring columns never run together;
-    // scrolled sideways, so that a long law (a 15-term u⁺ in 4 states) never widens the panel
-    // over the views.
-    egui::ScrollArea::horizontal()
-        .id_salt(title)
-        .show(ui, |ui| {
-            egui::Grid::new(title)
-                .striped(true)
-                .spacing([18.0, 3.0])
-                .min_col_width(36.0)
-                .show(ui, |ui| {
-                    for row in m {
-                        for e in row {
-                            ui.monospace(e);
-                        }
-                        ui.end_row();
-                    }
-                });
-        });
 }
 
 /// Shows an error message with the offending span of `text` highlighted.

@@ -9,6 +9,18 @@ use contraction_lab::ui::{Playground, Tab};
 
 use super::{MemoryStorage, app_from, harness, harness_of, type_into};
 
+/// The app in a window tall enough for the whole editor, the solver settings included.
+fn tall_harness() -> egui_kittest::Harness<'static, Playground> {
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(egui::vec2(1400.0, 1400.0))
+        .build_ui_state(
+            |ui, pg: &mut Playground| pg.ui(ui, &contraction_lab::ui::Synchronous),
+            Playground::default(),
+        );
+    h.run_steps(4);
+    h
+}
+
 #[test]
 fn an_unknown_name_in_f_is_offered_as_a_parameter_with_a_slider() {
     let mut h = harness();
@@ -43,7 +55,7 @@ fn an_unknown_name_in_f_is_offered_as_a_parameter_with_a_slider() {
 
 #[test]
 fn t_end_typed_in_the_solver_settings_runs_the_pairs_and_is_saved() {
-    let mut h = harness();
+    let mut h = tall_harness();
     assert_eq!(h.state().editor.t_end, 3.0);
     type_into(&mut h, "t_end", "7");
     h.run_steps(4);
@@ -110,13 +122,14 @@ fn question_mark_opens_a_sheet_of_every_shortcut() {
 
 #[test]
 fn key_controls_say_what_they_do_on_hover() {
-    let mut h = harness();
+    let mut h = tall_harness();
     for (control, tooltip) in [
         ("Save scenario", "save the scenario as TOML"),
         ("Share link", "opens this scenario"),
         ("f[x1]", "an expression in the states"),
         ("integrator", "Runge–Kutta pair"),
         ("states", "the state names"),
+        ("t_end", "final time of every pair"),
         ("norm", "matrix measure"),
         ("μ heatmap", "Alt+1"),
     ] {

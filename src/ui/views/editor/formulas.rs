@@ -1,8 +1,9 @@
-//! The system typeset beside its fields ([`crate::ui::typeset`]): f, g, u± and H as they
-//! read on paper, each from its parsed expression (a field that does not parse is left out:
-//! its error is under it).
+//! The system as formulas: f, g, u± and H typeset ([`crate::ui::typeset`]) as they read on
+//! paper, each from its parsed expression (a field that does not parse is left out: its
+//! error is under it), and the symbolic Jacobians.
 
 use super::{SystemEditor, split_names};
+use crate::core::model::system::{Loop, System};
 use crate::ui::typeset::{self, Script, Typeset};
 
 /// `base` with `sub` lowered and `sup` raised (`f₁`, `g₁₂`, `u⁺`).
@@ -82,6 +83,43 @@ impl SystemEditor {
             }
         });
     }
+}
+
+impl SystemEditor {
+    /// The three Jacobians, symbolic, behind a checkbox.
+    pub(super) fn jacobians_ui(&mut self, ui: &mut egui::Ui, sys: &System) {
+        ui.separator();
+        ui.checkbox(&mut self.show_jacobians, "show Jacobians")
+            .on_hover_text("the Jacobians of the open loop and of both closed loops, symbolic");
+        if self.show_jacobians {
+            jacobian_ui(ui, "∂f/∂x", &sys.jacobian_text(Loop::Open));
+            jacobian_ui(ui, "∂F⁺/∂x", &sys.jacobian_text(Loop::Plus));
+            jacobian_ui(ui, "∂F⁻/∂x", &sys.jacobian_text(Loop::Minus));
+        }
+    }
+}
+
+fn jacobian_ui(ui: &mut egui::Ui, title: &str, m: &[Vec<String>]) {
+    ui.label(egui::RichText::new(title).strong());
+    // Columns aligned and spaced, so that entries of neighbouring columns never run together;
+    // scrolled sideways, so that a long law (a 15-term u⁺ in 4 states) never widens the panel
+    // over the views.
+    egui::ScrollArea::horizontal()
+        .id_salt(title)
+        .show(ui, |ui| {
+            egui::Grid::new(title)
+                .striped(true)
+                .spacing([18.0, 3.0])
+                .min_col_width(36.0)
+                .show(ui, |ui| {
+                    for row in m {
+                        for e in row {
+                            ui.monospace(e);
+                        }
+                        ui.end_row();
+                    }
+                });
+        });
 }
 
 #[cfg(test)]
