@@ -25,7 +25,7 @@ impl Playground {
     /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
     /// number of states changed).
     pub(super) fn rerun_pair(&mut self, sys: &Arc<System>) {
-        self.model.pairs.rerun(sys, self.pair_t_end.max(1e-3));
+        self.model.pairs.rerun(sys, self.editor.t_end.max(1e-3));
     }
 
     /// Simulates a pair from x0 and y0 (forward in time) and keeps it beside the others.
@@ -62,7 +62,7 @@ impl Playground {
             self.model.status = format!("a pair needs {} coordinates each", sys.n);
             return;
         }
-        let r = simulate_pair_in(sys, [x0, y0], self.pair_t_end.max(1e-3), direction);
+        let r = simulate_pair_in(sys, [x0, y0], self.editor.t_end.max(1e-3), direction);
         self.model.status = format!(
             "pair from x₀ = ({}){}: {}",
             x0.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", "),
@@ -496,13 +496,16 @@ impl Playground {
         self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();
-        self.pair_t_end = sc.pairs.first().map_or(5.0, |p| p.t_end);
         // Compiles it, requests its analysis and simulates its first pair.
         self.rebuild();
     }
 
     /// Opens scenario text (from a file or an upload); errors go to the status line.
     pub fn open_text(&mut self, name: &str, text: &str) {
+        if let Some(why) = super::link::damaged(text) {
+            self.model.status = format!("could not open {name}: {why}");
+            return;
+        }
         match Scenario::from_toml(text).and_then(|sc| System::new(&sc).map(|_| sc)) {
             Ok(sc) => {
                 self.load(&sc);

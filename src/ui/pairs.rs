@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use crate::core::model::scenario::IntegratorKind;
 use crate::core::model::system::System;
 use crate::core::sim::{self, Bound, Distance, Method, SimOptions, Trajectory};
 
@@ -153,6 +154,14 @@ pub fn pair_options(sys: &System, t_end: f64, backward: bool) -> SimOptions {
         atol: sc.simulation.atol,
         max_steps: 50_000,
         backward,
+        integrator: match sc.simulation.integrator {
+            IntegratorKind::Dop853 => sim::Integrator::Dop853,
+            IntegratorKind::Dopri5 => sim::Integrator::Dopri5,
+        },
+        method: sc
+            .simulation
+            .eps
+            .map_or(Method::Filippov, |eps| Method::Regularized { eps }),
         ..SimOptions::default()
     }
 }

@@ -7,6 +7,8 @@ use egui_kittest::{Harness, SnapshotOptions};
 
 use contraction_lab::ui::{Playground, Synchronous, Tab};
 
+mod editor;
+
 fn harness() -> Harness<'static, Playground> {
     let mut h = Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
@@ -180,7 +182,7 @@ fn a_click_launches_forward_and_backward_by_default_and_the_setting_chooses_one_
             .collect()
     };
     let before = dirs(&h);
-    h.state_mut().pair_t_end = 1.5;
+    h.state_mut().editor.t_end = 1.5;
     h.state_mut().pair_action(
         contraction_lab::ui::views::pairs::PairAction::Rerun,
         &Synchronous,
@@ -624,7 +626,7 @@ fn stale_status_line_an_edit_drops_the_previous_systems_certificate() {
         "{}",
         h.state().model.status
     );
-    let field = h.get_by_label("u+");
+    let field = h.get_by_label("u⁺");
     field.focus();
     field.type_text(" - x1");
     h.run_steps(5);
@@ -1241,11 +1243,11 @@ fn the_hover_readout_is_only_for_points_on_the_map() {
     let mut h = harness();
     h.hover_at(egui::pos2(600.0, 450.0));
     h.run_steps(2);
-    h.get_by_label_contains("-> S");
+    h.get_by_label_contains("→ S");
     // Over the status bar, far below the plot: no readout of a point outside the window.
     h.hover_at(egui::pos2(700.0, 885.0));
     h.run_steps(2);
-    assert_eq!(h.query_all_by_label_contains("-> S").count(), 0);
+    assert_eq!(h.query_all_by_label_contains("→ S").count(), 0);
     h.get_by_label_contains("hover the map");
 }
 
