@@ -49,4 +49,27 @@ changed=$(compare -metric AE -fuzz 10% "$shot" "$out/desktop-certified.png" null
 echo "Alt+C (certify): ${changed%% *} pixels changed"
 awk -v c="${changed%% *}" 'BEGIN { exit !(c > 2000) }' || {
   echo "desktop smoke test FAILED: Alt+C did not change the window"; exit 1; }
+# Without a file dialog (no session D-Bus for the XDG portal, no zenity; SAVE_DIR unset):
+# Ctrl+S and Ctrl+E save into the working directory and say so, instead of "the dialog was
+# closed" for a dialog that never appeared.
+nodialog=$(mktemp -d)
+(cd "$nodialog" && env -u DBUS_SESSION_BUS_ADDRESS -u CONTRACTION_LAB_SAVE_DIR HOME=$home \
+  XDG_RUNTIME_DIR="$(mktemp -d)" xvfb-run -a -s "-screen 0 1400x900x24" bash -c "
+  '$bin' > '$out/desktop-nodialog.log' 2>&1 &
+  pid=\$!
+  for i in \$(seq 1 40); do sleep 1; kill -0 \$pid 2>/dev/null || break; [ \$i -ge ${SMOKE_WAIT:-12} ] && break; done
+  w=\$(xdotool search --name contraction-lab | head -1)
+  xdotool windowfocus --sync \$w
+  xdotool key --window \$w ctrl+s
+  sleep 2
+  xdotool key --window \$w ctrl+e
+  sleep 3
+  import -window root '$out/desktop-nodialog.png'
+  kill \$pid 2>/dev/null || true
+")
+for f in example_1_di_bernardo_fiore.toml example_1_di_bernardo_fiore-heatmap.png; do
+  [ -s "$nodialog/$f" ] || { echo "desktop smoke test FAILED: without a file dialog, $f was not saved in the working directory"; ls "$nodialog"; cat "$out/desktop-nodialog.log"; exit 1; }
+done
+grep -q '^states' "$nodialog/example_1_di_bernardo_fiore.toml" || { echo "desktop smoke test FAILED: the saved scenario is not TOML"; exit 1; }
+echo "without a file dialog: Ctrl+S and Ctrl+E saved into the working directory"
 echo "desktop smoke test passed"

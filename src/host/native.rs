@@ -32,31 +32,36 @@ impl Platform for NativePlatform {
             .is_ok()
     }
 
-    /// A known path is written at once; otherwise the save dialog (on its own thread,
-    /// its outcome through `take_saved`), or, where `CONTRACTION_LAB_SAVE_DIR` is set
-    /// (automation, no desktop portal), that folder.
+    /// A known path is written at once (a folder: into it); where `CONTRACTION_LAB_SAVE_DIR`
+    /// is set (automation), into that folder; otherwise the save dialog (on its own thread,
+    /// its outcome through `take_saved`), and where no dialog can appear ([`dialog_possible`],
+    /// or one returned before a person could have answered it) into the typed folder or the
+    /// working directory, saying so.
     fn save_file(&self, file: SaveRequest) -> Result<String, String> {
-        let write = |path: std::path::PathBuf, bytes: &[u8]| -> Result<String, String> {
-            let shown = std::path::absolute(&path).unwrap_or(path.clone());
-            std::fs::write(&path, bytes)
-                .map(|()| shown.display().to_string())
-                .map_err(|e| format!("could not write {}: {e}", shown.display()))
-        };
         if let Some(path) = &file.path {
-            return write(path.into(), &file.bytes).map(|p| format!("saved {p}"));
+            return write_to(std::path::Path::new(path.trim()), &file)
+                .map(|p| format!("saved {p}"));
         }
         if let Some(dir) = std::env::var_os("CONTRACTION_LAB_SAVE_DIR") {
-            let path = std::path::Path::new(&dir).join(&file.name);
-            return write(path, &file.bytes).map(|p| format!("saved {p}"));
+            return write_to(std::path::Path::new(&dir), &file).map(|p| format!("saved {p}"));
+        }
+        if !dialog_possible(|k| std::env::var_os(k)) {
+            return save_without_dialog(&file);
         }
         let name = file.name.clone();
         std::thread::spawn(move || {
-            let outcome = match rfd::FileDialog::new()
+            let asked = std::time::Instant::now();
+            let mut dialog = rfd::FileDialog::new()
                 .set_title("Save")
-                .set_file_name(&file.name)
-                .save_file()
-            {
-                Some(path) => write(path, &file.bytes),
+                .set_file_name(&file.name);
+            if let Some(dir) = typed_folder(&file) {
+                dialog = dialog.set_directory(dir);
+            }
+            let outcome = match dialog.save_file() {
+                Some(path) => write_to(&path, &file),
+                None if asked.elapsed().as_secs_f64() < NO_DIALOG_SECS => {
+                    save_without_dialog(&file)
+                }
                 None => Err(format!(
                     "{} was not saved (the dialog was closed)",
                     file.name
@@ -108,5 +113,117 @@ impl Platform for NativePlatform {
 
     fn gpu_name(&self) -> Option<String> {
         self.gpu.as_ref().map(GpuPreview::name)
+    }
+}
+
+/// A dialog that answers sooner than this never appeared: the portal and zenity both failed
+/// (rfd says only "no file").
+const NO_DIALOG_SECS: f64 = 0.3;
+
+/// Whether a save dialog can appear: rfd asks the XDG desktop portal over the session D-Bus
+/// (its address in `DBUS_SESSION_BUS_ADDRESS`, or the socket `$XDG_RUNTIME_DIR/bus`), then
+/// zenity (on `PATH`).
+fn dialog_possible(var: impl Fn(&str) -> Option<std::ffi::OsString>) -> bool {
+    let bus = var("DBUS_SESSION_BUS_ADDRESS").is_some_and(|a| !a.is_empty())
+        || var("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).join("bus").exists());
+    let zenity =
+        var("PATH").is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("zenity").is_file()));
+    bus || zenity
+}
+
+/// The folder the user typed beside Open, if it is one.
+fn typed_folder(file: &SaveRequest) -> Option<std::path::PathBuf> {
+    let typed = std::path::Path::new(file.folder.as_deref()?.trim());
+    typed.is_dir().then(|| typed.to_path_buf())
+}
+
+/// Where no dialog can appear: into the typed folder, else the working directory.
+fn save_without_dialog(file: &SaveRequest) -> Result<String, String> {
+    let dir = typed_folder(file).unwrap_or_else(|| std::path::PathBuf::from("."));
+    write_to(&dir, file).map(|p| {
+        format!(
+            "no file dialog on this desktop (no XDG desktop portal, no zenity): saved {p}; \
+             type a folder in the path field to save there"
+        )
+    })
+}
+
+/// Writes the file at `path`, or into it under the file's name when it is a folder; the
+/// absolute path written, or why not.
+fn write_to(path: &std::path::Path, file: &SaveRequest) -> Result<String, String> {
+    let path = if path.is_dir() {
+        path.join(&file.name)
+    } else {
+        path.to_path_buf()
+    };
+    let shown = std::path::absolute(&path).unwrap_or(path.clone());
+    std::fs::write(&path, &file.bytes)
+        .map(|()| shown.display().to_string())
+        .map_err(|e| format!("could not write {}: {e}", shown.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env<'a>(
+        pairs: &'a [(&'a str, &'a str)],
+    ) -> impl Fn(&str) -> Option<std::ffi::OsString> + 'a {
+        move |k| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.into())
+    }
+
+    #[test]
+    fn no_dialog_is_expected_without_a_session_bus_or_zenity() {
+        let empty = tempfile_dir("no-bus");
+        let runtime = empty.display().to_string();
+        let path = empty.display().to_string();
+        assert!(!dialog_possible(env(&[
+            ("XDG_RUNTIME_DIR", &runtime),
+            ("PATH", &path)
+        ])));
+        assert!(dialog_possible(env(&[(
+            "DBUS_SESSION_BUS_ADDRESS",
+            "unix:path=/x"
+        )])));
+        std::fs::write(empty.join("zenity"), "").unwrap();
+        assert!(dialog_possible(env(&[("PATH", &path)])));
+        std::fs::write(empty.join("bus"), "").unwrap();
+        assert!(dialog_possible(env(&[("XDG_RUNTIME_DIR", &runtime)])));
+    }
+
+    #[test]
+    fn without_a_dialog_a_file_goes_into_the_typed_folder_and_says_where() {
+        let dir = tempfile_dir("typed");
+        let mut file = SaveRequest::new("s.toml".into(), "text/plain", b"states = []".to_vec());
+        file.folder = Some(format!(" {} ", dir.display()));
+        let said = save_without_dialog(&file).unwrap();
+        assert!(
+            said.contains("no file dialog") && said.contains("s.toml"),
+            "{said}"
+        );
+        assert_eq!(std::fs::read(dir.join("s.toml")).unwrap(), b"states = []");
+    }
+
+    #[test]
+    fn a_typed_folder_as_the_path_saves_into_it_and_a_file_path_as_itself() {
+        let dir = tempfile_dir("path");
+        let file = SaveRequest::new("a.svg".into(), "image/svg+xml", b"<svg/>".to_vec());
+        write_to(&dir, &file).unwrap();
+        assert!(dir.join("a.svg").is_file());
+        write_to(&dir.join("b.toml"), &file).unwrap();
+        assert!(dir.join("b.toml").is_file());
+        assert!(
+            write_to(&dir.join("missing/c.toml"), &file)
+                .unwrap_err()
+                .contains("could not write")
+        );
+    }
+
+    fn tempfile_dir(tag: &str) -> std::path::PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("contraction-lab-save-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
     }
 }

@@ -456,7 +456,11 @@ impl Playground {
     }
 
     /// Hands a file to the platform and says what happened.
-    pub(super) fn save_file(&mut self, platform: &dyn Platform, request: SaveRequest) {
+    pub(super) fn save_file(&mut self, platform: &dyn Platform, mut request: SaveRequest) {
+        let typed = self.open_path.trim();
+        if !typed.is_empty() {
+            request.folder = Some(typed.to_string());
+        }
         self.model.status = match platform.save_file(request) {
             Ok(what) => what,
             Err(e) => format!("not saved: {e}"),
@@ -515,9 +519,11 @@ impl Playground {
         }
     }
 
-    /// Saves the scenario: back to the file it came from (Ctrl+S), else (or with `choose`)
-    /// through the save dialog or a download.
-    pub(super) fn save(&mut self, platform: &dyn Platform, choose: bool) {
+    /// Saves the scenario: back to the file it came from (Ctrl+S), else (or with
+    /// [`SaveTo::Choose`]) through the save dialog or a download, or to the typed path (a
+    /// file, or a folder to save into).
+    pub(super) fn save(&mut self, platform: &dyn Platform, to: SaveTo) {
+        let choose = to;
         match self.editor.to_scenario() {
             Ok(sc) => {
                 let mut request = SaveRequest::new(
@@ -525,8 +531,10 @@ impl Playground {
                     "text/plain;charset=utf-8",
                     sc.to_toml().into_bytes(),
                 );
-                if !choose {
-                    request.path = self.scenario_path.clone();
+                match choose {
+                    SaveTo::TheFile => request.path = self.scenario_path.clone(),
+                    SaveTo::Choose => {}
+                    SaveTo::TypedPath => request.path = Some(self.open_path.trim().to_string()),
                 }
                 self.save_file(platform, request);
             }
@@ -542,4 +550,15 @@ impl Playground {
             };
         }
     }
+}
+
+/// Where Save writes the scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SaveTo {
+    /// Back to the file it was opened from (else as [`SaveTo::Choose`]).
+    TheFile,
+    /// Wherever the user chooses (the dialog, a download).
+    Choose,
+    /// The path typed beside Open: a file, or a folder to save into.
+    TypedPath,
 }

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use super::actions::SaveTo;
 use super::views::{design, editor, pairs};
 use super::{EDIT_PAUSE_SECS, export, shortcuts};
 use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
@@ -447,14 +448,14 @@ impl Playground {
                 ))
                 .clicked()
             {
-                self.save(platform, false);
+                self.save(platform, SaveTo::TheFile);
             }
             if ui
                 .button("Save as…")
                 .on_hover_text("save the scenario as TOML under a name you choose")
                 .clicked()
             {
-                self.save(platform, true);
+                self.save(platform, SaveTo::Choose);
             }
             ui.menu_button("Export", |ui| self.export_menu_ui(ui, platform))
                 .response
@@ -548,6 +549,20 @@ impl Playground {
                     }
                 }
                 Err(e) => self.model.status = e,
+            }
+        }
+        if ui
+            .small_button("Save")
+            .on_hover_text(
+                "save the scenario at this path (a folder: into it, named after the scenario); \
+                 saves and exports without a file dialog go to this folder too",
+            )
+            .clicked()
+        {
+            if self.open_path.trim().is_empty() {
+                self.model.status = "type a file or folder path in the field to save there".into();
+            } else {
+                self.save(platform, SaveTo::TypedPath);
             }
         }
     }
@@ -671,7 +686,7 @@ impl Playground {
         match command {
             C::Undo => self.undo(),
             C::Redo => self.redo(),
-            C::Save => self.save(platform, false),
+            C::Save => self.save(platform, SaveTo::TheFile),
             C::ExportPng => self.export(platform, FigureFormat::Png),
             C::ExportSvg => self.export(platform, FigureFormat::Svg),
             C::Heatmap => self.tab = Tab::Heatmap,

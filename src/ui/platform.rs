@@ -111,8 +111,11 @@ pub struct SaveRequest {
     pub mime: &'static str,
     /// The content.
     pub bytes: Vec<u8>,
-    /// Write here without a dialog.
+    /// Write here without a dialog (a folder: the file goes into it under `name`).
     pub path: Option<String>,
+    /// What the user typed in the path field, if anything: a dialog starts in this folder,
+    /// and where no dialog can appear the file goes there (else the working directory).
+    pub folder: Option<String>,
 }
 
 impl SaveRequest {
@@ -123,6 +126,7 @@ impl SaveRequest {
             mime,
             bytes,
             path: None,
+            folder: None,
         }
     }
 }

@@ -648,7 +648,67 @@ fn adversarial() -> Vec<Case> {
         false,
     ));
     cases.push(Case::new("nine-states-muinf", nine_states(), None, false));
+    cases.push(Case::new(
+        "states-named-like-keywords-and-locals",
+        awkward_state_names(),
+        None,
+        false,
+    ));
     cases
+}
+
+/// States named as Python keywords, as the generated code's own locals (x, h, t0) and as
+/// the locals' fallback: the Python export must keep them apart.
+fn awkward_state_names() -> Scenario {
+    Scenario::from_toml(
+        r#"
+states = ["lam", "x_2", "h", "t0"]
+inputs = ["u"]
+f = ["-lam + x_2", "-2*x_2 + h*t0", "-3*h", "-t0 + sin(lam)"]
+g = [["1"], ["0"], ["1"], ["0"]]
+u_plus = ["-x_2 - t0"]
+u_minus = ["0"]
+switching = "auto"
+[region]
+lam = [-1.0, 1.0]
+x_2 = [-1.0, 1.0]
+h = [-1.0, 1.0]
+t0 = [-1.0, 1.0]
+"#,
+    )
+    .unwrap()
+}
+
+#[test]
+fn python_locals_are_named_after_the_scenarios_states() {
+    let code = codegen::controller(
+        &shipped("example1"),
+        Lang::Python,
+        &ControllerOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        code.contains("    x1 = float(x[0])\n    x2 = float(x[1])\n"),
+        "{code}"
+    );
+    assert!(
+        !code.contains("x0 = float"),
+        "x0 would read as a state the scenario lacks"
+    );
+    let code = codegen::controller(
+        &awkward_state_names(),
+        Lang::Python,
+        &ControllerOptions::default(),
+    )
+    .unwrap();
+    for line in [
+        "    lam = float(x[0])",
+        "    x_2 = float(x[1])",
+        "    x_3 = float(x[2])",
+        "    x_4 = float(x[3])",
+    ] {
+        assert!(code.contains(line), "{line} in\n{code}");
+    }
 }
 
 /// The nonsmooth functions alone as the inputs, so a signed zero or a NaN reaches u itself

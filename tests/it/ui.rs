@@ -1833,3 +1833,26 @@ fn a_certificate_with_undecided_boxes_never_reads_100_percent() {
     cert.certified_fraction = 0.99999;
     assert_eq!(certified_percent(&cert), "99.9%");
 }
+
+#[test]
+fn the_heatmaps_hover_cross_hair_is_not_drawn_in_sigmas_ink() {
+    use contraction_lab::ui::views::phase::CROSSHAIR;
+    let mut h = harness();
+    h.hover_at(egui::pos2(700.0, 350.0));
+    h.run_steps(2);
+    let segments: Vec<egui::Color32> = h
+        .output()
+        .shapes
+        .iter()
+        .filter_map(|c| match &c.shape {
+            egui::Shape::LineSegment { stroke, .. } => Some(stroke.color),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        segments.iter().filter(|c| **c == CROSSHAIR).count() >= 2,
+        "the cross-hair's two rulers over the map: {segments:?}"
+    );
+    let ink = contraction_lab::ui::ink(&egui::Visuals::dark());
+    assert_ne!(CROSSHAIR, ink, "Σ is drawn in the ink");
+}

@@ -727,6 +727,7 @@ impl HeatmapView {
                     .color_conflict_handling(ColorConflictHandling::PickFirst),
             )
             .show_grid(false)
+            .cursor_color(super::phase::CROSSHAIR)
             .show(ui, |pui| {
                 if let Some(b) = set {
                     pui.set_plot_bounds(b);

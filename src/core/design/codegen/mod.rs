@@ -123,7 +123,7 @@ impl Default for ControllerOptions {
 
 /// Names the generated code uses itself, keywords of the three languages, and the C and
 /// Python library names the body calls: a function may not be called any of them.
-const RESERVED: &[&str] = &[
+pub(super) const RESERVED: &[&str] = &[
     // C
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
     "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict",
@@ -263,9 +263,10 @@ pub fn controller_for(
     }
     let law = Law::new(sys)?;
     let head = header(sys, &law, lang, opts);
+    let python = Python::new(&sys.scenario.states, &opts.name);
     let syn: &dyn Syntax = match lang {
         Lang::C => &C,
-        Lang::Python => &Python,
+        Lang::Python => &python,
         Lang::Rust => &Rust,
     };
     let code = Code {
@@ -279,7 +280,7 @@ pub fn controller_for(
     };
     Ok(match lang {
         Lang::C => c_source(&law, &code),
-        Lang::Python => python_source(&law, &code),
+        Lang::Python => python_source(&python, &law, &code),
         Lang::Rust => rust_source(&law, &code),
     })
 }

@@ -7,14 +7,57 @@ use super::emit::{Code, Syntax, uses_hypot};
 use super::law::Law;
 use crate::core::expr::{Bin, Un};
 
-pub(super) struct Python;
+/// The Python target, with the local name of each state: the scenario's own name where it
+/// is a safe Python identifier (so `x1` reads `x1`, as in the scenario, not `x0`), else
+/// `x_<k>` (k from 1).
+pub(super) struct Python {
+    states: Vec<String>,
+}
+
+impl Python {
+    /// The locals for `states`, none of them the function's `name` nor a name the generated
+    /// code or Python uses.
+    pub(super) fn new(states: &[String], name: &str) -> Self {
+        let mut taken: Vec<String> = vec![name.to_string()];
+        for (i, st) in states.iter().enumerate() {
+            let mut local = if safe_local(st) {
+                st.clone()
+            } else {
+                format!("x_{}", i + 1)
+            };
+            while taken.contains(&local) || states[i + 1..].contains(&local) {
+                local.push('_');
+            }
+            taken.push(local);
+        }
+        Self {
+            states: taken.split_off(1),
+        }
+    }
+}
+
+/// A state name usable as a local as it is: an ASCII identifier, no keyword or library name
+/// ([`super::RESERVED`]), and none of the generated code's own (x, u, h, sv, t<N>, p_*, cl_*,
+/// _helpers).
+fn safe_local(name: &str) -> bool {
+    let mut chars = name.chars();
+    let identifier = chars.next().is_some_and(|c| c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let generated = name.starts_with("p_")
+        || name.starts_with("cl_")
+        || ["x", "u", "h", "sv", "ValueError", "float"].contains(&name)
+        || (name.len() > 1
+            && name.starts_with('t')
+            && name[1..].bytes().all(|b| b.is_ascii_digit()));
+    identifier && !generated && !super::RESERVED.contains(&name)
+}
 
 impl Syntax for Python {
     fn non_finite(&self) -> [&'static str; 3] {
         ["math.nan", "math.inf", "(-math.inf)"]
     }
     fn state(&self, i: usize) -> String {
-        format!("x{i}")
+        self.states[i].clone()
     }
     fn un(&self, op: Un, a: &str) -> String {
         let f = match op {
@@ -62,7 +105,7 @@ impl Syntax for Python {
     }
 }
 
-pub(super) fn python_source(law: &Law, code: &Code) -> String {
+pub(super) fn python_source(py: &Python, law: &Law, code: &Code) -> String {
     let name = code.name;
     let mut s = String::new();
     for l in &code.head {
@@ -74,7 +117,7 @@ pub(super) fn python_source(law: &Law, code: &Code) -> String {
         law.n, law.m
     );
     for (k, v) in &law.params {
-        let _ = writeln!(s, "{} = {}", Python.param(k), Python.literal(*v));
+        let _ = writeln!(s, "{} = {}", py.param(k), py.literal(*v));
     }
     s.push_str(PYTHON_HELPERS);
     if uses_hypot(law) {
@@ -86,8 +129,8 @@ pub(super) fn python_source(law: &Law, code: &Code) -> String {
         "    if len(x) != {}:\n        raise ValueError(\"x must have {} entries\")",
         law.n, law.n
     );
-    for i in 0..law.n {
-        let _ = writeln!(s, "    x{i} = float(x[{i}])");
+    for (i, local) in py.states.iter().enumerate() {
+        let _ = writeln!(s, "    {local} = float(x[{i}])");
     }
     s.push_str(&code.locals);
     let _ = writeln!(s, "    h = {}", code.h);
@@ -101,7 +144,7 @@ pub(super) fn python_source(law: &Law, code: &Code) -> String {
             let _ = writeln!(s, "    return [{}]", code.um.join(", "));
         }
         Some(eps) => {
-            let _ = writeln!(s, "    sv = _div(h, {})", Python.literal(eps));
+            let _ = writeln!(s, "    sv = _div(h, {})", py.literal(eps));
             s.push_str("    phi = 1.0 if sv >= 1.0 else (-1.0 if sv <= -1.0 else 0.5 * sv * (3.0 - sv * sv))\n");
             s.push_str("    wp, wm = 0.5 * (1.0 + phi), 0.5 * (1.0 - phi)\n");
             let terms: Vec<String> = code
