@@ -2,7 +2,7 @@
 //! error that leaves the views alone, a click that launches a pair, and snapshots of each view
 //! rendered by egui-wgpu (lavapipe in CI).
 
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::{Harness, SnapshotOptions};
 
 use contraction_lab::ui::{Playground, Synchronous, Tab};
@@ -1855,4 +1855,28 @@ fn the_heatmaps_hover_cross_hair_is_not_drawn_in_sigmas_ink() {
     );
     let ink = contraction_lab::ui::ink(&egui::Visuals::dark());
     assert_ne!(CROSSHAIR, ink, "Σ is drawn in the ink");
+}
+
+#[test]
+fn the_phase_legend_names_the_selected_pair_and_one_entry_for_the_others() {
+    let mut h = harness();
+    h.get_by_label("Phase portrait").click();
+    h.run_steps(3);
+    for k in 0..6 {
+        let x0 = [1.0 + k as f64, 4.0];
+        h.state_mut().launch_pair(&x0, &[2.0 + k as f64, 5.0]);
+    }
+    h.run_steps(3);
+    assert_eq!(h.state().model.pairs.list.len(), 7);
+    let pair_entries = h
+        .query_all_by_role(egui::accesskit::Role::CheckBox)
+        .filter(|n| {
+            let label = n.accesskit_node().label().unwrap_or_default();
+            label.starts_with("x(t)") || label.starts_with("y(t)") || label == "other pairs"
+        })
+        .count();
+    assert_eq!(
+        pair_entries, 3,
+        "x(t) and y(t) of the selected pair and one 'other pairs', not two a pair"
+    );
 }

@@ -40,6 +40,9 @@ pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
 pub const SLIDING: Color32 = Color32::from_rgb(0, 150, 60);
 /// Repulsive sliding.
 pub const REPULSIVE: Color32 = Color32::from_rgb(210, 30, 30);
+/// The legend's one entry for every pair but the selected one.
+pub const OTHER_PAIRS: &str = "other pairs";
+
 /// The hover cross-hair: a bright cyan no Σ class, pair, nullcline or manifold is drawn in.
 pub const CROSSHAIR: Color32 = Color32::from_rgb(0, 220, 255);
 
@@ -285,6 +288,11 @@ impl PhaseView {
             .filter(|(_, p)| p.visible && Arc::ptr_eq(&p.result.system, &sys))
             .map(|(k, p)| (k, p.result.clone()))
             .collect();
+        let selected_k = model
+            .pairs
+            .list
+            .iter()
+            .position(|p| Some(p.id) == model.pairs.selected);
         let tube = disturbance_tube(model, &sys, ax, ay);
         let area = ui.max_rect();
         // The lines under the plot: why the selected pair stopped (wrapped), and the hover
@@ -359,7 +367,13 @@ impl PhaseView {
                 }
                 for (k, pr) in &pairs {
                     let (cx, cy) = crate::ui::colormap::colours(*k);
-                    let [nx, ny] = settings::pair_names(*k, pr.direction());
+                    // The selected pair is named in the legend; the others share one entry,
+                    // so the legend stays two lines however many pairs there are.
+                    let [nx, ny] = if Some(*k) == selected_k {
+                        settings::pair_names(*k, pr.direction())
+                    } else {
+                        [OTHER_PAIRS.to_string(), OTHER_PAIRS.to_string()]
+                    };
                     trajectory_lines(pui, &pr.x, ax, ay, &nx, cx, ink);
                     trajectory_lines(pui, &pr.y, ax, ay, &ny, cy, ink);
                     // The backward halves: the same names and colours, one curve through
