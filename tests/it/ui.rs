@@ -1880,3 +1880,21 @@ fn the_phase_legend_names_the_selected_pair_and_one_entry_for_the_others() {
         "x(t) and y(t) of the selected pair and one 'other pairs', not two a pair"
     );
 }
+
+#[test]
+fn the_pairs_panels_controls_say_what_they_do_on_hover() {
+    let mut h = harness();
+    for (control, tooltip) in [
+        ("Add pair", "simulate the pair"),
+        ("delete", "remove this pair"),
+        ("backward in time", "−t_end"),
+        ("x₀[x1]", "of the pair's first start"),
+    ] {
+        h.get_by_label(control).hover();
+        h.run_steps(8);
+        assert!(
+            h.query_by_label_contains(tooltip).is_some(),
+            "hovering {control} shows no \"{tooltip}\""
+        );
+    }
+}

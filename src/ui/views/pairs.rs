@@ -77,6 +77,9 @@ impl PairsView {
                                 .prefix("t_end: ")
                                 .suffix(" s"),
                         )
+                        .on_hover_text(
+                            "how long every pair runs (the scenario's t_end); re-runs them",
+                        )
                         .changed()
                     {
                         action = Some(PairAction::Rerun);
@@ -86,11 +89,17 @@ impl PairsView {
                         crate::ui::text::short_drag(egui::DragValue::new(&mut settings.offset[0]))
                             .speed(0.05)
                             .prefix("Δ: "),
+                    )
+                    .on_hover_text(
+                        "a click at x₀ starts y₀ this far away along the plot's first axis",
                     );
                     ui.add(
                         crate::ui::text::short_drag(egui::DragValue::new(&mut settings.offset[1]))
                             .speed(0.05)
                             .prefix("Δ: "),
+                    )
+                    .on_hover_text(
+                        "a click at x₀ starts y₀ this far away along the plot's second axis",
                     );
                 });
             });
@@ -151,7 +160,11 @@ impl PairsView {
                             edit = edit.text_color(ui.visuals().error_fg_color);
                         }
                         let name = format!("{label}[{}]", names[i]);
-                        let r = ui.add(edit);
+                        let r = ui.add(edit).on_hover_text(format!(
+                            "{} of the pair's {} start",
+                            names[i],
+                            if row == 0 { "first" } else { "second" }
+                        ));
                         r.widget_info(|| {
                             egui::WidgetInfo::labeled(egui::Role::TextInput, true, &name)
                         });
@@ -161,12 +174,14 @@ impl PairsView {
                 }
             });
         ui.horizontal(|ui| {
-            ui.checkbox(&mut self.backward, "backward in time");
+            ui.checkbox(&mut self.backward, "backward in time")
+                .on_hover_text("run the typed pair from t = 0 to −t_end instead of +t_end");
             let x0: Option<Vec<f64>> = parsed[0].iter().copied().collect();
             let y0: Option<Vec<f64>> = parsed[1].iter().copied().collect();
             let ready = x0.is_some() && y0.is_some();
             let add = ui
                 .add_enabled(ready, egui::Button::new("Add pair"))
+                .on_hover_text("simulate the pair x₀, y₀ and select it")
                 .on_disabled_hover_text("every field must be a finite number");
             match (add.clicked(), x0, y0) {
                 (true, Some(x0), Some(y0)) => Some(PairAction::Add {
@@ -228,7 +243,11 @@ fn pair_row_ui(ui: &mut egui::Ui, model: &Model, k: usize, p: &Pair) -> Option<P
         {
             action = Some(PairAction::ExportCsv(p.id));
         }
-        if ui.small_button("delete").clicked() {
+        if ui
+            .small_button("delete")
+            .on_hover_text("remove this pair")
+            .clicked()
+        {
             action = Some(PairAction::Remove(p.id));
         }
         action
