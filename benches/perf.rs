@@ -271,6 +271,7 @@ fn gpu_benchmarks_on(mut gpu: contraction_lab::render::GpuMap) {
         edited
             .params
             .values_mut()
+            .map(|p| &mut p.value)
             .filter(|v| **v != 0.0 && **v != 1.0)
             .for_each(|v| *v *= 1.1);
         let edited = System::new(&edited).unwrap();

@@ -189,7 +189,16 @@ fn system_section(out: &mut String, sys: &crate::core::model::system::System) {
     );
     row(out, "H", sc.switching.clone());
     for (k, v) in &sc.params {
-        row(out, &format!("parameter {k}"), super::number(*v));
+        let text = match v.range {
+            Some([lo, hi]) => format!(
+                "{} (the plant's: any in [{}, {}])",
+                super::number(v.value),
+                super::number(lo),
+                super::number(hi)
+            ),
+            None => super::number(v.value),
+        };
+        row(out, &format!("parameter {k}"), text);
     }
     row(
         out,

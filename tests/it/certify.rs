@@ -180,6 +180,7 @@ fn atan2_across_its_cut_keeps_a_true_enclosure_and_blocks_the_certificate() {
     let scope = Scope {
         states: vec!["x1".into(), "x2".into()],
         params: vec![],
+        uncertain: vec![],
     };
     let mut g = Graph::new();
     let e = g.parse("atan2(x2, x1) - 3", &scope).unwrap();
@@ -211,6 +212,7 @@ fn undefined_values_are_never_laundered() {
     let scope = Scope {
         states: vec!["x1".into()],
         params: vec![],
+        uncertain: vec![],
     };
     let bx = [Interval::new(-2.0, -1.0)];
     for src in [
@@ -511,6 +513,7 @@ fn huge_arguments_and_exponents_neither_panic_nor_lie() {
     let scope = Scope {
         states: vec!["x1".into()],
         params: vec![],
+        uncertain: vec![],
     };
     let mut g = Graph::new();
     // (x1^-2)^64^64^64^64 reaches the exponent i32::MIN if folded naively.

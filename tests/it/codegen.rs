@@ -518,7 +518,7 @@ fn every_shipped_regularised_controller_is_the_tools_bit_for_bit() {
 fn example1_with(params: &[(&str, f64)], u_plus: &str, u_minus: &str, switching: &str) -> Scenario {
     let mut sc = shipped("example1");
     for (k, v) in params {
-        sc.params.insert((*k).into(), *v);
+        sc.params.insert((*k).into(), (*v).into());
     }
     sc.u_plus = Some(vec![u_plus.into()]);
     sc.u_minus = Some(vec![u_minus.into()]);

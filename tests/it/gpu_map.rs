@@ -418,7 +418,7 @@ fn van_der_pol_on_the_gpu() -> (
 fn a_slider_held_by_the_pointer_is_previewed_and_adopted_on_release() {
     use egui_kittest::kittest::Queryable;
     let (platform, mut h) = van_der_pol_on_the_gpu();
-    let mu_of = |s: &System| s.scenario.params["mu"];
+    let mu_of = |s: &System| s.scenario.params["mu"].value;
     let adopted = mu_of(h.state().model.system.as_ref().unwrap());
     let rect = h
         .get_by_role_and_label(egui::accesskit::Role::Slider, "mu")
@@ -452,7 +452,7 @@ fn a_slider_held_by_the_pointer_is_previewed_and_adopted_on_release() {
 fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_adopted() {
     use egui_kittest::kittest::Queryable;
     let (platform, mut h) = van_der_pol_on_the_gpu();
-    let k_of = |s: &System| s.scenario.params["k"];
+    let k_of = |s: &System| s.scenario.params["k"].value;
     let adopted = k_of(h.state().model.system.as_ref().unwrap());
     assert_eq!(adopted, 4.0);
     assert!(platform.drawn.borrow().is_empty(), "no edit, no preview");

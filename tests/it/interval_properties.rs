@@ -74,7 +74,7 @@ proptest! {
 
     #[test]
     fn expressions_are_enclosed_over_boxes(e in expr(), b1 in interval(), b2 in interval()) {
-        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![] };
+        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![], uncertain: vec![] };
         let mut g = Graph::new();
         let Ok(id) = g.parse(&e, &scope) else { return Ok(()); };
         let p = IntervalProgram::new(&g, &[id]);

@@ -87,7 +87,7 @@ proptest! {
 
     #[test]
     fn symbolic_jacobian_equals_central_differences(x1 in -2.0f64..2.0, x2 in 0.2f64..3.0) {
-        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![] };
+        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![], uncertain: vec![] };
         let exprs = [
             "x2^2 - 6*x2 + sin(x1)*x2",
             "exp(-x1^2)*cosh(x2)/(1 + x2^2)",
@@ -114,7 +114,7 @@ proptest! {
 
     #[test]
     fn parser_and_evaluator_never_panic(s in "[-+*/^(),.0-9a-z_ ]{0,40}") {
-        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![("k".into(), 2.0)] };
+        let scope = Scope { states: vec!["x1".into(), "x2".into()], params: vec![("k".into(), 2.0)], uncertain: vec![] };
         if parse(&s).is_ok() {
             let mut g = Graph::new();
             if let Ok(e) = g.parse(&s, &scope) {

@@ -164,7 +164,12 @@ pub fn map_shader(sys: &System, slice: &Slice, outputs: Outputs) -> Result<MapSh
         .flat_map(|&l| sys.jacobian_nodes(l).iter().copied())
         .collect();
     roots.extend(sys.typed_h());
-    let var = |i: u32| format!("x[{i}]");
+    // The uncertain parameters at their nominal values, as the point evaluators take them.
+    let nominal = sys.nominal_params();
+    let var = |i: u32| match (i as usize).checked_sub(n) {
+        Some(j) => format!("({:e})", nominal.get(j).copied().unwrap_or(0.0) as f32),
+        None => format!("x[{i}]"),
+    };
     let constant = |k: usize| value(k);
     let names = wgsl::Names {
         var: &var,

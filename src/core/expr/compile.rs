@@ -32,6 +32,7 @@ struct Instr {
 #[derive(Debug, Clone)]
 pub struct Program {
     n_vars: usize,
+    n_params: usize,
     n_regs: usize,
     consts: Vec<(u32, f64)>,
     instrs: Vec<Instr>,
@@ -200,18 +201,48 @@ pub struct Scratch {
 impl Program {
     /// Compiles the given output nodes. Inputs are variables `0..n_vars`.
     pub fn compile(graph: &Graph, outputs: &[NodeId], n_vars: usize) -> Self {
+        Self::compile_with_params(graph, outputs, n_vars, &[])
+    }
+
+    /// Compiles the given output nodes over inputs `0..n_vars` and *parameters*, the
+    /// variables `n_vars..n_vars + params.len()`: those are preset to `params` in every
+    /// [`Scratch`] (so points and batches take `n_vars` inputs, as with [`Self::compile`]),
+    /// and [`Self::set_params`] changes them in one scratch.
+    pub fn compile_with_params(
+        graph: &Graph,
+        outputs: &[NodeId],
+        n_vars: usize,
+        params: &[f64],
+    ) -> Self {
         let reachable = reachable(graph, outputs);
-        let mut c = Compiler::new(graph, &reachable, outputs, n_vars);
+        let mut c = Compiler::new(graph, &reachable, outputs, n_vars + params.len());
         for id in (0..graph.len()).filter(|&id| reachable[id]) {
             c.node(id);
         }
         let outputs = outputs.iter().map(|&o| c.reg_of[o as usize]).collect();
+        let mut consts = c.consts;
+        for (j, &v) in params.iter().enumerate() {
+            consts.push(((n_vars + j) as u32, v));
+        }
         Self {
             n_vars,
+            n_params: params.len(),
             n_regs: c.n_regs,
-            consts: c.consts,
+            consts,
             instrs: c.instrs,
             outputs,
+        }
+    }
+
+    /// Sets the parameters (see [`Self::compile_with_params`]) in one scratch, for points
+    /// and batches; extra values are ignored, missing ones keep their value.
+    pub fn set_params(&self, scratch: &mut Scratch, params: &[f64]) {
+        for (j, &v) in params.iter().take(self.n_params).enumerate() {
+            let r = self.n_vars + j;
+            scratch.point[r] = v;
+            if !scratch.regs.is_empty() {
+                scratch.regs[r * BATCH..(r + 1) * BATCH].fill(v);
+            }
         }
     }
 
@@ -253,6 +284,11 @@ impl Program {
             scratch.regs = vec![0.0; self.n_regs * BATCH];
             for &(r, v) in &self.consts {
                 scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
+            }
+            // The parameters as the point registers hold them (set_params may have run).
+            for r in self.n_vars..self.n_vars + self.n_params {
+                let v = scratch.point[r];
+                scratch.regs[r * BATCH..(r + 1) * BATCH].fill(v);
             }
         }
     }
@@ -388,6 +424,7 @@ mod tests {
         let scope = Scope {
             states: vec!["x1".into(), "x2".into()],
             params: vec![],
+            uncertain: vec![],
         };
         let mut g = Graph::new();
         let srcs = [

@@ -183,6 +183,7 @@ mod tests {
         let scope = Scope {
             states: vec!["x1".into(), "x2".into()],
             params: vec![("k".into(), 2.5)],
+            uncertain: vec![],
         };
         let mut g = Graph::new();
         let a = g.parse("sin(x1 * x2) + k * sin(x1 * x2)", &scope).unwrap();

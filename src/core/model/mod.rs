@@ -3,6 +3,7 @@
 //! - [`measure`] — matrix measures μ1, μ2, μ∞ (closed forms, weighted, metric) and their
 //!   active branches;
 //! - [`scenario`] — the TOML scenario format and its validation;
+//! - [`param`] — a parameter: its nominal value and the plant's uncertainty range;
 //! - [`system`] — a scenario compiled: F± = f + g·u±, the Jacobians, H and its gradient,
 //!   the discontinuity list, a point `Evaluator`;
 //! - [`discontinuity`] — where f, g, u± or H may jump over C_d (`Discontinuity`, re-exported
@@ -13,6 +14,7 @@
 
 pub mod discontinuity;
 pub mod measure;
+pub mod param;
 pub mod scenario;
 pub mod shipped;
 pub mod system;

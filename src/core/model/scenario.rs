@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::core::model::measure::{MeasureError, Norm, NormKind};
+pub use crate::core::model::param::Param;
 
 /// Errors loading or validating a scenario.
 #[derive(Debug, thiserror::Error)]
@@ -184,9 +185,9 @@ pub struct Scenario {
     /// "auto" (H = μ(∂f/∂x) + c̄) or an expression for H.
     #[serde(default = "default_switching")]
     pub switching: String,
-    /// Named parameters.
+    /// Named parameters: a value, or a value and the plant's uncertainty range.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub params: BTreeMap<String, f64>,
+    pub params: BTreeMap<String, Param>,
     /// Norm and rate.
     #[serde(default)]
     pub measure: MeasureSpec,
@@ -377,9 +378,9 @@ impl Scenario {
 
     /// Parameters are finite; `[region]` names states with finite, non-empty ranges.
     fn check_params_and_region(&self) -> Result<(), ScenarioError> {
-        for (k, &v) in &self.params {
-            if !v.is_finite() {
-                return invalid(format!("parameter `{k}` = {v} is not finite"));
+        for (k, p) in &self.params {
+            if let Some(problem) = p.problem(k) {
+                return invalid(problem);
             }
         }
         for (k, r) in &self.region {
@@ -527,6 +528,15 @@ impl Scenario {
             }
             (None, None) => Ok(Norm::plain(kind, n)),
         }
+    }
+
+    /// The uncertain parameters, in name order: (name, nominal value, range). They are the
+    /// inputs after the states of the compiled f and g.
+    pub fn uncertain_params(&self) -> Vec<(String, f64, [f64; 2])> {
+        self.params
+            .iter()
+            .filter_map(|(k, p)| p.range.map(|r| (k.clone(), p.value, r)))
+            .collect()
     }
 
     /// The two plotted state indices.

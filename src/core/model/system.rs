@@ -55,6 +55,9 @@ pub struct System {
     pub norm: Norm,
     /// The desired rate c̄.
     pub c_bar: f64,
+    /// The uncertain parameters (name, nominal value, range): f and g take them as inputs
+    /// after the states; u± and H use the nominal values.
+    uncertain: Vec<(String, f64, [f64; 2])>,
     graph: Graph,
     scope: Scope,
     g: Vec<Vec<NodeId>>,
@@ -91,6 +94,8 @@ struct Programs {
 /// The scenario's expressions as nodes of one graph.
 struct Expressions {
     f: Vec<NodeId>,
+    /// f with the nominal parameter values (what the automatic H is built from).
+    f_nominal: Vec<NodeId>,
     /// g, n × m (zeros when the scenario has none).
     g: Vec<Vec<NodeId>>,
     u_plus: Vec<NodeId>,
@@ -102,14 +107,23 @@ struct Expressions {
 }
 
 impl Expressions {
-    /// Parses f, g, u±, û and H (with its gradient), in that order.
-    fn parse(sc: &Scenario, scope: &Scope, graph: &mut Graph) -> Result<Self, ScenarioError> {
+    /// Parses f, g, u±, û and H (with its gradient), in that order: the plant (f, g) in
+    /// `plant` (uncertain parameters are inputs), the controller in `scope` (nominal values).
+    fn parse(
+        sc: &Scenario,
+        plant: &Scope,
+        scope: &Scope,
+        graph: &mut Graph,
+    ) -> Result<Self, ScenarioError> {
         let (n, m) = (sc.n(), sc.m());
-        let f: Vec<NodeId> =
+        let parse_f = |graph: &mut Graph, scope: &Scope| {
             sc.f.iter()
                 .enumerate()
                 .map(|(i, s)| parse_field(graph, scope, format!("f[{}]", i + 1), s))
-                .collect::<Result<_, _>>()?;
+                .collect::<Result<Vec<NodeId>, _>>()
+        };
+        let f = parse_f(graph, plant)?;
+        let f_nominal = parse_f(graph, scope)?;
         let zero = graph.constant(0.0);
         let g: Vec<Vec<NodeId>> = match &sc.g {
             Some(rows) => rows
@@ -119,7 +133,7 @@ impl Expressions {
                     row.iter()
                         .enumerate()
                         .map(|(j, s)| {
-                            parse_field(graph, scope, format!("g[{}][{}]", i + 1, j + 1), s)
+                            parse_field(graph, plant, format!("g[{}][{}]", i + 1, j + 1), s)
                         })
                         .collect::<Result<Vec<_>, _>>()
                 })
@@ -149,6 +163,7 @@ impl Expressions {
         };
         Ok(Self {
             f,
+            f_nominal,
             g,
             u_plus,
             u_minus,
@@ -363,11 +378,18 @@ impl System {
             params: scenario
                 .params
                 .iter()
-                .map(|(k, v)| (k.clone(), *v))
+                .map(|(k, p)| (k.clone(), p.value))
                 .collect(),
+            uncertain: Vec::new(),
         };
+        let uncertain = scenario.uncertain_params();
+        let plant = Scope {
+            uncertain: uncertain.iter().map(|(k, _, _)| k.clone()).collect(),
+            ..scope.clone()
+        };
+        let nominal: Vec<f64> = uncertain.iter().map(|(_, v, _)| *v).collect();
         let mut graph = Graph::new();
-        let e = Expressions::parse(scenario, &scope, &mut graph)?;
+        let e = Expressions::parse(scenario, &plant, &scope, &mut graph)?;
         check_finite_derivatives(&mut graph, scenario, &e)?;
         let f_plus = closed_loop(&mut graph, &e.f, &e.g, &e.u_plus);
         let f_minus = closed_loop(&mut graph, &e.f, &e.g, &e.u_minus);
@@ -376,40 +398,38 @@ impl System {
             .as_ref()
             .map(|u| closed_loop(&mut graph, &e.f, &e.g, u));
         let jac = [
-            jacobian(&mut graph, &e.f),
+            jacobian(&mut graph, &e.f_nominal),
             jacobian(&mut graph, &f_plus),
             jacobian(&mut graph, &f_minus),
         ];
         let h_outputs = switching_outputs(&mut graph, &e.switching, &jac[0], n);
+        let compile =
+            |outputs: &[NodeId]| Program::compile_with_params(&graph, outputs, n, &nominal);
         let prog = Programs {
-            jac: [
-                Program::compile(&graph, &jac[0], n),
-                Program::compile(&graph, &jac[1], n),
-                Program::compile(&graph, &jac[2], n),
-            ],
-            plus: Program::compile(&graph, &concat(&f_plus, &e.u_plus), n),
-            minus: Program::compile(&graph, &concat(&f_minus, &e.u_minus), n),
+            jac: [compile(&jac[0]), compile(&jac[1]), compile(&jac[2])],
+            plus: compile(&concat(&f_plus, &e.u_plus)),
+            minus: compile(&concat(&f_minus, &e.u_minus)),
             cont: match (&f_cont, &e.u_cont) {
-                (Some(fc), Some(uc)) => Some(Program::compile(&graph, &concat(fc, uc), n)),
+                (Some(fc), Some(uc)) => Some(compile(&concat(fc, uc))),
                 _ => None,
             },
-            open: Program::compile(&graph, &concat(&e.f, &vec![e.zero; m]), n),
+            open: compile(&concat(&e.f, &vec![e.zero; m])),
             inputs: [
-                Program::compile(&graph, &e.u_plus, n),
-                Program::compile(&graph, &e.u_minus, n),
-                Program::compile(&graph, e.u_cont.as_deref().unwrap_or(&e.u_plus), n),
+                compile(&e.u_plus),
+                compile(&e.u_minus),
+                compile(e.u_cont.as_deref().unwrap_or(&e.u_plus)),
             ],
-            h: Program::compile(&graph, &h_outputs, n),
+            h: compile(&h_outputs),
         };
-        let discontinuities = find_discontinuities(
-            &graph,
-            &e.named_fields(),
-            &scenario.region_box(),
-            &scenario.states,
-        );
+        let mut names = scenario.states.clone();
+        names.extend(uncertain.iter().map(|(k, _, _)| k.clone()));
+        let mut region = scenario.region_box();
+        region.extend(uncertain.iter().map(|(_, _, r)| *r));
+        let discontinuities = find_discontinuities(&graph, &e.named_fields(), &region, &names);
         Ok(Self {
             norm: scenario.norm()?,
             c_bar: scenario.measure.c_bar,
+            uncertain,
             scenario: scenario.clone(),
             n,
             m,
@@ -426,6 +446,37 @@ impl System {
             prog,
             discontinuities,
         })
+    }
+
+    /// The uncertain parameters (name, nominal value, range), in the order of their inputs
+    /// (after the states) in f, g and every program and graph of the system.
+    pub fn uncertain_params(&self) -> &[(String, f64, [f64; 2])] {
+        &self.uncertain
+    }
+
+    /// The number of uncertain parameters q: the graph's variables are x (n) then p (q).
+    pub fn n_params(&self) -> usize {
+        self.uncertain.len()
+    }
+
+    /// The nominal values of the uncertain parameters.
+    pub fn nominal_params(&self) -> Vec<f64> {
+        self.uncertain.iter().map(|(_, v, _)| *v).collect()
+    }
+
+    /// The box the conditions are proved on: C_d (one `[lo, hi]` per state) then P (one
+    /// per uncertain parameter).
+    pub fn certify_box(&self) -> Vec<[f64; 2]> {
+        let mut b = self.scenario.region_box();
+        b.extend(self.uncertain.iter().map(|(_, _, r)| *r));
+        b
+    }
+
+    /// The names of the graph's variables: the states, then the uncertain parameters.
+    pub fn variable_names(&self) -> Vec<String> {
+        let mut names = self.scenario.states.clone();
+        names.extend(self.uncertain.iter().map(|(k, _, _)| k.clone()));
+        names
     }
 
     /// Where f, g, u± or a typed H may jump in C_d (empty when they are continuous there).
@@ -468,7 +519,7 @@ impl System {
 
     /// The symbolic Jacobian of a loop, printed, row by row.
     pub fn jacobian_text(&self, l: Loop) -> Vec<Vec<String>> {
-        let names = &self.scenario.states;
+        let names = &self.variable_names();
         self.jac[loop_index(l)]
             .chunks(self.n)
             .map(|row| row.iter().map(|&e| self.graph.display(e, names)).collect())
@@ -495,7 +546,7 @@ impl System {
     }
 
     fn display_all(&self, v: &[NodeId]) -> Vec<String> {
-        let names = &self.scenario.states;
+        let names = &self.variable_names();
         v.iter().map(|&e| self.graph.display(e, names)).collect()
     }
 
@@ -614,6 +665,23 @@ impl Evaluator<'_> {
         self.sys
     }
 
+    /// Evaluates the plant at the uncertain parameters `p` (one per
+    /// [`System::uncertain_params`], in order) from now on; the evaluator starts at the
+    /// nominal values. The controller (u±, H) does not depend on them.
+    pub fn set_params(&mut self, p: &[f64]) {
+        let prog = &self.sys.prog;
+        for (pr, s) in prog.jac.iter().zip(&mut self.s_jac) {
+            pr.set_params(s, p);
+        }
+        prog.plus.set_params(&mut self.s_plus, p);
+        prog.minus.set_params(&mut self.s_minus, p);
+        if let (Some(pr), Some(s)) = (&prog.cont, &mut self.s_cont) {
+            pr.set_params(s, p);
+        }
+        prog.open.set_params(&mut self.s_open, p);
+        prog.h.set_params(&mut self.s_h, p);
+    }
+
     /// Evaluates a vector field: writes ẋ into `dx` and u into `u`.
     pub fn field(&mut self, which: Field, x: &[f64], dx: &mut [f64], u: &mut [f64]) {
         let n = self.sys.n;
@@ -729,6 +797,7 @@ impl Evaluator<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::model::param::Param;
     use approx::assert_relative_eq;
 
     fn ex1() -> Scenario {
@@ -808,6 +877,33 @@ c_bar = 2.0
         assert!(!amb);
         assert_relative_eq!(g[0], 0.0);
         assert_relative_eq!(g[1], 2.0);
+    }
+
+    #[test]
+    fn uncertain_parameters_are_plant_inputs_and_the_controller_is_nominal() {
+        let mut s = ex1();
+        s.f[0] = "-a*x1".into();
+        s.u_plus = Some(vec!["-a*x2".into()]);
+        s.params
+            .insert("a".into(), Param::uncertain(4.0, [3.0, 5.0]));
+        let sys = System::new(&s).unwrap();
+        assert_eq!(sys.n_params(), 1);
+        assert_eq!(sys.certify_box().len(), 3);
+        // f's a is the input after the states; u⁺'s a is the nominal constant.
+        assert_eq!(sys.field_text(Loop::Open)[0], "-(a*x1)");
+        assert_eq!(sys.input_text(Loop::Plus), vec!["-4*x2"]);
+        let mut ev = sys.evaluator();
+        let (mut dx, mut u) = ([0.0; 2], [0.0; 1]);
+        ev.field(Field::Plus, &[1.0, 1.0], &mut dx, &mut u);
+        assert_relative_eq!(dx[0], -4.0 - 4.0);
+        ev.set_params(&[3.0]);
+        ev.field(Field::Plus, &[1.0, 1.0], &mut dx, &mut u);
+        assert_relative_eq!(dx[0], -3.0 - 4.0);
+        assert_relative_eq!(u[0], -4.0);
+        // The automatic H is the nominal μ(∂f/∂x) + c̄.
+        assert_relative_eq!(ev.h_value(&[0.0, 0.0]), -4.0_f64.max(-6.0) + 2.0);
+        let back = Scenario::from_toml(&s.to_toml()).unwrap();
+        assert_eq!(back.params["a"], Param::uncertain(4.0, [3.0, 5.0]));
     }
 
     #[test]

@@ -53,6 +53,9 @@ pub struct Param {
     pub value: f64,
     /// Slider range.
     pub range: [f64; 2],
+    /// The plant's uncertainty range from the scenario, kept through edits.
+    #[serde(default)]
+    pub uncertainty: Option<[f64; 2]>,
 }
 
 /// Editor state (persisted).
@@ -174,9 +177,11 @@ impl SystemEditor {
             params: sc
                 .params
                 .iter()
-                .map(|(k, &v)| Param {
+                .map(|(k, p)| (k, p.value, p.range))
+                .map(|(k, v, uncertainty)| Param {
                     name: k.clone(),
                     value: v,
+                    uncertainty,
                     range: if v == 0.0 {
                         [-1.0, 1.0]
                     } else {
@@ -259,7 +264,13 @@ impl SystemEditor {
             params: self
                 .params
                 .iter()
-                .map(|p| (p.name.clone(), p.value))
+                .map(|p| {
+                    let param = crate::core::model::param::Param {
+                        value: p.value,
+                        range: p.uncertainty,
+                    };
+                    (p.name.clone(), param)
+                })
                 .collect(),
             measure: MeasureSpec {
                 norm: self.norm,

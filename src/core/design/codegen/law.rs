@@ -147,7 +147,7 @@ impl Law {
             .scenario
             .params
             .iter()
-            .map(|(k, v)| (k.clone(), *v))
+            .map(|(k, v)| (k.clone(), v.value))
             .collect();
         let sym = sys.symbolic();
         let h_roots: Vec<NodeId> = match sys.typed_h() {

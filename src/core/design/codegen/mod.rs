@@ -356,7 +356,7 @@ mod tests {
     #[test]
     fn parameters_are_named_constants_used_as_the_tool_folded_them() {
         let mut sc = crate::core::model::shipped::shipped("example1");
-        sc.params.insert("k".into(), 10.0);
+        sc.params.insert("k".into(), 10.0.into());
         sc.u_plus = Some(vec!["-k*x2".into()]);
         let code = controller(&sc, Lang::Rust, &ControllerOptions::default()).unwrap();
         assert!(code.contains("pub const p_k: f64 = 10.0_f64;"), "{code}");

@@ -14,6 +14,8 @@ impl Graph {
             Ast::Name(name, span) => {
                 if let Some(i) = scope.states.iter().position(|s| s == name) {
                     self.var(i as u32)
+                } else if let Some(j) = scope.uncertain.iter().position(|s| s == name) {
+                    self.var((scope.states.len() + j) as u32)
                 } else if let Some((_, v)) = scope.params.iter().find(|(p, _)| p == name) {
                     let id = self.constant(*v);
                     self.finite_or_err(id, span)?

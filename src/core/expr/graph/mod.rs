@@ -183,6 +183,9 @@ pub struct Scope {
     pub states: Vec<String>,
     /// Parameter names and values (folded in as constants).
     pub params: Vec<(String, f64)>,
+    /// Uncertain parameters: `uncertain[j]` becomes `Var(states.len() + j)`, an input after
+    /// the states (a name here shadows the same name in `params`).
+    pub uncertain: Vec<String>,
 }
 
 /// The expression DAG.
@@ -401,6 +404,7 @@ mod tests {
         Scope {
             states: vec!["x1".into(), "x2".into()],
             params: vec![("k".into(), 3.0)],
+            uncertain: vec![],
         }
     }
 

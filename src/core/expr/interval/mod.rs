@@ -598,6 +598,7 @@ mod tests {
         let scope = Scope {
             states: vec!["x1".into(), "x2".into()],
             params: vec![],
+            uncertain: vec![],
         };
         let mut g = Graph::new();
         let e = g.parse("x2^2 - 6*x2 + sin(x1)*x2", &scope).unwrap();
