@@ -136,10 +136,15 @@ fn print_invariance_text(inv: &Invariance) -> Result<(), CliError> {
             "forward invariant: the field points inward on every face (tangent only where F± are proved Lipschitz)"
         )?,
         (_, Some(o)) => outln!(
-            "NOT forward invariant: on the {} face of {} at {:?} the field points out (F = [{:.4}, {:.4}]); the contraction bound holds only while both trajectories stay in C_d",
+            "NOT forward invariant: on the {} face of {} at {:?}{} the field points out (F = [{:.4}, {:.4}]); the contraction bound holds only while both trajectories stay in C_d",
             o.side,
             o.state,
             o.x,
+            if o.params.is_empty() {
+                String::new()
+            } else {
+                format!(" with the parameters {:?}", o.params)
+            },
             o.f_i[0],
             o.f_i[1]
         )?,
@@ -149,6 +154,12 @@ fn print_invariance_text(inv: &Invariance) -> Result<(), CliError> {
                 outln!("  {note}")?;
             }
         }
+    }
+    if !inv.parameter_ranges.is_empty() && inv.verdict == Verdict::Certified {
+        outln!(
+            "(the plant's: {})",
+            certify::parameter_qualifier(&inv.parameter_ranges)
+        )?;
     }
     if !inv.fixed_states.is_empty() {
         outln!("(on the slice: {} held fixed)", inv.fixed_states.join(", "))?;
@@ -164,19 +175,36 @@ fn print_certificate_text(sys: &System, c: &Certificate) -> Result<(), CliError>
         .zip(&sys.scenario.states)
         .map(|(r, s)| format!("{s} ∈ [{}, {}]", r[0], r[1]))
         .collect();
+    let over = c.parameter_qualifier();
     outln!(
-        "conditions 1–3 of Theorem 3: {} on {} at rate {} (c̄ = {}, μ{})",
+        "conditions 1–3 of Theorem 3: {} on {}{} at rate {} (c̄ = {}, μ{})",
         c.verdict.as_str(),
         region.join(" × "),
+        if over.is_empty() {
+            String::new()
+        } else {
+            format!(" {over}")
+        },
         c.rate,
         sys.c_bar,
         sys.norm.kind.as_str()
     )?;
     if let Some(x) = &c.counterexample {
+        let with: Vec<String> = c
+            .parameter_ranges
+            .iter()
+            .zip(&x.params)
+            .map(|((k, _), v)| format!("{k} = {v:?}"))
+            .collect();
         outln!(
-            "counterexample: condition {} fails at {:?}: μ ≥ {:.6} > {:.6}",
+            "counterexample: condition {} fails at {:?}{}: μ ≥ {:.6} > {:.6}",
             x.condition,
             x.x,
+            if with.is_empty() {
+                String::new()
+            } else {
+                format!(" with {}", with.join(", "))
+            },
             x.mu_lower,
             x.limit
         )?;

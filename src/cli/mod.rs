@@ -25,6 +25,7 @@ pub mod render;
 pub mod report;
 pub mod robust;
 pub mod simulate;
+pub mod sweep;
 pub mod synthesize;
 pub mod weights;
 
@@ -98,6 +99,10 @@ pub enum Command {
     Metric(metric::MetricArgs),
     /// Render every scenario in a folder (default assets/scenarios) into figures/.
     Figures(figures::FiguresArgs),
+    /// The parameter plane: N×N cells of two parameters (or one and c_bar), each proved,
+    /// refuted or undecided over C_d × the cell, with its proved rate; `--shard K/N` and
+    /// `--merge PARTS…` split and join it.
+    Sweep(sweep::SweepArgs),
 }
 
 impl Command {
@@ -118,6 +123,7 @@ impl Command {
             Command::Weights(a) => a.run(),
             Command::Metric(a) => a.run(),
             Command::Figures(a) => a.run(),
+            Command::Sweep(a) => a.run(),
         }
     }
 }
@@ -232,6 +238,14 @@ pub enum CliError {
         path: PathBuf,
         /// Why.
         source: CertifyError,
+    },
+    /// The sweep could not be set up.
+    #[error("sweeping {}", path.display())]
+    Sweep {
+        /// The scenario file.
+        path: PathBuf,
+        /// Why.
+        source: crate::core::verify::sweep::SweepError,
     },
     /// The certified box could not be grown.
     #[error("growing a certified box")]

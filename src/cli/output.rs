@@ -219,6 +219,16 @@ pub struct CertifyJson<'a> {
     summary: CertificateSummary,
     counterexample_condition: Option<u8>,
     counterexample_mu_lower: Option<f64>,
+    /// The uncertain parameters' values at the counterexample (name → value; absent without
+    /// uncertain parameters).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    counterexample_params: Option<std::collections::BTreeMap<String, f64>>,
+    /// What every verdict ranges over: name → [lo, hi] of each uncertain parameter.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    parameter_ranges: std::collections::BTreeMap<String, [f64; 2]>,
+    /// The same in words ("for every b in [4.5, 6]"; absent without uncertain parameters).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    over_parameters: String,
     c_bar: f64,
     delta: f64,
     norm: &'static str,
@@ -246,6 +256,19 @@ impl<'a> CertifyJson<'a> {
             summary: CertificateSummary::from(c),
             counterexample_condition: c.counterexample.as_ref().map(|x| x.condition),
             counterexample_mu_lower: c.counterexample.as_ref().map(|x| x.mu_lower),
+            counterexample_params: c
+                .counterexample
+                .as_ref()
+                .filter(|_| !c.parameter_ranges.is_empty())
+                .map(|x| {
+                    c.parameter_ranges
+                        .iter()
+                        .map(|(k, _)| k.clone())
+                        .zip(x.params.iter().copied())
+                        .collect()
+                }),
+            parameter_ranges: c.parameter_ranges.iter().cloned().collect(),
+            over_parameters: c.parameter_qualifier(),
             c_bar: sys.c_bar,
             delta,
             norm: sys.norm.kind.as_str(),
@@ -269,6 +292,10 @@ pub struct RobustJson<'a> {
     pub disturbance: Option<TubeJson>,
     /// The rate kept under measurement errors of H.
     pub measurement_margin: &'a MeasurementMargin,
+    /// With uncertain parameters: what the proved numbers range over and what the
+    /// simulated pair used (absent without them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<String>,
 }
 
 /// The disturbed pair against the contraction tube.

@@ -47,6 +47,17 @@ impl RobustArgs {
             scenario: &sc.name,
             disturbance: disturbed.as_ref().map(|d| TubeJson::new(d, promised)),
             measurement_margin: &margin,
+            parameters: (sys.n_params() > 0).then(|| {
+                let ranges: Vec<(String, [f64; 2])> = sys
+                    .uncertain_params()
+                    .iter()
+                    .map(|(k, _, r)| (k.clone(), *r))
+                    .collect();
+                format!(
+                    "the proved margin rates and the gain G hold {} (boxes over C_d × P); the disturbed pair is simulated with the nominal values",
+                    crate::core::verify::certify::parameter_qualifier(&ranges)
+                )
+            }),
         })?;
         let outside = disturbed.is_some_and(|d| d.outside_at.is_some());
         Ok(Exit::holds(!outside))

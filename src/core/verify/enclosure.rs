@@ -112,7 +112,11 @@ impl Enclosure {
             let gradient_defined = e.all_decorations[grad.clone()]
                 .iter()
                 .all(|&g| g >= Decoration::Defined);
-            if d == Decoration::Continuous && gradient_defined && dec_c[k] != Decoration::Undefined
+            // The form needs the gradient in every coordinate of the box.
+            if d == Decoration::Continuous
+                && gradient_defined
+                && dec_c[k] != Decoration::Undefined
+                && bx.len() == n
             {
                 let mut mv = at_c[k];
                 for (i, off) in offsets.iter().enumerate() {
@@ -417,7 +421,7 @@ pub(super) fn narrow_to_level(
     mut h_at: impl FnMut(&[Interval]) -> Option<Interval>,
 ) -> Option<Vec<Interval>> {
     let reach = |j: usize| grad[j].lo.abs().min(grad[j].hi.abs()) * bx[j].width();
-    let i = (0..bx.len())
+    let i = (0..grad.len().min(bx.len()))
         .filter(|&j| grad[j].excludes_zero())
         .max_by(|&p, &q| reach(p).total_cmp(&reach(q)))?;
     let mut sb = bx.to_vec();

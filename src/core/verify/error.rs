@@ -21,6 +21,16 @@ pub enum CertifyError {
         /// Upper end.
         hi: f64,
     },
+    /// A box with the wrong number of sides.
+    #[error(
+        "the box has {got} sides; it needs {expected} (the states, then the uncertain parameters)"
+    )]
+    Dimension {
+        /// States plus uncertain parameters.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
     /// δ not positive-or-zero and finite.
     #[error("delta must be finite and ≥ 0, got {0}")]
     Delta(f64),

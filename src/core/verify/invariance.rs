@@ -29,6 +29,10 @@ use crate::core::verify::measure_expressions::switching_branches;
 pub struct Outward {
     /// The point.
     pub x: Vec<f64>,
+    /// The uncertain parameters' values there (in [`System::uncertain_params`] order; empty
+    /// without uncertain parameters).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<f64>,
     /// The state whose face it is on.
     pub state: String,
     /// "lower" or "upper".
@@ -50,6 +54,9 @@ pub struct Invariance {
     pub fixed_states: Vec<String>,
     /// What the verdict rests on, and why face boxes stayed undecided.
     pub notes: Vec<String>,
+    /// The uncertain parameters' ranges the verdict holds over (every value in them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub parameter_ranges: Vec<(String, [f64; 2])>,
 }
 
 /// Why a face box could not be shown to point inward.
@@ -91,14 +98,32 @@ impl FaceTally {
     }
 }
 
-/// Checks that the field points into the box `region` on all of its faces.
+/// Checks that the field points into the box `region` (one range per state) on all of its
+/// faces, for every value of the uncertain parameters in their ranges.
 pub fn check_invariance(
     sys: &System,
     region: &[[f64; 2]],
     max_depth: u32,
     time_limit_secs: f64,
 ) -> Result<Invariance, CertifyError> {
-    let mut faces = FaceSearch::new(sys, region, max_depth, time_limit_secs)?;
+    let mut full = region[..sys.n.min(region.len())].to_vec();
+    full.extend(sys.uncertain_params().iter().map(|(_, _, r)| *r));
+    let parameter_ranges: Vec<(String, [f64; 2])> = sys
+        .uncertain_params()
+        .iter()
+        .map(|(k, _, r)| (k.clone(), *r))
+        .collect();
+    let mut faces = FaceSearch::new(sys, &full, max_depth, time_limit_secs)?;
+    let notes = |faces: &FaceSearch, verdict| {
+        let mut notes = faces.tally.notes(verdict);
+        if !parameter_ranges.is_empty() {
+            notes.push(format!(
+                "over the plant's uncertain parameters: {}",
+                crate::core::verify::certify::parameter_qualifier(&parameter_ranges)
+            ));
+        }
+        notes
+    };
     let fixed_states = (0..sys.n)
         .filter(|&i| region[i][1] <= region[i][0])
         .map(|i| sys.scenario.states[i].clone())
@@ -111,7 +136,8 @@ pub fn check_invariance(
                     outward: Some(outward),
                     evaluated: faces.evaluated,
                     fixed_states,
-                    notes: faces.tally.notes(Verdict::Counterexample),
+                    notes: notes(&faces, Verdict::Counterexample),
+                    parameter_ranges,
                 });
             }
         }
@@ -126,7 +152,8 @@ pub fn check_invariance(
         outward: None,
         evaluated: faces.evaluated,
         fixed_states,
-        notes: faces.tally.notes(verdict),
+        notes: notes(&faces, verdict),
+        parameter_ranges,
     })
 }
 
@@ -169,7 +196,7 @@ impl<'a> FaceSearch<'a> {
         Ok(Self {
             sys,
             region,
-            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, sys.n),
+            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, region.len()),
             e: Enclosed::default(),
             near: Enclosed::default(),
             nh,
@@ -317,8 +344,11 @@ impl<'a> FaceSearch<'a> {
         } else {
             return None;
         };
+        let mut x = c;
+        let params = x.split_off(n);
         Some(Outward {
-            x: c,
+            x,
+            params,
             state: self.sys.scenario.states[i].clone(),
             side,
             f_i: [f.lo, f.hi],
@@ -328,7 +358,7 @@ impl<'a> FaceSearch<'a> {
     /// Splits the widest free side (relative to C_d) of a face box of face i.
     fn split(&self, bx: Vec<Interval>, i: usize) -> Option<(Vec<Interval>, Vec<Interval>)> {
         let region = self.region;
-        let k = (0..self.sys.n)
+        let k = (0..bx.len())
             .filter(|&k| k != i && bx[k].hi > bx[k].lo)
             .max_by(|&a, &b| {
                 let wa = bx[a].width() / (region[a][1] - region[a][0]);

@@ -16,7 +16,9 @@
 //!   projection map's proof for every hidden state);
 //! - [`invariance`] — Nagumo's condition on the faces of a box and the `BoxGrower`;
 //! - [`robust`] — the disturbance tube (gain bound by enclosures) and the rate under a
-//!   mis-measured switching function.
+//!   mis-measured switching function;
+//! - [`sweep`] — the parameter plane: cells of two parameters (or one and c̄) proved or
+//!   refuted over C_d × the cell with their proved rates; the resumable `Sweep`, `merge`.
 //!
 //! Imports [`crate::core::expr`] and [`crate::core::model`]; never the analysis grid, the
 //! design layer, the simulator or anything outside `core` (checked by the layering test).
@@ -30,3 +32,4 @@ pub mod measure_expressions;
 pub mod rank_one;
 pub mod robust;
 pub mod spectral;
+pub mod sweep;

@@ -143,13 +143,15 @@ pub fn gain_bound(sys: &System, input: usize) -> f64 {
     let mut graph: Graph = sym.graph.clone();
     let col: Vec<_> = (0..n).map(|r| sym.g[r][input]).collect();
     let wcol = weighted_vector(&mut graph, &sys.norm, &col);
-    let enc = Enclosure::new(&mut graph, &wcol, n);
-    let region = sys.scenario.region_box();
-    // About 2500 boxes whatever n (one per axis beyond n = 11).
-    let per_axis = (2500f64.powf(1.0 / n as f64).floor() as usize).max(1);
+    // Over C_d × P: the gain holds for every value of the uncertain parameters.
+    let region = sys.certify_box();
+    let dims = region.len();
+    let enc = Enclosure::new(&mut graph, &wcol, dims);
+    // About 2500 boxes whatever the dimension (one per axis beyond 11).
+    let per_axis = (2500f64.powf(1.0 / dims as f64).floor() as usize).max(1);
     let mut e = Enclosed::default();
     let mut sup = 0.0f64;
-    let total = per_axis.pow(n as u32);
+    let total = per_axis.pow(dims as u32);
     for k in 0..total {
         let mut rest = k;
         let bx: Vec<Interval> = region
@@ -219,7 +221,7 @@ pub fn rate_under_error(sys: &System, eta: f64, max_boxes: usize) -> Result<f64,
 /// The quantities of the margin, compiled once: H's branches, μ of ∂F⁺/∂x and ∂F⁻/∂x, and
 /// for each H branch the branches of μ(g(u⁺ − u⁻)∇H_kᵀ) (condition 3 with that branch's
 /// gradient).
-struct MarginQuantities {
+pub(crate) struct MarginQuantities {
     enc: Enclosure,
     h: std::ops::Range<usize>,
     /// ∇H_k per H branch (n outputs each), and W⁻ᵀ∇H_k (the rank-one test's b).
@@ -243,7 +245,7 @@ struct MarginQuantities {
 }
 
 impl MarginQuantities {
-    fn new(sys: &System) -> Result<Self, RobustError> {
+    pub(crate) fn new(sys: &System) -> Result<Self, RobustError> {
         let n = sys.n;
         let sym = sys.symbolic();
         let mut graph = sym.graph.clone();
@@ -300,7 +302,7 @@ impl MarginQuantities {
             .copied()
             .collect();
         Ok(Self {
-            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, n),
+            enc: Enclosure::with_guards(&mut graph, &outputs, &guards, n + sys.n_params()),
             h,
             h_grad,
             h_grad_weighted,
@@ -425,6 +427,18 @@ impl MarginQuantities {
     }
 
     fn rate(&self, sys: &System, eta: f64, max_boxes: usize) -> f64 {
+        // C_d × P: the rate holds for every value of the uncertain parameters.
+        let root: Vec<Interval> = sys
+            .certify_box()
+            .iter()
+            .map(|[lo, hi]| Interval::new(*lo, *hi))
+            .collect();
+        self.rate_on(root, eta, max_boxes)
+    }
+
+    /// The proved rate on a box of C_d × P (states, then every uncertain parameter): see
+    /// [`rate_under_error`].
+    pub(crate) fn rate_on(&self, root: Vec<Interval>, eta: f64, max_boxes: usize) -> f64 {
         #[derive(PartialEq)]
         struct Item(f64, Vec<Interval>, u32);
         impl Eq for Item {}
@@ -440,12 +454,6 @@ impl MarginQuantities {
         }
         let mut e = Enclosed::default();
         let mut work = Enclosed::default();
-        let root: Vec<Interval> = sys
-            .scenario
-            .region_box()
-            .iter()
-            .map(|[lo, hi]| Interval::new(*lo, *hi))
-            .collect();
         let mut heap = std::collections::BinaryHeap::new();
         let w = self.worst_on(&root, eta, &mut e, &mut work);
         heap.push(Item(w, root, 0));

@@ -52,40 +52,68 @@ pub struct Certifier {
     obstacles: std::collections::BTreeMap<Obstacle, usize>,
     started: Instant,
     exhausted: bool,
+    /// The uncertain parameters' names and ranges in this run.
+    parameter_ranges: Vec<(String, [f64; 2])>,
 }
 
 impl Certifier {
-    /// Sets up a run over the scenario's box C_d.
+    /// Sets up a run over the scenario's box C_d × P (P: the uncertain parameters' ranges).
     pub fn new(sys: &System, opts: CertifyOptions) -> Result<Self, CertifyError> {
-        let region = sys.scenario.region_box();
-        Self::over_box(sys, &region, opts)
+        Self::over_box(sys, &sys.certify_box(), opts)
     }
 
-    /// Sets up a run over a given box (one `[lo, hi]` per state).
-    pub(crate) fn over_box(
+    /// Sets up a run over a given box: one `[lo, hi]` per state, then optionally one per
+    /// uncertain parameter (the scenario's ranges when left out).
+    pub fn over_box(
         sys: &System,
         region: &[[f64; 2]],
         opts: CertifyOptions,
     ) -> Result<Self, CertifyError> {
+        let mut region = region.to_vec();
+        if region.len() == sys.n {
+            region.extend(sys.uncertain_params().iter().map(|(_, _, r)| *r));
+        }
+        let names = sys.variable_names();
+        let dims = names.len();
+        if region.len() != dims {
+            return Err(CertifyError::Dimension {
+                expected: dims,
+                got: region.len(),
+            });
+        }
         for (i, r) in region.iter().enumerate() {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
                 return Err(CertifyError::Unbounded {
-                    state: sys.scenario.states[i].clone(),
+                    state: names[i].clone(),
                     lo: r[0],
                     hi: r[1],
                 });
             }
         }
+        let region = &region[..];
         let q = Quantities::new(sys, opts.delta)?;
         let candidates = search_violations(sys, region, q.rate, q.cond2_by_construction);
-        let axes: Vec<usize> = (0..sys.n)
-            .filter(|&i| region[i][1] > region[i][0])
-            .collect();
-        let scale: Vec<f64> = (0..sys.n)
+        Ok(Self::with_quantities(q, region, &names, candidates, opts))
+    }
+
+    /// A run over a full box (states then parameters, checked by the caller) with
+    /// quantities compiled before (a sweep compiles them once for all its cells) and the
+    /// points to try first.
+    pub(crate) fn with_quantities(
+        q: Quantities,
+        region: &[[f64; 2]],
+        names: &[String],
+        candidates: Vec<Vec<f64>>,
+        opts: CertifyOptions,
+    ) -> Self {
+        let (n, dims) = (q.n, region.len());
+        let axes: Vec<usize> = (0..dims).filter(|&i| region[i][1] > region[i][0]).collect();
+        let scale: Vec<f64> = (0..dims)
             .map(|i| (region[i][1] - region[i][0]).max(f64::MIN_POSITIVE))
             .collect();
+        let parameter_ranges = (n..dims).map(|i| (names[i].clone(), region[i])).collect();
         let bx: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
-        Ok(Self {
+        Self {
             q,
             opts,
             queue: std::collections::VecDeque::from([Pending {
@@ -106,7 +134,8 @@ impl Certifier {
             obstacles: Default::default(),
             started: Instant::now(),
             exhausted: false,
-        })
+            parameter_ranges,
+        }
     }
 
     fn volume(&self, bx: &[Interval]) -> f64 {
@@ -245,8 +274,10 @@ impl Certifier {
         if self.counterexample.is_some() {
             return false;
         }
+        let (x, params) = self.q.split_point(centre);
         self.counterexample = Some(Counterexample {
-            x: centre,
+            x,
+            params,
             condition,
             mu_lower,
             limit: -self.q.rate,
@@ -371,8 +402,18 @@ impl Certifier {
                 for (o, k) in &self.obstacles {
                     notes.push(format!("{k} undecided box(es): {}", o.describe()));
                 }
+                if !self.parameter_ranges.is_empty() {
+                    notes.insert(
+                        0,
+                        format!(
+                            "uncertain plant: every verdict is over C_d × P, {} (f and g at every such value; u± and H implemented with the nominal values); a counterexample names its parameter values",
+                            super::parameter_qualifier(&self.parameter_ranges)
+                        ),
+                    );
+                }
                 notes
             },
+            parameter_ranges: self.parameter_ranges,
             obstacles: self.obstacles.into_iter().collect(),
             boxes: self.leaves,
         }

@@ -40,8 +40,10 @@ impl Quantities {
             }
             let mu = form.enclose(&e.values, self.n);
             if mu.lo > limit {
+                let (x, params) = self.split_point(x.to_vec());
                 return Some(Counterexample {
-                    x: x.to_vec(),
+                    x,
+                    params,
                     condition,
                     mu_lower: mu.lo,
                     limit,
@@ -172,8 +174,10 @@ impl Quantities {
         let mut x = a.to_vec();
         x[i] = 0.5 * (a[i] + b[i]);
         let h_residual = (ha.mid().abs()).max(hb.mid().abs());
+        let (x, params) = self.split_point(x);
         Some(Counterexample {
             x,
+            params,
             condition: 3,
             mu_lower: if self.n == 1 {
                 mu.lo.abs().min(mu.hi.abs())
@@ -187,7 +191,7 @@ impl Quantities {
 }
 
 /// Where conditions 1 and 2 seem to fail: μ(∂F±/∂x) + c on a grid of ~4096 points of the
-/// box, then a compass search (on the same side of Σ) from the six worst points, which finds
+/// box (states, then uncertain parameters), then a compass search (on the same side of Σ) from the six worst points, which finds
 /// a maximum that lies between grid points. Returns the points where the excess is > 0,
 /// worst first; the certifier proves them with intervals before it splits any box.
 pub(super) fn search_violations(
@@ -198,7 +202,9 @@ pub(super) fn search_violations(
 ) -> Vec<Vec<f64>> {
     use crate::core::model::system::Loop;
     let n = sys.n;
-    let sampled: Vec<usize> = (0..n).filter(|&i| region[i][1] > region[i][0]).collect();
+    let sampled: Vec<usize> = (0..region.len())
+        .filter(|&i| region[i][1] > region[i][0])
+        .collect();
     if sampled.is_empty() {
         return Vec::new();
     }
@@ -206,7 +212,9 @@ pub(super) fn search_violations(
     let mut ev = sys.evaluator();
     let mut j = vec![0.0; n * n];
     // The excess on the side of x, and which side (+1 S⁺, −1 S⁻).
-    let mut excess = |x: &[f64]| -> Option<(f64, i8)> {
+    let mut excess = |y: &[f64]| -> Option<(f64, i8)> {
+        let (x, p) = y.split_at(n);
+        ev.set_params(p);
         let h = ev.h_value(x);
         let (side, l) = if h > 0.0 {
             (1, Loop::Plus)

@@ -240,7 +240,8 @@ impl Quantities {
             .chain(sym.field_minus)
             .copied()
             .collect();
-        let enc = Enclosure::with_guards(&mut graph, &outputs, &guards, n);
+        // Differentiated in the parameters too: the mean-value form then narrows over P.
+        let enc = Enclosure::with_guards(&mut graph, &outputs, &guards, n + sys.n_params());
         Ok(Self {
             enc,
             layout: Layout {
@@ -261,6 +262,17 @@ impl Quantities {
             cond2_by_construction,
             notes,
         })
+    }
+
+    /// Certifies the rate `rate` instead (H keeps its c̄): the sweep's rows of c̄.
+    pub(crate) fn set_rate(&mut self, rate: f64) {
+        self.rate = rate;
+    }
+
+    /// A point of C_d × P as (state, parameter values).
+    pub(super) fn split_point(&self, mut y: Vec<f64>) -> (Vec<f64>, Vec<f64>) {
+        let p = y.split_off(self.n.min(y.len()));
+        (y, p)
     }
 
     /// The jump's direction a and scale d (d = [1, 1] for several inputs).

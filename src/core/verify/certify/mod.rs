@@ -127,6 +127,10 @@ pub struct LeafBox {
 pub struct Counterexample {
     /// The state.
     pub x: Vec<f64>,
+    /// The uncertain parameters' values there, in [`System::uncertain_params`] order (empty
+    /// without uncertain parameters): the plant with these values fails.
+    #[serde(default)]
+    pub params: Vec<f64>,
     /// Which condition (1, 2 or 3).
     pub condition: u8,
     /// A proved lower bound of μ there (for condition 3, of μ(g(u⁺ − u⁻)∇Hᵀ)).
@@ -170,6 +174,30 @@ pub struct Certificate {
     pub notes: Vec<String>,
     /// Why the undecided leaves are undecided, with how many leaves each.
     pub obstacles: Vec<(Obstacle, usize)>,
+    /// The uncertain parameters the verdict ranges over (name and range; empty: none):
+    /// "certified" holds for every value in them, a counterexample names its values.
+    #[serde(default)]
+    pub parameter_ranges: Vec<(String, [f64; 2])>,
+}
+
+impl Certificate {
+    /// "for every b in [4.5, 6], k in [1, 2]" (empty without uncertain parameters): what
+    /// every verdict of the certificate ranges over.
+    pub fn parameter_qualifier(&self) -> String {
+        parameter_qualifier(&self.parameter_ranges)
+    }
+}
+
+/// "for every b in [4.5, 6], k in [1, 2]" for these ranges (empty when there are none).
+pub fn parameter_qualifier(ranges: &[(String, [f64; 2])]) -> String {
+    if ranges.is_empty() {
+        return String::new();
+    }
+    let each: Vec<String> = ranges
+        .iter()
+        .map(|(k, r)| format!("{k} in [{}, {}]", r[0], r[1]))
+        .collect();
+    format!("for every {}", each.join(", "))
 }
 
 /// Why a box was not certified (the first reason found, in this order).
@@ -232,7 +260,8 @@ impl Obstacle {
     }
 }
 
-/// Certifies the conditions on the scenario's box C_d within the options' budget.
+/// Certifies the conditions on the scenario's box C_d (× the uncertain parameters' box P)
+/// within the options' budget.
 pub fn certify(sys: &System, opts: &CertifyOptions) -> Result<Certificate, CertifyError> {
     let mut c = Certifier::new(sys, opts.clone())?;
     while !c.step(4096) {}
