@@ -15,5 +15,6 @@ mod reference;
 mod render;
 mod robust;
 mod simulator;
+mod sweep;
 mod synthesis;
 mod ui;
