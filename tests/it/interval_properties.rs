@@ -185,7 +185,8 @@ fn piece() -> impl Strategy<Value = String> {
 }
 
 /// A random scenario: f = −a·x + ε·pieces, g = (0, 1) or (1, 1), u⁺ = −k·x2 + ε·piece,
-/// automatic or typed H, any norm, a random box.
+/// automatic or typed H, any norm, a random box; `a` and the plant's gain `s` on the
+/// pieces are parameters, uncertain over random ranges in half the cases.
 fn random_scenario() -> impl Strategy<Value = String> {
     let f = (1.0f64..4.0, 0.0f64..0.6, piece(), piece());
     let u = (0.0f64..6.0, 0.0f64..0.6, piece());
@@ -201,14 +202,25 @@ fn random_scenario() -> impl Strategy<Value = String> {
         prop_oneof![Just("[\"0\"], [\"1\"]"), Just("[\"1\"], [\"1\"]")],
         (-2.0f64..0.0, 0.5f64..3.0, -2.0f64..0.0, 0.5f64..3.0),
     );
-    (f, u, rest).prop_map(|((a, e, p1, p2), (k, e2, p3), (norm, c_bar, h, g, b))| {
+    let ranges = (any::<bool>(), 0.0f64..1.0, 0.0f64..0.5);
+    (f, u, rest, ranges).prop_map(|((a, e, p1, p2), (k, e2, p3), (norm, c_bar, h, g, b), (ranged, wa, ws))| {
+        let params = if ranged {
+            format!(
+                "a = {{ value = {a:.3}, range = [{:.3}, {:.3}] }}\ns = {{ value = 1.0, range = [{:.3}, {:.3}] }}",
+                a - wa * 0.5, a + wa * 0.5 + 0.001, 1.0 - ws, 1.0 + ws
+            )
+        } else {
+            format!("a = {a:.3}\ns = 1.0")
+        };
         format!(
             r#"
 states = ["x1", "x2"]
-f = ["-({a:.3})*x1 + ({e:.3})*({p1})", "-({a:.3})*x2 + ({e:.3})*({p2})"]
+f = ["-a*x1 + s*({e:.3})*({p1})", "-a*x2 + ({e:.3})*({p2})"]
 g = [{g}]
 u_plus = ["-({k:.3})*x2 + ({e2:.3})*({p3})"]
 switching = "{h}"
+[params]
+{params}
 [measure]
 norm = "{norm}"
 c_bar = {c_bar:.3}
@@ -292,8 +304,13 @@ proptest! {
             region[0][0] + (region[0][1] - region[0][0]) * i as f64 / k as f64,
             region[1][0] + (region[1][1] - region[1][0]) * l as f64 / k as f64,
         ];
+        // A verdict over P: "certified" is sampled at P's corners and centre, a
+        // counterexample re-evaluated at its own parameter values.
+        let p_box: Vec<[f64; 2]> = sys.uncertain_params().iter().map(|(_, _, r)| *r).collect();
+        let samples = contraction_lab::core::verify::sweep::parameter_samples(&p_box);
         match cert.verdict {
-            Verdict::Certified => {
+            Verdict::Certified => for p in &samples {
+                ev.set_params(p);
                 let lim = -cert.rate + 1e-7;
                 let mut j = [0.0; 4];
                 let (mut fa, mut fb, mut u) = ([0.0; 2], [0.0; 2], [0.0; 1]);
@@ -361,6 +378,7 @@ proptest! {
             }
             Verdict::Counterexample => {
                 let cx = cert.counterexample.clone().unwrap();
+                ev.set_params(&cx.params);
                 match cx.condition {
                     1 | 2 => {
                         let (l, side) = if cx.condition == 1 { (Loop::Plus, 1.0) } else { (Loop::Minus, -1.0) };
