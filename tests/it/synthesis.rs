@@ -693,3 +693,22 @@ x3 = [-1.0, 1.0]
         "{peak:?}"
     );
 }
+
+#[test]
+fn a_robust_design_is_the_least_effort_law_for_every_parameter_value() {
+    // g = (1, b) with b ∈ [1.5, 2.5]: column 2 of μ1(∂F⁺/∂x) is 2·x2 − 6 + bθ + |θ| ≤ −2 on
+    // 2 ≤ x2 ≤ 7 for every b, i.e. θ ≤ −10/(b − 1) at b = 1.5: θ = −20 (nominal b = 2: −10).
+    // The LP's rows are taken at P's corners and centre, a relaxation of "every b", so its
+    // optimum is at most the least effort over P; the certificate proves the law for every b,
+    // so it is at least that: the two meet (here the closed form, to 1e-9).
+    use contraction_lab::core::model::param::Param;
+    let mut sc = shipped("example1");
+    sc.g = Some(vec![vec!["1".into()], vec!["b".into()]]);
+    sc.params
+        .insert("b".into(), Param::uncertain(2.0, [1.5, 2.5]));
+    let s = synthesize(&sc, &opts("x2", Objective::MaxAbs)).unwrap();
+    assert_relative_eq!(s.theta[0][0], -20.0, epsilon = 1e-9);
+    let cert = s.certificate.as_ref().unwrap();
+    assert_eq!(cert.verdict, Verdict::Certified);
+    assert_eq!(cert.parameter_ranges, vec![("b".to_string(), [1.5, 2.5])]);
+}

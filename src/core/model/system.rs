@@ -62,6 +62,8 @@ pub struct System {
     scope: Scope,
     g: Vec<Vec<NodeId>>,
     jac: [Vec<NodeId>; 3],
+    /// ∂f/∂x of the plant (over x and the uncertain parameters; `jac[0]` is the nominal f's).
+    jac_plant: Vec<NodeId>,
     f: Vec<NodeId>,
     f_plus: Vec<NodeId>,
     f_minus: Vec<NodeId>,
@@ -402,6 +404,7 @@ impl System {
             jacobian(&mut graph, &f_plus),
             jacobian(&mut graph, &f_minus),
         ];
+        let jac_plant = jacobian(&mut graph, &e.f);
         let h_outputs = switching_outputs(&mut graph, &e.switching, &jac[0], n);
         let compile =
             |outputs: &[NodeId]| Program::compile_with_params(&graph, outputs, n, &nominal);
@@ -437,6 +440,7 @@ impl System {
             scope,
             g: e.g,
             jac,
+            jac_plant,
             f: e.f,
             f_plus,
             f_minus,
@@ -562,6 +566,7 @@ impl System {
             field_plus: &self.f_plus,
             field_minus: &self.f_minus,
             jac_open: &self.jac[0],
+            jac_plant_open: &self.jac_plant,
             jac_plus: &self.jac[1],
             jac_minus: &self.jac[2],
             switching: match &self.switching {
@@ -613,8 +618,11 @@ pub struct Symbolic<'a> {
     pub field_plus: &'a [NodeId],
     /// F⁻ = f + g u⁻ (n).
     pub field_minus: &'a [NodeId],
-    /// ∂f/∂x, row-major n².
+    /// ∂f/∂x at the nominal parameter values (what the automatic H is), row-major n².
     pub jac_open: &'a [NodeId],
+    /// ∂f/∂x of the plant, over x and the uncertain parameters (variables n..), row-major
+    /// n² (the same nodes as `jac_open` without uncertain parameters).
+    pub jac_plant_open: &'a [NodeId],
     /// ∂F⁺/∂x, row-major n².
     pub jac_plus: &'a [NodeId],
     /// ∂F⁻/∂x, row-major n².

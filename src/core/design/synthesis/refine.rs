@@ -146,22 +146,31 @@ impl<'a> Refinement<'a> {
         };
         // The first LP stays small (the simplex is the cost): at most ~300 grid points, 17²
         // in 2-D, 6³ in 3-D; refinement adds what the check grid finds, 256 points a round.
+        // With uncertain parameters every point's rows are taken at P's corners and centre
+        // (H, hence the sets, is the nominal one); the certificate's counterexamples in
+        // (x, p) refine further.
+        let p_box: Vec<[f64; 2]> = sys.uncertain_params().iter().map(|(_, _, r)| *r).collect();
+        let p_samples = crate::core::verify::sweep::parameter_samples(&p_box);
         let coarse = sample_regions(sys, opts.grid, 300.0);
-        for x in &coarse.plus {
-            let r = run.rows_at(x, None);
-            run.push_rows(r);
-        }
-        for (x, grad) in &coarse.sigma {
-            let r = run.rows_at(x, Some(grad));
-            run.push_rows(r);
+        for p in &p_samples {
+            for x in &coarse.plus {
+                let r = run.rows_at_params(x, p, None);
+                run.push_rows(r);
+            }
+            for (x, grad) in &coarse.sigma {
+                let r = run.rows_at_params(x, p, Some(grad));
+                run.push_rows(r);
+            }
         }
         let fine = sample_regions(sys, opts.verify_grid, 6.0e4);
         let mut fine_rows = Vec::with_capacity(fine.plus.len() + fine.sigma.len());
-        for x in &fine.plus {
-            fine_rows.push(run.rows_at(x, None));
-        }
-        for (x, g) in &fine.sigma {
-            fine_rows.push(run.rows_at(x, Some(g)));
+        for p in &p_samples {
+            for x in &fine.plus {
+                fine_rows.push(run.rows_at_params(x, p, None));
+            }
+            for (x, g) in &fine.sigma {
+                fine_rows.push(run.rows_at_params(x, p, Some(g)));
+            }
         }
         run.fine_rows = fine_rows;
         if preset {
@@ -173,8 +182,14 @@ impl<'a> Refinement<'a> {
         Ok(run)
     }
 
-    /// A point's rows (with ∇H at a point of Σ).
-    pub(super) fn rows_at(&mut self, x: &[f64], grad: Option<&[f64]>) -> PointRows {
+    /// A point's rows (with ∇H at a point of Σ), at the uncertain parameters' values `p`.
+    pub(super) fn rows_at_params(
+        &mut self,
+        x: &[f64],
+        p: &[f64],
+        grad: Option<&[f64]>,
+    ) -> PointRows {
+        self.design.program.set_params(&mut self.scratch, p);
         self.design
             .rows_at(x, &mut self.scratch, &mut self.buf, grad)
     }
@@ -443,7 +458,7 @@ impl<'a> Refinement<'a> {
             self.sys.evaluator().grad_h(&cx.x, &mut g);
             g
         });
-        let r = self.rows_at(&cx.x, grad.as_deref());
+        let r = self.rows_at_params(&cx.x, &cx.params, grad.as_deref());
         if !self.push_rows(r) && !deeper {
             return Ok(false);
         }

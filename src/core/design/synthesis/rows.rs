@@ -98,7 +98,8 @@ impl<'a> Design<'a> {
             })
             .collect::<Result<_, _>>()?;
         let k = phis.len();
-        let mut outputs: Vec<NodeId> = sym.jac_open.to_vec();
+        // The plant's ∂f/∂x: rows at (x, p) for a design over the parameters' box.
+        let mut outputs: Vec<NodeId> = sym.jac_plant_open.to_vec();
         for j in 0..m {
             for &phi in &phis {
                 for r in 0..n {
@@ -114,7 +115,7 @@ impl<'a> Design<'a> {
             outputs.extend(row);
         }
         outputs.extend(sym.u_minus);
-        let program = Program::compile(&graph, &outputs, n);
+        let program = Program::compile_with_params(&graph, &outputs, n, &sys.nominal_params());
         Ok(Self {
             sys,
             margin: opts.margin,
