@@ -245,7 +245,7 @@ pub enum CliError {
         /// The scenario file.
         path: PathBuf,
         /// Why.
-        source: crate::core::verify::sweep::SweepError,
+        source: Box<crate::core::verify::sweep::SweepError>,
     },
     /// The certified box could not be grown.
     #[error("growing a certified box")]

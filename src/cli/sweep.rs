@@ -106,7 +106,7 @@ impl SweepArgs {
         spec.certify.max_boxes = self.max_boxes;
         let mut sweep = Sweep::new(&sc, spec).map_err(|e| CliError::Sweep {
             path: path.clone(),
-            source: e,
+            source: Box::new(e),
         })?;
         let shard = self.shard.as_deref().map(parse_shard).transpose()?;
         if let Some((k, n)) = shard {
