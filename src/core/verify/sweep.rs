@@ -30,8 +30,9 @@ use crate::core::model::param::Param;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::{Loop, System};
 use crate::core::verify::certify::{
-    Certifier, CertifyError, CertifyOptions, Counterexample, Quantities, Verdict,
+    Certifier, CertifyOptions, Counterexample, Quantities, Verdict,
 };
+use crate::core::verify::error::CertifyError;
 use crate::core::verify::robust::{MarginQuantities, RobustError};
 
 /// The name of the c̄ axis.
