@@ -5,6 +5,7 @@
 //! - [`filippov`] — σ± = ∇H·F± and what they say of a point of Σ (crossing, sliding),
 //!   for the analysis and the simulator alike;
 //! - [`scenario`] — the TOML scenario format and its validation;
+//! - [`param`] — a parameter: its nominal value and the plant's uncertainty range;
 //! - [`system`] — a scenario compiled: F± = f + g·u±, the Jacobians, H and its gradient,
 //!   the discontinuity list, a point `Evaluator`;
 //! - [`discontinuity`] — where f, g, u± or H may jump over C_d (`Discontinuity`, re-exported
@@ -16,6 +17,7 @@
 pub mod discontinuity;
 pub mod filippov;
 pub mod measure;
+pub mod param;
 pub mod scenario;
 pub mod shipped;
 pub mod system;

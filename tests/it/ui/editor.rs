@@ -35,7 +35,7 @@ fn an_unknown_name_in_f_is_offered_as_a_parameter_with_a_slider() {
     assert!(pg.editor.error.is_none(), "{:?}", pg.editor.error);
     let sys = pg.model.system.as_ref().unwrap();
     assert_eq!(sys.scenario.f[1], "x2^2 - 6*x2 + k*x1");
-    assert_eq!(sys.scenario.params["k"], 1.0);
+    assert_eq!(sys.scenario.params["k"].value, 1.0);
     assert!(
         h.query_all_by_role(egui::accesskit::Role::Slider).any(|n| n
             .accesskit_node()

@@ -76,6 +76,7 @@ impl SystemEditor {
             name: name.to_string(),
             value: v,
             range: [v.min(0.0) - v.abs(), v.max(0.0) + 2.0 * v.abs()],
+            uncertainty: None,
         });
         self.adopt_now = true;
     }
@@ -131,6 +132,7 @@ mod tests {
             name: "k".into(),
             value: 1.0,
             range: [0.0, 1.0],
+            uncertainty: None,
         });
         assert_eq!(ed.undefined_name(), None);
         // A span on something else than a name; a text that does not parse.
@@ -159,6 +161,9 @@ mod tests {
         assert_eq!((p.name.as_str(), p.value), ("k", NEW_PARAMETER_VALUE));
         assert!(p.range[0] < p.value && p.value < p.range[1]);
         assert!(ed.adopt_now);
-        assert_eq!(ed.to_scenario().unwrap().params["k"], NEW_PARAMETER_VALUE);
+        assert_eq!(
+            ed.to_scenario().unwrap().params["k"].value,
+            NEW_PARAMETER_VALUE
+        );
     }
 }
