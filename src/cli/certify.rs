@@ -169,7 +169,7 @@ fn print_certificate_text(sys: &System, c: &Certificate) -> Result<(), CliError>
         c.verdict.as_str(),
         region.join(" × "),
         c.rate,
-        sys.c_bar,
+        sys.c_bar(),
         sys.norm.kind.as_str()
     )?;
     if let Some(x) = &c.counterexample {

@@ -86,7 +86,7 @@ impl MapArgs {
                     .collect(),
                 per_axis: p.hidden.per_axis,
                 breaking: (0..nx * ny)
-                    .filter(|&i| p.breaks(i, sys.c_bar).contains(&true))
+                    .filter(|&i| p.breaks(i, sys.c_bar()).contains(&true))
                     .count(),
             };
             let g = match l {
@@ -102,7 +102,8 @@ impl MapArgs {
         let fraction_s_plus = if let Some(f) = gpu_s_plus {
             f
         } else if l == Loop::Open && sys.auto_switching() {
-            g.values.iter().filter(|v| **v + sys.c_bar > 0.0).count() as f64 / g.values.len() as f64
+            g.values.iter().filter(|v| **v + sys.c_bar() > 0.0).count() as f64
+                / g.values.len() as f64
         } else {
             analysis::fractions(&analysis::h_map(&sys, &slice, nx, ny)).s_plus
         };

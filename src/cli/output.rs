@@ -246,7 +246,7 @@ impl<'a> CertifyJson<'a> {
             summary: CertificateSummary::from(c),
             counterexample_condition: c.counterexample.as_ref().map(|x| x.condition),
             counterexample_mu_lower: c.counterexample.as_ref().map(|x| x.mu_lower),
-            c_bar: sys.c_bar,
+            c_bar: sys.c_bar(),
             delta,
             norm: sys.norm.kind.as_str(),
             evaluated: c.evaluated,

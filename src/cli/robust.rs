@@ -31,7 +31,7 @@ impl RobustArgs {
     pub fn run(&self) -> Result<Exit, CliError> {
         let sc = self.scenario.load()?;
         let sys = Arc::new(self.scenario.compile(&sc)?);
-        let required = self.rate.unwrap_or(0.5 * sys.c_bar);
+        let required = self.rate.unwrap_or(0.5 * sys.c_bar());
         require(
             required.is_finite() && required > 0.0 && self.max_boxes > 0,
             "--rate must be positive and --max-boxes at least 1",

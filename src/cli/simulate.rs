@@ -217,7 +217,7 @@ fn print_runs(sys: &System, runs: &[Run]) -> Result<(), CliError> {
         .iter()
         .filter_map(|r| {
             let y = r.y.as_ref()?;
-            let (distance, bound) = sim::distance_and_bound(&r.x, y, &sys.norm, sys.c_bar);
+            let (distance, bound) = sim::distance_and_bound(&r.x, y, &sys.norm, sys.c_bar());
             Some(PairJson { distance, bound })
         })
         .collect();

@@ -76,12 +76,32 @@ pub struct AnalysisJob {
     answered: Option<Analysis>,
 }
 
-/// What the finished maps give: H, Σ and its classes, the S⁺ fraction.
-struct Plane {
-    h: Grid,
-    sigma: Vec<Vec<[f64; 2]>>,
-    sigma_kind: Vec<Vec<SigmaKind>>,
-    fraction_s_plus: f64,
+/// What H gives over a window: Σ and its classes, the S⁺ fraction (of the finished maps,
+/// or of the cached μ map re-thresholded for a new c̄).
+pub struct Plane {
+    /// H over the window.
+    pub h: Grid,
+    /// Σ polylines.
+    pub sigma: Vec<Vec<[f64; 2]>>,
+    /// Σ vertices classified by the signs of σ± = ∇H·F±.
+    pub sigma_kind: Vec<Vec<SigmaKind>>,
+    /// Fraction of the window in S+.
+    pub fraction_s_plus: f64,
+}
+
+impl Plane {
+    /// Σ, its classes and the S⁺ fraction of `sys`'s H over `slice`.
+    pub fn of(sys: &System, slice: &Slice, h: Grid) -> Self {
+        let sigma = analysis::sigma_polylines(&h);
+        let sigma_kind = classify_sigma(sys, slice, &sigma);
+        let fraction_s_plus = analysis::fractions(&h).s_plus;
+        Self {
+            h,
+            sigma,
+            sigma_kind,
+            fraction_s_plus,
+        }
+    }
 }
 
 /// Rows per step: a frame's share on the web's single thread; all of them on a worker
@@ -166,15 +186,7 @@ impl AnalysisJob {
         } else {
             self.grid(self.h.clone())
         };
-        let sigma = analysis::sigma_polylines(&h);
-        let sigma_kind = classify_sigma(sys, &self.slice, &sigma);
-        let fraction_s_plus = analysis::fractions(&h).s_plus;
-        Plane {
-            h,
-            sigma,
-            sigma_kind,
-            fraction_s_plus,
-        }
+        Plane::of(sys, &self.slice, h)
     }
 
     /// One step of the next unfinished stage; true when all are done.

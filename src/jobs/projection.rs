@@ -42,7 +42,7 @@ impl Worst {
     pub fn breaking(&self) -> usize {
         let p = &self.projection;
         (0..p.open.values.len())
-            .filter(|&i| p.breaks(i, self.system.c_bar).contains(&true))
+            .filter(|&i| p.breaks(i, self.system.c_bar()).contains(&true))
             .count()
     }
 

@@ -201,7 +201,7 @@ impl GpuMap {
         let uniforms = MapUniforms {
             nx: w,
             ny: h,
-            c_bar: sys.c_bar as f32,
+            c_bar: sys.c_bar() as f32,
             inv_scale: (1.0 / style.scale.max(1e-30)) as f32,
             closed: style.closed,
         };

@@ -57,7 +57,7 @@ impl Manifest {
         Ok(Self {
             scenario: sc.name.clone(),
             norm: sys.norm.kind.as_str().into(),
-            c_bar: sys.c_bar,
+            c_bar: sys.c_bar(),
             conditions: checked.report.clone(),
             files,
             backend: h.backend.clone(),

@@ -72,7 +72,7 @@ fn disturbed_pair(
     let d = Disturbance::of(&system.scenario).ok()??;
     let dsys = System::new(&disturbed(&system.scenario, &d)).ok()?;
     let x = sim::simulate(&dsys, x0, opts);
-    let (distance, _) = sim::distance_and_bound(&x, y, &system.norm, system.c_bar);
+    let (distance, _) = sim::distance_and_bound(&x, y, &system.norm, system.c_bar());
     let gain = gain_bound(system, d.input);
     let c = tube_rate(system);
     let d0 = distance.value.first().copied().unwrap_or(0.0);
@@ -194,14 +194,14 @@ pub fn simulate_pair(
     let opts = pair_options(sys, t_end, backward);
     let x = sim::simulate(sys, x0, &opts);
     let y = sim::simulate(sys, y0, &opts);
-    let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar);
+    let closed = sim::distance_and_bound(&x, &y, &sys.norm, sys.c_bar());
     let open_opts = SimOptions {
         method: Method::OpenLoop,
         ..opts.clone()
     };
     let xo = sim::simulate(sys, x0, &open_opts);
     let yo = sim::simulate(sys, y0, &open_opts);
-    let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar);
+    let (dist_open, _) = sim::distance_and_bound(&xo, &yo, &sys.norm, sys.c_bar());
     let cont = sim::simulate(
         sys,
         x0,

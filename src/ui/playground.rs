@@ -12,7 +12,7 @@ use super::{PairResult, Platform};
 use crate::core::analysis::Slice;
 use crate::core::model::scenario::{Scenario, ScenarioError};
 use crate::core::model::system::System;
-use crate::jobs::analysis::{Analysis, AnalysisJob};
+use crate::jobs::analysis::{Analysis, AnalysisJob, Plane};
 use crate::jobs::conditions::{Checked, ConditionsJob};
 use crate::jobs::projection::{ProjectionJob, Worst};
 use crate::jobs::{Background, FRAME_BUDGET_SECS, Poll, poll_slot};
@@ -444,17 +444,18 @@ impl Playground {
         self.model.design.invalidate();
         if let Some(sys) = &self.model.system {
             let mut s = (**sys).clone();
-            s.c_bar = c_bar;
             s.scenario.measure.c_bar = c_bar;
             let s = Arc::new(s);
             self.model.system_generation += 1;
             if let Some(a) = &self.model.analysis {
                 let mut a2 = (**a).clone();
                 a2.system = Arc::clone(&s);
-                a2.h = crate::core::analysis::h_grid(&s, a2.mu_open.clone());
-                a2.sigma = crate::core::analysis::sigma_polylines(&a2.h);
-                a2.sigma_kind = crate::core::analysis::classify_sigma(&s, &a2.slice, &a2.sigma);
-                a2.fraction_s_plus = crate::core::analysis::fractions(&a2.h).s_plus;
+                let h = crate::core::analysis::h_grid(&s, a2.mu_open.clone());
+                let plane = Plane::of(&s, &a2.slice, h);
+                a2.h = plane.h;
+                a2.sigma = plane.sigma;
+                a2.sigma_kind = plane.sigma_kind;
+                a2.fraction_s_plus = plane.fraction_s_plus;
                 self.model.analysis = Some(Arc::new(a2));
             }
             self.model.system = Some(Arc::clone(&s));

@@ -210,7 +210,7 @@ fn system_section(out: &mut String, sys: &crate::core::model::system::System) {
             }
         ),
     );
-    row(out, "c̄", super::number(sys.c_bar));
+    row(out, "c̄", super::number(sys.c_bar()));
     let region: Vec<String> = sc
         .states
         .iter()
@@ -330,7 +330,7 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
     let required = if c.verdict == certify::Verdict::Certified {
         c.rate
     } else {
-        0.5 * sys.c_bar
+        0.5 * sys.c_bar()
     };
     match robust::measurement_margin(&sys, required, budget.margin_boxes) {
         Ok(m) => {

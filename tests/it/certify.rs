@@ -622,7 +622,7 @@ fn dense_h(sys: &System, x: &[f64]) -> f64 {
     let n = sys.n;
     let mut j = vec![0.0; n * n];
     sys.evaluator().jacobian(Loop::Open, x, &mut j);
-    lambda_max_sym_in(sys, &j, n) + sys.c_bar
+    lambda_max_sym_in(sys, &j, n) + sys.c_bar()
 }
 
 /// μ2 of a loop's Jacobian by the dense reference.

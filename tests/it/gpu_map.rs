@@ -128,7 +128,7 @@ fn assert_colours(sys: &System, maps: &GpuMaps, style: MapStyle) {
             } else {
                 maps.open[i]
             };
-            let want = diverging(f64::from(mu + sys.c_bar as f32), style.scale);
+            let want = diverging(f64::from(mu + sys.c_bar() as f32), style.scale);
             let p = ((ny - 1 - iy) * nx + ix) * 4;
             let got = &maps.rgba[p..p + 4];
             let close = [want.r(), want.g(), want.b(), 255]
@@ -139,7 +139,7 @@ fn assert_colours(sys: &System, maps: &GpuMaps, style: MapStyle) {
                 close,
                 "{}: colour at ({ix}, {iy}) of μ + c̄ = {}: {got:?}, want {want:?}",
                 sys.scenario.name,
-                mu + sys.c_bar as f32
+                mu + sys.c_bar() as f32
             );
         }
     }

@@ -88,7 +88,7 @@ fn a_weaker_law_breaks_conditions_for_hidden_states_and_proved_cells_hold_under_
         // Every proved cell holds at random points of the cell × the hidden ranges.
         let mut ev = sys.evaluator();
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-        let limit = -(sys.c_bar - 1e-6);
+        let limit = -(sys.c_bar() - 1e-6);
         for cy in 0..GUARD_CELLS {
             for cx in 0..GUARD_CELLS {
                 if !w.proved[cy * GUARD_CELLS + cx] {
@@ -115,7 +115,7 @@ fn a_weaker_law_breaks_conditions_for_hidden_states_and_proved_cells_hold_under_
         let (nx, ny) = (p.open.nx, p.open.ny);
         for iy in 0..ny {
             for ix in 0..nx {
-                if p.breaks(iy * nx + ix, sys.c_bar).contains(&true) {
+                if p.breaks(iy * nx + ix, sys.c_bar()).contains(&true) {
                     assert!(
                         !w.proved_at(ix, iy),
                         "k = {k}: a breaking point's cell is proved"

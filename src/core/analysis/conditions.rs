@@ -258,7 +258,7 @@ impl ConditionsCheck {
 
 /// The report from the merged accumulators.
 fn report(sys: &System, axes: &[Vec<f64>], acc: SigmaAcc) -> ConditionsReport {
-    let c_bar = sys.c_bar;
+    let c_bar = sys.c_bar();
     let tol = 1e-9 * c_bar.abs().max(1.0);
     let (a1, a2, a3) = (acc.plus, acc.minus, acc.cond3);
     let c1 = a1.at.as_ref().map(|_| -a1.worst);

@@ -182,7 +182,7 @@ pub fn h_map(sys: &System, slice: &Slice, nx: usize, ny: usize) -> Grid {
     if sys.auto_switching() {
         let mut g = mu_map(sys, Loop::Open, slice, nx, ny);
         for v in &mut g.values {
-            *v += sys.c_bar;
+            *v += sys.c_bar();
         }
         return g;
     }
@@ -204,7 +204,7 @@ pub fn h_grid(sys: &System, mu_open: Grid) -> Grid {
     if sys.auto_switching() {
         let mut g = mu_open;
         for v in &mut g.values {
-            *v += sys.c_bar;
+            *v += sys.c_bar();
         }
         g
     } else {

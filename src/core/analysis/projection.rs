@@ -146,7 +146,7 @@ pub fn worst_row(
         mu_row(sys, Loop::Minus, &s, nx, ny, iy, &mut scratch, &mut minus);
         if sys.auto_switching() {
             for (h, o) in h.iter_mut().zip(&open) {
-                *h = o + sys.c_bar;
+                *h = o + sys.c_bar();
             }
         } else {
             h_row(sys, &s, nx, ny, iy, &mut h);

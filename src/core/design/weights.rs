@@ -104,7 +104,7 @@ pub fn search_weights(sys: &System, grid: usize) -> Result<WeightSearch, WeightE
         jac: &jac,
         n,
         kind,
-        c_bar: sys.c_bar,
+        c_bar: sys.c_bar(),
     };
     let mut buf = vec![0.0; n * n];
     // The scenario's own norm, for "before".
@@ -114,7 +114,7 @@ pub fn search_weights(sys: &System, grid: usize) -> Result<WeightSearch, WeightE
             .iter()
             .filter(|a| {
                 sys.norm.transform(a, n, &mut t);
-                mu_plain(kind, &t, n) <= -sys.c_bar
+                mu_plain(kind, &t, n) <= -sys.c_bar()
             })
             .count();
         good as f64 / jac.len().max(1) as f64

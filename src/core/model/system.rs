@@ -53,8 +53,6 @@ pub struct System {
     pub m: usize,
     /// The norm in use (may differ from the scenario's when overridden).
     pub norm: Norm,
-    /// The desired rate c̄.
-    pub c_bar: f64,
     graph: Graph,
     scope: Scope,
     g: Vec<Vec<NodeId>>,
@@ -409,7 +407,6 @@ impl System {
         );
         Ok(Self {
             norm: scenario.norm()?,
-            c_bar: scenario.measure.c_bar,
             scenario: scenario.clone(),
             n,
             m,
@@ -436,6 +433,11 @@ impl System {
     /// The compiled Jacobian program of a loop (n² outputs, row-major).
     pub fn jacobian_program(&self, l: Loop) -> &Program {
         &self.prog.jac[loop_index(l)]
+    }
+
+    /// The desired rate c̄: the scenario's, the one stored value.
+    pub fn c_bar(&self) -> f64 {
+        self.scenario.measure.c_bar
     }
 
     /// Whether H is the paper's automatic choice μ(∂f/∂x) + c̄.
@@ -671,7 +673,7 @@ impl Evaluator<'_> {
                 self.jacobian(Loop::Open, x, &mut j);
                 let (mu, br) = self.sys.norm.mu_branch(&j, n);
                 SwitchingValue {
-                    h: mu + self.sys.c_bar,
+                    h: mu + self.sys.c_bar(),
                     branch: Some(br),
                 }
             }
@@ -693,7 +695,7 @@ impl Evaluator<'_> {
                 let mut j = [0.0f64; 64];
                 if n * n <= 64 {
                     self.sys.prog.jac[0].eval_point(&mut self.s_jac[0], x, &mut j[..n * n]);
-                    self.sys.norm.mu(&j[..n * n], n) + self.sys.c_bar
+                    self.sys.norm.mu(&j[..n * n], n) + self.sys.c_bar()
                 } else {
                     self.h(x).h
                 }

@@ -140,13 +140,13 @@ pub(crate) fn switching_form(graph: &mut Graph, sys: &System) -> SwitchingForm {
             }
             SwitchingForm::Eigenvalue {
                 upper,
-                c_bar: sys.c_bar,
+                c_bar: sys.c_bar(),
             }
         }
         None => {
             let (mut b, exact) = mu_branches(graph, &sys.norm, sym.jac_open, n);
             debug_assert!(exact, "only μ2 for n ≥ 3 is inexact");
-            let cb = graph.constant(sys.c_bar);
+            let cb = graph.constant(sys.c_bar());
             for e in &mut b {
                 *e = graph.add(*e, cb);
             }

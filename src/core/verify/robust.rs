@@ -200,7 +200,7 @@ pub fn tube(d0: f64, c: f64, wbar: f64, gain: f64, t: f64) -> f64 {
 /// The rate a tube may use: the one the default certificate proves, c̄ − δ (not c̄: the
 /// conditions are proved with δ of slack, and the tube's radius w̄ G / c grows as c shrinks).
 pub fn tube_rate(sys: &System) -> f64 {
-    sys.c_bar - crate::core::verify::certify::CertifyOptions::default().delta
+    sys.c_bar() - crate::core::verify::certify::CertifyOptions::default().delta
 }
 
 /// A proved lower bound of the contraction rate when H is mis-measured by at most η: the

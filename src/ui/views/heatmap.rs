@@ -268,7 +268,7 @@ impl HeatmapView {
         let p = &w.projection;
         let (nx, ny) = (p.open.nx, p.open.ny);
         let breaks: Vec<u8> = (0..nx * ny)
-            .map(|k| u8::from(p.breaks(k, w.system.c_bar).contains(&true)))
+            .map(|k| u8::from(p.breaks(k, w.system.c_bar()).contains(&true)))
             .collect();
         let cells = crate::jobs::projection::GUARD_CELLS;
         let proved: Vec<u8> = (0..cells * cells)
@@ -394,7 +394,7 @@ impl HeatmapView {
             colour_bar_ui(
                 ui,
                 self.scale,
-                sys.c_bar,
+                sys.c_bar(),
                 self.two_colour,
                 BAR_WIDTH,
                 plot_size.y,
@@ -424,7 +424,7 @@ impl HeatmapView {
         };
         let line = format!(
             "preview of the edit on the GPU: {what}, blue below −c_bar = {}; the analysis follows when you pause or let go",
-            crate::ui::number(-sys.c_bar)
+            crate::ui::number(-sys.c_bar())
         );
         ui.add(egui::Label::new(egui::RichText::new(line).strong()).truncate())
             .on_hover_text(format!("drawn by {} in f32", p.gpu));
@@ -459,7 +459,7 @@ impl HeatmapView {
                     ));
                 });
             axes.paint(ui, "heatmap", &resp.transform, room);
-            colour_bar_ui(ui, self.scale, sys.c_bar, false, BAR_WIDTH, plot_size.y);
+            colour_bar_ui(ui, self.scale, sys.c_bar(), false, BAR_WIDTH, plot_size.y);
         });
     }
 
@@ -487,12 +487,12 @@ impl HeatmapView {
         let title = if sys.auto_switching() {
             format!(
                 "{what}: blue below −c_bar = {} (S⁻), red above (S⁺)",
-                crate::ui::number(-sys.c_bar)
+                crate::ui::number(-sys.c_bar())
             )
         } else {
             format!(
                 "{what}: blue below −c_bar = {}, red above; S± are the sides of the typed H, Σ is H = 0",
-                crate::ui::number(-sys.c_bar)
+                crate::ui::number(-sys.c_bar())
             )
         };
         if figure {
@@ -541,7 +541,7 @@ impl HeatmapView {
     /// (Re)colours the texture when the data, the loop, c̄ or the range changed.
     fn colour(&mut self, ctx: &egui::Context, an: &Arc<Analysis>, worst: Option<&Arc<Worst>>) {
         let sys = &an.system;
-        let c = sys.c_bar;
+        let c = sys.c_bar();
         let vals = match worst {
             Some(w) => worst_values(&w.projection, self.closed_loop, c),
             None => shifted_values(
@@ -628,9 +628,9 @@ impl HeatmapView {
             let plus = mu_map(sys, Loop::Plus, &cd, n, n);
             let minus = mu_map(sys, Loop::Minus, &cd, n, n);
             let h = h_map(sys, &cd, n, n);
-            shifted_values(&open, &plus, &minus, &h, true, sys.c_bar)
+            shifted_values(&open, &plus, &minus, &h, true, sys.c_bar())
         } else {
-            shifted_values(&open, &open, &open, &open, false, sys.c_bar)
+            shifted_values(&open, &open, &open, &open, false, sys.c_bar())
         };
         let s = colormap::scale_for(&vals);
         self.cd_scale = Some((key, s));
@@ -912,7 +912,7 @@ fn worst_readout(w: &Worst, at: PlotPoint) -> String {
             .join(", ")
     };
     let broken: Vec<&str> = p
-        .breaks(i, sys.c_bar)
+        .breaks(i, sys.c_bar())
         .iter()
         .zip(["1", "2"])
         .filter_map(|(b, c)| b.then_some(c))

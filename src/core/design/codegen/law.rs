@@ -169,7 +169,7 @@ impl Law {
             h_args[0]
         } else {
             let mu = measure(&mut tape, &sys.norm, h_args, n)?;
-            tape.bin(Bin::Add, mu, Arg::C(sys.c_bar))
+            tape.bin(Bin::Add, mu, Arg::C(sys.c_bar()))
         };
         Ok(Self {
             n,

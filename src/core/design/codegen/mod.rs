@@ -170,7 +170,7 @@ fn header(sys: &System, law: &Law, lang: Lang, opts: &ControllerOptions) -> Vec<
                 (_, Some(p)) => format!(" with metric P = {p:?}"),
                 _ => String::new(),
             },
-            sys.c_bar
+            sys.c_bar()
         ),
         format!(
             "H(x) = {}",

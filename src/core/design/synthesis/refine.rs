@@ -22,7 +22,7 @@ const MARGIN_SAID: &str = "the certificate cannot prove a law right at";
 
 /// The first margin of a design meant to certify: 2% of max(|c̄|, 0.05).
 fn margin_step(sys: &System) -> f64 {
-    0.02 * sys.c_bar.abs().max(0.05)
+    0.02 * sys.c_bar().abs().max(0.05)
 }
 
 /// θ rounded to `digits` significant decimal digits of the largest |θ| (a common quantum,
@@ -138,7 +138,7 @@ impl<'a> Refinement<'a> {
             rows: Vec::new(),
             seen: HashSet::new(),
             fine_rows: Vec::new(),
-            tol: 1e-9 * sys.c_bar.abs().max(1.0),
+            tol: 1e-9 * sys.c_bar().abs().max(1.0),
             effort: 0.0,
             rounds: 0,
             certificate: None,

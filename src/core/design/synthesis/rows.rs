@@ -118,7 +118,7 @@ impl<'a> Design<'a> {
         Ok(Self {
             sys,
             margin: opts.margin,
-            tolerance: 1e-9 * sys.c_bar.abs().max(1.0),
+            tolerance: 1e-9 * sys.c_bar().abs().max(1.0),
             sigma_inset: 1e-3,
             n,
             m,
@@ -169,7 +169,7 @@ impl<'a> Design<'a> {
         let phi = &buf[off..off + k];
         let g = &buf[off + k..off + k + n * m];
         let um = &buf[off + k + n * m..off + k + n * m + m];
-        let limit = -self.sys.c_bar - self.margin;
+        let limit = -self.sys.c_bar() - self.margin;
         let mut constraints = vec![MatrixConstraint {
             a: self.transformed(a0, &ak),
             limit,

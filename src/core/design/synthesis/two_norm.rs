@@ -29,7 +29,7 @@ pub(super) fn solve_socp(
         tolerance: 0.0,
         // Aim 1e-3 of the rate inside: the cutting planes then stop after a few rounds,
         // and a law that tight would not certify anyway (see `raise_margin`).
-        tighten: 1e-3 * (design.sys.c_bar.abs() + design.margin).max(1e-2),
+        tighten: 1e-3 * (design.sys.c_bar().abs() + design.margin).max(1e-2),
         ..LmiOptions::default()
     };
     // First with condition 3 aimed a hair inside (the certificate proves it exactly); if

@@ -90,10 +90,10 @@ fn certified_rate(sys: &System, delta: f64) -> Result<f64, CertifyError> {
     if !(delta.is_finite() && delta >= 0.0) {
         return Err(CertifyError::Delta(delta));
     }
-    let rate = sys.c_bar - delta;
+    let rate = sys.c_bar() - delta;
     if rate.is_nan() || rate <= 0.0 {
         return Err(CertifyError::Rate {
-            c_bar: sys.c_bar,
+            c_bar: sys.c_bar(),
             delta,
         });
     }
@@ -206,7 +206,7 @@ fn setup_notes(
     }
     notes.push(format!(
         "rate c = c̄ − δ = {} on conditions 1 and 2; condition 3 is proved exactly (no slack)",
-        sys.c_bar - delta
+        sys.c_bar() - delta
     ));
     notes.push(
         "constants are the f64 values the parser read; libm functions are widened by 4 ulps".into(),
