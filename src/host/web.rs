@@ -94,7 +94,7 @@ impl Platform for WebPlatform {
         download(
             &file.name,
             &format!("{};base64", file.mime),
-            &contraction_lab::ui::export::base64(&file.bytes),
+            &contraction_lab::ui::figure::base64(&file.bytes),
         )
     }
 

@@ -113,7 +113,7 @@ fn write_view(
             let (rgba, size) = h.rasterize(&fig)?;
             (
                 format!("{}.png", view.name()),
-                crate::ui::export::encode_png(&rgba, size).map_err(RenderError::Png)?,
+                crate::ui::figure::encode_png(&rgba, size).map_err(RenderError::Png)?,
             )
         }
         Format::Svg => (format!("{}.svg", view.name()), fig.to_svg().into_bytes()),

@@ -1,7 +1,7 @@
 //! The offscreen wgpu device: a figure's textures uploaded, its meshes drawn by egui-wgpu
 //! into a texture, the pixels read back.
 
-use crate::ui::export::Figure;
+use crate::ui::figure::Figure;
 
 use super::RenderError;
 

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use super::pairs::{Direction, simulate_pair_in};
+use super::trajectories::{Direction, simulate_pair_in};
 use super::report;
 use super::text::sanitize;
 use super::views::design::DesignAction;
@@ -35,7 +35,7 @@ impl Playground {
 
     /// Replaces every kept pair by one from x0 and y0 (the headless renderer's pair).
     pub fn keep_only_pair(&mut self, x0: &[f64], y0: &[f64]) {
-        self.model.pairs = crate::ui::pairs::Pairs::default();
+        self.model.pairs = crate::ui::trajectories::Pairs::default();
         self.add_pair(x0, y0, false);
     }
 
@@ -75,7 +75,7 @@ impl Playground {
         if self.model.pairs.add(r) {
             self.model.status.push_str(&format!(
                 " (at most {} pairs are kept: the oldest was dropped)",
-                crate::ui::pairs::Pairs::MAX
+                crate::ui::trajectories::Pairs::MAX
             ));
         }
     }
@@ -106,7 +106,7 @@ impl Playground {
                     sanitize(&p.result.system.scenario.name),
                     id + 1
                 );
-                let csv = crate::ui::pairs::trajectory_csv(&p.result);
+                let csv = crate::ui::trajectories::trajectory_csv(&p.result);
                 self.save_file(
                     platform,
                     SaveRequest::new(name, "text/csv", csv.into_bytes()),
@@ -492,7 +492,7 @@ impl Playground {
         // An edit still waiting for its pause is replaced, not adopted after it.
         self.model.edit_since = None;
         self.model.requested = None;
-        self.model.pairs = crate::ui::pairs::Pairs::default();
+        self.model.pairs = crate::ui::trajectories::Pairs::default();
         self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::views::{design, editor, pairs};
-use super::{EDIT_PAUSE_SECS, export, shortcuts};
+use super::{EDIT_PAUSE_SECS, figure, shortcuts};
 use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
 use crate::core::model::scenario::Scenario;
 use crate::core::model::system::System;
@@ -408,7 +408,7 @@ impl Playground {
         tab: Tab,
         size_pts: egui::Vec2,
         pixels_per_point: f32,
-    ) -> export::Figure {
+    ) -> figure::Figure {
         self.figure_titled(tab, tab.title(), size_pts, pixels_per_point)
     }
 
@@ -419,9 +419,9 @@ impl Playground {
         title: &str,
         size_pts: egui::Vec2,
         pixels_per_point: f32,
-    ) -> export::Figure {
+    ) -> figure::Figure {
         self.forget_textures();
-        let fig = export::Figure::draw(size_pts, pixels_per_point, |ui| {
+        let fig = figure::Figure::draw(size_pts, pixels_per_point, |ui| {
             egui::CentralPanel::default().show(ui, |ui| self.figure_ui(ui, tab, title));
         });
         self.forget_textures();

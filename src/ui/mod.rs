@@ -6,13 +6,13 @@
 //!   live [`Model`] (the system on screen, its analysis, the jobs), rebuilt on every edit;
 //! - [`layout`] — the frame: panels, tabs, menus and shortcuts;
 //! - [`actions`] — what the user asks for: pairs, design, files, undo;
-//! - [`views`] — the panels, one file each; [`pairs`] — the kept trajectory pairs, simulated
+//! - [`views`] — the panels, one file each; [`trajectories`] — the kept trajectory pairs, simulated
 //!   for the system on screen;
 //! - the work that outlives a frame (the analysis, the conditions, the design's jobs, the
 //!   workers' requests) is [`crate::jobs`]'s; the UI starts and polls it;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
 //!   reports, the GPU preview);
-//! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
+//! - [`figure`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number
 //!   formatting), [`typeset`] (expressions with sub- and superscripts), [`shortcuts`] (the
@@ -22,11 +22,11 @@
 pub mod actions;
 pub mod app;
 pub mod colormap;
-pub mod export;
+pub mod figure;
 pub mod history;
 pub mod layout;
 pub mod link;
-pub mod pairs;
+pub mod trajectories;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
@@ -38,7 +38,7 @@ pub mod views;
 
 pub use layout::{ink, stale_marker, working};
 pub use link::{decode_scenario, encode_scenario};
-pub use pairs::{PairResult, simulate_pair};
+pub use trajectories::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
 pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Preview, Tab};
 pub use text::{number, number_short, plain, point, undefined_points};

@@ -137,7 +137,7 @@ pub fn html(pg: &mut Playground, budget: ReportBudget) -> Result<String, String>
             out,
             "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
             esc(caption),
-            super::export::base64(&png),
+            super::figure::base64(&png),
             esc(caption)
         );
         pg.model.design.certificate = Some(std::sync::Arc::clone(&shared));

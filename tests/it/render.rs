@@ -216,7 +216,7 @@ fn text_rect(t: &egui::epaint::TextShape) -> egui::Rect {
     }
 }
 
-fn text_shapes(fig: &contraction_lab::ui::export::Figure) -> Vec<(String, egui::Rect)> {
+fn text_shapes(fig: &contraction_lab::ui::figure::Figure) -> Vec<(String, egui::Rect)> {
     fig.shapes
         .iter()
         .filter_map(|cs| match &cs.shape {

@@ -1,6 +1,6 @@
 //! The panels, one file each: every view owns its persistent settings (serde) and draws
 //! itself from the [`Model`](crate::ui::Model) with `ui`; the plot views also draw a
-//! [`Figure`](crate::ui::export::Figure) of themselves without controls.
+//! [`Figure`](crate::ui::figure::Figure) of themselves without controls.
 //!
 //! - [`editor`] — the system editor (left panel);
 //! - [`heatmap`] — the μ map with S⁺/S⁻/Σ, C_d and the certificate overlay;

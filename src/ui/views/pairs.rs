@@ -6,7 +6,7 @@ use std::sync::Arc;
 use crate::core::model::system::System;
 use crate::ui::Model;
 use crate::ui::colormap::colours;
-use crate::ui::pairs::Pair;
+use crate::ui::trajectories::Pair;
 
 /// What the pairs panel asks the playground to do.
 #[derive(Debug, Clone, PartialEq)]

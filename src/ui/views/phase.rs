@@ -29,7 +29,7 @@ use crate::core::model::system::System;
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::jobs::analysis::Analysis;
 use crate::ui::Model;
-use crate::ui::pairs::Direction;
+use crate::ui::trajectories::Direction;
 use equilibria::Classified;
 use field::{ArrowLength, Streamlines};
 use manifolds::Separatrices;

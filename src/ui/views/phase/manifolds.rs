@@ -1,7 +1,7 @@
 //! A saddle's separatrices: its unstable manifold, integrated forward in time from the saddle
 //! ± δ along the unstable eigenvector, and its stable manifold, integrated backward from ± δ
 //! along the stable one, both with the pairs' Filippov simulator and options
-//! ([`crate::ui::pairs::pair_options`]), until they leave the window. Computed once per
+//! ([`crate::ui::trajectories::pair_options`]), until they leave the window. Computed once per
 //! analysis, one stretch of one branch at a time within a frame's budget.
 
 use std::sync::Arc;
@@ -77,7 +77,7 @@ impl Separatrix {
                 && p[1] >= slice.y[0] - my
                 && p[1] <= slice.y[1] + my
         };
-        let opts = crate::ui::pairs::pair_options(sys, self.stretch, self.stable);
+        let opts = crate::ui::trajectories::pair_options(sys, self.stretch, self.stable);
         let tr = sim::simulate(sys, &self.state, &opts);
         let from = self.points.last().copied().unwrap_or([0.0; 2]);
         let mut left = false;

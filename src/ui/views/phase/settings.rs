@@ -3,7 +3,7 @@
 
 use super::PhaseView;
 use super::field::ArrowLength;
-use crate::ui::pairs::Direction;
+use crate::ui::trajectories::Direction;
 
 impl PhaseView {
     /// The second row of controls: what a click launches, the direction field, the
