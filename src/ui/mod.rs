@@ -19,26 +19,27 @@
 //!   keyboard shortcuts and their sheet), [`link`] (the scenario in a URL), [`app`] (the
 //!   eframe app).
 
-pub mod actions;
 pub mod app;
 pub mod colormap;
 pub mod figure;
 pub mod history;
-pub mod layout;
 pub mod link;
-pub mod trajectories;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
 pub mod report;
 pub mod shortcuts;
 pub mod text;
+pub mod trajectories;
 pub mod typeset;
 pub mod views;
+pub mod widgets;
 
-pub use layout::{ink, stale_marker, working};
 pub use link::{decode_scenario, encode_scenario};
-pub use trajectories::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
-pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Preview, Tab};
+pub use playground::{
+    DesignState, EDIT_PAUSE_SECS, FigureFormat, Model, PendingEdit, Playground, Preview, Tab,
+};
 pub use text::{number, number_short, plain, point, undefined_points};
+pub use trajectories::{PairResult, simulate_pair};
+pub use widgets::{ink, stale_marker, working};

@@ -434,7 +434,12 @@ fn a_slider_held_by_the_pointer_is_previewed_and_adopted_on_release() {
     let frames = (10.0 * contraction_lab::ui::EDIT_PAUSE_SECS / 0.05) as usize;
     h.run_steps(frames);
     let pg = h.state();
-    let preview = pg.model.preview.as_ref().expect("a preview while held");
+    let preview = pg
+        .model
+        .edit
+        .preview
+        .as_ref()
+        .expect("a preview while held");
     let dragged = mu_of(&preview.system);
     assert!(dragged > adopted, "the drag moved mu ({dragged})");
     assert_eq!(mu_of(pg.model.system.as_ref().unwrap()), adopted);
@@ -443,7 +448,7 @@ fn a_slider_held_by_the_pointer_is_previewed_and_adopted_on_release() {
     h.drop_at(from + egui::vec2(0.2 * rect.width(), 0.0));
     h.run_steps(12);
     let pg = h.state();
-    assert!(pg.model.preview.is_none());
+    assert!(pg.model.edit.preview.is_none());
     assert_eq!(mu_of(pg.model.system.as_ref().unwrap()), dragged);
     assert_eq!(mu_of(&pg.model.analysis.as_ref().unwrap().system), dragged);
 }
@@ -465,6 +470,7 @@ fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_
         let pg = h.state();
         let preview = pg
             .model
+            .edit
             .preview
             .as_ref()
             .expect("a preview while the edit waits");
@@ -499,7 +505,7 @@ fn a_dragged_parameter_slider_redraws_the_heatmap_on_the_gpu_before_the_edit_is_
     // After the pause the edit is adopted: the preview goes, the analysis is the edit's.
     h.run_steps(12);
     let pg = h.state();
-    assert!(pg.model.preview.is_none());
+    assert!(pg.model.edit.preview.is_none());
     let k = k_of(pg.model.system.as_ref().unwrap());
     assert!(k > adopted);
     let truth: std::collections::BTreeMap<_, _> = pg.panel_truth().into_iter().collect();

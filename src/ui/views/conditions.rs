@@ -20,7 +20,7 @@ impl ConditionsView {
     /// Draws the panel; returns a worst point to jump to when the user asks.
     pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
         ui.heading("Theorem 3 on C_d");
-        let running = model.conditions_job.as_ref().map(|bg| bg.progress());
+        let running = model.checking();
         if let Some(progress) = running {
             ui.horizontal(|ui| {
                 crate::ui::working(ui);

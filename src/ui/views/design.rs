@@ -1,19 +1,10 @@
 //! The design assistant panel: synthesize u⁺ by LP from a basis, and certify the three
 //! conditions on all of C_d by interval branch-and-bound (the boxes are drawn on the heatmap).
 
-use std::sync::Arc;
-
-use crate::core::design::synthesis::{Objective, Synthesis};
-use crate::core::design::weights::WeightSearch;
+use crate::core::design::synthesis::Objective;
 use crate::core::verify::certify::{Certificate, Verdict};
-use crate::core::verify::invariance::LargestBox;
-
-use crate::core::design::metric::MetricSearch;
 use crate::jobs::Background;
-use crate::jobs::certificate::CertifyJob;
-use crate::jobs::grow::GrowJob;
-use crate::jobs::synthesis::{MetricJob, SynthesisJob};
-use crate::ui::{Model, plain};
+use crate::ui::{DesignState, Model, plain};
 
 /// Design-panel settings (persisted).
 #[derive(Debug, Clone, serde::Deserialize, serde::Serialize)]
@@ -67,72 +58,6 @@ pub enum DesignAction {
     GrowBox,
     /// Prove the rate under measurement errors of H.
     Margin,
-}
-
-/// Live design state (not persisted).
-#[derive(Default)]
-pub struct DesignState {
-    /// A running certification (on a web worker, or a slice per frame).
-    pub certifier: Option<Background<CertifyJob>>,
-    /// A synthesized law's certificate waits for the analysis of that law (system
-    /// generation): with one worker, the map of the system on screen comes first.
-    pub certify_when_analysed: Option<u64>,
-    /// The last finished certificate.
-    pub certificate: Option<Arc<Certificate>>,
-    /// Bumped whenever `certificate` changes (the heatmap re-rasterises its overlay).
-    pub generation: u64,
-    /// The last synthesis, or why it failed.
-    pub synthesis: Option<Result<Synthesis, String>>,
-    /// A running synthesis, tagged with the system generation it was started for: a
-    /// result for an older system is not applied.
-    pub synthesis_job: Option<Background<SynthesisJob>>,
-    /// The last weight search.
-    pub weights: Option<Result<WeightSearch, String>>,
-    /// A running metric search, tagged with its system generation.
-    pub metric_job: Option<Background<MetricJob>>,
-    /// The last metric search.
-    pub metric: Option<Result<MetricSearch, String>>,
-    /// A running largest-box search, advanced a slice per frame.
-    pub grower: Option<Background<GrowJob>>,
-    /// The last largest box, or why there is none.
-    pub largest: Option<Result<LargestBox, String>>,
-    /// The measurement-error margin of the switching decision, for the current system.
-    pub margin: Option<Result<crate::core::verify::robust::MeasurementMargin, String>>,
-}
-
-impl DesignState {
-    /// Whether something is running.
-    pub fn busy(&self) -> bool {
-        self.certifier.is_some()
-            || self.metric_job.is_some()
-            || self.certify_when_analysed.is_some()
-            || self.synthesis_job.is_some()
-            || self.grower.is_some()
-    }
-
-    /// Forgets every result (a new scenario was loaded): the law, weights, boxes and
-    /// certificate of the previous one must not stay beside it.
-    pub fn clear_results(&mut self) {
-        self.invalidate();
-        self.synthesis = None;
-        self.synthesis_job = None;
-        self.weights = None;
-        self.metric = None;
-        self.metric_job = None;
-        self.generation += 1;
-    }
-
-    /// Drops results that belong to another system (an edit: the certificate, the boxes).
-    pub fn invalidate(&mut self) {
-        self.certifier = None;
-        self.certify_when_analysed = None;
-        self.grower = None;
-        self.largest = None;
-        self.margin = None;
-        if self.certificate.take().is_some() {
-            self.generation += 1;
-        }
-    }
 }
 
 /// One section of the panel.

@@ -15,6 +15,7 @@ use crate::core::model::scenario::{
     MeasureSpec, PairSpec, Scenario, ScenarioError, SimulationSpec, ViewSpec,
 };
 use crate::core::model::system::System;
+use crate::ui::Model;
 
 /// An error attached to one field of the editor (`f[2]`, `g[1][1]`, `switching`, …).
 #[derive(Debug, Clone, PartialEq)]
@@ -389,7 +390,8 @@ impl SystemEditor {
     }
 
     /// Draws the editor; returns what changed.
-    pub fn ui(&mut self, ui: &mut egui::Ui, system: Option<&System>) -> Change {
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Change {
+        let system = model.system.as_deref();
         ui.heading("System");
         let mut sys_changed = self.identity_ui(ui);
         if sys_changed {

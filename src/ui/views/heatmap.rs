@@ -113,6 +113,15 @@ enum Source {
     Worst(Identity<Worst>),
 }
 
+/// What the heatmap asks of the playground in a frame (both taken by the next poll).
+#[derive(Debug, Default)]
+pub struct HeatmapAction {
+    /// The window on screen at screen resolution, after a pan or zoom.
+    pub window: Option<(Slice, usize, usize)>,
+    /// The window and resolution of the worst over the hidden states, while it is shown.
+    pub projection: Option<(Slice, usize, usize)>,
+}
+
 impl Default for HeatmapView {
     fn default() -> Self {
         Self {
@@ -227,7 +236,7 @@ impl HeatmapView {
 
     /// In the worst-over-hidden mode, asks for the projection of the window on screen and
     /// returns it once it is for this system and window (the slice is drawn meanwhile).
-    fn worst(&self, model: &mut Model, an: &Analysis) -> Option<Arc<Worst>> {
+    fn worst(&self, model: &Model, an: &Analysis, wants: &mut HeatmapAction) -> Option<Arc<Worst>> {
         if !self.worst_hidden || an.system.n < 3 {
             return None;
         }
@@ -237,16 +246,9 @@ impl HeatmapView {
             .is_some_and(|s| Arc::ptr_eq(s, &an.system));
         if current {
             let (nx, ny) = (an.mu_open.nx, an.mu_open.ny);
-            model.want_projection = Some((an.slice.clone(), nx, ny));
+            wants.projection = Some((an.slice.clone(), nx, ny));
         }
-        model
-            .projection
-            .as_ref()
-            .filter(|w| {
-                Arc::ptr_eq(&w.system, &an.system)
-                    && crate::ui::playground::same_window(&w.projection.slice, &an.slice)
-            })
-            .cloned()
+        model.projection_for(an)
     }
 
     /// The projection's verdicts as two hatched images over the window it was computed
@@ -304,25 +306,26 @@ impl HeatmapView {
         self.scale
     }
 
-    /// Draws the heatmap with its controls and hover readout.
-    pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) {
-        self.show(ui, model, false);
+    /// Draws the heatmap with its controls and hover readout; returns what it asks for.
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> HeatmapAction {
+        self.show(ui, model, false)
     }
 
     /// Draws the heatmap as a figure: no controls, no readout, the bounds on screen.
-    pub fn figure(&mut self, ui: &mut egui::Ui, model: &mut Model) {
-        self.show(ui, model, true);
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &Model) -> HeatmapAction {
+        self.show(ui, model, true)
     }
 
-    fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) {
-        if let Some(p) = model.preview.as_ref().filter(|_| !figure) {
+    fn show(&mut self, ui: &mut egui::Ui, model: &Model, figure: bool) -> HeatmapAction {
+        let mut wants = HeatmapAction::default();
+        if let Some(p) = model.edit.preview.as_ref().filter(|_| !figure) {
             self.preview_ui(ui, p);
-            return;
+            return wants;
         }
         let Some(an) = model.analysis.clone() else {
             crate::ui::working(ui);
             ui.label("computing the first map…");
-            return;
+            return wants;
         };
         // Everything drawn comes from the system the analysis was computed for (a newer
         // system is shown once its analysis arrives).
@@ -342,7 +345,7 @@ impl HeatmapView {
                 crate::ui::number(v)
             ));
         }
-        let worst = self.worst(model, &an);
+        let worst = self.worst(model, &an, &mut wants);
         if self.worst_hidden && sys.n > 2 && worst.is_none() && !figure {
             ui.horizontal(|ui| {
                 crate::ui::working(ui);
@@ -359,7 +362,7 @@ impl HeatmapView {
             self.overlay(ui.ctx(), model, &sys, an.slice.ax, an.slice.ay)
         };
         let Some((tex, _)) = &self.texture else {
-            return;
+            return wants;
         };
         let tex_id = tex.id();
         let hover_h = if figure { 0.0 } else { 22.0 };
@@ -401,14 +404,15 @@ impl HeatmapView {
             );
         });
         let Some((hovered, bounds, px)) = drawn else {
-            return;
+            return wants;
         };
         if figure {
-            return;
+            return wants;
         }
         self.plot.shown(bounds);
-        self.want_window(model, &an, bounds, px);
+        wants.window = want_window(model, &an, bounds, px);
         self.hover_ui(ui, &an, worst.as_deref(), hovered);
+        wants
     }
 
     /// The host GPU's map of an edit that waits to be adopted: the image alone over the last
@@ -811,26 +815,6 @@ impl HeatmapView {
         )
     }
 
-    /// Asks for a recompute at screen resolution when the window changed (pan/zoom) — only
-    /// for the system on screen, never a window of the previous one for a new system.
-    fn want_window(&self, model: &mut Model, an: &Analysis, b: PlotBounds, px: egui::Vec2) {
-        let current = model
-            .system
-            .as_ref()
-            .is_some_and(|s| Arc::ptr_eq(s, &an.system));
-        let (bx, by) = ([b.min()[0], b.max()[0]], [b.min()[1], b.max()[1]]);
-        if current && bx[1] > bx[0] && by[1] > by[0] {
-            let nx = ((px.x as usize).clamp(64, 512) / 16) * 16;
-            let ny = ((px.y as usize).clamp(64, 512) / 16) * 16;
-            let want = Slice {
-                x: bx,
-                y: by,
-                ..an.slice.clone()
-            };
-            model.want_window = Some((want, nx, ny));
-        }
-    }
-
     /// The readout under the plot: μ, H, the region and the active branch at the pointer.
     fn hover_ui(
         &mut self,
@@ -881,6 +865,33 @@ impl HeatmapView {
             None => "hover the map for μ, H, the region and the active branch".into(),
         };
         ui.label(egui::RichText::new(text).monospace().small());
+    }
+}
+
+/// The window to recompute at screen resolution when the window changed (pan/zoom) — only
+/// for the system on screen, never a window of the previous one for a new system.
+fn want_window(
+    model: &Model,
+    an: &Analysis,
+    b: PlotBounds,
+    px: egui::Vec2,
+) -> Option<(Slice, usize, usize)> {
+    let current = model
+        .system
+        .as_ref()
+        .is_some_and(|s| Arc::ptr_eq(s, &an.system));
+    let (bx, by) = ([b.min()[0], b.max()[0]], [b.min()[1], b.max()[1]]);
+    if current && bx[1] > bx[0] && by[1] > by[0] {
+        let nx = ((px.x as usize).clamp(64, 512) / 16) * 16;
+        let ny = ((px.y as usize).clamp(64, 512) / 16) * 16;
+        let want = Slice {
+            x: bx,
+            y: by,
+            ..an.slice.clone()
+        };
+        Some((want, nx, ny))
+    } else {
+        None
     }
 }
 

@@ -210,16 +210,16 @@ fn trajectory_lines(
 impl PhaseView {
     /// Draws the portrait with its controls; returns the clicked state (full vector) to
     /// launch a pair from.
-    pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) -> Option<Vec<f64>> {
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
         self.show(ui, model, false)
     }
 
     /// Draws the portrait as a figure (no controls, the bounds on screen).
-    pub fn figure(&mut self, ui: &mut egui::Ui, model: &mut Model) {
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &Model) {
         let _ = self.show(ui, model, true);
     }
 
-    fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) -> Option<Vec<f64>> {
+    fn show(&mut self, ui: &mut egui::Ui, model: &Model, figure: bool) -> Option<Vec<f64>> {
         let Some(an) = model.analysis.clone() else {
             crate::ui::working(ui);
             return None;

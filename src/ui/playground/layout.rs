@@ -1,66 +1,13 @@
 //! The frame: the editor on the left, the views in the centre (tabs or a 2×2 grid), the
-//! pairs below, the menu bar, keyboard shortcuts and the theme; also the drawing helpers
-//! every view shares (`ink`, the stale-result marker).
+//! pairs below, the menu bar, keyboard shortcuts and the theme.
 
-use std::sync::Arc;
-
-use super::views::{design, editor, pairs};
-use super::{EDIT_PAUSE_SECS, figure, shortcuts};
-use super::{FigureFormat, GpuHeatmapRequest, Model, Platform, Playground, Preview, Tab, plain};
+use super::{FigureFormat, Playground, Tab};
 use crate::core::model::scenario::Scenario;
-use crate::core::model::system::System;
+use crate::ui::views::{design, editor, pairs};
+use crate::ui::{Platform, figure, plain, shortcuts, working};
 
 /// How often the busy marks move while only workers compute (s).
 const BUSY_TICK_SECS: f64 = 0.25;
-
-/// The colour of lines and markers that must read on the background (Σ, equilibria,
-/// crossings): black on the light theme, white on the dark one.
-pub fn ink(visuals: &egui::Visuals) -> egui::Color32 {
-    if visuals.dark_mode {
-        egui::Color32::WHITE
-    } else {
-        egui::Color32::BLACK
-    }
-}
-
-/// Marks a view whose results are for an older system than the one in the editor (its
-/// analysis is still running): "updating…", so that no stale panel passes for current.
-pub fn stale_marker(ui: &mut egui::Ui, model: &Model, shown: &Arc<System>) {
-    let current = model.system.as_ref().is_some_and(|s| Arc::ptr_eq(s, shown));
-    if !current {
-        ui.colored_label(
-            ui.visuals().warn_fg_color,
-            "updating… (this panel still shows the previous system)",
-        );
-    }
-}
-
-/// A busy indicator (egui's spinner's arc) that asks for no frames itself: the playground's
-/// repaint policy does (every frame while work advances here or on threads, a few a second
-/// while only workers compute and their replies wake the page).
-pub fn working(ui: &mut egui::Ui) {
-    let size = ui.style().spacing.interact_size.y;
-    let (rect, response) = ui.allocate_exact_size(egui::vec2(size, size), egui::Sense::hover());
-    response.widget_info(|| egui::WidgetInfo::new(egui::accesskit::Role::ProgressIndicator));
-    if !ui.is_rect_visible(rect) {
-        return;
-    }
-    let colour = ui.visuals().strong_text_color();
-    let radius = rect.height() * 0.5 - 2.0;
-    let n_points = (radius.round() as u32).clamp(8, 128);
-    let time = ui.input(|i| i.time);
-    let start = time * std::f64::consts::TAU;
-    let end = start + 240f64.to_radians() * time.sin();
-    let points: Vec<egui::Pos2> = (0..n_points)
-        .map(|i| {
-            let angle = start + (end - start) * i as f64 / n_points as f64;
-            let (sin, cos) = angle.sin_cos();
-            rect.center() + radius * egui::vec2(cos as f32, sin as f32)
-        })
-        .collect();
-    ui.painter()
-        .add(egui::Shape::line(points, egui::Stroke::new(3.0, colour)));
-}
 
 /// Theme switch (System follows the OS), with labels the default font can draw; it reads
 /// "theme: System Light Dark" in a left-to-right layout and in a right-to-left one.
@@ -116,7 +63,7 @@ impl Playground {
         if self.busy() {
             // While only workers compute and their replies wake the page, frames would
             // only animate the busy marks: a few a second do (with a software rasterizer
-            // each painted frame costs ~100 ms, which delayed the reply's frame).
+            // each painted frame is slow, and would delay the reply's frame).
             if self.waiting_on_workers_only() && platform.wakes_on_reply() {
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_secs_f64(BUSY_TICK_SECS));
@@ -185,7 +132,7 @@ impl Playground {
                     // The final time is the editor's (the solver's t_end): an edit, adopted
                     // after the pause, which simulates the pairs again.
                     Some(pairs::PairAction::Rerun) => {
-                        self.model.edit_since = Some(ui.input(|i| i.time));
+                        self.model.edit.retimed(ui.input(|i| i.time));
                     }
                     Some(action) => self.pair_action(action, platform),
                     None => {}
@@ -203,106 +150,22 @@ impl Playground {
             .max_size(widest)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    let change = self.editor.ui(ui, self.model.system.as_deref());
+                    let change = self.editor.ui(ui, &self.model);
                     let now = ui.input(|i| i.time);
                     match change {
                         editor::Change::None => {}
                         editor::Change::CBar(c) => self.set_c_bar(c),
                         editor::Change::Now => {
-                            self.model.edit_since = None;
+                            self.model.edit.stop_waiting();
                             self.rebuild();
                         }
                         // Adopted after a pause in typing (or on Enter), so that half-typed
                         // input never becomes the system.
-                        editor::Change::System => {
-                            self.model.edit_since = Some(now);
-                            self.model.preview_due = true;
-                        }
+                        editor::Change::System => self.model.edit.edited(now),
                     }
                     self.adopt_edit_after_pause(ui, now);
                 });
             });
-    }
-
-    /// An edit is adopted after a pause in typing (or on Enter), so that half-typed input
-    /// never becomes the system. While the GPU previews it and the pointer is held (a
-    /// slider being dragged), it waits for the release: the preview follows the drag, and
-    /// the analysis of every value the slider rests on would be work thrown away.
-    fn adopt_edit_after_pause(&mut self, ui: &egui::Ui, now: f64) {
-        if let Some(since) = self.model.edit_since {
-            let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-            let held = self.model.preview.is_some() && ui.input(|i| i.pointer.any_down());
-            if enter || (now - since >= EDIT_PAUSE_SECS && !held) {
-                self.model.edit_since = None;
-                self.rebuild();
-            } else if !held {
-                ui.ctx()
-                    .request_repaint_after(std::time::Duration::from_secs_f64(
-                        (EDIT_PAUSE_SECS - (now - since)).max(0.0),
-                    ));
-            }
-            // Held: the release is an event, so it brings the frame that adopts the edit.
-        }
-    }
-
-    /// While an edit waits to be adopted, the workers compute its analysis (where there
-    /// are workers and the pointer is up: a typed edit), which the adoption then takes
-    /// over; otherwise the host's GPU draws its heatmap (where it has one), so that a
-    /// dragged slider moves the map at once. An edit that does not compile, or a host
-    /// with neither, shows the last map. `held`: the pointer is down.
-    pub(super) fn preview_edit(&mut self, platform: &dyn Platform, held: bool) {
-        if self.model.edit_since.is_none() || !self.model.preview_due {
-            return;
-        }
-        self.model.preview_due = false;
-        let Some(sys) = self
-            .editor
-            .to_scenario()
-            .ok()
-            .and_then(|sc| System::new(&sc).ok())
-        else {
-            self.model.preview = None;
-            self.model.prefetch = None;
-            return;
-        };
-        let sys = Arc::new(sys);
-        let window = self.window_for(&sys);
-        // Not both: the GPU would build a new shader for every keystroke, and the page's
-        // WebGL waits for its rasterizer when it does (frames of 35–70 ms with SwiftShader
-        // while typing); a held slider's shader is built once, then only its constants
-        // change, and the analysis of every value it passes would be thrown away.
-        if held {
-            self.model.prefetch = None;
-        } else {
-            self.prefetch_analysis(&sys, window.clone(), platform);
-        }
-        if self.model.prefetch.is_some() {
-            self.model.preview = None;
-            return;
-        }
-        let (slice, nx, ny) = window;
-        let request = GpuHeatmapRequest {
-            system: &sys,
-            slice: &slice,
-            nx,
-            ny,
-            closed: self.heatmap.closed_loop,
-            scale: self.heatmap.scale(),
-        };
-        self.model.preview = match platform.gpu_heatmap(&request) {
-            Some(Ok(texture)) => Some(Preview {
-                texture,
-                closed: request.closed,
-                system: Arc::clone(&sys),
-                slice,
-                gpu: platform.gpu_name().unwrap_or_else(|| "the GPU".into()),
-            }),
-            Some(Err(e)) => {
-                self.model.status = format!("no GPU preview of the edit: {e}");
-                None
-            }
-            None => None,
-        };
     }
 
     /// The conditions and the design assistant (right panel).
@@ -349,9 +212,12 @@ impl Playground {
     pub fn view_ui(&mut self, ui: &mut egui::Ui, tab: Tab) {
         crate::ui::text::install_fonts(ui.ctx());
         match tab {
-            Tab::Heatmap => self.heatmap.ui(ui, &mut self.model),
+            Tab::Heatmap => {
+                let wants = self.heatmap.ui(ui, &self.model);
+                self.heatmap_wants(wants);
+            }
             Tab::Phase => {
-                if let Some(click) = self.phase.ui(ui, &mut self.model) {
+                if let Some(click) = self.phase.ui(ui, &self.model) {
                     let y0: Vec<f64> = click
                         .iter()
                         .enumerate()
@@ -391,8 +257,11 @@ impl Playground {
             .map_or(String::new(), |s| s.scenario.name.clone());
         ui.heading(plain(&format!("{name} — {title}")));
         match tab {
-            Tab::Heatmap => self.heatmap.figure(ui, &mut self.model),
-            Tab::Phase => self.phase.figure(ui, &mut self.model),
+            Tab::Heatmap => {
+                let wants = self.heatmap.figure(ui, &self.model);
+                self.heatmap_wants(wants);
+            }
+            Tab::Phase => self.phase.figure(ui, &self.model),
             Tab::Decay => self.decay.figure(ui, &self.model),
             Tab::Conditions => {
                 let _ = self.conditions.ui(ui, &self.model);

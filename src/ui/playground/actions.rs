@@ -1,15 +1,10 @@
 //! What the user asks for, carried out on the playground: trajectory pairs, the design
 //! assistant (synthesis, certificate, boxes, margins), files (open, save, share, export)
-//! and undo/redo.
+//! and undo/redo; and what the views return each frame, applied.
 
 use std::sync::Arc;
 
-use super::trajectories::{Direction, simulate_pair_in};
-use super::report;
-use super::text::sanitize;
-use super::views::design::DesignAction;
-use super::views::{editor, heatmap, pairs};
-use super::{FigureFormat, Platform, Playground, SaveRequest, number};
+use super::{FigureFormat, Playground};
 use crate::core::design::metric::MetricSearch;
 use crate::core::design::synthesis::{Basis, Synthesis, SynthesisOptions};
 use crate::core::model::scenario::Scenario;
@@ -20,8 +15,24 @@ use crate::jobs::Background;
 use crate::jobs::certificate::CertifyJob;
 use crate::jobs::grow::GrowJob;
 use crate::jobs::synthesis::{MetricJob, SynthesisJob};
+use crate::ui::text::sanitize;
+use crate::ui::trajectories::{Direction, simulate_pair_in};
+use crate::ui::views::design::DesignAction;
+use crate::ui::views::{editor, heatmap, pairs};
+use crate::ui::{Platform, SaveRequest, number, report};
 
 impl Playground {
+    /// What the heatmap asked for this frame, kept for the next poll.
+    pub(super) fn heatmap_wants(&mut self, wants: heatmap::HeatmapAction) {
+        let heatmap::HeatmapAction { window, projection } = wants;
+        if window.is_some() {
+            self.model.want_window = window;
+        }
+        if projection.is_some() {
+            self.model.want_projection = projection;
+        }
+    }
+
     /// Re-simulates every kept pair for a new system (the scenario's own pairs when the
     /// number of states changed).
     pub(super) fn rerun_pair(&mut self, sys: &Arc<System>) {
@@ -481,7 +492,7 @@ impl Playground {
 
     pub(super) fn restore_editor(&mut self, ed: editor::SystemEditor, what: &str) {
         self.editor = ed;
-        self.model.edit_since = None;
+        self.model.edit.stop_waiting();
         self.rebuild();
         self.model.status = format!("{what}: {}", self.editor.name);
     }
@@ -490,7 +501,7 @@ impl Playground {
     pub fn load(&mut self, sc: &Scenario) {
         self.editor = editor::SystemEditor::from_scenario(sc);
         // An edit still waiting for its pause is replaced, not adopted after it.
-        self.model.edit_since = None;
+        self.model.edit.stop_waiting();
         self.model.requested = None;
         self.model.pairs = crate::ui::trajectories::Pairs::default();
         self.scenario_path = None;
@@ -502,7 +513,7 @@ impl Playground {
 
     /// Opens scenario text (from a file or an upload); errors go to the status line.
     pub fn open_text(&mut self, name: &str, text: &str) {
-        if let Some(why) = super::link::damaged(text) {
+        if let Some(why) = crate::ui::link::damaged(text) {
             self.model.status = format!("could not open {name}: {why}");
             return;
         }
