@@ -226,6 +226,22 @@ fn the_metric_search_runs_on_a_worker_and_apply_puts_p_into_the_norm() {
     );
 }
 
+/// Polls `pg` once, then until `done` holds. How many frames a worker's answer takes to be
+/// taken in is the machine's, not the playground's: an answer whose reading took long is
+/// finished in the next frame (see `Background::poll`), which on a loaded machine makes a
+/// single frame too few.
+fn poll_until(pg: &mut Playground, platform: &dyn Platform, done: impl Fn(&Playground) -> bool) {
+    let deadline = web_time::Instant::now() + std::time::Duration::from_secs(120);
+    pg.poll(platform);
+    while !done(pg) {
+        assert!(
+            web_time::Instant::now() < deadline,
+            "the answer was not taken in"
+        );
+        pg.poll(platform);
+    }
+}
+
 /// A keystroke in the editor as the frame sees it: the field changed, the edit waits.
 fn type_f(pg: &mut Playground, component: usize, text: &str, platform: &dyn Platform) {
     edit_f(pg, component, text, platform, false);
@@ -346,8 +362,14 @@ fn a_pending_edit_is_analysed_while_it_waits_and_adopted_with_its_analysis() {
         pg.model.edit.prefetch.is_some(),
         "the compiled edit is asked for"
     );
-    // A frame of the pause takes the answer in, and the system stays the old one.
-    pg.poll(&InProcessWorkers);
+    // The frames of the pause take the answer in, and the system stays the old one.
+    poll_until(&mut pg, &InProcessWorkers, |pg| {
+        pg.model
+            .edit
+            .prefetch
+            .as_ref()
+            .is_none_or(|p| matches!(p.analysis, pending::Ahead::Answered(_)))
+    });
     assert!(
         Arc::ptr_eq(pg.model.system.as_ref().unwrap(), &before),
         "the edit waits: the system on screen is still the old one"
@@ -389,7 +411,9 @@ fn a_pending_edit_is_analysed_while_it_waits_and_adopted_with_its_analysis() {
     pg.rebuild();
     let sys = pg.model.system.clone().unwrap();
     assert!(pg.model.analysis_job.is_some() && !pg.model.analysis_due);
-    pg.poll(&InProcessWorkers);
+    poll_until(&mut pg, &InProcessWorkers, |pg| {
+        pg.model.analysis_job.is_none()
+    });
     let a = pg.model.analysis.as_ref().unwrap();
     assert!(Arc::ptr_eq(&a.system, &sys));
     assert_eq!(a.system.scenario.f[1], "x2^2 - 3*x2");
