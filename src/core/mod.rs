@@ -16,11 +16,6 @@
 //! `analysis` and `sim` sit side by side (neither imports the other); `verify` imports
 //! neither; `design` may use all of them.
 
-// A `&mut` a function never writes through makes each caller hold a unique borrow for
-// nothing (nursery; the egui and rerun code bases enable it). Scoped to the core: the UI's
-// findings are left to its owners.
-#![warn(clippy::needless_pass_by_ref_mut)]
-
 pub mod analysis;
 pub mod design;
 pub mod expr;

@@ -93,7 +93,7 @@ impl Playground {
     }
 
     /// Progress, the map's size and time, and the status line.
-    fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
+    fn status_bar_ui(&self, ui: &mut egui::Ui) {
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {
                 if self.busy() {
@@ -522,7 +522,7 @@ impl Playground {
 
     /// The keys of [`shortcuts::SHORTCUTS`] pressed this frame, carried out; and the sheet
     /// that lists them, while open.
-    pub(super) fn shortcuts_ui(&mut self, ui: &mut egui::Ui, platform: &dyn Platform) {
+    pub(super) fn shortcuts_ui(&mut self, ui: &egui::Ui, platform: &dyn Platform) {
         for command in shortcuts::pressed(ui.ctx()) {
             self.command(command, ui.ctx(), platform);
         }

@@ -18,7 +18,7 @@ const TITLES: [&str; 3] = [
 
 impl ConditionsView {
     /// Draws the panel; returns a worst point to jump to when the user asks.
-    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
+    pub fn ui(&self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
         ui.heading("Theorem 3 on C_d");
         let running = model.checking();
         if let Some(progress) = running {
