@@ -3,11 +3,12 @@
 //! wgpu directly (checked by the layering test).
 //!
 //! - [`playground`] — the state: [`Playground`] (persistent settings of every view) and its
-//!   live [`Model`] (the system on screen, its analysis, the jobs), rebuilt on every edit;
-//! - [`layout`] — the frame: panels, tabs, menus and shortcuts;
-//! - [`actions`] — what the user asks for: pairs, design, files, undo;
-//! - [`views`] — the panels, one file each; [`trajectories`] — the kept trajectory pairs, simulated
-//!   for the system on screen;
+//!   live [`Model`] (the system on screen, its analysis, the jobs, the [`PendingEdit`]),
+//!   rebuilt on every edit; the frame (panels, tabs, menus, shortcuts) and what the user
+//!   asks for, carried out;
+//! - [`views`] — the panels, one file each, `&Model` in and an action out; [`trajectories`]
+//!   — the kept trajectory pairs, simulated for the system on screen; [`widgets`] — what
+//!   every view draws alike;
 //! - the work that outlives a frame (the analysis, the conditions, the design's jobs, the
 //!   workers' requests) is [`crate::jobs`]'s; the UI starts and polls it;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,

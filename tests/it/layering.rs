@@ -214,3 +214,30 @@ fn core_folders_say_what_lives_there() {
         );
     }
 }
+
+/// Every folder of the ui opens its `mod.rs` with a `//!` doc too, and the views read the
+/// model's types (through `crate::ui`) but import none of the playground's files: the
+/// playground imports the views, never the other way round.
+#[test]
+fn ui_folders_say_what_lives_there_and_views_stay_below_the_playground() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ui");
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    for f in files.iter().filter(|f| f.ends_with("mod.rs")) {
+        let text = std::fs::read_to_string(f).unwrap();
+        assert!(
+            text.starts_with("//!"),
+            "{} does not open with a `//!` doc",
+            f.display()
+        );
+    }
+    let bad = offenders(
+        "src/ui/views",
+        &["crate::ui::playground", "super::playground"],
+    );
+    assert!(
+        bad.is_empty(),
+        "a view imports the playground:\n{}",
+        bad.join("\n")
+    );
+}

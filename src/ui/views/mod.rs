@@ -1,5 +1,6 @@
 //! The panels, one file each: every view owns its persistent settings (serde) and draws
-//! itself from the [`Model`](crate::ui::Model) with `ui`; the plot views also draw a
+//! itself from the [`Model`](crate::ui::Model) with `ui`, returning what it asks of the
+//! playground as an action (never writing the model); the plot views also draw a
 //! [`Figure`](crate::ui::figure::Figure) of themselves without controls.
 //!
 //! - [`editor`] — the system editor (left panel);

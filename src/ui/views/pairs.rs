@@ -1,5 +1,5 @@
 //! The pairs panel: lists, adds (typed x₀/y₀ or clicked), selects, hides, deletes and
-//! exports the kept pairs ([`crate::ui::pairs`]).
+//! exports the kept pairs ([`crate::ui::trajectories`]).
 
 use std::sync::Arc;
 
