@@ -202,7 +202,12 @@ fn certify_error_lives_below_the_proofs() {
 /// Every folder of the core opens its `mod.rs` with a `//!` doc saying what lives there.
 #[test]
 fn core_folders_say_what_lives_there() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/core");
+    folders_say_what_lives_there("src/core");
+}
+
+/// Every `mod.rs` under `dir` opens with a `//!` doc.
+fn folders_say_what_lives_there(dir: &str) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
     let mut files = Vec::new();
     rust_files(&root, &mut files);
     for f in files.iter().filter(|f| f.ends_with("mod.rs")) {
@@ -220,17 +225,7 @@ fn core_folders_say_what_lives_there() {
 /// playground imports the views, never the other way round.
 #[test]
 fn ui_folders_say_what_lives_there_and_views_stay_below_the_playground() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ui");
-    let mut files = Vec::new();
-    rust_files(&root, &mut files);
-    for f in files.iter().filter(|f| f.ends_with("mod.rs")) {
-        let text = std::fs::read_to_string(f).unwrap();
-        assert!(
-            text.starts_with("//!"),
-            "{} does not open with a `//!` doc",
-            f.display()
-        );
-    }
+    folders_say_what_lives_there("src/ui");
     let bad = offenders(
         "src/ui/views",
         &["crate::ui::playground", "super::playground"],

@@ -98,12 +98,12 @@ impl Model {
     }
 
     /// While the conditions check runs: its progress, where it knows it (in frames).
-    pub fn checking(&self) -> Option<Option<f32>> {
+    pub(crate) fn checking(&self) -> Option<Option<f32>> {
         self.conditions_job.as_ref().map(Background::progress)
     }
 
     /// The finished worst-over-hidden projection if it is for `an`'s system and window.
-    pub fn projection_for(&self, an: &Analysis) -> Option<Arc<Worst>> {
+    pub(crate) fn projection_for(&self, an: &Analysis) -> Option<Arc<Worst>> {
         self.projection
             .as_ref()
             .filter(|w| {

@@ -64,11 +64,6 @@ impl PendingEdit {
         self.since = None;
     }
 
-    /// Whether an edit waits to be adopted.
-    pub fn waiting(&self) -> bool {
-        self.since.is_some()
-    }
-
     /// Whether the waiting edit changed since its preview was drawn; cleared by asking.
     pub(super) fn take_preview_due(&mut self) -> bool {
         if self.since.is_none() || !self.preview_due {
