@@ -15,7 +15,7 @@ use crate::core::sim::{Bound, Distance, Trajectory};
 use crate::core::verify::certify::{Certificate, LeafBox};
 use crate::core::verify::invariance::Invariance;
 use crate::core::verify::robust::MeasurementMargin;
-use crate::ui::pairs::DisturbedPair;
+use crate::ui::trajectories::DisturbedPair;
 
 use crate::render::CertificateSummary;
 
@@ -269,7 +269,7 @@ impl<'a> CertifyJson<'a> {
                 }),
             parameter_ranges: c.parameter_ranges.iter().cloned().collect(),
             over_parameters: c.parameter_qualifier(),
-            c_bar: sys.c_bar,
+            c_bar: sys.c_bar(),
             delta,
             norm: sys.norm.kind.as_str(),
             evaluated: c.evaluated,

@@ -3,42 +3,44 @@
 //! wgpu directly (checked by the layering test).
 //!
 //! - [`playground`] — the state: [`Playground`] (persistent settings of every view) and its
-//!   live [`Model`] (the system on screen, its analysis, the jobs), rebuilt on every edit;
-//! - [`layout`] — the frame: panels, tabs, menus and shortcuts;
-//! - [`actions`] — what the user asks for: pairs, design, files, undo;
-//! - [`views`] — the panels, one file each; [`pairs`] — the kept trajectory pairs, simulated
-//!   for the system on screen;
+//!   live [`Model`] (the system on screen, its analysis, the jobs, the [`PendingEdit`]),
+//!   rebuilt on every edit; the frame (panels, tabs, menus, shortcuts) and what the user
+//!   asks for, carried out;
+//! - [`views`] — the panels, one file each, `&Model` in and an action out; [`trajectories`]
+//!   — the kept trajectory pairs, simulated for the system on screen; [`widgets`] — what
+//!   every view draws alike;
 //! - the work that outlives a frame (the analysis, the conditions, the design's jobs, the
 //!   workers' requests) is [`crate::jobs`]'s; the UI starts and polls it;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
 //!   reports, the GPU preview);
-//! - [`export`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
+//! - [`figure`] (figures as PNG/SVG), [`report`] (the design report), [`history`]
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number
 //!   formatting), [`typeset`] (expressions with sub- and superscripts), [`shortcuts`] (the
 //!   keyboard shortcuts and their sheet), [`link`] (the scenario in a URL), [`app`] (the
 //!   eframe app).
 
-pub mod actions;
 pub mod app;
 pub mod colormap;
-pub mod export;
+pub mod figure;
 pub mod history;
-pub mod layout;
 pub mod link;
-pub mod pairs;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
 pub mod report;
 pub mod shortcuts;
 pub mod text;
+pub mod trajectories;
 pub mod typeset;
 pub mod views;
+pub mod widgets;
 
-pub use layout::{ink, stale_marker, working};
 pub use link::{decode_scenario, encode_scenario};
-pub use pairs::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
-pub use playground::{EDIT_PAUSE_SECS, FigureFormat, Model, Playground, Preview, Tab};
+pub use playground::{
+    DesignState, EDIT_PAUSE_SECS, FigureFormat, Model, PendingEdit, Playground, Preview, Tab,
+};
 pub use text::{number, number_short, plain, point, undefined_points};
+pub use trajectories::{PairResult, simulate_pair};
+pub use widgets::{ink, stale_marker, working};

@@ -137,7 +137,7 @@ pub fn html(pg: &mut Playground, budget: ReportBudget) -> Result<String, String>
             out,
             "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
             esc(caption),
-            super::export::base64(&png),
+            super::figure::base64(&png),
             esc(caption)
         );
         pg.model.design.certificate = Some(std::sync::Arc::clone(&shared));
@@ -219,7 +219,7 @@ fn system_section(out: &mut String, sys: &crate::core::model::system::System) {
             }
         ),
     );
-    row(out, "c̄", super::number(sys.c_bar));
+    row(out, "c̄", super::number(sys.c_bar()));
     let region: Vec<String> = sc
         .states
         .iter()
@@ -339,7 +339,7 @@ fn robustness_section(out: &mut String, pg: &Playground, c: &Certificate, budget
     let required = if c.verdict == certify::Verdict::Certified {
         c.rate
     } else {
-        0.5 * sys.c_bar
+        0.5 * sys.c_bar()
     };
     match robust::measurement_margin(&sys, required, budget.margin_boxes) {
         Ok(m) => {

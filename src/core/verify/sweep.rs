@@ -389,7 +389,7 @@ impl Sweep {
         let delta = self.spec.certify.delta;
         let (verdict, counterexample, certified_rate) = match self.y_param {
             Some(_) => {
-                let c = certificate(self.sys.c_bar - delta);
+                let c = certificate(self.sys.c_bar() - delta);
                 let at = (c.verdict == Verdict::Certified).then_some(c.rate);
                 (c.verdict, c.counterexample, at)
             }
@@ -465,7 +465,7 @@ impl Sweep {
         let mut rests_on = vec![
             format!(
                 "each cell: the certificate of conditions 1–3 over C_d × the cell at rate c̄ − δ = {} (interval branch-and-bound, ≤ {} boxes, depth ≤ {}): \"certified\" is a proof for every parameter value in the cell, \"counterexample\" a proved failure at the state and parameter values it names, \"undecided\" neither within the budget",
-                self.sys.c_bar - self.spec.certify.delta,
+                self.sys.c_bar() - self.spec.certify.delta,
                 self.spec.certify.max_boxes,
                 self.spec.certify.max_depth
             ),
@@ -487,7 +487,7 @@ impl Sweep {
         if self.y_param.is_none() {
             rests_on.push(format!(
                 "y is the required rate c̄ (the controller keeps the scenario's c̄ = {}): row j is certified when the rate proved on the x cell is ≥ the row's upper c̄, a counterexample when the rate (row's lower c̄) − δ is refuted",
-                self.sys.c_bar
+                self.sys.c_bar()
             ));
         }
         SweepResult {

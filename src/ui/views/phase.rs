@@ -29,7 +29,7 @@ use crate::core::model::system::System;
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::jobs::analysis::Analysis;
 use crate::ui::Model;
-use crate::ui::pairs::Direction;
+use crate::ui::trajectories::Direction;
 use equilibria::Classified;
 use field::{ArrowLength, Streamlines};
 use manifolds::Separatrices;
@@ -213,16 +213,16 @@ fn trajectory_lines(
 impl PhaseView {
     /// Draws the portrait with its controls; returns the clicked state (full vector) to
     /// launch a pair from.
-    pub fn ui(&mut self, ui: &mut egui::Ui, model: &mut Model) -> Option<Vec<f64>> {
+    pub fn ui(&mut self, ui: &mut egui::Ui, model: &Model) -> Option<Vec<f64>> {
         self.show(ui, model, false)
     }
 
     /// Draws the portrait as a figure (no controls, the bounds on screen).
-    pub fn figure(&mut self, ui: &mut egui::Ui, model: &mut Model) {
+    pub fn figure(&mut self, ui: &mut egui::Ui, model: &Model) {
         let _ = self.show(ui, model, true);
     }
 
-    fn show(&mut self, ui: &mut egui::Ui, model: &mut Model, figure: bool) -> Option<Vec<f64>> {
+    fn show(&mut self, ui: &mut egui::Ui, model: &Model, figure: bool) -> Option<Vec<f64>> {
         let Some(an) = model.analysis.clone() else {
             crate::ui::working(ui);
             return None;
