@@ -74,7 +74,14 @@ fn hand_written(kind: NormKind, slice: &Slice, out: &mut [f64]) {
 }
 
 fn main() {
-    // Ignore the arguments cargo bench passes (e.g. --bench).
+    // `cargo bench --bench perf -- vector` (or `startup`) runs that table alone; other
+    // arguments (cargo bench passes --bench) are ignored.
+    if let Some(only) = std::env::args().skip(1).find(|a| !a.starts_with('-')) {
+        match only.as_str() {
+            "vector" => return vector_map_benchmarks(),
+            other => println!("(unknown table {other:?}: running all)"),
+        }
+    }
     println!(
         "contraction-lab benchmarks (release build, {} threads for the parallel rows)",
         rayon::current_num_threads()
@@ -217,8 +224,79 @@ fn main() {
         t * 1e3
     );
 
+    vector_map_benchmarks();
     gpu_benchmarks();
     design_benchmarks();
+}
+
+/// The 1024² μ1 and μ2 maps of a system whose Jacobian has sin, cos and tanh (the vector
+/// kernels of `expr::vmath`), against numpy + sympy.lambdify (`scripts/bench_numpy_map.py`,
+/// run here as a child process so that both sides are measured in one run, side by side).
+fn vector_map_benchmarks() {
+    let text = r#"
+states = ["x1", "x2"]
+f = ["-4*x1 + tanh(x2)", "x2^2 - 6*x2 + sin(x1)*x2 + cos(x2)"]
+[measure]
+norm = "NORM"
+c_bar = 2.0
+[region]
+x1 = [-10.0, 10.0]
+x2 = [-10.0, 7.0]
+"#;
+    let numpy = std::process::Command::new("python3")
+        .args(["scripts/bench_numpy_map.py", "--reps", "5"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    let numpy_ns = |key: &str| -> Option<f64> {
+        let v: serde_json::Value = serde_json::from_str(numpy.as_deref()?.trim()).ok()?;
+        v[key].as_f64()
+    };
+    println!();
+    println!(
+        "| sin, cos, tanh system, 1024² | ours, 1 core | ours, all cores | numpy + lambdify, 1 core | numpy / ours (1 core) | numpy / ours (all cores) |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for (name, norm, key) in [
+        ("μ1", "1", "mu1_ns_per_point"),
+        ("μ2", "2", "mu2_ns_per_point"),
+    ] {
+        let sys = System::new(&Scenario::from_toml(&text.replace("NORM", norm)).unwrap()).unwrap();
+        let slice = Slice::from_system(&sys);
+        let mut out = vec![0.0; N * N];
+        let prog = sys.jacobian_program(Loop::Open);
+        let mut scratch = prog.scratch();
+        let t_one = best(7, || {
+            for iy in 0..N {
+                mu_row(
+                    &sys,
+                    Loop::Open,
+                    &slice,
+                    N,
+                    N,
+                    iy,
+                    &mut scratch,
+                    black_box(&mut out[iy * N..(iy + 1) * N]),
+                );
+            }
+        });
+        let t_par = best(7, || {
+            black_box(mu_map(&sys, Loop::Open, &slice, N, N));
+        });
+        let per_point = |t: f64| t / (N * N) as f64 * 1e9;
+        let (one, par) = (per_point(t_one), per_point(t_par));
+        match numpy_ns(key) {
+            Some(np) => println!(
+                "| {name} | {one:.2} ns/point | {par:.2} ns/point | {np:.2} ns/point | {:.1}× | {:.1}× |",
+                np / one,
+                np / par
+            ),
+            None => println!(
+                "| {name} | {one:.2} ns/point | {par:.2} ns/point | (python3 with numpy and sympy not found) | | |"
+            ),
+        }
+    }
 }
 
 /// The μ map on whatever wgpu adapter there is, and on OpenGL ES with WebGL2's limits (the

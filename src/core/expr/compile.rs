@@ -1,12 +1,16 @@
 //! A register bytecode compiled from the DAG, evaluated over batches of points.
 //!
 //! Every instruction runs over a whole batch (structure of arrays), so the interpreter's
-//! dispatch cost is paid once per batch and the arithmetic loops vectorise. Registers are
-//! reused after their last use to keep the working set in L1.
+//! dispatch cost is paid once per batch and the arithmetic loops vectorise; sin, cos, exp,
+//! ln and tanh over a batch are `vmath`'s vector kernels (within the ulps it states of
+//! libm). [`Program::eval_point`] stays on libm, bit for bit (the simulator and the exported
+//! controller code rely on it). Registers are reused after their last use to keep the
+//! working set in L1.
 
 use std::collections::HashMap;
 
 use super::graph::{Bin, Graph, Node, NodeId, Un, eval_bin, eval_un};
+use super::vmath;
 
 /// Points per batch.
 pub const BATCH: usize = 64;
@@ -311,11 +315,7 @@ impl Program {
                         std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
                     )
                 };
-                for ((d, c), a) in d.iter_mut().zip(c.iter_mut()).zip(a) {
-                    let (sn, cs) = a.sin_cos();
-                    *d = sn;
-                    *c = cs;
-                }
+                vmath::sin_cos(a, d, c);
                 continue;
             }
             // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
@@ -351,10 +351,12 @@ impl Program {
                     .zip(a.iter().zip(b))
                     .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
                 Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
-                Op::Un(Un::Sin) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.sin()),
-                Op::Un(Un::Cos) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.cos()),
+                Op::Un(Un::Sin) => vmath::sin(a, d),
+                Op::Un(Un::Cos) => vmath::cos(a, d),
                 Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
-                Op::Un(Un::Exp) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.exp()),
+                Op::Un(Un::Exp) => vmath::exp(a, d),
+                Op::Un(Un::Ln) => vmath::ln(a, d),
+                Op::Un(Un::Tanh) => vmath::tanh(a, d),
                 Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
                 Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
                 Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),

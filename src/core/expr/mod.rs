@@ -1,6 +1,7 @@
 //! The expression language and its evaluation: `parse` (recursive descent, byte spans in
 //! every error), `graph` (the hash-consed DAG with constant folding and symbolic
-//! differentiation), `compile` (the batched bytecode evaluator for points), [`interval`]
+//! differentiation), `compile` (the batched bytecode evaluator for points), [`vmath`] (the batch evaluator's
+//! vector sin, cos, exp, ln and tanh, with their accuracy against libm), [`interval`]
 //! (outward-rounded, decorated interval arithmetic over the same graph, for boxes) and
 //! [`wgsl`] (the graph as f32 WGSL statements, for the GPU heatmap). The
 //! graph keeps an interval enclosure of every folded constant, so `graph` and `interval`
@@ -10,6 +11,7 @@ mod compile;
 mod graph;
 pub mod interval;
 mod parse;
+pub mod vmath;
 pub mod wgsl;
 
 pub use compile::{BATCH, Program, Scratch};
