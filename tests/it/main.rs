@@ -17,3 +17,4 @@ mod robust;
 mod simulator;
 mod synthesis;
 mod ui;
+mod vector_maps;

@@ -113,6 +113,8 @@ pub fn mu_row(
     if slice.ay != slice.ax {
         prog.fill_input(scratch, slice.ay, lerp(slice.y, iy, ny));
     }
+    // What depends on the row's fixed inputs alone is computed once per row.
+    prog.run_invariant(scratch, slice.ax);
     let mut xs = [0.0f64; BATCH];
     let mut start = 0;
     let plain2 = n == 2 && !sys.norm.is_weighted();
@@ -123,7 +125,7 @@ pub fn mu_row(
             *x = lerp(slice.x, start + i, nx);
         }
         prog.set_input(scratch, slice.ax, &xs[..len]);
-        prog.run_batch(scratch, len);
+        prog.run_varying(scratch, len);
         let out = &mut row[start..start + len];
         if plain2 {
             let (j11, j12, j21, j22) = (

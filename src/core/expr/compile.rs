@@ -199,6 +199,23 @@ impl<'g> Compiler<'g> {
 pub struct Scratch {
     regs: Vec<f64>,
     point: Vec<f64>,
+    /// The program split for one varying input (see [`Program::run_invariant`]), and
+    /// whether its outputs are the ones [`Program::output`] reads.
+    plan: Option<Plan>,
+    plan_active: bool,
+}
+
+/// A program split for one varying input: the instructions that do not depend on it (run
+/// once per [`Program::run_invariant`]) and those that do (run per batch). Each invariant
+/// instruction writes a register of its own, past the program's, so no per-batch
+/// instruction can overwrite an invariant value before its last reader.
+#[derive(Debug, Clone)]
+struct Plan {
+    var: usize,
+    n_regs: usize,
+    invariant: Vec<Instr>,
+    varying: Vec<Instr>,
+    outputs: Vec<u32>,
 }
 
 impl Program {
@@ -249,16 +266,107 @@ impl Program {
         Scratch {
             regs: Vec::new(),
             point,
+            plan: None,
+            plan_active: false,
         }
     }
 
-    fn ensure_batch(&self, scratch: &mut Scratch) {
-        if scratch.regs.len() != self.n_regs * BATCH {
-            scratch.regs = vec![0.0; self.n_regs * BATCH];
+    /// Batch registers for at least `n_regs` registers (the constants loaded once).
+    fn ensure_batch_regs(&self, scratch: &mut Scratch, n_regs: usize) {
+        let fresh = scratch.regs.is_empty();
+        if scratch.regs.len() < n_regs * BATCH {
+            scratch.regs.resize(n_regs * BATCH, 0.0);
+        }
+        if fresh {
             for &(r, v) in &self.consts {
                 scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
             }
         }
+    }
+
+    fn ensure_batch(&self, scratch: &mut Scratch) {
+        self.ensure_batch_regs(scratch, self.n_regs);
+    }
+
+    /// The split of the program for varying input `var`.
+    fn plan(&self, var: usize) -> Plan {
+        // Which instructions depend on `var`, register by register in program order.
+        let mut depends = vec![false; self.n_regs];
+        depends[var] = true;
+        let mut rename: Vec<u32> = (0..self.n_regs as u32).collect();
+        let mut n_regs = self.n_regs;
+        let (mut invariant, mut varying) = (Vec::new(), Vec::new());
+        for ins in &self.instrs {
+            let reads_b = !matches!(ins.op, Op::Un(_) | Op::PowI(_) | Op::SinCos);
+            let dep = depends[ins.a as usize] || (reads_b && depends[ins.b as usize]);
+            let mut out = Instr {
+                a: rename[ins.a as usize],
+                b: if reads_b {
+                    rename[ins.b as usize]
+                } else {
+                    ins.b
+                },
+                ..*ins
+            };
+            let dsts: &[u32] = if let Op::SinCos = ins.op {
+                &[ins.dst, ins.b]
+            } else {
+                &[ins.dst]
+            };
+            for &d in dsts {
+                depends[d as usize] = dep;
+                rename[d as usize] = if dep {
+                    d
+                } else {
+                    n_regs += 1;
+                    (n_regs - 1) as u32
+                };
+            }
+            out.dst = rename[ins.dst as usize];
+            if let Op::SinCos = ins.op {
+                out.b = rename[ins.b as usize];
+            }
+            if dep {
+                varying.push(out);
+            } else {
+                invariant.push(out);
+            }
+        }
+        Plan {
+            var,
+            n_regs,
+            invariant,
+            varying,
+            outputs: self.outputs.iter().map(|&o| rename[o as usize]).collect(),
+        }
+    }
+
+    /// Computes, for the inputs loaded now, every instruction that does not depend on input
+    /// `var`; then [`Program::run_varying`] runs only the rest per batch, and
+    /// [`Program::output`] reads this split's outputs until the next [`Program::run_batch`].
+    /// A map's row fills every input but its x axis once: what depends on those alone
+    /// (here, sin of the row's y) is computed once per row, not per point.
+    pub(crate) fn run_invariant(&self, scratch: &mut Scratch, var: usize) {
+        self.ensure_batch(scratch);
+        if scratch.plan.as_ref().is_none_or(|p| p.var != var) {
+            scratch.plan = Some(self.plan(var));
+        }
+        let plan = scratch.plan.take().expect("set above");
+        self.ensure_batch_regs(scratch, plan.n_regs);
+        run_instrs(&plan.invariant, &mut scratch.regs, BATCH);
+        scratch.plan = Some(plan);
+        scratch.plan_active = true;
+    }
+
+    /// Runs the instructions that depend on the varying input of the last
+    /// [`Program::run_invariant`] over the first `len ≤ BATCH` points.
+    pub(crate) fn run_varying(&self, scratch: &mut Scratch, len: usize) {
+        let plan = scratch
+            .plan
+            .take()
+            .expect("run_invariant before run_varying");
+        run_instrs(&plan.varying, &mut scratch.regs, len.min(BATCH));
+        scratch.plan = Some(plan);
     }
 
     /// Evaluates at one point: `out[k]` = output k.
@@ -297,77 +405,97 @@ impl Program {
     }
 
     /// Runs the program over the first `len ≤ BATCH` points of the loaded inputs.
-    // The crate's only unsafe code: register windows of one buffer borrowed side by side
-    // (the hot loop of every map; see the SAFETY notes).
-    #[allow(unsafe_code)]
+    // The maps run the split program (`run_invariant`, `run_varying`); the whole program
+    // in one go stays for the tests and for batches with no row-constant inputs.
+    #[allow(dead_code)]
     pub(crate) fn run_batch(&self, scratch: &mut Scratch, len: usize) {
         self.ensure_batch(scratch);
-        let len = len.min(BATCH);
-        let base = scratch.regs.as_mut_ptr();
-        for ins in &self.instrs {
-            if let Op::SinCos = ins.op {
-                // SAFETY: dst, b (the cos destination) and a are three distinct registers,
-                // each a disjoint BATCH-long window of `regs`.
-                let (d, c, a) = unsafe {
-                    (
-                        std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
-                        std::slice::from_raw_parts_mut(base.add(ins.b as usize * BATCH), len),
-                        std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
-                    )
-                };
-                vmath::sin_cos(a, d, c);
-                continue;
-            }
-            // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
-            // are < n_regs (checked at compile), and `dst` is never an operand of its own
-            // instruction (operands are live while the destination is allocated).
-            let (d, a, b) = unsafe {
-                (
-                    std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
-                    std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
-                    std::slice::from_raw_parts(base.add(ins.b as usize * BATCH), len),
-                )
-            };
-            match ins.op {
-                Op::SinCos => {}
-                Op::Bin(Bin::Add) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a + b),
-                Op::Bin(Bin::Sub) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a - b),
-                Op::Bin(Bin::Mul) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a * b),
-                Op::Bin(Bin::Div) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a / b),
-                Op::Bin(op) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
-                Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
-                Op::Un(Un::Sin) => vmath::sin(a, d),
-                Op::Un(Un::Cos) => vmath::cos(a, d),
-                Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
-                Op::Un(Un::Exp) => vmath::exp(a, d),
-                Op::Un(Un::Ln) => vmath::ln(a, d),
-                Op::Un(Un::Tanh) => vmath::tanh(a, d),
-                Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
-                Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
-                Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),
-            }
-        }
+        scratch.plan_active = false;
+        run_instrs(&self.instrs, &mut scratch.regs, len.min(BATCH));
     }
 
     /// Output `k` of the last batch run.
     pub fn output<'s>(&self, scratch: &'s Scratch, k: usize) -> &'s [f64] {
-        let r = self.outputs[k] as usize;
+        let r = match &scratch.plan {
+            Some(p) if scratch.plan_active => p.outputs[k],
+            _ => self.outputs[k],
+        } as usize;
         &scratch.regs[r * BATCH..(r + 1) * BATCH]
+    }
+}
+
+/// Runs `instrs` over the first `len ≤ BATCH` lanes of the register windows in `regs`.
+// Unsafe code: register windows of one buffer borrowed side by side
+// (the hot loop of every map; see the SAFETY notes). `regs` holds a BATCH-long window
+// for every register the instructions name.
+#[allow(unsafe_code)]
+fn run_instrs(instrs: &[Instr], regs: &mut [f64], len: usize) {
+    debug_assert!(
+        instrs
+            .iter()
+            .all(|i| (i.dst.max(i.a).max(i.b) as usize) < regs.len() / BATCH)
+    );
+    let base = regs.as_mut_ptr();
+    for ins in instrs {
+        if let Op::SinCos = ins.op {
+            // SAFETY: dst, b (the cos destination) and a are three distinct registers,
+            // each a disjoint BATCH-long window of `regs`.
+            let (d, c, a) = unsafe {
+                (
+                    std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                    std::slice::from_raw_parts_mut(base.add(ins.b as usize * BATCH), len),
+                    std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                )
+            };
+            vmath::sin_cos(a, d, c);
+            continue;
+        }
+        // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
+        // are < the register count the caller ensured (`run_batch`: the program's, checked
+        // at compile; `run_invariant`/`run_varying`: its plan's, whose fresh registers are
+        // counted in `Plan::n_regs`), and `dst` is never an operand of its own instruction
+        // (operands are live while the destination is allocated; a plan's renamed operands
+        // are fresh registers no varying instruction writes).
+        let (d, a, b) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                std::slice::from_raw_parts(base.add(ins.b as usize * BATCH), len),
+            )
+        };
+        match ins.op {
+            Op::SinCos => {}
+            Op::Bin(Bin::Add) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a + b),
+            Op::Bin(Bin::Sub) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a - b),
+            Op::Bin(Bin::Mul) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a * b),
+            Op::Bin(Bin::Div) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a / b),
+            Op::Bin(op) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
+            Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
+            Op::Un(Un::Sin) => vmath::sin(a, d),
+            Op::Un(Un::Cos) => vmath::cos(a, d),
+            Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
+            Op::Un(Un::Exp) => vmath::exp(a, d),
+            Op::Un(Un::Ln) => vmath::ln(a, d),
+            Op::Un(Un::Tanh) => vmath::tanh(a, d),
+            Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
+            Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
+            Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),
+        }
     }
 }
 
@@ -384,6 +512,45 @@ fn powi(a: f64, k: i32) -> f64 {
 mod tests {
     use super::*;
     use crate::core::expr::Scope;
+
+    #[test]
+    fn the_split_program_gives_the_whole_program_s_values() {
+        let scope = Scope {
+            states: vec!["x1".into(), "x2".into(), "x3".into()],
+            params: vec![],
+        };
+        let mut g = Graph::new();
+        let srcs = [
+            "sin(x2)*cos(x2) + tanh(x3)*x1 - exp(x2)",
+            "sin(x1)*cos(x1) + sin(x2)",
+            "x2^2 - ln(1 + x3^2)",
+            "x1",
+            "x3",
+            "2",
+        ];
+        let ids: Vec<NodeId> = srcs.iter().map(|s| g.parse(s, &scope).unwrap()).collect();
+        let p = Program::compile(&g, &ids, 3);
+        let xs: Vec<f64> = (0..50).map(|i| -2.0 + 0.1 * i as f64).collect();
+        for var in 0..3 {
+            let (mut whole, mut split) = (p.scratch(), p.scratch());
+            for row in 0..3 {
+                for s in [&mut whole, &mut split] {
+                    for k in 0..3 {
+                        p.fill_input(s, k, 0.3 * row as f64 - 0.2 * k as f64);
+                    }
+                }
+                p.run_invariant(&mut split, var);
+                for s in [&mut whole, &mut split] {
+                    p.set_input(s, var, &xs);
+                }
+                p.run_batch(&mut whole, 50);
+                p.run_varying(&mut split, 50);
+                for k in 0..ids.len() {
+                    assert_eq!(p.output(&whole, k)[..50], p.output(&split, k)[..50]);
+                }
+            }
+        }
+    }
 
     #[test]
     fn batch_matches_point_and_reference() {

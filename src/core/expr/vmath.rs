@@ -178,6 +178,10 @@ fn tanh_lane(x: f64) -> f64 {
 /// Recomputes by `f` the lanes of `out` whose input `keep` rejects.
 #[inline(always)]
 fn fix_up(a: &[f64], out: &mut [f64], keep: impl Fn(f64) -> bool, f: impl Fn(f64) -> f64) {
+    // A branch-free scan first (it vectorises); lanes are revisited only if one is out.
+    if a.iter().fold(true, |all, &x| all & keep(x)) {
+        return;
+    }
     for (o, &x) in out.iter_mut().zip(a) {
         if !keep(x) {
             *o = f(x);
