@@ -35,6 +35,9 @@ struct Instr {
 /// A compiled set of expressions over `n_vars` inputs.
 #[derive(Debug, Clone)]
 pub struct Program {
+    /// Unique per compiled program (clones share it): which program a scratch's split and
+    /// constants belong to.
+    id: u64,
     n_vars: usize,
     n_regs: usize,
     consts: Vec<(u32, f64)>,
@@ -203,6 +206,9 @@ pub struct Scratch {
     /// whether its outputs are the ones [`Program::output`] reads.
     plan: Option<Plan>,
     plan_active: bool,
+    /// The program whose constants the batch registers hold (a scratch may be shared by
+    /// the programs of one system's loops).
+    consts_of: Option<u64>,
 }
 
 /// A program split for one varying input: the instructions that do not depend on it (run
@@ -211,6 +217,7 @@ pub struct Scratch {
 /// instruction can overwrite an invariant value before its last reader.
 #[derive(Debug, Clone)]
 struct Plan {
+    program: u64,
     var: usize,
     n_regs: usize,
     invariant: Vec<Instr>,
@@ -227,7 +234,9 @@ impl Program {
             c.node(id);
         }
         let outputs = outputs.iter().map(|&o| c.reg_of[o as usize]).collect();
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Self {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             n_vars,
             n_regs: c.n_regs,
             consts: c.consts,
@@ -268,19 +277,20 @@ impl Program {
             point,
             plan: None,
             plan_active: false,
+            consts_of: None,
         }
     }
 
     /// Batch registers for at least `n_regs` registers (the constants loaded once).
     fn ensure_batch_regs(&self, scratch: &mut Scratch, n_regs: usize) {
-        let fresh = scratch.regs.is_empty();
         if scratch.regs.len() < n_regs * BATCH {
             scratch.regs.resize(n_regs * BATCH, 0.0);
         }
-        if fresh {
+        if scratch.consts_of != Some(self.id) {
             for &(r, v) in &self.consts {
                 scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
             }
+            scratch.consts_of = Some(self.id);
         }
     }
 
@@ -333,6 +343,7 @@ impl Program {
             }
         }
         Plan {
+            program: self.id,
             var,
             n_regs,
             invariant,
@@ -348,7 +359,11 @@ impl Program {
     /// (here, sin of the row's y) is computed once per row, not per point.
     pub(crate) fn run_invariant(&self, scratch: &mut Scratch, var: usize) {
         self.ensure_batch(scratch);
-        if scratch.plan.as_ref().is_none_or(|p| p.var != var) {
+        if scratch
+            .plan
+            .as_ref()
+            .is_none_or(|p| p.var != var || p.program != self.id)
+        {
             scratch.plan = Some(self.plan(var));
         }
         let plan = scratch.plan.take().expect("set above");
@@ -364,7 +379,8 @@ impl Program {
         let plan = scratch
             .plan
             .take()
-            .expect("run_invariant before run_varying");
+            .filter(|p| p.program == self.id && scratch.plan_active)
+            .expect("run_invariant of this program before run_varying");
         run_instrs(&plan.varying, &mut scratch.regs, len.min(BATCH));
         scratch.plan = Some(plan);
     }
@@ -417,7 +433,7 @@ impl Program {
     /// Output `k` of the last batch run.
     pub fn output<'s>(&self, scratch: &'s Scratch, k: usize) -> &'s [f64] {
         let r = match &scratch.plan {
-            Some(p) if scratch.plan_active => p.outputs[k],
+            Some(p) if scratch.plan_active && p.program == self.id => p.outputs[k],
             _ => self.outputs[k],
         } as usize;
         &scratch.regs[r * BATCH..(r + 1) * BATCH]

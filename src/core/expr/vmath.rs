@@ -2,9 +2,10 @@
 //!
 //! Each function is one branch-free kernel per lane (range reduction, then a minimax
 //! polynomial or rational function: fdlibm's for sin, cos, exp and ln, Cephes' for tanh),
-//! run over a slice so that LLVM's loop vectoriser turns it into f64×2 (SSE2, wasm
-//! `simd128`) or f64×4 (AVX2, chosen at run time on x86_64) instructions. No fused
-//! multiply-add is used, so every path gives the same bits. Lanes outside the stated domain
+//! run over a slice so that LLVM's loop vectoriser turns it into f64×2 instructions (SSE2,
+//! the x86_64 baseline; wasm `simd128` where the build enables it; f64×4 with AVX2 where
+//! the build targets it). No fused multiply-add is used, so every target gives the same
+//! bits. Lanes outside the stated domain
 //! (and NaN, ±∞, zeros where the sign matters) are recomputed by libm in a second pass.
 //!
 //! Stated accuracy against libm (`f64::sin` …), each on its domain, checked by the tests
@@ -118,8 +119,11 @@ fn sin_cos_lane(x: f64) -> (f64, f64) {
     let c = one_hz + (((1.0 - one_hz) - hz) + (z * rc - y0 * y1));
     // Quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s); as selects and sign
     // flips so that the lanes stay branch-free.
-    let odd = q & 1 != 0;
-    let (s1, c1) = if odd { (c, -s) } else { (s, c) };
+    // Bit selects, not comparisons: SSE2 has no 64-bit integer compare.
+    let odd = 0u64.wrapping_sub((q as u64) & 1);
+    let (sb, cb, ncb) = (s.to_bits(), c.to_bits(), (-s).to_bits());
+    let s1 = f64::from_bits((cb & odd) | (sb & !odd));
+    let c1 = f64::from_bits((ncb & odd) | (cb & !odd));
     let flip = ((q as u64) & 2) << 62;
     (
         f64::from_bits(s1.to_bits() ^ flip),
@@ -205,8 +209,8 @@ fn ln_ok(x: f64) -> bool {
     (f64::MIN_POSITIVE..=f64::MAX).contains(&x)
 }
 
-/// The kernels run over whole slices: one body, compiled for the baseline target and (on
-/// x86_64) again with AVX2 enabled.
+/// The kernels run over whole slices (a module, so that a second copy compiled with
+/// `#[target_feature]` can be added where a target's dispatch allows it).
 macro_rules! kernels {
     ($vis:vis mod $m:ident $(, $feat:literal)?) => {
         $vis mod $m {
@@ -263,37 +267,13 @@ macro_rules! kernels {
 }
 
 kernels!(mod base);
-#[cfg(target_arch = "x86_64")]
-kernels!(mod avx2, "avx2");
 
-/// Whether this CPU runs the AVX2 kernels (detected once).
-#[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
-    use std::sync::OnceLock;
-    static AVX2: OnceLock<bool> = OnceLock::new();
-    *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
-}
-
-/// Calls the AVX2 kernel where the CPU has it, the baseline one otherwise.
+/// Calls the kernel (one body for every target: f64×2 with SSE2 natively, `simd128` on
+/// wasm when the build enables it).
 macro_rules! dispatch {
-    ($f:ident($($arg:expr),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        {
-            if has_avx2() {
-                // The crate's second unsafe block: a `target_feature` function called
-                // after the feature was detected at run time.
-                #[allow(unsafe_code)]
-                // SAFETY: `has_avx2` checked that this CPU supports AVX2.
-                unsafe { avx2::$f($($arg),*) }
-            } else {
-                base::$f($($arg),*)
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            base::$f($($arg),*)
-        }
-    }};
+    ($f:ident($($arg:expr),*)) => {
+        base::$f($($arg),*)
+    };
 }
 
 /// `s[i] = sin(a[i])`, `c[i] = cos(a[i])` (see the module's accuracy table).
