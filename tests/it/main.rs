@@ -18,3 +18,4 @@ mod simulator;
 mod sweep;
 mod synthesis;
 mod ui;
+mod vector_maps;

@@ -1,12 +1,16 @@
 //! A register bytecode compiled from the DAG, evaluated over batches of points.
 //!
 //! Every instruction runs over a whole batch (structure of arrays), so the interpreter's
-//! dispatch cost is paid once per batch and the arithmetic loops vectorise. Registers are
-//! reused after their last use to keep the working set in L1.
+//! dispatch cost is paid once per batch and the arithmetic loops vectorise; sin, cos, exp,
+//! ln and tanh over a batch are `vmath`'s vector kernels (within the ulps it states of
+//! libm). [`Program::eval_point`] stays on libm, bit for bit (the simulator and the exported
+//! controller code rely on it). Registers are reused after their last use to keep the
+//! working set in L1.
 
 use std::collections::HashMap;
 
 use super::graph::{Bin, Graph, Node, NodeId, Un, eval_bin, eval_un};
+use super::vmath;
 
 /// Points per batch.
 pub const BATCH: usize = 64;
@@ -31,6 +35,9 @@ struct Instr {
 /// A compiled set of expressions over `n_vars` inputs.
 #[derive(Debug, Clone)]
 pub struct Program {
+    /// Unique per compiled program (clones share it): which program a scratch's split and
+    /// constants belong to.
+    id: u64,
     n_vars: usize,
     n_params: usize,
     n_regs: usize,
@@ -196,6 +203,27 @@ impl<'g> Compiler<'g> {
 pub struct Scratch {
     regs: Vec<f64>,
     point: Vec<f64>,
+    /// The program split for one varying input (see [`Program::run_invariant`]), and
+    /// whether its outputs are the ones [`Program::output`] reads.
+    plan: Option<Plan>,
+    plan_active: bool,
+    /// The program whose constants the batch registers hold (a scratch may be shared by
+    /// the programs of one system's loops).
+    consts_of: Option<u64>,
+}
+
+/// A program split for one varying input: the instructions that do not depend on it (run
+/// once per [`Program::run_invariant`]) and those that do (run per batch). Each invariant
+/// instruction writes a register of its own, past the program's, so no per-batch
+/// instruction can overwrite an invariant value before its last reader.
+#[derive(Debug, Clone)]
+struct Plan {
+    program: u64,
+    var: usize,
+    n_regs: usize,
+    invariant: Vec<Instr>,
+    varying: Vec<Instr>,
+    outputs: Vec<u32>,
 }
 
 impl Program {
@@ -224,7 +252,9 @@ impl Program {
         for (j, &v) in params.iter().enumerate() {
             consts.push(((n_vars + j) as u32, v));
         }
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Self {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             n_vars,
             n_params: params.len(),
             n_regs: c.n_regs,
@@ -276,21 +306,121 @@ impl Program {
         Scratch {
             regs: Vec::new(),
             point,
+            plan: None,
+            plan_active: false,
+            consts_of: None,
+        }
+    }
+
+    /// Batch registers for at least `n_regs` registers (the constants loaded once).
+    fn ensure_batch_regs(&self, scratch: &mut Scratch, n_regs: usize) {
+        if scratch.regs.len() < n_regs * BATCH {
+            scratch.regs.resize(n_regs * BATCH, 0.0);
+        }
+        if scratch.consts_of != Some(self.id) {
+            for &(r, v) in &self.consts {
+                scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
+            }
+            // The parameters as the point registers hold them (set_params may have run
+            // before the batch registers existed); their registers follow the inputs in
+            // every program of a system.
+            for r in self.n_vars..(self.n_vars + self.n_params).min(scratch.point.len()) {
+                let v = scratch.point[r];
+                scratch.regs[r * BATCH..(r + 1) * BATCH].fill(v);
+            }
+            scratch.consts_of = Some(self.id);
         }
     }
 
     fn ensure_batch(&self, scratch: &mut Scratch) {
-        if scratch.regs.len() != self.n_regs * BATCH {
-            scratch.regs = vec![0.0; self.n_regs * BATCH];
-            for &(r, v) in &self.consts {
-                scratch.regs[r as usize * BATCH..(r as usize + 1) * BATCH].fill(v);
+        self.ensure_batch_regs(scratch, self.n_regs);
+    }
+
+    /// The split of the program for varying input `var`.
+    fn plan(&self, var: usize) -> Plan {
+        // Which instructions depend on `var`, register by register in program order.
+        let mut depends = vec![false; self.n_regs];
+        depends[var] = true;
+        let mut rename: Vec<u32> = (0..self.n_regs as u32).collect();
+        let mut n_regs = self.n_regs;
+        let (mut invariant, mut varying) = (Vec::new(), Vec::new());
+        for ins in &self.instrs {
+            let reads_b = !matches!(ins.op, Op::Un(_) | Op::PowI(_) | Op::SinCos);
+            let dep = depends[ins.a as usize] || (reads_b && depends[ins.b as usize]);
+            let mut out = Instr {
+                a: rename[ins.a as usize],
+                b: if reads_b {
+                    rename[ins.b as usize]
+                } else {
+                    ins.b
+                },
+                ..*ins
+            };
+            let dsts: &[u32] = if let Op::SinCos = ins.op {
+                &[ins.dst, ins.b]
+            } else {
+                &[ins.dst]
+            };
+            for &d in dsts {
+                depends[d as usize] = dep;
+                rename[d as usize] = if dep {
+                    d
+                } else {
+                    n_regs += 1;
+                    (n_regs - 1) as u32
+                };
             }
-            // The parameters as the point registers hold them (set_params may have run).
-            for r in self.n_vars..self.n_vars + self.n_params {
-                let v = scratch.point[r];
-                scratch.regs[r * BATCH..(r + 1) * BATCH].fill(v);
+            out.dst = rename[ins.dst as usize];
+            if let Op::SinCos = ins.op {
+                out.b = rename[ins.b as usize];
+            }
+            if dep {
+                varying.push(out);
+            } else {
+                invariant.push(out);
             }
         }
+        Plan {
+            program: self.id,
+            var,
+            n_regs,
+            invariant,
+            varying,
+            outputs: self.outputs.iter().map(|&o| rename[o as usize]).collect(),
+        }
+    }
+
+    /// Computes, for the inputs loaded now, every instruction that does not depend on input
+    /// `var`; then [`Program::run_varying`] runs only the rest per batch, and
+    /// [`Program::output`] reads this split's outputs until the next [`Program::run_batch`].
+    /// A map's row fills every input but its x axis once: what depends on those alone
+    /// (here, sin of the row's y) is computed once per row, not per point.
+    pub(crate) fn run_invariant(&self, scratch: &mut Scratch, var: usize) {
+        self.ensure_batch(scratch);
+        if scratch
+            .plan
+            .as_ref()
+            .is_none_or(|p| p.var != var || p.program != self.id)
+        {
+            scratch.plan = Some(self.plan(var));
+        }
+        let plan = scratch.plan.take().expect("set above");
+        self.ensure_batch_regs(scratch, plan.n_regs);
+        run_instrs(&plan.invariant, &mut scratch.regs, BATCH);
+        scratch.plan = Some(plan);
+        scratch.plan_active = true;
+    }
+
+    /// Runs the instructions that depend on the varying input of the last
+    /// [`Program::run_invariant`] over the first `len ≤ BATCH` points.
+    pub(crate) fn run_varying(&self, scratch: &mut Scratch, len: usize) {
+        let plan = scratch
+            .plan
+            .take()
+            .filter(|p| p.program == self.id && scratch.plan_active)
+            .expect("run_invariant of this program before run_varying");
+        run_instrs(&plan.varying, &mut scratch.regs, len.min(BATCH));
+        scratch.plan = Some(plan);
     }
 
     /// Evaluates at one point: `out[k]` = output k.
@@ -329,79 +459,97 @@ impl Program {
     }
 
     /// Runs the program over the first `len ≤ BATCH` points of the loaded inputs.
-    // The crate's only unsafe code: register windows of one buffer borrowed side by side
-    // (the hot loop of every map; see the SAFETY notes).
-    #[allow(unsafe_code)]
+    // The maps run the split program (`run_invariant`, `run_varying`); the whole program
+    // in one go stays for the tests and for batches with no row-constant inputs.
+    #[allow(dead_code)]
     pub(crate) fn run_batch(&self, scratch: &mut Scratch, len: usize) {
         self.ensure_batch(scratch);
-        let len = len.min(BATCH);
-        let base = scratch.regs.as_mut_ptr();
-        for ins in &self.instrs {
-            if let Op::SinCos = ins.op {
-                // SAFETY: dst, b (the cos destination) and a are three distinct registers,
-                // each a disjoint BATCH-long window of `regs`.
-                let (d, c, a) = unsafe {
-                    (
-                        std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
-                        std::slice::from_raw_parts_mut(base.add(ins.b as usize * BATCH), len),
-                        std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
-                    )
-                };
-                for ((d, c), a) in d.iter_mut().zip(c.iter_mut()).zip(a) {
-                    let (sn, cs) = a.sin_cos();
-                    *d = sn;
-                    *c = cs;
-                }
-                continue;
-            }
-            // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
-            // are < n_regs (checked at compile), and `dst` is never an operand of its own
-            // instruction (operands are live while the destination is allocated).
-            let (d, a, b) = unsafe {
-                (
-                    std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
-                    std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
-                    std::slice::from_raw_parts(base.add(ins.b as usize * BATCH), len),
-                )
-            };
-            match ins.op {
-                Op::SinCos => {}
-                Op::Bin(Bin::Add) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a + b),
-                Op::Bin(Bin::Sub) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a - b),
-                Op::Bin(Bin::Mul) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a * b),
-                Op::Bin(Bin::Div) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = a / b),
-                Op::Bin(op) => d
-                    .iter_mut()
-                    .zip(a.iter().zip(b))
-                    .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
-                Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
-                Op::Un(Un::Sin) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.sin()),
-                Op::Un(Un::Cos) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.cos()),
-                Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
-                Op::Un(Un::Exp) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.exp()),
-                Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
-                Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
-                Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),
-            }
-        }
+        scratch.plan_active = false;
+        run_instrs(&self.instrs, &mut scratch.regs, len.min(BATCH));
     }
 
     /// Output `k` of the last batch run.
     pub fn output<'s>(&self, scratch: &'s Scratch, k: usize) -> &'s [f64] {
-        let r = self.outputs[k] as usize;
+        let r = match &scratch.plan {
+            Some(p) if scratch.plan_active && p.program == self.id => p.outputs[k],
+            _ => self.outputs[k],
+        } as usize;
         &scratch.regs[r * BATCH..(r + 1) * BATCH]
+    }
+}
+
+/// Runs `instrs` over the first `len ≤ BATCH` lanes of the register windows in `regs`.
+// Unsafe code: register windows of one buffer borrowed side by side
+// (the hot loop of every map; see the SAFETY notes). `regs` holds a BATCH-long window
+// for every register the instructions name.
+#[allow(unsafe_code)]
+fn run_instrs(instrs: &[Instr], regs: &mut [f64], len: usize) {
+    debug_assert!(
+        instrs
+            .iter()
+            .all(|i| (i.dst.max(i.a).max(i.b) as usize) < regs.len() / BATCH)
+    );
+    let base = regs.as_mut_ptr();
+    for ins in instrs {
+        if let Op::SinCos = ins.op {
+            // SAFETY: dst, b (the cos destination) and a are three distinct registers,
+            // each a disjoint BATCH-long window of `regs`.
+            let (d, c, a) = unsafe {
+                (
+                    std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                    std::slice::from_raw_parts_mut(base.add(ins.b as usize * BATCH), len),
+                    std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                )
+            };
+            vmath::sin_cos(a, d, c);
+            continue;
+        }
+        // SAFETY: every register is a disjoint BATCH-long window of `regs`, all indices
+        // are < the register count the caller ensured (`run_batch`: the program's, checked
+        // at compile; `run_invariant`/`run_varying`: its plan's, whose fresh registers are
+        // counted in `Plan::n_regs`), and `dst` is never an operand of its own instruction
+        // (operands are live while the destination is allocated; a plan's renamed operands
+        // are fresh registers no varying instruction writes).
+        let (d, a, b) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(base.add(ins.dst as usize * BATCH), len),
+                std::slice::from_raw_parts(base.add(ins.a as usize * BATCH), len),
+                std::slice::from_raw_parts(base.add(ins.b as usize * BATCH), len),
+            )
+        };
+        match ins.op {
+            Op::SinCos => {}
+            Op::Bin(Bin::Add) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a + b),
+            Op::Bin(Bin::Sub) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a - b),
+            Op::Bin(Bin::Mul) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a * b),
+            Op::Bin(Bin::Div) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = a / b),
+            Op::Bin(op) => d
+                .iter_mut()
+                .zip(a.iter().zip(b))
+                .for_each(|(d, (a, b))| *d = eval_bin(op, *a, *b)),
+            Op::Un(Un::Neg) => d.iter_mut().zip(a).for_each(|(d, a)| *d = -a),
+            Op::Un(Un::Sin) => vmath::sin(a, d),
+            Op::Un(Un::Cos) => vmath::cos(a, d),
+            Op::Un(Un::Abs) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a.abs()),
+            Op::Un(Un::Exp) => vmath::exp(a, d),
+            Op::Un(Un::Ln) => vmath::ln(a, d),
+            Op::Un(Un::Tanh) => vmath::tanh(a, d),
+            Op::Un(u) => d.iter_mut().zip(a).for_each(|(d, a)| *d = eval_un(u, *a)),
+            Op::PowI(2) => d.iter_mut().zip(a).for_each(|(d, a)| *d = a * a),
+            Op::PowI(k) => d.iter_mut().zip(a).for_each(|(d, a)| *d = powi(*a, k)),
+        }
     }
 }
 
@@ -418,6 +566,79 @@ fn powi(a: f64, k: i32) -> f64 {
 mod tests {
     use super::*;
     use crate::core::expr::Scope;
+
+    #[test]
+    fn the_split_program_gives_the_whole_program_s_values() {
+        let scope = Scope {
+            states: vec!["x1".into(), "x2".into(), "x3".into()],
+            params: vec![],
+            uncertain: vec![],
+        };
+        let mut g = Graph::new();
+        let srcs = [
+            "sin(x2)*cos(x2) + tanh(x3)*x1 - exp(x2)",
+            "sin(x1)*cos(x1) + sin(x2)",
+            "x2^2 - ln(1 + x3^2)",
+            "x1",
+            "x3",
+            "2",
+        ];
+        let ids: Vec<NodeId> = srcs.iter().map(|s| g.parse(s, &scope).unwrap()).collect();
+        let p = Program::compile(&g, &ids, 3);
+        let xs: Vec<f64> = (0..50).map(|i| -2.0 + 0.1 * i as f64).collect();
+        for var in 0..3 {
+            let (mut whole, mut split) = (p.scratch(), p.scratch());
+            for row in 0..3 {
+                for s in [&mut whole, &mut split] {
+                    for k in 0..3 {
+                        p.fill_input(s, k, 0.3 * row as f64 - 0.2 * k as f64);
+                    }
+                }
+                p.run_invariant(&mut split, var);
+                for s in [&mut whole, &mut split] {
+                    p.set_input(s, var, &xs);
+                }
+                p.run_batch(&mut whole, 50);
+                p.run_varying(&mut split, 50);
+                for k in 0..ids.len() {
+                    assert_eq!(p.output(&whole, k)[..50], p.output(&split, k)[..50]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parameters_set_before_the_first_batch_reach_the_batch_and_its_split() {
+        let scope = Scope {
+            states: vec!["x1".into(), "x2".into()],
+            params: vec![],
+            uncertain: vec!["b".into()],
+        };
+        let mut g = Graph::new();
+        let ids = [g.parse("b*x1 + sin(b*x2)", &scope).unwrap()];
+        let p = Program::compile_with_params(&g, &ids, 2, &[5.0]);
+        let xs: Vec<f64> = (0..20).map(|i| -1.0 + 0.1 * i as f64).collect();
+        let want: Vec<f64> = xs.iter().map(|&x| 3.0 * x + (3.0f64 * 0.5).sin()).collect();
+        for split in [false, true] {
+            let mut s = p.scratch();
+            p.set_params(&mut s, &[3.0]);
+            p.fill_input(&mut s, 1, 0.5);
+            if split {
+                p.run_invariant(&mut s, 0);
+                p.set_input(&mut s, 0, &xs);
+                p.run_varying(&mut s, xs.len());
+            } else {
+                p.set_input(&mut s, 0, &xs);
+                p.run_batch(&mut s, xs.len());
+            }
+            for (got, want) in p.output(&s, 0)[..xs.len()].iter().zip(&want) {
+                assert!(
+                    (got - want).abs() < 1e-14,
+                    "split {split}: {got} vs {want} (b = 3, not 5)"
+                );
+            }
+        }
+    }
 
     #[test]
     fn batch_matches_point_and_reference() {
