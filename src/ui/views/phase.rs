@@ -5,7 +5,6 @@
 //! pair forward and backward in time (or one way, as set).
 //!
 //! - [`field`] — the arrows and the streamlines;
-//! - [`nullclines`] — the nullclines as drawn (no "zero" where a component jumps across Σ);
 //! - [`manifolds`] — a saddle's separatrices by the pairs' simulator;
 //! - [`equilibria`] — the equilibria's markers, eigenvectors, hover text, and the
 //!   separatrices' style.
@@ -13,7 +12,6 @@
 pub mod equilibria;
 pub mod field;
 pub mod manifolds;
-pub mod nullclines;
 mod settings;
 
 use egui::Color32;
@@ -105,7 +103,8 @@ impl Default for PhaseView {
     }
 }
 
-/// The nullclines as drawn and the classified equilibria of one analysis.
+/// The nullclines (the analysis's, already without the "zeros" of a jump across Σ) and the
+/// classified equilibria of one analysis.
 #[derive(Default)]
 struct Derived {
     analysis: Option<Arc<Analysis>>,
@@ -120,7 +119,6 @@ impl Derived {
         }
         let sys = &an.system;
         let slice = &an.slice;
-        let cell = nullclines::nullcline_cell(slice, an.mu_open.nx, an.mu_open.ny);
         let equilibria = an
             .equilibria
             .iter()
@@ -133,7 +131,7 @@ impl Derived {
             .collect();
         *self = Self {
             analysis: Some(Arc::clone(an)),
-            nullclines: nullclines::continuous_nullclines(sys, slice, &an.nullclines, cell),
+            nullclines: an.nullclines.clone(),
             equilibria,
         };
     }
