@@ -34,10 +34,20 @@ impl CheckArgs {
             &format!("--grid must be between 2 and 4001, got {}", self.grid),
         )?;
         let report = analysis::check_conditions(&sys, self.grid);
+        let evidence = if sys.n_params() == 0 {
+            "sampled on the grid's points, not proved: `certify` proves the conditions on C_d"
+                .to_string()
+        } else {
+            format!(
+                "sampled over (x, p): the grid's points of C_d at each of {} parameter samples of P ({}), not proved: `certify` proves the conditions on C_d × P",
+                report.parameter_samples,
+                samples_rule()
+            )
+        };
         match self.format {
             Format::Json | Format::Csv => print_json(&Sampled {
                 result: &report,
-                evidence: "sampled on the grid's points, not proved: `certify` proves the conditions on C_d",
+                evidence: &evidence,
             })?,
             Format::Text => print_text(&sys, &report)?,
         }
@@ -61,16 +71,29 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
         r.grid,
         r.sigma_points
     )?;
+    if sys.n_params() > 0 {
+        outln!(
+            "  over C_d × P, P = {}: {} parameter samples ({})",
+            param_box(sys),
+            r.parameter_samples,
+            samples_rule()
+        )?;
+    }
     for (c, (name, label)) in r.conditions.iter().zip(CONDITIONS) {
         // The shortest decimal that round-trips: 4.4e-8 is not "0.000000".
         let worst = c.worst.map_or("—".to_string(), |w| format!("{w:?}"));
-        let at =
-            c.at.as_ref()
-                .map_or(String::new(), |a| format!(" at {}", exact_point(a)));
+        let at = c.at.as_ref().map_or(String::new(), |a| {
+            format!(
+                " at {}{}",
+                exact_point(a),
+                with_params(c.worst_params.as_ref())
+            )
+        });
         let undef = if c.undefined > 0 {
             format!(
-                ", {}",
-                crate::ui::undefined_points(c.undefined, c.undefined_at.as_deref())
+                ", {}{}",
+                crate::ui::undefined_points(c.undefined, c.undefined_at.as_deref()),
+                with_params(c.undefined_params.as_ref())
             )
         } else {
             String::new()
@@ -96,15 +119,47 @@ fn print_text(sys: &System, r: &ConditionsReport) -> Result<(), CliError> {
         Some(c) => outln!("  rate c = min(c1, c2) = {c:?} on the grid")?,
         None => outln!("  rate: no points checked")?,
     }
-    outln!(
-        "  {}",
-        if r.holds {
+    let verdict = match (r.holds, sys.n_params()) {
+        (true, 0) => {
             "all conditions hold at the grid's points (sampled, not proved: `certify` proves them on C_d)"
-        } else {
-            "some condition fails"
         }
-    )?;
+        (true, _) => {
+            "all conditions hold at the grid's points and parameter samples (sampled over (x, p), not proved: `certify` proves them on C_d × P)"
+        }
+        (false, 0) => "some condition fails",
+        (false, _) => "some condition fails (at the parameter values named beside its worst point)",
+    };
+    outln!("  {verdict}")?;
     Ok(())
+}
+
+/// How the parameter samples are chosen.
+fn samples_rule() -> String {
+    format!(
+        "P's corners, its centre, the nominal values and {} evenly spaced values of each parameter with the others nominal",
+        analysis::SAMPLES_PER_AXIS
+    )
+}
+
+/// P as `b ∈ [4.5, 6], k ∈ [1, 2]`.
+fn param_box(sys: &System) -> String {
+    let parts: Vec<String> = sys
+        .uncertain_params()
+        .iter()
+        .map(|(k, _, r)| format!("{k} ∈ [{}, {}]", r[0], r[1]))
+        .collect();
+    parts.join(", ")
+}
+
+/// ` with b = 6, k = 1` (empty without parameters).
+fn with_params(p: Option<&std::collections::BTreeMap<String, f64>>) -> String {
+    match p {
+        Some(p) if !p.is_empty() => {
+            let parts: Vec<String> = p.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            format!(" with {}", parts.join(", "))
+        }
+        _ => String::new(),
+    }
 }
 
 /// A point as (x1, x2, …) with each coordinate the shortest decimal that reads back to it

@@ -10,7 +10,7 @@ use crate::core::model::system::System;
 use crate::core::verify::certify::{self, CertifyOptions};
 
 use super::args::{LangArg, ScenarioArgs};
-use super::output::{out, write_file};
+use super::output::{NominalParams, out, write_file};
 use super::{CliError, Exit};
 
 /// Arguments of `export`.
@@ -46,7 +46,24 @@ impl ExportArgs {
         let opts = ControllerOptions {
             name: self.name.clone(),
             regularized_eps: self.regularized,
-            notes: codegen::dated_notes(self.verdict(&sys)),
+            notes: {
+                let mut notes = codegen::dated_notes(self.verdict(&sys));
+                if let Some(p) = NominalParams::of(&sys) {
+                    let values: Vec<String> = p
+                        .parameter_values
+                        .iter()
+                        .map(|(k, v)| format!("{k} = {v}"))
+                        .collect();
+                    notes.insert(
+                        1,
+                        format!(
+                            "the controller (u±, H) uses the nominal parameter values {}; the certificate line above says what the plant was proved over",
+                            values.join(", ")
+                        ),
+                    );
+                }
+                notes
+            },
         };
         let code = codegen::controller_for(&sys, self.lang.into(), &opts)?;
         match &self.out {

@@ -5,7 +5,7 @@ use clap::Args;
 use crate::core::model::system::{Loop, System};
 
 use super::args::{Overrides, ScenarioArgs};
-use super::output::outln;
+use super::output::{nominal_note, outln};
 use super::{CliError, Exit};
 
 /// Arguments of `jacobian`.
@@ -19,11 +19,26 @@ impl JacobianArgs {
     /// Prints ∂f/∂x, F⁺ with ∂F⁺/∂x and F⁻ with ∂F⁻/∂x.
     pub fn run(&self) -> Result<Exit, CliError> {
         let sys = self.scenario.system(&Overrides::default())?;
-        print_matrix(&sys, "∂f/∂x:", Loop::Open)?;
+        match nominal_note(&sys) {
+            Some(n) => {
+                print_matrix(&sys, &format!("∂f/∂x {n}:"), Loop::Open)?;
+            }
+            None => print_matrix(&sys, "∂f/∂x:", Loop::Open)?,
+        }
         print_field(&sys, Loop::Plus)?;
         print_matrix(&sys, "∂F⁺/∂x:", Loop::Plus)?;
         print_field(&sys, Loop::Minus)?;
         print_matrix(&sys, "∂F⁻/∂x:", Loop::Minus)?;
+        if sys.n_params() > 0 {
+            outln!(
+                "F± and ∂F±/∂x are written in the uncertain parameters ({}): they hold for every value in the ranges; u± and H use the nominal values",
+                sys.uncertain_params()
+                    .iter()
+                    .map(|(k, _, r)| format!("{k} ∈ [{}, {}]", r[0], r[1]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )?;
+        }
         Ok(Exit::Success)
     }
 }

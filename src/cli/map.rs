@@ -8,7 +8,7 @@ use crate::core::analysis::{self, Slice};
 use crate::core::model::system::{Loop, System};
 
 use super::args::{LoopArg, NormArg, Overrides, ScenarioArgs, parse_grid, save};
-use super::output::{MapSummary, WorstSummary, print_json};
+use super::output::{MapSummary, Nominal, NominalParams, WorstSummary, print_json};
 use super::{CliError, Exit};
 use crate::jobs::projection::PROJECTION_STATES;
 use crate::render::{GpuMap, MapStyle};
@@ -111,21 +111,24 @@ impl MapArgs {
             save(path, &bytes)?;
         }
         let range = g.finite_range();
-        print_json(&MapSummary {
-            nx,
-            ny,
-            min: range.map(|r| r.0),
-            max: range.map(|r| r.1),
-            fraction_s_plus,
-            // A worst map's −∞ is "no sample on that side", not undefined.
-            undefined: g
-                .values
-                .iter()
-                .filter(|v| v.is_nan() || (worst.is_none() && v.is_infinite()))
-                .count(),
-            elapsed_secs,
-            worst_over_hidden: worst,
-            device,
+        print_json(&Nominal {
+            result: &MapSummary {
+                nx,
+                ny,
+                min: range.map(|r| r.0),
+                max: range.map(|r| r.1),
+                fraction_s_plus,
+                // A worst map's −∞ is "no sample on that side", not undefined.
+                undefined: g
+                    .values
+                    .iter()
+                    .filter(|v| v.is_nan() || (worst.is_none() && v.is_infinite()))
+                    .count(),
+                elapsed_secs,
+                worst_over_hidden: worst,
+                device,
+            },
+            nominal: NominalParams::of(&sys),
         })?;
         Ok(Exit::Success)
     }

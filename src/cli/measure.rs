@@ -5,7 +5,7 @@ use clap::Args;
 use crate::core::analysis;
 
 use super::args::{Format, NormArg, Overrides, ScenarioArgs, parse_vector};
-use super::output::{outln, print_json};
+use super::output::{Nominal, NominalParams, nominal_suffix, outln, print_json};
 use super::{CliError, Exit};
 
 /// Arguments of `measure`.
@@ -32,16 +32,20 @@ impl MeasureArgs {
         let r = analysis::measure_at(&sys, &x);
         match self.format {
             Format::Text => outln!(
-                "point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?})",
+                "point {:?}: μ_{} open loop {:.6}, F⁺ {:.6}, F⁻ {:.6}; H = {:.6} ({:?}){}",
                 r.point,
                 r.norm,
                 r.mu_open_loop,
                 r.mu_plus,
                 r.mu_minus,
                 r.h,
-                r.region
+                r.region,
+                nominal_suffix(&sys)
             )?,
-            _ => print_json(&r)?,
+            _ => print_json(&Nominal {
+                result: &r,
+                nominal: NominalParams::of(&sys),
+            })?,
         }
         Ok(Exit::Success)
     }

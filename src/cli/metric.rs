@@ -10,7 +10,7 @@ use crate::core::verify::certify::{self, CertifyOptions, Verdict};
 use crate::render::CertificateSummary;
 
 use super::args::{Format, ScenarioArgs};
-use super::output::{outln, print_json};
+use super::output::{NominalParams, nominal_suffix, outln, print_json};
 use super::{CliError, Exit};
 
 /// Arguments of `metric`.
@@ -49,19 +49,34 @@ impl MetricArgs {
                 certify::certify(&sys, &CertifyOptions::default()).map_err(|e| e.to_string())
             });
         let samples: usize = r.points.iter().sum();
+        let nominal_sys = self.scenario.compile(&sc)?;
+        let check_is = if r.check.parameter_samples > 0 {
+            format!(
+                "sampled on the check's grid at {} parameter samples of P (its corners, centre and nominal values among them), not proved",
+                r.check.parameter_samples
+            )
+        } else {
+            "sampled on the check's grid, not proved".to_string()
+        };
         match self.format {
             Format::Text => {
                 outln!(
-                    "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s))",
+                    "P = {:?}: rate {:.6} on the samples (κ = {:.3}, {:?} S+/S-/Σ points, {} round(s)){}",
                     r.p,
                     r.rate,
                     r.condition,
                     r.points,
                     r.rounds,
+                    nominal_suffix(&nominal_sys)
                 )?;
                 outln!(
-                    "check with this metric on a grid of {} points per axis (sampled, not proved): {}",
+                    "check with this metric on a grid of {} points per axis ({}): {}",
                     r.check.grid,
+                    if r.check.parameter_samples > 0 {
+                        check_is.as_str()
+                    } else {
+                        "sampled, not proved"
+                    },
                     if r.check.holds {
                         "all three conditions hold"
                     } else {
@@ -82,7 +97,8 @@ impl MetricArgs {
             _ => print_json(&MetricJson {
                 search: &r,
                 samples,
-                check_is: "sampled on the check's grid, not proved",
+                check_is: &check_is,
+                design: NominalParams::of(&nominal_sys),
                 certificate: certificate.as_ref().ok().map(CertificateSummary::from),
                 certificate_error: certificate.as_ref().err().cloned(),
             })?,
@@ -108,7 +124,10 @@ struct MetricJson<'a> {
     /// Points the metric was designed on.
     samples: usize,
     /// What `check` rests on.
-    check_is: &'static str,
+    check_is: &'a str,
+    /// The design's samples are at the nominal parameter values (on a scenario with ranges).
+    #[serde(flatten)]
+    design: Option<NominalParams>,
     /// The certificate of the three conditions with the metric (none if it could not run).
     certificate: Option<CertificateSummary>,
     /// Why it could not run.

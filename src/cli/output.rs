@@ -359,5 +359,62 @@ pub struct Sampled<'a, T: Serialize> {
     #[serde(flatten)]
     pub result: &'a T,
     /// What the verdict rests on (it is not a proof).
-    pub evidence: &'static str,
+    pub evidence: &'a str,
+}
+
+/// Where a result was computed at the uncertain parameters' nominal values only (the
+/// scenario has ranges; f and g were evaluated at `b = 5` and not over P): its JSON fields,
+/// flattened into the result's (none on a scenario without ranges).
+#[derive(Debug, Clone, Serialize)]
+pub struct NominalParams {
+    /// Always "nominal": the result rests on the nominal parameter values only.
+    pub parameters: &'static str,
+    /// Those values, by name.
+    pub parameter_values: std::collections::BTreeMap<String, f64>,
+}
+
+impl NominalParams {
+    /// The fields for `sys`, or None when it has no uncertain parameter.
+    pub fn of(sys: &crate::core::model::system::System) -> Option<Self> {
+        (sys.n_params() > 0).then(|| Self {
+            parameters: "nominal",
+            parameter_values: sys
+                .uncertain_params()
+                .iter()
+                .map(|(k, v, _)| (k.clone(), *v))
+                .collect(),
+        })
+    }
+}
+
+/// "at the nominal parameter values b = 5, k = 2 (not over their ranges)", or None when
+/// `sys` has no uncertain parameter.
+pub fn nominal_note(sys: &crate::core::model::system::System) -> Option<String> {
+    (sys.n_params() > 0).then(|| {
+        let parts: Vec<String> = sys
+            .uncertain_params()
+            .iter()
+            .map(|(k, v, _)| format!("{k} = {v}"))
+            .collect();
+        format!(
+            "at the nominal parameter values {} (not over their ranges)",
+            parts.join(", ")
+        )
+    })
+}
+
+/// `nominal_note` as a suffix: " — at the nominal parameter values …", or empty.
+pub fn nominal_suffix(sys: &crate::core::model::system::System) -> String {
+    nominal_note(sys).map_or(String::new(), |n| format!(" — {n}"))
+}
+
+/// A result computed at the nominal parameter values, with [`NominalParams`]' fields.
+#[derive(Debug, Serialize)]
+pub struct Nominal<'a, T: Serialize> {
+    /// The result's own fields.
+    #[serde(flatten)]
+    pub result: &'a T,
+    /// "parameters": "nominal" and their values, on a scenario with ranges.
+    #[serde(flatten)]
+    pub nominal: Option<NominalParams>,
 }

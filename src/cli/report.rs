@@ -8,7 +8,7 @@ use crate::ui::report::ReportBudget;
 use crate::ui::{Playground, Synchronous};
 
 use super::args::{ScenarioArgs, require};
-use super::output::{ReportSummary, create_dir, print_json, write_file};
+use super::output::{Nominal, NominalParams, ReportSummary, create_dir, print_json, write_file};
 use super::{CliError, Exit};
 
 /// Arguments of `report`.
@@ -28,7 +28,7 @@ impl ReportArgs {
     /// Writes `report.html` into `--out` and prints what it holds.
     pub fn run(&self) -> Result<Exit, CliError> {
         let sc = self.scenario.load()?;
-        self.scenario.compile(&sc)?;
+        let sys = self.scenario.compile(&sc)?;
         require(
             self.certify_secs.is_finite() && self.certify_secs > 0.0,
             "--certify-secs must be a positive number of seconds",
@@ -43,10 +43,13 @@ impl ReportArgs {
         create_dir(&self.out)?;
         let file = self.out.join("report.html");
         write_file(&file, html.as_bytes())?;
-        print_json(&ReportSummary {
-            report: file.display().to_string(),
-            bytes: html.len(),
-            figures: html.matches("<img ").count(),
+        print_json(&Nominal {
+            result: &ReportSummary {
+                report: file.display().to_string(),
+                bytes: html.len(),
+                figures: html.matches("<img ").count(),
+            },
+            nominal: NominalParams::of(&sys),
         })?;
         Ok(Exit::Success)
     }

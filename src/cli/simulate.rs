@@ -7,7 +7,9 @@ use crate::core::model::system::System;
 use crate::core::sim::{self, Method, SimOptions, TerminationKind, Trajectory};
 
 use super::args::{Format, ModeArg, Overrides, PairArgs, ScenarioArgs};
-use super::output::{PairJson, SimulateJson, TrajectoryJson, outln, print_json};
+use super::output::{
+    Nominal, NominalParams, PairJson, SimulateJson, TrajectoryJson, nominal_note, outln, print_json,
+};
 use super::{CliError, Exit};
 
 /// Arguments of `simulate`.
@@ -197,6 +199,9 @@ impl Run {
 
 /// `t,x1,…` a row per sample; an early end is said on stderr.
 fn print_csv(sys: &System, t: &Trajectory) -> Result<(), CliError> {
+    if let Some(n) = nominal_note(sys) {
+        eprintln!("contraction-lab: simulated {n}");
+    }
     outln!("t,{}", sys.scenario.states.join(","))?;
     for (ti, s) in t.t.iter().zip(&t.states) {
         let row: Vec<String> = s.iter().map(|v| format!("{v:.17e}")).collect();
@@ -235,11 +240,14 @@ fn print_runs(sys: &System, runs: &[Run]) -> Result<(), CliError> {
             std::iter::once(x).chain(y)
         })
         .collect();
-    print_json(&SimulateJson {
-        trajectories,
-        distance: pairs.first().map(|p| &p.distance),
-        bound: pairs.first().map(|p| &p.bound),
-        pairs: (pairs.len() > 1).then_some(pairs.as_slice()),
+    print_json(&Nominal {
+        result: &SimulateJson {
+            trajectories,
+            distance: pairs.first().map(|p| &p.distance),
+            bound: pairs.first().map(|p| &p.bound),
+            pairs: (pairs.len() > 1).then_some(pairs.as_slice()),
+        },
+        nominal: NominalParams::of(sys),
     })?;
     Ok(())
 }

@@ -123,8 +123,16 @@ fn print_text(s: &Synthesis) -> Result<(), CliError> {
         s.rounds
     )?;
     outln!(
-        "check on a grid of {} points per axis (sampled): {}",
+        "check on a grid of {} points per axis (sampled{}): {}",
         s.check.grid,
+        if s.check.parameter_samples > 0 {
+            format!(
+                " over (x, p): the grid at {} parameter samples of P, its corners, centre and nominal values among them",
+                s.check.parameter_samples
+            )
+        } else {
+            String::new()
+        },
         if s.check.holds {
             "all three conditions hold"
         } else {

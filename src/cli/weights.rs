@@ -6,7 +6,7 @@ use clap::Args;
 use crate::core::design::weights::search_weights;
 
 use super::args::{Format, NormArg, Overrides, ScenarioArgs, require};
-use super::output::{Sampled, outln, print_json};
+use super::output::{Nominal, NominalParams, Sampled, nominal_suffix, outln, print_json};
 use super::{CliError, Exit};
 
 /// Arguments of `weights`.
@@ -40,17 +40,21 @@ impl WeightsArgs {
         let r = search_weights(&sys, self.grid)?;
         match self.format {
             Format::Text => outln!(
-                "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} (sampled on {} points, not proved; {} evaluations)",
+                "weights {:?}: contracting fraction of C_d {:.4} -> {:.4}, area gained {:.6} (sampled on {} points, not proved; {} evaluations){}",
                 r.weights,
                 r.fraction_before,
                 r.fraction_after,
                 r.area_gained,
                 r.points,
-                r.evaluations
+                r.evaluations,
+                nominal_suffix(&sys)
             )?,
-            _ => print_json(&Sampled {
-                result: &r,
-                evidence: "the fractions and the area are sampled on the grid's points, not proved",
+            _ => print_json(&Nominal {
+                result: &Sampled {
+                    result: &r,
+                    evidence: "the fractions and the area are sampled on the grid's points, not proved",
+                },
+                nominal: NominalParams::of(&sys),
             })?,
         }
         if self.write {

@@ -227,7 +227,20 @@ fn system_section(out: &mut String, sys: &crate::core::model::system::System) {
         .map(|(s, [lo, hi])| format!("{s} ∈ [{}, {}]", super::number(lo), super::number(hi)))
         .collect();
     row(out, "C_d", region.join(", "));
-    out.push_str("</table><h3>Jacobians</h3>");
+    out.push_str("</table>");
+    if sys.n_params() > 0 {
+        let values: Vec<String> = sys
+            .uncertain_params()
+            .iter()
+            .map(|(k, v, _)| format!("{k} = {}", super::number(*v)))
+            .collect();
+        let _ = write!(
+            out,
+            "<p>Uncertain parameters: the controller (u±, H), ∂f/∂x below, the maps and the simulated pairs are at the nominal parameter values {}; the conditions are checked at parameter samples of P and the certificate ranges over P.</p>",
+            esc(&values.join(", "))
+        );
+    }
+    out.push_str("<h3>Jacobians</h3>");
     for (title, l) in [
         ("∂f/∂x", Loop::Open),
         ("∂F⁺/∂x", Loop::Plus),
@@ -250,10 +263,30 @@ fn conditions_section(out: &mut String, r: &crate::core::analysis::ConditionsRep
         out,
         "<h2>The conditions of Theorem 3 on a grid of C_d</h2><p class=\"{}\">{}</p><table><tr><th>condition</th><th>verdict</th><th>worst</th><th>limit</th><th>at</th><th>points</th></tr>",
         if r.holds { "pass" } else { "fail" },
-        if r.holds {
-            "all three conditions hold on the grid"
-        } else {
-            "a condition fails on the grid"
+        match (r.holds, r.parameter_samples) {
+            (true, 0) => "all three conditions hold on the grid".to_string(),
+            (false, 0) => "a condition fails on the grid".to_string(),
+            (h, n) => format!(
+                "{} on the grid at {n} parameter samples of P (its corners, centre, nominal values and {} per parameter; sampled, not proved){}",
+                if h {
+                    "all three conditions hold"
+                } else {
+                    "a condition fails"
+                },
+                crate::core::analysis::SAMPLES_PER_AXIS,
+                r.conditions
+                    .iter()
+                    .filter(|c| !c.holds)
+                    .filter_map(|c| c.worst_params.as_ref())
+                    .map(|p| format!(
+                        "; condition fails with {}",
+                        p.iter()
+                            .map(|(k, v)| format!("{k} = {v}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                    .collect::<String>()
+            ),
         }
     );
     for c in &r.conditions {

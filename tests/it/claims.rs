@@ -1240,3 +1240,6 @@ fn regression_an_undecided_invariance_says_why() {
         check_invariance_claim(text, &[0.3, 0.6, 0.1, 0.9]).unwrap_or_else(|e| panic!("{e}"));
     assert!(label.starts_with("undecided"), "{label}");
 }
+
+#[path = "claims_params.rs"]
+mod params;

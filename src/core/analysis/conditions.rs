@@ -7,6 +7,7 @@ use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Field, Loop, System};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// One condition's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +28,13 @@ pub struct ConditionResult {
     pub undefined_at: Option<Vec<f64>>,
     /// The limit the worst value is compared against (−c̄ for 1 and 2, 0 for 3).
     pub limit: f64,
+    /// The uncertain parameters' values (by name) where the worst value is attained;
+    /// None when the scenario has no uncertain parameter or no point was checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_params: Option<BTreeMap<String, f64>>,
+    /// The uncertain parameters' values at the first undefined point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub undefined_params: Option<BTreeMap<String, f64>>,
 }
 
 /// The three conditions of Theorem 3 over C_d.
@@ -55,6 +63,10 @@ pub struct ConditionsReport {
     pub singular_at: Option<Vec<f64>>,
     /// Where f, g, u± or H may jump in C_d: the theorem needs them C¹, the check fails.
     pub discontinuities: Vec<crate::core::model::system::Discontinuity>,
+    /// How many values of the uncertain parameters the grid was checked at (see
+    /// [`parameter_samples`]); 0 when the scenario has none.
+    #[serde(default)]
+    pub parameter_samples: usize,
 }
 
 #[derive(Debug)]
@@ -114,19 +126,21 @@ impl Acc {
             undefined: self.undefined,
             undefined_at: self.undefined_at,
             limit,
+            worst_params: None,
+            undefined_params: None,
         }
     }
 }
 
 /// The axes of the C_d grid: states with a `[region]` range are sampled, the others fixed.
-fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
+fn grid_axes(sys: &System, grid: usize, samples: usize) -> Vec<Vec<f64>> {
     let sc = &sys.scenario;
     let (ax, ay) = sc.view_axes();
     let sampled: Vec<usize> = (0..sys.n)
         .filter(|&i| sc.has_range(i) || i == ax || i == ay)
         .collect();
     let d = sampled.len().max(1);
-    let max_total = 4.0e6f64;
+    let max_total = 4.0e6f64 / samples.max(1) as f64;
     let per = grid
         .min(max_total.powf(1.0 / d as f64).floor() as usize)
         .max(2);
@@ -143,7 +157,8 @@ fn grid_axes(sys: &System, grid: usize) -> Vec<Vec<f64>> {
 }
 
 /// Checks the three conditions of Theorem 3 on a grid over C_d (states without a range are
-/// held at their `[view] fixed` value) and at Σ points found by bisection on grid edges.
+/// held at their `[view] fixed` value) and at Σ points found by bisection on grid edges,
+/// at each of the uncertain parameters' [`parameter_samples`] (the report keeps the worst).
 pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
     let mut check = ConditionsCheck::new(sys, grid);
     while !check.advance(sys, usize::MAX) {}
@@ -154,35 +169,91 @@ pub fn check_conditions(sys: &System, grid: usize) -> ConditionsReport {
 const GRID_CHUNK: usize = 4096;
 const SIGMA_CHUNK: usize = 256;
 
+/// Values of each parameter beside P's corners, centre and the nominal values, with the
+/// others at their nominal values, in [`parameter_samples`].
+pub const SAMPLES_PER_AXIS: usize = 5;
+
+/// The values of the uncertain parameters the grid check is run at: P's corners (all 2^q
+/// for q ≤ 3, else the all-low and all-high ones), its centre, the nominal values, and
+/// [`SAMPLES_PER_AXIS`] evenly spaced values of each parameter with the others nominal
+/// (duplicates dropped). One empty sample when the system has no uncertain parameter.
+pub fn parameter_samples(sys: &System) -> Vec<Vec<f64>> {
+    let p: Vec<[f64; 2]> = sys.uncertain_params().iter().map(|(_, _, r)| *r).collect();
+    let q = p.len();
+    if q == 0 {
+        return vec![Vec::new()];
+    }
+    let nominal = sys.nominal_params();
+    let mut out = vec![nominal.clone()];
+    out.push(p.iter().map(|r| 0.5 * (r[0] + r[1])).collect());
+    if q <= 3 {
+        for mask in 0..(1usize << q) {
+            out.push(
+                p.iter()
+                    .enumerate()
+                    .map(|(k, r)| r[(mask >> k) & 1])
+                    .collect(),
+            );
+        }
+    } else {
+        out.push(p.iter().map(|r| r[0]).collect());
+        out.push(p.iter().map(|r| r[1]).collect());
+    }
+    for (k, r) in p.iter().enumerate() {
+        for i in 0..SAMPLES_PER_AXIS {
+            let mut v = nominal.clone();
+            v[k] = lerp(*r, i, SAMPLES_PER_AXIS);
+            out.push(v);
+        }
+    }
+    let mut unique: Vec<Vec<f64>> = Vec::new();
+    for v in out {
+        if !unique.contains(&v) {
+            unique.push(v);
+        }
+    }
+    unique
+}
+
 /// The conditions check as resumable work, for callers that must not block (the UI
-/// thread of the web build): pass 1 over the grid points, then pass 2 over the Σ points
-/// pass 1 located, both in chunks merged in order, so that any sequence of
-/// [`advance`](Self::advance) calls yields the report [`check_conditions`] gives.
+/// thread of the web build): for each parameter sample, pass 1 over the grid points, then
+/// pass 2 over the Σ points pass 1 located, both in chunks merged in order, so that any
+/// sequence of [`advance`](Self::advance) calls yields the report [`check_conditions`] gives.
 #[derive(Debug)]
 pub struct ConditionsCheck {
     axes: Vec<Vec<f64>>,
     total: usize,
+    /// The parameter values to check at, and the one being checked.
+    samples: Vec<Vec<f64>>,
+    sample: usize,
     /// The next grid point of pass 1 (== `total` when pass 1 is done).
     next_point: usize,
     pass: GridPass,
     /// The next Σ point of pass 2.
     next_sigma: usize,
     acc: Option<SigmaAcc>,
+    /// The report over the samples done so far.
+    done: Option<ConditionsReport>,
 }
 
 impl ConditionsCheck {
     /// The check of `sys` on a grid of `grid` points per sampled axis (fewer when the
-    /// product would pass 4e6 points).
+    /// product times the number of parameter samples would pass 4e6 points), at each of
+    /// the [`parameter_samples`].
     pub fn new(sys: &System, grid: usize) -> Self {
-        let axes = grid_axes(sys, grid);
+        let samples = parameter_samples(sys);
+        let axes = grid_axes(sys, grid, samples.len());
         let total = axes.iter().map(Vec::len).product();
         Self {
             axes,
             total,
+            samples,
+            sample: 0,
             next_point: 0,
             pass: GridPass::empty(),
             next_sigma: 0,
             acc: None,
+            done: None,
         }
     }
 
@@ -190,6 +261,10 @@ impl ConditionsCheck {
     /// order); true when [`finish`](Self::finish) may be called. `sys` must be the system
     /// the check was made for.
     pub fn advance(&mut self, sys: &System, chunks: usize) -> bool {
+        if self.sample >= self.samples.len() {
+            return true;
+        }
+        let p = &self.samples[self.sample];
         if self.next_point < self.total {
             let starts: Vec<usize> = (self.next_point..self.total)
                 .step_by(GRID_CHUNK)
@@ -199,7 +274,7 @@ impl ConditionsCheck {
             let total = self.total;
             let results: Vec<GridPass> = starts
                 .par_iter()
-                .map(|&s| grid_chunk(sys, axes, s..(s + GRID_CHUNK).min(total)))
+                .map(|&s| grid_chunk(sys, p, axes, s..(s + GRID_CHUNK).min(total)))
                 .collect();
             for r in results {
                 self.pass.absorb(r);
@@ -219,28 +294,53 @@ impl ConditionsCheck {
         let take = rest.len().min(chunks.saturating_mul(SIGMA_CHUNK));
         let results: Vec<SigmaAcc> = rest[..take]
             .par_chunks(SIGMA_CHUNK)
-            .map(|pts| sigma_chunk(sys, pts, singular_grad))
+            .map(|pts| sigma_chunk(sys, p, pts, singular_grad))
             .collect();
         for r in results {
             *acc = std::mem::replace(acc, SigmaAcc::new()).merge(r);
         }
         self.next_sigma += take;
-        self.next_sigma >= self.pass.sigma.len()
+        if self.next_sigma < self.pass.sigma.len() {
+            return false;
+        }
+        // This sample is done: fold its report into the others' and start the next.
+        let acc = self.acc.take().unwrap_or_else(SigmaAcc::new);
+        let mut r = report(sys, &self.axes, acc);
+        label_params(sys, &mut r, p);
+        self.done = Some(match self.done.take() {
+            Some(d) => merge(d, r),
+            None => r,
+        });
+        self.sample += 1;
+        self.next_point = 0;
+        self.next_sigma = 0;
+        self.pass = GridPass::empty();
+        self.sample >= self.samples.len()
     }
 
-    /// Fraction of the points (grid and Σ) checked so far.
+    /// Fraction of the points (grid and Σ, over the parameter samples) checked so far.
     pub fn progress(&self) -> f32 {
         let sigma = self.pass.sigma.len();
         let done = self.next_point + self.next_sigma;
         // Σ points are few beside the grid until pass 1 has found them all.
-        done as f32 / (self.total + sigma).max(1) as f32
+        let this = done as f32 / (self.total + sigma).max(1) as f32;
+        ((self.sample as f32 + this) / self.samples.len().max(1) as f32).min(1.0)
     }
 
     /// The report; call after [`advance`](Self::advance) said done.
     pub fn finish(mut self, sys: &System) -> ConditionsReport {
         while !self.advance(sys, usize::MAX) {}
-        let acc = self.acc.take().unwrap_or_else(SigmaAcc::new);
-        report(sys, &self.axes, acc)
+        let mut r = self.done.take().unwrap_or_else(|| {
+            let mut r = report(sys, &self.axes, SigmaAcc::new());
+            label_params(sys, &mut r, &[]);
+            r
+        });
+        r.parameter_samples = if sys.n_params() == 0 {
+            0
+        } else {
+            self.samples.len()
+        };
+        r
     }
 
     /// |∇H| below which a Σ point counts as singular, relative to max |H| and diam C_d.
@@ -253,6 +353,79 @@ impl ConditionsCheck {
             .sqrt()
             .max(f64::MIN_POSITIVE);
         1e-8 * self.pass.h_max.max(1.0) / diameter
+    }
+}
+
+/// Names the parameter values `p` where each condition's worst and first undefined
+/// values of one sample's report were found.
+fn label_params(sys: &System, r: &mut ConditionsReport, p: &[f64]) {
+    if sys.n_params() == 0 {
+        return;
+    }
+    let named: BTreeMap<String, f64> = sys
+        .uncertain_params()
+        .iter()
+        .zip(p)
+        .map(|((k, _, _), v)| (k.clone(), *v))
+        .collect();
+    for c in &mut r.conditions {
+        c.worst_params = c.at.as_ref().map(|_| named.clone());
+        c.undefined_params = c.undefined_at.as_ref().map(|_| named.clone());
+    }
+}
+
+/// The report over two sets of parameter samples: the worst of each condition (and where,
+/// at which parameter values), the counts summed, the smaller rate.
+fn merge(a: ConditionsReport, b: ConditionsReport) -> ConditionsReport {
+    let conditions = a
+        .conditions
+        .into_iter()
+        .zip(b.conditions)
+        .map(|(x, y)| {
+            let (undefined_at, undefined_params) = if x.undefined_at.is_some() {
+                (x.undefined_at, x.undefined_params)
+            } else {
+                (y.undefined_at, y.undefined_params)
+            };
+            // A failing sample's worst before a passing one's (condition 3 is judged
+            // relative to the jump's size, not by the |μ| reported).
+            let y_first = match (x.worst, y.worst) {
+                (_, None) => false,
+                (None, Some(_)) => true,
+                (Some(wx), Some(wy)) => (!y.holds && x.holds) || (y.holds == x.holds && wy > wx),
+            };
+            let (worst, at, worst_params) = if y_first {
+                (y.worst, y.at, y.worst_params)
+            } else {
+                (x.worst, x.at, x.worst_params)
+            };
+            ConditionResult {
+                id: x.id,
+                holds: x.holds && y.holds,
+                worst,
+                at,
+                points: x.points + y.points,
+                undefined: x.undefined + y.undefined,
+                undefined_at,
+                limit: x.limit,
+                worst_params,
+                undefined_params,
+            }
+        })
+        .collect();
+    let rate = match (a.rate, b.rate) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, y) => x.or(y),
+    };
+    ConditionsReport {
+        holds: a.holds && b.holds,
+        rate,
+        conditions,
+        sigma_points: a.sigma_points + b.sigma_points,
+        ambiguous_branch_points: a.ambiguous_branch_points + b.ambiguous_branch_points,
+        singular_sigma_points: a.singular_sigma_points + b.singular_sigma_points,
+        singular_at: a.singular_at.or(b.singular_at),
+        ..a
     }
 }
 
@@ -292,6 +465,7 @@ fn report(sys: &System, axes: &[Vec<f64>], acc: SigmaAcc) -> ConditionsReport {
         singular_sigma_points,
         singular_at,
         discontinuities,
+        parameter_samples: 0,
     }
 }
 
@@ -340,9 +514,15 @@ fn grid_point(axes: &[Vec<f64>], mut idx: usize) -> (Vec<f64>, Vec<usize>) {
 }
 
 /// Pass 1 over the grid points `range`.
-fn grid_chunk(sys: &System, axes: &[Vec<f64>], range: std::ops::Range<usize>) -> GridPass {
+fn grid_chunk(
+    sys: &System,
+    p: &[f64],
+    axes: &[Vec<f64>],
+    range: std::ops::Range<usize>,
+) -> GridPass {
     let n = sys.n;
     let mut ev = sys.evaluator();
+    ev.set_params(p);
     let mut a1 = Acc::new();
     let mut a2 = Acc::new();
     let mut sigma = Vec::new();
@@ -437,9 +617,10 @@ impl SigmaAcc {
 
 /// Pass 2 over some Σ points: conditions 1 and 2 there, ∇H (ambiguous branches, vanishing
 /// gradient) and condition 3's μ(g(u⁺ − u⁻)∇Hᵀ).
-fn sigma_chunk(sys: &System, pts: &[Vec<f64>], singular_grad: f64) -> SigmaAcc {
+fn sigma_chunk(sys: &System, p: &[f64], pts: &[Vec<f64>], singular_grad: f64) -> SigmaAcc {
     let n = sys.n;
     let mut ev = sys.evaluator();
+    ev.set_params(p);
     let mut acc = SigmaAcc::new();
     let mut j = vec![0.0; n * n];
     let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);

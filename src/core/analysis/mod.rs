@@ -31,7 +31,10 @@ pub mod sliding;
 pub mod wgsl;
 
 pub use closed_loop::{closed_field, plane_jacobian};
-pub use conditions::{ConditionResult, ConditionsCheck, ConditionsReport, check_conditions};
+pub use conditions::{
+    ConditionResult, ConditionsCheck, ConditionsReport, SAMPLES_PER_AXIS, check_conditions,
+    parameter_samples,
+};
 pub use equilibria::{Equilibrium, equilibria};
 pub use grid::{Grid, Slice, h_grid, h_map, h_row, lerp, mu_map, mu_row};
 pub use nullclines::{NullclineLines, Nullclines};

@@ -44,14 +44,38 @@ impl ConditionsView {
         };
         ui.colored_label(verdict.1, egui::RichText::new(verdict.0).strong());
         ui.label(format!(
-            "μ{} · c_bar = {} · sampled {}/axis · {} Σ points",
+            "μ{} · c_bar = {} · sampled {}/axis · {} Σ points{}",
             match r.norm {
                 crate::core::model::measure::NormKind::Inf => "∞",
                 other => other.as_str(),
             },
             crate::ui::text::display(r.c_bar),
             r.grid,
-            r.sigma_points
+            r.sigma_points,
+            if r.parameter_samples > 0 {
+                let worst: Vec<String> = r
+                    .conditions
+                    .iter()
+                    .filter(|c| !c.holds)
+                    .filter_map(|c| c.worst_params.as_ref())
+                    .flat_map(|p| {
+                        p.iter()
+                            .map(|(k, v)| format!("{k} = {}", crate::ui::number_short(*v)))
+                    })
+                    .collect();
+                format!(
+                    " · at {} parameter samples of P (corners, centre, nominal, {} per axis){}",
+                    r.parameter_samples,
+                    crate::core::analysis::SAMPLES_PER_AXIS,
+                    if worst.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" · fails at {}", worst.join(", "))
+                    }
+                )
+            } else {
+                String::new()
+            }
         ));
         let mut jump = None;
         for (c, title) in r.conditions.iter().zip(TITLES) {

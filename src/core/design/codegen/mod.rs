@@ -288,18 +288,32 @@ pub fn controller_for(
 /// The header line for a certificate: its verdict, the rate and what it covers.
 pub fn certificate_note(c: &crate::core::verify::certify::Certificate) -> String {
     use crate::core::verify::certify::Verdict;
+    let over = match c.parameter_qualifier() {
+        q if q.is_empty() => String::new(),
+        q => format!(" {q}"),
+    };
     match (&c.verdict, &c.counterexample) {
         (Verdict::Certified, _) => format!(
-            "certificate: CERTIFIED on C_d at rate {} (interval branch-and-bound, {} boxes)",
+            "certificate: CERTIFIED on C_d{over} at rate {} (interval branch-and-bound, {} boxes)",
             c.rate, c.certified
         ),
-        (Verdict::Counterexample, Some(x)) => format!(
-            "certificate: COUNTEREXAMPLE: condition {} fails at x = {:?}",
-            x.condition, x.x
-        ),
+        (Verdict::Counterexample, Some(x)) => {
+            let at: Vec<String> = c
+                .parameter_ranges
+                .iter()
+                .zip(&x.params)
+                .map(|((k, _), v)| format!(", {k} = {v}"))
+                .collect();
+            format!(
+                "certificate: COUNTEREXAMPLE: condition {} fails at x = {:?}{}",
+                x.condition,
+                x.x,
+                at.concat()
+            )
+        }
         (Verdict::Counterexample, None) => "certificate: COUNTEREXAMPLE".into(),
         (Verdict::Undecided, _) => format!(
-            "certificate: UNDECIDED after {:.1} s ({:.0}% of C_d certified): no guarantee",
+            "certificate: UNDECIDED after {:.1} s ({:.0}% of C_d{over} certified): no guarantee",
             c.elapsed_secs,
             100.0 * c.certified_fraction
         ),

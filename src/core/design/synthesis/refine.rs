@@ -642,9 +642,12 @@ impl<'a> Refinement<'a> {
             && !c2.holds
         {
             self.warnings.push(format!(
-                "condition 2 fails (worst μ(∂F⁻/∂x) = {:.4} at {:?}): u⁺ cannot fix S̄⁻; change u⁻, c̄ or C_d",
+                "condition 2 fails (worst μ(∂F⁻/∂x) = {:.4} at {:?}{}): u⁺ cannot fix S̄⁻; change u⁻, c̄ or C_d",
                 c2.worst.unwrap_or(f64::NAN),
-                c2.at.clone().unwrap_or_default()
+                c2.at.clone().unwrap_or_default(),
+                c2.worst_params
+                    .as_ref()
+                    .map_or(String::new(), |p| format!(" with the parameters {p:?}"))
             ));
         }
         check
