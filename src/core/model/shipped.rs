@@ -49,6 +49,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
         "weighted_norm",
         include_str!("../../../assets/scenarios/weighted_norm.toml"),
     ),
+    (
+        "cstr_uncertain",
+        include_str!("../../../assets/scenarios/cstr_uncertain.toml"),
+    ),
 ];
 
 /// A shipped scenario by stem (panics only on a typo in this crate's own table).
