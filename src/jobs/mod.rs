@@ -10,7 +10,7 @@
 //!   a worker can compute; [`wire`] — the answers' bytes; [`serve`](mod@serve) — where a
 //!   worker's request is answered ([`serve_json`], what the web worker runs);
 //! - one file per job: [`analysis`] (the window's maps, Σ, nullclines, equilibria),
-//!   [`conditions`] (the three conditions over C_d), [`grow`] (the largest-box search),
+//!   [`conditions`] (the three conditions over C_d), [`largest_box`] (the largest-box search),
 //!   [`synthesis`] (the synthesis and the metric search), [`certificate`] (the certifier),
 //!   [`projection`] (the worst over the hidden states and its guard).
 
@@ -19,7 +19,7 @@ pub mod background;
 pub mod certificate;
 pub mod conditions;
 pub mod executor;
-pub mod grow;
+pub mod largest_box;
 pub mod projection;
 pub mod request;
 pub mod resumable;

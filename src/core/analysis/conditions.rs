@@ -2,7 +2,7 @@
 //! bisection on its edges (evidence, not a proof: `verify` proves).
 
 use super::grid::lerp;
-use super::sigma::{Region, classify, sigma_on_edge};
+use super::regions::{Region, classify, sigma_on_edge};
 use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Field, Loop, System};
 use rayon::prelude::*;

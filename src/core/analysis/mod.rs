@@ -2,7 +2,7 @@
 //! the design loop; proofs live in [`crate::core::verify`]).
 //!
 //! - [`grid`] — the 2-D [`Slice`] and μ/H maps over it;
-//! - [`sigma`] — S⁺/S⁻/Σ classification, area fractions, Σ polylines and Σ points;
+//! - [`regions`] — S⁺/S⁻/Σ classification, area fractions, Σ polylines and Σ points;
 //! - [`sliding`] — Σ's vertices classified by σ± (crossing, attractive or repulsive
 //!   sliding);
 //! - [`closed_loop`] — the switched closed loop's field and plotted Jacobian block;
@@ -25,8 +25,8 @@ pub mod grid;
 pub mod linearization;
 pub mod nullclines;
 pub mod projection;
+pub mod regions;
 pub mod sampling;
-pub mod sigma;
 pub mod sliding;
 pub mod wgsl;
 
@@ -39,8 +39,8 @@ pub use equilibria::{Equilibrium, equilibria};
 pub use grid::{Grid, Slice, h_grid, h_map, h_row, lerp, mu_map, mu_row};
 pub use nullclines::{NullclineLines, Nullclines};
 pub use projection::{Hidden, Projection, project};
-pub use sampling::{PointReport, RegionSamples, measure_at, sample_regions};
-pub use sigma::{
+pub use regions::{
     Fractions, Region, bisect_sigma, classify, fractions, sigma_on_edge, sigma_polylines,
 };
+pub use sampling::{PointReport, RegionSamples, measure_at, sample_regions};
 pub use sliding::{SigmaKind, classify_sigma};

@@ -7,7 +7,7 @@
 
 use super::closed_loop::closed_field;
 use super::grid::{Grid, Slice};
-use super::sigma::sigma_polylines;
+use super::regions::sigma_polylines;
 use crate::core::model::system::{Field, Loop, System};
 
 /// Polylines of each of the two plotted components' zero set.

@@ -1,7 +1,7 @@
 //! Pointwise reports (`measure` at one point) and samples of C_d sorted by region.
 
 use super::grid::lerp;
-use super::sigma::{Region, classify, sigma_on_edge};
+use super::regions::{Region, classify, sigma_on_edge};
 use crate::core::model::measure::NormKind;
 use crate::core::model::system::{Loop, System};
 use serde::Serialize;

@@ -1,8 +1,8 @@
 //! Σ's vertices classified by what the flow does there ([`SigmaKind`]: crossing, attractive
-//! or repulsive sliding), from σ± = ∇H·F± ([`crate::core::model::filippov`]).
+//! or repulsive sliding), from σ± = ∇H·F± ([`crate::core::model::sigma_pm`]).
 
 use super::grid::Slice;
-use crate::core::model::filippov::{self, OnSigma};
+use crate::core::model::sigma_pm::{self, OnSigma};
 use crate::core::model::system::{Field, System};
 
 /// What the flow does at a point of Σ, from σ± = ∇H·F± (F⁺ acts where H > 0).
@@ -22,7 +22,7 @@ impl SigmaKind {
     /// reached, so no tolerance around zero is meaningful here (the simulator's is
     /// relative to a root it located; see `sim::events`).
     pub fn of(sp: f64, sm: f64) -> Self {
-        match filippov::classify(sp, sm, 0.0) {
+        match sigma_pm::classify(sp, sm, 0.0) {
             OnSigma::CrossesToPlus | OnSigma::CrossesToMinus => Self::Crossing,
             OnSigma::AttractiveSliding => Self::AttractiveSliding,
             OnSigma::RepulsiveSliding => Self::RepulsiveSliding,
@@ -47,7 +47,7 @@ pub fn classify_sigma(sys: &System, slice: &Slice, sigma: &[Vec<[f64; 2]>]) -> V
                     ev.field(Field::Plus, &x, &mut fp, &mut u);
                     ev.field(Field::Minus, &x, &mut fm, &mut u);
                     ev.grad_h(&x, &mut g);
-                    let (sp, sm) = filippov::sigmas(&g, &fp, &fm);
+                    let (sp, sm) = sigma_pm::sigmas(&g, &fp, &fm);
                     SigmaKind::of(sp, sm)
                 })
                 .collect()

@@ -2,7 +2,7 @@
 //!
 //! - [`measure`] — matrix measures μ1, μ2, μ∞ (closed forms, weighted, metric) and their
 //!   active branches;
-//! - [`filippov`] — σ± = ∇H·F± and what they say of a point of Σ (crossing, sliding),
+//! - [`sigma_pm`] — σ± = ∇H·F± and what they say of a point of Σ (crossing, sliding),
 //!   for the analysis and the simulator alike;
 //! - [`scenario`] — the TOML scenario format and its validation;
 //! - [`param`] — a parameter: its nominal value and the plant's uncertainty range;
@@ -15,9 +15,9 @@
 //! Imports only [`crate::core::expr`].
 
 pub mod discontinuity;
-pub mod filippov;
 pub mod measure;
 pub mod param;
 pub mod scenario;
 pub mod shipped;
+pub mod sigma_pm;
 pub mod system;

@@ -5,7 +5,7 @@
 use super::Mode;
 use super::fields::Fields;
 use super::stepper::Dense;
-use crate::core::model::filippov::{self, OnSigma};
+use crate::core::model::sigma_pm::{self, OnSigma};
 
 /// Event detection on the dense output of accepted steps, with the event functions' values
 /// at the step's start carried over from the previous step's end where they are the same.
@@ -131,7 +131,7 @@ fn n_event_fns(mode: Mode) -> usize {
 /// located on Σ by root finding and projected, so a σ within rounding of zero is tangent
 /// and the run slides rather than crossing on noise.
 pub(super) fn mode_on_sigma(sp: f64, sm: f64, scale: f64) -> Option<Mode> {
-    match filippov::classify(sp, sm, 1e-12 * scale.max(1e-300)) {
+    match sigma_pm::classify(sp, sm, 1e-12 * scale.max(1e-300)) {
         OnSigma::CrossesToPlus => Some(Mode::Plus),
         OnSigma::CrossesToMinus => Some(Mode::Minus),
         OnSigma::AttractiveSliding => Some(Mode::Sliding),

@@ -2,7 +2,7 @@
 //! the regularised blend, σ± = ∇H·F± and the projection onto Σ.
 
 use super::{Method, Mode, transition};
-use crate::core::model::filippov;
+use crate::core::model::sigma_pm;
 use crate::core::model::system::{Evaluator, Field, System};
 
 /// The fields of the Filippov system at single points, time-reversed when integrating
@@ -40,7 +40,7 @@ impl<'a> Fields<'a> {
     pub(super) fn sigmas(&mut self, x: &[f64]) -> (f64, f64) {
         self.both(x);
         self.ev.grad_h(x, &mut self.grad);
-        filippov::sigmas(&self.grad, &self.fp, &self.fm)
+        sigma_pm::sigmas(&self.grad, &self.fp, &self.fm)
     }
 
     /// F⁺ and F⁻ (time-reversed when integrating backward) into `fp`, `fm`.

@@ -13,7 +13,7 @@ use crate::core::verify::certify::{Certificate, CertifyOptions, Verdict};
 use crate::core::verify::invariance::BoxGrower;
 use crate::jobs::Background;
 use crate::jobs::certificate::CertifyJob;
-use crate::jobs::grow::GrowJob;
+use crate::jobs::largest_box::GrowJob;
 use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 use crate::ui::text::sanitize;
 use crate::ui::trajectories::{Direction, simulate_pair_in};

@@ -16,7 +16,7 @@ use crate::jobs::Background;
 use crate::jobs::analysis::{Analysis, AnalysisJob};
 use crate::jobs::certificate::CertifyJob;
 use crate::jobs::conditions::{Checked, ConditionsJob};
-use crate::jobs::grow::GrowJob;
+use crate::jobs::largest_box::GrowJob;
 use crate::jobs::projection::{ProjectionJob, Worst};
 use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 use crate::ui::PairResult;

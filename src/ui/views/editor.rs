@@ -1,10 +1,10 @@
 //! The system editor (side panel): states, f, g, u±, H, parameters, norm, c̄, C_d and the
 //! solver. Errors show inline under the field with the offending span highlighted (an
-//! undefined name with the offer to make it a parameter, `offer`), while the views keep the
+//! undefined name with the offer to make it a parameter, `new_parameter`), while the views keep the
 //! last good system; the formulas are shown typeset (`formulas`).
 
 mod formulas;
-mod offer;
+mod new_parameter;
 mod solver;
 
 use std::collections::BTreeMap;
