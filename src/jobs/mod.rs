@@ -12,7 +12,8 @@
 //! - one file per job: [`analysis`] (the window's maps, Σ, nullclines, equilibria),
 //!   [`conditions`] (the three conditions over C_d), [`grow`] (the largest-box search),
 //!   [`synthesis`] (the synthesis and the metric search), [`certificate`] (the certifier),
-//!   [`projection`] (the worst over the hidden states and its guard).
+//!   [`projection`] (the worst over the hidden states and its guard), [`sweep`] (the
+//!   parameter plane, cell by cell).
 
 pub mod analysis;
 pub mod background;
@@ -24,6 +25,7 @@ pub mod projection;
 pub mod request;
 pub mod resumable;
 pub mod serve;
+pub mod sweep;
 pub mod synthesis;
 pub mod wire;
 

@@ -3,8 +3,8 @@
 //! [`serve`](super::serve()) computes it in the worker and answers with bytes
 //! ([`wire`](super::wire)), and the job takes the answer in ([`Remote::absorb`]): the
 //! analysis of a window, the conditions over C_d, the worst over the hidden states, the
-//! certificate, the synthesis and the metric search. Natively the same functions run in the
-//! tests (an executor that serves requests in-process), so the protocol is checked without
+//! certificate, the synthesis, the metric search and a parameter plane's cells. Natively
+//! the same functions run in the tests (an executor that serves requests in-process), so the protocol is checked without
 //! a browser.
 
 use serde::{Deserialize, Serialize};
@@ -14,6 +14,7 @@ use crate::core::analysis::Slice;
 use crate::core::design::synthesis::SynthesisOptions;
 use crate::core::model::scenario::Scenario;
 use crate::core::verify::certify::CertifyOptions;
+use crate::core::verify::sweep::SweepSpec;
 
 /// A job for a worker.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,6 +70,16 @@ pub enum Request {
         scenario: Scenario,
         /// The synthesis settings.
         options: SynthesisOptions,
+    },
+    /// The cells of a parameter plane, all or shard `(k, of)` (answered as the JSON of
+    /// `Result<Vec<SweepCell>, String>`).
+    Sweep {
+        /// The system, as its scenario.
+        scenario: Scenario,
+        /// The plane.
+        spec: SweepSpec,
+        /// Which shard, 1-based (None: every cell).
+        shard: Option<(usize, usize)>,
     },
 }
 

@@ -61,6 +61,14 @@ pub fn serve(request: &Request) -> Result<Vec<u8>, String> {
             let out = synthesize(scenario, options).map_err(|e| e.to_string());
             serde_json::to_vec(&out).map_err(|e| e.to_string())
         }
+        Request::Sweep {
+            scenario,
+            spec,
+            shard,
+        } => {
+            let out = super::sweep::decide_cells(scenario, spec, *shard).map_err(|e| e.to_string());
+            serde_json::to_vec(&out).map_err(|e| e.to_string())
+        }
     }
 }
 
