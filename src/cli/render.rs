@@ -20,7 +20,7 @@ pub struct RenderArgs {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Views: heatmap,phase,decay,conditions,certificate,time or all.
+    /// Views: heatmap,phase,decay,conditions,certificate,time,params or all.
     #[arg(long, default_value = "all")]
     views: String,
     /// png (through wgpu) or svg (the same drawing as vector shapes and text).

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use super::request::{Remote, RemoteError, Request};
 use super::resumable::Resumable;
 use crate::core::model::scenario::Scenario;
-use crate::core::verify::sweep::{Sweep, SweepCell, SweepError, SweepSpec};
+use crate::core::verify::sweep::{Sweep, SweepCell, SweepError, SweepResult, SweepSpec};
 
 /// Where a job puts each cell as soon as it is decided (the UI takes them out).
 pub type CellSink = Arc<Mutex<Vec<SweepCell>>>;
@@ -57,6 +57,33 @@ impl SweepJob {
         })
     }
 
+    /// The plane of `spec` cut into `of` shards (contiguous runs of cells), one job each,
+    /// for workers: the sweep is set up once here (to check the spec and to give the
+    /// plane's axes and ranges); a shard sets up its own only if its worker fails.
+    pub fn shards(
+        scenario: &Scenario,
+        spec: &SweepSpec,
+        of: usize,
+        sink: &CellSink,
+    ) -> Result<(SweepResult, Vec<Self>), SweepError> {
+        let probe = Sweep::new(scenario, spec.clone())?;
+        let total = probe.remaining();
+        let of = of.clamp(1, total.max(1));
+        let jobs = (1..=of)
+            .map(|k| Self {
+                scenario: scenario.clone(),
+                spec: spec.clone(),
+                shard: Some((k, of)),
+                sweep: None,
+                sink: Arc::clone(sink),
+                answered: false,
+                total: k * total / of - (k - 1) * total / of,
+                delivered: 0,
+            })
+            .collect();
+        Ok((probe.result(), jobs))
+    }
+
     fn deliver(&mut self, cells: Vec<SweepCell>) {
         self.delivered += cells.len();
         if let Ok(mut s) = self.sink.lock() {
@@ -85,6 +112,18 @@ impl Resumable for SweepJob {
     fn advance(&mut self, budget_secs: f64) -> bool {
         if self.answered {
             return true;
+        }
+        if self.sweep.is_none() {
+            // A shard whose worker failed: set up here (its spec was checked).
+            match Sweep::new(&self.scenario, self.spec.clone()) {
+                Ok(mut s) => {
+                    if let Some((k, of)) = self.shard {
+                        s.shard(k, of);
+                    }
+                    self.sweep = Some(s);
+                }
+                Err(_) => return true,
+            }
         }
         let Some(sweep) = self.sweep.as_mut() else {
             return true;
@@ -164,14 +203,19 @@ x2 = [-1.0, 1.0]
         assert_eq!(got, want);
         // Two shards through the worker protocol (serve), as the web build sends them.
         let sink = CellSink::default();
-        for k in 1..=2 {
-            let mut job =
-                SweepJob::new(&sc, spec.clone(), Some((k, 2)), Arc::clone(&sink)).unwrap();
+        let (_, jobs) = SweepJob::shards(&sc, &spec, 2, &sink).unwrap();
+        for mut job in jobs {
             let request = job.request().unwrap();
             let reply = crate::jobs::serve(&request).unwrap();
             job.absorb(&reply).unwrap();
             assert!(job.advance(0.0));
         }
+        // A shard whose worker failed decides its cells here.
+        let fallback = CellSink::default();
+        let (_, jobs) = SweepJob::shards(&sc, &spec, 3, &fallback).unwrap();
+        let delivered: usize = jobs.into_iter().map(SweepJob::finish).sum();
+        assert_eq!(delivered, 16);
+        assert_eq!(fallback.lock().unwrap().len(), 16);
         let mut got = sink.lock().unwrap().clone();
         got.sort_by_key(|c| (c.j, c.i));
         assert_eq!(got, want);

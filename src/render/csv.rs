@@ -37,7 +37,49 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
             .conditions
             .as_ref()
             .map_or(String::new(), |c| conditions_csv(&c.report)),
+        View::Params => pg.model.sweep.as_ref().map_or(String::new(), params_csv),
     }
+}
+
+/// The parameter plane: a row per decided cell (its box on the two axes, verdict, proved
+/// rate and its stated gap, and a counterexample's condition).
+fn params_csv(map: &crate::ui::SweepMap) -> String {
+    let Ok(plane) = &map.plane else {
+        return String::new();
+    };
+    let n = plane.cells;
+    let edge = |r, k| crate::core::verify::sweep::edge(r, k, n);
+    let mut s = format!(
+        "i,j,{x}_lo,{x}_hi,{y}_lo,{y}_hi,verdict,rate,rate_gap,condition\n",
+        x = plane.x,
+        y = plane.y
+    );
+    let mut buf = ryu::Buffer::new();
+    for c in map.cells.iter().flatten() {
+        s.push_str(&format!("{},{},", c.i, c.j));
+        for v in [
+            edge(plane.x_range, c.i),
+            edge(plane.x_range, c.i + 1),
+            edge(plane.y_range, c.j),
+            edge(plane.y_range, c.j + 1),
+        ] {
+            push_number(&mut s, &mut buf, v);
+            s.push(',');
+        }
+        s.push_str(c.verdict.as_str());
+        for v in [c.rate, c.rate_gap] {
+            s.push(',');
+            if let Some(v) = v {
+                push_number(&mut s, &mut buf, v);
+            }
+        }
+        s.push(',');
+        if let Some(ce) = &c.counterexample {
+            s.push_str(&ce.condition.to_string());
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// Appends a number: the shortest decimal that round-trips, or NaN / inf / -inf.

@@ -46,6 +46,8 @@ pub enum View {
     Certificate,
     /// x(t), u(t) and H(t) of the pair.
     Time,
+    /// The parameter plane (a scenario without ranges: the explanation of how to add one).
+    Params,
 }
 
 /// The figures' file format.
@@ -61,13 +63,14 @@ pub enum Format {
 
 impl View {
     /// All views, in file order.
-    pub const ALL: [View; 6] = [
+    pub const ALL: [View; 7] = [
         View::Heatmap,
         View::Phase,
         View::Decay,
         View::Conditions,
         View::Certificate,
         View::Time,
+        View::Params,
     ];
 
     /// File stem: the tab's, except for the certificate (the heatmap with its boxes).
@@ -86,6 +89,7 @@ impl View {
             View::Conditions => Tab::Conditions,
             View::Certificate => Tab::Heatmap,
             View::Time => Tab::Time,
+            View::Params => Tab::Params,
         }
     }
 }
@@ -216,7 +220,7 @@ pub enum RenderError {
     NotAnalysed,
     /// A view name that is not one of [`View::ALL`].
     #[error(
-        "unknown view `{0}`; the views are heatmap, phase, decay, conditions, certificate, time (or all)"
+        "unknown view `{0}`; the views are heatmap, phase, decay, conditions, certificate, time, params (or all)"
     )]
     UnknownView(String),
     /// The output folder could not be created.

@@ -39,7 +39,8 @@ pub mod widgets;
 pub use link::{decode_scenario, encode_scenario};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
 pub use playground::{
-    DesignState, EDIT_PAUSE_SECS, FigureFormat, Model, PendingEdit, Playground, Preview, Tab,
+    DesignState, EDIT_PAUSE_SECS, FigureFormat, Model, PendingEdit, Playground, Preview, SweepMap,
+    Tab,
 };
 pub use text::{number, number_short, plain, point, undefined_points};
 pub use trajectories::{PairResult, simulate_pair};

@@ -331,3 +331,30 @@ fn axes_barely_labelled_every_figure_labels_four_ticks_per_axis_with_both_ends()
         }
     }
 }
+
+#[test]
+fn render_params_draws_the_plane_of_a_ranged_scenario_and_the_explanation_without_ranges() {
+    let sc = contraction_lab::core::model::scenario::Scenario::from_toml(crate::ui::params::RANGED)
+        .unwrap();
+    let opts = RenderOptions {
+        views: vec![View::Params],
+        ..Default::default()
+    };
+    let out = tmp("params-ranged");
+    let m = render::render_scenario(&sc, &out, &opts).unwrap();
+    assert_eq!(m.files, ["params.png", "params.csv", "manifest.json"]);
+    let csv = std::fs::read_to_string(out.join("params.csv")).unwrap();
+    // Every cell of the default 16 × 16 plane is decided in the figure, with its verdict.
+    assert_eq!(csv.lines().count(), 1 + 16 * 16);
+    assert!(csv.contains("certified") && csv.contains("counterexample"));
+    let (rgba, _, _) = decode(&out.join("params.png"));
+    let (_, colours) = stats(&rgba);
+    assert!(colours > 10, "a map, not a blank figure");
+    // `all` keeps the view for a scenario without ranges: the figure is the explanation
+    // and the CSV is empty.
+    let out = tmp("params-none");
+    let m = render::render_scenario(&shipped("example1"), &out, &opts).unwrap();
+    assert_eq!(m.files, ["params.png", "params.csv", "manifest.json"]);
+    assert_eq!(std::fs::read_to_string(out.join("params.csv")).unwrap(), "");
+    assert!(render::parse_views("all").unwrap().contains(&View::Params));
+}

@@ -8,6 +8,7 @@ use egui_kittest::{Harness, SnapshotOptions};
 use contraction_lab::ui::{Playground, Synchronous, Tab};
 
 mod editor;
+pub mod params;
 
 fn harness() -> Harness<'static, Playground> {
     let mut h = Harness::builder()

@@ -202,6 +202,8 @@ impl Playground {
                     ui.selectable_value(&mut self.tab, tab, tab.label())
                         .on_hover_text(shortcuts::hint(ui.ctx(), tab.title(), command));
                 }
+                ui.selectable_value(&mut self.tab, Tab::Params, Tab::Params.label())
+                    .on_hover_text(Tab::Params.title());
             });
             ui.separator();
             self.model.view_size = Some(ui.available_size());
@@ -245,6 +247,11 @@ impl Playground {
                 let _ = self.conditions.ui(ui, &self.model);
             }
             Tab::Time => self.time.ui(ui, &self.model),
+            Tab::Params => {
+                if let Some(to) = self.params.ui(ui, &self.model) {
+                    self.move_nominal(to);
+                }
+            }
         }
     }
 
@@ -268,6 +275,7 @@ impl Playground {
                 let _ = self.conditions.ui(ui, &self.model);
             }
             Tab::Time => self.time.figure(ui, &self.model),
+            Tab::Params => self.params.figure(ui, &self.model),
         }
     }
 

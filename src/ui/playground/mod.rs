@@ -11,6 +11,8 @@
 //! - `actions` — what the user asks for (pairs, design, files, undo) and what the views
 //!   return, carried out;
 //! - `layout` — the frame: panels, tabs, menus and shortcuts;
+//! - `sweep` — the parameter plane of the system on screen, and a click that moves the
+//!   nominal values;
 //! - `truth` — what every panel shows, published through [`Platform::report`](crate::ui::Platform::report).
 //!
 //! The views ([`crate::ui::views`]) read the model and return actions; the playground
@@ -22,15 +24,16 @@ mod layout;
 mod model;
 mod pending;
 mod poll;
+mod sweep;
 mod truth;
 
 #[cfg(test)]
 mod tests;
 
-pub use model::{DesignState, Model, Preview};
+pub use model::{DesignState, Model, Preview, SweepMap};
 pub use pending::{EDIT_PAUSE_SECS, PendingEdit};
 
-use super::views::{conditions, decay, design, editor, heatmap, pairs, phase, timeplot};
+use super::views::{conditions, decay, design, editor, heatmap, pairs, params, phase, timeplot};
 use crate::core::model::scenario::Scenario;
 
 /// The status line while the editor holds an error.
@@ -59,6 +62,8 @@ pub struct Playground {
     pub pairs: pairs::PairsView,
     /// The time plots of the selected pair.
     pub time: timeplot::TimeView,
+    /// The parameter plane.
+    pub params: params::ParamsView,
     /// Where the scenario came from on disk (Ctrl+S writes it back there).
     pub scenario_path: Option<String>,
     /// Exported controllers use the regularised law with this ε (None: the switch).
@@ -87,6 +92,8 @@ pub enum Tab {
     Conditions,
     /// x(t), u(t), H(t) of the selected pair
     Time,
+    /// The parameter plane
+    Params,
 }
 
 impl Tab {
@@ -101,6 +108,7 @@ impl Tab {
             Tab::Decay => "Decay |x−y|",
             Tab::Conditions => "Conditions",
             Tab::Time => "x(t), u(t), H(t)",
+            Tab::Params => "Parameters",
         }
     }
 
@@ -112,6 +120,7 @@ impl Tab {
             Tab::Decay => "decay",
             Tab::Conditions => "conditions",
             Tab::Time => "time",
+            Tab::Params => "params",
         }
     }
 
@@ -123,6 +132,9 @@ impl Tab {
             Tab::Decay => "incremental stability: |x(t) − y(t)| against K e^(−ct)|x₀ − y₀|",
             Tab::Conditions => "the conditions of Theorem 3 on C_d",
             Tab::Time => "x(t), u(t) and H(t) of the selected pair",
+            Tab::Params => {
+                "the parameter plane: conditions 1–3 proved (green, shaded by rate), refuted (red) or undecided (grey) per cell"
+            }
         }
     }
 }
@@ -155,6 +167,7 @@ impl Playground {
             design: design::DesignView::default(),
             pairs: pairs::PairsView::default(),
             time: timeplot::TimeView::default(),
+            params: params::ParamsView::default(),
             scenario_path: None,
             controller_eps: None,
             pair_offset: [1.0, 1.0],

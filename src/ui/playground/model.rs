@@ -12,12 +12,14 @@ use crate::core::design::weights::WeightSearch;
 use crate::core::model::system::System;
 use crate::core::verify::certify::Certificate;
 use crate::core::verify::invariance::LargestBox;
+use crate::core::verify::sweep::{SweepCell, SweepResult, SweepSpec};
 use crate::jobs::Background;
 use crate::jobs::analysis::{Analysis, AnalysisJob};
 use crate::jobs::certificate::CertifyJob;
 use crate::jobs::conditions::{Checked, ConditionsJob};
 use crate::jobs::grow::GrowJob;
 use crate::jobs::projection::{ProjectionJob, Worst};
+use crate::jobs::sweep::{CellSink, SweepJob};
 use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 use crate::ui::PairResult;
 use crate::ui::history;
@@ -89,6 +91,47 @@ pub struct Model {
     pub history: history::History,
     /// The central view's size last frame (an exported figure has it).
     pub(super) view_size: Option<egui::Vec2>,
+    /// The parameter plane of the system on screen (the Parameters view), as decided so far.
+    pub sweep: Option<SweepMap>,
+    /// The jobs deciding its cells (one, or one shard per worker request).
+    pub(super) sweep_jobs: Vec<Option<Background<SweepJob>>>,
+    /// Where those jobs put each cell they decide.
+    pub(super) sweep_sink: CellSink,
+}
+
+/// A parameter plane: what was asked, for which system, and the cells decided so far.
+#[derive(Debug, Clone)]
+pub struct SweepMap {
+    /// The system it is the plane of.
+    pub system: Arc<System>,
+    /// The axes and cells asked for.
+    pub spec: SweepSpec,
+    /// The axes' ranges and what every verdict rests on (its grids are not used), or why
+    /// the sweep could not be set up.
+    pub plane: Result<SweepResult, String>,
+    /// The cells decided, by index j·N + i.
+    pub cells: Vec<Option<SweepCell>>,
+}
+
+impl SweepMap {
+    /// Cells decided so far.
+    pub fn decided(&self) -> usize {
+        self.cells.iter().flatten().count()
+    }
+
+    /// Cells decided with verdict `v`.
+    pub fn count(&self, v: crate::core::verify::certify::Verdict) -> usize {
+        self.cells
+            .iter()
+            .flatten()
+            .filter(|c| c.verdict == v)
+            .count()
+    }
+
+    /// Every cell decided (or nothing to decide: the sweep could not be set up).
+    pub fn done(&self) -> bool {
+        self.decided() == self.cells.len()
+    }
 }
 
 impl Model {

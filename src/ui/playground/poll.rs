@@ -42,6 +42,7 @@ impl Playground {
         self.poll_conditions(platform, left());
         self.poll_projection(platform, left());
         self.poll_design(platform, left());
+        self.poll_sweep(platform, left());
     }
 
     /// Advances the worst-over-hidden projection the heatmap asked for this frame, or starts
@@ -244,6 +245,7 @@ impl Playground {
             || self.model.conditions_job.is_some()
             || self.model.analysis_due
             || self.model.design.busy()
+            || self.sweeping()
     }
 
     /// Whether all work in flight is on workers: no analysis to start, no design job, and
@@ -258,6 +260,7 @@ impl Playground {
             && remote(&m.analysis_job)
             && remote(&m.conditions_job)
             && remote(&m.projection_job)
+            && m.sweep_jobs.iter().all(remote)
     }
 
     /// Progress of the in-frame analysis (web), if any.

@@ -108,7 +108,56 @@ impl Playground {
             ),
         };
         out.push(("projection", projection));
+        out.extend(self.params_truth());
         out
+    }
+
+    /// The Parameters view's map: its axes, cells per axis, the cells decided and their
+    /// verdicts, and whether it is done ("none" without uncertain parameters, "updating"
+    /// while the map is of a replaced system).
+    fn params_truth(&self) -> Vec<(&'static str, String)> {
+        use crate::core::verify::certify::Verdict;
+        let m = &self.model;
+        let Some(map) = &m.sweep else {
+            return [
+                "params-axes",
+                "params-cells",
+                "params-decided",
+                "params-certified",
+            ]
+            .into_iter()
+            .chain(["params-refuted", "params-undecided"])
+            .map(|k| (k, String::new()))
+            .chain([("params-done", "none".to_string())])
+            .collect();
+        };
+        let current = m
+            .system
+            .as_ref()
+            .is_some_and(|s| Arc::ptr_eq(s, &map.system));
+        let done = match (&map.plane, current, map.done()) {
+            (Err(e), _, _) => format!("error: {e}"),
+            (_, false, _) => "updating".into(),
+            (_, true, done) => done.to_string(),
+        };
+        vec![
+            ("params-axes", format!("{} × {}", map.spec.x, map.spec.y)),
+            ("params-cells", map.spec.cells.to_string()),
+            ("params-decided", map.decided().to_string()),
+            (
+                "params-certified",
+                map.count(Verdict::Certified).to_string(),
+            ),
+            (
+                "params-refuted",
+                map.count(Verdict::Counterexample).to_string(),
+            ),
+            (
+                "params-undecided",
+                map.count(Verdict::Undecided).to_string(),
+            ),
+            ("params-done", done),
+        ]
     }
 
     /// Sends what changed in [`Self::panel_truth`] since the last frame.

@@ -10,6 +10,7 @@
 //! - [`timeplot`] — x(t), u(t), H(t) of the selected pair;
 //! - [`conditions`] — the three conditions on C_d;
 //! - [`design`] — the design assistant (synthesis, certificate, boxes, margins);
+//! - [`params`] — the parameter plane: where the conditions are proved over ranges;
 //! - [`pairs`] — the trajectory pairs (bottom panel).
 
 pub mod conditions;
@@ -18,5 +19,6 @@ pub mod design;
 pub mod editor;
 pub mod heatmap;
 pub mod pairs;
+pub mod params;
 pub mod phase;
 pub mod timeplot;
