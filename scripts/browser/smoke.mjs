@@ -437,6 +437,37 @@ try {
     await p3.close();
   }
 
+  // A scenario with uncertain parameters through a shared link: the Parameters view's plane
+  // (decided on the workers as soon as the heatmap is in) finishes with the CLI's counts
+  // (`sweep --x a --y b --cells 16`, the view's default), and no frame is slow meanwhile.
+  {
+    const ranged = [
+      'name = "Ranged linear"', 'states = ["x1", "x2"]', 'f = ["-a*x1 + b*x2", "-2*x2"]', 'g = [["0"], ["1"]]',
+      "[params]", "a = { value = 3.0, range = [0.5, 4.0] }", "b = { value = 0.0, range = [-2.0, 2.0] }",
+      "[measure]", 'norm = "inf"', "c_bar = 1.0", "[region]", "x1 = [-1.0, 1.0]", "x2 = [-1.0, 1.0]",
+      "[[pairs]]", "x0 = [0.5, 0.5]", "y0 = [-0.5, 0.2]", "t_end = 3.0", "",
+    ].join("\n");
+    const file = join(out, "ranged.toml");
+    writeFileSync(file, ranged);
+    const cli = resolve(dist, "../target/debug/contraction-lab");
+    if (!existsSync(cli)) fail(`the parameter plane's counts need the CLI at ${cli} (cargo build --bin contraction-lab)`);
+    const { execFileSync } = await import("node:child_process");
+    const plane = JSON.parse(execFileSync(cli, ["sweep", file, "--x", "a", "--y", "b", "--cells", "16", "--format", "json"], { encoding: "utf8" }));
+    const flat = plane.verdict.flat();
+    const want = { certified: flat.filter((v) => v === "certified").length, refuted: flat.filter((v) => v === "counterexample").length, undecided: flat.filter((v) => v === "undecided").length };
+    const pp = await newPage(SPEED_VIEWPORT);
+    await pp.goto(base + "#scenario=" + encodeURIComponent(ranged), { waitUntil: "load" });
+    const done = await waitFor(pp, "params-done", (v) => v === "true", 0, "the ranged link's parameter plane", 120000);
+    const d = await pp.evaluate(() => ({ ...document.body.dataset }));
+    const got = { certified: Number(d.paramsCertified), refuted: Number(d.paramsRefuted), undecided: Number(d.paramsUndecided) };
+    if (d.paramsAxes !== "a × b" || d.paramsCells !== "16" || d.paramsDecided !== "256" || JSON.stringify(got) !== JSON.stringify(want))
+      fail(`the parameter plane in the page (${JSON.stringify(d)}) is not the CLI's ${JSON.stringify(want)} over 16 × 16 cells`);
+    figures["ranged link: navigation → parameter plane decided (ms)"] = Math.round(done);
+    console.log(`ranged link: the 16 × 16 parameter plane decided ${done.toFixed(0)} ms after navigation, ${JSON.stringify(got)} as the CLI's sweep`);
+    frameCheck("the parameter plane decided on the workers", await perf(pp));
+    await pp.close();
+  }
+
   // A shared link opens its scenario.
   const toml = readFileSync(resolve(dist, "../assets/scenarios/van_der_pol.toml"), "utf8");
   const page2 = await newPage();
