@@ -1,5 +1,5 @@
 //! The parameter plane as a job ([`SweepJob`]): the resumable
-//! [`Sweep`](crate::core::verify::sweep::Sweep) deciding its cells a few at a time, each
+//! [`Sweep`] deciding its cells a few at a time, each
 //! decided cell handed at once to a [`CellSink`] the UI drains every frame (so the map is
 //! drawn as it is decided, whether the job runs on a thread or in frames); or one shard of
 //! the cells on a web worker, answered as the JSON of its cells.
