@@ -6,6 +6,7 @@
 mod formulas;
 mod new_parameter;
 mod solver;
+mod uncertainty;
 
 use std::collections::BTreeMap;
 
@@ -16,6 +17,7 @@ use crate::core::model::scenario::{
 };
 use crate::core::model::system::System;
 use crate::ui::Model;
+use uncertainty::{slider_range, uncertainty_band};
 
 /// An error attached to one field of the editor (`f[2]`, `g[1][1]`, `switching`, …).
 #[derive(Debug, Clone, PartialEq)]
@@ -197,11 +199,7 @@ impl SystemEditor {
                     name: k.clone(),
                     value: v,
                     uncertainty,
-                    range: if v == 0.0 {
-                        [-1.0, 1.0]
-                    } else {
-                        [v.min(0.0) - v.abs(), v.max(0.0) + 2.0 * v.abs()]
-                    },
+                    range: slider_range(v, uncertainty),
                 })
                 .collect(),
             norm: sc.measure.norm,
@@ -570,7 +568,7 @@ impl SystemEditor {
             for p in &mut self.params {
                 ui.horizontal(|ui| {
                     let name = ui.label(&p.name);
-                    sys_changed |= ui
+                    let slider = ui
                         .add(
                             crate::ui::text::short_slider(egui::Slider::new(
                                 &mut p.value,
@@ -580,10 +578,19 @@ impl SystemEditor {
                         )
                         .labelled_by(name.id)
                         .on_hover_text(format!(
-                            "the parameter {}: drag, or click to type (past the slider's range too)",
+                            "the parameter {}: drag, or click to type (past the slider's range too); the slider moves the nominal value, the one the controller uses",
                             p.name
-                        ))
-                        .changed();
+                        ));
+                    sys_changed |= slider.changed();
+                    if let Some(r) = p.uncertainty {
+                        uncertainty_band(ui, slider.rect, p.range, r);
+                        let d = crate::ui::text::display;
+                        ui.label(format!("{} ∈ [{}, {}]", p.name, d(r[0]), d(r[1])))
+                            .on_hover_text(format!(
+                                "the plant's uncertainty (shaded on the slider's track): f and g hold for every {} in [{}, {}], the controller uses the slider's nominal value; set in the scenario's [params]",
+                                p.name, d(r[0]), d(r[1])
+                            ));
+                    }
                 });
             }
         }
