@@ -12,6 +12,10 @@ use crate::core::verify::certify::Verdict;
 use crate::core::verify::sweep::{C_BAR, SweepSpec};
 use crate::ui::{Model, SweepMap, number_short};
 
+/// Ticks per axis past the first, the ranges' ends included: five labels on x, four on y
+/// (its name takes the middle one's place).
+const AXIS_TICKS: usize = 4;
+
 /// Cells per axis by default, and at most.
 pub const DEFAULT_CELLS: usize = 16;
 /// The most cells per axis the view offers.
@@ -234,32 +238,34 @@ impl ParamsView {
             Stroke::new(1.0, visuals.text_color()),
             StrokeKind::Outside,
         );
-        // Axes: the ranges' ends and the names.
+        // Axes: five labelled ticks each, the ranges' ends included, and the names.
         let (xr, yr) = (plane.x_range, plane.y_range);
         let text = visuals.text_color();
         let font = egui::FontId::proportional(12.0);
-        for (v, at, align) in [
-            (
-                xr[0],
-                area.left_bottom() + vec2(0.0, 4.0),
-                egui::Align2::LEFT_TOP,
-            ),
-            (
-                xr[1],
-                area.right_bottom() + vec2(0.0, 4.0),
-                egui::Align2::RIGHT_TOP,
-            ),
-        ] {
+        for k in 0..=AXIS_TICKS {
+            let t = k as f32 / AXIS_TICKS as f32;
+            let v = xr[0] + (xr[1] - xr[0]) * f64::from(t);
+            let align = match k {
+                0 => egui::Align2::LEFT_TOP,
+                AXIS_TICKS => egui::Align2::RIGHT_TOP,
+                _ => egui::Align2::CENTER_TOP,
+            };
+            let at = Pos2::new(area.left() + t * area.width(), area.bottom() + 4.0);
+            painter.line_segment([at - vec2(0.0, 4.0), at], Stroke::new(1.0, text));
             painter.text(at, align, number_short(v), font.clone(), text);
-        }
-        for (v, at) in [(yr[0], area.left_bottom()), (yr[1], area.left_top())] {
-            painter.text(
-                at - vec2(4.0, 0.0),
-                egui::Align2::RIGHT_CENTER,
-                number_short(v),
-                font.clone(),
-                text,
-            );
+            let v = yr[0] + (yr[1] - yr[0]) * f64::from(t);
+            let at = Pos2::new(area.left() - 4.0, area.bottom() - t * area.height());
+            painter.line_segment([at, at + vec2(4.0, 0.0)], Stroke::new(1.0, text));
+            // The middle one leaves its place to the axis's name.
+            if k != AXIS_TICKS / 2 {
+                painter.text(
+                    at,
+                    egui::Align2::RIGHT_CENTER,
+                    number_short(v),
+                    font.clone(),
+                    text,
+                );
+            }
         }
         painter.text(
             area.center_bottom() + vec2(0.0, 20.0),
