@@ -28,7 +28,7 @@ mod rounding;
 
 pub use program::{IntervalProgram, Registers};
 use rounding::{
-    EXACT_RESIDUAL_MIN, TRANSCENDENTAL_ULPS, add_dir, directed, div_dir, down, down_n, mul_dir,
+    EXACT_RESIDUAL_MIN, TRANSCENDENTAL_ULPS, add_dir, directed, div_dir, down, down_n, mul_both,
     pow_dir, up, up_n,
 };
 
@@ -462,16 +462,23 @@ impl std::ops::Mul for Interval {
         if self.is_zero() || o.is_zero() {
             return Self::point(0.0);
         }
-        // 0 · ∞ is NaN: hull_directed then gives the whole line.
-        hull_directed(
-            mul_dir,
-            [
-                (self.lo, o.lo),
-                (self.lo, o.hi),
-                (self.hi, o.lo),
-                (self.hi, o.hi),
-            ],
-        )
+        // 0 · ∞ is NaN: the whole line.
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for (a, b) in [
+            (self.lo, o.lo),
+            (self.lo, o.hi),
+            (self.hi, o.lo),
+            (self.hi, o.hi),
+        ] {
+            let (l, h) = mul_both(a, b);
+            if l.is_nan() || h.is_nan() {
+                return Self::ENTIRE;
+            }
+            lo = lo.min(l);
+            hi = hi.max(h);
+        }
+        Self::new(lo, hi)
     }
 }
 

@@ -61,24 +61,53 @@ pub(super) fn add_dir(a: f64, b: f64, toward_down: bool) -> f64 {
 
 /// a · b rounded towards −∞ or +∞: exact when the float product is.
 pub(super) fn mul_dir(a: f64, b: f64, toward_down: bool) -> f64 {
+    let (lo, hi) = mul_both(a, b);
+    if toward_down { lo } else { hi }
+}
+
+/// |a|, |b| in [2⁻⁴⁵⁰, 2⁴⁵⁰]: Dekker's product is exact there (no split overflows, every
+/// partial product is a float).
+const DEKKER_MIN: f64 = 3.5e-136;
+const DEKKER_MAX: f64 = 2.9e135;
+
+/// The exact rounding error of p = fl(a · b) (a · b = p + err), for |p| ≥
+/// [`EXACT_RESIDUAL_MIN`] and a, b finite: Dekker's product (Veltkamp's split) where both
+/// factors are in its exact range, FMA otherwise.
+fn product_error(a: f64, b: f64, p: f64) -> f64 {
+    let in_range = |v: f64| (DEKKER_MIN..=DEKKER_MAX).contains(&v.abs());
+    if !(in_range(a) && in_range(b)) {
+        return a.mul_add(b, -p);
+    }
+    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+    let split = |v: f64| {
+        let c = SPLIT * v;
+        let hi = c - (c - v);
+        (hi, v - hi)
+    };
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    ((ah * bh - p) + ah * bl + al * bh) + al * bl
+}
+
+/// a · b rounded towards −∞ and towards +∞ (the pair [`mul_dir`] gives), from one product
+/// and one exact error.
+pub(super) fn mul_both(a: f64, b: f64) -> (f64, f64) {
     if a == 0.0 || b == 0.0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let p = a * b;
     if !(a.is_finite() && b.is_finite()) {
-        return p;
+        return (p, p);
     }
     if p.is_infinite() {
-        return if toward_down == (p > 0.0) {
-            p.signum() * f64::MAX
-        } else {
-            p
-        };
+        let big = p.signum() * f64::MAX;
+        return if p > 0.0 { (big, p) } else { (p, big) };
     }
     if p.abs() < EXACT_RESIDUAL_MIN {
-        return if toward_down { down(p) } else { up(p) };
+        return (down(p), up(p));
     }
-    directed(p, a.mul_add(b, -p), toward_down)
+    let err = product_error(a, b, p);
+    (directed(p, err, true), directed(p, err, false))
 }
 
 /// a / b rounded towards −∞ or +∞ (b ≠ 0): exact when the float quotient is.
@@ -162,4 +191,37 @@ fn down_rel(v: f64, k: f64) -> f64 {
 
 fn up_rel(v: f64, k: f64) -> f64 {
     up(v + v.abs() * k * f64::EPSILON + f64::MIN_POSITIVE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Dekker's error and FMA's agree wherever the former is used.
+    #[test]
+    fn the_product_error_is_fmas() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..200_000 {
+            let m = |r: u64| (r >> 11) as f64 / (1u64 << 53) as f64 + 0.5;
+            let (ra, rb) = (next(), next());
+            let ea = (ra % 900) as i32 - 450;
+            let eb = (rb % 900) as i32 - 450;
+            let sa = if ra & 1 == 0 { 1.0 } else { -1.0 };
+            let a = sa * m(next()) * 2f64.powi(ea);
+            let b = m(next()) * 2f64.powi(eb);
+            let p = a * b;
+            if p.abs() < EXACT_RESIDUAL_MIN || !p.is_finite() {
+                continue;
+            }
+            assert_eq!(product_error(a, b, p), a.mul_add(b, -p), "{a:e} · {b:e}");
+            let (lo, hi) = mul_both(a, b);
+            assert!(lo <= p && p <= hi && (lo == hi) == (a.mul_add(b, -p) == 0.0));
+        }
+    }
 }
