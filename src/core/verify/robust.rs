@@ -439,6 +439,20 @@ impl MarginQuantities {
     /// The proved rate on a box of C_d × P (states, then every uncertain parameter): see
     /// [`rate_under_error`].
     pub(crate) fn rate_on(&self, root: Vec<Interval>, eta: f64, max_boxes: usize) -> f64 {
+        self.rate_above(root, eta, max_boxes, f64::NEG_INFINITY)
+    }
+
+    /// `max(rate_on(root, eta, max_boxes), floor)` for a rate `floor` proved otherwise,
+    /// the same number with less work: the search stops once it cannot end above the
+    /// floor. Its result exceeds the floor only when every box left has a worst bound
+    /// below −floor, and each box at or above it needs a split (two more boxes) of its own.
+    pub(crate) fn rate_above(
+        &self,
+        root: Vec<Interval>,
+        eta: f64,
+        max_boxes: usize,
+        floor: f64,
+    ) -> f64 {
         #[derive(PartialEq)]
         struct Item(f64, Vec<Interval>, u32);
         impl Eq for Item {}
@@ -455,11 +469,17 @@ impl MarginQuantities {
         let mut e = Enclosed::default();
         let mut work = Enclosed::default();
         let mut heap = std::collections::BinaryHeap::new();
+        let blocks = |w: f64| w >= -floor;
         let w = self.worst_on(&root, eta, &mut e, &mut work);
+        let mut blocking = usize::from(blocks(w));
         heap.push(Item(w, root, 0));
         let mut evaluated = 1;
         let mut finished = f64::NEG_INFINITY;
         while let Some(Item(w, bx, depth)) = heap.pop() {
+            if floor > f64::NEG_INFINITY && evaluated + 2 * blocking > max_boxes {
+                return floor;
+            }
+            blocking -= usize::from(blocks(w));
             if w <= finished {
                 // Every box left is no worse than one already at its limit.
                 heap.push(Item(w, bx, depth));
@@ -479,12 +499,13 @@ impl MarginQuantities {
                 child[k] = half;
                 let wc = self.worst_on(&child, eta, &mut e, &mut work);
                 evaluated += 1;
+                blocking += usize::from(blocks(wc));
                 heap.push(Item(wc, child, depth + 1));
             }
         }
         // The worst bound among the boxes left (all of C_d is covered by them).
         let top = heap.peek().map_or(f64::NEG_INFINITY, |i| i.0).max(finished);
-        -top
+        (-top).max(floor)
     }
 }
 

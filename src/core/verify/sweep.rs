@@ -171,6 +171,8 @@ pub struct Sweep {
     /// The cells this sweep decides (all, or a shard's), in order, and the next one.
     todo: Vec<usize>,
     next: usize,
+    /// With c̄ as y: the rate proved on each x cell (every row of a column shares it).
+    column_rate: Vec<std::sync::OnceLock<f64>>,
 }
 
 /// A range given or the parameter's own.
@@ -285,6 +287,9 @@ impl Sweep {
             decided: vec![None; total],
             todo: (0..total).collect(),
             next: 0,
+            column_rate: (0..spec.cells)
+                .map(|_| std::sync::OnceLock::new())
+                .collect(),
             spec,
         })
     }
@@ -372,7 +377,6 @@ impl Sweep {
         let region = self.cell_box(k);
         let names = self.sys.variable_names();
         let root: Vec<Interval> = region.iter().map(|r| Interval::new(r[0], r[1])).collect();
-        let bound = self.margin.rate_on(root, 0.0, self.spec.rate_boxes);
         let certificate = |rate: f64| {
             let mut q = self.q.clone();
             q.set_rate(rate);
@@ -387,23 +391,31 @@ impl Sweep {
             c.finish()
         };
         let delta = self.spec.certify.delta;
-        let (verdict, counterexample, certified_rate) = match self.y_param {
+        let (bound, verdict, counterexample, certified_rate) = match self.y_param {
             Some(_) => {
                 let c = certificate(self.sys.c_bar() - delta);
+                // A certified rate is a floor: the search only looks above it.
                 let at = (c.verdict == Verdict::Certified).then_some(c.rate);
-                (c.verdict, c.counterexample, at)
+                let floor = at.unwrap_or(f64::NEG_INFINITY);
+                let bound = self
+                    .margin
+                    .rate_above(root, 0.0, self.spec.rate_boxes, floor);
+                (bound, c.verdict, c.counterexample, at)
             }
             None => {
+                // The box is the x cell's alone: every row of the column shares its rate.
+                let bound = *self.column_rate[i]
+                    .get_or_init(|| self.margin.rate_on(root, 0.0, self.spec.rate_boxes));
                 let (lo, hi) = (edge(self.y_range, j, n), edge(self.y_range, j + 1, n));
                 if bound >= hi {
-                    (Verdict::Certified, None, None)
+                    (bound, Verdict::Certified, None, None)
                 } else {
                     let c = certificate((lo - delta).max(f64::MIN_POSITIVE));
                     match c.verdict {
                         Verdict::Counterexample => {
-                            (Verdict::Counterexample, c.counterexample, None)
+                            (bound, Verdict::Counterexample, c.counterexample, None)
                         }
-                        _ => (Verdict::Undecided, None, None),
+                        _ => (bound, Verdict::Undecided, None, None),
                     }
                 }
             }
