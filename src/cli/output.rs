@@ -15,7 +15,7 @@ use crate::core::sim::{Bound, Distance, Trajectory};
 use crate::core::verify::certify::{Certificate, LeafBox};
 use crate::core::verify::invariance::Invariance;
 use crate::core::verify::robust::MeasurementMargin;
-use crate::ui::trajectories::DisturbedPair;
+use crate::jobs::pairs::DisturbedPair;
 
 use crate::render::CertificateSummary;
 

@@ -13,7 +13,9 @@
 //!   [`conditions`] (the three conditions over C_d), [`largest_box`] (the largest-box search),
 //!   [`synthesis`] (the synthesis and the metric search), [`certificate`] (the certifier),
 //!   [`projection`] (the worst over the hidden states and its guard), [`sweep`] (the
-//!   parameter plane, cell by cell).
+//!   parameter plane, cell by cell), [`separatrices`] (a saddle's separatrices by the
+//!   simulator, a stretch at a time); [`pairs`] — the trajectory pairs the playground keeps
+//!   (`Pairs`, `PairResult`, simulated for the system on screen, their CSV).
 
 pub mod analysis;
 pub mod background;
@@ -21,9 +23,11 @@ pub mod certificate;
 pub mod conditions;
 pub mod executor;
 pub mod largest_box;
+pub mod pairs;
 pub mod projection;
 pub mod request;
 pub mod resumable;
+pub mod separatrices;
 pub mod serve;
 pub mod sweep;
 pub mod synthesis;

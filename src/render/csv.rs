@@ -3,8 +3,8 @@
 use crate::core::analysis::{ConditionsReport, lerp};
 use crate::core::verify::certify::Certificate;
 use crate::jobs::analysis::Analysis;
+use crate::jobs::pairs::PairResult;
 use crate::ui::Playground;
-use crate::ui::trajectories::PairResult;
 
 use super::View;
 
@@ -30,7 +30,7 @@ pub fn view_data_csv(pg: &Playground, view: View) -> String {
         View::Phase | View::Time => pg
             .model
             .pair()
-            .map_or(String::new(), crate::ui::trajectories::trajectory_csv),
+            .map_or(String::new(), crate::ui::csv::trajectory_csv),
         View::Decay => pg.model.pair().map_or(String::new(), decay_csv),
         View::Conditions => pg
             .model

@@ -87,7 +87,7 @@ pub fn scale_for(values: &[f64]) -> f64 {
 }
 
 /// The colours of the pair at a list position: (x, y), distinct for every pair the list
-/// keeps ([`crate::ui::trajectories::Pairs::MAX`]).
+/// keeps ([`crate::jobs::pairs::Pairs::MAX`]).
 pub fn colours(index: usize) -> (Color32, Color32) {
     const PALETTE: [(Color32, Color32); 12] = [
         (
@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn pair_colours_never_recycle_within_the_kept_pairs() {
-        let all: Vec<Color32> = (0..crate::ui::trajectories::Pairs::MAX)
+        let all: Vec<Color32> = (0..crate::jobs::pairs::Pairs::MAX)
             .flat_map(|k| {
                 let (x, y) = colours(k);
                 [x, y]

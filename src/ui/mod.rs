@@ -6,9 +6,8 @@
 //!   live [`Model`] (the system on screen, its analysis, the jobs, the [`PendingEdit`]),
 //!   rebuilt on every edit; the frame (panels, tabs, menus, shortcuts) and what the user
 //!   asks for, carried out;
-//! - [`views`] — the panels, one file each, `&Model` in and an action out; [`trajectories`]
-//!   — the kept trajectory pairs, simulated for the system on screen; [`widgets`] — what
-//!   every view draws alike;
+//! - [`views`] — the panels, one file each, `&Model` in and an action out; [`widgets`] —
+//!   what every view draws alike (the kept trajectory pairs are [`crate::jobs::pairs`]);
 //! - the work that outlives a frame (the analysis, the conditions, the design's jobs, the
 //!   workers' requests) is [`crate::jobs`]'s; the UI starts and polls it;
 //! - [`platform`] — what the host provides ([`Platform`]: threads, workers, files, links,
@@ -17,31 +16,30 @@
 //!   (undo/redo), [`plotctl`] (zoom, limits, rectangles), [`colormap`] (μ and the pairs'
 //!   colours), [`text`] (number
 //!   formatting), [`typeset`] (expressions with sub- and superscripts), [`shortcuts`] (the
-//!   keyboard shortcuts and their sheet), [`link`] (the scenario in a URL), [`app`] (the
+//!   keyboard shortcuts and their sheet), [`app`] (the
 //!   eframe app).
 
 pub mod app;
 pub mod colormap;
+pub mod csv;
 pub mod figure;
 pub mod history;
-pub mod link;
 pub mod platform;
 pub mod playground;
 pub mod plotctl;
 pub mod report;
 pub mod shortcuts;
 pub mod text;
-pub mod trajectories;
 pub mod typeset;
 pub mod views;
 pub mod widgets;
 
-pub use link::{decode_scenario, encode_scenario};
+pub use crate::core::model::link::{decode_scenario, encode_scenario};
+pub use crate::jobs::pairs::{PairResult, simulate_pair};
 pub use platform::{GpuHeatmapRequest, NoPlatform, Platform, SaveRequest, Synchronous};
 pub use playground::{
     DesignState, EDIT_PAUSE_SECS, FigureFormat, Model, PendingEdit, Playground, Preview, SweepMap,
     Tab,
 };
 pub use text::{number, number_short, plain, point, undefined_points};
-pub use trajectories::{PairResult, simulate_pair};
 pub use widgets::{ink, stale_marker, working};

@@ -127,7 +127,7 @@ fn click_at(h: &mut Harness<'static, Playground>, pos: egui::Pos2) {
 
 #[test]
 fn a_click_launches_forward_and_backward_by_default_and_the_setting_chooses_one_way() {
-    use contraction_lab::ui::trajectories::Direction;
+    use contraction_lab::jobs::pairs::Direction;
     let mut h = harness();
     h.get_by_label("Phase portrait").click();
     h.run_steps(3);
@@ -346,7 +346,7 @@ fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
     for sigma in [CROSSING, SLIDING, REPULSIVE] {
         assert!(far(sigma), "{sigma:?}");
     }
-    for k in 0..contraction_lab::ui::trajectories::Pairs::MAX {
+    for k in 0..contraction_lab::jobs::pairs::Pairs::MAX {
         let (cx, cy) = contraction_lab::ui::colormap::colours(k);
         assert!(far(cx) && far(cy), "pair {k}: {cx:?} {cy:?}");
     }
@@ -354,7 +354,7 @@ fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
 
 #[test]
 fn the_phase_settings_restore_from_a_session_saved_before_they_existed() {
-    use contraction_lab::ui::trajectories::Direction;
+    use contraction_lab::jobs::pairs::Direction;
     use contraction_lab::ui::views::phase::PhaseView;
     use contraction_lab::ui::views::phase::field::ArrowLength;
     // A phase view as a session saved it before the click direction, arrows, streamlines

@@ -10,11 +10,14 @@
 //!   the discontinuity list, a point `Evaluator`;
 //! - [`discontinuity`] — where f, g, u± or H may jump over C_d (`Discontinuity`, re-exported
 //!   by [`system`]);
+//! - [`link`] — a scenario's TOML in a share link (deflated, base64url; the older
+//!   percent-encoded links still read);
 //! - [`shipped`] — the scenarios shipped in `assets/scenarios/`, by file stem.
 //!
 //! Imports only [`crate::core::expr`].
 
 pub mod discontinuity;
+pub mod link;
 pub mod measure;
 pub mod param;
 pub mod scenario;

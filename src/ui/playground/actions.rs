@@ -14,9 +14,9 @@ use crate::core::verify::invariance::BoxGrower;
 use crate::jobs::Background;
 use crate::jobs::certificate::CertifyJob;
 use crate::jobs::largest_box::GrowJob;
+use crate::jobs::pairs::{Direction, simulate_pair_in};
 use crate::jobs::synthesis::{MetricJob, SynthesisJob};
 use crate::ui::text::sanitize;
-use crate::ui::trajectories::{Direction, simulate_pair_in};
 use crate::ui::views::design::DesignAction;
 use crate::ui::views::{editor, heatmap, pairs};
 use crate::ui::{Platform, SaveRequest, number, report};
@@ -46,7 +46,7 @@ impl Playground {
 
     /// Replaces every kept pair by one from x0 and y0 (the headless renderer's pair).
     pub fn keep_only_pair(&mut self, x0: &[f64], y0: &[f64]) {
-        self.model.pairs = crate::ui::trajectories::Pairs::default();
+        self.model.pairs = crate::jobs::pairs::Pairs::default();
         self.add_pair(x0, y0, false);
     }
 
@@ -86,7 +86,7 @@ impl Playground {
         if self.model.pairs.add(r) {
             self.model.status.push_str(&format!(
                 " (at most {} pairs are kept: the oldest was dropped)",
-                crate::ui::trajectories::Pairs::MAX
+                crate::jobs::pairs::Pairs::MAX
             ));
         }
     }
@@ -117,7 +117,7 @@ impl Playground {
                     sanitize(&p.result.system.scenario.name),
                     id + 1
                 );
-                let csv = crate::ui::trajectories::trajectory_csv(&p.result);
+                let csv = crate::ui::csv::trajectory_csv(&p.result);
                 self.save_file(
                     platform,
                     SaveRequest::new(name, "text/csv", csv.into_bytes()),
@@ -507,7 +507,7 @@ impl Playground {
         // An edit still waiting for its pause is replaced, not adopted after it.
         self.model.edit.stop_waiting();
         self.model.requested = None;
-        self.model.pairs = crate::ui::trajectories::Pairs::default();
+        self.model.pairs = crate::jobs::pairs::Pairs::default();
         self.scenario_path = None;
         self.model.design.clear_results();
         self.heatmap = heatmap::HeatmapView::default();
@@ -517,7 +517,7 @@ impl Playground {
 
     /// Opens scenario text (from a file or an upload); errors go to the status line.
     pub fn open_text(&mut self, name: &str, text: &str) {
-        if let Some(why) = crate::ui::link::damaged(text) {
+        if let Some(why) = crate::core::model::link::damaged(text) {
             self.model.status = format!("could not open {name}: {why}");
             return;
         }

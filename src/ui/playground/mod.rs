@@ -185,7 +185,7 @@ impl Playground {
     /// good one to keep), the link's scenario is in the editor with its error where its TOML
     /// reads, and the status line says what was wrong.
     pub fn from_link(text: &str) -> Self {
-        if let Some(why) = crate::ui::link::damaged(text) {
+        if let Some(why) = crate::core::model::link::damaged(text) {
             let mut p = Self::default();
             p.model.status = format!("{LINK_ERROR}: {why}");
             return p;

@@ -50,7 +50,7 @@ pub struct Model {
     /// The latest finished check of the conditions over C_d.
     pub conditions: Option<Arc<Checked>>,
     /// The kept trajectory pairs.
-    pub pairs: crate::ui::trajectories::Pairs,
+    pub pairs: crate::jobs::pairs::Pairs,
     /// Status line for the user.
     pub status: String,
     /// The scenario name last shown as the title.

@@ -281,7 +281,7 @@ fn bound_points(dist: &Distance, bound: &Bound) -> Vec<[f64; 2]> {
 }
 
 /// What the disturbance tube says, in one line.
-pub fn disturbance_summary(d: &crate::ui::trajectories::DisturbedPair) -> String {
+pub fn disturbance_summary(d: &crate::jobs::pairs::DisturbedPair) -> String {
     let verdict = match (d.outside_at, d.left_cd_at) {
         (Some(t), _) => format!("OUTSIDE the tube at t = {} s", crate::ui::number_short(t)),
         (None, Some(t)) => format!(

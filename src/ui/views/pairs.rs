@@ -1,12 +1,12 @@
 //! The pairs panel: lists, adds (typed x₀/y₀ or clicked), selects, hides, deletes and
-//! exports the kept pairs ([`crate::ui::trajectories`]).
+//! exports the kept pairs ([`crate::jobs::pairs`]).
 
 use std::sync::Arc;
 
 use crate::core::model::system::System;
+use crate::jobs::pairs::Pair;
 use crate::ui::Model;
 use crate::ui::colormap::colours;
-use crate::ui::trajectories::Pair;
 
 /// What the pairs panel asks the playground to do.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,13 +5,11 @@
 //! pair forward and backward in time (or one way, as set).
 //!
 //! - [`field`] — the arrows and the streamlines;
-//! - [`manifolds`] — a saddle's separatrices by the pairs' simulator;
 //! - [`equilibria`] — the equilibria's markers, eigenvectors, hover text, and the
 //!   separatrices' style.
 
 pub mod equilibria;
 pub mod field;
-pub mod manifolds;
 mod settings;
 
 use egui::Color32;
@@ -26,11 +24,11 @@ use crate::core::analysis::linearization::linearize;
 use crate::core::model::system::System;
 use crate::core::sim::{EventKind, Mode, Trajectory};
 use crate::jobs::analysis::Analysis;
+use crate::jobs::pairs::Direction;
+use crate::jobs::separatrices::Separatrices;
 use crate::ui::Model;
-use crate::ui::trajectories::Direction;
 use equilibria::Classified;
 use field::{ArrowLength, Streamlines};
-use manifolds::Separatrices;
 
 /// Colours of the Σ classes.
 pub const CROSSING: Color32 = Color32::from_rgb(120, 120, 120);
@@ -446,7 +444,7 @@ impl PhaseView {
     }
 
     /// The separatrices computed for the analysis last shown (when they are drawn).
-    pub fn separatrix_branches(&self) -> &[manifolds::Separatrix] {
+    pub fn separatrix_branches(&self) -> &[crate::jobs::separatrices::Separatrix] {
         &self.manifolds.branches
     }
 }

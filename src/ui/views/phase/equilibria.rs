@@ -5,8 +5,8 @@
 use egui::Color32;
 use egui_plot::{Line, LineStyle, MarkerShape, Points};
 
-use super::manifolds::Separatrix;
 use crate::core::analysis::linearization::Linearization;
+use crate::jobs::separatrices::Separatrix;
 use crate::ui::number_short;
 
 /// The stable manifolds and the eigenvectors of negative eigenvalues.

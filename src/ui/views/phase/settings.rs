@@ -3,7 +3,7 @@
 
 use super::PhaseView;
 use super::field::ArrowLength;
-use crate::ui::trajectories::Direction;
+use crate::jobs::pairs::Direction;
 
 impl PhaseView {
     /// The second row of controls: what a click launches, the direction field, the

@@ -1,14 +1,13 @@
 //! A saddle's separatrices: its unstable manifold, integrated forward in time from the saddle
 //! ± δ along the unstable eigenvector, and its stable manifold, integrated backward from ± δ
 //! along the stable one, both with the pairs' Filippov simulator and options
-//! ([`crate::ui::trajectories::pair_options`]), until they leave the window. Computed once per
+//! ([`crate::jobs::pairs::pair_options`]), until they leave the window. Computed once per
 //! analysis, one stretch of one branch at a time within a frame's budget.
 
 use std::sync::Arc;
 
 use web_time::Instant;
 
-use super::Polyline;
 use crate::core::analysis::Slice;
 use crate::core::analysis::linearization::{Eigenvector, Linearization};
 use crate::core::model::system::System;
@@ -26,7 +25,7 @@ pub struct Separatrix {
     /// Part of the stable manifold (else the unstable one).
     pub stable: bool,
     /// From the saddle outward.
-    pub points: Polyline,
+    pub points: Vec<[f64; 2]>,
     state: Vec<f64>,
     stretch: f64,
     stretches: usize,
@@ -77,7 +76,7 @@ impl Separatrix {
                 && p[1] >= slice.y[0] - my
                 && p[1] <= slice.y[1] + my
         };
-        let opts = crate::ui::trajectories::pair_options(sys, self.stretch, self.stable);
+        let opts = crate::jobs::pairs::pair_options(sys, self.stretch, self.stable);
         let tr = sim::simulate(sys, &self.state, &opts);
         let from = self.points.last().copied().unwrap_or([0.0; 2]);
         let mut left = false;
@@ -257,7 +256,13 @@ mod tests {
     #[test]
     fn separatrices_advance_a_stretch_at_a_time_past_the_deadline() {
         let sys = Arc::new(system(["x1", "-x2 + x1^2"]));
-        let an = super::super::testing::analysed(&sys, 32);
+        let an = {
+            use crate::jobs::Resumable;
+            let slice = Slice::from_system(&sys);
+            let mut job = crate::jobs::analysis::AnalysisJob::new(Arc::clone(&sys), slice, 32, 32);
+            while !job.advance(f64::INFINITY) {}
+            Arc::new(job.finish())
+        };
         let eq: Vec<_> = an
             .equilibria
             .iter()
