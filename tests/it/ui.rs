@@ -316,6 +316,19 @@ fn nullclines_are_not_drawn_along_sigma_where_a_component_only_jumps() {
     assert!(drawn[0].iter().flatten().all(|p| p[1].abs() < 1e-9));
 }
 
+/// The colours of the line segments the last frame painted (the cross-hair's rulers are
+/// segments).
+fn segment_colours(h: &Harness<'static, Playground>) -> Vec<egui::Color32> {
+    h.output()
+        .shapes
+        .iter()
+        .filter_map(|c| match &c.shape {
+            egui::Shape::LineSegment { stroke, .. } => Some(stroke.color),
+            _ => None,
+        })
+        .collect()
+}
+
 #[test]
 fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
     use contraction_lab::ui::views::phase::{CROSSHAIR, CROSSING, REPULSIVE, SLIDING};
@@ -325,15 +338,7 @@ fn the_hover_cross_hair_is_drawn_in_its_own_colour_not_sigmas() {
     let pos = phase_pixel(&h, [-5.0, -5.0]);
     h.hover_at(pos);
     h.run_steps(2);
-    let segments: Vec<egui::Color32> = h
-        .output()
-        .shapes
-        .iter()
-        .filter_map(|c| match &c.shape {
-            egui::Shape::LineSegment { stroke, .. } => Some(stroke.color),
-            _ => None,
-        })
-        .collect();
+    let segments = segment_colours(&h);
     assert!(
         segments.iter().filter(|c| **c == CROSSHAIR).count() >= 2,
         "the cross-hair's two rulers: {segments:?}"
@@ -1840,15 +1845,7 @@ fn the_heatmaps_hover_cross_hair_is_not_drawn_in_sigmas_ink() {
     let mut h = harness();
     h.hover_at(egui::pos2(700.0, 350.0));
     h.run_steps(2);
-    let segments: Vec<egui::Color32> = h
-        .output()
-        .shapes
-        .iter()
-        .filter_map(|c| match &c.shape {
-            egui::Shape::LineSegment { stroke, .. } => Some(stroke.color),
-            _ => None,
-        })
-        .collect();
+    let segments = segment_colours(&h);
     assert!(
         segments.iter().filter(|c| **c == CROSSHAIR).count() >= 2,
         "the cross-hair's two rulers over the map: {segments:?}"
