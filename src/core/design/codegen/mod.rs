@@ -143,12 +143,18 @@ pub(super) const RESERVED: &[&str] = &[
 ];
 
 fn valid_name(name: &str) -> bool {
+    free_name(name, &['t', 'x'])
+}
+
+/// An ASCII identifier that is no keyword or library name nor one the generated code uses
+/// itself ([`RESERVED`], `p_*`, `cl_*`, and a letter of `numbered` followed by digits).
+pub(super) fn free_name(name: &str, numbered: &[char]) -> bool {
     let mut chars = name.chars();
     let identifier = chars.next().is_some_and(|c| c.is_ascii_alphabetic())
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
     let generated = name.starts_with("p_")
         || name.starts_with("cl_")
-        || ["t", "x"].iter().any(|p| {
+        || numbered.iter().any(|&p| {
             name.len() > 1 && name.starts_with(p) && name[1..].bytes().all(|b| b.is_ascii_digit())
         });
     identifier && !generated && !RESERVED.contains(&name)

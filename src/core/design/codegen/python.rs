@@ -36,20 +36,10 @@ impl Python {
     }
 }
 
-/// A state name usable as a local as it is: an ASCII identifier, no keyword or library name
-/// ([`super::RESERVED`]), and none of the generated code's own (x, u, h, sv, t<N>, p_*, cl_*,
-/// _helpers).
+/// A state name usable as a local as it is: a free name ([`super::free_name`]; the states'
+/// own `x<k>` included, since the locals are no longer numbered), and not `ValueError`.
 fn safe_local(name: &str) -> bool {
-    let mut chars = name.chars();
-    let identifier = chars.next().is_some_and(|c| c.is_ascii_alphabetic())
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
-    let generated = name.starts_with("p_")
-        || name.starts_with("cl_")
-        || ["x", "u", "h", "sv", "ValueError", "float"].contains(&name)
-        || (name.len() > 1
-            && name.starts_with('t')
-            && name[1..].bytes().all(|b| b.is_ascii_digit()));
-    identifier && !generated && !super::RESERVED.contains(&name)
+    super::free_name(name, &['t']) && name != "ValueError"
 }
 
 impl Syntax for Python {
